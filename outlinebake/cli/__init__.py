@@ -1,0 +1,90 @@
+"""The command line: ``outlinebake SUBCOMMAND ...``; every action is a library call.
+
+``main(argv) -> int`` never calls ``sys.exit`` itself, so tests call it in process.
+Exit codes: 0 fine, 1 findings at or above ``--fail-on`` (or a refused repair),
+2 usage errors or unreadable input.
+"""
+
+from __future__ import annotations
+
+import argparse
+import sys
+import traceback
+from typing import Sequence
+
+from .._version import __version__
+from ..errors import OutlinebakeError
+from . import check_cmd, formats_cmd, repair_cmd
+from ._common import EXIT_USAGE, UsageError, error_line, setup_logging
+
+COMMANDS = (check_cmd, repair_cmd, formats_cmd)
+
+DESCRIPTION = """\
+Prepare meshes for Outline-dependent Screen-Space Ambient Occlusion (OdSSAO).
+
+OdSSAO draws a closed outline shell around every object and computes AO only
+where two outlines overlap (the corners). That needs closed, consistently and
+outwardly oriented meshes; outlinebake checks them, repairs them, and bakes
+the outline side-cars.
+"""
+
+EPILOG = """\
+examples:
+  outlinebake check assets/                  lint every mesh under assets/
+  outlinebake check --format sarif -o out.sarif "assets/**/*.glb"
+  outlinebake repair broken.obj -o fixed.glb
+  outlinebake formats                        list the readable file formats
+
+Run 'outlinebake COMMAND --help' for the options of each command.
+"""
+
+
+class _Parser(argparse.ArgumentParser):
+    def error(self, message: str) -> None:  # exit code 2 with a one-line reason
+        raise UsageError(f"{self.prog}: {message}")
+
+
+def build_parser() -> argparse.ArgumentParser:
+    parser = _Parser(prog="outlinebake", description=DESCRIPTION, epilog=EPILOG,
+                     formatter_class=argparse.RawDescriptionHelpFormatter)
+    parser.add_argument("--version", action="version", version=f"outlinebake {__version__}")
+    sub = parser.add_subparsers(dest="command", metavar="COMMAND", parser_class=_Parser)
+    for cmd in COMMANDS:
+        cmd.register(sub)
+    return parser
+
+
+def main(argv: Sequence[str] | None = None) -> int:
+    """Run the CLI; returns the exit code."""
+    parser = build_parser()
+    args = None
+    try:
+        args = parser.parse_args(list(sys.argv[1:] if argv is None else argv))
+        if not getattr(args, "command", None):
+            parser.print_help()
+            return EXIT_USAGE
+        setup_logging(args)
+        return int(args.run(args))
+    except SystemExit as exc:  # --help / --version
+        return int(exc.code or 0) if isinstance(exc.code, int) else 0
+    except UsageError as exc:
+        error_line(str(exc).split(": ", 1)[-1] if ": " in str(exc) else str(exc))
+        return EXIT_USAGE
+    except OutlinebakeError as exc:
+        if args is not None and getattr(args, "debug", False):
+            traceback.print_exc()
+        error_line(str(exc))
+        return EXIT_USAGE
+    except KeyboardInterrupt:
+        error_line("interrupted")
+        return 130
+    except Exception as exc:  # noqa: BLE001
+        if args is not None and getattr(args, "debug", False):
+            raise
+        error_line(f"unexpected {type(exc).__name__}: {exc} (run with --debug for a traceback "
+                   "and report it)")
+        return EXIT_USAGE
+
+
+def console_main() -> None:
+    sys.exit(main())

@@ -1,0 +1,105 @@
+"""Pieces every subcommand shares: flags built from options dataclasses, output, logging."""
+
+from __future__ import annotations
+
+import argparse
+import dataclasses
+import logging
+import os
+import sys
+import typing
+from pathlib import Path
+from typing import Any, TextIO
+
+from ..core.options import describe
+from ..io.registry import atomic_path
+
+EXIT_OK, EXIT_FINDINGS, EXIT_USAGE = 0, 1, 2
+
+
+class UsageError(Exception):
+    """Bad command line: exit code 2."""
+
+
+def add_option_flags(parser: argparse.ArgumentParser, cls: type, *, skip: tuple[str, ...] = (),
+                     rename: dict[str, str] | None = None, title: str = "") -> list[str]:
+    """Add one flag per documented field of ``cls``; defaults come from the dataclass.
+
+    Every flag defaults to ``None`` so that a value from the config file is
+    kept unless the flag is given. Returns the python names added.
+    """
+    group = parser.add_argument_group(title or f"{cls.__name__} (also settable in the config)")
+    added = []
+    rename = rename or {}
+    for info in describe(cls):
+        if info.name in skip:
+            continue
+        flag = "--" + rename.get(info.name, info.key)
+        unit = f" [{info.unit}]" if info.unit else ""
+        help_ = f"{info.help}{unit} (default: {info.default})"
+        t = info.type
+        if typing.get_origin(t) is typing.Union:
+            t = next(a for a in typing.get_args(t) if a is not type(None))
+        if t is bool:
+            group.add_argument(flag, dest=info.name, action=argparse.BooleanOptionalAction,
+                               default=None, help=help_)
+        else:
+            group.add_argument(flag, dest=info.name, type=t, default=None, metavar=info.key.upper()
+                               .replace("-", "_") if not info.choices else None,
+                               choices=list(info.choices) or None, help=help_)
+        added.append(info.name)
+    return added
+
+
+def apply_flags(options: Any, args: argparse.Namespace, names: list[str]) -> Any:
+    """``options`` with the fields that were given on the command line replaced."""
+    given = {n: getattr(args, n) for n in names if getattr(args, n, None) is not None}
+    return dataclasses.replace(options, **given) if given else options
+
+
+def add_common(parser: argparse.ArgumentParser) -> None:
+    g = parser.add_argument_group("general")
+    g.add_argument("--config", metavar="FILE", type=Path,
+                   help="use this config file instead of searching upwards for "
+                        "outlinebake.toml / pyproject.toml")
+    g.add_argument("--no-config", action="store_true", help="ignore config files")
+    g.add_argument("-q", "--quiet", action="store_true", help="only errors")
+    g.add_argument("-v", "--verbose", action="count", default=0,
+                   help="more detail (-vv: debug log of every step)")
+    g.add_argument("--debug", action="store_true", help="show tracebacks of unexpected errors")
+    g.add_argument("--color", choices=("auto", "always", "never"), default="auto",
+                   help="colour the text output (default: auto, on a terminal)")
+
+
+def setup_logging(args: argparse.Namespace) -> None:
+    level = logging.WARNING
+    if getattr(args, "quiet", False):
+        level = logging.ERROR
+    elif getattr(args, "verbose", 0) >= 2 or getattr(args, "debug", False):
+        level = logging.DEBUG
+    elif getattr(args, "verbose", 0) == 1:
+        level = logging.INFO
+    logging.basicConfig(level=level, format="%(levelname)s %(name)s: %(message)s",
+                        stream=sys.stderr, force=True)
+
+
+def use_color(args: argparse.Namespace, stream: TextIO) -> bool:
+    if args.color == "always":
+        return True
+    if args.color == "never" or os.environ.get("NO_COLOR"):
+        return False
+    return bool(getattr(stream, "isatty", lambda: False)())
+
+
+def emit(text: str, output: Path | None) -> None:
+    """Write a report to ``output`` atomically, or to stdout."""
+    if output is None or str(output) == "-":
+        sys.stdout.write(text if text.endswith("\n") or not text else text + "\n")
+        sys.stdout.flush()
+        return
+    with atomic_path(output) as tmp:
+        tmp.write_text(text if text.endswith("\n") else text + "\n", encoding="utf-8")
+
+
+def error_line(message: str) -> None:
+    sys.stderr.write(f"outlinebake: error: {message}\n")

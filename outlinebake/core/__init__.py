@@ -1,0 +1,1 @@
+"""The numerical core: numpy arrays and dataclasses, no printing, no I/O."""
