@@ -12,6 +12,9 @@ dashes; unknown keys are errors that name the key::
     [tool.outlinebake.check]       # CheckOptions
     self-intersections = true
 
+    [tool.outlinebake.repair]      # RepairOptions
+    max-deviation = 0.005
+
     [tool.outlinebake.rules]       # severities by code or name: off, info, warning, error
     OB012 = "off"
 
@@ -41,6 +44,7 @@ from typing import Any, Mapping
 from .core.check import RULES, CheckOptions, Severity, rule_for, with_severities
 from .core.mesh import MESH_CLASSES
 from .core.options import from_mapping
+from .core.repair import RepairOptions
 from .errors import ConfigError
 
 if sys.version_info >= (3, 11):
@@ -48,7 +52,7 @@ if sys.version_info >= (3, 11):
 else:  # pragma: no cover
     import tomli as tomllib
 
-SECTIONS = {"check": CheckOptions}
+SECTIONS = {"check": CheckOptions, "repair": RepairOptions}
 TOP_KEYS = {"fail-on", "baseline", "rules", "overrides", "check", "repair"}
 OVERRIDE_KEYS = {"paths", "class", "rules", "check"}
 
@@ -186,14 +190,11 @@ def parse_config(data: Mapping[str, Any], path: Path | None = None) -> Config:
         table = data.get(name, {})
         if not isinstance(table, dict):
             raise ConfigError(f"{where}: [{name}] must be a table")
-        if name == "check":
-            for k in ("mesh-class", "severities"):
-                if k in table or k.replace("-", "_") in table:
-                    raise ConfigError(f"{where} [check]: unknown key '{k}'; use 'rules' and "
-                                      "'overrides' with 'class' instead")
+        for k in ("mesh-class", "severities"):
+            if k in table or k.replace("-", "_") in table:
+                raise ConfigError(f"{where} [{name}]: unknown key '{k}'; use 'rules' and "
+                                  "'overrides' with 'class' instead")
         sections[name] = from_mapping(cls, table, f"{where} [{name}]")
-    if "repair" in data and "repair" not in SECTIONS:
-        sections["repair"] = dict(data["repair"])
     overrides = []
     for i, ov in enumerate(data.get("overrides", [])):
         w = f"{where} overrides[{i}]"

@@ -190,3 +190,31 @@ def test_results_do_not_depend_on_face_order(cube):
     a = check_mesh(holed)
     b = check_mesh(holed.replace(faces=holed.faces[perm]))
     assert [(f.code, f.count) for f in a.findings] == [(f.code, f.count) for f in b.findings]
+
+
+def _cone(n: int, tip_z: float = 1.0, flip: bool = False) -> Mesh:
+    """A closed cone: base fan and side fan of valence n around the tip."""
+    t = np.linspace(0, 2 * np.pi, n, endpoint=False)
+    ring = np.stack([np.cos(t), np.sin(t), np.zeros(n)], axis=1)
+    v = np.vstack([ring, [[0, 0, tip_z], [0, 0, 0]]])
+    i = np.arange(n)
+    j = (i + 1) % n
+    side = np.stack([i, j, np.full(n, n)], axis=1)
+    base = np.stack([j, i, np.full(n, n + 1)], axis=1)
+    f = np.vstack([side, base])
+    if flip:
+        f = f[:, ::-1]
+    return Mesh("cone", v, f)
+
+
+def test_high_valence_vertex_is_one_fan():
+    assert codes(_cone(1000)) == {}
+
+
+def test_two_cones_touching_at_their_tips_make_one_bow_tie():
+    up = _cone(1000)
+    down = up.replace(vertices=up.vertices * [1, 1, -1] + [0, 0, 2])  # tip at z = 1, mirrored
+    down = down.replace(faces=down.faces[:, ::-1])  # mirroring inverts; keep it outward
+    report = check_mesh(joined(up, down))
+    assert {f.code: f.count for f in report.findings} == {"OB003": 1}
+    assert report.findings[0].locations[0].position == (0.0, 0.0, 1.0)

@@ -84,7 +84,7 @@ def configuration() -> str:
         out.append(f"\n## `[{name}]`\n\n{(cls.__doc__ or '').strip()} Also the flags of "
                    f"`outlinebake {name}`.\n\n| key | default | unit | meaning |\n|---|---|---|---|\n")
         for info in describe(cls):
-            if name == "check" and info.name == "mesh_class":
+            if info.name == "mesh_class":  # set per glob with overrides' class
                 continue
             choices = f" One of {', '.join(map(str, info.choices))}." if info.choices else ""
             out.append(f"| `{info.key}` | {_value(info.default)} | {info.unit} | "

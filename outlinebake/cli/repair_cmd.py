@@ -63,7 +63,7 @@ def run(args: argparse.Namespace) -> int:
     format_for(src)
     format_for(out, write=True)
     config = Config() if args.no_config else load_config(args.config)
-    options = apply_flags(config.options("repair", RepairOptions), args, args.option_names)
+    options = apply_flags(config.options("repair"), args, args.option_names)
     cls = args.class_ or config.mesh_class_for(src) or options.mesh_class
     options = dataclasses.replace(options, mesh_class=cls)
 

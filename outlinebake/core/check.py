@@ -173,7 +173,7 @@ class FileReport:
 
 @dataclass(frozen=True)
 class CheckOptions:
-    """Options of :func:`check_mesh`."""
+    """Options of the closed-polyhedron lint (`check_mesh`)."""
 
     weld_tolerance: float = option(
         1e-6, "Positions closer than this are one vertex (UV/normal seams).", "bbox diagonal")
@@ -295,8 +295,9 @@ def check_mesh(mesh: Mesh, options: CheckOptions | None = None, *,
 
     # faces that collapsed to an edge or a point have no edges of their own
     keep = ~repeated
-    face_ids = np.flatnonzero(keep)
-    fk = f[keep]
+    all_kept = bool(keep.all())
+    face_ids = np.arange(len(f)) if all_kept else np.flatnonzero(keep)
+    fk = f if all_kept else f[keep]
     if len(fk) == 0:
         return report()
 
@@ -305,7 +306,7 @@ def check_mesh(mesh: Mesh, options: CheckOptions | None = None, *,
     nonmanifold = topo.face_count > 2
     manifold = topo.face_count == 2
     flipped = manifold & (topo.winding != 0)
-    stats["edges"] = float(len(topo.edges))
+    stats["edges"] = float(len(topo))
     stats["boundary_edges"] = float(boundary.sum())
 
     n_b = int(boundary.sum())
@@ -345,12 +346,13 @@ def check_mesh(mesh: Mesh, options: CheckOptions | None = None, *,
     col.add("OB007", n_dup, f"{_plural(n_dup, 'face')} repeating another face's vertices",
             faces=face_ids[is_dup])
 
-    edge_face = np.empty(len(topo.edges), np.int64)
+    edge_face = np.empty(len(topo), np.int64)
     edge_face[topo.halfedge_edge] = np.repeat(np.arange(len(fk)), 3)
     bad_edge = ~manifold | flipped
     open_comp = np.zeros(n_comp, bool)
     open_comp[labels[edge_face[bad_edge]]] = True
-    volumes = volumes_from_cross(cross[keep], v0[keep], labels, n_comp)
+    volumes = volumes_from_cross(cross if all_kept else cross[keep],
+                                 v0 if all_kept else v0[keep], labels, n_comp)
     stats["volume"] = float(volumes.sum())
     closed = ~open_comp
     vol_tol = options.volume_tolerance * diag ** 3
@@ -398,7 +400,7 @@ def _bowtie_vertices(faces: np.ndarray, topo: EdgeTopology, n_vertices: int) -> 
         perm = nxt(opp)
         label = np.arange(3 * m)
         valence = int(np.bincount(corner_vertex, minlength=n_vertices).max())
-        for _ in range(max(1, int(np.ceil(np.log2(max(valence, 2))))) + 1):
+        for _ in range(int(np.ceil(np.log2(max(valence, 2))))):  # 2**k >= longest fan
             np.minimum(label, label[perm], out=label)
             perm = perm[perm]
         roots = corner_vertex[label == np.arange(3 * m)]

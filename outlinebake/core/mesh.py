@@ -12,6 +12,7 @@ coordinates or bad indices as findings; operations that compute geometry call
 
 from __future__ import annotations
 
+import functools
 import logging
 from dataclasses import dataclass, field
 from typing import Any, Mapping
@@ -379,12 +380,21 @@ class EdgeTopology:
         Offset of each edge's group in ``order``.
     """
 
-    edges: np.ndarray
+    keys: np.ndarray  #: (e,) int64, ``low * n_vertices + high`` of each edge, ascending
+    n_vertices: int
     face_count: np.ndarray
     winding: np.ndarray
     halfedge_edge: np.ndarray
     order: np.ndarray
     start: np.ndarray
+
+    @functools.cached_property
+    def edges(self) -> np.ndarray:
+        n = np.int64(max(self.n_vertices, 1))
+        return np.stack([self.keys // n, self.keys % n], axis=1)
+
+    def __len__(self) -> int:
+        return len(self.keys)
 
     def manifold_pairs(self) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
         """For every edge used by exactly two faces: the edge and its two half-edges."""
@@ -410,10 +420,8 @@ def edge_topology(faces: np.ndarray, n_vertices: int) -> EdgeTopology:
     inverse[order] = np.cumsum(new) - 1
     sign = np.where(a < b, 1, -1)
     winding = np.bincount(inverse, weights=sign, minlength=len(start)).astype(np.int64)
-    uniq = sk[start]
-    edges = np.stack([uniq // n, uniq % n], axis=1)
-    return EdgeTopology(edges, counts.astype(np.int64), winding, inverse, order,
-                        start.astype(np.int64))
+    return EdgeTopology(sk[start], int(n_vertices), counts.astype(np.int64), winding, inverse,
+                        order, start.astype(np.int64))
 
 
 def unique_rows(rows: np.ndarray, n: int) -> tuple[np.ndarray, np.ndarray, np.ndarray]:

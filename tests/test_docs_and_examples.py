@@ -1,0 +1,44 @@
+"""Docs that are generated stay current; examples run and check their own results."""
+
+from __future__ import annotations
+
+import runpy
+import subprocess
+import sys
+
+from conftest import EXAMPLES, ROOT
+
+
+def test_generated_reference_pages_are_current():
+    res = subprocess.run([sys.executable, str(ROOT / "tools" / "gen_docs.py"), "--check"],
+                         capture_output=True, text=True)
+    assert res.returncode == 0, res.stdout + res.stderr
+
+
+def test_check_and_repair_example(capsys):
+    summary = runpy.run_path(str(EXAMPLES / "check_and_repair.py"))["main"]()
+    assert summary["holes_filled"] >= 1
+    assert "after: clean" in capsys.readouterr().out
+
+
+def test_make_room_example_reproduces_the_committed_room(tmp_path, monkeypatch):
+    ns = runpy.run_path(str(EXAMPLES / "make_room.py"))
+    out = tmp_path / "hall.obj"
+    monkeypatch.setitem(ns["main"].__globals__, "OUT", out)
+    ns["main"]()
+    assert out.read_bytes() == (EXAMPLES / "assets" / "rooms" / "hall.obj").read_bytes()
+
+
+def test_readme_quick_start_is_what_ci_runs():
+    readme = (ROOT / "README.md").read_text()
+    ci = (ROOT / ".ci" / "run").read_text()
+    test_cmd = 'pip install ".[test]" && python -m pytest'
+    assert f"pip install . && outlinebake check examples/\n{test_cmd}\n" in readme
+    assert [line for line in ci.splitlines() if line.strip() == test_cmd] == [test_cmd]
+
+
+def test_rule_links_in_sarif_have_anchors():
+    text = (ROOT / "docs" / "rules.md").read_text()
+    from outlinebake.core.check import RULES
+    for code in RULES:
+        assert f'<a id="{code.lower()}"></a>' in text
