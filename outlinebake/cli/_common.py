@@ -22,7 +22,8 @@ class UsageError(Exception):
 
 
 def add_option_flags(parser: argparse.ArgumentParser, cls: type, *, skip: tuple[str, ...] = (),
-                     rename: dict[str, str] | None = None, title: str = "") -> list[str]:
+                     only: tuple[str, ...] = (), rename: dict[str, str] | None = None,
+                     title: str = "") -> list[str]:
     """Add one flag per documented field of ``cls``; defaults come from the dataclass.
 
     Every flag defaults to ``None`` so that a value from the config file is
@@ -32,7 +33,7 @@ def add_option_flags(parser: argparse.ArgumentParser, cls: type, *, skip: tuple[
     added = []
     rename = rename or {}
     for info in describe(cls):
-        if info.name in skip:
+        if info.name in skip or (only and info.name not in only):
             continue
         flag = "--" + rename.get(info.name, info.key)
         unit = f" [{info.unit}]" if info.unit else ""

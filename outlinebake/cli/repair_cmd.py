@@ -10,7 +10,7 @@ import sys
 from pathlib import Path
 
 from ..config import Config, load_config
-from ..core.mesh import MESH_CLASSES, Scene
+from ..core.mesh import MESH_CLASSES
 from ..core.repair import RepairOptions, repair_mesh
 from ..errors import RepairError
 from ..io.registry import atomic_path, format_for, read_scene, write_scene
@@ -80,8 +80,7 @@ def run(args: argparse.Namespace) -> int:
     result = {"input": str(src), "output": str(out), "class": cls, "meshes": reports,
               "failures": failures, "written": not failures}
     if not failures:
-        repaired = Scene(tuple(meshes), scene.nodes, source=str(src), up_axis=scene.up_axis,
-                         meters_per_unit=scene.meters_per_unit, metadata=scene.metadata)
+        repaired = scene.replace_meshes(meshes)
         if args.in_place:
             backup = src.with_name(src.name + ".bak")
             with atomic_path(backup) as tmp:

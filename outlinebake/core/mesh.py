@@ -47,12 +47,19 @@ class Mesh:
     faces : (m, 3) int64, read-only
         Vertex indices of each triangle, counter-clockwise seen from outside
         (right-handed). May be out of range when read from a broken file.
+    metadata : mapping
+        Free-form, JSON-serialisable facts about the mesh (provenance, class).
+    attributes : mapping of str to (n, k) arrays, read-only
+        Extra per-vertex data written by the glTF/USD writers, keyed by glTF
+        attribute name: ``NORMAL`` (unit), ``COLOR_0``, or custom names that
+        start with an underscore (``_OUTLINE_OFFSET``).
     """
 
     name: str
     vertices: np.ndarray
     faces: np.ndarray
     metadata: Mapping[str, Any] = field(default_factory=dict)
+    attributes: Mapping[str, np.ndarray] = field(default_factory=dict)
 
     def __post_init__(self) -> None:
         v = np.asarray(self.vertices, dtype=np.float64)
@@ -68,6 +75,15 @@ class Mesh:
                 raise InputError(f"mesh {self.name!r}: face indices must be integers")
         object.__setattr__(self, "vertices", _readonly(v))
         object.__setattr__(self, "faces", _readonly(f.astype(np.int64, copy=False)))
+        attrs = {}
+        for key, value in dict(self.attributes).items():
+            a = np.asarray(value)
+            a = a.reshape(-1, 1) if a.ndim == 1 else a
+            if a.ndim != 2 or len(a) != len(v):
+                raise InputError(f"mesh {self.name!r}: attribute {key!r} must have one row per "
+                                 f"vertex ({len(v)}), got shape {a.shape}")
+            attrs[key] = _readonly(a)
+        object.__setattr__(self, "attributes", attrs)
 
     @property
     def n_vertices(self) -> int:
@@ -78,10 +94,15 @@ class Mesh:
         return int(self.faces.shape[0])
 
     def replace(self, **changes: Any) -> "Mesh":
-        """A copy with some fields changed (the mesh itself is never modified)."""
+        """A copy with some fields changed (the mesh itself is never modified).
+
+        Per-vertex attributes are kept only while the vertex count stays the same.
+        """
         kw = {"name": self.name, "vertices": self.vertices, "faces": self.faces,
-              "metadata": self.metadata}
+              "metadata": self.metadata, "attributes": self.attributes}
         kw.update(changes)
+        if "attributes" not in changes and len(kw["vertices"]) != self.n_vertices:
+            kw["attributes"] = {}
         return Mesh(**kw)
 
 
@@ -180,6 +201,14 @@ class Scene:
         """A scene of one mesh at the origin."""
         return cls(meshes=(mesh,), nodes=(Node("/" + (mesh.name or "mesh"), np.eye(4), 0),),
                    source=source)
+
+    def replace_meshes(self, meshes) -> "Scene":
+        """The same nodes and facts with each mesh replaced (one new mesh per old one)."""
+        meshes = tuple(meshes)
+        if len(meshes) != len(self.meshes):
+            raise InputError(f"replace_meshes: {len(meshes)} meshes for {len(self.meshes)}")
+        return Scene(meshes, self.nodes, source=self.source, up_axis=self.up_axis,
+                     meters_per_unit=self.meters_per_unit, metadata=self.metadata)
 
     def nodes_of(self, mesh_index: int) -> list[Node]:
         """The nodes that draw mesh ``mesh_index`` (in scene order)."""

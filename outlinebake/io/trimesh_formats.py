@@ -18,6 +18,7 @@ import numpy as np
 
 from ..core.mesh import Mesh, Node, Scene
 from ..errors import ReadError
+from .gltf_write import write_gltf
 from .registry import Format, register_format
 
 log = logging.getLogger(__name__)
@@ -90,12 +91,16 @@ def read_trimesh(path: Path) -> Scene:
                            faces.astype(np.int64).reshape(-1, 3)))
     nodes = []
     graph = loaded.graph
-    for node in sorted(graph.nodes_geometry, key=_natural_key):
-        transform, geom_name = graph.get(node)
-        if geom_name not in index:
+    # every node of the hierarchy, also those that only carry a transform, so
+    # that writers can reproduce names and local transforms exactly
+    for node in sorted(graph.nodes, key=_natural_key):
+        if node == graph.base_frame:
             continue
+        transform, geom_name = graph.get(node)
+        if geom_name is not None and geom_name not in index:
+            geom_name = None  # a point cloud or path: keep the node, drop the geometry
         nodes.append(Node(_node_path(graph, node), np.asarray(transform, np.float64),
-                          index[geom_name]))
+                          index.get(geom_name) if geom_name is not None else None))
     nodes.sort(key=lambda n: _natural_key(n.path))
     meta = {"format": file_type}
     if skipped:
@@ -108,69 +113,6 @@ def read_trimesh(path: Path) -> Scene:
 def _natural_key(s: str) -> list:
     import re
     return [int(t) if t.isdigit() else t for t in re.split(r"(\d+)", str(s))]
-
-
-def _local_transforms(scene: Scene) -> list[tuple[str, str, np.ndarray]]:
-    """(parent frame, node frame, local matrix) for every node, ancestors created as needed."""
-    world = {n.path: n.transform for n in scene.nodes}
-    out: list[tuple[str, str, np.ndarray]] = []
-    made: set[str] = set()
-
-    def nearest_world(path: str) -> np.ndarray:
-        p = path
-        while p:
-            p = p.rsplit("/", 1)[0]
-            if p in world:
-                return world[p]
-        return np.eye(4)
-
-    def ensure(path: str) -> str:
-        parent = path.rsplit("/", 1)[0]
-        parent_frame = ensure(parent) if parent else "world"
-        if path not in made:
-            made.add(path)
-            local = (np.linalg.inv(nearest_world(path)) @ world[path]) if path in world \
-                else np.eye(4)
-            out.append((parent_frame, path, local))
-        return path
-
-    for node in scene.nodes:
-        ensure(node.path)
-    return out
-
-
-def write_gltf(path: Path, scene: Scene) -> None:
-    """Write ``.glb`` / ``.gltf`` (buffers embedded) with the scene's hierarchy."""
-    import trimesh
-
-    ts = trimesh.Scene(base_frame="world")
-    names = {}
-    for i, mesh in enumerate(scene.meshes):
-        name = mesh.name or f"mesh_{i}"
-        while name in ts.geometry:
-            name += "_"
-        names[i] = name
-        ts.geometry[name] = trimesh.Trimesh(mesh.vertices, mesh.faces, process=False)
-    by_path = {n.path: n for n in scene.nodes}
-    frames = {"world": "world"}  # scene path -> trimesh frame (node name), unique
-    used = {"world"}
-    for parent, path_, local in _local_transforms(scene):
-        node = by_path.get(path_)
-        geom = names[node.mesh] if node is not None and node.mesh is not None else None
-        label = base = path_.rsplit("/", 1)[-1] or "node"
-        k = 0
-        while label in used:  # glTF node names may repeat; trimesh frames may not
-            k += 1
-            label = f"{base}_{k}"
-        used.add(label)
-        frames[path_] = label
-        ts.graph.update(frame_from=frames[parent], frame_to=label, matrix=local, geometry=geom)
-    file_type = "glb" if path.suffix.lower() == ".glb" else "gltf"
-    if file_type == "glb":
-        data = ts.export(file_type="glb")
-    else:
-        data = trimesh.exchange.gltf.export_gltf(ts, embed_buffers=True)["model.gltf"]
-    path.write_bytes(data)
 
 
 def write_single(path: Path, scene: Scene) -> None:
@@ -186,7 +128,8 @@ def write_single(path: Path, scene: Scene) -> None:
 
 
 for _name, _suffixes, _desc, _writer in [
-    ("gltf", (".gltf", ".glb"), "glTF 2.0, JSON + buffers or binary (trimesh)", write_gltf),
+    ("gltf", (".gltf", ".glb"), "glTF 2.0, JSON + buffers or binary (trimesh reads, "
+     "outlinebake writes)", write_gltf),
     ("obj", (".obj",), "Wavefront OBJ (trimesh)", write_single),
     ("ply", (".ply",), "Stanford PLY, ASCII or binary (trimesh)", write_single),
     ("stl", (".stl",), "STL, ASCII or binary (trimesh)", write_single),
