@@ -52,7 +52,17 @@ if sys.version_info >= (3, 11):
 else:  # pragma: no cover
     import tomli as tomllib
 
-SECTIONS = {"check": CheckOptions, "repair": RepairOptions}
+SECTIONS: dict[str, type] = {"check": CheckOptions, "repair": RepairOptions}
+
+
+def _load_sections() -> dict[str, type]:
+    """All option sections; those of higher layers are imported on first use."""
+    if "bake" not in SECTIONS:
+        from .bake import BakeOptions
+        from .core.outline import OutlineOptions
+        SECTIONS["outline"] = OutlineOptions
+        SECTIONS["bake"] = BakeOptions
+    return SECTIONS
 TOP_KEYS = {"fail-on", "baseline", "rules", "overrides", "check", "repair"}
 OVERRIDE_KEYS = {"paths", "class", "rules", "check"}
 
@@ -113,7 +123,7 @@ class Config:
 
     def options(self, section: str, cls: type | None = None) -> Any:
         """The options dataclass of ``section`` with this config's values."""
-        cls = cls or SECTIONS[section]
+        cls = cls or _load_sections()[section]
         base = self.sections.get(section)
         return base if isinstance(base, cls) else from_mapping(cls, dict(base or {}),
                                                                self._where(section))
@@ -180,13 +190,14 @@ def _rules(table: Any, where: str) -> dict[str, Severity]:
 def parse_config(data: Mapping[str, Any], path: Path | None = None) -> Config:
     """Validate a ``[tool.outlinebake]`` table (already parsed TOML)."""
     where = str(path) if path else "configuration"
+    sections_ = _load_sections()
     for key in data:
-        if key not in TOP_KEYS and key not in SECTIONS:
+        if key not in TOP_KEYS and key not in sections_:
             raise ConfigError(f"{where}: unknown key '{key}'; known keys: "
-                              + ", ".join(sorted(TOP_KEYS | set(SECTIONS))))
+                              + ", ".join(sorted(TOP_KEYS | set(sections_))))
     root = path.parent if path else Path.cwd()
     sections: dict[str, Any] = {}
-    for name, cls in SECTIONS.items():
+    for name, cls in sections_.items():
         table = data.get(name, {})
         if not isinstance(table, dict):
             raise ConfigError(f"{where}: [{name}] must be a table")

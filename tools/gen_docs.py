@@ -12,7 +12,7 @@ from __future__ import annotations
 import sys
 from pathlib import Path
 
-from outlinebake.config import SECTIONS
+from outlinebake.config import _load_sections
 from outlinebake.core.check import RULES
 from outlinebake.core.options import describe
 from outlinebake.io.registry import formats
@@ -80,7 +80,7 @@ def _value(v) -> str:
 def configuration() -> str:
     out = [CONFIG_HEAD]
     out += [f"| {r.code} | {r.name} | {r.severity.value} |\n" for r in RULES.values()]
-    for name, cls in SECTIONS.items():
+    for name, cls in _load_sections().items():
         out.append(f"\n## `[{name}]`\n\n{(cls.__doc__ or '').strip()} Also the flags of "
                    f"`outlinebake {name}`.\n\n| key | default | unit | meaning |\n|---|---|---|---|\n")
         for info in describe(cls):

@@ -14,10 +14,10 @@ from typing import Sequence
 
 from .._version import __version__
 from ..errors import OutlinebakeError
-from . import check_cmd, formats_cmd, repair_cmd
+from . import bake_cmd, check_cmd, formats_cmd, normals_cmd, outline_cmd, repair_cmd
 from ._common import EXIT_USAGE, UsageError, error_line, setup_logging
 
-COMMANDS = (check_cmd, repair_cmd, formats_cmd)
+COMMANDS = (bake_cmd, check_cmd, repair_cmd, outline_cmd, normals_cmd, formats_cmd)
 
 DESCRIPTION = """\
 Prepare meshes for Outline-dependent Screen-Space Ambient Occlusion (OdSSAO).
@@ -30,9 +30,12 @@ the outline side-cars.
 
 EPILOG = """\
 examples:
+  outlinebake bake assets/                   write NAME.outline.glb / .usda beside every asset
   outlinebake check assets/                  lint every mesh under assets/
   outlinebake check --format sarif -o out.sarif "assets/**/*.glb"
   outlinebake repair broken.obj -o fixed.glb
+  outlinebake outline crate.glb -o crate.outline.glb --extent 0.25
+  outlinebake normals crate.glb -o crate.normals.glb
   outlinebake formats                        list the readable file formats
 
 Run 'outlinebake COMMAND --help' for the options of each command.

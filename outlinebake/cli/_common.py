@@ -7,6 +7,7 @@ import dataclasses
 import logging
 import os
 import sys
+import types
 import typing
 from pathlib import Path
 from typing import Any, TextIO
@@ -39,7 +40,7 @@ def add_option_flags(parser: argparse.ArgumentParser, cls: type, *, skip: tuple[
         unit = f" [{info.unit}]" if info.unit else ""
         help_ = f"{info.help}{unit} (default: {info.default})"
         t = info.type
-        if typing.get_origin(t) is typing.Union:
+        if typing.get_origin(t) in (typing.Union, types.UnionType):
             t = next(a for a in typing.get_args(t) if a is not type(None))
         if t is bool:
             group.add_argument(flag, dest=info.name, action=argparse.BooleanOptionalAction,

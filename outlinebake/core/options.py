@@ -8,6 +8,7 @@ so a default is written exactly once. Keys in config files use dashes
 from __future__ import annotations
 
 import dataclasses
+import types
 import typing
 from dataclasses import dataclass, field
 from typing import Any, Iterator
@@ -49,7 +50,7 @@ def _coerce(info: OptionInfo, value: Any, where: str) -> Any:
     t = info.type
     origin = typing.get_origin(t)
     args = typing.get_args(t)
-    if origin is typing.Union or (origin is not None and str(origin) == "types.UnionType"):
+    if origin in (typing.Union, types.UnionType):
         if value is None and type(None) in args:
             return None
         t = next(a for a in args if a is not type(None))

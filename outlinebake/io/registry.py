@@ -36,6 +36,9 @@ class Format:
 
 _FORMATS: dict[str, Format] = {}
 
+#: temporary files of unfinished writes start with this; a rerun may delete them
+TEMP_PREFIX = ".outlinebake-tmp-"
+
 
 def register_format(fmt: Format) -> Format:
     """Add (or replace) a format; each suffix maps to the last format registering it."""
@@ -131,8 +134,7 @@ def atomic_path(target: str | os.PathLike) -> Iterator[Path]:
         raise WriteError(target, "the folder does not exist")
     suffix = "".join(target.suffixes[-2:]) if target.name.count(".") >= 2 else target.suffix
     try:
-        fd, tmp_name = tempfile.mkstemp(prefix=f".{target.stem.split('.')[0]}.", suffix=suffix,
-                                        dir=folder)
+        fd, tmp_name = tempfile.mkstemp(prefix=TEMP_PREFIX, suffix=suffix, dir=folder)
     except OSError as exc:
         raise WriteError(target, f"cannot write in {folder}: {exc.strerror or exc}") from exc
     os.close(fd)

@@ -41,7 +41,8 @@ from .registry import Format, register_format
 
 log = logging.getLogger(__name__)
 
-__all__ = ["read_usd", "write_usd", "triangulate", "ear_clip", "usd_safe_path"]
+__all__ = ["read_usd", "write_usd", "triangulate", "ear_clip", "usd_safe_path",
+           "node_prim_paths"]
 
 
 # --------------------------------------------------------------------------
@@ -614,6 +615,29 @@ def usd_safe_path(path: str) -> str:
     return "/" + "/".join(parts) if parts else "/_"
 
 
+def node_prim_paths(nodes: Any, *, where: object = "") -> list[str]:
+    """The USD prim path of each node: :func:`usd_safe_path`, made unique.
+
+    A node whose sanitised path is already taken (two nodes with one path,
+    or names that differ only in characters USD does not allow) gets the
+    first free ``_1``, ``_2``... suffix, with a logged warning naming ``where``.
+    """
+    used: set[str] = set()
+    out: list[str] = []
+    for node in nodes:
+        safe = usd_safe_path(node.path)
+        if safe in used:                       # two nodes, one prim path: rename
+            n = 1
+            while f"{safe}_{n}" in used:
+                n += 1
+            log.warning("%s: node path %s is used twice (as USD %s); writing the "
+                        "second as %s_%d", where, node.path, safe, safe, n)
+            safe = f"{safe}_{n}"
+        used.add(safe)
+        out.append(safe)
+    return out
+
+
 def _usd_matrix(m: np.ndarray) -> Any:
     """A column-vector ``(4, 4)`` matrix as a USD (row-vector) ``Gf.Matrix4d``."""
     from pxr import Gf
@@ -713,19 +737,9 @@ def write_usd(path: Path, scene: Scene) -> None:
             by_path: dict[str, Node] = {}
             for node in scene.nodes:
                 by_path.setdefault(node.path, node)
-            used: set[str] = set()
             arrays: dict[int, tuple[Any, Any, Any, Any]] = {}
             root: str | None = None
-            for node in scene.nodes:
-                safe = usd_safe_path(node.path)
-                if safe in used:                       # two nodes, one prim path: rename
-                    n = 1
-                    while f"{safe}_{n}" in used:
-                        n += 1
-                    log.warning("%s: node path %s is used twice (as USD %s); writing the "
-                                "second as %s_%d", path, node.path, safe, safe, n)
-                    safe = f"{safe}_{n}"
-                used.add(safe)
+            for node, safe in zip(scene.nodes, node_prim_paths(scene.nodes, where=path)):
                 root = root or "/" + safe.strip("/").split("/")[0]
                 _define_ancestors(stage, safe)
                 if node.mesh is None:
@@ -760,13 +774,12 @@ def write_usd(path: Path, scene: Scene) -> None:
 def _export_usdz(layer: Any, path: Path) -> None:
     """Package ``layer`` as ``path`` (a ``.usdz``) through a temporary crate file.
 
-    The packaged layer's name comes from the target's first name component
-    (``scene`` for ``.scene.a1b2.usdz`` temporaries too), so the bytes do
-    not depend on a temporary name.
+    The packaged root layer is always named ``scene.usdc``: writes go through
+    temporary file names, and the bytes must not depend on them.
     """
     from pxr import Sdf, UsdUtils
 
-    stem = _INVALID.sub("_", path.name.lstrip(".").split(".")[0]) or "scene"
+    stem = "scene"
     with tempfile.TemporaryDirectory(prefix="outlinebake-usdz-") as tmp:
         inner = Path(tmp) / f"{stem}.usdc"
         if not layer.Export(str(inner)):

@@ -1,0 +1,524 @@
+"""``bake``: the batch pipeline that writes glTF and USD outline side-cars.
+
+For every asset: read it, check it, repair it if asked (or fail it with the
+check's findings), compute the outline of every distinct mesh once (instances
+share it), and write ``NAME.outline.glb`` and ``NAME.outline.usda`` next to
+the source or mirrored under an output folder.
+
+Guarantees:
+
+- one failing asset never stops the others; its result says why;
+- every write is atomic and happens only after the asset is fully computed
+  and its source is unchanged; a source file is never touched;
+- the cache (content hash of the source and everything it references, the
+  options, the tool version) records an asset only after all its side-cars
+  are written, so an interrupted run is picked up where it stopped;
+- side-cars are byte-identical whatever the number of workers.
+
+Jobs run in-process (``jobs=1``), in a process pool, or on a Dask cluster.
+"""
+
+from __future__ import annotations
+
+import dataclasses
+import glob
+import hashlib
+import json
+import logging
+import os
+import time
+from concurrent.futures import ProcessPoolExecutor, as_completed
+from dataclasses import dataclass, field
+from pathlib import Path
+from typing import Any, Callable, Iterable, Sequence
+
+from ._version import __version__
+from .batch import SIDECAR_MARK, _is_source
+from .config import Config
+from .core.check import Severity, check_scene
+from .core.mesh import Mesh, Scene
+from .core.options import option
+from .core.outline import OutlineOptions, outline_shell
+from .errors import OutlinebakeError, ReadError
+from .io.registry import TEMP_PREFIX, atomic_path, format_for, read_scene
+
+log = logging.getLogger(__name__)
+
+CACHE_VERSION = 1
+
+
+@dataclass(frozen=True)
+class BakeOptions:
+    """Options of `bake` (what to write; the outline itself is [outline])."""
+
+    repair: bool = option(False, "Repair meshes that are not closed before baking; without "
+                          "it such an asset fails with the check's findings.")
+    gltf: bool = option(True, "Write NAME.outline.glb.")
+    usd: bool = option(True, "Write NAME.outline.usda (or .usdc).")
+    usd_format: str = option("usda", "USD side-car encoding.", choices=("usda", "usdc"))
+
+
+@dataclass(frozen=True)
+class AssetJob:
+    """Everything one worker needs to bake one asset (picklable)."""
+
+    source: str
+    outputs: tuple[str, ...]
+    config: Config
+    bake: BakeOptions
+    outline: OutlineOptions
+    mesh_class: str | None = None
+    force: bool = False
+    cache_dir: str | None = None
+
+
+@dataclass
+class AssetResult:
+    """What happened to one asset. ``status``: built, cached, failed or planned."""
+
+    source: str
+    status: str
+    outputs: list[str] = field(default_factory=list)
+    error: str | None = None
+    findings: list[dict] = field(default_factory=list)
+    meshes: list[dict] = field(default_factory=list)
+    warnings: list[str] = field(default_factory=list)
+    seconds: float = 0.0
+
+    def to_dict(self) -> dict:
+        return dataclasses.asdict(self)
+
+    @property
+    def faces_in(self) -> int:
+        return sum(m.get("faces_in", 0) for m in self.meshes)
+
+    @property
+    def faces_out(self) -> int:
+        return sum(m.get("faces_out", 0) for m in self.meshes)
+
+
+@dataclass
+class BakeRun:
+    """The results of a run, in input order, and the time it took."""
+
+    results: list[AssetResult]
+    seconds: float
+    jobs: int
+
+    @property
+    def failed(self) -> list[AssetResult]:
+        return [r for r in self.results if r.status == "failed"]
+
+    def summary(self) -> dict:
+        by = {s: sum(r.status == s for r in self.results)
+              for s in ("built", "cached", "failed", "planned")}
+        return {"assets": len(self.results), **by,
+                "meshes": sum(len(r.meshes) for r in self.results),
+                "faces_in": sum(r.faces_in for r in self.results),
+                "faces_out": sum(r.faces_out for r in self.results),
+                "warnings": sum(len(r.warnings) for r in self.results),
+                "seconds": round(self.seconds, 3), "jobs": self.jobs}
+
+    def to_dict(self) -> dict:
+        return {"version": 1, "tool": {"name": "outlinebake", "version": __version__},
+                "summary": self.summary(), "assets": [r.to_dict() for r in self.results]}
+
+
+# --------------------------------------------------------------------------- inputs
+
+
+def discover_sources(inputs: Iterable[str | os.PathLike]) -> tuple[list[tuple[Path, Path]],
+                                                                     list[AssetResult]]:
+    """Mesh files with the folder each is mirrored from: ``(file, base)`` pairs, sorted.
+
+    A folder argument mirrors its tree; a glob mirrors from its fixed prefix; a
+    file argument is written next to its name. Side-cars (``*.outline.*``) are
+    never sources.
+    """
+    pairs: dict[str, tuple[Path, Path]] = {}
+    problems: list[AssetResult] = []
+    for raw in inputs:
+        s = str(raw)
+        p = Path(s)
+        if p.is_dir():
+            for root, dirs, files in os.walk(p):
+                dirs[:] = sorted(d for d in dirs if not d.startswith("."))
+                for name in sorted(files):
+                    f = Path(root) / name
+                    if not name.startswith(".") and _is_source(f):
+                        pairs.setdefault(str(f), (f, p))
+        elif p.is_file():
+            try:
+                format_for(p)
+            except ReadError as exc:
+                problems.append(AssetResult(s, "failed", error=exc.reason))
+                continue
+            if SIDECAR_MARK in p.name:
+                problems.append(AssetResult(s, "failed", error="is an outline side-car, "
+                                            "not a source"))
+                continue
+            pairs.setdefault(str(p), (p, p.parent))
+        elif glob.has_magic(s):
+            base = Path(s.split("*")[0].split("?")[0].split("[")[0] or ".")
+            base = base if base.is_dir() else base.parent
+            found = [Path(m) for m in sorted(glob.glob(s, recursive=True))]
+            files = [m for m in found if m.is_file() and _is_source(m)]
+            if not files:
+                problems.append(AssetResult(s, "failed", error="the pattern matches no mesh "
+                                            "files"))
+            for f in files:
+                pairs.setdefault(str(f), (f, base))
+        else:
+            problems.append(AssetResult(s, "failed", error="no such file or folder"))
+    ordered = sorted(pairs.values(), key=lambda fb: fb[0].as_posix())
+    return ordered, problems
+
+
+def sidecar_stem(source: Path) -> str:
+    """``NAME`` of ``NAME.outline.glb``: the file name without its format suffix."""
+    name = source.name
+    fmt = format_for(source)
+    suffix = max((s for s in fmt.suffixes if name.lower().endswith(s)), key=len)
+    return name[: len(name) - len(suffix)]
+
+
+def sidecar_paths(source: Path, base: Path, out_dir: Path | None,
+                  options: BakeOptions) -> tuple[str, ...]:
+    """Where the side-cars of ``source`` go (next to it, or mirrored under ``out_dir``)."""
+    folder = source.parent
+    if out_dir is not None:
+        try:
+            rel = source.parent.resolve().relative_to(base.resolve())
+        except ValueError:
+            rel = Path()
+        folder = out_dir / rel
+    stem = sidecar_stem(source)
+    out = []
+    if options.gltf:
+        out.append(str(folder / f"{stem}.outline.glb"))
+    if options.usd:
+        out.append(str(folder / f"{stem}.outline.{options.usd_format}"))
+    return tuple(out)
+
+
+def shard(items: Sequence[Any], spec: str | None) -> list[Any]:
+    """The ``I/N`` slice (1-based) of ``items``: every N-th item starting at I."""
+    if not spec:
+        return list(items)
+    try:
+        i, n = (int(x) for x in spec.split("/"))
+    except ValueError:
+        raise ValueError(f"--shard expects I/N with 1 <= I <= N, got {spec!r}") from None
+    if not 1 <= i <= n:
+        raise ValueError(f"--shard expects I/N with 1 <= I <= N, got {spec!r}")
+    return list(items)[i - 1::n]
+
+
+# --------------------------------------------------------------------------- hashing / cache
+
+
+def _sha256_file(path: Path) -> str:
+    h = hashlib.sha256()
+    with open(path, "rb") as fh:
+        for block in iter(lambda: fh.read(1 << 20), b""):
+            h.update(block)
+    return h.hexdigest()
+
+
+def source_files(source: Path) -> list[Path]:
+    """The source and every file it references (glTF buffers and images, USD layers)."""
+    files = [source]
+    suffix = source.suffix.lower()
+    try:
+        if suffix == ".gltf":
+            doc = json.loads(source.read_text(encoding="utf-8"))
+            for kind in ("buffers", "images"):
+                for item in doc.get(kind) or []:
+                    uri = item.get("uri") if isinstance(item, dict) else None
+                    if uri and not uri.startswith("data:"):
+                        from urllib.parse import unquote
+                        p = source.parent / unquote(uri)
+                        if p.is_file():
+                            files.append(p)
+        elif suffix in (".usd", ".usda", ".usdc"):
+            from pxr import UsdUtils
+            layers, assets, _ = UsdUtils.ComputeAllDependencies(str(source))
+            for layer in layers:
+                real = layer.realPath
+                if real and Path(real).is_file():
+                    files.append(Path(real))
+            for a in assets:
+                if a and Path(a).is_file():
+                    files.append(Path(a))
+    except Exception as exc:  # noqa: BLE001 - hashing references is best effort
+        log.debug("could not list the references of %s: %s", source, exc)
+    unique = sorted({p.resolve() for p in files}, key=lambda p: p.as_posix())
+    return [source.resolve()] + [p for p in unique if p != source.resolve()]
+
+
+def content_hash(source: Path) -> tuple[str, str]:
+    """SHA-256 of the source file, and of the source plus everything it references."""
+    files = source_files(source)
+    own = _sha256_file(files[0])
+    h = hashlib.sha256(own.encode())
+    for p in files[1:]:
+        h.update(p.name.encode())
+        h.update(_sha256_file(p).encode())
+    return own, h.hexdigest()
+
+
+def _options_dict(job: AssetJob, check_options) -> dict:
+    def plain(obj):
+        d = dataclasses.asdict(obj)
+        return {k: (v.value if isinstance(v, Severity) else
+                    {kk: getattr(vv, "value", vv) for kk, vv in v.items()}
+                    if isinstance(v, dict) else v) for k, v in d.items()}
+    return {"bake": plain(job.bake), "outline": plain(job.outline),
+            "check": plain(check_options)}
+
+
+def _cache_file(job: AssetJob) -> Path | None:
+    if not job.cache_dir:
+        return None
+    key = hashlib.sha1(str(Path(job.source).resolve()).encode()).hexdigest()[:20]
+    return Path(job.cache_dir) / f"{key}.json"
+
+
+def _cache_key(full_hash: str, options: dict) -> str:
+    blob = json.dumps({"v": CACHE_VERSION, "tool": __version__, "source": full_hash,
+                       "options": options}, sort_keys=True)
+    return hashlib.sha256(blob.encode()).hexdigest()
+
+
+def _cache_hit(job: AssetJob, key: str) -> bool:
+    cf = _cache_file(job)
+    if cf is None or not cf.is_file():
+        return False
+    try:
+        entry = json.loads(cf.read_text(encoding="utf-8"))
+    except (OSError, ValueError):
+        return False
+    if entry.get("key") != key or sorted(entry.get("outputs", {})) != sorted(job.outputs):
+        return False
+    return all(Path(p).is_file() and _sha256_file(Path(p)) == digest
+               for p, digest in entry["outputs"].items())
+
+
+def _cache_store(job: AssetJob, key: str) -> None:
+    cf = _cache_file(job)
+    if cf is None:
+        return
+    cf.parent.mkdir(parents=True, exist_ok=True)
+    entry = {"key": key, "source": str(Path(job.source).resolve()),
+             "outputs": {p: _sha256_file(Path(p)) for p in job.outputs}}
+    with atomic_path(cf) as tmp:
+        tmp.write_text(json.dumps(entry, indent=1, sort_keys=True), encoding="utf-8")
+
+
+# --------------------------------------------------------------------------- one asset
+
+
+def bake_asset(job: AssetJob) -> AssetResult:
+    """Bake one asset. Never raises for a bad asset: failures come back as data."""
+    t0 = time.perf_counter()
+    result = AssetResult(job.source, "failed", outputs=list(job.outputs))
+    try:
+        _bake_asset(job, result)
+    except OutlinebakeError as exc:
+        result.status = "failed"
+        result.error = exc.reason if isinstance(exc, ReadError) else str(exc)
+    except KeyboardInterrupt:
+        raise
+    except Exception as exc:  # noqa: BLE001 - one broken asset must not stop the run
+        log.debug("unexpected error baking %s", job.source, exc_info=True)
+        result.status, result.error = "failed", f"unexpected {type(exc).__name__}: {exc}"
+    result.seconds = round(time.perf_counter() - t0, 4)
+    return result
+
+
+def _bake_asset(job: AssetJob, result: AssetResult) -> None:
+    from .core.repair import repair_mesh
+
+    src = Path(job.source)
+    own_hash, full_hash = content_hash(src)
+    check_options = job.config.check_options_for(src)
+    if job.mesh_class:
+        check_options = dataclasses.replace(check_options, mesh_class=job.mesh_class)
+    options = _options_dict(job, check_options)
+    key = _cache_key(full_hash, options)
+    if not job.force and _cache_hit(job, key):
+        result.status = "cached"
+        return
+
+    scene = read_scene(src)
+    if scene.n_faces == 0:
+        raise ReadError(src, "holds no triangles")
+    reports = check_scene(scene, check_options, file=str(src))
+    meshes = list(scene.meshes)
+    cls = check_options.mesh_class
+    for i, rep in enumerate(reports):
+        errors = [f for f in rep.findings if f.severity is Severity.ERROR]
+        if not errors:
+            continue
+        if cls == "open":
+            result.findings += [{"mesh": rep.name, "code": f.code, "message": f.message}
+                                for f in errors]
+            result.error = (f"mesh '{rep.name}' is open; outlines of open meshes (slabs) are "
+                            "not supported yet: close it (outlinebake repair) or leave it out")
+            return
+        if job.bake.repair:
+            repair_opts = dataclasses.replace(job.config.options("repair"), mesh_class=cls)
+            fixed, rrep = repair_mesh(meshes[i], repair_opts)
+            meshes[i] = fixed
+            result.warnings.append(f"mesh '{rep.name}' repaired: {rrep.summary()}")
+        else:
+            result.findings += [{"mesh": rep.name, "code": f.code, "message": f.message,
+                                 "count": f.count} for f in errors]
+    if result.findings:
+        codes = sorted({f["code"] for f in result.findings})
+        result.error = (f"not closed ({', '.join(codes)}); fix the source, run with --repair, "
+                        "or mark the mesh open in the config")
+        return
+    for rep in reports:
+        result.warnings += [f"mesh '{rep.name}': {f.code} {f.message}" for f in rep.findings
+                            if f.severity is Severity.WARNING]
+
+    outlines: list[Mesh | None] = []
+    mesh_meta: list[dict | None] = []
+    for i, mesh in enumerate(meshes):
+        if not scene.nodes_of(i):
+            outlines.append(None)
+            mesh_meta.append(None)
+            continue
+        shell, orep = outline_shell(mesh, job.outline)
+        if not (orep.closed and orep.inside_all):
+            raise OutlinebakeError(f"the outline of mesh '{mesh.name}' does not enclose it "
+                                   f"(min clearance {orep.min_clearance:.3f} x extent): lower "
+                                   "--simplify or raise --extent")
+        meta = {"source_mesh": mesh.name, "class": cls, "extent": orep.extent,
+                "clearance": orep.min_clearance, "faces_in": mesh.n_faces,
+                "faces_out": shell.n_faces, "simplify_achieved": orep.simplify_achieved,
+                "self_intersections": orep.self_intersections}
+        outlines.append(shell.replace(name=f"{mesh.name}_outline",
+                                      metadata={"extras": {"outlinebake": meta}}))
+        mesh_meta.append(meta)
+        result.meshes.append({"name": mesh.name, "nodes": len(scene.nodes_of(i)), **meta})
+        if orep.self_intersections:
+            result.warnings.append(f"mesh '{mesh.name}': outline has {orep.self_intersections} "
+                                   "self-intersecting faces (deep concavity; lower the extent)")
+
+    provenance = {"tool": "outlinebake", "version": __version__, "options": options,
+                  "source": {"name": src.name, "sha256": own_hash, "content_sha256": full_hash}}
+
+    # the source must not have changed while we worked: else nothing is written
+    if content_hash(src)[1] != full_hash:
+        result.error = "the source changed during the run; nothing written (rerun to bake it)"
+        return
+    _write_outputs(job, scene, outlines, mesh_meta, provenance, src)
+    _cache_store(job, key)
+    result.status = "built"
+
+
+def _write_outputs(job: AssetJob, scene: Scene, outlines: list[Mesh | None],
+                   mesh_meta: list[dict | None], provenance: dict, src: Path) -> None:
+    from .io.gltf_write import write_gltf
+    from .io.usd_sidecar import write_usd_sidecar
+
+    for out in job.outputs:
+        out_path = Path(out)
+        out_path.parent.mkdir(parents=True, exist_ok=True)
+        for stale in out_path.parent.glob(TEMP_PREFIX + "*"):
+            stale.unlink(missing_ok=True)  # left by a run that was killed
+        with atomic_path(out_path) as tmp:
+            if out_path.suffix.lower() == ".glb":
+                # a mesh no node draws has no outline: an empty mesh, which the writer skips
+                shells = [o if o is not None else scene.meshes[i].replace(
+                    faces=scene.meshes[i].faces[:0]) for i, o in enumerate(outlines)]
+                write_gltf(tmp, scene.replace_meshes(shells), extras={"outlinebake": provenance})
+            else:
+                write_usd_sidecar(tmp, scene, outlines, provenance=provenance,
+                                  mesh_provenance=mesh_meta,
+                                  source_layer=str(src) if format_for(src).name == "usd"
+                                  else None)
+
+
+# --------------------------------------------------------------------------- the run
+
+
+def plan_jobs(pairs: Sequence[tuple[Path, Path]], config: Config, bake: BakeOptions,
+              outline: OutlineOptions, *, out_dir: Path | None, mesh_class: str | None = None,
+              force: bool = False, cache_dir: Path | None = None) -> list[AssetJob]:
+    cache = cache_dir or (out_dir or Path.cwd()) / ".outlinebake-cache"
+    return [AssetJob(str(f), sidecar_paths(f, base, out_dir, bake), config, bake, outline,
+                     mesh_class, force, str(cache)) for f, base in pairs]
+
+
+def run_jobs(jobs: Sequence[AssetJob], *, workers: int = 1, scheduler: str | None = None,
+             on_done: Callable[[AssetResult], None] | None = None) -> BakeRun:
+    """Run jobs in-process, in a process pool, or on a Dask cluster; results in job order."""
+    t0 = time.perf_counter()
+    results: list[AssetResult | None] = [None] * len(jobs)
+
+    def done(i: int, r: AssetResult) -> None:
+        results[i] = r
+        if on_done:
+            on_done(r)
+
+    if scheduler:
+        _run_dask(jobs, scheduler, done)
+    elif workers <= 1 or len(jobs) <= 1:
+        for i, job in enumerate(jobs):
+            done(i, bake_asset(job))
+    else:
+        import multiprocessing as mp
+        with ProcessPoolExecutor(max_workers=min(workers, len(jobs)),
+                                 mp_context=mp.get_context("spawn")) as pool:
+            futures = {pool.submit(bake_asset, job): i for i, job in enumerate(jobs)}
+            try:
+                for fut in as_completed(futures):
+                    done(futures[fut], fut.result())
+            except KeyboardInterrupt:
+                pool.shutdown(wait=True, cancel_futures=True)
+                raise
+    return BakeRun([r for r in results if r is not None], time.perf_counter() - t0,
+                   1 if scheduler else max(1, workers))
+
+
+def _run_dask(jobs: Sequence[AssetJob], address: str, done) -> None:
+    try:
+        from distributed import Client, as_completed as dask_completed
+    except ImportError:
+        from .errors import MissingDependencyError
+        raise MissingDependencyError("--scheduler needs Dask: pip install 'outlinebake[dask]'") \
+            from None
+    with Client(address) as client:
+        futures = client.map(bake_asset, list(jobs), pure=False)
+        index = {f.key: i for i, f in enumerate(futures)}
+        for fut in dask_completed(futures):
+            done(index[fut.key], fut.result())
+
+
+def bake(inputs: Iterable[str | os.PathLike], config: Config | None = None, *,
+         bake_options: BakeOptions | None = None, outline_options: OutlineOptions | None = None,
+         out_dir: str | os.PathLike | None = None, workers: int = 1, force: bool = False,
+         dry_run: bool = False, shard_spec: str | None = None, scheduler: str | None = None,
+         mesh_class: str | None = None, cache_dir: str | os.PathLike | None = None,
+         on_start: Callable[[int], None] | None = None,
+         on_done: Callable[[AssetResult], None] | None = None) -> BakeRun:
+    """Bake every asset under ``inputs``; the library call behind ``outlinebake bake``."""
+    config = config or Config()
+    bake_options = bake_options or config.options("bake")
+    outline_options = outline_options or config.options("outline")
+    pairs, problems = discover_sources(inputs)
+    pairs = shard(pairs, shard_spec)
+    jobs = plan_jobs(pairs, config, bake_options, outline_options,
+                     out_dir=Path(out_dir) if out_dir else None, mesh_class=mesh_class,
+                     force=force, cache_dir=Path(cache_dir) if cache_dir else None)
+    if on_start:
+        on_start(len(jobs))
+    if dry_run:
+        return BakeRun(problems + [AssetResult(j.source, "planned", list(j.outputs))
+                                   for j in jobs], 0.0, workers)
+    run = run_jobs(jobs, workers=workers, scheduler=scheduler, on_done=on_done)
+    run.results = problems + run.results
+    return run

@@ -1,0 +1,72 @@
+"""``outlinebake outline IN -o OUT.glb``: the closed outline shell of each mesh."""
+
+from __future__ import annotations
+
+import argparse
+import json
+import sys
+from pathlib import Path
+
+from ..config import Config, load_config
+from ..core.outline import OutlineOptions, outline_shell
+from ..io.registry import format_for, read_scene, write_scene
+from ._common import EXIT_FINDINGS, EXIT_OK, add_common, add_option_flags, apply_flags, emit
+
+DESCRIPTION = """\
+Build the OdSSAO outline of each mesh: the welded mesh with every vertex moved
+by its integrated-normal offset (miter: every face exactly --extent away;
+paper: along the unit normal), optionally simplified. Then prove it: the shell
+is closed, and every source vertex and face centre lies inside it with a
+clearance of at least --min-clearance x extent (a simplified shell grows its
+extent until that holds). Self-intersections of the shell (deep concavities)
+are counted and located. Exit code 1 when a shell does not enclose its mesh.
+"""
+
+EPILOG = """\
+examples:
+  outlinebake outline crate.glb -o crate.outline.glb --extent 0.25
+  outlinebake outline statue.obj -o statue.outline.glb --simplify 0.5
+  outlinebake outline --offset paper --extent-rel 0.02 box.stl -o box.outline.glb
+"""
+
+
+def register(sub) -> None:
+    p = sub.add_parser("outline", help="write the closed outline shell of a mesh",
+                       description=DESCRIPTION, epilog=EPILOG,
+                       formatter_class=argparse.RawDescriptionHelpFormatter)
+    p.add_argument("input", type=Path, metavar="IN", help="mesh file (closed meshes)")
+    p.add_argument("-o", "--output", type=Path, metavar="OUT", required=True,
+                   help="output file, e.g. NAME.outline.glb")
+    p.add_argument("--json", action="store_true", help="print the outline reports as JSON")
+    names = add_option_flags(p, OutlineOptions, title="outline options (also "
+                             "[tool.outlinebake.outline] in the config)")
+    add_common(p)
+    p.set_defaults(run=run, option_names=names)
+
+
+def run(args: argparse.Namespace) -> int:
+    format_for(args.input)
+    format_for(args.output, write=True)
+    config = Config() if args.no_config else load_config(args.config)
+    options = apply_flags(config.options("outline"), args, args.option_names)
+    scene = read_scene(args.input)
+    shells, reports = [], []
+    for mesh in scene.meshes:
+        shell, rep = outline_shell(mesh, options)
+        shells.append(shell)
+        reports.append({"mesh": mesh.name, **rep.to_dict()})
+    write_scene(args.output, scene.replace_meshes(shells))
+    ok = all(r["inside_all"] and r["closed"] for r in reports)
+    if args.json:
+        emit(json.dumps({"input": str(args.input), "output": str(args.output), "ok": ok,
+                         "meshes": reports}, indent=2), None)
+    elif not args.quiet:
+        for r in reports:
+            state = "encloses" if r["inside_all"] else "DOES NOT enclose"
+            sys.stdout.write(
+                f"{args.input}: mesh '{r['mesh']}': {r['faces_in']:,} -> {r['faces_out']:,} "
+                f"faces, extent {r['extent']:.4g}, {state} its mesh (min clearance "
+                f"{r['min_clearance']:.2f} x extent), {r['self_intersections']} "
+                "self-intersecting faces\n")
+        sys.stdout.write(f"wrote {args.output}\n")
+    return EXIT_OK if ok else EXIT_FINDINGS

@@ -1,0 +1,697 @@
+"""USD outline side-cars (``NAME.outline.usda`` / ``NAME.outline.usdc``), DESIGN.md point 6.
+
+:func:`write_usd_sidecar` writes the closed outline shells of a scene's meshes
+as ``UsdGeom.Mesh`` prims (float32 points, triangles, ``subdivisionScheme =
+"none"``, ``orientation = "rightHanded"``, ``doubleSided = false``, an
+``extent``), with the tool's provenance in the layer's
+``customLayerData["outlinebake"]`` and each mesh's provenance in its outline
+prim's ``customData["outlinebake"]``. ``upAxis`` and ``metersPerUnit`` are
+copied from the scene. The same inputs give the same bytes (no timestamps,
+no temporary file names: the target may be an ``.outlinebake-tmp-...`` name).
+
+Two layouts, chosen by ``source_layer``:
+
+**Non-USD source** (glTF, OBJ, ...; ``source_layer=None``): a stand-alone
+stage. Every node path component is an ``Xform`` (names made USD-safe by
+:func:`~outlinebake.io.usd.usd_safe_path`); a node carries its transform
+relative to its nearest ancestor node as one ``xformOp:transform``, so the
+world transforms are the source's. Under each node that draws a mesh sits
+``<mesh name>_outline``, a Mesh with no transform of its own (the outline's
+points are in the node's space). A mesh drawn by one node is written in
+place. A mesh drawn by several nodes is written once, as
+``/_outline_prototypes/<mesh name>_outline`` under a ``class`` prim (abstract:
+not drawn, not traversed), and every node's outline prim is an
+``instanceable`` Mesh that references it. USD composes each instance from
+the one stored spec, and :func:`~outlinebake.io.read_scene` reads the
+instances back as one mesh placed by N nodes. (The instance prim is the
+gprim itself, so Hydra draws N gprims sharing one set of arrays rather than
+a hardware-instanced prototype; that keeps every outline prim a Mesh named
+``*_outline`` directly under its node, and the file stores it once.)
+
+**USD source** (``source_layer`` is the source file as the caller names it):
+an *override* layer over the source's own prim paths. It does not sublayer
+the source; the user composes the two::
+
+    #usda 1.0
+    (
+        subLayers = [@Teapot.outline.usda@, @Teapot.usd@]
+    )
+
+(or adds ``@Teapot.outline.usda@`` to the source's own ``subLayers``). For
+every source Mesh prim ``/A/B/Geo`` the side-car holds ``over "A"``,
+``over "B"`` and a ``def Mesh "Geo_outline"`` as a *sibling* of the source
+mesh (USD advises against children of gprims, and renderers may ignore
+them), carrying a copy of the source mesh's own local transform as one
+``xformOp:transform`` (``!resetXformStack!`` kept when the source resets
+it). The sibling's world transform is therefore the source mesh's, and it
+moves with ``/A/B`` when the scene around it is edited. Also copied from
+the mesh prim, when authored there: ``purpose`` and ``visibility`` (default
+time), so that an outline is drawn exactly when its mesh is.
+
+Where the source mesh only exists through a variant selection on an
+ancestor (the Teapot's ``modelVariant = "Utah"`` picks the geometry inside
+its payload), the outline is authored inside the *same variant* of that
+ancestor (``over "Teapot" { variantSet "modelVariant" = { "Utah" { def Mesh
+"Geometry_outline" } } }``): switching the variant hides the outline that
+no longer fits instead of leaving a wrong one. Only variants whose
+opinions define the mesh prim or author its points, topology or transform
+count; a shading variant that only binds materials does not.
+
+Sibling names avoid every child the composed source already has
+(``Geo_outline_1`` if ``Geo_outline`` is taken). The source is opened (all
+payloads loaded, default variants, like the reader) to find the mesh
+prims' parents, transforms, variants and free names; it must still exist.
+
+Instancing in a USD source: a node inside a native instance or a
+``PointInstancer`` (its path is an instance proxy or a synthetic
+``.../instance_<i>/...`` path) cannot be reached by an ``over``. Its outline
+is put next to the *prototype* mesh (``mesh.metadata["prim_path"]``) when
+that is an ordinary prim, once, e.g. beside a point instancer's prototype
+geometry, so every instance draws it. A native instance's prototype is
+``/__Prototype_N/...``, which no layer can address; but when the instance
+is composed from a prim of the source's own layer stack (an internal
+reference or an inherited ``class``, e.g. ``references = </Protos/Tree>``)
+the outline is put beside *that* prim's mesh, and since the side-car joins
+the same layer stack, every instance composes it (as an instance proxy).
+Nodes that none of this reaches (instances of another file's prim; a mesh
+that is itself the root prim a point instancer targets, whose sibling would
+not be instanced) are skipped with a warning and listed in
+``customLayerData["outlinebake"]["skipped"]``. Instanceable Mesh prims
+(the instance *is* the gprim) are ordinary prims: each gets its sibling,
+all referencing one stored prototype as above.
+
+Limits: transforms, visibility and variant selections are those of the
+default time code and of the bake; an animated source transform is copied
+as its default-time matrix. A variant set on the mesh prim itself (one
+that swaps its points) cannot hold a sibling, so that outline stays when
+the variant is switched. Provenance values are converted to USD
+dictionary values: ``None`` is dropped, lists of numbers/strings/bools
+become typed arrays, other lists (of dicts, nested, mixed) are stored as a
+JSON string.
+"""
+
+from __future__ import annotations
+
+import json
+import logging
+import math
+from collections import Counter
+from dataclasses import dataclass
+from pathlib import Path
+from typing import Any, Mapping, Sequence
+
+import numpy as np
+
+from ..core.mesh import Mesh, Node, Scene, require_valid
+from ..errors import WriteError
+from .usd import (_col, _diagnostics, _local, _mesh_arrays, _pxr_reason, _safe_name,
+                  _usd_matrix, node_prim_paths)
+
+log = logging.getLogger(__name__)
+
+__all__ = ["write_usd_sidecar", "usd_dict_value", "PROTOTYPE_ROOT", "OUTLINE_SUFFIX"]
+
+PROTOTYPE_ROOT = "_outline_prototypes"   #: root ``class`` prim holding shared outline geometry
+OUTLINE_SUFFIX = "_outline"              #: appended to the mesh name to name its outline prim
+CUSTOM_KEY = "outlinebake"               #: key in customLayerData / customData
+
+# properties whose opinions inside a variant make the variant part of a mesh's geometry
+_GEOMETRY_PROPS = ("points", "faceVertexCounts", "faceVertexIndices", "holeIndices",
+                   "orientation", "xformOpOrder")
+
+
+# --------------------------------------------------------------------------
+# provenance -> VtDictionary values
+
+
+def usd_dict_value(value: Any) -> Any:
+    """A JSON-like value as something a ``VtDictionary`` holds (see the module notes).
+
+    Returns ``None`` for ``None`` (the caller drops it).
+    """
+    from pxr import Vt
+
+    if value is None:
+        return None
+    if isinstance(value, (bool, np.bool_)):
+        return bool(value)
+    if isinstance(value, (int, np.integer)):
+        v = int(value)
+        return v if -(1 << 63) <= v < (1 << 63) else str(v)
+    if isinstance(value, (float, np.floating)):
+        return float(value)
+    if isinstance(value, str):
+        return value
+    if isinstance(value, Path):
+        return str(value)
+    if isinstance(value, Mapping):
+        out = {}
+        for k in sorted(value, key=str):
+            v = usd_dict_value(value[k])
+            if v is not None:
+                out[str(k)] = v
+        return out
+    if isinstance(value, np.ndarray):
+        value = value.tolist()
+    if isinstance(value, (list, tuple)):
+        items = [v.item() if isinstance(v, np.generic) else v for v in value]
+        if not items:
+            return Vt.StringArray()
+        if all(isinstance(v, bool) for v in items):
+            return Vt.BoolArray(items)
+        if all(isinstance(v, int) and not isinstance(v, bool) for v in items):
+            if all(-(1 << 31) <= v < (1 << 31) for v in items):
+                return Vt.IntArray(items)
+            if all(-(1 << 63) <= v < (1 << 63) for v in items):
+                return Vt.Int64Array(items)
+        elif all(isinstance(v, (int, float)) and not isinstance(v, bool) for v in items):
+            return Vt.DoubleArray([float(v) for v in items])
+        if all(isinstance(v, str) for v in items):
+            return Vt.StringArray(items)
+        return json.dumps(_jsonable(items), sort_keys=True, separators=(",", ":"))
+    return str(value)
+
+
+def _jsonable(value: Any) -> Any:
+    if isinstance(value, np.generic):
+        return value.item()
+    if isinstance(value, np.ndarray):
+        return value.tolist()
+    if isinstance(value, Mapping):
+        return {str(k): _jsonable(v) for k, v in value.items()}
+    if isinstance(value, (list, tuple)):
+        return [_jsonable(v) for v in value]
+    if isinstance(value, float) and not math.isfinite(value):
+        return str(value)
+    if isinstance(value, (str, int, float, bool)) or value is None:
+        return value
+    return str(value)
+
+
+# --------------------------------------------------------------------------
+# Sdf authoring helpers (the side-car is built spec by spec: a USD stage would
+# turn the ``over`` ancestors into ``def`` and cannot author inside variants)
+
+
+def _schema_attr(spec: Any, name: str, value: Any) -> None:
+    """Author ``name`` on ``spec`` with the type and variability the Mesh schema declares."""
+    from pxr import Sdf, Usd
+
+    definition = Usd.SchemaRegistry().FindConcretePrimDefinition("Mesh")
+    prop = definition.GetAttributeDefinition(name)
+    attr = Sdf.AttributeSpec(spec, name, prop.GetTypeName(), prop.GetVariability())
+    attr.default = value
+
+
+def _author_transform(spec: Any, matrix: np.ndarray, reset: bool = False) -> None:
+    """One ``xformOp:transform`` (column-vector ``matrix``), optionally resetting the stack."""
+    from pxr import Sdf, Vt
+
+    op = Sdf.AttributeSpec(spec, "xformOp:transform", Sdf.ValueTypeNames.Matrix4d)
+    op.default = _usd_matrix(matrix)
+    order = ["!resetXformStack!", "xformOp:transform"] if reset else ["xformOp:transform"]
+    _schema_attr(spec, "xformOpOrder", Vt.TokenArray(order))
+
+
+def _author_geometry(spec: Any, mesh: Mesh, info: Any) -> None:
+    """The outline's geometry and provenance on a Mesh prim spec."""
+    points, counts, indices, extent = _mesh_arrays(mesh)
+    _schema_attr(spec, "points", points)
+    _schema_attr(spec, "faceVertexCounts", counts)
+    _schema_attr(spec, "faceVertexIndices", indices)
+    _schema_attr(spec, "extent", extent)
+    _schema_attr(spec, "subdivisionScheme", "none")
+    _schema_attr(spec, "orientation", "rightHanded")
+    _schema_attr(spec, "doubleSided", False)
+    if info:
+        spec.customData = {CUSTOM_KEY: info}
+
+
+def _def_prim(layer: Any, path: Any, type_name: str) -> Any:
+    """A ``def`` prim spec at ``path``; missing ancestors become ``def Xform``."""
+    from pxr import Sdf
+
+    spec = layer.GetPrimAtPath(path)
+    if spec:
+        return spec
+    parent_path = path.GetParentPath()
+    if parent_path == Sdf.Path.absoluteRootPath:
+        parent = layer.pseudoRoot
+    else:
+        parent = _def_prim(layer, parent_path, "Xform")
+    return Sdf.PrimSpec(parent, path.name, Sdf.SpecifierDef, type_name)
+
+
+class _Prototypes:
+    """Outline geometry shared by several prims: stored once under a root ``class`` prim."""
+
+    def __init__(self, layer: Any, taken_roots: set[str]) -> None:
+        self.layer = layer
+        name, n = PROTOTYPE_ROOT, 1
+        while name in taken_roots:
+            name, n = f"{PROTOTYPE_ROOT}_{n}", n + 1
+        self.root_name = name
+        self.paths: dict[int, Any] = {}
+        self.names: set[str] = set()
+
+    def path(self, index: int, mesh: Mesh, info: Any) -> Any:
+        from pxr import Sdf
+
+        if index in self.paths:
+            return self.paths[index]
+        root = self.layer.GetPrimAtPath("/" + self.root_name)
+        if not root:
+            root = Sdf.PrimSpec(self.layer.pseudoRoot, self.root_name, Sdf.SpecifierClass)
+        base = _safe_name(mesh.name or "mesh") + OUTLINE_SUFFIX
+        name, n = base, 1
+        while name in self.names:
+            name, n = f"{base}_{n}", n + 1
+        self.names.add(name)
+        spec = Sdf.PrimSpec(root, name, Sdf.SpecifierDef, "Mesh")
+        _author_geometry(spec, mesh, info)
+        self.paths[index] = spec.path
+        return spec.path
+
+
+def _author_outline(spec: Any, index: int, mesh: Mesh, info: Any, shared: bool,
+                    prototypes: _Prototypes) -> None:
+    """Geometry in place, or an instanceable reference to the stored prototype."""
+    from pxr import Sdf
+
+    if shared:
+        spec.instanceable = True
+        spec.referenceList.Prepend(Sdf.Reference(primPath=prototypes.path(index, mesh, info)))
+    else:
+        _author_geometry(spec, mesh, info)
+
+
+# --------------------------------------------------------------------------
+# the writer
+
+
+def write_usd_sidecar(path: Path, scene: Scene, outlines: Sequence[Mesh | None], *,
+                      provenance: dict, mesh_provenance: Sequence[dict | None],
+                      source_layer: str | None = None) -> None:
+    """Write the outline side-car of ``scene`` at exactly ``path`` (see the module notes).
+
+    Parameters
+    ----------
+    path : Path
+        Target file; ``.usda`` is text, ``.usdc`` (or ``.usd``) crate. May be
+        a temporary name: nothing in the file is derived from it.
+    scene : Scene
+        The source scene as :func:`~outlinebake.io.read_scene` read it.
+    outlines : sequence of Mesh or None
+        ``outlines[i]`` is the closed outline of ``scene.meshes[i]`` in the same
+        local space; ``None`` writes nothing for that mesh.
+    provenance : dict
+        JSON-like facts (tool version, options, source name and hash) for
+        ``customLayerData["outlinebake"]``.
+    mesh_provenance : sequence of dict or None
+        Per mesh, for the outline prim's ``customData["outlinebake"]``.
+    source_layer : str, optional
+        For a USD source: the source file (as the caller names it; it is
+        opened to place the overrides). ``None`` for any other format.
+
+    Raises
+    ------
+    ValueError
+        When ``outlines`` or ``mesh_provenance`` do not hold one entry per mesh.
+    InputError
+        When an outline has non-finite points or out-of-range faces.
+    WriteError
+        When the suffix is not a USD layer suffix, the scene's up axis is not
+        Y or Z, the USD source cannot be opened, or the file cannot be written.
+    """
+    from pxr import Sdf, Tf, Usd, UsdGeom
+
+    path = Path(path)
+    n = len(scene.meshes)
+    if len(outlines) != n or len(mesh_provenance) != n:
+        raise ValueError(f"write_usd_sidecar: {len(outlines)} outlines and "
+                         f"{len(mesh_provenance)} mesh provenance entries for {n} meshes")
+    suffix = path.suffix.lower()
+    if suffix not in (".usda", ".usdc", ".usd"):
+        raise WriteError(path, f"a USD side-car is .usda or .usdc, not {suffix or '(none)'}")
+    up = str(scene.up_axis).upper()
+    if up not in ("Y", "Z"):
+        raise WriteError(path, f"USD supports upAxis Y or Z, the scene has {scene.up_axis!r}")
+    for outline in outlines:
+        if outline is not None:
+            require_valid(outline, what="outline")
+
+    with _diagnostics():
+        try:
+            layer = Sdf.Layer.CreateAnonymous(".usda")
+            infos = [usd_dict_value(p) if p else None for p in mesh_provenance]
+            if source_layer is None:
+                default, skipped = _author_hierarchy(layer, scene, outlines, infos, path)
+            else:
+                source = _open_source(scene, source_layer, path)
+                default, skipped = _author_overrides(layer, scene, source, outlines, infos, path)
+            data = usd_dict_value(dict(provenance or {})) or {}
+            if skipped:
+                data["skipped"] = usd_dict_value(sorted(set(skipped)))
+            layer.customLayerData = {CUSTOM_KEY: data}
+            layer.documentation = _documentation(source_layer)
+            if default:
+                layer.defaultPrim = default
+            stage = Usd.Stage.Open(layer)
+            UsdGeom.SetStageUpAxis(stage, UsdGeom.Tokens.y if up == "Y" else UsdGeom.Tokens.z)
+            UsdGeom.SetStageMetersPerUnit(stage, float(scene.meters_per_unit))
+            args = {"format": "usdc"} if suffix == ".usd" else {}
+            if not layer.Export(str(path), args=args):
+                raise WriteError(path, "USD could not write the layer")
+        except Tf.ErrorException as exc:
+            raise WriteError(path, f"USD could not write the side-car: {_pxr_reason(exc)}") \
+                from None
+        except ValueError as exc:
+            raise WriteError(path, f"USD could not write the side-car: {exc}") from None
+
+
+def _documentation(source_layer: str | None) -> str:
+    if source_layer is None:
+        return "OdSSAO outline side-car written by outlinebake."
+    name = Path(str(source_layer)).name
+    return (f"OdSSAO outline side-car written by outlinebake: overrides for {name}. "
+            f"Compose it over the source, e.g. a root layer with "
+            f"subLayers = [@<this file>@, @{name}@].")
+
+
+def _outline_name(base: str, taken: set[str]) -> str:
+    name, n = base, 1
+    while name in taken:
+        name, n = f"{base}_{n}", n + 1
+    taken.add(name)
+    return name
+
+
+# -- non-USD sources -------------------------------------------------------
+
+
+def _author_hierarchy(layer: Any, scene: Scene, outlines: Sequence[Mesh | None],
+                      infos: Sequence[Any], where: Path) -> tuple[str | None, list[str]]:
+    """The source's node hierarchy as Xforms, an outline Mesh under each mesh node."""
+    from pxr import Sdf
+
+    prim_paths = node_prim_paths(scene.nodes, where=where)
+    by_path: dict[str, Node] = {}
+    for node in scene.nodes:
+        by_path.setdefault(node.path, node)
+    taken: set[str] = set()                       # every prim path the hierarchy uses
+    for safe in prim_paths:
+        parts = safe.strip("/").split("/")
+        taken.update("/" + "/".join(parts[:i]) for i in range(1, len(parts) + 1))
+    children: dict[str, set[str]] = {}
+    for p in taken:
+        parent, _, name = p.rpartition("/")
+        children.setdefault(parent or "/", set()).add(name)
+    roots = children.get("/", set())
+    drawn = Counter(node.mesh for node in scene.nodes
+                    if node.mesh is not None and outlines[node.mesh] is not None)
+    prototypes = _Prototypes(layer, roots)
+
+    default: str | None = None
+    for node, safe in zip(scene.nodes, prim_paths):
+        spec = _def_prim(layer, Sdf.Path(safe), "Xform")
+        spec.typeName = "Xform"
+        default = default or safe.strip("/").split("/")[0]
+        local = _local(node, by_path)
+        if not np.array_equal(local, np.eye(4)):
+            _author_transform(spec, local)
+        if node.mesh is None or outlines[node.mesh] is None:
+            continue
+        mesh = scene.meshes[node.mesh]
+        name = _outline_name(_safe_name(mesh.name or "mesh") + OUTLINE_SUFFIX,
+                             children.setdefault(safe, set()))
+        child = Sdf.PrimSpec(spec, name, Sdf.SpecifierDef, "Mesh")
+        _author_outline(child, node.mesh, outlines[node.mesh], infos[node.mesh],
+                        drawn[node.mesh] > 1, prototypes)
+    return default, []
+
+
+# -- USD sources -----------------------------------------------------------
+
+
+@dataclass
+class _Placement:
+    """One outline prim of an override side-car."""
+
+    target: str                # the source mesh prim the outline sits beside
+    parent: Any                # Sdf.Path of its parent in the side-car (variant selections in)
+    name: str
+    transform: np.ndarray      # local transform (column vectors)
+    reset: bool                # the source mesh resets the transform stack
+    mesh: int
+    copied: dict[str, Any]     # purpose / visibility values to copy
+
+
+def _open_source(scene: Scene, source_layer: str, where: Path) -> Any:
+    from pxr import Tf, Usd
+
+    candidates = [Path(scene.source)] if scene.source else []
+    candidates += [Path(source_layer), where.parent / source_layer]
+    for cand in candidates:
+        if cand.is_file():
+            try:
+                stage = Usd.Stage.Open(str(cand), Usd.Stage.LoadAll)
+            except Tf.ErrorException as exc:
+                raise WriteError(where, f"cannot open the USD source {cand}: "
+                                 f"{_pxr_reason(exc)}") from None
+            if stage is not None:
+                return stage
+    raise WriteError(where, f"cannot open the USD source {source_layer!r} to place the "
+                     "outline overrides")
+
+
+def _reachable(prim: Any) -> bool:
+    """True for an ordinary (non-proxy, non-prototype) Mesh prim an ``over`` can reach."""
+    from pxr import UsdGeom
+
+    return bool(prim) and prim.IsA(UsdGeom.Mesh) and not prim.IsInstanceProxy() \
+        and not prim.IsInPrototype() and not prim.IsPrototype()
+
+
+def _point_instancer_root(prim: Any) -> bool:
+    """True when a ``PointInstancer`` above ``prim`` targets ``prim`` itself as a prototype."""
+    from pxr import UsdGeom
+
+    anc = prim.GetParent()
+    while anc and not anc.IsPseudoRoot():
+        if anc.IsA(UsdGeom.PointInstancer):
+            if prim.GetPath() in UsdGeom.PointInstancer(anc).GetPrototypesRel().GetTargets():
+                return True
+        anc = anc.GetParent()
+    return False
+
+
+def _instance_origin(stage: Any, node_path: str) -> Any:
+    """The ordinary Mesh prim a native instance's proxy ``node_path`` is composed from.
+
+    An instance whose prototype comes from a prim of the stage's own layer
+    stack (an internal reference, an inherited or specialized class, e.g.
+    ``references = </Protos/Tree>`` or a ``class`` prim) composes an outline
+    authored beside that prim's mesh, since the side-car joins that layer
+    stack. Returns ``None`` when the prototype comes from another file (an
+    override cannot reach it) or no such prim exists.
+    """
+    from pxr import Pcp, Sdf
+
+    if not Sdf.Path.IsValidPathString(node_path):
+        return None
+    prim = stage.GetPrimAtPath(node_path)
+    if not prim or not prim.IsInstanceProxy():
+        return None
+    inst = prim.GetParent()
+    while inst and not inst.IsPseudoRoot() and not inst.IsInstance():
+        inst = inst.GetParent()
+    if not inst or inst.IsPseudoRoot():
+        return None
+    rel = prim.GetPath().MakeRelativePath(inst.GetPath())
+    index = inst.ComputeExpandedPrimIndex()     # keep it alive: nodes point into it
+    root_stack = index.rootNode.layerStack.identifier
+    arcs = (Pcp.ArcTypeReference, Pcp.ArcTypeInherit, Pcp.ArcTypeSpecialize)
+    found = []
+
+    def visit(node: Any) -> None:
+        if node.arcType in arcs and not node.isInert and \
+                node.layerStack.identifier == root_stack and \
+                not node.path.ContainsPrimVariantSelection():
+            found.append(node.path)
+        for child in node.children:
+            visit(child)
+
+    visit(index.rootNode)
+    del index
+    for origin in found:                          # strongest first
+        cand = stage.GetPrimAtPath(origin.AppendPath(rel))
+        if _reachable(cand):
+            return cand
+    return None
+
+
+def _defines_geometry(node: Any) -> bool:
+    """True when ``node`` or a node below it defines the prim or authors its geometry."""
+    from pxr import Sdf
+
+    if node.hasSpecs and not node.isInert:
+        for layer in node.layerStack.layers:
+            spec = layer.GetPrimAtPath(node.path)
+            if not spec:
+                continue
+            if spec.specifier in (Sdf.SpecifierDef, Sdf.SpecifierClass):
+                return True
+            names = set(spec.attributes.keys())
+            if any(p in names for p in _GEOMETRY_PROPS) or \
+                    any(p.startswith("xformOp:") for p in names):
+                return True
+    return any(_defines_geometry(c) for c in node.children)
+
+
+def _variant_parent(prim: Any) -> Any:
+    """The parent path of ``prim`` with the variant selections its geometry depends on.
+
+    Walks the mesh prim's expanded prim index: every variant node whose
+    subtree defines the mesh or authors its geometry contributes the
+    selections on its path, mapped to the stage namespace, that sit on the
+    parent or above it.
+    """
+    from pxr import Sdf
+
+    parent = prim.GetPath().GetParentPath()
+    found: dict[tuple[str, str], tuple[int, str]] = {}   # (site, set) -> (first seen, selection)
+    seq = [0]
+
+    def visit(node: Any) -> None:
+        npath = node.path
+        if npath.ContainsPrimVariantSelection() and _defines_geometry(node):
+            for prefix in npath.GetPrefixes():
+                if not prefix.IsPrimVariantSelectionPath():
+                    continue
+                vset, sel = prefix.GetVariantSelection()
+                site = node.mapToRoot.MapSourceToTarget(
+                    prefix.GetParentPath().StripAllVariantSelections())
+                if site.isEmpty or not parent.HasPrefix(site) or not vset:
+                    continue
+                key = (str(site), vset)
+                if key not in found:
+                    seq[0] += 1
+                    found[key] = (seq[0], sel)
+        for child in node.children:
+            visit(child)
+
+    index = prim.ComputeExpandedPrimIndex()    # keep it alive: nodes point into it
+    visit(index.rootNode)
+    del index
+    by_site: dict[str, list[tuple[int, str, str]]] = {}
+    for (site, vset), (order, sel) in found.items():
+        by_site.setdefault(site, []).append((order, vset, sel))
+    out = Sdf.Path.absoluteRootPath
+    for name in [str(p.name) for p in parent.GetPrefixes()]:
+        out = out.AppendChild(name)
+        for _order, vset, sel in sorted(by_site.get(str(out.StripAllVariantSelections()), [])):
+            out = out.AppendVariantSelection(vset, sel)
+    return out
+
+
+def _copied_opinions(prim: Any) -> dict[str, Any]:
+    """Authored ``purpose`` / ``visibility`` of the source mesh at the default time."""
+    from pxr import Usd
+
+    out = {}
+    for name in ("purpose", "visibility"):
+        attr = prim.GetAttribute(name)
+        if attr and attr.HasAuthoredValue():
+            value = attr.Get(Usd.TimeCode.Default())
+            if value is not None:
+                out[name] = value
+    return out
+
+
+def _author_overrides(layer: Any, scene: Scene, stage: Any, outlines: Sequence[Mesh | None],
+                      infos: Sequence[Any], where: Path) -> tuple[str | None, list[str]]:
+    """Over prims along each source mesh's path (``stage``: the source), outlines beside."""
+    from pxr import Sdf, UsdGeom
+
+    cache = UsdGeom.XformCache()
+    placements: list[_Placement] = []
+    skipped: list[str] = []
+    via_prototype: set[str] = set()
+    names: dict[str, set[str]] = {}               # source parent path -> names taken
+    placed: set[str] = set()                      # source mesh prims that have their outline
+
+    def place(prim: Any, world: np.ndarray, mesh: int) -> None:
+        if str(prim.GetPath()) in placed:
+            return
+        placed.add(str(prim.GetPath()))
+        parent = prim.GetParent()
+        reset = bool(UsdGeom.Xformable(prim).GetResetXformStack())
+        if reset or parent.IsPseudoRoot():
+            local = world
+        else:
+            pw = _col(cache.GetLocalToWorldTransform(parent))
+            try:
+                local = np.linalg.solve(pw, world)
+            except np.linalg.LinAlgError:
+                local, reset = world, True        # a singular parent: place in world space
+        key = str(parent.GetPath())
+        if key not in names:
+            names[key] = set(parent.GetAllChildrenNames())
+        name = _outline_name(_safe_name(prim.GetName()) + OUTLINE_SUFFIX, names[key])
+        placements.append(_Placement(str(prim.GetPath()), _variant_parent(prim), name,
+                                     local, reset, mesh, _copied_opinions(prim)))
+
+    for node in sorted(scene.nodes, key=lambda nd: nd.path):
+        if node.mesh is None or outlines[node.mesh] is None:
+            continue
+        prim = stage.GetPrimAtPath(node.path) if Sdf.Path.IsValidPathString(node.path) \
+            else None
+        if _reachable(prim):
+            place(prim, np.asarray(node.transform), node.mesh)
+            continue
+        proto_path = str(scene.meshes[node.mesh].metadata.get("prim_path") or "")
+        if proto_path in via_prototype:
+            continue
+        proto = stage.GetPrimAtPath(proto_path) if Sdf.Path.IsValidPathString(proto_path) \
+            else None
+        if _reachable(proto) and not _point_instancer_root(proto):
+            via_prototype.add(proto_path)
+            place(proto, _col(cache.GetLocalToWorldTransform(proto)), node.mesh)
+            continue
+        origin = _instance_origin(stage, node.path)
+        if origin is not None:
+            if str(origin.GetPath()) not in via_prototype:
+                via_prototype.add(str(origin.GetPath()))
+                place(origin, _col(cache.GetLocalToWorldTransform(origin)), node.mesh)
+            continue
+        skipped.append(node.path)
+    if skipped:
+        log.warning("%s: no outline override for %d instanced node(s): no ordinary prim of "
+                    "the source's layer stack composes them (an instance of another file's "
+                    "prim, or a mesh that is itself a point-instancer prototype); skipped: "
+                    "%s", where, len(skipped), ", ".join(sorted(skipped)[:5])
+                    + (" ..." if len(skipped) > 5 else ""))
+
+    drawn = Counter(p.mesh for p in placements)
+    roots = {p.GetName() for p in stage.GetPseudoRoot().GetAllChildren()}
+    prototypes = _Prototypes(layer, roots)
+    for pl in sorted(placements, key=lambda p: (str(p.parent), p.name)):
+        spec = Sdf.CreatePrimInLayer(layer, pl.parent.AppendChild(pl.name))
+        spec.specifier = Sdf.SpecifierDef
+        spec.typeName = "Mesh"
+        if pl.reset or not np.array_equal(pl.transform, np.eye(4)):
+            _author_transform(spec, pl.transform, pl.reset)
+        for name, value in sorted(pl.copied.items()):
+            _schema_attr(spec, name, value)
+        _author_outline(spec, pl.mesh, outlines[pl.mesh], infos[pl.mesh], drawn[pl.mesh] > 1,
+                        prototypes)
+
+    default_prim = stage.GetDefaultPrim()
+    if default_prim:
+        default = default_prim.GetName()
+        if not layer.GetPrimAtPath("/" + default):
+            Sdf.CreatePrimInLayer(layer, Sdf.Path("/" + default))     # an empty over
+    else:
+        tops = [p.name for p in layer.rootPrims if p.name != prototypes.root_name]
+        default = tops[0] if tops else None
+    return default, skipped
