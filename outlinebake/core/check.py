@@ -389,7 +389,8 @@ def _bowtie_vertices(faces: np.ndarray, topo: EdgeTopology, n_vertices: int) -> 
     m = len(faces)
     corner_vertex = faces.reshape(-1)
     _, h1, h2 = topo.manifold_pairs()
-    nxt = lambda h: h - h % 3 + (h % 3 + 1) % 3  # noqa: E731  corner at a half-edge's end
+    # corner at the end of each half-edge (a table: integer modulo is slow)
+    end_corner = np.arange(3 * m, dtype=np.int64).reshape(-1, 3)[:, [1, 2, 0]].reshape(-1)
     counts = topo.face_count
     if len(h1) * 2 == 3 * m and not np.any(topo.winding):
         # closed, consistently wound: "next corner around the vertex" is a
@@ -397,7 +398,7 @@ def _bowtie_vertices(faces: np.ndarray, topo: EdgeTopology, n_vertices: int) -> 
         # smallest corner with pointer jumping (log2(valence) gathers).
         opp = np.empty(3 * m, np.int64)
         opp[h1], opp[h2] = h2, h1
-        perm = nxt(opp)
+        perm = end_corner[opp]
         label = np.arange(3 * m)
         valence = int(np.bincount(corner_vertex, minlength=n_vertices).max())
         for _ in range(int(np.ceil(np.log2(max(valence, 2))))):  # 2**k >= longest fan
@@ -409,7 +410,7 @@ def _bowtie_vertices(faces: np.ndarray, topo: EdgeTopology, n_vertices: int) -> 
     import scipy.sparse as sp
     from scipy.sparse.csgraph import connected_components as cc
 
-    s1, e1, s2, e2 = h1, nxt(h1), h2, nxt(h2)
+    s1, e1, s2, e2 = h1, end_corner[h1], h2, end_corner[h2]
     same = corner_vertex[s1] == corner_vertex[s2]
     a = np.concatenate([s1, e1])
     b = np.concatenate([np.where(same, s2, e2), np.where(same, e2, s2)])
