@@ -23,10 +23,15 @@ CLOSED_ASSETS = [
     "c_khronos_duck/Duck.gltf",
     "c_spot_cow/spot.obj",
     "d_assimp_box_bad_normals/BoxBadNormals.glb",
-    "a_recast_nav_test/nav_test.obj",
     "e_openusd_lefthanded_mesh/lefthandedMesh.usda",
     "e_usdwg_chess_knight_usdc/Knight_geom.usd",
 ]
+
+
+@pytest.fixture(autouse=True)
+def _in_tmp(tmp_path, monkeypatch):
+    """Bake runs keep their default cache in the working directory: keep it out of the repo."""
+    monkeypatch.chdir(tmp_path)
 
 
 # ------------------------------------------------------------------ a glTF validity check
@@ -131,6 +136,17 @@ def test_real_assets_bake_and_load_back(tmp_path, rel):
     from pxr import Usd
     stage = Usd.Stage.Open(str(usd))
     assert any(p.GetTypeName() == "Mesh" for p in stage.TraverseAll())  # under overs
+
+
+def test_an_outline_that_does_not_enclose_fails_the_asset_and_writes_nothing(tmp_path):
+    """nav_test.obj is closed, but face 523 is a 15-unit sliver whose centre ends up outside
+    the vertex-offset shell at every extent (measured -0.09 .. -0.13 x extent): the asset
+    must fail with the reason and the worst point, and no side-car may be written."""
+    work = tmp_path / "src"
+    shutil.copytree(asset("a_recast_nav_test/nav_test.obj").parent, work)
+    (r,) = bake([work / "nav_test.obj"], cache_dir=tmp_path / "cache").results
+    assert r.status == "failed" and "does not enclose" in r.error
+    assert not list(work.glob("*.outline.*"))
 
 
 def test_instancing_is_kept(tmp_path):
@@ -239,7 +255,7 @@ def test_unwritable_output_is_a_clear_failure(tmp_path):
         else True
 
 
-def test_disk_full_leaves_nothing_half_written(tmp_path, monkeypatch):
+def test_disk_full_leaves_nothing_half_written(tmp_path):
     src = tmp_path / "c.glb"
     write_scene(src, Scene.single(cube_mesh("c")))
     import outlinebake.io.usd_sidecar as sidecar
@@ -248,12 +264,12 @@ def test_disk_full_leaves_nothing_half_written(tmp_path, monkeypatch):
         path.write_bytes(b"partial")
         raise OSError(28, "No space left on device")
 
-    monkeypatch.setattr(sidecar, "write_usd_sidecar", full)
-    (r,) = bake([src]).results
+    with pytest.MonkeyPatch.context() as mp:
+        mp.setattr(sidecar, "write_usd_sidecar", full)
+        (r,) = bake([src]).results
     assert r.status == "failed" and "No space left" in r.error
     names = sorted(p.name for p in tmp_path.iterdir())
     assert not [n for n in names if n.startswith(".outlinebake-tmp-")]
-    monkeypatch.undo()
     (r,) = bake([src]).results  # not cached: rebuilt
     assert r.status == "built"
 
@@ -275,23 +291,22 @@ def test_source_changing_during_the_run_writes_nothing(tmp_path, monkeypatch):
     assert not list(tmp_path.glob("*.outline.*"))
 
 
-def test_interrupted_run_leaves_no_partial_files_and_resumes(tmp_path, monkeypatch):
+def test_interrupted_run_leaves_no_partial_files_and_resumes(tmp_path):
     for i in range(3):
         write_scene(tmp_path / f"c{i}.glb", Scene.single(cube_mesh(f"c{i}")))
     real = bake_mod._write_outputs
     seen = []
+    with pytest.MonkeyPatch.context() as mp:
+        def interrupt(job, *a, **k):
+            seen.append(job.source)
+            if len(seen) == 2:  # Ctrl-C in the middle of the second asset's first write
+                import outlinebake.io.gltf_write as gw
+                mp.setattr(gw, "write_gltf", _raise_interrupt)
+            return real(job, *a, **k)
 
-    def interrupt(job, *a, **k):
-        seen.append(job.source)
-        if len(seen) == 2:
-            import outlinebake.io.gltf_write as gw
-            monkeypatch.setattr(gw, "write_gltf", _raise_interrupt)
-        return real(job, *a, **k)
-
-    monkeypatch.setattr(bake_mod, "_write_outputs", interrupt)
-    with pytest.raises(KeyboardInterrupt):
-        bake([tmp_path], workers=1)
-    monkeypatch.undo()
+        mp.setattr(bake_mod, "_write_outputs", interrupt)
+        with pytest.raises(KeyboardInterrupt):
+            bake([tmp_path], workers=1)
     names = sorted(p.name for p in tmp_path.iterdir())
     assert not [n for n in names if n.startswith(".outlinebake-tmp-")]
     assert "c0.outline.glb" in names and "c1.outline.glb" not in names

@@ -250,6 +250,18 @@ def test_examples_folder_is_clean(capsys, monkeypatch):
     assert main(["check", "examples/"]) == 0, capsys.readouterr().out
 
 
+def test_quick_start_bake_of_the_examples(tmp_path, capsys, monkeypatch):
+    monkeypatch.chdir(ROOT)  # the repository's pyproject marks examples/assets/rooms as rooms
+    out = tmp_path / "outlines"
+    code = main(["bake", "examples/", "-o", str(out), "-j", "1", "--cache-dir",
+                 str(tmp_path / "cache")])
+    assert code == 0, capsys.readouterr().out
+    names = sorted(p.relative_to(out).as_posix() for p in out.rglob("*.outline.*"))
+    assert names == ["assets/Box.outline.glb", "assets/Box.outline.usda",
+                     "assets/rooms/hall.outline.glb", "assets/rooms/hall.outline.usda",
+                     "assets/spot.outline.glb", "assets/spot.outline.usda"]
+
+
 def test_real_assets_through_the_cli(work, capsys):
     code, doc = run_json(capsys, "check", str(asset("d_trimesh_soup/soup.stl")),
                          str(asset("c_spot_cow/spot.obj")))

@@ -33,7 +33,7 @@ def test_readme_quick_start_is_what_ci_runs():
     readme = (ROOT / "README.md").read_text()
     ci = (ROOT / ".ci" / "run").read_text()
     test_cmd = 'pip install ".[test]" && python -m pytest'
-    assert f"pip install . && outlinebake check examples/\n{test_cmd}\n" in readme
+    assert f"pip install . && outlinebake bake examples/ -o build/outlines\n{test_cmd}\n" in readme
     assert [line for line in ci.splitlines() if line.strip() == test_cmd] == [test_cmd]
 
 

@@ -1,41 +1,49 @@
 """Outline shells for OdSSAO (DESIGN points 3 and 5) and the proof that they enclose their surface.
 
-:func:`outline_shell` welds the mesh, moves every welded vertex by its
-integrated-normal offset (:func:`~outlinebake.core.normals.vertex_offsets`,
-``miter`` or ``paper``), drops the faces that collapsed to a point or a line
-in the weld, optionally simplifies the shell with fast-simplification, and
-then *measures* that the source surface is inside: every source vertex and
-every face centre must be inside the shell by at least ``min_clearance x
-extent``. A simplified shell that cuts into the surface is rebuilt from a
-larger extent (grown by the measured deficit), then with a smaller
-simplification ratio, and in the end the unsimplified shell is returned; the
-:class:`OutlineReport` says which happened and what the clearance is.
+:func:`outline_shell` takes the mesh welded by the integrated normals
+(:func:`~outlinebake.core.normals.vertex_offsets`), drops the faces that
+collapsed to a point or a line in the weld, moves every welded vertex by its
+offset (``miter`` or ``paper``), optionally simplifies the shell with
+fast-simplification, and *measures* that the source surface is inside:
+every source vertex and every face centre. The unsimplified shell is the
+reference; a simplified shell must keep every point inside by
+``min_clearance`` of what the reference gives it (at most of the extent),
+else it is rebuilt from a larger extent (grown by the measured shortfall),
+then with half the ratio, and in the end the unsimplified shell is
+returned. The :class:`OutlineReport` says which happened and what the
+clearance is.
 
-Clearance (:func:`measure_clearance`) is the exact float64 distance from a
-point to the nearest shell triangle (vectorised point-triangle distance with
-a dual-tree search over Morton-ordered triangles and points: no sampling),
-signed by whether the point is inside the shell:
+Clearance (:func:`measure_clearance`) is signed: positive inside.
 
-- ``winding``: the winding number of the shell around the point, counted
-  exactly along a ray in +z (crossings signed by the face's orientation; a
-  ray through an edge or a vertex is decided by simulation of simplicity on
-  edge functions computed once per undirected edge, so every crossing counts
-  exactly once). Inside is winding >= 1. This is the quantity the renderer
-  counts (front faces +1, back faces -1), it stays right on self-intersecting
-  shells (the narrow slot of a deep concavity: a point can be nearest to a
-  sheet of the *other* wall and still be inside), and on open shells it is
-  the count the renderer would see along that ray;
-- ``pseudonormal``: the side of the nearest feature's angle-weighted
-  pseudo-normal (Baerentzen & Aanaes 2005): free once the nearest point is
-  known and exact for a closed, consistently oriented shell *without*
-  self-intersections, wrong near self-intersections. ``auto`` uses it only
-  when the shell is closed and has no self-intersecting faces, else
-  ``winding``.
+- Inside is where the shell's *winding number* is 1 or more: the count the
+  renderer makes (front faces +1, back faces -1). It is counted exactly along
+  a +z ray: a crossing counts +1 or -1 by the face's orientation, and a ray
+  through an edge or a vertex is decided by simulation of simplicity on edge
+  functions computed once per undirected edge (endpoints in lexicographic
+  order), so every crossing counts exactly once. Points in a block of the
+  point tree whose bounding region touches no face share one ray.
+- The distance is the exact float64 point-triangle distance (no sampling) to
+  the nearest face that *bounds* the inside: winding 0 in front of it. Where
+  the shell crosses itself (deep concavities, slots narrower than twice the
+  extent) the sheets inside it are left out, found with one ray per face
+  from its centroid; faces that cross other faces are kept whatever their
+  front (so near them the clearance is a lower bound). The nearest-face
+  search is a level-synchronous dual descent of two trees (triangles and
+  points, each in Hilbert-curve order) pruned with slab-and-disk bounds,
+  finished with exact distances; every bound is valid, so the minimum is
+  exact. A search can be cut off at a bound (each point measured only as far
+  as it must be), and ``"min"`` measures only the points that can hold the
+  smallest clearance (branch and bound).
+- ``sign="pseudonormal"`` instead takes the side of the nearest feature's
+  angle-weighted pseudo-normal (Baerentzen & Aanaes 2005) and the distance to
+  the nearest face: the same on a closed shell that does not cross itself,
+  wrong near self-intersections (a point nearest to the other wall of a slot
+  is still inside), so it is only a cross-check.
 
-pymeshlab's point-to-mesh distance was the first choice, but it returns
-single-precision distances (1e-7 relative: not enough for an exact test on a
-cube) and took 24 s for 2 M points on a 655 k-face sphere shell; the search
-here is exact and several times faster on that case.
+pymeshlab's point-to-mesh distance was the first choice: it returns
+single-precision distances (about 1e-7 relative: not enough for an exact
+test on a cube), its sign comes from the nearest face's normal, and it took
+24 s for 2 M points against a 655 k-face sphere shell.
 """
 
 from __future__ import annotations
@@ -43,13 +51,14 @@ from __future__ import annotations
 import dataclasses
 import logging
 import math
-from dataclasses import dataclass, field
+from dataclasses import dataclass
 from typing import Any
 
 import numpy as np
 
 from ..errors import ConfigError, InputError
-from .mesh import Mesh, bbox_diagonal, edge_topology, require_valid, weld
+from .mesh import (Mesh, bbox_diagonal, edge_topology, face_normals, require_valid,
+                   signed_volumes, weld)
 from .normals import NormalsOptions, OffsetOptions, resolve_extent, vertex_offsets
 from .options import option
 
@@ -66,6 +75,8 @@ _BISECTION_STEPS = 6
 _MIN_RATIO = 0.01
 #: example locations kept in the report
 _MAX_LOCATIONS = 5
+#: points the unsimplified shell clears by this x extent count as fully cleared
+_FULL_CLEARANCE = 0.8
 
 
 def _same_as(cls: type, name: str, help: str | None = None) -> Any:
@@ -77,7 +88,12 @@ def _same_as(cls: type, name: str, help: str | None = None) -> Any:
 
 @dataclass(frozen=True)
 class OutlineOptions:
-    """Options of `outline_shell`."""
+    """Options of `outline_shell`.
+
+    The weld and offset fields take their defaults, help and units from
+    :class:`~outlinebake.core.normals.NormalsOptions` and
+    :class:`~outlinebake.core.normals.OffsetOptions` (one literal each).
+    """
 
     weld_tolerance: float = _same_as(NormalsOptions, "weld_tolerance")
     dedup_angle: float = _same_as(NormalsOptions, "dedup_angle")
@@ -93,18 +109,20 @@ class OutlineOptions:
         "within this distance of the unsimplified one (symmetric, over vertices and face "
         "centres; found by bisection).", "bbox diagonal")
     min_clearance: float = option(
-        0.5, "Every source vertex and face centre must be inside the shell by at least this; "
-        "a simplified shell that is not is rebuilt with a larger extent or less "
+        0.5, "A simplified shell must keep every source vertex and face centre inside by at "
+        "least this (of the extent, or of the unsimplified shell's clearance there where "
+        "that is under 0.8 extent); else it is rebuilt with a larger extent or less "
         "simplification.", "extent")
     max_growth: float = option(
-        2.0, "Largest extent the enclosure may grow to before the simplification is backed "
-        "off instead.", "extent")
+        2.0, "Largest extent a simplified shell may grow to before its simplification is "
+        "backed off instead.", "extent")
     max_attempts: int = option(
-        6, "Shells built and measured at most while growing the extent, and again while "
-        "growing and backing off the simplification.", "count")
+        6, "Simplified shells built and measured at most (growing the extent and halving "
+        "the ratio); then the unsimplified shell is returned.", "count")
     check_self_intersections: bool = option(
-        True, "Look for shell faces that cross other shell faces (deep concavities, narrow "
-        "slots); off, the clearance sign always uses the winding number.")
+        True, "Find shell faces that cross other shell faces or fold over (deep concavities, "
+        "slots narrower than twice the extent) and leave the sheets inside the shell out "
+        "of the clearance; off, the clearance is to the nearest sheet (a lower bound).")
 
     def __post_init__(self) -> None:
         if not 0.0 <= self.simplify < 1.0:
@@ -134,13 +152,24 @@ class OutlineOptions:
 class OutlineReport:
     """What :func:`outline_shell` built and measured. Data only.
 
-    Distances are in scene units unless the name says ``relative``;
-    ``min_clearance`` is the smallest signed clearance of a source vertex or
-    face centre divided by ``extent_requested`` (the unit ``min_clearance`` in
-    the options is measured in), ``min_clearance_abs`` the same in scene
-    units. ``min_clearance_point`` is ``{"position": [x, y, z], "vertex": i}``
-    or ``{..., "face": j}`` with source indices. ``self_intersections`` is
-    ``None`` when the check was off.
+    Distances are in scene units. ``extent`` is the extent the returned
+    shell was built with (larger than ``extent_requested`` where a
+    simplified shell had to grow). ``min_clearance`` is the smallest signed
+    clearance of a source vertex or face centre (negative: outside) divided
+    by ``extent_requested`` (the unit of the ``min_clearance`` option),
+    ``min_clearance_abs`` the same in scene units, exact; near faces that
+    cross other faces it is a lower bound. ``min_clearance_point`` is
+    ``{"position": [x, y, z], "vertex": i}`` or ``{..., "face": j}`` (source
+    indices). ``inside_all``: every point has positive clearance. ``closed``:
+    ``check_mesh`` finds no error in the shell (``check_codes``: every code it
+    reports). ``self_intersections``: shell faces that cross another shell
+    face, are folded over (normal against their source face) or lie inside
+    the shell (``None`` when the check is off), with the centres of the
+    first few in ``self_intersection_locations``. ``clamped_vertices``,
+    ``fallback_vertices``: welded vertices whose miter offset was clamped or
+    whose normals cancelled; ``degenerate_faces``: source faces without area
+    (no normal); ``dropped_faces``: those with a repeated vertex after the
+    weld, left out of the shell. ``attempts``: shells built and measured.
     """
 
     name: str
@@ -166,7 +195,6 @@ class OutlineReport:
     fallback_vertices: int
     degenerate_faces: int
     dropped_faces: int
-    clearance_sign: str
     messages: tuple[str, ...] = ()
 
     def to_dict(self) -> dict:
@@ -183,6 +211,13 @@ class OutlineReport:
 
 @dataclass
 class _Attempt:
+    """One shell built and measured.
+
+    ``clearance`` is exact where it is finite; ``+inf`` where the point is
+    inside and no boundary face is within the bound it was measured to (the
+    clearance is then larger than that bound).
+    """
+
     vertices: np.ndarray
     faces: np.ndarray
     extent: float
@@ -191,7 +226,7 @@ class _Attempt:
     closed: bool
     codes: tuple[str, ...]
     self_hits: np.ndarray | None
-    sign: str
+    boundary: np.ndarray
 
     @property
     def min(self) -> float:
@@ -206,18 +241,28 @@ def outline_shell(mesh: Mesh, options: OutlineOptions | None = None) -> tuple[Me
     :class:`~outlinebake.errors.InputError` for NaN coordinates, bad
     indices, an empty mesh or a zero extent.
 
-    Steps: (1) offsets at the requested extent; the unsimplified shell is
-    measured and, should some source point be closer than ``min_clearance x
-    extent`` (``paper`` offsets at sharp corners), the extent grows by
-    ``deficit / slope`` (``slope``: clearance gained per unit of extent,
-    measured) up to ``max_attempts`` times and ``max_growth``; (2) with
-    ``simplify`` (or ``max_error``), the shell is simplified and measured
-    against the *source* points; a shell that is not closed (where the
-    unsimplified one was), or that cuts into the surface, is rebuilt with the
-    extent grown by the deficit, and once growing fails or passes
-    ``max_growth`` the ratio is halved; (3) if no simplified shell passes
-    within ``max_attempts``, the unsimplified shell of step 1 is returned
-    (``simplify_achieved`` 0, and a message says why).
+    The unsimplified shell (offsets at the requested extent) is the
+    reference: its clearance ``c0(p)`` at every source vertex and face centre
+    ``p`` is what the offsets give (``extent`` on flat parts with miter
+    offsets, less at sharp tips and concavities the vertex offsets round off;
+    it is reported, never "fixed"). A simplified shell must keep every point
+    inside by at least ``required(p) = min_clearance x min(extent, c0(p) /
+    0.8)``: ``min_clearance x extent`` wherever the unsimplified shell clears
+    the point by 0.8 extent or more (those points are only measured that
+    far), and a share of ``c0(p)`` where it does not. A simplified shell that is not closed (where the
+    unsimplified one is) fails; one that cuts in is rebuilt from offsets
+    grown by ``(required - clearance) / slope`` at the worst point (``slope
+    = c0 / extent`` there: clearance gained per unit of extent), while that
+    shortfall shrinks and the extent stays within ``max_growth``; then the
+    ratio is halved. After ``max_attempts`` simplified shells, or below a
+    ratio of 0.01, the unsimplified shell is returned (``simplify_achieved``
+    0, and ``messages`` says why). The smallest clearance of the returned
+    shell is then measured exactly.
+
+    Deterministic: fast-simplification is (same input, same output), and so
+    is everything here. fast-simplification keeps its state in its module,
+    so shells must not be simplified from several threads at once
+    (processes are fine).
     """
     options = options or OutlineOptions()
     require_valid(mesh, what="mesh")
@@ -254,6 +299,9 @@ def outline_shell(mesh: Mesh, options: OutlineOptions | None = None) -> tuple[Me
     remap[ref_idx] = np.arange(len(ref_idx))
     shell_faces = remap[wf[keep]]
     base = w.vertices[ref_idx]
+    # a room (negative enclosed volume) gets an inward shell, judged as one
+    inward = bool(signed_volumes(base, shell_faces, np.zeros(len(shell_faces), np.int64),
+                                 1)[0] < 0)
     offsets_cache: dict[float, Any] = {e_req: first}
 
     def offsets_at(e: float):
@@ -265,102 +313,99 @@ def outline_shell(mesh: Mesh, options: OutlineOptions | None = None) -> tuple[Me
     def build(e: float) -> np.ndarray:
         return base + offsets_at(e).welded_offsets[ref_idx]
 
-    diag = bbox_diagonal(v_src)
-    target = options.min_clearance * e_req
     attempts = 0
+    lo, hi = v_src.min(axis=0), v_src.max(axis=0)
+    src = _Source(points, (lo + hi) * 0.5)
 
-    def measure(vs: np.ndarray, fs: np.ndarray, e: float, ratio: float) -> _Attempt:
+    folds = False
+
+    def measure(vs: np.ndarray, fs: np.ndarray, e: float, ratio: float,
+                bound: np.ndarray | float, folded: np.ndarray | None = None) -> _Attempt:
         nonlocal attempts
         attempts += 1
-        closed, codes = _closed(vs, fs, options.weld_tolerance)
-        hits = None
-        if options.check_self_intersections:
-            from .check import _self_intersecting_faces
-            hits = _self_intersecting_faces(vs, fs)
-        sign = "pseudonormal" if closed and hits is not None and len(hits) == 0 else "winding"
-        c = _signed_clearance(vs, fs, points, sign)
-        log.debug("outline %s: attempt %d, extent %.6g, ratio %.3f: %d faces, min clearance "
-                  "%.6g (target %.6g), closed %s, sign %s", mesh.name, attempts, e, ratio,
-                  len(fs), float(c.min()), target, closed, sign)
-        return _Attempt(vs, fs, e, ratio, c, closed, codes, hits, sign)
+        att = _assess(vs, fs, src, bound, options, folded, folds, inward)
+        att.extent, att.ratio = e, ratio
+        log.debug("outline %s: attempt %d, extent %.6g, ratio %.3f: %d faces, closed %s, "
+                  "min clearance %.6g (bound-limited where inf)", mesh.name, attempts, e, ratio,
+                  len(fs), att.closed, att.min)
+        return att
 
-    # (1) the unsimplified shell, grown until it encloses the surface
-    e = e_req
-    full = measure(build(e), shell_faces, e, 0.0)
-    slope = 1.0
-    for _ in range(options.max_attempts - 1):
-        if full.min >= target:
-            break
-        slope = float(np.clip(full.min / full.extent, 0.1, 1.0)) if full.min > 0 else 0.1
-        grown = full.extent + (target - full.min) / slope * _GROWTH_MARGIN
-        if grown > options.max_growth * e_req:
-            messages.append(f"the unsimplified shell does not clear the surface by "
-                            f"{options.min_clearance:g} x extent, and growing the extent past "
-                            f"max-growth ({options.max_growth:g}) was not tried")
-            break
-        trial = measure(build(grown), shell_faces, grown, 0.0)
-        if trial.min <= full.min:
-            break
-        full = trial
-    if full.min >= target and full.min > 0:
-        slope = float(np.clip(full.min / full.extent, 0.1, 1.0))
-    elif not messages:
-        messages.append(f"the unsimplified shell clears the surface by only "
-                        f"{full.min / e_req:.3g} x extent (wanted {options.min_clearance:g}); "
-                        "thin parts, open borders or knife edges?")
-    e_base = full.extent
+    # (1) the unsimplified shell: the reference every simplification is held to
+    full_v = build(e_req)
+    # faces that turned over (the offsets of a slot narrower than twice the extent
+    # cross): the shell overlaps itself there even where no faces cross
+    n_src = face_normals(base, shell_faces)[0]
+    n_shell = face_normals(full_v, shell_faces)[0]
+    folded = np.flatnonzero(np.einsum("ij,ij->i", n_src, n_shell) < 0)
+    full = measure(full_v, shell_faces, e_req, 0.0, _FULL_CLEARANCE * e_req, folded)
+    folds = len(folded) > 0
+    c0 = full.clearance  # exact below 0.8 extent, inf above
+    required = options.min_clearance * np.minimum(e_req, np.maximum(c0, 0.0) / _FULL_CLEARANCE)
+    slope = np.clip(c0 / e_req, 0.1, 1.0)
 
-    # (2) simplification
+    # (2) simplification, growing the extent or backing off the ratio
     result = full
     ratio = float(options.simplify)
-    simplify_requested = ratio
     faces_before = len(shell_faces)
     if options.max_error is not None:
         ratio = _ratio_for_error(full.vertices, shell_faces, ratio or _MAX_REDUCTION,
-                                 options.max_error * diag)
-        simplify_requested = ratio
+                                 options.max_error * bbox_diagonal(v_src))
         messages.append(f"max-error {options.max_error:g} allows removing {ratio:.3f} of the "
                         "faces")
+    simplify_requested = ratio
     if ratio > 0 and _target_faces(faces_before, ratio) < faces_before:
         done = 0
         found = None
-        e = e_base
-        last_min = None
+        e = e_req
+        last = None
         while done < options.max_attempts and ratio >= _MIN_RATIO:
-            vs, fs = _simplify(full.vertices, shell_faces, ratio) if e == e_base else \
-                _simplify(build(e), shell_faces, ratio)
+            vs, fs = _simplify(full.vertices if e == e_req else build(e), shell_faces, ratio)
             done += 1
-            att = measure(vs, fs, e, ratio)
-            if (full.closed and not att.closed) or len(fs) == 0:
-                why = "is not closed" if len(fs) else "is empty"
+            att = measure(vs, fs, e, ratio, required) if len(fs) else None
+            if att is None or (full.closed and not att.closed):
+                why = f"is not closed ({', '.join(att.codes)})" if att else "is empty"
                 messages.append(f"simplified shell (ratio {ratio:.3g}, extent {e:.4g}) {why}; "
-                                "backing off")
-                ratio, e, last_min = ratio / 2, e_base, None
+                                "halving the ratio")
+                ratio, e, last = ratio / 2, e_req, None
                 continue
-            if att.min >= target:
+            short = required - att.clearance
+            worst = int(np.argmax(short))
+            if short[worst] <= 0:
                 found = att
                 break
-            grown = e + (target - att.min) / slope * _GROWTH_MARGIN
-            if (last_min is not None and att.min <= last_min) or \
+            grown = e + short[worst] / slope[worst] * _GROWTH_MARGIN
+            log.debug("outline %s: point %d short by %.3g (needs %.3g, has %.3g)", mesh.name,
+                      worst, short[worst], required[worst], att.clearance[worst])
+            if (last is not None and short[worst] >= last) or \
                     grown > options.max_growth * e_req:
-                messages.append(f"simplified shell (ratio {ratio:.3g}) clears the surface by "
-                                f"{att.min / e_req:.3g} x extent at extent {e:.4g}; backing off")
-                ratio, e, last_min = ratio / 2, e_base, None
+                messages.append(f"simplified shell (ratio {ratio:.3g}, extent {e:.4g}) clears "
+                                f"a point by {att.clearance[worst] / e_req:.3g} x extent, "
+                                f"{required[worst] / e_req:.3g} needed; halving the ratio")
+                ratio, e, last = ratio / 2, e_req, None
                 continue
-            last_min = att.min
+            last = short[worst]
             e = grown
         if found is not None:
             result = found
-            if result.extent > e_base:
-                messages.append(f"extent grown from {e_base:.6g} to {result.extent:.6g} so that "
+            if result.extent > e_req:
+                messages.append(f"extent grown from {e_req:.6g} to {result.extent:.6g} so that "
                                 "the simplified shell encloses the surface")
         else:
             messages.append("no simplified shell enclosed the surface within max-attempts; "
                             "returning the unsimplified shell")
 
-    # report
-    c = result.clearance
+    # exact minimum clearance of the result (branch and bound: only the points
+    # that can be the minimum are measured to the end)
+    c = _exact_min(result, src)
     i = int(np.argmin(c))
+    c_min = float(c[i])
+    if c_min <= 0:
+        messages.append(f"the shell does not enclose the surface (clearance {c_min / e_req:.3g} "
+                        "x extent): paper offsets at sharp corners, thin parts, knife edges or "
+                        "open borders?")
+    elif c_min < options.min_clearance * e_req:
+        messages.append(f"the shell clears the surface by only {c_min / e_req:.3g} x extent "
+                        "(sharp tips or concavities that vertex offsets round off)")
     where: dict = {"position": [float(x) for x in points[i]]}
     if i < len(used_idx):
         where["vertex"] = int(used_idx[i])
@@ -371,8 +416,9 @@ def outline_shell(mesh: Mesh, options: OutlineOptions | None = None) -> tuple[Me
     if hits is not None and len(hits):
         centres = result.vertices[result.faces[hits[:_MAX_LOCATIONS]]].mean(axis=1)
         locs = tuple(tuple(float(x) for x in p) for p in centres)
-        messages.append(f"{len(hits)} shell faces cross other shell faces (concavities deeper "
-                        "than the extent?); such points count twice in the outline")
+        messages.append(f"{len(hits)} shell faces cross other shell faces or lie folded inside "
+                        "the shell (concavities or slots deeper than the extent?); points "
+                        "inside both sheets count twice in the outline")
     used_offsets = offsets_at(result.extent)
     faces_out = len(result.faces)
     report = OutlineReport(
@@ -381,20 +427,80 @@ def outline_shell(mesh: Mesh, options: OutlineOptions | None = None) -> tuple[Me
         faces_out=faces_out, vertices_out=len(result.vertices),
         simplify_requested=float(simplify_requested),
         simplify_achieved=float(1.0 - faces_out / faces_before) if result.ratio > 0 else 0.0,
-        attempts=attempts, min_clearance=float(c[i] / e_req), min_clearance_abs=float(c[i]),
-        min_clearance_point=where, inside_all=bool(np.all(c > 0)), closed=result.closed,
+        attempts=attempts, min_clearance=c_min / e_req, min_clearance_abs=c_min,
+        min_clearance_point=where, inside_all=bool(c_min > 0), closed=result.closed,
         check_codes=result.codes,
         self_intersections=None if hits is None else int(len(hits)),
         self_intersection_locations=locs,
         clamped_vertices=int(len(used_offsets.clamped)),
         fallback_vertices=int(len(normals.fallback)),
         degenerate_faces=int(len(normals.degenerate_faces)),
-        dropped_faces=int(repeated.sum()), clearance_sign=result.sign,
-        messages=tuple(messages))
+        dropped_faces=int(repeated.sum()), messages=tuple(messages))
     out = Mesh(mesh.name, np.ascontiguousarray(result.vertices, np.float64),
                np.ascontiguousarray(result.faces, np.int64),
                metadata={"outline": {"extent": report.extent, "offset": options.offset}})
     return out, report
+
+
+class _Source:
+    """The source points (vertices and face centres) around a fixed centre, in a tree."""
+
+    def __init__(self, points: np.ndarray, centre: np.ndarray) -> None:
+        self.centre = centre
+        self.p = points - centre
+        self.tree = _Points(self.p)
+
+
+def _assess(v: np.ndarray, f: np.ndarray, src: _Source, bound: np.ndarray | float,
+            options: OutlineOptions, folded: np.ndarray | None = None,
+            folds: bool = False, inward: bool = False) -> _Attempt:
+    """Closedness, self-overlaps and clearance (exact up to ``bound``) of one shell.
+
+    ``folded``: faces known to be folded over (normal against their source
+    face); ``folds``: the shell may overlap itself without crossing (its
+    unsimplified shell had folded faces), so which faces bound the inside is
+    always worked out face by face.
+    """
+    closed, codes = _closed(v, f, options.weld_tolerance, inward)
+    hits = overlap = None
+    vc = v - src.centre
+    if options.check_self_intersections:
+        from .check import _self_intersecting_faces
+
+        hits = _self_intersecting_faces(v, f)
+        fold = np.zeros(0, np.int64) if folded is None else folded
+        boundary = _boundary_faces(vc, f, hits, closed and not folds and len(fold) == 0,
+                                   inward)
+        overlap = np.union1d(np.union1d(hits, fold), np.flatnonzero(~boundary))
+    else:
+        boundary = np.ones(len(f), bool)
+    tris = _Triangles(vc, f)
+    inside = _winding(vc, f, src.p, tris=tris, pts=src.tree) >= _inside_from(inward)
+    every = bool(boundary.all())
+    fb = f if every else f[boundary]
+    d = _closest(vc, fb, src.p, bound=np.broadcast_to(np.asarray(bound, np.float64),
+                                                      (len(src.p),)),
+                 tris=tris if every else None, pts=src.tree)[0]
+    out = ~inside & ~np.isfinite(d)
+    if out.any():  # how far outside: measured to the end
+        d[out] = _closest(vc, fb, src.p[out])[0]
+    return _Attempt(v, f, 0.0, 0.0, np.where(inside, d, -d), closed, codes, overlap, boundary)
+
+
+def _exact_min(att: _Attempt, src: _Source) -> np.ndarray:
+    """Clearances of an attempt with the smallest one exact (others may stay bounds)."""
+    c = att.clearance
+    if not np.all(c > 0):
+        return c  # the outside points are exact already, and smallest
+    vc = att.vertices - src.centre
+    d = _closest(vc, att.faces[att.boundary], src.p, bound="min", pts=src.tree)[0]
+    return np.where(np.isfinite(d), d, c)
+
+
+def _centred(v: np.ndarray, p: np.ndarray) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+    lo, hi = v.min(axis=0), v.max(axis=0)
+    centre = (lo + hi) * 0.5
+    return v - centre, p - centre, centre
 
 
 def _target_faces(n_faces: int, ratio: float) -> int:
@@ -402,10 +508,24 @@ def _target_faces(n_faces: int, ratio: float) -> int:
     return int((1.0 - ratio) * n_faces)
 
 
-def _closed(v: np.ndarray, f: np.ndarray, weld_tolerance: float) -> tuple[bool, tuple[str, ...]]:
+def _inside_from(inward: bool) -> int:
+    """Smallest winding number inside a shell: 1 for an object's, 0 for a room's.
+
+    A room's shell faces inward and bounds an unbounded solid: the winding
+    number is -1 inside the small box it draws and 0 everywhere else, which
+    is where the room's own surface lies (depth-fail counting adds one for
+    such an outline for the same reason).
+    """
+    return 0 if inward else 1
+
+
+def _closed(v: np.ndarray, f: np.ndarray, weld_tolerance: float,
+            inward: bool = False) -> tuple[bool, tuple[str, ...]]:
     from .check import CheckOptions, check_mesh
 
-    rep = check_mesh(Mesh("shell", v, f), CheckOptions(weld_tolerance=weld_tolerance))
+    rep = check_mesh(Mesh("shell", v, f), CheckOptions(weld_tolerance=weld_tolerance,
+                                                       mesh_class="room" if inward
+                                                       else "object"))
     return rep.is_closed, tuple(fd.code for fd in rep.findings)
 
 
@@ -413,15 +533,20 @@ def _simplify(v: np.ndarray, f: np.ndarray, ratio: float) -> tuple[np.ndarray, n
     """fast-simplification around the bounding-box centre; unreferenced vertices dropped."""
     import fast_simplification
 
+    from .repair import _remove_duplicates, _repeated
+
     lo, hi = v.min(axis=0), v.max(axis=0)
     centre = (lo + hi) * 0.5
-    pts, tris = fast_simplification.simplify(np.ascontiguousarray(v - centre),
-                                             np.ascontiguousarray(f, np.int64),
+    # fresh, writable, C-ordered copies: its bindings refuse read-only arrays
+    pts, tris = fast_simplification.simplify(np.array(v - centre, np.float64, order="C"),
+                                             np.array(f, np.int64, order="C"),
                                              target_reduction=float(ratio))
     tris = np.asarray(tris, np.int64).reshape(-1, 3)
     pts = np.asarray(pts, np.float64)
-    bad = (tris[:, 0] == tris[:, 1]) | (tris[:, 1] == tris[:, 2]) | (tris[:, 2] == tris[:, 0])
-    tris = tris[~bad]
+    tris = tris[~_repeated(tris)]
+    # a collapse can leave a fin: two faces on the same three vertices, opposite
+    # windings (a non-manifold edge); the pair is no surface, so both go
+    tris = _remove_duplicates(tris, len(pts), cancel_opposite=True)[0]
     used = np.zeros(len(pts), bool)
     used[tris.reshape(-1)] = True
     remap = np.cumsum(used) - 1
@@ -433,22 +558,29 @@ def _ratio_for_error(v: np.ndarray, f: np.ndarray, hi: float, limit: float) -> f
 
     fast-simplification has no error-bounded mode (only a target count and
     ``lossless``); the deviation is the symmetric distance between the two
-    surfaces over vertices and face centres, measured exactly.
+    surfaces over vertices and face centres, measured exactly (and only as far
+    as ``limit``: beyond it the ratio fails anyway).
     """
-    def deviation(r: float) -> float:
+    vc, _, centre = _centred(v, v)
+    a = np.concatenate([vc, vc[f].mean(axis=1)])
+
+    def within(r: float) -> bool:
         vs, fs = _simplify(v, f, r)
         if len(fs) == 0:
-            return math.inf
-        a = np.concatenate([v, v[f].mean(axis=1)])
+            return False
+        vs = vs - centre
         b = np.concatenate([vs, vs[fs].mean(axis=1)])
-        return max(float(_closest(vs, fs, a)[0].max()), float(_closest(v, f, b)[0].max()))
+        bound = np.full(len(a), limit)
+        if not np.all(np.isfinite(_closest(vs, fs, a, bound=bound)[0])):
+            return False
+        return bool(np.all(np.isfinite(_closest(vc, f, b, bound=np.full(len(b), limit))[0])))
 
-    if deviation(hi) <= limit:
+    if within(hi):
         return float(hi)
     lo_r, hi_r = 0.0, float(hi)
     for _ in range(_BISECTION_STEPS):
         mid = 0.5 * (lo_r + hi_r)
-        if deviation(mid) <= limit:
+        if within(mid):
             lo_r = mid
         else:
             hi_r = mid
@@ -460,16 +592,17 @@ def _ratio_for_error(v: np.ndarray, f: np.ndarray, hi: float, limit: float) -> f
 
 
 def measure_clearance(shell_vertices: np.ndarray, shell_faces: np.ndarray, points: np.ndarray,
-                      *, sign: str = "auto") -> np.ndarray:
+                      *, sign: str = "winding", inward: bool | None = None) -> np.ndarray:
     """Signed clearance of ``points`` inside a shell: > 0 inside by that distance, < 0 outside.
 
-    The magnitude is the exact (float64) distance to the nearest shell
-    triangle; the sign is the shell's winding number around the point (inside
-    where it is >= 1) or, for ``sign="pseudonormal"``, the side of the
-    nearest feature's angle-weighted pseudo-normal (exact for closed shells
-    without self-intersections). ``auto`` picks ``pseudonormal`` for a closed
-    shell without self-intersecting faces and ``winding`` otherwise. See the
-    module docstring.
+    ``sign="winding"`` (the default): inside where the shell's winding number
+    around the point is 1 or more, and the distance is the exact (float64)
+    distance to the nearest face that *bounds* that inside (winding 0 in
+    front of it). Sheets inside the shell (where it crosses itself) do not
+    count, nor can they make a point look outside. ``sign="pseudonormal"``:
+    the distance to the nearest face and the side of its angle-weighted
+    pseudo-normal; the same for a closed shell without self-intersections,
+    wrong near them. See the module docstring.
 
     Parameters
     ----------
@@ -477,7 +610,10 @@ def measure_clearance(shell_vertices: np.ndarray, shell_faces: np.ndarray, point
     shell_faces : (m, 3) int
         Counter-clockwise from outside.
     points : (k, 3) float
-    sign : "auto", "winding" or "pseudonormal"
+    sign : "winding" or "pseudonormal"
+    inward : bool or None
+        The shell faces inward (a room's outline: inside is everywhere but the
+        small box it draws). None: decided by the sign of its enclosed volume.
     """
     v = np.asarray(shell_vertices, np.float64)
     f = np.asarray(shell_faces, np.int64).reshape(-1, 3)
@@ -485,31 +621,68 @@ def measure_clearance(shell_vertices: np.ndarray, shell_faces: np.ndarray, point
     require_valid(Mesh("shell", v, f), what="shell")
     if not np.all(np.isfinite(p)):
         raise InputError("points must be finite")
-    if sign not in ("auto", "winding", "pseudonormal"):
-        raise InputError(f"sign must be 'auto', 'winding' or 'pseudonormal'; got {sign!r}")
+    if sign not in ("winding", "pseudonormal"):
+        raise InputError(f"sign must be 'winding' or 'pseudonormal'; got {sign!r}")
     if len(f) == 0:
         raise InputError("the shell has no faces")
-    if sign == "auto":
-        from .check import _self_intersecting_faces
-
-        closed, _ = _closed(v, f, 0.0)
-        sign = "pseudonormal" if closed and len(_self_intersecting_faces(v, f)) == 0 \
-            else "winding"
-    return _signed_clearance(v, f, p, sign)
-
-
-def _signed_clearance(v: np.ndarray, f: np.ndarray, p: np.ndarray, sign: str) -> np.ndarray:
-    lo, hi = v.min(axis=0), v.max(axis=0)
-    centre = (lo + hi) * 0.5
-    vc, pc = v - centre, p - centre
-    if sign == "winding":
-        d = _closest(vc, f, pc)[0]
-        inside = _winding(vc, f, pc) >= 1
-    else:
+    vc, pc, _ = _centred(v, p)
+    if sign == "pseudonormal":
         d, tri, region, q = _closest(vc, f, pc)
         normal = _pseudo_normals(vc, f)[tri, region]
-        inside = np.einsum("ij,ij->i", pc - q, normal) < 0
+        return np.where(np.einsum("ij,ij->i", pc - q, normal) < 0, d, -d)
+    from .check import _self_intersecting_faces
+
+    if inward is None:
+        inward = bool(signed_volumes(v, f, np.zeros(len(f), np.int64), 1)[0] < 0)
+    inside = _winding(vc, f, pc) >= _inside_from(inward)
+    d = _closest(vc, f[_boundary_faces(vc, f, _self_intersecting_faces(v, f), inward=inward)],
+                 pc)[0]
     return np.where(inside, d, -d)
+
+
+def _boundary_faces(v: np.ndarray, f: np.ndarray, self_hits: np.ndarray | None,
+                    simple: bool = False, inward: bool = False) -> np.ndarray:
+    """Faces that bound the inside (winding 0 in front, 1 behind), as a mask.
+
+    For an inward shell (a room's) the inside is where the winding number is
+    0 and the outside where it is -1: the bounding faces have -1 in front.
+
+    A face that crosses no other face has one winding number in front of it
+    all along, found with a ray from its centroid along the axis its normal
+    is closest to (the face itself left out; one less if the normal points
+    down that axis). Faces that cross others (``self_hits``) are kept
+    whatever their front is, and so is every face when ``self_hits`` is None
+    (not known): the distance is then to the nearest sheet, a lower bound.
+    """
+    m = len(f)
+    keep = np.ones(m, bool)
+    if self_hits is None or m == 0:
+        return keep
+    if simple and len(self_hits) == 0:
+        # closed, outward, crossing nowhere and folded nowhere: every face bounds
+        # it (a part nested inside another would count too: a lower bound)
+        return keep
+    tri = v[f]
+    n = _unit(np.cross(tri[:, 1] - tri[:, 0], tri[:, 2] - tri[:, 0]))
+    centroid = tri.mean(axis=1)
+    todo = np.ones(m, bool)
+    todo[np.asarray(self_hits, np.int64)] = False
+    todo &= np.any(n != 0, axis=1)
+    axis = np.argmax(np.abs(n), axis=1)
+    front = np.zeros(m, np.int64)
+    for ax, perm in ((0, [1, 2, 0]), (1, [2, 0, 1]), (2, [0, 1, 2])):
+        sel = np.flatnonzero(todo & (axis == ax))
+        if len(sel) == 0:
+            continue
+        tris = _Triangles(v[:, perm], f)  # a cyclic permutation keeps the orientation
+        w = _ray_winding(tris, centroid[sel][:, perm], exclude=sel)
+        front[sel] = w - (n[sel, ax] < 0)
+    keep[todo] = front[todo] == (-1 if inward else 0)
+    if not keep.any():
+        keep[:] = True  # nothing bounds an inside (an inverted shell): nearest sheet
+    log.debug("boundary faces: %d of %d (%d cross others)", int(keep.sum()), m,
+              len(self_hits))
+    return keep
 
 
 def _pseudo_normals(v: np.ndarray, f: np.ndarray) -> np.ndarray:
@@ -563,17 +736,17 @@ def _dot3(a: np.ndarray, b: np.ndarray) -> np.ndarray:
     return a[0] * b[0] + a[1] * b[1] + a[2] * b[2]
 
 
-# --- Morton-ordered trees -------------------------------------------------
+# --- trees over curve-ordered items --------------------------------------
 #
-# Both the triangles and the query points are sorted along a Morton curve;
+# Both the triangles and the query points are sorted along a Hilbert curve;
 # node ``k`` of a tree level covers items ``[k * span, (k + 1) * span)``, and
 # its children are nodes ``k * branch + [0, branch)`` of the next level. Node
 # data is stored attribute-major, ``(15, count)``, so that gathering the nodes
-# of many pairs gives contiguous rows.
+# of many pairs gives contiguous rows (see the class docstrings for the rows).
 
-_LEAF = 4         # triangles per leaf
+_LEAF = 8         # triangles per leaf
 _BRANCH = 4       # children per triangle node
-_BLOCK = 8        # points per bottom block
+_BLOCK = 4        # points per bottom block
 _PBRANCH = 4      # children per point block
 _CHUNK = 1 << 19  # pairs evaluated at once
 
@@ -588,13 +761,38 @@ def _spread(x: np.ndarray) -> np.ndarray:
     return x
 
 
-def _morton_order(x: np.ndarray) -> np.ndarray:
-    """Order of the rows of ``x`` (n, 3) along a 63-bit Morton curve (stable, deterministic)."""
+def _curve_order(x: np.ndarray, bits: int = 21) -> np.ndarray:
+    """Order of the rows of ``x`` (n, 3) along a 3-d Hilbert curve (stable, deterministic).
+
+    Skilling's transpose algorithm (AIP Conf. Proc. 707, 2004) on a 2**bits
+    grid over the bounding box; unlike a Morton curve, consecutive cells are
+    always neighbours, so runs of the order are compact blocks.
+    """
     lo, hi = x.min(axis=0), x.max(axis=0)
     span = np.where(hi > lo, hi - lo, 1.0)
-    q = np.clip(((x - lo) / span * ((1 << 21) - 1)).astype(np.int64), 0, (1 << 21) - 1)
-    code = (_spread(q[:, 0]) | (_spread(q[:, 1]) << np.uint64(1))
-            | (_spread(q[:, 2]) << np.uint64(2)))
+    top = (1 << bits) - 1
+    X = np.clip(((x - lo) / span * top).astype(np.int64), 0, top)
+    X = [X[:, 0].copy(), X[:, 1].copy(), X[:, 2].copy()]
+    q = 1 << (bits - 1)
+    while q > 1:
+        low = q - 1
+        for i in range(3):
+            on = (X[i] & q) != 0
+            X[0] = np.where(on, X[0] ^ low, X[0])
+            if i:
+                t = np.where(on, 0, (X[0] ^ X[i]) & low)
+                X[0] ^= t
+                X[i] ^= t
+        q >>= 1
+    X[1] ^= X[0]
+    X[2] ^= X[1]
+    t = np.zeros_like(X[0])
+    q = 1 << (bits - 1)
+    while q > 1:
+        t = np.where((X[2] & q) != 0, t ^ (q - 1), t)
+        q >>= 1
+    code = ((_spread(X[0] ^ t) << np.uint64(2)) | (_spread(X[1] ^ t) << np.uint64(1))
+            | _spread(X[2] ^ t))
     return np.argsort(code, kind="stable")
 
 
@@ -606,16 +804,17 @@ def _spans(n: int, leaf: int, branch: int) -> list[int]:
 
 
 class _Triangles:
-    """Triangles in Morton order and the bounds of every tree node.
+    """Triangles in curve order and the bounds of every tree node.
 
-    Node rows: lo (0-2), hi (3-5), box centre (6-8), unit normal (9-11; 0
-    where the faces cancel), radius (12: farthest vertex from the centre),
-    slab min and max of ``normal . x`` over the vertices (13, 14).
+    Node rows: box centre (0-2), unit normal (3-5; 0 where the faces cancel),
+    radius around the centre (6), slab min and max of ``normal . x`` (7, 8),
+    lo (9-11), hi (12-14). Leaves are bounded exactly by their vertices, the
+    nodes above by their children (a little looser).
     """
 
     def __init__(self, v: np.ndarray, f: np.ndarray) -> None:
         tri = v[f]  # (m, 3, 3)
-        order = _morton_order(tri.mean(axis=1))
+        order = _curve_order(tri.mean(axis=1))
         self.order = order
         tri = tri[order]
         self.m = len(tri)
@@ -631,48 +830,75 @@ class _Triangles:
         self.lo = np.minimum(np.minimum(self.a, self.b), self.c)
         self.hi = np.maximum(np.maximum(self.a, self.b), self.c)
         self.spans = _spans(self.m, _LEAF, _BRANCH)
-        self.levels = []
-        for s in self.spans:
-            starts = np.arange(0, self.m, s)
-            node = np.arange(self.m) // s
+        # the leaves from their triangles, exactly
+        s = self.spans[-1]
+        starts = np.arange(0, self.m, s)
+        node = np.arange(self.m) // s
+        rows = np.empty((15, len(starts)))
+        rows[9:12] = np.minimum.reduceat(self.lo, starts, axis=1)
+        rows[12:15] = np.maximum.reduceat(self.hi, starts, axis=1)
+        rows[0:3] = (rows[9:12] + rows[12:15]) * 0.5
+        cn = rows[0:3][:, node]
+        rows[6] = np.sqrt(np.maximum.reduceat(
+            np.max([_dot3(x - cn, x - cn) for x in corners], axis=0), starts))
+        nsum = np.add.reduceat(cross, starts, axis=1)
+        n = _unit_cols(nsum)
+        rows[3:6] = n
+        proj = np.array([_dot3(x, n[:, node]) for x in corners])
+        rows[7] = np.minimum.reduceat(proj.min(axis=0), starts)
+        rows[8] = np.maximum.reduceat(proj.max(axis=0), starts)
+        levels = [rows]
+        # the nodes above from their children: a child lies in its slab and its ball,
+        # so along the parent's normal it spans n . c_child +- (half-slab cos + r sin)
+        for _ in self.spans[:-1]:
+            child = levels[-1]
+            starts = np.arange(0, child.shape[1], _BRANCH)
+            node = np.arange(child.shape[1]) // _BRANCH
             rows = np.empty((15, len(starts)))
-            rows[0:3] = np.minimum.reduceat(self.lo, starts, axis=1)
-            rows[3:6] = np.maximum.reduceat(self.hi, starts, axis=1)
-            rows[6:9] = (rows[0:3] + rows[3:6]) * 0.5
-            cn = rows[6:9][:, node]
-            rows[12] = np.sqrt(np.maximum.reduceat(
-                np.max([_dot3(x - cn, x - cn) for x in corners], axis=0), starts))
-            n = _unit_cols(np.add.reduceat(cross, starts, axis=1))
-            rows[9:12] = n
-            proj = np.array([_dot3(x, n[:, node]) for x in corners])
-            rows[13] = np.minimum.reduceat(proj.min(axis=0), starts)
-            rows[14] = np.maximum.reduceat(proj.max(axis=0), starts)
-            self.levels.append(rows)
+            rows[9:12] = np.minimum.reduceat(child[9:12], starts, axis=1)
+            rows[12:15] = np.maximum.reduceat(child[12:15], starts, axis=1)
+            rows[0:3] = (rows[9:12] + rows[12:15]) * 0.5
+            d = child[0:3] - rows[0:3][:, node]
+            rows[6] = np.maximum.reduceat(np.sqrt(_dot3(d, d)) + child[6], starts)
+            nsum = np.add.reduceat(nsum, starts, axis=1)
+            n = _unit_cols(nsum)
+            rows[3:6] = n
+            nn = n[:, node]
+            cos = np.abs(_dot3(nn, child[3:6]))
+            a = _dot3(child[3:6], child[0:3])
+            half = np.maximum(child[8] - a, a - child[7])
+            ext = half * cos + child[6] * np.sqrt(np.maximum(1.0 - cos * cos, 0.0))
+            proj = _dot3(nn, child[0:3])
+            rows[7] = np.minimum.reduceat(proj - ext, starts)
+            rows[8] = np.maximum.reduceat(proj + ext, starts)
+            levels.append(rows)
+        self.levels = levels[::-1]
         # every triangle as a node of its own (flat slab)
         rows = np.empty((15, self.m))
-        rows[0:3], rows[3:6] = self.lo, self.hi
-        rows[6:9] = (self.lo + self.hi) * 0.5
-        rows[9:12] = self.normal
-        cn = rows[6:9]
-        rows[12] = np.sqrt(np.max([_dot3(x - cn, x - cn) for x in corners], axis=0))
+        rows[9:12], rows[12:15] = self.lo, self.hi
+        rows[0:3] = (self.lo + self.hi) * 0.5
+        rows[3:6] = self.normal
+        cn = rows[0:3]
+        rows[6] = np.sqrt(np.max([_dot3(x - cn, x - cn) for x in corners], axis=0))
         proj = np.array([_dot3(x, self.normal) for x in corners])
-        rows[13], rows[14] = proj.min(axis=0), proj.max(axis=0)
+        rows[7], rows[8] = proj.min(axis=0), proj.max(axis=0)
         self.own = rows
 
 
 class _Points:
-    """Query points in Morton order and the bounds of every block.
+    """Query points in curve order and the bounds of every block.
 
-    Block rows: lo (0-2), hi (3-5), box centre (6-8), unit normal of the
-    best-fit plane (9-11), radius around the centre (12), thickness along the
-    normal (13), largest upper bound of the block's points (14).
+    Block rows: box centre (0-2), unit normal of the best-fit plane (3-5),
+    radius around the centre (6), thickness along the normal (7), largest
+    upper bound of the block's points (8), lo (9-11), hi (12-14). Rows 0-8
+    are all the disk/slab bound needs.
     """
 
-    def __init__(self, p: np.ndarray, ub: np.ndarray) -> None:
-        order = _morton_order(p)
+    def __init__(self, p: np.ndarray) -> None:
+        order = _curve_order(p)
         self.order = order
         self.p = np.ascontiguousarray(p[order].T)  # (3, n)
-        self.ub = np.asarray(ub, np.float64)[order]
+        self.ub = np.zeros(len(p))
         self.n = len(p)
         self.spans = _spans(self.n, _BLOCK, _PBRANCH)
         self.levels = []
@@ -680,20 +906,26 @@ class _Points:
             starts = np.arange(0, self.n, s)
             node = np.arange(self.n) // s
             rows = np.empty((15, len(starts)))
-            rows[0:3] = np.minimum.reduceat(self.p, starts, axis=1)
-            rows[3:6] = np.maximum.reduceat(self.p, starts, axis=1)
-            rows[6:9] = (rows[0:3] + rows[3:6]) * 0.5
-            d = self.p - rows[6:9][:, node]
-            rows[12] = np.sqrt(np.maximum.reduceat(_dot3(d, d), starts))
+            rows[9:12] = np.minimum.reduceat(self.p, starts, axis=1)
+            rows[12:15] = np.maximum.reduceat(self.p, starts, axis=1)
+            rows[0:3] = (rows[9:12] + rows[12:15]) * 0.5
+            d = self.p - rows[0:3][:, node]
+            rows[6] = np.sqrt(np.maximum.reduceat(_dot3(d, d), starts))
             cov = np.empty((len(starts), 3, 3))
             for i in range(3):
                 for j in range(i, 3):
                     cov[:, i, j] = cov[:, j, i] = np.add.reduceat(d[i] * d[j], starts)
             nb = np.linalg.eigh(cov)[1][:, :, 0].T
-            rows[9:12] = nb
-            rows[13] = np.maximum.reduceat(np.abs(_dot3(d, nb[:, node])), starts)
-            rows[14] = np.maximum.reduceat(self.ub, starts)
+            rows[3:6] = nb
+            rows[7] = np.maximum.reduceat(np.abs(_dot3(d, nb[:, node])), starts)
+            rows[8] = 0.0
             self.levels.append(rows)
+
+    def set_bound(self, ub: np.ndarray) -> None:
+        """Per-point upper bounds (in the caller's order); blocks get their largest."""
+        self.ub = np.asarray(ub, np.float64)[self.order]
+        for s, rows in zip(self.spans, self.levels):
+            rows[8] = np.maximum.reduceat(self.ub, np.arange(0, self.n, s))
 
     def unsort(self, values: np.ndarray) -> np.ndarray:
         out = np.empty_like(values)
@@ -701,57 +933,46 @@ class _Points:
         return out
 
 
-def _block_node_lb2(P: np.ndarray, T: np.ndarray) -> np.ndarray:
+def _block_node_lb2(P: np.ndarray, T: np.ndarray, box: bool = True) -> np.ndarray:
     """Squared lower bound of the distance between any point of a block and any point of a node.
 
-    The larger of the box-box distance and (normal gap)^2 + (tangential
-    gap)^2 in the node's frame: the node lies in a slab along its normal and
-    in a ball; the block in a disk (radius, thickness along its own normal).
+    The larger of the box-box distance (``box``) and (normal gap)^2 +
+    (tangential gap)^2 in the node's frame: the node lies in a slab along its
+    normal and in a ball; the block in a disk (radius, thickness along its
+    own normal).
     """
-    g0 = np.maximum(np.maximum(T[0] - P[3], P[0] - T[3]), 0.0)
-    g1 = np.maximum(np.maximum(T[1] - P[4], P[1] - T[4]), 0.0)
-    g2 = np.maximum(np.maximum(T[2] - P[5], P[2] - T[5]), 0.0)
-    box2 = g0 * g0 + g1 * g1 + g2 * g2
-    n, cb = T[9:12], P[6:9]
-    cos = np.abs(_dot3(n, P[9:12]))
-    ext = P[12] * np.sqrt(np.maximum(1.0 - cos * cos, 0.0)) + P[13] * cos
+    n, cb = T[3:6], P[0:3]
+    cos = np.abs(_dot3(n, P[3:6]))
+    ext = P[6] * np.sqrt(np.maximum(1.0 - cos * cos, 0.0)) + P[7] * cos
     a = _dot3(n, cb)
-    sd = np.maximum(np.maximum(T[13] - a - ext, a - ext - T[14]), 0.0)
-    q = cb - T[6:9]
+    sd = np.maximum(np.maximum(T[7] - a - ext, a - ext - T[8]), 0.0)
+    q = cb - T[0:3]
     qn = _dot3(n, q)
-    td = np.maximum(np.sqrt(np.maximum(_dot3(q, q) - qn * qn, 0.0)) - T[12] - P[12], 0.0)
-    return np.maximum(box2, sd * sd + td * td)
-
-
-def _point_node_lb2(p: np.ndarray, T: np.ndarray) -> np.ndarray:
-    """:func:`_block_node_lb2` for single points ``p`` (3, k)."""
-    g0 = np.maximum(np.maximum(T[0] - p[0], p[0] - T[3]), 0.0)
-    g1 = np.maximum(np.maximum(T[1] - p[1], p[1] - T[4]), 0.0)
-    g2 = np.maximum(np.maximum(T[2] - p[2], p[2] - T[5]), 0.0)
-    box2 = g0 * g0 + g1 * g1 + g2 * g2
-    n = T[9:12]
-    a = _dot3(n, p)
-    sd = np.maximum(np.maximum(T[13] - a, a - T[14]), 0.0)
-    q = p - T[6:9]
-    qn = _dot3(n, q)
-    td = np.maximum(np.sqrt(np.maximum(_dot3(q, q) - qn * qn, 0.0)) - T[12], 0.0)
-    return np.maximum(box2, sd * sd + td * td)
+    td = np.maximum(np.sqrt(np.maximum(_dot3(q, q) - qn * qn, 0.0)) - T[6] - P[6], 0.0)
+    lb2 = sd * sd + td * td
+    if not box:
+        return lb2
+    g0 = np.maximum(np.maximum(T[9] - P[12], P[9] - T[12]), 0.0)
+    g1 = np.maximum(np.maximum(T[10] - P[13], P[10] - T[13]), 0.0)
+    g2 = np.maximum(np.maximum(T[11] - P[14], P[11] - T[14]), 0.0)
+    return np.maximum(g0 * g0 + g1 * g1 + g2 * g2, lb2)
 
 
 def _block_node_ray(P: np.ndarray, T: np.ndarray) -> np.ndarray:
     """Whether a +z ray from some point of the block's box can meet the node's box."""
-    return ((P[0] <= T[3]) & (T[0] <= P[3]) & (P[1] <= T[4]) & (T[1] <= P[4])
-            & (P[2] <= T[5]))
+    return ((P[9] <= T[12]) & (T[9] <= P[12]) & (P[10] <= T[13]) & (T[10] <= P[13])
+            & (P[11] <= T[14]))
 
 
-def _dual(points: _Points, tris: _Triangles, keep
+def _dual(points: _Points, tris: _Triangles, keep, skip: int = 0
           ) -> tuple[np.ndarray, np.ndarray, dict[int, np.ndarray]]:
-    """(bottom block, leaf) pairs that ``keep(P, T)`` cannot rule out: a level-synchronous
-    dual descent of both trees (aligned at the bottom).
+    """(block, leaf) pairs that ``keep(P, T)`` cannot rule out: a level-synchronous
+    dual descent of both trees, aligned at the bottom (the point tree's bottom
+    less ``skip`` levels).
 
     Also returns, per point level, the blocks that still had a pair there.
     """
-    dp, dt = len(points.spans), len(tris.spans)
+    dp, dt = max(1, len(points.spans) - skip), len(tris.spans)
     steps = max(dp, dt) - 1
     bi = np.zeros(1, np.int64)
     ti = np.zeros(1, np.int64)
@@ -809,43 +1030,69 @@ def _leaf_triangles(tris: _Triangles, pid: np.ndarray, leaf: np.ndarray
     return pid[ok], tid[ok]
 
 
-def _closest(v: np.ndarray, f: np.ndarray, p: np.ndarray
+def _closest(v: np.ndarray, f: np.ndarray, p: np.ndarray, bound: Any = None, *,
+             tris: "_Triangles | None" = None, pts: "_Points | None" = None
              ) -> tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray]:
     """Exact nearest point on the triangles ``v[f]`` of each point ``p`` (k, 3).
 
     Returns distance (k,), triangle index into ``f`` (k,), region (k,: 0
     face, 1-3 vertex a/b/c, 4-6 edge ab/bc/ca) and the nearest point (k, 3).
     Every lower bound the search prunes with is valid, so the result is the
-    true minimum over all triangles (ties go to the lower Morton rank).
+    true minimum over all triangles (ties go to the lower curve rank).
+
+    ``bound``: None measures every point; an array (k,) measures each point
+    only as far as its bound (distance ``inf``, triangle -1 where nothing is
+    that near); ``"min"`` measures only the points that can be nearest of all
+    (the others get ``inf``), so the smallest distance is exact. ``tris`` and
+    ``pts``: the trees of ``v[f]`` and ``p``, when the caller has them.
     """
     from scipy.spatial import cKDTree
 
     k = len(p)
-    if k == 0:
-        return np.zeros(0), np.zeros(0, np.int64), np.zeros(0, np.int64), np.zeros((0, 3))
-    tris = _Triangles(v, f)
-    # upper bound: the exact distance to the triangle with the nearest centroid
-    near = cKDTree(tris.centroid.T).query(p, k=1, workers=-1)[1]
-    pt = np.ascontiguousarray(p.T)
-    ub = np.sqrt(_point_triangle(pt, tris.a[:, near], tris.b[:, near], tris.c[:, near])[0])
+    if k == 0 or len(f) == 0:
+        return (np.full(k, np.inf), np.full(k, -1, np.int64), np.zeros(k, np.int64),
+                np.zeros((k, 3)))
+    tris = tris or _Triangles(v, f)
+    if bound is None or isinstance(bound, str):
+        # upper bound: the exact distance to the triangle with the nearest centroid
+        near = cKDTree(tris.centroid.T).query(p, k=1, workers=-1)[1]
+        pt = np.ascontiguousarray(p.T)
+        ub = np.sqrt(_point_triangle(pt, tris.a[:, near], tris.b[:, near], tris.c[:, near])[0])
+        if bound == "min":
+            ub = np.full(k, ub.min())
+    else:
+        ub = np.asarray(bound, np.float64).reshape(-1)
     scale = float(np.abs(v).max() + np.abs(p).max()) + 1.0
-    pts = _Points(p, ub * (1.0 + 1e-12) + 1e-12 * scale)
-
-    bi, ti, _ = _dual(pts, tris, lambda P, T: _block_node_lb2(P, T) <= P[14] * P[14])
+    pts = pts or _Points(p)
+    pts.set_bound(ub * (1.0 + 1e-12) + 1e-12 * scale)
+    # blocks of _BLOCK * _PBRANCH points against leaves, then blocks of _BLOCK
+    # points against triangles, then points against triangles
+    skip = 1 if len(pts.spans) > 1 else 0
+    bi, ti, _ = _dual(pts, tris, lambda P, T: _block_node_lb2(P, T) <= P[8] * P[8], skip)
     best_d2 = np.full(k, np.inf)
     best_t = np.zeros(k, np.int64)
     best_r = np.zeros(k, np.int64)
     best_q = np.zeros((3, k))
     tspan, pspan = tris.spans[-1], pts.spans[-1]
-    step = max(1, _CHUNK // (tspan * pspan))
+    fan = _PBRANCH if skip else 1
+    upper = pts.levels[-1 - skip]
+    lower = pts.levels[-1]
+    nlower = lower.shape[1]
+    step = max(1, _CHUNK // (tspan * fan))
     for k0 in range(0, len(bi), step):
-        # (block, triangle) pairs, then (point, triangle) pairs
         b = np.repeat(bi[k0:k0 + step], tspan)
         tid = (ti[k0:k0 + step, None] * tspan + np.arange(tspan)).reshape(-1)
         ok = tid < tris.m
         b, tid = b[ok], tid[ok]
-        P = pts.levels[-1][:, b]
-        ok = _block_node_lb2(P, tris.own[:, tid]) <= P[14] * P[14]
+        if skip:
+            P = upper[:9, b]
+            ok = _block_node_lb2(P, tris.own[:9, tid], box=False) <= P[8] * P[8]
+            b = (b[ok, None] * fan + np.arange(fan)).reshape(-1)
+            tid = np.repeat(tid[ok], fan)
+            ok = b < nlower
+            b, tid = b[ok], tid[ok]
+        P = lower[:9, b]
+        ok = _block_node_lb2(P, tris.own[:9, tid], box=False) <= P[8] * P[8]
         b, tid = b[ok], tid[ok]
         pid = (b[:, None] * pspan + np.arange(pspan)).reshape(-1)
         tid = np.repeat(tid, pspan)
@@ -868,10 +1115,12 @@ def _closest(v: np.ndarray, f: np.ndarray, p: np.ndarray
         i = pid[sel]
         best_d2[i], best_t[i], best_r[i] = d2[sel], tid[sel], region[sel]
         best_q[:, i] = qpt[:, sel]
-    if not np.all(np.isfinite(best_d2)):  # pragma: no cover - the bounds are valid
+    found = best_d2 <= pts.ub ** 2
+    if bound is None and not found.all():  # pragma: no cover - the bounds are valid
         raise AssertionError("nearest-triangle search lost a point")
-    return (pts.unsort(np.sqrt(best_d2)), pts.unsort(tris.order[best_t]), pts.unsort(best_r),
-            pts.unsort(best_q.T))
+    d = np.where(found, np.sqrt(best_d2), np.inf)
+    tri = np.where(found, tris.order[best_t], -1)
+    return pts.unsort(d), pts.unsort(tri), pts.unsort(best_r), pts.unsort(best_q.T)
 
 
 def _point_triangle(p: np.ndarray, a: np.ndarray, b: np.ndarray, c: np.ndarray
@@ -928,7 +1177,8 @@ def _point_triangle(p: np.ndarray, a: np.ndarray, b: np.ndarray, c: np.ndarray
     return _dot3(diff, diff), region, q
 
 
-def _winding(v: np.ndarray, f: np.ndarray, p: np.ndarray) -> np.ndarray:
+def _winding(v: np.ndarray, f: np.ndarray, p: np.ndarray, *, tris: "_Triangles | None" = None,
+             pts: "_Points | None" = None) -> np.ndarray:
     """Winding number of the triangles around each point ``p`` (k, 3).
 
     Points in a block whose bounding region touches no triangle share one
@@ -937,10 +1187,10 @@ def _winding(v: np.ndarray, f: np.ndarray, p: np.ndarray) -> np.ndarray:
     own ray. See :func:`_ray_winding`.
     """
     k = len(p)
-    if k == 0:
-        return np.zeros(0, np.int64)
-    tris = _Triangles(v, f)
-    pts = _Points(p, np.zeros(k))
+    if k == 0 or len(f) == 0:
+        return np.zeros(k, np.int64)
+    tris = tris or _Triangles(v, f)
+    pts = pts or _Points(p)
     scale = float(np.abs(v).max() + np.abs(p).max()) + 1.0
     slack2 = (1e-12 * scale) ** 2
     _, _, touched = _dual(pts, tris, lambda P, T: _block_node_lb2(P, T) <= slack2)
@@ -960,7 +1210,8 @@ def _winding(v: np.ndarray, f: np.ndarray, p: np.ndarray) -> np.ndarray:
     return pts.unsort(w)
 
 
-def _ray_winding(tris: _Triangles, p: np.ndarray) -> np.ndarray:
+def _ray_winding(tris: _Triangles, p: np.ndarray, exclude: np.ndarray | None = None
+                 ) -> np.ndarray:
     """Winding number around each point, counted along a +z ray.
 
     A face crossed above the point counts +1 if it is counter-clockwise seen
@@ -969,22 +1220,26 @@ def _ray_winding(tris: _Triangles, p: np.ndarray) -> np.ndarray:
     lexicographic order of position, and a zero is decided by simulation of
     simplicity (the point moved by (eps, eps^2)), so a ray through a shared
     edge or vertex counts each crossing exactly once, whatever rounding does.
+    ``exclude`` gives, per point, a face (index into the faces ``tris`` was
+    built from) that is not counted.
     """
     k = len(p)
-    pts = _Points(p, np.zeros(k))
+    pts = _Points(p)
     bi, ti, _ = _dual(pts, tris, _block_node_ray)
     wn = np.zeros(k, np.int64)
     leaf_rows = tris.levels[-1]
     for pid, leaf in _point_pairs(pts, tris, bi, ti):
         pp = pts.p[:, pid]
         T = leaf_rows[:, leaf]
-        ok = ((T[0] <= pp[0]) & (pp[0] <= T[3]) & (T[1] <= pp[1]) & (pp[1] <= T[4])
-              & (pp[2] <= T[5]))
+        ok = ((T[9] <= pp[0]) & (pp[0] <= T[12]) & (T[10] <= pp[1]) & (pp[1] <= T[13])
+              & (pp[2] <= T[14]))
         pid, tid = _leaf_triangles(tris, pid[ok], leaf[ok])
         pp = pts.p[:, pid]
         lo, hi = tris.lo[:, tid], tris.hi[:, tid]
         ok = ((lo[0] <= pp[0]) & (pp[0] <= hi[0]) & (lo[1] <= pp[1]) & (pp[1] <= hi[1])
               & (pp[2] <= hi[2]))
+        if exclude is not None:
+            ok &= tris.order[tid] != exclude[pts.order[pid]]
         pid, tid, pp = pid[ok], tid[ok], pp[:, ok]
         if len(tid) == 0:
             continue

@@ -1,0 +1,629 @@
+"""outline_shell / measure_clearance: closed shells that provably enclose their surface.
+
+Every shell is checked with ``check_mesh`` (closed, consistently and outwardly
+oriented) and its enclosure is measured again, independently of the report,
+with :func:`measure_clearance` at every source vertex and face centre. Exact
+numbers are asserted where the geometry gives them (cubes), and the distance
+and winding machinery is compared against brute force.
+"""
+
+from __future__ import annotations
+
+import dataclasses
+import json
+import math
+
+import numpy as np
+import pytest
+import trimesh
+from conftest import asset, cube_mesh, tetra_mesh
+
+from outlinebake.core.check import check_mesh
+from outlinebake.core.mesh import Mesh, bbox_diagonal
+from outlinebake.core.normals import NormalsOptions, OffsetOptions
+from outlinebake.core.options import describe, from_mapping
+from outlinebake.core.outline import (OutlineOptions, OutlineReport, measure_clearance,
+                                      outline_shell)
+from outlinebake.errors import ConfigError, InputError
+
+SQRT3 = math.sqrt(3.0)
+
+
+# --------------------------------------------------------------------------
+# shapes and helpers
+
+
+def tm(name: str, t: trimesh.Trimesh) -> Mesh:
+    return Mesh(name, np.asarray(t.vertices, float), np.asarray(t.faces))
+
+
+def icosphere(subdivisions: int = 3) -> Mesh:
+    return tm("icosphere", trimesh.creation.icosphere(subdivisions=subdivisions))
+
+
+def box() -> Mesh:
+    return tm("box", trimesh.creation.box(extents=(2.0, 1.0, 0.5)))
+
+
+def cylinder() -> Mesh:
+    return tm("cylinder", trimesh.creation.cylinder(radius=0.5, height=1.5, sections=48))
+
+
+def capsule() -> Mesh:
+    return tm("capsule", trimesh.creation.capsule(height=1.0, radius=0.4, count=[24, 24]))
+
+
+def from_manifold(name: str, m) -> Mesh:
+    mm = m.to_mesh64()
+    return Mesh(name, np.asarray(mm.vert_properties)[:, :3].astype(float),
+                np.asarray(mm.tri_verts).astype(np.int64))
+
+
+def l_block() -> Mesh:
+    """Union of a 3x1x1 and a 1x3x1 box: an L with one concave edge."""
+    import manifold3d as m3
+
+    return from_manifold("L", m3.Manifold.cube([3, 1, 1]) + m3.Manifold.cube([1, 3, 1]))
+
+
+def slot_block(width: float = 0.2) -> Mesh:
+    """A 3x1x1 bar with a slot ``width`` wide cut into its top, 0.7 deep."""
+    import manifold3d as m3
+
+    bar = m3.Manifold.cube([3, 1, 1])
+    slot = m3.Manifold.cube([width, 0.8, 3]).translate([1.5 - width / 2, 0.3, -1])
+    return from_manifold("slot", bar - slot)
+
+
+def source_points(mesh: Mesh) -> np.ndarray:
+    used = np.unique(mesh.faces)
+    return np.concatenate([mesh.vertices[used], mesh.vertices[mesh.faces].mean(axis=1)])
+
+
+def assert_closed(shell: Mesh) -> None:
+    rep = check_mesh(shell)
+    errors = [f.code for f in rep.findings if f.severity.value == "error"]
+    assert not errors, errors
+    assert shell.vertices.dtype == np.float64 and np.all(np.isfinite(shell.vertices))
+    assert shell.faces.dtype == np.int64
+
+
+def clearance_of(shell: Mesh, mesh: Mesh) -> np.ndarray:
+    """Signed clearance of every source vertex and face centre, measured independently."""
+    return measure_clearance(shell.vertices, shell.faces, source_points(mesh))
+
+
+def brute_distance(v: np.ndarray, f: np.ndarray, p: np.ndarray) -> np.ndarray:
+    tri = v[f]
+    best = np.full(len(p), np.inf)
+    for t in tri:
+        cp = trimesh.triangles.closest_point(np.repeat(t[None], len(p), 0), p)
+        best = np.minimum(best, np.linalg.norm(cp - p, axis=1))
+    return best
+
+
+def solid_angle_winding(v: np.ndarray, f: np.ndarray, q: np.ndarray) -> float:
+    """Generalized winding number (van Oosterom & Strackee solid angles), brute force."""
+    a, b, c = v[f[:, 0]] - q, v[f[:, 1]] - q, v[f[:, 2]] - q
+    la, lb, lc = (np.linalg.norm(x, axis=1) for x in (a, b, c))
+    det = np.einsum("ij,ij->i", a, np.cross(b, c))
+    den = (la * lb * lc + np.einsum("ij,ij->i", a, b) * lc + np.einsum("ij,ij->i", b, c) * la
+           + np.einsum("ij,ij->i", c, a) * lb)
+    return float(np.sum(2.0 * np.arctan2(det, den)) / (4.0 * np.pi))
+
+
+SHAPES = {
+    "cube": cube_mesh,
+    "tetra": tetra_mesh,
+    "icosphere": icosphere,
+    "box": box,
+    "cylinder": cylinder,
+    "capsule": capsule,
+    "L": l_block,
+}
+
+
+# --------------------------------------------------------------------------
+# options
+
+
+def test_option_defaults_come_from_the_normals_and_offset_options():
+    o, n, off = OutlineOptions(), NormalsOptions(), OffsetOptions()
+    assert (o.weld_tolerance, o.dedup_angle) == (n.weld_tolerance, n.dedup_angle)
+    assert (o.extent, o.extent_rel, o.offset, o.miter_limit) == (
+        off.extent, off.extent_rel, off.offset, off.miter_limit)
+    infos = {i.name: i for i in describe(OutlineOptions)}
+    assert set(infos) == {f.name for f in dataclasses.fields(OutlineOptions)}
+    for info in infos.values():
+        assert info.help
+    ref = {i.name: i for i in describe(OffsetOptions)}
+    assert infos["offset"].choices == ref["offset"].choices == ("miter", "paper")
+    assert infos["extent_rel"].unit == ref["extent_rel"].unit
+
+
+def test_options_convert_to_normals_and_offset_options():
+    o = OutlineOptions(weld_tolerance=1e-5, dedup_angle=5.0, extent_rel=0.02, offset="paper",
+                       miter_limit=3.0)
+    assert o.normals_options() == NormalsOptions(weld_tolerance=1e-5, dedup_angle=5.0)
+    assert o.offset_options() == OffsetOptions(extent=None, extent_rel=0.02, offset="paper",
+                                               miter_limit=3.0)
+    assert o.offset_options(0.25).extent == 0.25
+
+
+@pytest.mark.parametrize("bad", [{"simplify": 1.0}, {"simplify": -0.1}, {"max_error": -1.0},
+                                 {"min_clearance": 1.5}, {"max_growth": 0.5},
+                                 {"max_attempts": 0}])
+def test_invalid_options_are_config_errors(bad):
+    with pytest.raises(ConfigError):
+        OutlineOptions(**bad)
+
+
+def test_options_load_from_a_config_mapping():
+    o = from_mapping(OutlineOptions, {"simplify": 0.5, "min-clearance": 0.25,
+                                      "offset": "paper"}, "test")
+    assert (o.simplify, o.min_clearance, o.offset) == (0.5, 0.25, "paper")
+    with pytest.raises(ConfigError):
+        from_mapping(OutlineOptions, {"offset": "round"}, "test")
+
+
+# --------------------------------------------------------------------------
+# exact numbers on a cube
+
+
+def test_miter_cube_shell_is_the_cube_grown_by_extent_and_clears_every_point_by_extent():
+    cube = cube_mesh()
+    e = 0.1
+    shell, rep = outline_shell(cube, OutlineOptions(extent=e))
+    assert_closed(shell)
+    np.testing.assert_allclose(np.abs(shell.vertices), 0.5 + e, rtol=0, atol=1e-12)
+    c = clearance_of(shell, cube)
+    np.testing.assert_allclose(c, e, rtol=0, atol=1e-9 * e)
+    assert rep.min_clearance == pytest.approx(1.0, abs=1e-9)
+    assert rep.min_clearance_abs == pytest.approx(e, abs=1e-9 * e)
+    assert rep.extent == rep.extent_requested == e
+    assert rep.inside_all and rep.closed and rep.self_intersections == 0
+    assert (rep.faces_in, rep.faces_before_simplify, rep.faces_out) == (12, 12, 12)
+    assert rep.vertices_out == 8 and rep.attempts == 1 and rep.messages == ()
+
+
+def test_paper_cube_corners_end_up_extent_over_sqrt3_from_every_face():
+    cube = cube_mesh()
+    e = 0.1
+    shell, rep = outline_shell(cube, OutlineOptions(extent=e, offset="paper"))
+    assert_closed(shell)
+    # every corner moves by e along (+-1, +-1, +-1)/sqrt(3): a cube of half-size 0.5 + e/sqrt(3)
+    np.testing.assert_allclose(np.abs(shell.vertices), 0.5 + e / SQRT3, rtol=0, atol=1e-12)
+    c = clearance_of(shell, cube)
+    np.testing.assert_allclose(c, e / SQRT3, rtol=0, atol=1e-9 * e)
+    assert rep.min_clearance == pytest.approx(1.0 / SQRT3, abs=1e-9)
+    assert rep.offset == "paper"
+
+
+def test_extent_rel_is_relative_to_the_bounding_box_diagonal():
+    cube = cube_mesh(size=2.0)
+    _, rep = outline_shell(cube, OutlineOptions(extent_rel=0.05))
+    assert rep.extent_requested == pytest.approx(0.05 * 2.0 * SQRT3, rel=1e-12)
+    assert rep.min_clearance_abs == pytest.approx(rep.extent, rel=1e-9)
+    _, rep = outline_shell(cube, OutlineOptions(extent=0.3, extent_rel=0.05))
+    assert rep.extent_requested == rep.extent == 0.3
+    _, rep = outline_shell(cube)
+    assert rep.extent_requested == pytest.approx(OffsetOptions().extent_rel * bbox_diagonal(
+        cube.vertices), rel=1e-12)
+
+
+def test_min_clearance_point_names_a_source_vertex_or_face():
+    cube = cube_mesh()
+    _, rep = outline_shell(cube, OutlineOptions(extent=0.1))
+    where = rep.min_clearance_point
+    assert ("vertex" in where) != ("face" in where)
+    if "vertex" in where:
+        np.testing.assert_allclose(where["position"], cube.vertices[where["vertex"]])
+    else:
+        np.testing.assert_allclose(where["position"],
+                                   cube.vertices[cube.faces[where["face"]]].mean(axis=0))
+
+
+# --------------------------------------------------------------------------
+# closed and enclosing, every shape, both offsets, with and without simplification
+
+
+#: shapes whose paper-offset shell does not clear every point by 0.5 extent:
+#: the paper's unit average leans towards the side at a cylinder's rim (two
+#: side normals and one cap normal: the cap ends up 0.45 extent away), and cuts
+#: into a sharp tetrahedron (below)
+PAPER_BELOW_HALF = {"cylinder", "tetra"}
+#: flat-faced shapes: with miter offsets every face of the shell is extent away
+FLAT = {"cube", "tetra", "box", "L"}
+
+
+@pytest.mark.parametrize("offset", ["miter", "paper"])
+@pytest.mark.parametrize("name", sorted(SHAPES))
+def test_every_shell_is_closed_and_encloses_its_surface(name, offset):
+    mesh = SHAPES[name]()
+    if name == "tetra" and offset == "paper":
+        pytest.skip("paper offsets cut into a sharp tetrahedron: see the test below")
+    opts = OutlineOptions(offset=offset)
+    full, full_rep = outline_shell(mesh, opts)
+    assert_closed(full)
+    assert full_rep.closed and full_rep.check_codes == () and full_rep.inside_all
+    assert full_rep.faces_out == full_rep.faces_before_simplify
+    assert full_rep.simplify_achieved == 0 and full_rep.attempts == 1
+    e = full_rep.extent_requested
+    c0 = clearance_of(full, mesh)
+    assert c0.min() == pytest.approx(full_rep.min_clearance_abs, rel=1e-9)
+    assert np.all(c0 > 0)
+    if offset == "miter" or name not in PAPER_BELOW_HALF:
+        assert c0.min() >= opts.min_clearance * e * (1 - 1e-9)
+    if offset == "miter" and name in FLAT:
+        assert c0.min() == pytest.approx(e, rel=1e-9)  # every face extent away
+
+    shell, rep = outline_shell(mesh, dataclasses.replace(opts, simplify=0.5))
+    assert_closed(shell)
+    assert rep.closed and rep.check_codes == () and rep.inside_all
+    c = clearance_of(shell, mesh)
+    assert c.min() == pytest.approx(rep.min_clearance_abs, rel=1e-9)
+    # the documented rule: min_clearance x min(extent, c0 / 0.8) at every point
+    assert np.all(c >= opts.min_clearance * np.minimum(e, c0 / 0.8) * (1 - 1e-9))
+    if offset == "miter" or name not in PAPER_BELOW_HALF:
+        assert c.min() >= opts.min_clearance * e * (1 - 1e-9)
+    if mesh.n_faces >= 500:
+        assert 0.4 <= rep.faces_out / rep.faces_before_simplify <= 0.6
+    assert rep.simplify_achieved == pytest.approx(1 - rep.faces_out / rep.faces_before_simplify)
+
+
+def test_paper_offsets_cut_into_a_sharp_tetrahedron_and_the_report_says_so():
+    tetra = tetra_mesh()
+    shell, rep = outline_shell(tetra, OutlineOptions(offset="paper"))
+    assert_closed(shell)
+    assert not rep.inside_all and rep.min_clearance < 0
+    assert any("does not enclose" in m for m in rep.messages)
+    c = clearance_of(shell, tetra)
+    assert c.min() == pytest.approx(rep.min_clearance_abs, rel=1e-9)
+    # the miter shell of the same tetrahedron clears every point by the extent
+    shell, rep = outline_shell(tetra)
+    assert rep.min_clearance == pytest.approx(1.0, abs=1e-9)
+
+
+def test_half_simplified_sphere_has_half_the_faces_and_still_encloses():
+    sphere = icosphere(4)
+    shell, rep = outline_shell(sphere, OutlineOptions(simplify=0.5))
+    assert_closed(shell)
+    assert rep.faces_before_simplify == sphere.n_faces == 5120
+    assert 0.4 * 5120 <= rep.faces_out <= 0.6 * 5120
+    assert rep.simplify_requested == 0.5 and rep.simplify_achieved > 0.4
+    assert clearance_of(shell, sphere).min() >= 0.5 * rep.extent_requested
+
+
+def test_growth_when_simplification_cuts_into_the_surface():
+    sphere = icosphere(4)
+    e = 0.03
+    shell, rep = outline_shell(sphere, OutlineOptions(extent=e, simplify=0.9))
+    assert_closed(shell)
+    # 90 % fewer faces: the chords cut in by ~0.02, so the offsets had to grow
+    assert rep.extent > e and rep.extent_requested == e
+    assert rep.extent <= OutlineOptions().max_growth * e
+    assert rep.simplify_achieved > 0.85
+    assert any("extent grown" in m for m in rep.messages)
+    c = clearance_of(shell, sphere)
+    assert c.min() >= 0.5 * e
+    assert rep.min_clearance_abs == pytest.approx(c.min(), rel=1e-9)
+    # without growth the same simplification does not enclose by 0.5 extent
+    plain, _ = outline_shell(sphere, OutlineOptions(extent=e))
+    from outlinebake.core.outline import _simplify
+
+    v, f = _simplify(plain.vertices, plain.faces, 0.9)
+    assert measure_clearance(v, f, source_points(sphere)).min() < 0.5 * e
+
+
+def test_simplification_backs_off_when_growing_is_not_enough():
+    sphere = icosphere(4)
+    shell, rep = outline_shell(sphere, OutlineOptions(extent=0.01, simplify=0.9))
+    assert_closed(shell)
+    assert 0 < rep.simplify_achieved < 0.9
+    assert any("halving the ratio" in m for m in rep.messages)
+    assert clearance_of(shell, sphere).min() >= 0.5 * 0.01
+
+
+def test_without_a_passing_simplification_the_unsimplified_shell_is_returned():
+    sphere = icosphere(4)
+    shell, rep = outline_shell(sphere, OutlineOptions(extent=0.002, simplify=0.95,
+                                                      max_attempts=1))
+    assert rep.faces_out == rep.faces_before_simplify == 5120
+    assert rep.simplify_achieved == 0 and rep.simplify_requested == 0.95
+    assert rep.attempts == 2
+    assert any("returning the unsimplified shell" in m for m in rep.messages)
+    assert rep.extent == 0.002 and rep.inside_all
+
+
+def test_max_error_finds_a_ratio_within_the_error():
+    sphere = icosphere(4)
+    shell, rep = outline_shell(sphere, OutlineOptions(max_error=2e-3))
+    assert_closed(shell)
+    assert 0 < rep.simplify_requested < 1
+    assert rep.faces_out < rep.faces_before_simplify
+    assert any("max-error" in m for m in rep.messages)
+    # the simplified shell is within 2e-3 diagonals of the unsimplified one
+    full, _ = outline_shell(sphere)
+    pts = np.concatenate([full.vertices, full.vertices[full.faces].mean(axis=1)])
+    if rep.extent == rep.extent_requested:
+        d = np.abs(measure_clearance(shell.vertices, shell.faces, pts))
+        assert d.max() <= 2e-3 * bbox_diagonal(sphere.vertices) * (1 + 1e-9)
+    # a tighter error removes fewer faces
+    _, tight = outline_shell(sphere, OutlineOptions(max_error=2e-4))
+    assert tight.simplify_requested <= rep.simplify_requested
+
+
+# --------------------------------------------------------------------------
+# self-intersections
+
+
+def test_convex_shapes_have_no_self_intersections():
+    for make in (cube_mesh, icosphere, capsule):
+        _, rep = outline_shell(make(), OutlineOptions(extent_rel=0.05))
+        assert rep.self_intersections == 0 and rep.self_intersection_locations == ()
+
+
+def test_l_block_shell_stays_simple_at_any_extent():
+    # mitered offsets of an L-shaped prism are an L again (the concave edge moves
+    # diagonally into the notch): no self-intersection however large the extent
+    mesh = l_block()
+    for e in (0.1, 1.0, 3.0):
+        shell, rep = outline_shell(mesh, OutlineOptions(extent=e))
+        assert_closed(shell)
+        assert rep.self_intersections == 0
+        assert rep.min_clearance == pytest.approx(1.0, abs=1e-9)
+
+
+def test_narrow_slot_overlaps_itself_and_is_reported_with_a_location():
+    mesh = slot_block(width=0.2)
+    shell, rep = outline_shell(mesh, OutlineOptions(extent=0.15))  # 2 x 0.15 > 0.2
+    assert_closed(shell)
+    assert rep.self_intersections > 0
+    assert 1 <= len(rep.self_intersection_locations) <= 5
+    for p in rep.self_intersection_locations:
+        assert len(p) == 3 and all(math.isfinite(x) for x in p)
+        assert -0.2 <= p[0] <= 3.2 and -0.2 <= p[1] <= 1.2
+    assert any("cross other shell faces" in m for m in rep.messages)
+    # the walls' offsets cross inside the slot, but the slot stays inside the outline:
+    # the boundary of the inside is the grown bar, extent away from every point
+    assert rep.inside_all
+    assert rep.min_clearance == pytest.approx(1.0, abs=1e-9)
+    # a wide slot does not overlap
+    _, wide = outline_shell(slot_block(width=0.5), OutlineOptions(extent=0.15))
+    assert wide.self_intersections == 0
+
+
+def test_self_intersection_check_can_be_switched_off():
+    _, rep = outline_shell(slot_block(), OutlineOptions(extent=0.15,
+                                                         check_self_intersections=False))
+    assert rep.self_intersections is None and rep.self_intersection_locations == ()
+    assert rep.inside_all  # nearest sheet: a lower bound, still positive here
+
+
+# --------------------------------------------------------------------------
+# contract: determinism, inputs, errors, numerics
+
+
+def test_same_input_gives_identical_arrays_and_report():
+    sphere = icosphere(4)
+    opts = OutlineOptions(simplify=0.5)
+    s1, r1 = outline_shell(sphere, opts)
+    s2, r2 = outline_shell(sphere, opts)
+    assert np.array_equal(s1.vertices, s2.vertices) and np.array_equal(s1.faces, s2.faces)
+    assert r1.to_dict() == r2.to_dict()
+
+
+def test_fast_simplification_is_deterministic():
+    import fast_simplification
+
+    t = trimesh.creation.icosphere(subdivisions=4)
+    v, f = np.asarray(t.vertices, float), np.asarray(t.faces, np.int64)
+    a = fast_simplification.simplify(v.copy(), f.copy(), target_reduction=0.5)
+    b = fast_simplification.simplify(v.copy(), f.copy(), target_reduction=0.5)
+    assert np.array_equal(a[0], b[0]) and np.array_equal(a[1], b[1])
+
+
+def test_input_is_not_modified():
+    mesh = capsule()
+    v, f = mesh.vertices.copy(), mesh.faces.copy()
+    outline_shell(mesh, OutlineOptions(simplify=0.5))
+    assert np.array_equal(mesh.vertices, v) and np.array_equal(mesh.faces, f)
+    assert mesh.vertices.dtype == np.float64
+
+
+def test_nan_coordinates_are_an_input_error():
+    v = cube_mesh().vertices.copy()
+    v[3, 1] = np.nan
+    with pytest.raises(InputError, match="non-finite"):
+        outline_shell(Mesh("bad", v, cube_mesh().faces))
+
+
+@pytest.mark.parametrize("mesh", [
+    Mesh("empty", np.zeros((0, 3)), np.zeros((0, 3), np.int64)),
+    Mesh("points", np.eye(3), np.zeros((0, 3), np.int64)),
+    Mesh("collapsed", np.zeros((3, 3)), np.array([[0, 1, 2]])),
+    Mesh("line", np.array([[0, 0, 0], [1, 0, 0], [1, 0, 0.0]]), np.array([[0, 1, 2]])),
+], ids=lambda m: m.name)
+def test_meshes_without_a_surface_are_input_errors(mesh):
+    with pytest.raises(InputError):
+        outline_shell(mesh)
+
+
+def test_zero_extent_is_an_input_error():
+    with pytest.raises(InputError, match="extent"):
+        outline_shell(cube_mesh(), OutlineOptions(extent=0.0))
+
+
+def test_open_mesh_gives_an_open_shell_and_says_so():
+    cube = cube_mesh()
+    mesh = Mesh("open", cube.vertices, cube.faces[2:])
+    shell, rep = outline_shell(mesh, OutlineOptions(extent=0.1))
+    assert not rep.closed and "OB001" in rep.check_codes
+    assert np.all(np.isfinite(shell.vertices))
+
+
+def test_duplicate_seam_vertices_are_welded_and_degenerate_faces_dropped():
+    cube = cube_mesh()
+    # split every face's corners (a soup), and add a face that collapses to a line
+    v = cube.vertices[cube.faces.reshape(-1)]
+    f = np.arange(len(v)).reshape(-1, 3)
+    v = np.concatenate([v, cube.vertices[[0, 1]], cube.vertices[[1]]])
+    f = np.concatenate([f, [[36, 37, 38]]])
+    shell, rep = outline_shell(Mesh("soup", v, f), OutlineOptions(extent=0.1))
+    assert_closed(shell)
+    assert rep.vertices_out == 8 and rep.faces_out == 12
+    assert rep.dropped_faces == 1 and rep.degenerate_faces == 1
+    assert rep.min_clearance == pytest.approx(1.0, abs=1e-9)
+
+
+@pytest.mark.parametrize("offset", ["miter", "paper"])
+def test_far_from_the_origin_and_tiny_the_numbers_stay_relative(offset):
+    sphere = icosphere(3)
+    _, ref = outline_shell(sphere, OutlineOptions(offset=offset))
+    for shift, scale in ((1e7, 1.0), (0.0, 1e-6), (1e3, 1e-3)):
+        mesh = Mesh("moved", sphere.vertices * scale + shift, sphere.faces)
+        shell, rep = outline_shell(mesh, OutlineOptions(offset=offset))
+        assert_closed(shell)
+        assert rep.inside_all and rep.closed
+        assert rep.extent_requested == pytest.approx(ref.extent_requested * scale, rel=1e-9)
+        # the same relative clearance, to the precision the coordinates have left
+        # (1e7 + x holds x to 2e-9)
+        assert rep.min_clearance == pytest.approx(ref.min_clearance, abs=1e-6)
+        # simplified: the sphere's many equal-cost collapses are decided by the last
+        # bits, so the shell differs; it must still enclose by the rule
+        shell, rep = outline_shell(mesh, OutlineOptions(offset=offset, simplify=0.5))
+        assert_closed(shell)
+        assert 0.4 <= rep.faces_out / rep.faces_before_simplify <= 0.6
+        c = clearance_of(shell, mesh)
+        assert c.min() >= 0.5 * rep.extent_requested * (1 - 1e-6)
+
+
+def test_report_is_data_and_serialises():
+    shell, rep = outline_shell(icosphere(2), OutlineOptions(simplify=0.5))
+    assert isinstance(rep, OutlineReport)
+    d = rep.to_dict()
+    json.dumps(d)
+    assert d["faces_out"] == shell.n_faces and d["vertices_out"] == shell.n_vertices
+    assert set(d) >= {"extent", "extent_requested", "offset", "faces_in",
+                      "faces_before_simplify", "faces_out", "vertices_out",
+                      "simplify_requested", "simplify_achieved", "attempts", "min_clearance",
+                      "min_clearance_point", "inside_all", "closed", "check_codes",
+                      "self_intersections", "self_intersection_locations",
+                      "clamped_vertices", "fallback_vertices", "degenerate_faces", "messages"}
+    assert shell.metadata["outline"]["extent"] == rep.extent
+
+
+# --------------------------------------------------------------------------
+# measure_clearance against brute force
+
+
+def test_distances_are_exact_against_brute_force():
+    rng = np.random.default_rng(3)
+    for mesh in (icosphere(2), capsule(), l_block()):
+        lo, hi = mesh.vertices.min(axis=0), mesh.vertices.max(axis=0)
+        p = lo + (hi - lo) * rng.uniform(-0.2, 1.2, size=(400, 3))
+        c = measure_clearance(mesh.vertices, mesh.faces, p)
+        np.testing.assert_allclose(np.abs(c), brute_distance(mesh.vertices, mesh.faces, p),
+                                   rtol=0, atol=1e-12)
+
+
+def test_sign_is_the_winding_number_and_agrees_with_pseudonormals_on_simple_shells():
+    rng = np.random.default_rng(4)
+    for mesh in (icosphere(2), l_block(), capsule()):
+        lo, hi = mesh.vertices.min(axis=0), mesh.vertices.max(axis=0)
+        p = lo + (hi - lo) * rng.uniform(-0.2, 1.2, size=(300, 3))
+        w = measure_clearance(mesh.vertices, mesh.faces, p)
+        n = measure_clearance(mesh.vertices, mesh.faces, p, sign="pseudonormal")
+        np.testing.assert_array_equal(w, n)
+        gwn = np.array([solid_angle_winding(mesh.vertices, mesh.faces, q) for q in p])
+        far = np.abs(w) > 1e-9
+        np.testing.assert_array_equal((w > 0)[far], (gwn > 0.5)[far])
+
+
+def test_rays_through_edges_and_vertices_count_once():
+    # grid points project exactly onto the cube's edges, diagonals and corners
+    cube = cube_mesh()
+    g = np.stack(np.meshgrid(*[np.linspace(-0.75, 0.75, 13)] * 3), -1).reshape(-1, 3)
+    on_surface = np.any(np.isclose(np.abs(g), 0.5), axis=1) & np.all(np.abs(g) <= 0.5, axis=1)
+    c = measure_clearance(cube.vertices, cube.faces, g)
+    inside = np.all(np.abs(g) < 0.5, axis=1)
+    np.testing.assert_array_equal((c > 0)[~on_surface], inside[~on_surface])
+    np.testing.assert_allclose(np.abs(c), brute_distance(cube.vertices, cube.faces, g),
+                               atol=1e-15)
+
+
+def test_sheets_inside_a_self_overlapping_shell_do_not_count():
+    # two overlapping cubes as one shell: the inner walls are inside the union
+    a = cube_mesh()
+    b = Mesh("b", a.vertices + [0.5, 0, 0], a.faces)
+    v = np.concatenate([a.vertices, b.vertices])
+    f = np.concatenate([a.faces, b.faces + 8])
+    p = np.array([[0.25, 0.0, 0.0], [0.0, 0.0, 0.0], [1.2, 0.0, 0.0]])
+    c = measure_clearance(v, f, p)
+    # (0.25, 0, 0) is 0.25 from the inner walls but 0.5 from the union's boundary
+    np.testing.assert_allclose(c, [0.5, 0.5, -0.2], atol=1e-12)
+    # the nearest-sheet pseudo-normal answer is different (and wrong for the union)
+    n = measure_clearance(v, f, p, sign="pseudonormal")
+    assert not np.allclose(n, c)
+
+
+def test_measure_clearance_rejects_bad_input():
+    cube = cube_mesh()
+    with pytest.raises(InputError):
+        measure_clearance(cube.vertices, cube.faces, [[np.nan, 0, 0]])
+    with pytest.raises(InputError):
+        measure_clearance(cube.vertices, cube.faces, [[0, 0, 0]], sign="normal")
+    with pytest.raises(InputError):
+        measure_clearance(cube.vertices, cube.faces[:0], [[0, 0, 0]])
+
+
+# --------------------------------------------------------------------------
+# real assets
+
+
+def read_first_mesh(rel: str) -> Mesh:
+    from outlinebake.io import read_scene
+
+    return read_scene(asset(rel)).meshes[0]
+
+
+@pytest.mark.parametrize("rel", ["c_spot_cow/spot.obj", "c_khronos_duck/Duck.gltf",
+                                 "e_usdwg_chess_knight_usdc/Knight_geom.usd"])
+@pytest.mark.parametrize("simplify", [0.0, 0.5])
+def test_real_assets_get_closed_enclosing_shells(rel, simplify):
+    mesh = read_first_mesh(rel)
+    shell, rep = outline_shell(mesh, OutlineOptions(simplify=simplify))
+    assert_closed(shell)
+    assert rep.closed and rep.inside_all
+    c = clearance_of(shell, mesh)
+    assert np.all(c > 0)
+    assert rep.faces_out <= rep.faces_before_simplify
+    if simplify:
+        full, full_rep = outline_shell(mesh)
+        assert rep.faces_out < full_rep.faces_out or rep.simplify_achieved == 0
+
+
+def test_spot_at_half_the_faces_with_a_small_extent():
+    mesh = read_first_mesh("c_spot_cow/spot.obj")
+    shell, rep = outline_shell(mesh, OutlineOptions(extent_rel=0.0025, simplify=0.5))
+    assert_closed(shell)
+    assert 0.4 <= rep.faces_out / rep.faces_before_simplify <= 0.6
+    c = clearance_of(shell, mesh)
+    assert c.min() >= 0.5 * rep.extent_requested * (1 - 1e-9)
+    assert rep.extent <= OutlineOptions().max_growth * rep.extent_requested
+
+
+def test_room_gets_an_inward_shell_that_encloses_it():
+    """A room faces inward: its outline is pushed into the room and bounds the room's walls."""
+    from conftest import cube_mesh as _cube
+
+    room = _cube("room", size=4.0)
+    room = room.replace(faces=room.faces[:, ::-1])
+    shell, rep = outline_shell(room, OutlineOptions(extent=0.25))
+    assert rep.closed and rep.inside_all
+    assert rep.min_clearance == pytest.approx(1.0, abs=1e-9)  # miter: walls exactly extent away
+    np.testing.assert_allclose(np.abs(shell.vertices), 1.75, atol=1e-12)  # 2 - 0.25, inward
+    walls = np.vstack([room.vertices, room.vertices[room.faces].mean(axis=1)])
+    c = measure_clearance(shell.vertices, shell.faces, walls)
+    assert np.all(c > 0)
+    assert np.all(measure_clearance(shell.vertices, shell.faces, np.zeros((1, 3))) < 0)
