@@ -40,7 +40,7 @@ from .core.mesh import Mesh, Scene
 from .core.options import option
 from .core.outline import OutlineOptions, outline_shell
 from .errors import OutlinebakeError, ReadError
-from .io.registry import TEMP_PREFIX, atomic_path, format_for, read_scene
+from .io.registry import atomic_path, format_for, read_scene, temp_prefix
 
 log = logging.getLogger(__name__)
 
@@ -427,7 +427,7 @@ def _write_outputs(job: AssetJob, scene: Scene, outlines: list[Mesh | None],
     for out in job.outputs:
         out_path = Path(out)
         out_path.parent.mkdir(parents=True, exist_ok=True)
-        for stale in out_path.parent.glob(TEMP_PREFIX + "*"):
+        for stale in out_path.parent.glob(glob.escape(temp_prefix(out_path)) + "*"):
             stale.unlink(missing_ok=True)  # left by a run that was killed
         with atomic_path(out_path) as tmp:
             if out_path.suffix.lower() == ".glb":

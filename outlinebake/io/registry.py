@@ -40,6 +40,15 @@ _FORMATS: dict[str, Format] = {}
 TEMP_PREFIX = ".outlinebake-tmp-"
 
 
+def temp_prefix(target: str | os.PathLike) -> str:
+    """Prefix of the temporary files that writes of ``target`` use (beside it).
+
+    Named after the target, so that removing the leftovers of one target never
+    touches a concurrent write of another in the same folder.
+    """
+    return f"{TEMP_PREFIX}{Path(target).name}."
+
+
 def register_format(fmt: Format) -> Format:
     """Add (or replace) a format; each suffix maps to the last format registering it."""
     for s in fmt.suffixes:
@@ -134,7 +143,7 @@ def atomic_path(target: str | os.PathLike) -> Iterator[Path]:
         raise WriteError(target, "the folder does not exist")
     suffix = "".join(target.suffixes[-2:]) if target.name.count(".") >= 2 else target.suffix
     try:
-        fd, tmp_name = tempfile.mkstemp(prefix=TEMP_PREFIX, suffix=suffix, dir=folder)
+        fd, tmp_name = tempfile.mkstemp(prefix=temp_prefix(target), suffix=suffix, dir=folder)
     except OSError as exc:
         raise WriteError(target, f"cannot write in {folder}: {exc.strerror or exc}") from exc
     os.close(fd)
