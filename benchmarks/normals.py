@@ -1,6 +1,6 @@
 """Cost of integrated normals + miter offsets against trimesh's vertex normals, in one run.
 
-    python benchmarks/normals.py [--subdivisions 8] [--repeat 3] [--asset PATH]
+    python benchmarks/normals.py [--subdivisions 8] [--repeat 3] [--asset PATH] [--cold]
 
 Meshes: trimesh.creation.icosphere(subdivisions=8) (1,310,720 faces), and the real
 asset with the most triangles under ../shared/assets that outlinebake.io.read_scene
@@ -9,17 +9,32 @@ Scene.flattened(). Ours: vertex_offsets(v, f, OffsetOptions(extent=...)) with ex
 1% of the bounding-box diagonal: the weld, the deduplicated integrated normals
 (Algorithm 2) and the miter offsets. Baseline: `vertex_normals` of a fresh
 trimesh.Trimesh(v, f, process=False) (trimesh caches, so every repeat builds a new
-one). Prints medians, the ratio ours / baseline and the peak memory that numpy
-allocated during ours (tracemalloc). Goal: ratio <= 0.25, peak <= 1.5 GiB.
+one). The NumPy reference (backend="numpy", the implementation before the numba
+kernels) is timed in the same run; the three are run in turn, `--repeat` times, so
+that a noisy machine slows them alike. Prints medians, the ratio ours / baseline and
+the peak memory of ours: what NumPy allocated (tracemalloc; the kernels write into
+NumPy arrays, only their small scratch is numba's) and, in a fresh process, the
+growth of the resident set (everything). Goal: ratio <= 0.25, peak <= 1.5 GiB.
+
+The kernels are compiled on first use and cached on disk beside outlinebake/core/
+_kernels.py; the first call below is timed on its own and says whether it compiled or
+loaded them from the cache. --cold compiles from scratch (into a temporary cache).
 """
 
 from __future__ import annotations
 
 import argparse
+import multiprocessing
+import os
 import statistics
+import sys
+import tempfile
 import time
 import tracemalloc
 from pathlib import Path
+
+if __name__ == "__main__" and "--cold" in sys.argv:  # before anything imports numba
+    os.environ["NUMBA_CACHE_DIR"] = tempfile.mkdtemp(prefix="outlinebake-numba-")
 
 import numpy as np
 import trimesh
@@ -32,13 +47,16 @@ from outlinebake.io import is_mesh_file, read_scene
 ASSETS = Path(__file__).resolve().parents[2] / "shared" / "assets"
 
 
-def timed(fn, repeat: int) -> tuple[float, object]:
-    times, out = [], None
+def timed(fns, repeat: int) -> list[tuple[float, object]]:
+    """Median time and last result of each function, running them in turn."""
+    times: list[list[float]] = [[] for _ in fns]
+    outs: list[object] = [None] * len(fns)
     for _ in range(repeat):
-        t = time.perf_counter()
-        out = fn()
-        times.append(time.perf_counter() - t)
-    return statistics.median(times), out
+        for i, fn in enumerate(fns):
+            t = time.perf_counter()
+            outs[i] = fn()
+            times[i].append(time.perf_counter() - t)
+    return [(statistics.median(t), out) for t, out in zip(times, outs)]
 
 
 def largest_asset(root: Path) -> tuple[Path, Mesh, int]:
@@ -59,6 +77,51 @@ def largest_asset(root: Path) -> tuple[Path, Mesh, int]:
     return best[0], best[1], scanned
 
 
+def kernel_stats() -> tuple[int, int]:
+    """How many kernel signatures were compiled and how many loaded from the disk cache."""
+    from outlinebake.core import _kernels
+
+    hits = misses = 0
+    for name in dir(_kernels):
+        stats = getattr(getattr(_kernels, name), "stats", None)
+        if stats is not None and hasattr(stats, "cache_hits"):
+            hits += sum(stats.cache_hits.values())
+            misses += sum(stats.cache_misses.values())
+    return misses, hits
+
+
+def _rss_kib(field: str) -> int:
+    for line in Path("/proc/self/status").read_text().splitlines():
+        if line.startswith(field + ":"):
+            return int(line.split()[1])
+    raise KeyError(field)
+
+
+def _rss_child(v: np.ndarray, f: np.ndarray, extent: float, queue) -> None:
+    small = trimesh.creation.icosphere(subdivisions=1)      # load the kernels first
+    vertex_offsets(np.array(small.vertices), np.array(small.faces), OffsetOptions(extent=0.1))
+    Path("/proc/self/clear_refs").write_text("5")          # reset the high-water mark
+    before = _rss_kib("VmRSS")
+    vertex_offsets(v, f, OffsetOptions(extent=extent))
+    queue.put((_rss_kib("VmHWM") - before) * 1024)
+
+
+def rss_growth(v: np.ndarray, f: np.ndarray, extent: float) -> float | None:
+    """Peak growth of the resident set during one call of ours, in a fresh process."""
+    if not Path("/proc/self/clear_refs").exists():
+        return None
+    ctx = multiprocessing.get_context("spawn")
+    queue = ctx.Queue()
+    p = ctx.Process(target=_rss_child, args=(v, f, extent, queue))
+    p.start()
+    try:
+        return queue.get(timeout=600)
+    except Exception:
+        return None
+    finally:
+        p.join()
+
+
 def bench(name: str, v: np.ndarray, f: np.ndarray, repeat: int) -> None:
     extent = 0.01 * bbox_diagonal(v)
     options = OffsetOptions(extent=extent)
@@ -67,24 +130,41 @@ def bench(name: str, v: np.ndarray, f: np.ndarray, repeat: int) -> None:
     def ours():
         return vertex_offsets(v, f, options)
 
+    def reference():
+        return vertex_offsets(v, f, options, backend="numpy")
+
     def baseline():
         return trimesh.Trimesh(v, f, process=False).vertex_normals
 
-    ours()  # warm up (imports, first-touch allocations)
-    base_t, normals = timed(baseline, repeat)
-    ours_t, off = timed(ours, repeat)
+    t = time.perf_counter()
+    ours()  # warm up (JIT compile or cache load, imports, first-touch allocations)
+    first = time.perf_counter() - t
+    compiled, loaded = kernel_stats()
+    reference()
+    (base_t, normals), (ours_t, off), (ref_t, ref) = timed([baseline, ours, reference],
+                                                           repeat)
     assert np.all(np.isfinite(off.offsets)) and len(normals) == len(v)
+    diff = float(np.abs(off.offsets - ref.offsets).max(initial=0.0)) / extent
 
     tracemalloc.start()
     ours()
     _, peak = tracemalloc.get_traced_memory()
     tracemalloc.stop()
+    rss = rss_growth(v, f, extent)
 
     n = off.normals
+    print(f"  first call (so far {compiled} kernels compiled, {loaded} loaded from the cache): "
+          f"{first:.3f} s")
     print(f"  trimesh vertex_normals:                 {base_t:8.3f} s")
+    print(f"  NumPy reference (backend='numpy'):      {ref_t:8.3f} s  "
+          f"(ratio {ref_t / base_t:.2f})")
     print(f"  outlinebake normals + miter offsets:    {ours_t:8.3f} s")
     print(f"  ratio ours / trimesh:                   {ours_t / base_t:8.2f}  (goal <= 0.25)")
+    print(f"  speed-up over the NumPy reference:      {ref_t / ours_t:8.2f}x  "
+          f"(max offset difference {diff:.1e} extent)")
     print(f"  peak memory of ours (tracemalloc):      {peak / 2**30:8.3f} GiB  (goal <= 1.5)")
+    if rss is not None:
+        print(f"  peak RSS growth of ours (fresh process):{rss / 2**30:8.3f} GiB")
     print(f"  welded vertices {len(n.welded.vertices):,}; several unique normals at "
           f"{int((n.welded_count > 1).sum()):,}; fallbacks {len(n.fallback):,}; "
           f"degenerate faces {len(n.degenerate_faces):,}; clamped {len(off.clamped):,}")
@@ -96,6 +176,9 @@ def main() -> None:
     ap.add_argument("--repeat", type=int, default=3)
     ap.add_argument("--asset", type=Path, default=None,
                     help="a mesh file instead of the largest one under ../shared/assets")
+    ap.add_argument("--cold", action="store_true",
+                    help="compile the kernels from scratch (into a temporary numba cache) "
+                         "instead of loading them from the cache")
     args = ap.parse_args()
 
     sphere = trimesh.creation.icosphere(subdivisions=args.subdivisions)

@@ -236,12 +236,12 @@ PAPER_BELOW_HALF = {"cylinder", "tetra"}
 FLAT = {"cube", "tetra", "box", "L"}
 
 
-@pytest.mark.parametrize("offset", ["miter", "paper"])
-@pytest.mark.parametrize("name", sorted(SHAPES))
+# paper offsets cut into a sharp tetrahedron: that case has its own test below
+@pytest.mark.parametrize("name,offset", [(n, o) for n in sorted(SHAPES)
+                                         for o in ("miter", "paper")
+                                         if (n, o) != ("tetra", "paper")])
 def test_every_shell_is_closed_and_encloses_its_surface(name, offset):
     mesh = SHAPES[name]()
-    if name == "tetra" and offset == "paper":
-        pytest.skip("paper offsets cut into a sharp tetrahedron: see the test below")
     opts = OutlineOptions(offset=offset)
     full, full_rep = outline_shell(mesh, opts)
     assert_closed(full)

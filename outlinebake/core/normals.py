@@ -17,7 +17,10 @@ Offsets move each vertex by ``extent``:
   ill-conditioned (like SVG's miter limit).
 
 All arithmetic is float64 relative to the bounding-box centre; no output is
-ever NaN. Everything is vectorised NumPy: no Python loop per vertex or face.
+ever NaN. No Python loop per vertex or face: the work is done by compiled
+numba kernels (``_kernels.py``, compiled on first use and cached on disk), or
+with ``backend="numpy"`` by the vectorised NumPy reference, which gives the
+same results to rounding.
 """
 
 from __future__ import annotations
@@ -32,6 +35,54 @@ from .mesh import Mesh, Welded, face_cross, require_valid, weld
 from .options import option
 
 log = logging.getLogger(__name__)
+
+#: implementations of the heavy lifting: compiled kernels (``outlinebake.core._kernels``,
+#: the default where numba is installed) or the vectorised NumPy reference
+BACKENDS = ("numba", "numpy")
+_KERNELS = None
+_DEFAULT_BACKEND: str | None = None
+
+
+def _kernels():
+    """The numba kernels, imported on first use (importing outlinebake compiles nothing)."""
+    global _KERNELS
+    if _KERNELS is None:
+        from . import _kernels as kernels
+        _KERNELS = kernels
+    return _KERNELS
+
+
+def _backend(backend: str | None) -> str:
+    """The backend to use: ``backend``, or by default numba where it can be imported."""
+    global _DEFAULT_BACKEND
+    if backend is None:
+        if _DEFAULT_BACKEND is None:
+            try:
+                import numba  # noqa: F401
+                _DEFAULT_BACKEND = "numba"
+            except ImportError:  # pragma: no cover - numba is a dependency
+                log.warning("numba is not installed: integrated normals use the slower "
+                            "NumPy code")
+                _DEFAULT_BACKEND = "numpy"
+        return _DEFAULT_BACKEND
+    if backend not in BACKENDS:
+        from ..errors import InputError
+        raise InputError(f"backend must be one of {', '.join(BACKENDS)}; got {backend!r}")
+    return backend
+
+
+def _bbox(v: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+    """``v.min(axis=0), v.max(axis=0)`` of a non-empty (n, c) array, column by column (the
+    same values; NumPy reduces one column ~20 times faster than (n, 3) along axis 0)."""
+    cols = range(v.shape[1])
+    return np.array([v[:, j].min() for j in cols]), np.array([v[:, j].max() for j in cols])
+
+
+def _ro(a: np.ndarray, dtype=None) -> np.ndarray:
+    """A read-only, C-contiguous view (so every kernel is compiled for one signature)."""
+    a = np.ascontiguousarray(a, dtype=dtype).view()
+    a.flags.writeable = False
+    return a
 
 #: a fixed direction with incommensurable components: ordering normals by their
 #: projection on it breaks the remaining ties for all but identical normals.
@@ -116,7 +167,8 @@ def _scatter_sum(index: np.ndarray, values: np.ndarray, size: int) -> np.ndarray
 
 
 def integrated_normals(vertices: np.ndarray, faces: np.ndarray,
-                       options: NormalsOptions | None = None) -> IntegratedNormals:
+                       options: NormalsOptions | None = None, *,
+                       backend: str | None = None) -> IntegratedNormals:
     """Deduplicated integrated normals of a triangle mesh.
 
     Parameters
@@ -126,6 +178,9 @@ def integrated_normals(vertices: np.ndarray, faces: np.ndarray,
     faces : (m, 3) int
         Indices into ``vertices``, counter-clockwise from outside.
     options : NormalsOptions
+    backend : {"numba", "numpy"}, optional
+        Compiled kernels (the default where numba is installed) or the NumPy
+        reference; they agree to rounding.
 
     Clustering at a vertex is leader clustering in an order that moves with
     the mesh: normals closest to the vertex's mean normal first (ties broken by
@@ -144,7 +199,10 @@ def integrated_normals(vertices: np.ndarray, faces: np.ndarray,
     ``valid = False`` and listed in ``fallback``.
     """
     options = options or NormalsOptions()
-    require_valid(Mesh("normals", vertices, faces), what="mesh")
+    mesh = Mesh("normals", vertices, faces)
+    require_valid(mesh, what="mesh")
+    if _backend(backend) == "numba":
+        return _integrated_normals_numba(mesh.vertices, mesh.faces, options)
     w = weld(vertices, faces, options.weld_tolerance)
     nw = len(w.vertices)
     f = w.faces
@@ -224,6 +282,96 @@ def integrated_normals(vertices: np.ndarray, faces: np.ndarray,
                              gram, gram_vertices, total, degenerate, fallback)
 
 
+def _weld_numba(v: np.ndarray, f: np.ndarray, tolerance: float
+                ) -> tuple[Welded, np.ndarray, np.ndarray]:
+    """:func:`~outlinebake.core.mesh.weld` by a hash table on the same grid: the same result.
+
+    ``v`` and ``f`` are the read-only arrays of a :class:`Mesh` (finite, in range). Where
+    nothing merges, the welded vertices and faces are ``v`` and ``f`` themselves (no
+    copies). Also returns the bounding box of the welded vertices.
+    """
+    n = len(v)
+    if n == 0 or n >= 2**31:
+        w = weld(v, f, tolerance)
+        return w, *_bbox_or_zeros(w.vertices)
+    k = _kernels()
+    v = _ro(v, np.float64)
+    # the grid exactly as mesh.weld computes it (min and max are exact: the same box)
+    lo, hi = np.empty(3), np.empty(3)
+    k.bbox(v, lo, hi)
+    centre = (lo + hi) * 0.5
+    cell = tolerance * float(np.linalg.norm(hi - lo))
+    keys = np.empty((n, 3), np.int64)
+    if not k.weld_keys(v, _ro(centre), float(cell), keys):
+        w = weld(v, f, tolerance)      # cell indices past int64: mesh.weld copes
+        return w, *_bbox_or_zeros(w.vertices)
+    size = 1 << max(int(2 * n - 1).bit_length(), 1)         # >= 2 n slots
+    inverse, first = np.empty(n, np.int64), np.empty(n, np.int64)
+    groups = k.weld_groups(_ro(keys), np.full(size, -1, np.int32), np.empty(n, np.int64),
+                           inverse, first)
+    del keys
+    f = _ro(f, np.int64).reshape(-1, 3)
+    if groups == n:                    # nothing merged
+        return Welded(v, f, inverse, first), lo, hi
+    first = first[:groups].copy()
+    wv, wf = np.empty((groups, 3)), np.empty(f.shape, np.int64)
+    k.take_rows(v, _ro(first), wv)
+    k.take_faces(f, _ro(inverse), wf)
+    k.bbox(wv, lo, hi)
+    return Welded(wv, wf, inverse, first), lo, hi
+
+
+def _bbox_or_zeros(v: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+    return _bbox(v) if len(v) else (np.zeros(3), np.zeros(3))
+
+
+def _integrated_normals_numba(vertices: np.ndarray, faces: np.ndarray,
+                              options: NormalsOptions) -> IntegratedNormals:
+    """:func:`integrated_normals` by the kernels of ``_kernels.py``: the same steps.
+
+    The arrays are allocated here, by NumPy (see the ``_kernels`` docstring).
+    """
+    k = _kernels()
+    w, lo, hi = _weld_numba(vertices, faces, options.weld_tolerance)
+    wv, wf, inv = _ro(w.vertices, np.float64), _ro(w.faces, np.int64), _ro(w.inverse)
+    nw, m, n = len(wv), len(wf), len(inv)
+    diag, centre = float(np.linalg.norm(hi - lo)), (lo + hi) * 0.5
+    area_limit = float(options.area_tolerance * diag * diag)
+    cos_dedup = math.cos(math.radians(options.dedup_angle))
+    cos_half = math.cos(math.radians(options.dedup_angle) * 0.5)
+
+    fn, acc = np.empty((m, 3)), np.zeros((nw, 4))
+    count, total, start = np.empty(nw, np.int64), np.empty((nw, 3)), np.empty(nw, np.int64)
+    degenerate = np.empty(m, np.int64)
+    n_degenerate, n_multi, n_corners, _ = k.corner_means(
+        wv, wf, _ro(centre), area_limit, cos_half, fn, acc, count, total, start, degenerate)
+    degenerate = degenerate[:n_degenerate].copy()
+    if n_multi:
+        gram, gram_vertices = np.empty((n_multi, 3, 3)), np.empty(n_multi, np.int64)
+        n_gram = k.cluster(wf, _ro(fn), _ro(degenerate), cos_dedup, cos_half, _ro(_KEY), acc,
+                           count, total, _ro(start), np.empty(nw, np.int64),
+                           np.empty((n_corners, 3)), gram, gram_vertices)
+        gram, gram_vertices = gram[:n_gram].copy(), gram_vertices[:n_gram].copy()
+    else:
+        gram, gram_vertices = np.zeros((0, 3, 3)), np.zeros(0, np.int64)
+    del fn, acc, start
+
+    normals, valid, fallback = np.empty((nw, 3)), np.empty(nw, bool), np.empty(nw, np.int64)
+    src_normals, src_valid, src_count = np.empty((n, 3)), np.empty(n, bool), np.empty(n, np.int64)
+    n_fallback = k.finish(_ro(total), _ro(count), inv, normals, valid, fallback, src_normals,
+                          src_valid, src_count)
+    fallback = fallback[:n_fallback].copy()
+    if n_fallback:
+        good = np.ones(m, bool)
+        good[degenerate] = False
+        normals[fallback] = _fallback_normals(w.vertices, w.faces[good], fallback)
+        src_normals, src_valid = normals[w.inverse], valid[w.inverse]
+    log.debug("integrated normals: %d vertices (%d welded), %d with several unique normals, "
+              "%d degenerate faces, %d fallbacks", n, nw, n_multi, n_degenerate, n_fallback)
+    return IntegratedNormals(src_normals, src_valid, src_count, w, normals, valid, count, gram,
+                             gram_vertices, total, degenerate, fallback)
+
+
 def _fallback_normals(v: np.ndarray, faces: np.ndarray, which: np.ndarray) -> np.ndarray:
     """Directions for vertices whose unique normals cancel: away from their neighbours.
 
@@ -287,7 +435,11 @@ def resolve_extent(vertices: np.ndarray, options: OffsetOptions) -> float:
         e = float(options.extent)
     else:
         v = np.asarray(vertices, np.float64)
-        diag = float(np.linalg.norm(v.max(axis=0) - v.min(axis=0))) if len(v) else 0.0
+        if len(v):
+            lo, hi = _bbox(v)
+            diag = float(np.linalg.norm(hi - lo))
+        else:
+            diag = 0.0
         e = float(options.extent_rel) * diag
     if not math.isfinite(e) or e < 0:
         from ..errors import InputError
@@ -295,14 +447,24 @@ def resolve_extent(vertices: np.ndarray, options: OffsetOptions) -> float:
     return e
 
 
-def miter_directions(normals: IntegratedNormals, miter_limit: float
-                     ) -> tuple[np.ndarray, np.ndarray]:
+def miter_directions(normals: IntegratedNormals, miter_limit: float, *,
+                     backend: str | None = None) -> tuple[np.ndarray, np.ndarray]:
     """Minimum-norm ``x`` with ``u_i . x = 1`` per welded vertex, and the clamped vertices.
 
     One unique normal: ``x = u``. Two: ``x = (u1 + u2) / (1 + u1 . u2)``.
     More: ``x = pinv(sum u u^T) sum u`` (the least-squares solution of
-    minimum norm), by a batched symmetric eigen-decomposition.
+    minimum norm), by a batched symmetric eigen-decomposition. ``backend`` as
+    for :func:`integrated_normals`.
     """
+    if _backend(backend) == "numba":
+        k = len(normals.welded_count)
+        x, clamped = np.zeros((k, 3)), np.empty(k, np.int64)
+        n_clamped = _kernels().miter(
+            _ro(normals.welded_count, np.int64), _ro(normals.total, np.float64),
+            _ro(normals.gram, np.float64).reshape(-1, 3, 3),
+            _ro(normals.gram_vertices, np.int64), _ro(normals.fallback, np.int64),
+            _ro(normals.welded_normals, np.float64), float(miter_limit), x, clamped)
+        return x, clamped[:n_clamped].copy()
     count = normals.welded_count
     total, gram = normals.total, normals.gram
     x = np.zeros_like(total)
@@ -335,17 +497,30 @@ def miter_directions(normals: IntegratedNormals, miter_limit: float
 def vertex_offsets(vertices: np.ndarray, faces: np.ndarray,
                    options: OffsetOptions | None = None,
                    normals_options: NormalsOptions | None = None,
-                   normals: IntegratedNormals | None = None) -> Offsets:
-    """Per-vertex outline offsets (see the module docstring for ``paper`` and ``miter``)."""
+                   normals: IntegratedNormals | None = None, *,
+                   backend: str | None = None) -> Offsets:
+    """Per-vertex outline offsets (see the module docstring for ``paper`` and ``miter``).
+
+    ``backend`` as for :func:`integrated_normals`.
+    """
     options = options or OffsetOptions()
     if options.offset not in ("miter", "paper"):
         from ..errors import InputError
         raise InputError(f"offset must be 'miter' or 'paper'; got {options.offset!r}")
-    normals = normals or integrated_normals(vertices, faces, normals_options)
+    backend = _backend(backend)
+    normals = normals or integrated_normals(vertices, faces, normals_options, backend=backend)
     extent = resolve_extent(vertices, options)
     if options.offset == "paper":
         x, clamped = normals.welded_normals, np.zeros(0, np.int64)
     else:
-        x, clamped = miter_directions(normals, options.miter_limit)
-    welded = x * extent
-    return Offsets(welded[normals.welded.inverse], welded, extent, clamped, normals)
+        x, clamped = miter_directions(normals, options.miter_limit, backend=backend)
+    if backend == "numba":
+        # x is our own array (miter) or a copy (paper): scaled in place
+        welded = np.array(x, np.float64, order="C") if options.offset == "paper" else x
+        inv = _ro(normals.welded.inverse, np.int64)
+        offsets = np.empty((len(inv), 3))
+        _kernels().scale_take_rows(welded, float(extent), inv, offsets)
+    else:
+        welded = x * extent
+        offsets = welded[normals.welded.inverse]
+    return Offsets(offsets, welded, extent, clamped, normals)
