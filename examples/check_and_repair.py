@@ -9,7 +9,6 @@ Run:  python examples/check_and_repair.py
 
 from __future__ import annotations
 
-import numpy as np
 import trimesh
 
 import outlinebake as ob

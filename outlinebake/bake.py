@@ -33,7 +33,7 @@ from pathlib import Path
 from typing import Any, Callable, Iterable, Sequence
 
 from ._version import __version__
-from .batch import SIDECAR_MARK, _is_source
+from .batch import discover_inputs
 from .config import Config
 from .core.check import Severity, check_scene
 from .core.mesh import Mesh, Scene
@@ -129,49 +129,9 @@ class BakeRun:
 
 def discover_sources(inputs: Iterable[str | os.PathLike]) -> tuple[list[tuple[Path, Path]],
                                                                      list[AssetResult]]:
-    """Mesh files with the folder each is mirrored from: ``(file, base)`` pairs, sorted.
-
-    A folder argument mirrors its tree; a glob mirrors from its fixed prefix; a
-    file argument is written next to its name. Side-cars (``*.outline.*``) are
-    never sources.
-    """
-    pairs: dict[str, tuple[Path, Path]] = {}
-    problems: list[AssetResult] = []
-    for raw in inputs:
-        s = str(raw)
-        p = Path(s)
-        if p.is_dir():
-            for root, dirs, files in os.walk(p):
-                dirs[:] = sorted(d for d in dirs if not d.startswith("."))
-                for name in sorted(files):
-                    f = Path(root) / name
-                    if not name.startswith(".") and _is_source(f):
-                        pairs.setdefault(str(f), (f, p))
-        elif p.is_file():
-            try:
-                format_for(p)
-            except ReadError as exc:
-                problems.append(AssetResult(s, "failed", error=exc.reason))
-                continue
-            if SIDECAR_MARK in p.name:
-                problems.append(AssetResult(s, "failed", error="is an outline side-car, "
-                                            "not a source"))
-                continue
-            pairs.setdefault(str(p), (p, p.parent))
-        elif glob.has_magic(s):
-            base = Path(s.split("*")[0].split("?")[0].split("[")[0] or ".")
-            base = base if base.is_dir() else base.parent
-            found = [Path(m) for m in sorted(glob.glob(s, recursive=True))]
-            files = [m for m in found if m.is_file() and _is_source(m)]
-            if not files:
-                problems.append(AssetResult(s, "failed", error="the pattern matches no mesh "
-                                            "files"))
-            for f in files:
-                pairs.setdefault(str(f), (f, base))
-        else:
-            problems.append(AssetResult(s, "failed", error="no such file or folder"))
-    ordered = sorted(pairs.values(), key=lambda fb: fb[0].as_posix())
-    return ordered, problems
+    """Sources to bake as ``(file, base)`` pairs (see :func:`~outlinebake.batch.discover_inputs`)."""
+    pairs, problems = discover_inputs(inputs, sidecars_ok=False)
+    return pairs, [AssetResult(s, "failed", error=reason) for s, reason in problems]
 
 
 def sidecar_stem(source: Path) -> str:

@@ -28,15 +28,20 @@ def _is_source(path: Path) -> bool:
     return is_mesh_file(path) and SIDECAR_MARK not in path.name
 
 
-def discover(inputs: Iterable[str | os.PathLike]) -> tuple[list[Path], list[FileReport]]:
-    """Expand inputs into mesh files.
+def discover_inputs(inputs: Iterable[str | os.PathLike], *, sidecars_ok: bool = True
+                    ) -> tuple[list[tuple[Path, Path]], list[tuple[str, str]]]:
+    """Expand files, folders (recursive) and globs into mesh files.
 
-    Returns the files (sorted, each once) and reports for inputs that do not
-    exist, match nothing or have an unknown format (so the run can say so and
-    exit 2 while checking everything else).
+    Returns ``(file, base)`` pairs, sorted and each file once (``base`` is the
+    folder a file's relative path is mirrored from: the folder argument, a
+    glob's fixed prefix, or a file's own folder), and ``(input, reason)`` for
+    inputs that do not exist, match nothing or have an unknown format, so a
+    run can report them and go on with everything else. Side-cars
+    (``*.outline.*``) are never picked up from folders or globs; named
+    explicitly they are refused unless ``sidecars_ok``.
     """
-    found: dict[str, Path] = {}
-    problems: list[FileReport] = []
+    found: dict[str, tuple[Path, Path]] = {}
+    problems: list[tuple[str, str]] = []
     for raw in inputs:
         s = str(raw)
         p = Path(s)
@@ -46,24 +51,35 @@ def discover(inputs: Iterable[str | os.PathLike]) -> tuple[list[Path], list[File
                 for name in sorted(files):
                     f = Path(root) / name
                     if not name.startswith(".") and _is_source(f):
-                        found.setdefault(str(f), f)
+                        found.setdefault(str(f), (f, p))
         elif p.exists():
             try:
                 format_for(p)
             except ReadError as exc:
-                problems.append(FileReport(s, error=exc.reason))
+                problems.append((s, exc.reason))
                 continue
-            found.setdefault(str(p), p)
+            if not sidecars_ok and SIDECAR_MARK in p.name:
+                problems.append((s, "is an outline side-car, not a source"))
+                continue
+            found.setdefault(str(p), (p, p.parent))
         elif glob.has_magic(s):
+            base = Path(s.split("*")[0].split("?")[0].split("[")[0] or ".")
+            base = base if base.is_dir() else base.parent
             matches = [Path(m) for m in sorted(glob.glob(s, recursive=True))]
             files = [m for m in matches if m.is_file() and _is_source(m)]
             if not files:
-                problems.append(FileReport(s, error="the pattern matches no mesh files"))
+                problems.append((s, "the pattern matches no mesh files"))
             for f in files:
-                found.setdefault(str(f), f)
+                found.setdefault(str(f), (f, base))
         else:
-            problems.append(FileReport(s, error="no such file or folder"))
-    return sorted(found.values(), key=lambda f: f.as_posix()), problems
+            problems.append((s, "no such file or folder"))
+    return sorted(found.values(), key=lambda fb: fb[0].as_posix()), problems
+
+
+def discover(inputs: Iterable[str | os.PathLike]) -> tuple[list[Path], list[FileReport]]:
+    """Mesh files to check, and a report for every input that gives none."""
+    pairs, problems = discover_inputs(inputs)
+    return [f for f, _ in pairs], [FileReport(s, error=reason) for s, reason in problems]
 
 
 def check_file(path: Path, config: Config) -> FileReport:

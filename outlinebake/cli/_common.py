@@ -105,3 +105,19 @@ def emit(text: str, output: Path | None) -> None:
 
 def error_line(message: str) -> None:
     sys.stderr.write(f"outlinebake: error: {message}\n")
+
+
+def mesh_command_inputs(args: argparse.Namespace, section: str):
+    """Shared start of the one-file commands: formats checked, options merged, scene read.
+
+    Returns ``(options, scene)``: the config's ``section`` options with the
+    flags given on the command line applied, and the scene of ``args.input``.
+    """
+    from ..config import Config, load_config
+    from ..io.registry import format_for, read_scene
+
+    format_for(args.input)
+    format_for(args.output, write=True)
+    config = Config() if args.no_config else load_config(args.config)
+    options = apply_flags(config.options(section), args, args.option_names)
+    return options, read_scene(args.input)

@@ -9,11 +9,10 @@ from pathlib import Path
 
 import numpy as np
 
-from ..config import Config, load_config
 from ..core.normals import vertex_offsets
 from ..core.outline import OutlineOptions
-from ..io.registry import format_for, read_scene, write_scene
-from ._common import add_common, add_option_flags, apply_flags, emit
+from ..io.registry import write_scene
+from ._common import add_common, add_option_flags, emit, mesh_command_inputs
 
 DESCRIPTION = """\
 Compute the deduplicated integrated normals of the paper's Algorithm 2 and
@@ -50,11 +49,7 @@ def register(sub) -> None:
 
 
 def run(args: argparse.Namespace) -> int:
-    format_for(args.input)
-    format_for(args.output, write=True)
-    config = Config() if args.no_config else load_config(args.config)
-    options = apply_flags(config.options("outline"), args, args.option_names)
-    scene = read_scene(args.input)
+    options, scene = mesh_command_inputs(args, "outline")
     meshes, rows = [], []
     for mesh in scene.meshes:
         off = vertex_offsets(mesh.vertices, mesh.faces, options.offset_options(),

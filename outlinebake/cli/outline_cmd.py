@@ -7,10 +7,10 @@ import json
 import sys
 from pathlib import Path
 
-from ..config import Config, load_config
 from ..core.outline import OutlineOptions, outline_shell
-from ..io.registry import format_for, read_scene, write_scene
-from ._common import EXIT_FINDINGS, EXIT_OK, add_common, add_option_flags, apply_flags, emit
+from ..io.registry import write_scene
+from ._common import (EXIT_FINDINGS, EXIT_OK, add_common, add_option_flags, emit,
+                      mesh_command_inputs)
 
 DESCRIPTION = """\
 Build the OdSSAO outline of each mesh: the welded mesh with every vertex moved
@@ -45,11 +45,7 @@ def register(sub) -> None:
 
 
 def run(args: argparse.Namespace) -> int:
-    format_for(args.input)
-    format_for(args.output, write=True)
-    config = Config() if args.no_config else load_config(args.config)
-    options = apply_flags(config.options("outline"), args, args.option_names)
-    scene = read_scene(args.input)
+    options, scene = mesh_command_inputs(args, "outline")
     shells, reports = [], []
     for mesh in scene.meshes:
         shell, rep = outline_shell(mesh, options)

@@ -466,7 +466,7 @@ def miter_directions(normals: IntegratedNormals, miter_limit: float, *,
             _ro(normals.welded_normals, np.float64), float(miter_limit), x, clamped)
         return x, clamped[:n_clamped].copy()
     count = normals.welded_count
-    total, gram = normals.total, normals.gram
+    total = normals.total
     x = np.zeros_like(total)
     one = count == 1
     x[one] = total[one]
