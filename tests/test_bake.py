@@ -9,7 +9,7 @@ import struct
 import numpy as np
 import pytest
 import trimesh
-from conftest import EXAMPLES, asset, cube_mesh
+from conftest import EXAMPLES, asset, cube_mesh, tetra_mesh
 
 from outlinebake import bake as bake_mod
 from outlinebake.bake import bake, sidecar_stem
@@ -139,14 +139,16 @@ def test_real_assets_bake_and_load_back(tmp_path, rel):
 
 
 def test_an_outline_that_does_not_enclose_fails_the_asset_and_writes_nothing(tmp_path):
-    """nav_test.obj is closed, but face 523 is a 15-unit sliver whose centre ends up outside
-    the vertex-offset shell at every extent (measured -0.09 .. -0.13 x extent): the asset
-    must fail with the reason and the worst point, and no side-car may be written."""
-    work = tmp_path / "src"
-    shutil.copytree(asset("a_recast_nav_test/nav_test.obj").parent, work)
-    (r,) = bake([work / "nav_test.obj"], cache_dir=tmp_path / "cache").results
+    """Paper offsets (the unit average) cut into a sharp tetrahedron: its outline does not
+    enclose it, so the asset fails with the reason and no side-car is written."""
+    from outlinebake.core.outline import OutlineOptions
+    src = tmp_path / "tetra.glb"
+    write_scene(src, Scene.single(tetra_mesh("tetra")))
+    (r,) = bake([src], outline_options=OutlineOptions(offset="paper")).results
     assert r.status == "failed" and "does not enclose" in r.error
-    assert not list(work.glob("*.outline.*"))
+    assert not list(tmp_path.glob("*.outline.*"))
+    (r,) = bake([src]).results  # miter offsets keep every face extent away
+    assert r.status == "built"
 
 
 def test_instancing_is_kept(tmp_path):

@@ -199,9 +199,12 @@ def _stable_sort(order, n, d, key, tmp):
 
 
 @numba.njit(**_JIT)
-def _face_normal(wv, wf, i, c0, c1, c2, area_limit):
+def _face_normal(wv, wf, i, c0, c1, c2, area_limit, height_limit):
     """Corners, unit normal and whether face ``i`` has one (not degenerate), as
-    ``mesh.face_cross`` and ``normals._normalise`` compute them (relative to ``c``)."""
+    ``mesh.face_cross`` and ``normals._normalise`` compute them (relative to ``c``).
+
+    Degenerate: a repeated index, an area at most ``area_limit``, or a height
+    (twice the area over the longest edge) at most ``height_limit``."""
     a, b, c = wf[i, 0], wf[i, 1], wf[i, 2]
     p0, p1, p2 = wv[a, 0] - c0, wv[a, 1] - c1, wv[a, 2] - c2
     e0, e1, e2 = (wv[b, 0] - c0) - p0, (wv[b, 1] - c1) - p1, (wv[b, 2] - c2) - p2
@@ -214,12 +217,15 @@ def _face_normal(wv, wf, i, c0, c1, c2, area_limit):
         x, y, z = x / length, y / length, z / length
     else:
         x, y, z = 0.0, 0.0, 0.0
-    good = not (a == b or b == c or c == a or 0.5 * length <= area_limit)
+    longest = max(_dot(e0, e1, e2, e0, e1, e2), _dot(g0, g1, g2, g0, g1, g2),
+                  _dot(g0 - e0, g1 - e1, g2 - e2, g0 - e0, g1 - e1, g2 - e2))
+    good = not (a == b or b == c or c == a or 0.5 * length <= area_limit
+                or length <= height_limit * np.sqrt(longest))
     return a, b, c, x, y, z, good
 
 
 @numba.njit(**_JIT)
-def corner_means(wv, wf, centre, area_limit, cos_half, fn, acc, count, total, start,
+def corner_means(wv, wf, centre, area_limit, height_limit, cos_half, fn, acc, count, total, start,
                  degenerate):
     """First part of ``normals.integrated_normals``: face normals, the mean normal of
     each vertex and whether its corner normals all lie within half the dedup angle
@@ -237,7 +243,8 @@ def corner_means(wv, wf, centre, area_limit, cos_half, fn, acc, count, total, st
     c0, c1, c2 = centre[0], centre[1], centre[2]
     n_degenerate = 0
     for i in range(m):
-        a, b, c, x, y, z, good = _face_normal(wv, wf, i, c0, c1, c2, area_limit)
+        a, b, c, x, y, z, good = _face_normal(wv, wf, i, c0, c1, c2, area_limit,
+                                              height_limit)
         fn[i, 0], fn[i, 1], fn[i, 2] = x, y, z
         if not good:
             degenerate[n_degenerate] = i

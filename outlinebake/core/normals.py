@@ -94,8 +94,9 @@ class NormalsOptions:
     """Options of `integrated_normals`."""
 
     weld_tolerance: float = option(
-        1e-6, "Positions closer than this are one vertex (seams get one normal).",
-        "bbox diagonal")
+        1e-6, "Positions closer than this are one vertex (seams get one normal); faces "
+        "thinner than this (slivers whose corners are collinear to within it) have no "
+        "reliable normal and are excluded like zero-area faces.", "bbox diagonal")
     dedup_angle: float = option(
         2.0, "Face normals at most this far apart count once at a vertex (Algorithm 2's "
         "duplicates); flat regions and tessellation noise fall below it.", "degrees")
@@ -211,7 +212,12 @@ def integrated_normals(vertices: np.ndarray, faces: np.ndarray,
     cross, _ = face_cross(w.vertices, f)
     fn, length = _normalise(cross)
     repeated = (f[:, 0] == f[:, 1]) | (f[:, 1] == f[:, 2]) | (f[:, 2] == f[:, 0])
-    bad = repeated | (0.5 * length <= options.area_tolerance * diag * diag)
+    v = w.vertices
+    longest = np.sqrt(np.max(np.stack([np.einsum("ij,ij->i", d, d) for d in (
+        v[f[:, 1]] - v[f[:, 0]], v[f[:, 2]] - v[f[:, 1]], v[f[:, 0]] - v[f[:, 2]])]), axis=0)) \
+        if len(f) else np.zeros(0)
+    bad = repeated | (0.5 * length <= options.area_tolerance * diag * diag) \
+        | (length <= options.weld_tolerance * diag * longest)  # thinner than the weld: a sliver
     good = np.flatnonzero(~bad)
     degenerate = np.flatnonzero(bad)
 
@@ -337,6 +343,7 @@ def _integrated_normals_numba(vertices: np.ndarray, faces: np.ndarray,
     nw, m, n = len(wv), len(wf), len(inv)
     diag, centre = float(np.linalg.norm(hi - lo)), (lo + hi) * 0.5
     area_limit = float(options.area_tolerance * diag * diag)
+    height_limit = float(options.weld_tolerance * diag)
     cos_dedup = math.cos(math.radians(options.dedup_angle))
     cos_half = math.cos(math.radians(options.dedup_angle) * 0.5)
 
@@ -344,7 +351,7 @@ def _integrated_normals_numba(vertices: np.ndarray, faces: np.ndarray,
     count, total, start = np.empty(nw, np.int64), np.empty((nw, 3)), np.empty(nw, np.int64)
     degenerate = np.empty(m, np.int64)
     n_degenerate, n_multi, n_corners, _ = k.corner_means(
-        wv, wf, _ro(centre), area_limit, cos_half, fn, acc, count, total, start, degenerate)
+        wv, wf, _ro(centre), area_limit, height_limit, cos_half, fn, acc, count, total, start, degenerate)
     degenerate = degenerate[:n_degenerate].copy()
     if n_multi:
         gram, gram_vertices = np.empty((n_multi, 3, 3)), np.empty(n_multi, np.int64)
