@@ -8,7 +8,6 @@ the genus are those of the unbroken shape, and the counts in the report are exac
 from __future__ import annotations
 
 import json
-from pathlib import Path
 
 import numpy as np
 import pytest
@@ -22,7 +21,7 @@ from outlinebake.core.options import describe, from_mapping
 from outlinebake.core.repair import RepairOptions, RepairReport, repair_mesh, surface_deviation
 from outlinebake.errors import InputError, RepairError
 
-ASSETS = Path(__file__).resolve().parents[2] / "shared" / "assets"
+from conftest import asset  # noqa: E402
 
 
 # --------------------------------------------------------------------------
@@ -44,9 +43,7 @@ def volume(mesh: Mesh) -> float:
 
 
 def load(rel: str) -> Mesh:
-    path = ASSETS / rel
-    if not path.exists():
-        pytest.skip(f"asset {rel} is not available beside the project ({ASSETS})")
+    path = asset(rel)
     try:
         t = trimesh.load(path, process=False, force="mesh")
     except ImportError:  # force="mesh" copies OBJ materials, which needs Pillow
@@ -345,7 +342,7 @@ def test_needle_face_is_collapsed():
         if len(weld(np.concatenate([b.vertices, [p]]), b.faces).vertices) == 9:
             break
     else:
-        pytest.skip("no point falls into a neighbouring weld cell")
+        raise AssertionError("the setup needs a point that weld() keeps apart from vertex a")
     v = np.concatenate([b.vertices, [p]])
     faces = np.concatenate([np.delete(b.faces, f1, axis=0), [[a, 8, x], [8, c, x], [a, c, 8]]])
     out, report = repair_mesh(Mesh("needle", v, faces))

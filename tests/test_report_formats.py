@@ -419,7 +419,5 @@ def test_sarif_schema_is_strict_enough_to_catch_mistakes(reports, root):
 def test_docs_example_matches_schema():
     import re
     doc = Path(__file__).parents[1] / "docs" / "json-format.md"
-    if not doc.exists():  # pragma: no cover - sdist without docs
-        pytest.skip("docs/json-format.md not present")
     example = re.search(r"```json\n(.*?)```", doc.read_text("utf-8"), re.S).group(1)
     jsonschema.Draft202012Validator(_json_schema()).validate(json.loads(example))

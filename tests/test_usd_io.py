@@ -19,14 +19,9 @@ from outlinebake.io.registry import format_for, read_scene, write_scene  # noqa:
 from outlinebake.io.usd import (ear_clip, read_usd, triangulate, usd_safe_path,  # noqa: E402
                                 write_usd)
 
-ASSETS = Path(__file__).resolve().parents[2] / "shared" / "assets"
+from conftest import asset as _asset  # noqa: E402
 
 
-def _asset(rel: str) -> Path:
-    p = ASSETS / rel
-    if not p.exists():
-        pytest.skip(f"test asset {rel} is not available ({ASSETS})")
-    return p
 
 
 def _volume(vertices: np.ndarray, faces: np.ndarray) -> float:

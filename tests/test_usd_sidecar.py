@@ -18,7 +18,7 @@ from outlinebake.io.registry import read_scene  # noqa: E402
 from outlinebake.io.usd_sidecar import (PROTOTYPE_ROOT, usd_dict_value,  # noqa: E402
                                         write_usd_sidecar)
 
-ASSETS = Path(__file__).resolve().parents[2] / "shared" / "assets"
+from conftest import asset as _asset  # noqa: E402
 USD_ASSETS = ["e_usdwg_teapot_component/Teapot.usd",
               "e_openusd_lefthanded_mesh/lefthandedMesh.usda",
               "e_usdwg_chess_knight_usdc/Knight_geom.usd"]
@@ -36,11 +36,6 @@ PROVENANCE_BACK = {"tool": "outlinebake", "version": "0.1.0", "source": "scene.g
                                "nested": {"deep": True}}}
 
 
-def _asset(rel: str) -> Path:
-    p = ASSETS / rel
-    if not p.exists():
-        pytest.skip(f"test asset {rel} is not available ({ASSETS})")
-    return p
 
 
 # --------------------------------------------------------------------------
