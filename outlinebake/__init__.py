@@ -8,6 +8,8 @@ The library under the ``outlinebake`` command::
         for finding in report.findings:
             print(finding.code, finding.message)
     fixed, report = ob.repair_mesh(scene.meshes[0])
+    shell, proof = ob.outline_shell(fixed, ob.OutlineOptions(extent=0.05))
+    run = ob.bake(["props/"], out_dir="build/outlines")
 """
 
 from ._version import __version__
@@ -15,10 +17,14 @@ from .config import Config, load_config
 from .core.check import (RULES, CheckOptions, FileReport, Finding, Location, MeshReport, Rule,
                          Severity, check_mesh, check_scene)
 from .core.mesh import Mesh, Node, Scene, weld
+from .core.normals import (IntegratedNormals, NormalsOptions, Offsets, OffsetOptions,
+                           integrated_normals, vertex_offsets)
+from .core.outline import OutlineOptions, OutlineReport, measure_clearance, outline_shell
 from .core.repair import RepairOptions, RepairReport, repair_mesh
 from .errors import (ConfigError, InputError, MissingDependencyError, OutlinebakeError,
                      ReadError, RepairError, UnknownFormatError, WriteError)
 from .io import formats, read_scene, write_scene
+from .bake import AssetResult, BakeOptions, BakeRun, bake
 
 __all__ = [
     "__version__", "Config", "load_config", "RULES", "CheckOptions", "FileReport", "Finding",
@@ -26,4 +32,7 @@ __all__ = [
     "Scene", "weld", "RepairOptions", "RepairReport", "repair_mesh", "ConfigError",
     "InputError", "MissingDependencyError", "OutlinebakeError", "ReadError", "RepairError",
     "UnknownFormatError", "WriteError", "formats", "read_scene", "write_scene",
+    "IntegratedNormals", "NormalsOptions", "Offsets", "OffsetOptions", "integrated_normals",
+    "vertex_offsets", "OutlineOptions", "OutlineReport", "measure_clearance", "outline_shell",
+    "AssetResult", "BakeOptions", "BakeRun", "bake",
 ]

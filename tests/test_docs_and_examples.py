@@ -42,3 +42,12 @@ def test_rule_links_in_sarif_have_anchors():
     from outlinebake.core.check import RULES
     for code in RULES:
         assert f'<a id="{code.lower()}"></a>' in text
+
+
+def test_public_api_is_exported():
+    import outlinebake as ob
+    for name in ob.__all__:
+        assert hasattr(ob, name), name
+    for name in ("integrated_normals", "vertex_offsets", "outline_shell", "check_mesh",
+                 "repair_mesh", "bake", "read_scene", "write_scene"):
+        assert callable(getattr(ob, name))
