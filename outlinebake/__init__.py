@@ -9,7 +9,7 @@ The library under the ``outlinebake`` command::
             print(finding.code, finding.message)
     fixed, report = ob.repair_mesh(scene.meshes[0])
     shell, proof = ob.outline_shell(fixed, ob.OutlineOptions(extent=0.05))
-    run = ob.bake(["props/"], out_dir="build/outlines")
+    run = ob.bake_assets(["props/"], out_dir="build/outlines")
 """
 
 from ._version import __version__
@@ -24,7 +24,8 @@ from .core.repair import RepairOptions, RepairReport, repair_mesh
 from .errors import (ConfigError, InputError, MissingDependencyError, OutlinebakeError,
                      ReadError, RepairError, UnknownFormatError, WriteError)
 from .io import formats, read_scene, write_scene
-from .bake import AssetResult, BakeOptions, BakeRun, bake
+from .bake import AssetResult, BakeOptions, BakeRun
+from .bake import bake as bake_assets  # the module outlinebake.bake keeps its name
 
 __all__ = [
     "__version__", "Config", "load_config", "RULES", "CheckOptions", "FileReport", "Finding",
@@ -34,5 +35,5 @@ __all__ = [
     "UnknownFormatError", "WriteError", "formats", "read_scene", "write_scene",
     "IntegratedNormals", "NormalsOptions", "Offsets", "OffsetOptions", "integrated_normals",
     "vertex_offsets", "OutlineOptions", "OutlineReport", "measure_clearance", "outline_shell",
-    "AssetResult", "BakeOptions", "BakeRun", "bake",
+    "AssetResult", "BakeOptions", "BakeRun", "bake_assets",
 ]

@@ -49,5 +49,7 @@ def test_public_api_is_exported():
     for name in ob.__all__:
         assert hasattr(ob, name), name
     for name in ("integrated_normals", "vertex_offsets", "outline_shell", "check_mesh",
-                 "repair_mesh", "bake", "read_scene", "write_scene"):
+                 "repair_mesh", "bake_assets", "read_scene", "write_scene"):
         assert callable(getattr(ob, name))
+    import importlib
+    assert importlib.import_module("outlinebake.bake").bake is ob.bake_assets

@@ -227,6 +227,9 @@ class _Attempt:
     codes: tuple[str, ...]
     self_hits: np.ndarray | None
     boundary: np.ndarray
+    #: the tree of the boundary faces (centred on the source points' centre), kept
+    #: for :func:`_exact_min`
+    boundary_tris: Any = None
 
     @property
     def min(self) -> float:
@@ -461,30 +464,42 @@ def _assess(v: np.ndarray, f: np.ndarray, src: _Source, bound: np.ndarray | floa
     unsimplified shell had folded faces), so which faces bound the inside is
     always worked out face by face.
     """
-    closed, codes = _closed(v, f, options.weld_tolerance, inward)
-    hits = overlap = None
-    vc = v - src.centre
-    if options.check_self_intersections:
-        from .check import _self_intersecting_faces
+    from concurrent.futures import ThreadPoolExecutor
 
-        hits = _self_intersecting_faces(v, f)
+    from .check import _self_intersecting_faces
+
+    def checks():
+        closed, codes = _closed(v, f, options.weld_tolerance, inward)
+        hits = _self_intersecting_faces(v, f) if options.check_self_intersections else None
+        return closed, codes, hits
+
+    # the checks (NumPy and pymeshlab) run beside the winding numbers (numba
+    # kernels, which release the GIL); neither depends on the other
+    vc = v - src.centre
+    with ThreadPoolExecutor(max_workers=1) as pool:
+        job = pool.submit(checks)
+        tris = _Triangles(vc, f)
+        inside = _winding(vc, f, src.p, tris=tris, pts=src.tree) >= _inside_from(inward)
+        closed, codes, hits = job.result()
+    overlap = None
+    if options.check_self_intersections:
         fold = np.zeros(0, np.int64) if folded is None else folded
         boundary = _boundary_faces(vc, f, hits, closed and not folds and len(fold) == 0,
                                    inward)
         overlap = np.union1d(np.union1d(hits, fold), np.flatnonzero(~boundary))
     else:
         boundary = np.ones(len(f), bool)
-    tris = _Triangles(vc, f)
-    inside = _winding(vc, f, src.p, tris=tris, pts=src.tree) >= _inside_from(inward)
     every = bool(boundary.all())
     fb = f if every else f[boundary]
+    tb = tris if every else _Triangles(vc, fb)
     d = _closest(vc, fb, src.p, bound=np.broadcast_to(np.asarray(bound, np.float64),
                                                       (len(src.p),)),
-                 tris=tris if every else None, pts=src.tree)[0]
+                 tris=tb, pts=src.tree)[0]
     out = ~inside & ~np.isfinite(d)
     if out.any():  # how far outside: measured to the end
-        d[out] = _closest(vc, fb, src.p[out])[0]
-    return _Attempt(v, f, 0.0, 0.0, np.where(inside, d, -d), closed, codes, overlap, boundary)
+        d[out] = _closest(vc, fb, src.p[out], tris=tb)[0]
+    return _Attempt(v, f, 0.0, 0.0, np.where(inside, d, -d), closed, codes, overlap, boundary,
+                    tb)
 
 
 def _exact_min(att: _Attempt, src: _Source) -> np.ndarray:
@@ -493,7 +508,8 @@ def _exact_min(att: _Attempt, src: _Source) -> np.ndarray:
     if not np.all(c > 0):
         return c  # the outside points are exact already, and smallest
     vc = att.vertices - src.centre
-    d = _closest(vc, att.faces[att.boundary], src.p, bound="min", pts=src.tree)[0]
+    d = _closest(vc, att.faces[att.boundary], src.p, bound="min", tris=att.boundary_tris,
+                 pts=src.tree)[0]
     return np.where(np.isfinite(d), d, c)
 
 
@@ -749,16 +765,7 @@ _BRANCH = 4       # children per triangle node
 _BLOCK = 4        # points per bottom block
 _PBRANCH = 4      # children per point block
 _CHUNK = 1 << 19  # pairs evaluated at once
-
-
-def _spread(x: np.ndarray) -> np.ndarray:
-    x = x.astype(np.uint64) & np.uint64(0x1FFFFF)
-    x = (x | (x << np.uint64(32))) & np.uint64(0x1F00000000FFFF)
-    x = (x | (x << np.uint64(16))) & np.uint64(0x1F0000FF0000FF)
-    x = (x | (x << np.uint64(8))) & np.uint64(0x100F00F00F00F00F)
-    x = (x | (x << np.uint64(4))) & np.uint64(0x10C30C30C30C30C3)
-    x = (x | (x << np.uint64(2))) & np.uint64(0x1249249249249249)
-    return x
+_MIN_SAMPLE = 1 << 16  # points looked up for the upper bound of a "min" search
 
 
 def _curve_order(x: np.ndarray, bits: int = 21) -> np.ndarray:
@@ -768,31 +775,13 @@ def _curve_order(x: np.ndarray, bits: int = 21) -> np.ndarray:
     grid over the bounding box; unlike a Morton curve, consecutive cells are
     always neighbours, so runs of the order are compact blocks.
     """
+    from . import _geom_kernels as gk
+
+    x = np.ascontiguousarray(x, np.float64)
     lo, hi = x.min(axis=0), x.max(axis=0)
     span = np.where(hi > lo, hi - lo, 1.0)
-    top = (1 << bits) - 1
-    X = np.clip(((x - lo) / span * top).astype(np.int64), 0, top)
-    X = [X[:, 0].copy(), X[:, 1].copy(), X[:, 2].copy()]
-    q = 1 << (bits - 1)
-    while q > 1:
-        low = q - 1
-        for i in range(3):
-            on = (X[i] & q) != 0
-            X[0] = np.where(on, X[0] ^ low, X[0])
-            if i:
-                t = np.where(on, 0, (X[0] ^ X[i]) & low)
-                X[0] ^= t
-                X[i] ^= t
-        q >>= 1
-    X[1] ^= X[0]
-    X[2] ^= X[1]
-    t = np.zeros_like(X[0])
-    q = 1 << (bits - 1)
-    while q > 1:
-        t = np.where((X[2] & q) != 0, t ^ (q - 1), t)
-        q >>= 1
-    code = ((_spread(X[0] ^ t) << np.uint64(2)) | (_spread(X[1] ^ t) << np.uint64(1))
-            | _spread(X[2] ^ t))
+    code = np.empty(len(x), np.uint64)
+    gk.hilbert_codes(x, lo, span, bits, code)
     return np.argsort(code, kind="stable")
 
 
@@ -816,37 +805,21 @@ class _Triangles:
         tri = v[f]  # (m, 3, 3)
         order = _curve_order(tri.mean(axis=1))
         self.order = order
-        tri = tri[order]
-        self.m = len(tri)
-        self.a = np.ascontiguousarray(tri[:, 0].T)
-        self.b = np.ascontiguousarray(tri[:, 1].T)
-        self.c = np.ascontiguousarray(tri[:, 2].T)
-        corners = (self.a, self.b, self.c)
-        cross = np.cross(tri[:, 1] - tri[:, 0], tri[:, 2] - tri[:, 0]).T
-        self.normal = _unit_cols(cross)
-        self.centroid = (self.a + self.b + self.c) / 3.0
-        self.radius = np.sqrt(np.max([_dot3(x - self.centroid, x - self.centroid)
-                                      for x in corners], axis=0))
-        self.lo = np.minimum(np.minimum(self.a, self.b), self.c)
-        self.hi = np.maximum(np.maximum(self.a, self.b), self.c)
+        tri = np.ascontiguousarray(tri[order], np.float64)
+        self.m = m = len(tri)
+        from . import _geom_kernels as gk
+
+        self.a, self.b, self.c, cross, self.normal, self.centroid, self.lo, self.hi = (
+            np.empty((3, m)) for _ in range(8))
+        self.radius = np.empty(m)
+        self.own = np.empty((15, m))
         self.spans = _spans(self.m, _LEAF, _BRANCH)
         # the leaves from their triangles, exactly
         s = self.spans[-1]
-        starts = np.arange(0, self.m, s)
-        node = np.arange(self.m) // s
-        rows = np.empty((15, len(starts)))
-        rows[9:12] = np.minimum.reduceat(self.lo, starts, axis=1)
-        rows[12:15] = np.maximum.reduceat(self.hi, starts, axis=1)
-        rows[0:3] = (rows[9:12] + rows[12:15]) * 0.5
-        cn = rows[0:3][:, node]
-        rows[6] = np.sqrt(np.maximum.reduceat(
-            np.max([_dot3(x - cn, x - cn) for x in corners], axis=0), starts))
-        nsum = np.add.reduceat(cross, starts, axis=1)
-        n = _unit_cols(nsum)
-        rows[3:6] = n
-        proj = np.array([_dot3(x, n[:, node]) for x in corners])
-        rows[7] = np.minimum.reduceat(proj.min(axis=0), starts)
-        rows[8] = np.maximum.reduceat(proj.max(axis=0), starts)
+        rows = np.empty((15, -(-m // s)))
+        nsum = np.empty((3, rows.shape[1]))
+        gk.triangle_rows(tri, self.a, self.b, self.c, cross, self.normal, self.centroid,
+                         self.radius, self.lo, self.hi, self.own, s, rows, nsum)
         levels = [rows]
         # the nodes above from their children: a child lies in its slab and its ball,
         # so along the parent's normal it spans n . c_child +- (half-slab cos + r sin)
@@ -873,16 +846,6 @@ class _Triangles:
             rows[8] = np.maximum.reduceat(proj + ext, starts)
             levels.append(rows)
         self.levels = levels[::-1]
-        # every triangle as a node of its own (flat slab)
-        rows = np.empty((15, self.m))
-        rows[9:12], rows[12:15] = self.lo, self.hi
-        rows[0:3] = (self.lo + self.hi) * 0.5
-        rows[3:6] = self.normal
-        cn = rows[0:3]
-        rows[6] = np.sqrt(np.max([_dot3(x - cn, x - cn) for x in corners], axis=0))
-        proj = np.array([_dot3(x, self.normal) for x in corners])
-        rows[7], rows[8] = proj.min(axis=0), proj.max(axis=0)
-        self.own = rows
 
 
 class _Points:
@@ -902,22 +865,16 @@ class _Points:
         self.n = len(p)
         self.spans = _spans(self.n, _BLOCK, _PBRANCH)
         self.levels = []
+        from . import _geom_kernels as gk
+
         for s in self.spans:
-            starts = np.arange(0, self.n, s)
-            node = np.arange(self.n) // s
-            rows = np.empty((15, len(starts)))
-            rows[9:12] = np.minimum.reduceat(self.p, starts, axis=1)
-            rows[12:15] = np.maximum.reduceat(self.p, starts, axis=1)
-            rows[0:3] = (rows[9:12] + rows[12:15]) * 0.5
-            d = self.p - rows[0:3][:, node]
-            rows[6] = np.sqrt(np.maximum.reduceat(_dot3(d, d), starts))
-            cov = np.empty((len(starts), 3, 3))
-            for i in range(3):
-                for j in range(i, 3):
-                    cov[:, i, j] = cov[:, j, i] = np.add.reduceat(d[i] * d[j], starts)
+            count = -(-self.n // s)
+            rows = np.empty((15, count))
+            cov = np.empty((count, 3, 3))
+            gk.block_rows(self.p, s, rows, cov)
             nb = np.linalg.eigh(cov)[1][:, :, 0].T
             rows[3:6] = nb
-            rows[7] = np.maximum.reduceat(np.abs(_dot3(d, nb[:, node])), starts)
+            gk.block_thickness(self.p, s, rows)
             rows[8] = 0.0
             self.levels.append(rows)
 
@@ -935,6 +892,8 @@ class _Points:
 
 def _block_node_lb2(P: np.ndarray, T: np.ndarray, box: bool = True) -> np.ndarray:
     """Squared lower bound of the distance between any point of a block and any point of a node.
+
+    (The NumPy reference of ``_geom_kernels._lb2``, which the descent uses.)
 
     The larger of the box-box distance (``box``) and (normal gap)^2 +
     (tangential gap)^2 in the node's frame: the node lies in a slab along its
@@ -959,25 +918,39 @@ def _block_node_lb2(P: np.ndarray, T: np.ndarray, box: bool = True) -> np.ndarra
 
 
 def _block_node_ray(P: np.ndarray, T: np.ndarray) -> np.ndarray:
-    """Whether a +z ray from some point of the block's box can meet the node's box."""
+    """Whether a +z ray from some point of the block's box can meet the node's box.
+
+    (The NumPy reference of ``_geom_kernels._ray``, which the descent uses.)
+    """
     return ((P[9] <= T[12]) & (T[9] <= P[12]) & (P[10] <= T[13]) & (T[10] <= P[13])
             & (P[11] <= T[14]))
 
 
-def _dual(points: _Points, tris: _Triangles, keep, skip: int = 0
+def _dual(points: _Points, tris: _Triangles, mode: int, skip: int = 0, slack2: float = 0.0
           ) -> tuple[np.ndarray, np.ndarray, dict[int, np.ndarray]]:
-    """(block, leaf) pairs that ``keep(P, T)`` cannot rule out: a level-synchronous
-    dual descent of both trees, aligned at the bottom (the point tree's bottom
-    less ``skip`` levels).
+    """(block, leaf) pairs that the keep test ``mode`` cannot rule out: a
+    level-synchronous dual descent of both trees, aligned at the bottom (the point
+    tree's bottom less ``skip`` levels).
 
-    Also returns, per point level, the blocks that still had a pair there.
+    ``mode`` (see :mod:`._geom_kernels`): ``MODE_BOUND`` keeps pairs whose lower
+    bound is within the block's upper bound (``_block_node_lb2(P, T) <= P[8]^2``),
+    ``MODE_SLACK`` those within ``slack2``, ``MODE_RAY`` those a +z ray can join
+    (``_block_node_ray``). Also returns, per point level, the blocks that still
+    had a pair there.
     """
+    from . import _geom_kernels as gk
+
     dp, dt = max(1, len(points.spans) - skip), len(tris.spans)
     steps = max(dp, dt) - 1
-    bi = np.zeros(1, np.int64)
-    ti = np.zeros(1, np.int64)
-    ok = keep(points.levels[0][:, bi], tris.levels[0][:, ti])
-    bi, ti = bi[ok], ti[ok]
+
+    def expand(P, T, b, t, fb, ft):
+        out_b = np.empty(len(b) * fb * ft, np.int64)
+        out_t = np.empty(len(b) * fb * ft, np.int64)
+        n = gk.dual_expand(P, T, b, t, fb, ft, mode, float(slack2), out_b, out_t)
+        return out_b[:n], out_t[:n]
+
+    zero = np.zeros(1, np.int64)
+    bi, ti = expand(points.levels[0], tris.levels[0], zero, zero, 1, 1)
     touched = {0: np.unique(bi)}
     ip = it = 0
     for s in range(1, steps + 1):
@@ -985,49 +958,18 @@ def _dual(points: _Points, tris: _Triangles, keep, skip: int = 0
         nit = max(0, dt - 1 - (steps - s))
         fb = _PBRANCH if nip > ip else 1
         ft = _BRANCH if nit > it else 1
-        np_count, nt_count = points.levels[nip].shape[1], tris.levels[nit].shape[1]
         out_b, out_t = [], []
         step = max(1, _CHUNK // (fb * ft))
         for k in range(0, len(bi), step):
-            b = bi[k:k + step]
-            t = ti[k:k + step]
-            if fb > 1:
-                b = (b[:, None] * fb + np.arange(fb)).reshape(-1)
-                t = np.repeat(t, fb)
-            if ft > 1:
-                t = (t[:, None] * ft + np.arange(ft)).reshape(-1)
-                b = np.repeat(b, ft)
-            valid = (b < np_count) & (t < nt_count)
-            b, t = b[valid], t[valid]
-            ok = keep(points.levels[nip][:, b], tris.levels[nit][:, t])
-            out_b.append(b[ok])
-            out_t.append(t[ok])
+            b, t = expand(points.levels[nip], tris.levels[nit], bi[k:k + step],
+                          ti[k:k + step], fb, ft)
+            out_b.append(b)
+            out_t.append(t)
         bi = np.concatenate(out_b) if out_b else np.zeros(0, np.int64)
         ti = np.concatenate(out_t) if out_t else np.zeros(0, np.int64)
         ip, it = nip, nit
         touched[ip] = np.unique(bi)
     return bi, ti, touched
-
-
-def _point_pairs(points: _Points, tris: _Triangles, bi: np.ndarray, ti: np.ndarray):
-    """(point, leaf) pairs of the (bottom block, leaf) pairs, in chunks."""
-    pspan = points.spans[-1]
-    step = max(1, _CHUNK // pspan)
-    for k in range(0, len(bi), step):
-        b, t = bi[k:k + step], ti[k:k + step]
-        pid = (b[:, None] * pspan + np.arange(pspan)).reshape(-1)
-        leaf = np.repeat(t, pspan)
-        ok = pid < points.n
-        yield pid[ok], leaf[ok]
-
-
-def _leaf_triangles(tris: _Triangles, pid: np.ndarray, leaf: np.ndarray
-                    ) -> tuple[np.ndarray, np.ndarray]:
-    tspan = tris.spans[-1]
-    tid = (leaf[:, None] * tspan + np.arange(tspan)).reshape(-1)
-    pid = np.repeat(pid, tspan)
-    ok = tid < tris.m
-    return pid[ok], tid[ok]
 
 
 def _closest(v: np.ndarray, f: np.ndarray, p: np.ndarray, bound: Any = None, *,
@@ -1052,69 +994,42 @@ def _closest(v: np.ndarray, f: np.ndarray, p: np.ndarray, bound: Any = None, *,
     if k == 0 or len(f) == 0:
         return (np.full(k, np.inf), np.full(k, -1, np.int64), np.zeros(k, np.int64),
                 np.zeros((k, 3)))
+    from . import _geom_kernels as gk
+
     tris = tris or _Triangles(v, f)
+    pts = pts or _Points(p)
     if bound is None or isinstance(bound, str):
-        # upper bound: the exact distance to the triangle with the nearest centroid
-        near = cKDTree(tris.centroid.T).query(p, k=1, workers=-1)[1]
-        pt = np.ascontiguousarray(p.T)
-        ub = np.sqrt(_point_triangle(pt, tris.a[:, near], tris.b[:, near], tris.c[:, near])[0])
+        # upper bound: the exact distance to the triangle with the nearest centroid;
+        # for "min" any point's will do, so only an even sample of the points (in
+        # curve order) is looked up
+        q = p if bound is None else pts.p[:, ::max(1, k // _MIN_SAMPLE)].T
+        near = cKDTree(tris.centroid.T).query(q, k=1, workers=-1)[1]
+        pt = np.ascontiguousarray(q.T)
+        d2 = np.empty(len(q))
+        gk.point_triangle_many(pt, np.ascontiguousarray(tris.a[:, near]),
+                               np.ascontiguousarray(tris.b[:, near]),
+                               np.ascontiguousarray(tris.c[:, near]), d2,
+                               np.empty(len(q), np.int64), np.empty((3, len(q))))
+        ub = np.sqrt(d2)
         if bound == "min":
             ub = np.full(k, ub.min())
     else:
         ub = np.asarray(bound, np.float64).reshape(-1)
     scale = float(np.abs(v).max() + np.abs(p).max()) + 1.0
-    pts = pts or _Points(p)
     pts.set_bound(ub * (1.0 + 1e-12) + 1e-12 * scale)
     # blocks of _BLOCK * _PBRANCH points against leaves, then blocks of _BLOCK
     # points against triangles, then points against triangles
     skip = 1 if len(pts.spans) > 1 else 0
-    bi, ti, _ = _dual(pts, tris, lambda P, T: _block_node_lb2(P, T) <= P[8] * P[8], skip)
+    bi, ti, _ = _dual(pts, tris, gk.MODE_BOUND, skip)
     best_d2 = np.full(k, np.inf)
     best_t = np.zeros(k, np.int64)
     best_r = np.zeros(k, np.int64)
     best_q = np.zeros((3, k))
     tspan, pspan = tris.spans[-1], pts.spans[-1]
     fan = _PBRANCH if skip else 1
-    upper = pts.levels[-1 - skip]
-    lower = pts.levels[-1]
-    nlower = lower.shape[1]
-    step = max(1, _CHUNK // (tspan * fan))
-    for k0 in range(0, len(bi), step):
-        b = np.repeat(bi[k0:k0 + step], tspan)
-        tid = (ti[k0:k0 + step, None] * tspan + np.arange(tspan)).reshape(-1)
-        ok = tid < tris.m
-        b, tid = b[ok], tid[ok]
-        if skip:
-            P = upper[:9, b]
-            ok = _block_node_lb2(P, tris.own[:9, tid], box=False) <= P[8] * P[8]
-            b = (b[ok, None] * fan + np.arange(fan)).reshape(-1)
-            tid = np.repeat(tid[ok], fan)
-            ok = b < nlower
-            b, tid = b[ok], tid[ok]
-        P = lower[:9, b]
-        ok = _block_node_lb2(P, tris.own[:9, tid], box=False) <= P[8] * P[8]
-        b, tid = b[ok], tid[ok]
-        pid = (b[:, None] * pspan + np.arange(pspan)).reshape(-1)
-        tid = np.repeat(tid, pspan)
-        ok = pid < k
-        pid, tid = pid[ok], tid[ok]
-        pp = pts.p[:, pid]
-        n = tris.normal[:, tid]
-        plane = _dot3(n, pp - tris.a[:, tid])
-        q = pp - tris.centroid[:, tid]
-        qn = _dot3(n, q)
-        td = np.maximum(np.sqrt(np.maximum(_dot3(q, q) - qn * qn, 0.0)) - tris.radius[tid], 0.0)
-        ok = plane * plane + td * td <= pts.ub[pid] ** 2
-        pid, tid, pp = pid[ok], tid[ok], pp[:, ok]
-        d2, region, qpt = _point_triangle(pp, tris.a[:, tid], tris.b[:, tid], tris.c[:, tid])
-        order = np.lexsort((tid, d2, pid))
-        first = np.ones(len(order), bool)
-        first[1:] = pid[order][1:] != pid[order][:-1]
-        sel = order[first]
-        sel = sel[d2[sel] < best_d2[pid[sel]]]
-        i = pid[sel]
-        best_d2[i], best_t[i], best_r[i] = d2[sel], tid[sel], region[sel]
-        best_q[:, i] = qpt[:, sel]
+    gk.closest_leaves(bi, ti, pts.levels[-1 - skip], pts.levels[-1], tris.own, tris.a, tris.b,
+                      tris.c, tris.normal, tris.centroid, tris.radius, pts.p, pts.ub, tspan,
+                      pspan, fan, bool(skip), best_d2, best_t, best_r, best_q)
     found = best_d2 <= pts.ub ** 2
     if bound is None and not found.all():  # pragma: no cover - the bounds are valid
         raise AssertionError("nearest-triangle search lost a point")
@@ -1129,7 +1044,8 @@ def _point_triangle(p: np.ndarray, a: np.ndarray, b: np.ndarray, c: np.ndarray
 
     All (3, k). Voronoi regions as in Ericson, Real-Time Collision Detection
     5.1.5; region 0 face, 1-3 vertex a/b/c, 4-6 edge ab/bc/ca. A degenerate
-    triangle is treated as its three edges.
+    triangle is treated as its three edges. The NumPy reference of
+    ``_geom_kernels.point_triangle``, which the searches use.
     """
     ab, ac, ap = b - a, c - a, p - a
     d1, d2 = _dot3(ab, ap), _dot3(ac, ap)
@@ -1193,7 +1109,9 @@ def _winding(v: np.ndarray, f: np.ndarray, p: np.ndarray, *, tris: "_Triangles |
     pts = pts or _Points(p)
     scale = float(np.abs(v).max() + np.abs(p).max()) + 1.0
     slack2 = (1e-12 * scale) ** 2
-    _, _, touched = _dual(pts, tris, lambda P, T: _block_node_lb2(P, T) <= slack2)
+    from . import _geom_kernels as gk
+
+    _, _, touched = _dual(pts, tris, gk.MODE_SLACK, slack2=slack2)
     idx = np.arange(k)
     rep = idx.copy()
     assigned = np.zeros(k, bool)
@@ -1223,52 +1141,14 @@ def _ray_winding(tris: _Triangles, p: np.ndarray, exclude: np.ndarray | None = N
     ``exclude`` gives, per point, a face (index into the faces ``tris`` was
     built from) that is not counted.
     """
+    from . import _geom_kernels as gk
+
     k = len(p)
     pts = _Points(p)
-    bi, ti, _ = _dual(pts, tris, _block_node_ray)
+    bi, ti, _ = _dual(pts, tris, gk.MODE_RAY)
     wn = np.zeros(k, np.int64)
-    leaf_rows = tris.levels[-1]
-    for pid, leaf in _point_pairs(pts, tris, bi, ti):
-        pp = pts.p[:, pid]
-        T = leaf_rows[:, leaf]
-        ok = ((T[9] <= pp[0]) & (pp[0] <= T[12]) & (T[10] <= pp[1]) & (pp[1] <= T[13])
-              & (pp[2] <= T[14]))
-        pid, tid = _leaf_triangles(tris, pid[ok], leaf[ok])
-        pp = pts.p[:, pid]
-        lo, hi = tris.lo[:, tid], tris.hi[:, tid]
-        ok = ((lo[0] <= pp[0]) & (pp[0] <= hi[0]) & (lo[1] <= pp[1]) & (pp[1] <= hi[1])
-              & (pp[2] <= hi[2]))
-        if exclude is not None:
-            ok &= tris.order[tid] != exclude[pts.order[pid]]
-        pid, tid, pp = pid[ok], tid[ok], pp[:, ok]
-        if len(tid) == 0:
-            continue
-        corners = (tris.a[:, tid], tris.b[:, tid], tris.c[:, tid])
-        signs, values = [], []
-        for j in range(3):
-            s0, s1 = corners[j], corners[(j + 1) % 3]
-            swap = (s1[0] < s0[0]) | ((s1[0] == s0[0]) & (
-                (s1[1] < s0[1]) | ((s1[1] == s0[1]) & (s1[2] < s0[2]))))
-            e0 = np.where(swap, s1, s0)
-            e1 = np.where(swap, s0, s1)
-            dx, dy = e1[0] - e0[0], e1[1] - e0[1]
-            val = dx * (pp[1] - e0[1]) - dy * (pp[0] - e0[0])
-            sos = np.where(dy != 0, -np.sign(dy), np.sign(dx))
-            flip = np.where(swap, -1.0, 1.0)
-            signs.append(np.where(val != 0, np.sign(val), sos) * flip)
-            values.append(val * flip)
-        s = np.stack(signs)
-        hit = np.all(s > 0, axis=0) | np.all(s < 0, axis=0)
-        if not hit.any():
-            continue
-        # height of the crossing; values[j] weighs the corner opposite edge j
-        e = np.stack(values)[:, hit]
-        tot = e.sum(axis=0)
-        za, zb, zc = corners[0][2, hit], corners[1][2, hit], corners[2][2, hit]
-        good = tot != 0
-        z = np.where(good, (e[1] * za + e[2] * zb + e[0] * zc) / np.where(good, tot, 1.0),
-                     np.maximum(np.maximum(za, zb), zc))
-        above = z > pp[2, hit]
-        contrib = np.where(s[0, hit] > 0, 1, -1) * above
-        wn += np.bincount(pid[hit], weights=contrib, minlength=k).astype(np.int64)
+    ex = np.zeros(1, np.int64) if exclude is None else np.asarray(exclude, np.int64)
+    gk.ray_winding_pairs(bi, ti, tris.levels[-1], tris.lo, tris.hi, tris.a, tris.b, tris.c,
+                         tris.order, pts.p, pts.order, ex, exclude is not None,
+                         pts.spans[-1], tris.spans[-1], wn)
     return pts.unsort(wn)
