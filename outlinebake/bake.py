@@ -46,6 +46,10 @@ log = logging.getLogger(__name__)
 
 CACHE_VERSION = 1
 
+#: how pool workers start: "fork" where the platform has it (no second import of
+#: pxr, trimesh and numba per worker), else "spawn"
+_POOL_START = "fork" if os.name == "posix" and os.uname().sysname == "Linux" else "spawn"
+
 
 @dataclass(frozen=True)
 class BakeOptions:
@@ -432,7 +436,7 @@ def run_jobs(jobs: Sequence[AssetJob], *, workers: int = 1, scheduler: str | Non
     else:
         import multiprocessing as mp
         with ProcessPoolExecutor(max_workers=min(workers, len(jobs)),
-                                 mp_context=mp.get_context("spawn")) as pool:
+                                 mp_context=mp.get_context(_POOL_START)) as pool:
             futures = {pool.submit(bake_asset, job): i for i, job in enumerate(jobs)}
             try:
                 for fut in as_completed(futures):
