@@ -464,31 +464,21 @@ def _assess(v: np.ndarray, f: np.ndarray, src: _Source, bound: np.ndarray | floa
     unsimplified shell had folded faces), so which faces bound the inside is
     always worked out face by face.
     """
-    from concurrent.futures import ThreadPoolExecutor
-
-    from .check import _self_intersecting_faces
-
-    def checks():
-        closed, codes = _closed(v, f, options.weld_tolerance, inward)
-        hits = _self_intersecting_faces(v, f) if options.check_self_intersections else None
-        return closed, codes, hits
-
-    # the checks (NumPy and pymeshlab) run beside the winding numbers (numba
-    # kernels, which release the GIL); neither depends on the other
+    closed, codes = _closed(v, f, options.weld_tolerance, inward)
+    hits = overlap = None
     vc = v - src.centre
-    with ThreadPoolExecutor(max_workers=1) as pool:
-        job = pool.submit(checks)
-        tris = _Triangles(vc, f)
-        inside = _winding(vc, f, src.p, tris=tris, pts=src.tree) >= _inside_from(inward)
-        closed, codes, hits = job.result()
-    overlap = None
     if options.check_self_intersections:
+        from .check import _self_intersecting_faces
+
+        hits = _self_intersecting_faces(v, f)
         fold = np.zeros(0, np.int64) if folded is None else folded
         boundary = _boundary_faces(vc, f, hits, closed and not folds and len(fold) == 0,
                                    inward)
         overlap = np.union1d(np.union1d(hits, fold), np.flatnonzero(~boundary))
     else:
         boundary = np.ones(len(f), bool)
+    tris = _Triangles(vc, f)
+    inside = _winding(vc, f, src.p, tris=tris, pts=src.tree) >= _inside_from(inward)
     every = bool(boundary.all())
     fb = f if every else f[boundary]
     tb = tris if every else _Triangles(vc, fb)
