@@ -50,6 +50,21 @@ def tetra_mesh(name: str = "tetra") -> Mesh:
     return Mesh(name, v, f)
 
 
+def translate(x: float, y: float, z: float) -> np.ndarray:
+    """4x4 translation (column vectors)."""
+    t = np.eye(4)
+    t[:3, 3] = (x, y, z)
+    return t
+
+
+def rot_z(deg: float) -> np.ndarray:
+    """4x4 rotation about z by ``deg`` degrees (column vectors)."""
+    a = np.radians(deg)
+    r = np.eye(4)
+    r[:2, :2] = [[np.cos(a), -np.sin(a)], [np.sin(a), np.cos(a)]]
+    return r
+
+
 @pytest.fixture
 def cube() -> Mesh:
     return cube_mesh()

@@ -20,6 +20,8 @@ from outlinebake.io.usd import (ear_clip, read_usd, triangulate, usd_safe_path, 
                                 write_usd)
 
 from conftest import asset as _asset  # noqa: E402
+from conftest import rot_z as _rot_z  # noqa: E402
+from conftest import translate as _translate  # noqa: E402
 
 
 
@@ -35,17 +37,6 @@ def _world(node: Node, mesh: Mesh) -> np.ndarray:
     return (v @ node.transform.T)[:, :3]
 
 
-def _translate(x: float, y: float, z: float) -> np.ndarray:
-    t = np.eye(4)
-    t[:3, 3] = (x, y, z)
-    return t
-
-
-def _rot_z(deg: float) -> np.ndarray:
-    a = np.radians(deg)
-    r = np.eye(4)
-    r[:2, :2] = [[np.cos(a), -np.sin(a)], [np.sin(a), np.cos(a)]]
-    return r
 
 
 def _scale(s: float) -> np.ndarray:

@@ -19,6 +19,8 @@ from outlinebake.io.usd_sidecar import (PROTOTYPE_ROOT, usd_dict_value,  # noqa:
                                         write_usd_sidecar)
 
 from conftest import asset as _asset  # noqa: E402
+from conftest import rot_z as _rot_z  # noqa: E402
+from conftest import translate as _translate  # noqa: E402
 USD_ASSETS = ["e_usdwg_teapot_component/Teapot.usd",
               "e_openusd_lefthanded_mesh/lefthandedMesh.usda",
               "e_usdwg_chess_knight_usdc/Knight_geom.usd"]
@@ -99,17 +101,6 @@ def _points(prim) -> np.ndarray:
     return np.asarray(UsdGeom.Mesh(prim).GetPointsAttr().Get(), np.float64)
 
 
-def _translate(x, y, z) -> np.ndarray:
-    t = np.eye(4)
-    t[:3, 3] = (x, y, z)
-    return t
-
-
-def _rot_z(deg: float) -> np.ndarray:
-    a = np.radians(deg)
-    r = np.eye(4)
-    r[:2, :2] = [[np.cos(a), -np.sin(a)], [np.sin(a), np.cos(a)]]
-    return r
 
 
 def _box(name: str, extents=(1.0, 1.0, 1.0)) -> Mesh:
