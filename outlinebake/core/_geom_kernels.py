@@ -36,7 +36,8 @@ def _mx(x, y):
 
 @numba.njit(**_JIT)
 def _lb2(P, b, T, t, box):
-    """``_block_node_lb2`` of block ``P[:, b]`` and node ``T[:, t]`` (same operations)."""
+    """Squared lower bound of the distance between point block ``P[:, b]`` and triangle
+    node ``T[:, t]`` (their boxes, or with ``box`` False their bounding spheres)."""
     n0, n1, n2 = T[3, t], T[4, t], T[5, t]
     c0, c1, c2 = P[0, b], P[1, b], P[2, b]
     cos = abs(n0 * P[3, b] + n1 * P[4, b] + n2 * P[5, b])
@@ -58,6 +59,7 @@ def _lb2(P, b, T, t, box):
 
 @numba.njit(**_JIT)
 def _ray(P, b, T, t):
+    """Whether a +z ray from some point of block ``P[:, b]`` can cross node ``T[:, t]``."""
     return ((P[9, b] <= T[12, t]) and (T[9, t] <= P[12, b]) and (P[10, b] <= T[13, t])
             and (T[10, t] <= P[13, b]) and (P[11, b] <= T[14, t]))
 
@@ -103,8 +105,9 @@ def _clip01(t):
 
 @numba.njit(**_JIT)
 def point_triangle(p0, p1, p2, a0, a1, a2, b0, b1, b2, c0, c1, c2, q):
-    """``_point_triangle`` of one point and one triangle: returns (d2, region) and
-    writes the nearest point to ``q`` (3,). Same operations as the NumPy code."""
+    """Squared distance from a point to a triangle (Ericson's region test): returns
+    (d2, region: 0 face, 1-3 vertex a/b/c, 4-6 edge ab/bc/ca) and writes the nearest
+    point to ``q`` (3,)."""
     ab0, ab1, ab2 = b0 - a0, b1 - a1, b2 - a2
     ac0, ac1, ac2 = c0 - a0, c1 - a1, c2 - a2
     ap0, ap1, ap2 = p0 - a0, p1 - a1, p2 - a2
@@ -182,7 +185,7 @@ def point_triangle(p0, p1, p2, a0, a1, a2, b0, b1, b2, c0, c1, c2, q):
 
 @numba.njit(**_JIT)
 def point_triangle_many(p, a, b, c, d2, region, q):
-    """``_point_triangle`` over (3, k) columns."""
+    """:func:`point_triangle` over (3, k) columns."""
     qq = np.empty(3)
     for i in range(p.shape[1]):
         dd, r = point_triangle(p[0, i], p[1, i], p[2, i], a[0, i], a[1, i], a[2, i],

@@ -880,42 +880,6 @@ class _Points:
         return out
 
 
-def _block_node_lb2(P: np.ndarray, T: np.ndarray, box: bool = True) -> np.ndarray:
-    """Squared lower bound of the distance between any point of a block and any point of a node.
-
-    (The NumPy reference of ``_geom_kernels._lb2``, which the descent uses.)
-
-    The larger of the box-box distance (``box``) and (normal gap)^2 +
-    (tangential gap)^2 in the node's frame: the node lies in a slab along its
-    normal and in a ball; the block in a disk (radius, thickness along its
-    own normal).
-    """
-    n, cb = T[3:6], P[0:3]
-    cos = np.abs(_dot3(n, P[3:6]))
-    ext = P[6] * np.sqrt(np.maximum(1.0 - cos * cos, 0.0)) + P[7] * cos
-    a = _dot3(n, cb)
-    sd = np.maximum(np.maximum(T[7] - a - ext, a - ext - T[8]), 0.0)
-    q = cb - T[0:3]
-    qn = _dot3(n, q)
-    td = np.maximum(np.sqrt(np.maximum(_dot3(q, q) - qn * qn, 0.0)) - T[6] - P[6], 0.0)
-    lb2 = sd * sd + td * td
-    if not box:
-        return lb2
-    g0 = np.maximum(np.maximum(T[9] - P[12], P[9] - T[12]), 0.0)
-    g1 = np.maximum(np.maximum(T[10] - P[13], P[10] - T[13]), 0.0)
-    g2 = np.maximum(np.maximum(T[11] - P[14], P[11] - T[14]), 0.0)
-    return np.maximum(g0 * g0 + g1 * g1 + g2 * g2, lb2)
-
-
-def _block_node_ray(P: np.ndarray, T: np.ndarray) -> np.ndarray:
-    """Whether a +z ray from some point of the block's box can meet the node's box.
-
-    (The NumPy reference of ``_geom_kernels._ray``, which the descent uses.)
-    """
-    return ((P[9] <= T[12]) & (T[9] <= P[12]) & (P[10] <= T[13]) & (T[10] <= P[13])
-            & (P[11] <= T[14]))
-
-
 def _dual(points: _Points, tris: _Triangles, mode: int, skip: int = 0, slack2: float = 0.0
           ) -> tuple[np.ndarray, np.ndarray, dict[int, np.ndarray]]:
     """(block, leaf) pairs that the keep test ``mode`` cannot rule out: a
@@ -923,9 +887,9 @@ def _dual(points: _Points, tris: _Triangles, mode: int, skip: int = 0, slack2: f
     tree's bottom less ``skip`` levels).
 
     ``mode`` (see :mod:`._geom_kernels`): ``MODE_BOUND`` keeps pairs whose lower
-    bound is within the block's upper bound (``_block_node_lb2(P, T) <= P[8]^2``),
+    bound is within the block's upper bound (``_geom_kernels._lb2 <= P[8]^2``),
     ``MODE_SLACK`` those within ``slack2``, ``MODE_RAY`` those a +z ray can join
-    (``_block_node_ray``). Also returns, per point level, the blocks that still
+    (``_geom_kernels._ray``). Also returns, per point level, the blocks that still
     had a pair there.
     """
     from . import _geom_kernels as gk
@@ -1026,61 +990,6 @@ def _closest(v: np.ndarray, f: np.ndarray, p: np.ndarray, bound: Any = None, *,
     d = np.where(found, np.sqrt(best_d2), np.inf)
     tri = np.where(found, tris.order[best_t], -1)
     return pts.unsort(d), pts.unsort(tri), pts.unsort(best_r), pts.unsort(best_q.T)
-
-
-def _point_triangle(p: np.ndarray, a: np.ndarray, b: np.ndarray, c: np.ndarray
-                    ) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
-    """Squared distance, region and nearest point of ``p`` on triangles ``abc``.
-
-    All (3, k). Voronoi regions as in Ericson, Real-Time Collision Detection
-    5.1.5; region 0 face, 1-3 vertex a/b/c, 4-6 edge ab/bc/ca. A degenerate
-    triangle is treated as its three edges. The NumPy reference of
-    ``_geom_kernels.point_triangle``, which the searches use.
-    """
-    ab, ac, ap = b - a, c - a, p - a
-    d1, d2 = _dot3(ab, ap), _dot3(ac, ap)
-    bp = p - b
-    d3, d4 = _dot3(ab, bp), _dot3(ac, bp)
-    cp = p - c
-    d5, d6 = _dot3(ab, cp), _dot3(ac, cp)
-    vc = d1 * d4 - d3 * d2
-    vb = d5 * d2 - d1 * d6
-    va = d3 * d6 - d5 * d4
-    region = np.select(
-        [(d1 <= 0) & (d2 <= 0), (d3 >= 0) & (d4 <= d3), (vc <= 0) & (d1 >= 0) & (d3 <= 0),
-         (d6 >= 0) & (d5 <= d6), (vb <= 0) & (d2 >= 0) & (d6 <= 0),
-         (va <= 0) & (d4 - d3 >= 0) & (d5 - d6 >= 0)], [1, 2, 4, 3, 6, 5], 0)
-    denom = va + vb + vc
-    flat = (region == 0) & ~(denom > 0)
-    q = np.empty_like(p)
-    for code, corner in ((1, a), (2, b), (3, c)):
-        m = region == code
-        q[:, m] = corner[:, m]
-    for code, s0, e, num, den in ((4, a, ab, d1, d1 - d3), (6, a, ac, d2, d2 - d6),
-                                  (5, b, c - b, d4 - d3, (d4 - d3) + (d5 - d6))):
-        m = np.flatnonzero(region == code)
-        dm = den[m]
-        t = np.clip(np.divide(num[m], dm, out=np.zeros(len(m)), where=dm > 0), 0.0, 1.0)
-        q[:, m] = s0[:, m] + t * e[:, m]
-    m = np.flatnonzero((region == 0) & ~flat)
-    inv = 1.0 / denom[m]
-    q[:, m] = a[:, m] + (vb[m] * inv) * ab[:, m] + (vc[m] * inv) * ac[:, m]
-    if flat.any():
-        m = np.flatnonzero(flat)
-        best = np.full(len(m), np.inf)
-        for code, s0, s1 in ((4, a, b), (5, b, c), (6, c, a)):
-            e = s1[:, m] - s0[:, m]
-            ee = _dot3(e, e)
-            t = np.clip(np.divide(_dot3(p[:, m] - s0[:, m], e), ee, out=np.zeros(len(m)),
-                                  where=ee > 0), 0.0, 1.0)
-            pt = s0[:, m] + t * e
-            dd = _dot3(p[:, m] - pt, p[:, m] - pt)
-            better = dd < best
-            best[better] = dd[better]
-            q[:, m[better]] = pt[:, better]
-            region[m[better]] = code
-    diff = p - q
-    return _dot3(diff, diff), region, q
 
 
 def _winding(v: np.ndarray, f: np.ndarray, p: np.ndarray, *, tris: "_Triangles | None" = None,
