@@ -315,8 +315,6 @@ def _bake_asset(job: AssetJob, result: AssetResult) -> None:
         return
 
     scene = read_scene(src)
-    if scene.n_faces == 0:
-        raise ReadError(src, "holds no triangles")
     reports = check_scene(scene, check_options, file=str(src))
     meshes = list(scene.meshes)
     cls = check_options.mesh_class

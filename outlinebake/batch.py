@@ -89,8 +89,6 @@ def check_file(path: Path, config: Config) -> FileReport:
     except OutlinebakeError as exc:
         reason = exc.reason if isinstance(exc, ReadError) else str(exc)
         return FileReport(str(path), error=reason)
-    if scene.n_faces == 0:
-        return FileReport(str(path), error="holds no triangles")
     options = config.check_options_for(path)
     return FileReport(str(path), tuple(check_scene(scene, options, file=str(path))))
 

@@ -174,6 +174,13 @@ def test_binary_stl_header_claiming_more_triangles_than_present(tmp_path):
         read_scene(p)
 
 
+def test_file_without_triangles_is_refused(tmp_path):
+    p = tmp_path / "points.obj"
+    p.write_text("v 0 0 0\nv 1 0 0\nv 0 1 0\n")
+    with pytest.raises(ReadError, match="holds no triangles"):
+        read_scene(p)
+
+
 def test_missing_file(tmp_path):
     with pytest.raises(ReadError, match="no such file"):
         read_scene(tmp_path / "nope.obj")

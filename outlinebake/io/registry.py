@@ -100,7 +100,11 @@ def is_mesh_file(path: str | os.PathLike) -> bool:
 
 
 def read_scene(path: str | os.PathLike) -> Scene:
-    """Read any registered format; every failure becomes one :class:`ReadError`."""
+    """Read any registered format; every failure becomes one :class:`ReadError`.
+
+    A file without a single triangle (only points, lines, or nothing) is a
+    failure too: there is nothing to check, repair or outline.
+    """
     p = Path(path)
     fmt = format_for(p)
     if not p.exists():
@@ -110,7 +114,7 @@ def read_scene(path: str | os.PathLike) -> Scene:
     if p.stat().st_size == 0:
         raise ReadError(p, "file is empty")
     try:
-        return fmt.reader(p)  # type: ignore[misc]
+        scene = fmt.reader(p)  # type: ignore[misc]
     except OutlinebakeError:
         raise
     except MemoryError:
@@ -118,6 +122,9 @@ def read_scene(path: str | os.PathLike) -> Scene:
     except Exception as exc:  # noqa: BLE001 - third-party parsers raise anything
         reason = str(exc).strip().splitlines()[0] if str(exc).strip() else type(exc).__name__
         raise ReadError(p, f"not a readable {fmt.name} file: {reason}") from exc
+    if scene.n_faces == 0:
+        raise ReadError(p, "holds no triangles")
+    return scene
 
 
 def write_scene(path: str | os.PathLike, scene: Scene) -> Path:
@@ -141,7 +148,7 @@ def atomic_path(target: str | os.PathLike) -> Iterator[Path]:
     folder = target.parent if str(target.parent) else Path(".")
     if not folder.is_dir():
         raise WriteError(target, "the folder does not exist")
-    suffix = "".join(target.suffixes[-2:]) if target.name.count(".") >= 2 else target.suffix
+    suffix = "".join(target.suffixes[-2:])  # NAME.outline.glb keeps ".outline.glb"
     try:
         fd, tmp_name = tempfile.mkstemp(prefix=temp_prefix(target), suffix=suffix, dir=folder)
     except OSError as exc:
