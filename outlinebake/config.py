@@ -63,7 +63,7 @@ def _load_sections() -> dict[str, type]:
         SECTIONS["outline"] = OutlineOptions
         SECTIONS["bake"] = BakeOptions
     return SECTIONS
-TOP_KEYS = {"fail-on", "baseline", "rules", "overrides", "check", "repair"}
+TOP_KEYS = {"fail-on", "baseline", "rules", "overrides"}  # plus one table per options section
 OVERRIDE_KEYS = {"paths", "class", "rules", "check"}
 
 

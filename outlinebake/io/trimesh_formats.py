@@ -11,6 +11,7 @@ from __future__ import annotations
 import io
 import json
 import logging
+import re
 from pathlib import Path
 from urllib.parse import unquote
 
@@ -111,7 +112,6 @@ def read_trimesh(path: Path) -> Scene:
 
 
 def _natural_key(s: str) -> list:
-    import re
     return [int(t) if t.isdigit() else t for t in re.split(r"(\d+)", str(s))]
 
 
