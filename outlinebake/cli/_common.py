@@ -121,3 +121,33 @@ def mesh_command_inputs(args: argparse.Namespace, section: str):
     config = Config() if args.no_config else load_config(args.config)
     options = apply_flags(config.options(section), args, args.option_names)
     return options, read_scene(args.input)
+
+
+class Progress:
+    """A rich bar on standard error when it is a terminal; otherwise, if ``plain``
+    is given, one line per item from ``plain(n, total, item)`` (CI logs)."""
+
+    def __init__(self, what: str, quiet: bool, plain=None) -> None:
+        self.what, self.quiet, self.plain = what, quiet, plain
+        self.total, self.n, self.bar = 0, 0, None
+
+    def start(self, total: int) -> None:
+        self.total = total
+        if not self.quiet and total > 1 and sys.stderr.isatty():
+            from rich.progress import BarColumn, MofNCompleteColumn, Progress as Bar
+            from rich.progress import TimeElapsedColumn
+            self.bar = Bar("[progress.description]{task.description}", BarColumn(),
+                           MofNCompleteColumn(), TimeElapsedColumn(), transient=True)
+            self.task = self.bar.add_task(self.what, total=total)
+            self.bar.start()
+
+    def advance(self, name: str, item: Any) -> None:
+        self.n += 1
+        if self.bar:
+            self.bar.update(self.task, advance=1, description=name[:32])
+        elif self.plain and not self.quiet:
+            sys.stderr.write(self.plain(self.n, self.total, item) + "\n")
+
+    def close(self) -> None:
+        if self.bar:
+            self.bar.stop()

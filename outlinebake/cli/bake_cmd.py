@@ -12,8 +12,8 @@ from ..bake import AssetResult, BakeOptions, BakeRun, bake
 from ..config import Config, load_config
 from ..core.mesh import MESH_CLASSES
 from ..core.outline import OutlineOptions
-from ._common import (EXIT_FINDINGS, EXIT_OK, UsageError, add_common, add_option_flags,
-                      apply_flags, emit)
+from ._common import (EXIT_FINDINGS, EXIT_OK, Progress, UsageError, add_common,
+                      add_option_flags, apply_flags, emit)
 
 DESCRIPTION = """\
 Bake OdSSAO outlines: for every asset, read it, check that its meshes are
@@ -72,34 +72,9 @@ def register(sub) -> None:
     p.set_defaults(run=run, bake_names=bake_names, outline_names=outline_names)
 
 
-class _Progress:
-    """A rich bar on a terminal; one plain line per asset otherwise (CI logs)."""
-
-    def __init__(self, quiet: bool) -> None:
-        self.total, self.n, self.quiet = 0, 0, quiet
-        self.bar = None
-
-    def start(self, total: int) -> None:
-        self.total = total
-        if not self.quiet and total > 1 and sys.stderr.isatty():
-            from rich.progress import BarColumn, MofNCompleteColumn, Progress, TimeElapsedColumn
-            self.bar = Progress("[progress.description]{task.description}", BarColumn(),
-                                MofNCompleteColumn(), TimeElapsedColumn(), transient=True)
-            self.task = self.bar.add_task("baking", total=total)
-            self.bar.start()
-
-    def __call__(self, r: AssetResult) -> None:
-        self.n += 1
-        if self.bar:
-            self.bar.update(self.task, advance=1, description=Path(r.source).name[:32])
-        elif not self.quiet:
-            extra = f": {r.error}" if r.error else ""
-            sys.stderr.write(f"[{self.n}/{self.total}] {r.status} {r.source} "
-                             f"({r.seconds:.2f} s){extra}\n")
-
-    def close(self) -> None:
-        if self.bar:
-            self.bar.stop()
+def _plain_line(n: int, total: int, r: AssetResult) -> str:
+    extra = f": {r.error}" if r.error else ""
+    return f"[{n}/{total}] {r.status} {r.source} ({r.seconds:.2f} s){extra}"
 
 
 def run(args: argparse.Namespace) -> int:
@@ -108,13 +83,14 @@ def run(args: argparse.Namespace) -> int:
     config = Config() if args.no_config else load_config(args.config)
     bake_options = apply_flags(config.options("bake"), args, args.bake_names)
     outline_options = apply_flags(config.options("outline"), args, args.outline_names)
-    progress = _Progress(args.quiet or args.dry_run)
+    progress = Progress("baking", args.quiet or args.dry_run, plain=_plain_line)
     try:
         result = bake(args.paths, config, bake_options=bake_options,
                       outline_options=outline_options, out_dir=args.output, workers=args.jobs,
                       force=args.force, dry_run=args.dry_run, shard_spec=args.shard,
                       scheduler=args.scheduler, mesh_class=args.mesh_class,
-                      cache_dir=args.cache_dir, on_start=progress.start, on_done=progress)
+                      cache_dir=args.cache_dir, on_start=progress.start,
+                      on_done=lambda r: progress.advance(Path(r.source).name, r))
     except ValueError as exc:  # a malformed --shard
         raise UsageError(str(exc)) from None
     except KeyboardInterrupt:

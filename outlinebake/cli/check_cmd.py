@@ -12,7 +12,7 @@ from ..batch import check_files, discover
 from ..config import Config, load_config
 from ..core.check import RULES, CheckOptions, FileReport, Severity, rule_for
 from ..core.mesh import MESH_CLASSES
-from ._common import (EXIT_FINDINGS, EXIT_OK, EXIT_USAGE, UsageError, add_common,
+from ._common import (EXIT_FINDINGS, EXIT_OK, EXIT_USAGE, Progress, UsageError, add_common,
                       add_option_flags, apply_flags, emit, use_color)
 from .report_formats import FORMATS, render
 
@@ -104,32 +104,14 @@ def _load(args: argparse.Namespace) -> Config:
     return config
 
 
-class _Progress:
-    """A rich progress bar on a terminal; nothing otherwise (reports go to stdout)."""
-
-    def __init__(self, total: int, enabled: bool) -> None:
-        self.bar = None
-        if enabled and total > 1 and sys.stderr.isatty():
-            from rich.progress import Progress
-            self.bar = Progress(transient=True)
-            self.task = self.bar.add_task("checking", total=total)
-            self.bar.start()
-
-    def __call__(self, report: FileReport) -> None:
-        if self.bar:
-            self.bar.update(self.task, advance=1, description=Path(report.path).name[:30])
-
-    def close(self) -> None:
-        if self.bar:
-            self.bar.stop()
-
-
 def run(args: argparse.Namespace) -> int:
     config = _load(args)
     files, problems = discover(args.paths)
-    progress = _Progress(len(files), not args.quiet)
+    progress = Progress("checking", args.quiet)
+    progress.start(len(files))
     try:
-        reports = problems + check_files(files, config, on_done=progress)
+        reports = problems + check_files(
+            files, config, on_done=lambda r: progress.advance(Path(r.path).name, r))
     finally:
         progress.close()
     reports.sort(key=lambda r: r.path)
