@@ -60,8 +60,12 @@ def _load_sections() -> dict[str, type]:
     if "bake" not in SECTIONS:
         from .bake import BakeOptions
         from .core.outline import OutlineOptions
+        from .render.renderer import RenderOptions
+        from .render.verify import VerifyOptions
         SECTIONS["outline"] = OutlineOptions
         SECTIONS["bake"] = BakeOptions
+        SECTIONS["render"] = RenderOptions
+        SECTIONS["verify"] = VerifyOptions
     return SECTIONS
 TOP_KEYS = {"fail-on", "baseline", "rules", "overrides"}  # plus one table per options section
 OVERRIDE_KEYS = {"paths", "class", "rules", "check"}

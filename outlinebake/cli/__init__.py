@@ -14,10 +14,12 @@ from typing import Sequence
 
 from .._version import __version__
 from ..errors import OutlinebakeError
-from . import bake_cmd, check_cmd, formats_cmd, normals_cmd, outline_cmd, repair_cmd
+from . import (bake_cmd, check_cmd, formats_cmd, normals_cmd, outline_cmd, preview_cmd,
+               repair_cmd, verify_cmd)
 from ._common import EXIT_USAGE, UsageError, error_line, setup_logging
 
-COMMANDS = (bake_cmd, check_cmd, repair_cmd, outline_cmd, normals_cmd, formats_cmd)
+COMMANDS = (bake_cmd, check_cmd, repair_cmd, outline_cmd, normals_cmd, preview_cmd, verify_cmd,
+            formats_cmd)
 
 DESCRIPTION = """\
 Prepare meshes for Outline-dependent Screen-Space Ambient Occlusion (OdSSAO).
@@ -36,6 +38,8 @@ examples:
   outlinebake repair broken.obj -o fixed.glb
   outlinebake outline crate.glb -o crate.outline.glb --extent 0.25
   outlinebake normals crate.glb -o crate.normals.glb
+  outlinebake preview town.glb -o preview.png    the corner mask and the AO, as panels
+  outlinebake verify town.glb                    mask recall and pass times (exit 1 if poor)
   outlinebake formats                        list the readable file formats
 
 Run 'outlinebake COMMAND --help' for the options of each command.

@@ -1,0 +1,84 @@
+"""``outlinebake preview SCENE -o preview.png``: the corner mask and the AO, as panels."""
+
+from __future__ import annotations
+
+import argparse
+import json
+import sys
+from pathlib import Path
+
+from ..render.preview import DEFAULT_PANELS, PANELS, panel_outputs
+from ..render.renderer import needed_passes
+from ._common import EXIT_OK, UsageError, add_common, emit
+from ._render_common import add_render_arguments, load_inputs
+
+DESCRIPTION = """\
+Render the scene with its outlines (headless OpenGL: a GPU, or Mesa llvmpipe on
+the CPU) and write one PNG with a row of captioned panels per view, like the
+paper's Figure 5: Phong shading, the highlighted corners (where two outlines
+overlap), AO computed on the mask only, full AO, the stand-alone mode (the
+mask itself as AO) and the difference between masked and full AO.
+Only the passes the chosen panels need are run.
+"""
+
+EPILOG = f"""\
+panels (--show, comma separated; default {','.join(DEFAULT_PANELS)}):
+""" + "".join(f"  {k:<11} {v[0]}\n" for k, v in PANELS.items()) + """
+examples:
+  outlinebake preview town.glb -o preview.png
+  outlinebake preview town.glb --outlines build/town.outline.glb -o preview.png --views 3
+  outlinebake preview hall.obj --show phong,corners --width 640 --height 400 -o corners.png
+  outlinebake preview town.glb --camera 12,6,12:0,0,0:45 -o close.png
+"""
+
+
+def register(sub) -> None:
+    p = sub.add_parser("preview", help="render the corner mask and the AO to a PNG",
+                       description=DESCRIPTION, epilog=EPILOG,
+                       formatter_class=argparse.RawDescriptionHelpFormatter)
+    names = add_render_arguments(p)
+    p.add_argument("-o", "--output", type=Path, metavar="PNG", required=True,
+                   help="the PNG to write")
+    p.add_argument("--show", metavar="PANELS", default=",".join(DEFAULT_PANELS),
+                   help="panels to render, comma separated (see below)")
+    p.add_argument("--views", type=int, default=1, metavar="N",
+                   help="views framed automatically when the scene has no camera (default: 1)")
+    p.add_argument("--json", action="store_true",
+                   help="print what was rendered (views, passes and their times) as JSON")
+    add_common(p)
+    p.set_defaults(run=run, option_names=names)
+
+
+def run(args: argparse.Namespace) -> int:
+    from ..io.registry import atomic_path
+    from ..render.preview import preview
+
+    panels = [s.strip() for s in args.show.split(",") if s.strip()]
+    bad = [s for s in panels if s not in PANELS]
+    if bad or not panels:
+        raise UsageError(f"--show: unknown panel {', '.join(bad) or '(none)'}; "
+                         f"known: {', '.join(PANELS)}")
+    if args.output.suffix.lower() != ".png":
+        raise UsageError(f"-o {args.output}: the preview is a PNG (name it *.png)")
+    if args.views < 1:
+        raise UsageError("--views must be at least 1")
+    config, render, scene, outlines, cameras = load_inputs(args, args.option_names, args.views)
+    sheet, frames = preview(scene, outlines, render=render, cameras=cameras, panels=panels,
+                            outline_options=config.options("outline"))
+    args.output.parent.mkdir(parents=True, exist_ok=True)
+    with atomic_path(args.output) as tmp:
+        sheet.save(tmp, format="PNG")
+    info = {"scene": str(args.scene), "output": str(args.output),
+            "outlines": str(args.outlines) if args.outlines else "baked in memory",
+            "renderer": frames[0].renderer, "resolution": [render.width, render.height],
+            "panels": panels, "passes_needed": needed_passes(panel_outputs(panels)),
+            "views": [{"camera": f.camera.to_dict(),
+                       "passes": [p.to_dict() for p in f.passes]} for f in frames]}
+    if args.json:
+        emit(json.dumps(info, indent=2), None)
+    elif not args.quiet:
+        times = ", ".join(f"{p.name} {p.seconds * 1e3:.1f} ms" for p in frames[0].passes)
+        sys.stdout.write(f"wrote {args.output}: {len(frames)} view(s) x {len(panels)} panels "
+                         f"at {render.width}x{render.height} on {frames[0].renderer}\n"
+                         f"  passes ({frames[0].camera.name}): {times}\n")
+    return EXIT_OK

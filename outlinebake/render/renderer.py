@@ -1,0 +1,653 @@
+"""The OdSSAO passes, as a small pass graph: nothing runs unless an output needs it.
+
+Passes (in order; each needs the ones before it that its outputs name):
+
+``gbuffer``      view-space position and normal of the source meshes, and depth
+``count``        outline faces counted per pixel against the scene depth (zfail or zpass)
+``classify``     which tiles hold a masked pixel (``strategy="compute"``: a compacted
+                 tile list and an indirect dispatch size; ``"depth"``: the mask
+                 written into a depth buffer)
+``masked_ao``    Alchemy AO on the masked pixels only (work skipped structurally)
+``full_ao``      the same kernel over every pixel: the baseline
+``blur_masked``, ``blur_full``   separable bilateral blur of either
+``standalone``   the mask itself as AO (paper, Section 5), blurred
+``phong``        Lambert/Blinn-Phong shading without AO
+``compose``      the same shading with the blurred masked AO applied
+
+Every pass is timed with ``ctx.finish()`` and a wall clock (GL timer queries
+mean nothing on llvmpipe); on a real GPU a timer query is recorded as well.
+"""
+
+from __future__ import annotations
+
+import math
+import time
+from contextlib import contextmanager
+from dataclasses import dataclass, field
+from importlib import resources
+
+import numpy as np
+
+from ..core.mesh import Scene, edge_topology, face_normals, weld
+from ..core.options import option
+from ..errors import InputError
+from .camera import Camera, scene_bounds
+from .context import create_context, is_software, renderer_name
+
+#: What each pass needs before it.
+PASS_NEEDS: dict[str, tuple[str, ...]] = {
+    "gbuffer": (),
+    "count": ("gbuffer",),
+    "classify": ("count",),
+    "masked_ao": ("classify",),
+    "full_ao": ("gbuffer",),
+    "blur_masked": ("masked_ao",),
+    "blur_full": ("full_ao",),
+    "standalone": ("count",),
+    "phong": ("gbuffer",),
+    "compose": ("blur_masked",),
+}
+PASS_ORDER = tuple(PASS_NEEDS)
+
+#: Outputs a caller can ask for, the pass that makes each, and what it is.
+OUTPUTS: dict[str, tuple[str, str]] = {
+    "position": ("gbuffer", "view-space position (H, W, 3) float32"),
+    "normal": ("gbuffer", "view-space unit normal (H, W, 3) float32"),
+    "visible": ("gbuffer", "pixels that show a surface (H, W) bool"),
+    "phong": ("phong", "shaded image without AO (H, W, 3) uint8"),
+    "count": ("count", "outline count per pixel (H, W) float32"),
+    "mask": ("count", "the corner mask: visible and count >= 2 (H, W) bool"),
+    "tiles": ("classify", "tiles that hold a masked pixel (TH, TW) bool"),
+    "masked_ao_raw": ("masked_ao", "AO on masked pixels, 1 elsewhere, before the blur"),
+    "masked_ao": ("blur_masked", "masked AO after the bilateral blur (H, W) float32"),
+    "full_ao_raw": ("full_ao", "AO on every pixel, before the blur (H, W) float32"),
+    "full_ao": ("blur_full", "full AO after the bilateral blur (H, W) float32"),
+    "standalone": ("standalone", "stand-alone AO: the mask, blurred (H, W) float32"),
+    "composed": ("compose", "shaded image with the masked AO (H, W, 3) uint8"),
+}
+
+GL_DEPTH_CLAMP = 0x864F
+MASK_THRESHOLD = 1.5  # counts are whole numbers in a float target: >= 2
+
+
+@dataclass(frozen=True)
+class RenderOptions:
+    """Options of the verification renderer (`outlinebake preview` / `verify`)."""
+
+    width: int = option(1080, "Image width of each view.", "pixels")
+    height: int = option(720, "Image height of each view.", "pixels")
+    counting: str = option(
+        "zfail", "How outline faces are counted: zfail counts the faces behind the surface "
+        "(right with the camera inside an outline); zpass the faces in front (the paper's).",
+        choices=("zfail", "zpass"))
+    strategy: str = option(
+        "compute", "How masked AO skips unmasked work: compute dispatches one work group per "
+        "masked tile from a compacted tile list (indirect dispatch); depth writes the mask into "
+        "a depth buffer and lets the early depth test reject unmasked pixels.",
+        choices=("compute", "depth"))
+    tile: int = option(8, "Tile edge for classification and the AO work groups.", "pixels",
+                       choices=(4, 8, 16))
+    radius: float | None = option(
+        None, "AO radius in scene units (also the outline extent when outlines are baked in "
+        "memory); unset, radius-rel of the scene's bounding-box diagonal.", "scene units")
+    radius_rel: float = option(0.02, "AO radius when radius is unset.", "bbox diagonal")
+    samples: int = option(4, "AO samples per pixel (the paper uses 4).", "count")
+    intensity: float = option(
+        1.0, "Alchemy sigma, as a multiple of the radius (so scale does not change the look).")
+    beta: float = option(1e-4, "Alchemy depth bias beta.", "of depth")
+    contrast: float = option(1.0, "Alchemy exponent k.")
+    turns: float = option(1.75, "Turns of the sample spiral around each pixel.", "turns")
+    blur_radius: int = option(4, "Half-width of the bilateral blur; 0 turns it off.", "pixels")
+    standalone_strength: float = option(
+        0.5, "How dark a masked pixel is in stand-alone mode before the blur.", "fraction")
+
+    def __post_init__(self) -> None:
+        if not (16 <= self.width <= 8192 and 16 <= self.height <= 8192):
+            raise InputError(f"image size {self.width}x{self.height}: each side must be in "
+                             "16..8192 pixels")
+        if self.radius is not None and not (math.isfinite(self.radius) and self.radius > 0):
+            raise InputError(f"radius must be a positive distance; got {self.radius!r}")
+        if not (math.isfinite(self.radius_rel) and self.radius_rel > 0):
+            raise InputError(f"radius-rel must be positive; got {self.radius_rel!r}")
+        if not 1 <= self.samples <= 64:
+            raise InputError(f"samples must be in 1..64; got {self.samples}")
+        if self.blur_radius < 0 or self.blur_radius > 32:
+            raise InputError(f"blur-radius must be in 0..32; got {self.blur_radius}")
+
+
+@dataclass
+class PassTime:
+    """One pass that ran: wall time with ``ctx.finish()`` around it, and a GPU timer
+    query where the renderer is a real GPU (None on llvmpipe)."""
+
+    name: str
+    seconds: float
+    gpu_seconds: float | None = None
+
+    def to_dict(self) -> dict:
+        d = {"pass": self.name, "ms": round(self.seconds * 1e3, 4)}
+        if self.gpu_seconds is not None:
+            d["gpu_ms"] = round(self.gpu_seconds * 1e3, 4)
+        return d
+
+
+@dataclass
+class Frame:
+    """What one view produced: the images asked for and the passes that ran."""
+
+    camera: Camera
+    width: int
+    height: int
+    renderer: str
+    images: dict[str, np.ndarray] = field(default_factory=dict)
+    passes: list[PassTime] = field(default_factory=list)
+    masked_tiles: int | None = None
+    total_tiles: int = 0
+
+    def pass_seconds(self, name: str) -> float:
+        return sum(p.seconds for p in self.passes if p.name == name)
+
+    @property
+    def ran(self) -> list[str]:
+        return [p.name for p in self.passes]
+
+
+def needed_passes(outputs) -> list[str]:
+    """The passes the outputs need, in running order."""
+    need: set[str] = set()
+
+    def add(p: str) -> None:
+        if p not in need:
+            need.add(p)
+            for q in PASS_NEEDS[p]:
+                add(q)
+
+    for out in outputs:
+        if out not in OUTPUTS:
+            raise InputError(f"unknown output {out!r}; known: {', '.join(OUTPUTS)}")
+        add(OUTPUTS[out][0])
+    return [p for p in PASS_ORDER if p in need]
+
+
+def _shader(name: str, tile: int = 8) -> str:
+    src = resources.files(__package__).joinpath("shaders", name).read_text("utf-8")
+    lines = []
+    for line in src.splitlines():
+        if line.startswith("#include"):
+            lines.append(_shader(line.split('"')[1], tile))
+        else:
+            lines.append(line)
+        if line.startswith("#version"):
+            lines.append(f"#define TILE {tile}")
+    return "\n".join(lines) + "\n"
+
+
+@dataclass
+class _Draw:
+    vao: object
+    centre: np.ndarray
+    transform: np.ndarray
+    mirrored: bool
+    inverted: bool = False
+    closed: bool = False
+
+
+def _closed(mesh) -> bool:
+    """Every (welded) edge shared by exactly two faces: back faces are never seen."""
+    w = weld(mesh.vertices, mesh.faces)
+    topo = edge_topology(w.faces, len(w.vertices))
+    return bool(len(topo) and (np.asarray(topo.face_count) == 2).all())
+
+
+class Renderer:
+    """Draws one scene and its outlines with the OdSSAO passes, view after view.
+
+    ``outlines`` is the outline side-car as a :class:`Scene` (its nodes place the
+    outline meshes in world space); it may be None when no output needs counting.
+    Use as a context manager, or call :meth:`release`.
+    """
+
+    def __init__(self, scene: Scene, outlines: Scene | None = None,
+                 options: RenderOptions | None = None, *, ctx=None) -> None:
+        import moderngl
+
+        self.mgl = moderngl
+        self.options = options or RenderOptions()
+        self.scene, self.outlines = scene, outlines
+        self.ctx = ctx or create_context()
+        self._own_ctx = ctx is None
+        self.renderer = renderer_name(self.ctx)
+        self.software = is_software(self.ctx)
+        lo, hi = scene_bounds(scene)
+        self.bounds = (lo, hi)
+        if outlines is not None:
+            olo, ohi = scene_bounds(outlines)
+            self.bounds = (np.minimum(lo, olo), np.maximum(hi, ohi))
+        diag = float(np.linalg.norm(hi - lo))
+        o = self.options
+        self.radius = float(o.radius) if o.radius is not None else o.radius_rel * diag
+        self._build_programs()
+        self._scene_draws = self._upload_scene(scene)
+        self._outline_draws = self._upload_outlines(outlines) if outlines is not None else []
+        self._build_targets()
+
+    # ------------------------------------------------------------------ setup
+
+    def _build_programs(self) -> None:
+        ctx, t = self.ctx, self.options.tile
+        fs = _shader("fullscreen.vert")
+        self.p_gbuffer = ctx.program(vertex_shader=_shader("gbuffer.vert"),
+                                     fragment_shader=_shader("gbuffer.frag"))
+        self.p_count = ctx.program(vertex_shader=_shader("count.vert"),
+                                   fragment_shader=_shader("count.frag"))
+        self.p_classify = ctx.compute_shader(_shader("classify.comp", t))
+        self.p_ao = ctx.compute_shader(_shader("ao.comp", t))
+        self.p_ao_frag = ctx.program(vertex_shader=fs, fragment_shader=_shader("ao.frag"))
+        self.p_mask_depth = ctx.program(vertex_shader=fs, fragment_shader=_shader("mask_depth.frag"))
+        self.p_blur = ctx.program(vertex_shader=fs, fragment_shader=_shader("blur.frag"))
+        self.p_standalone = ctx.program(vertex_shader=fs,
+                                        fragment_shader=_shader("standalone.frag"))
+        self.p_compose = ctx.program(vertex_shader=fs, fragment_shader=_shader("compose.frag"))
+        self._fullscreen = {id(p): ctx.vertex_array(p, []) for p in (
+            self.p_ao_frag, self.p_mask_depth, self.p_blur, self.p_standalone, self.p_compose)}
+
+    def _upload_scene(self, scene: Scene) -> list[_Draw]:
+        vaos: dict[int, tuple[object, np.ndarray, bool]] = {}
+        draws = []
+        for node in scene.nodes:
+            if node.mesh is None or not scene.meshes[node.mesh].n_faces:
+                continue
+            if node.mesh not in vaos:
+                m = scene.meshes[node.mesh]
+                centre = (m.vertices.min(axis=0) + m.vertices.max(axis=0)) / 2
+                v = m.vertices - centre
+                n, _ = face_normals(v, m.faces)
+                data = np.empty((m.n_faces, 3, 6), np.float32)
+                data[:, :, :3] = v[m.faces]
+                data[:, :, 3:] = n[:, None, :]
+                vbo = self.ctx.buffer(data.tobytes())
+                vao = self.ctx.vertex_array(self.p_gbuffer,
+                                            [(vbo, "3f 3f", "in_position", "in_normal")])
+                vaos[node.mesh] = (vao, centre, _closed(m))
+            vao, centre, closed = vaos[node.mesh]
+            draws.append(_Draw(vao, centre, node.transform,
+                               bool(np.linalg.det(node.transform[:3, :3]) < 0), closed=closed))
+        return draws
+
+    def _upload_outlines(self, outlines: Scene) -> list[_Draw]:
+        cache: dict[int, tuple[object, np.ndarray, float]] = {}
+        draws = []
+        for node in outlines.nodes:
+            if node.mesh is None or not outlines.meshes[node.mesh].n_faces:
+                continue
+            if node.mesh not in cache:
+                m = outlines.meshes[node.mesh]
+                centre = (m.vertices.min(axis=0) + m.vertices.max(axis=0)) / 2
+                v = m.vertices - centre
+                a, b, c = v[m.faces[:, 0]], v[m.faces[:, 1]], v[m.faces[:, 2]]
+                volume = float(np.einsum("ij,ij->i", a, np.cross(b, c)).sum())
+                vbo = self.ctx.buffer(v.astype(np.float32).tobytes())
+                ibo = self.ctx.buffer(m.faces.astype(np.int32).tobytes())
+                vao = self.ctx.vertex_array(self.p_count, [(vbo, "3f", "in_position")],
+                                            index_buffer=ibo, index_element_size=4)
+                cache[node.mesh] = (vao, centre, volume)
+            vao, centre, volume = cache[node.mesh]
+            mirrored = bool(np.linalg.det(node.transform[:3, :3]) < 0)
+            # an inward shell bounds an unbounded solid that holds infinity (a room)
+            draws.append(_Draw(vao, centre, node.transform, mirrored,
+                               inverted=(volume < 0) != mirrored))
+        return draws
+
+    def _build_targets(self) -> None:
+        ctx, o = self.ctx, self.options
+        size = (o.width, o.height)
+        self.t_position = ctx.texture(size, 4, dtype="f4")
+        self.t_normal = ctx.texture(size, 4, dtype="f4")
+        self.t_depth = ctx.depth_texture(size)
+        self.f_gbuffer = ctx.framebuffer([self.t_position, self.t_normal], self.t_depth)
+        self.t_count = ctx.texture(size, 1, dtype="f4")
+        self.f_count = ctx.framebuffer([self.t_count], self.t_depth)
+        self.t_ao = {k: ctx.texture(size, 1, dtype="f4") for k in ("masked", "full", "standalone")}
+        self.t_blurred = {k: ctx.texture(size, 1, dtype="f4") for k in self.t_ao}
+        self.t_blur_tmp = ctx.texture(size, 1, dtype="f4")
+        self.f_blur_tmp = ctx.framebuffer([self.t_blur_tmp])
+        self.f_blurred = {k: ctx.framebuffer([t]) for k, t in self.t_blurred.items()}
+        self.f_ao = {k: ctx.framebuffer([t]) for k, t in self.t_ao.items()}
+        self.t_mask_depth = ctx.depth_texture(size)
+        self.f_ao_masked_depth = ctx.framebuffer([self.t_ao["masked"]], self.t_mask_depth)
+        self.t_color = {k: ctx.texture(size, 4) for k in ("phong", "composed")}
+        self.f_color = {k: ctx.framebuffer([t]) for k, t in self.t_color.items()}
+        for t in (self.t_position, self.t_normal, self.t_count, self.t_blur_tmp, *self.t_color.values(),
+                  *self.t_ao.values(), *self.t_blurred.values()):
+            t.filter = (self.mgl.NEAREST, self.mgl.NEAREST)
+            t.repeat_x = t.repeat_y = False
+        self.tiles_x = -(-o.width // o.tile)
+        self.tiles_y = -(-o.height // o.tile)
+        self.b_tiles = ctx.buffer(reserve=16 + 4 * self.tiles_x * self.tiles_y)
+
+    def release(self) -> None:
+        """Free the GL objects (and the context, if this renderer made it)."""
+        if self._own_ctx and self.ctx is not None:
+            self.ctx.release()
+        self.ctx = None
+
+    def __enter__(self) -> "Renderer":
+        return self
+
+    def __exit__(self, *exc) -> None:
+        self.release()
+
+    # ------------------------------------------------------------------ a frame
+
+    def render(self, camera: Camera, outputs=("composed",)) -> Frame:
+        """Render one view; only the passes the ``outputs`` need run."""
+        passes = needed_passes(outputs)
+        if "count" in passes and self.outlines is None:
+            raise InputError("outputs " + ", ".join(sorted(outputs)) + " need the outlines "
+                             "(bake them, or pass the side-car)")
+        o = self.options
+        frame = Frame(camera, o.width, o.height, self.renderer,
+                      total_tiles=self.tiles_x * self.tiles_y)
+        self._setup_view(camera)
+        for name in passes:
+            with self._timed(frame, name):
+                getattr(self, f"_pass_{name}")()
+        if "masked_ao" in passes and o.strategy == "compute":
+            frame.masked_tiles = int(np.frombuffer(self.b_tiles.read(4), np.uint32)[0])
+        self._read_outputs(frame, outputs)
+        return frame
+
+    @contextmanager
+    def _timed(self, frame: Frame, name: str):
+        ctx = self.ctx
+        query = None if self.software else ctx.query(time=True)
+        ctx.finish()
+        t0 = time.perf_counter()
+        if query is not None:
+            with query:
+                yield
+        else:
+            yield
+        ctx.finish()
+        dt = time.perf_counter() - t0
+        frame.passes.append(PassTime(name, dt, query.elapsed * 1e-9 if query else None))
+
+    def _setup_view(self, camera: Camera) -> None:
+        o = self.options
+        view = camera.view_matrix()
+        lo, hi = self.bounds
+        corners = np.array([[x, y, z] for x in (lo[0], hi[0]) for y in (lo[1], hi[1])
+                            for z in (lo[2], hi[2])])
+        depth = -(corners @ view[:3, :3].T + view[:3, 3])[:, 2]
+        far = max(float(depth.max()) * 1.02, 1e-30)
+        near = float(depth.min()) * 0.98
+        if near < far * 1e-3:
+            near = far * 1e-3
+        self.near, self.far = near, far
+        self.view = view
+        self.proj = camera.projection(o.width / o.height, near, far)
+        self.proj_scale = o.height / (2 * math.tan(math.radians(camera.fov) / 2))
+
+    def _modelview(self, d: _Draw) -> np.ndarray:
+        t = np.eye(4)
+        t[:3, 3] = d.centre
+        return self.view @ d.transform @ t  # float64 until here: camera-relative
+
+    @staticmethod
+    def _mat(m: np.ndarray) -> bytes:
+        return np.ascontiguousarray(m.T, dtype=np.float32).tobytes()  # column-major
+
+    # ------------------------------------------------------------------ passes
+
+    def _pass_gbuffer(self) -> None:
+        ctx, mgl = self.ctx, self.mgl
+        self.f_gbuffer.use()
+        self.f_gbuffer.depth_mask = True
+        self.f_gbuffer.clear(0.0, 0.0, 0.0, 0.0, depth=1.0)
+        ctx.disable(mgl.BLEND | mgl.CULL_FACE)
+        ctx.enable(mgl.DEPTH_TEST)
+        ctx.depth_func = "<"
+        self.p_gbuffer["u_proj"].write(self._mat(self.proj))
+        for d in self._scene_draws:
+            mv = self._modelview(d)
+            self.p_gbuffer["u_modelview"].write(self._mat(mv))
+            nm = np.linalg.inv(mv[:3, :3]).T
+            self.p_gbuffer["u_normal_matrix"].write(self._mat(nm))
+            ctx.front_face = "cw" if d.mirrored else "ccw"
+            # closed meshes cull back faces (else a back face can win a depth tie on the
+            # silhouette); open ones are drawn two-sided, facing the camera
+            if d.closed:
+                ctx.enable(mgl.CULL_FACE)
+                ctx.cull_face = "back"
+            else:
+                ctx.disable(mgl.CULL_FACE)
+            d.vao.render(mgl.TRIANGLES)
+        ctx.front_face = "ccw"
+        ctx.disable(mgl.CULL_FACE)
+
+    def _pass_count(self) -> None:
+        ctx, mgl, o = self.ctx, self.mgl, self.options
+        zfail = o.counting == "zfail"
+        self.f_count.use()
+        self.f_count.depth_mask = False
+        inverted = sum(d.inverted for d in self._outline_draws) if zfail else 0
+        self.f_count.clear(float(inverted), 0.0, 0.0, 0.0)
+        ctx.enable(mgl.DEPTH_TEST | mgl.BLEND | mgl.CULL_FACE)
+        ctx.depth_func = ">" if zfail else "<"
+        ctx.blend_func = mgl.ONE, mgl.ONE
+        if zfail:
+            ctx.enable_direct(GL_DEPTH_CLAMP)
+        self.p_count["u_proj"].write(self._mat(self.proj))
+        # zfail: faces behind the surface, back faces +1 and front faces -1;
+        # zpass: faces in front of it, front faces +1 and back faces -1
+        order = (("front", mgl.FUNC_ADD), ("back", mgl.FUNC_REVERSE_SUBTRACT)) if zfail else \
+                (("back", mgl.FUNC_ADD), ("front", mgl.FUNC_REVERSE_SUBTRACT))
+        for cull, equation in order:
+            ctx.cull_face = cull
+            ctx.blend_equation = equation
+            for d in self._outline_draws:
+                self.p_count["u_modelview"].write(self._mat(self._modelview(d)))
+                ctx.front_face = "cw" if d.mirrored else "ccw"
+                d.vao.render(mgl.TRIANGLES)
+        ctx.front_face = "ccw"
+        ctx.blend_equation = mgl.FUNC_ADD
+        if zfail:
+            ctx.disable_direct(GL_DEPTH_CLAMP)
+        ctx.disable(mgl.DEPTH_TEST | mgl.BLEND | mgl.CULL_FACE)
+        self.f_count.depth_mask = True
+
+    def _ao_uniforms(self, prog) -> None:
+        o = self.options
+        self.t_position.use(0)
+        self.t_normal.use(1)
+        self.t_count.use(2)
+        values = {"u_position": 0, "u_normal": 1, "u_count": 2, "u_radius": self.radius,
+                  "u_proj_scale": self.proj_scale, "u_samples": o.samples,
+                  "u_intensity": o.intensity, "u_beta": o.beta, "u_k": o.contrast,
+                  "u_turns": o.turns, "u_size": (o.width, o.height),
+                  "u_threshold": MASK_THRESHOLD}
+        for k, v in values.items():
+            if k in prog:
+                prog[k].value = v
+
+    def _pass_classify(self) -> None:
+        ctx, mgl, o = self.ctx, self.mgl, self.options
+        if o.strategy == "compute":
+            self.b_tiles.write(np.array([0, 1, 1, 0], np.uint32).tobytes())
+            self.t_count.use(2)
+            p = self.p_classify
+            p["u_count"].value = 2
+            p["u_size"].value = (o.width, o.height)
+            p["u_threshold"].value = MASK_THRESHOLD
+            self.b_tiles.bind_to_storage_buffer(0)
+            p.run(self.tiles_x, self.tiles_y, 1)
+            ctx.memory_barrier()
+        else:
+            f = self.f_ao_masked_depth
+            f.use()
+            f.depth_mask = True
+            f.clear(1.0, 1.0, 1.0, 1.0, depth=0.0)
+            ctx.enable(mgl.DEPTH_TEST)
+            ctx.depth_func = "1"
+            self.t_count.use(2)
+            self.p_mask_depth["u_count"].value = 2
+            self.p_mask_depth["u_threshold"].value = MASK_THRESHOLD
+            self.p_mask_depth["u_depth"].value = 1.0
+            self._fullscreen[id(self.p_mask_depth)].render(mgl.TRIANGLES, vertices=3)
+            ctx.disable(mgl.DEPTH_TEST)
+
+    def _run_ao(self, which: str) -> None:
+        ctx, mgl, o = self.ctx, self.mgl, self.options
+        masked = which == "masked"
+        if o.strategy == "compute":
+            if masked:  # tiles the list leaves out read as unoccluded
+                self.f_ao["masked"].clear(1.0, 1.0, 1.0, 1.0)
+            p = self.p_ao
+            self._ao_uniforms(p)
+            p["u_use_list"].value = int(masked)
+            self.t_ao[which].bind_to_image(0, read=False, write=True)
+            self.b_tiles.bind_to_storage_buffer(0)
+            if masked:
+                p.run_indirect(self.b_tiles, 0)
+            else:
+                p.run(self.tiles_x, self.tiles_y, 1)
+            ctx.memory_barrier()
+        else:
+            p = self.p_ao_frag
+            self._ao_uniforms(p)
+            p["u_depth"].value = 0.0  # window depth 0.5: between cleared 0 and masked 1
+            if masked:
+                f = self.f_ao_masked_depth
+                f.use()
+                f.depth_mask = False
+                ctx.enable(mgl.DEPTH_TEST)
+                ctx.depth_func = "<"
+            else:
+                f = self.f_ao["full"]
+                f.use()
+            self._fullscreen[id(p)].render(mgl.TRIANGLES, vertices=3)
+            ctx.disable(mgl.DEPTH_TEST)
+            if masked:
+                f.depth_mask = True
+
+    def _pass_masked_ao(self) -> None:
+        self._run_ao("masked")
+
+    def _pass_full_ao(self) -> None:
+        self._run_ao("full")
+
+    def _blur(self, which: str) -> None:
+        o, mgl = self.options, self.mgl
+        p = self.p_blur
+        vao = self._fullscreen[id(p)]
+        if o.blur_radius == 0:
+            self.f_blurred[which].use()
+            self.ctx.copy_framebuffer(self.f_blurred[which], self.f_ao[which])
+            return
+        self.t_position.use(0)
+        p["u_position"].value = 0
+        p["u_input"].value = 1
+        p["u_blur_radius"].value = o.blur_radius
+        p["u_blur_sigma"].value = max(o.blur_radius / 2.0, 0.5)
+        p["u_depth_scale"].value = self.radius * 0.5
+        p["u_depth"].value = 0.0
+        for src, dst, direction in ((self.t_ao[which], self.f_blur_tmp, (1, 0)),
+                                    (self.t_blur_tmp, self.f_blurred[which], (0, 1))):
+            dst.use()
+            src.use(1)
+            p["u_direction"].value = direction
+            vao.render(mgl.TRIANGLES, vertices=3)
+
+    def _pass_blur_masked(self) -> None:
+        self._blur("masked")
+
+    def _pass_blur_full(self) -> None:
+        self._blur("full")
+
+    def _pass_standalone(self) -> None:
+        p = self.p_standalone
+        self.f_ao["standalone"].use()
+        self.t_position.use(0)
+        self.t_count.use(2)
+        p["u_position"].value = 0
+        p["u_count"].value = 2
+        p["u_threshold"].value = MASK_THRESHOLD
+        p["u_strength"].value = self.options.standalone_strength
+        p["u_depth"].value = 0.0
+        self._fullscreen[id(p)].render(self.mgl.TRIANGLES, vertices=3)
+        self._blur("standalone")
+
+    def _shade(self, use_ao: bool) -> None:
+        p = self.p_compose
+        self.f_color["composed" if use_ao else "phong"].use()
+        self.t_position.use(0)
+        self.t_normal.use(1)
+        self.t_blurred["masked"].use(2)
+        light = np.array([0.35, 0.6, 0.72])
+        values = {"u_position": 0, "u_normal": 1, "u_ao": 2, "u_use_ao": int(use_ao),
+                  "u_light": tuple(light / np.linalg.norm(light)),
+                  "u_albedo": (0.78, 0.76, 0.72), "u_ambient": 0.35, "u_depth": 0.0}
+        for k, v in values.items():
+            if k in p:
+                p[k].value = v
+        self._fullscreen[id(p)].render(self.mgl.TRIANGLES, vertices=3)
+
+    def _pass_phong(self) -> None:
+        self._shade(False)
+
+    def _pass_compose(self) -> None:
+        self._shade(True)
+
+    # ------------------------------------------------------------------ read back
+
+    def _read(self, tex, components: int, dtype=np.float32) -> np.ndarray:
+        o = self.options
+        a = np.frombuffer(tex.read(), dtype).reshape(o.height, o.width, components)
+        return np.ascontiguousarray(a[::-1])  # row 0 at the top
+
+    def _read_outputs(self, frame: Frame, outputs) -> None:
+        img = frame.images
+        need = set(outputs)
+        visible = None
+        if need & {"position", "visible", "mask", "tiles"}:
+            pos = self._read(self.t_position, 4)
+            visible = pos[..., 3] != 0
+            if "position" in need:
+                img["position"] = pos[..., :3].copy()
+            if "visible" in need:
+                img["visible"] = visible
+        if "normal" in need:
+            img["normal"] = self._read(self.t_normal, 4)[..., :3].copy()
+        if need & {"count", "mask", "tiles"}:
+            count = self._read(self.t_count, 1)[..., 0]
+            if "count" in need:
+                img["count"] = count
+            mask = visible & (count >= MASK_THRESHOLD)
+            if "mask" in need:
+                img["mask"] = mask
+            if "tiles" in need:
+                img["tiles"] = self._tiles(mask)
+        for name, tex in (("masked_ao_raw", self.t_ao["masked"]),
+                          ("full_ao_raw", self.t_ao["full"]),
+                          ("masked_ao", self.t_blurred["masked"]),
+                          ("full_ao", self.t_blurred["full"]),
+                          ("standalone", self.t_blurred["standalone"])):
+            if name in need:
+                img[name] = self._read(tex, 1)[..., 0]
+        for name in ("phong", "composed"):
+            if name in need:
+                img[name] = self._read(self.t_color[name], 4, np.uint8)[..., :3].copy()
+
+    def _tiles(self, mask: np.ndarray) -> np.ndarray:
+        if self.options.strategy == "compute":
+            n = int(np.frombuffer(self.b_tiles.read(4), np.uint32)[0])
+            ids = np.frombuffer(self.b_tiles.read(4 * n, offset=16), np.uint32)
+            tiles = np.zeros((self.tiles_y, self.tiles_x), bool)
+            # GL rows count from the bottom
+            tiles[self.tiles_y - 1 - (ids >> 16), ids & 0xFFFF] = True
+            return tiles
+        t = self.options.tile
+        h, w = mask.shape
+        pad = np.zeros((self.tiles_y * t, self.tiles_x * t), bool)
+        pad[pad.shape[0] - h:, :w] = mask  # tiles are aligned at the GL origin (bottom left)
+        return pad.reshape(self.tiles_y, t, self.tiles_x, t).any(axis=(1, 3))

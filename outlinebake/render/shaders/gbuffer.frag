@@ -1,0 +1,11 @@
+#version 430
+in vec3 v_position;
+in vec3 v_normal;
+layout(location = 0) out vec4 out_position;  // view space xyz, w = 1 where a surface is
+layout(location = 1) out vec4 out_normal;    // view space unit normal, facing the camera
+void main() {
+    vec3 n = normalize(v_normal);
+    if (!gl_FrontFacing) n = -n;  // open and two-sided surfaces face the camera
+    out_position = vec4(v_position, 1.0);
+    out_normal = vec4(n, 0.0);
+}

@@ -1,0 +1,294 @@
+"""`verify`: how good are a scene's outlines? Numbers from the render, per view.
+
+The mask is judged against what full AO darkens (and, with a reference, against
+ray-traced AO); masked AO against full AO; and every pass is timed in the same
+run, so masked / full AO is a ratio measured on one machine at one moment.
+"""
+
+from __future__ import annotations
+
+import math
+from dataclasses import dataclass, field
+
+import numpy as np
+
+from ..core.mesh import Scene
+from ..core.options import option
+from ..core.outline import OutlineOptions, outline_shell
+from ..errors import InputError, OutlinebakeError
+from .camera import Camera, auto_views, scene_bounds
+from .renderer import Frame, RenderOptions, Renderer
+
+
+@dataclass(frozen=True)
+class VerifyOptions:
+    """Options of `outlinebake verify` (and the views of `preview`)."""
+
+    views: int = option(3, "Views framed automatically when no camera is given.", "count")
+    dark_threshold: float = option(
+        0.9, "A pixel counts as occluded where the reference AO is below this.", "AO")
+    min_recall: float = option(
+        0.95, "verify fails (exit 1) when the mask holds less than this share of the occluded "
+        "pixels.", "fraction")
+    max_missed: float | None = option(
+        None, "verify fails when more than this share of the AO darkness lies outside the mask "
+        "(unset: not checked).", "fraction")
+    max_outside: float = option(
+        0.01, "verify fails when more than this share of the visible pixels lies inside no "
+        "outline at all (count 0: outlines that do not enclose their surface).", "fraction")
+    repeat: int = option(3, "Frames timed per view; each pass reports its median.", "frames")
+    reference: bool = option(
+        False, "Also ray-trace AO from the G-buffer (needs outlinebake[raytrace], embreex) and "
+        "compare every AO image and the mask with it.")
+    reference_samples: int = option(64, "Rays per pixel of the ray-traced reference.", "rays")
+    seed: int = option(0, "Seed of the reference's ray directions.")
+
+    def __post_init__(self) -> None:
+        if self.views < 1 or self.repeat < 1:
+            raise InputError("views and repeat must be at least 1")
+        for name in ("dark_threshold", "min_recall"):
+            v = getattr(self, name)
+            if not 0.0 <= v <= 1.0:
+                raise InputError(f"{name.replace('_', '-')} must be in [0, 1]; got {v!r}")
+
+
+def ao_radius(scene: Scene, options: RenderOptions) -> float:
+    """The AO radius the renderer will use for ``scene``."""
+    if options.radius is not None:
+        return float(options.radius)
+    lo, hi = scene_bounds(scene)
+    return options.radius_rel * float(np.linalg.norm(hi - lo))
+
+
+def bake_outlines(scene: Scene, extent: float, options: OutlineOptions | None = None) -> Scene:
+    """The outline of every placed mesh, in memory, with ``extent`` in scene units.
+
+    Returns a scene with the same nodes whose meshes are the shells (a mesh no
+    node draws gets an empty one). Raises when a mesh is not closed or its shell
+    does not enclose it.
+    """
+    import dataclasses
+
+    options = dataclasses.replace(options or OutlineOptions(), extent=float(extent))
+    shells = []
+    for i, mesh in enumerate(scene.meshes):
+        if not scene.nodes_of(i) or not mesh.n_faces:
+            shells.append(mesh.replace(faces=mesh.faces[:0]))
+            continue
+        shell, rep = outline_shell(mesh, options)
+        if not rep.closed:
+            raise OutlinebakeError(f"mesh '{mesh.name}' is not closed, so its outline is not "
+                                   "either: run 'outlinebake check' and 'outlinebake repair'")
+        if not rep.inside_all:
+            raise OutlinebakeError(f"the outline of mesh '{mesh.name}' does not enclose it "
+                                   f"(min clearance {rep.min_clearance:.3f} x extent)")
+        shells.append(shell.replace(name=f"{mesh.name}_outline"))
+    return scene.replace_meshes(shells)
+
+
+def _median_passes(frames: list[Frame]) -> dict[str, dict]:
+    out: dict[str, dict] = {}
+    for name in frames[0].ran:
+        t = np.array([f.pass_seconds(name) for f in frames]) * 1e3
+        out[name] = {"ms": round(float(np.median(t)), 4), "min_ms": round(float(t.min()), 4),
+                     "max_ms": round(float(t.max()), 4)}
+        gpu = [p.gpu_seconds for f in frames for p in f.passes
+               if p.name == name and p.gpu_seconds is not None]
+        if gpu:
+            out[name]["gpu_ms"] = round(float(np.median(gpu)) * 1e3, 4)
+    return out
+
+
+def _ratio(a: float, b: float) -> float | None:
+    return round(a / b, 4) if b > 0 else None
+
+
+@dataclass
+class ViewReport:
+    camera: Camera
+    metrics: dict
+    error: dict
+    standalone_error: dict
+    passes: dict
+    masked_tiles: int | None
+    total_tiles: int
+    reference: dict | None = None
+
+    def timing(self) -> dict:
+        p = self.passes
+        full = p.get("full_ao", {}).get("ms", 0.0)
+        masked = p.get("masked_ao", {}).get("ms", 0.0)
+        frame = sum(p.get(k, {}).get("ms", 0.0) for k in ("count", "classify", "masked_ao"))
+        return {"masked_over_full": _ratio(masked, full),
+                "odssao_frame_over_full": _ratio(frame, full),
+                "standalone_over_full": _ratio(p.get("count", {}).get("ms", 0.0)
+                                               + p.get("standalone", {}).get("ms", 0.0),
+                                               full + p.get("blur_full", {}).get("ms", 0.0))}
+
+    def to_dict(self) -> dict:
+        d = {"camera": self.camera.to_dict(), "mask": self.metrics,
+             "masked_vs_full": self.error, "standalone_vs_full": self.standalone_error,
+             "tiles": {"masked": self.masked_tiles, "total": self.total_tiles},
+             "passes": self.passes, "timing": self.timing()}
+        if self.reference is not None:
+            d["reference"] = self.reference
+        return d
+
+
+@dataclass
+class VerifyReport:
+    """What `verify` measured: per view, overall, and whether the gates passed."""
+
+    source: str
+    renderer: str
+    width: int
+    height: int
+    radius: float
+    counting: str
+    strategy: str
+    views: list[ViewReport] = field(default_factory=list)
+    overall: dict = field(default_factory=dict)
+    passed: bool = True
+    reasons: list[str] = field(default_factory=list)
+    outlines: str = "baked in memory"
+
+    def to_dict(self) -> dict:
+        return {"source": self.source, "outlines": self.outlines, "renderer": self.renderer,
+                "resolution": [self.width, self.height], "radius": self.radius,
+                "counting": self.counting, "strategy": self.strategy, "passed": self.passed,
+                "reasons": self.reasons, "overall": self.overall,
+                "views": [v.to_dict() for v in self.views]}
+
+
+VERIFY_OUTPUTS = ("visible", "mask", "count", "masked_ao_raw", "full_ao_raw", "masked_ao", "full_ao",
+                  "standalone")
+
+
+def verify(scene: Scene, outlines: Scene | None = None, *,
+           render: RenderOptions | None = None, options: VerifyOptions | None = None,
+           cameras: list[Camera] | None = None, outline_options: OutlineOptions | None = None,
+           ctx=None, progress=None) -> VerifyReport:
+    """Render ``scene`` with its outlines from each camera and measure the mask.
+
+    Without ``outlines`` they are baked in memory with the AO radius as extent.
+    ``progress(i, n, camera)`` is called after each view.
+    """
+    from .metrics import ao_error, mask_metrics
+
+    render = render or RenderOptions()
+    options = options or VerifyOptions()
+    radius = ao_radius(scene, render)
+    baked = outlines is None
+    if baked:
+        outlines = bake_outlines(scene, radius, outline_options)
+    cameras = cameras or auto_views(scene, options.views)
+    report = VerifyReport(scene.source, "", render.width, render.height, radius,
+                          render.counting, render.strategy,
+                          outlines="baked in memory" if baked else (outlines.source or "given"))
+    stacks: dict[str, list[np.ndarray]] = {k: [] for k in
+                                           ("mask", "visible", "full", "masked", "ref", "outside")}
+    with Renderer(scene, outlines, render, ctx=ctx) as renderer:
+        report.renderer = renderer.renderer
+        # one untimed frame first: llvmpipe compiles shaders on first use
+        renderer.render(cameras[0], outputs=VERIFY_OUTPUTS)
+        for i, cam in enumerate(cameras):
+            want = VERIFY_OUTPUTS + (("position", "normal") if options.reference else ())
+            frames = [renderer.render(cam, outputs=want) for _ in range(options.repeat)]
+            img = frames[0].images
+            full = img["full_ao_raw"]
+            m = mask_metrics(img["mask"], img["visible"], full, tile=render.tile,
+                             dark_threshold=options.dark_threshold)
+            outside = _outside(img)
+            err = ao_error(img["masked_ao_raw"], full, img["visible"])
+            serr = ao_error(img["standalone"], img["full_ao"], img["visible"])
+            view = ViewReport(cam, {**m.to_dict(), "outside_outlines": outside},
+                              err.to_dict(), serr.to_dict(),
+                              _median_passes(frames), frames[0].masked_tiles,
+                              frames[0].total_tiles)
+            stacks["outside"].append((img["count"] < 0.5) & img["visible"])
+            stacks["mask"].append(img["mask"])
+            stacks["visible"].append(img["visible"])
+            stacks["full"].append(full)
+            stacks["masked"].append(img["masked_ao_raw"])
+            if options.reference:
+                ref = _reference_image(scene, renderer, img, radius, options)
+                stacks["ref"].append(ref)
+                vis = img["visible"]
+                view.reference = {
+                    "mask": mask_metrics(img["mask"], vis, ref, tile=render.tile,
+                                         dark_threshold=options.dark_threshold).to_dict(),
+                    "full_ao": ao_error(img["full_ao"], ref, vis).to_dict(),
+                    "masked_ao": ao_error(img["masked_ao"], ref, vis).to_dict(),
+                    "standalone": ao_error(img["standalone"], ref, vis).to_dict()}
+            report.views.append(view)
+            if progress:
+                progress(i + 1, len(cameras), cam)
+    report.overall = _overall(report, stacks, render, options)
+    _gate(report, options)
+    return report
+
+
+def _outside(img: dict) -> float:
+    """Share of the visible pixels inside no outline (their own included)."""
+    vis = img["visible"]
+    n = int(vis.sum())
+    return round(float(((img["count"] < 0.5) & vis).sum()) / n, 6) if n else 0.0
+
+
+def _reference_image(scene: Scene, renderer: Renderer, img: dict, radius: float,
+                     options: VerifyOptions) -> np.ndarray:
+    from .reference import raytraced_ao
+
+    vis = img["visible"]
+    inv = np.linalg.inv(renderer.view)
+    p = img["position"][vis].astype(np.float64)
+    n = img["normal"][vis].astype(np.float64)
+    world_p = p @ inv[:3, :3].T + inv[:3, 3]
+    world_n = n @ inv[:3, :3].T
+    flat = scene.flattened()
+    ao = raytraced_ao(flat.vertices, flat.faces, world_p, world_n, radius=radius,
+                      samples=options.reference_samples, seed=options.seed)
+    ref = np.ones(vis.shape, np.float32)
+    ref[vis] = ao
+    return ref
+
+
+def _overall(report: VerifyReport, stacks: dict, render: RenderOptions,
+             options: VerifyOptions) -> dict:
+    from .metrics import ao_error, mask_metrics
+
+    mask, vis = np.concatenate(stacks["mask"]), np.concatenate(stacks["visible"])
+    full, masked = np.concatenate(stacks["full"]), np.concatenate(stacks["masked"])
+    m = mask_metrics(mask, vis, full, tile=render.tile,
+                     dark_threshold=options.dark_threshold).to_dict()
+    n_vis = int(vis.sum())
+    m["outside_outlines"] = round(float(np.concatenate(stacks["outside"]).sum()) / n_vis, 6) \
+        if n_vis else 0.0
+    m["coverage_tiles"] = round(float(np.mean([v.metrics["coverage_tiles"]
+                                               for v in report.views])), 6)
+    out = {"mask": m, "masked_vs_full": ao_error(masked, full, vis).to_dict()}
+    timings = [v.timing() for v in report.views]
+    for key in ("masked_over_full", "odssao_frame_over_full", "standalone_over_full"):
+        vals = [t[key] for t in timings if t[key] is not None]
+        out[key] = round(float(np.median(vals)), 4) if vals else None
+    if stacks["ref"]:
+        ref = np.concatenate(stacks["ref"])
+        out["reference"] = {"mask": mask_metrics(mask, vis, ref, tile=render.tile,
+                                                 dark_threshold=options.dark_threshold).to_dict(),
+                            "full_ao": ao_error(full, ref, vis).to_dict()}
+    return out
+
+
+def _gate(report: VerifyReport, options: VerifyOptions) -> None:
+    m = report.overall["mask"]
+    if m["recall"] < options.min_recall:
+        report.reasons.append(f"mask recall {m['recall']:.3f} is below --min-recall "
+                              f"{options.min_recall:g}")
+    if m["outside_outlines"] > options.max_outside:
+        report.reasons.append(f"{m['outside_outlines']:.1%} of the visible surface lies inside "
+                              f"no outline (above --max-outside {options.max_outside:g}): the "
+                              "outlines do not enclose their meshes")
+    if options.max_missed is not None and m["missed_occlusion"] > options.max_missed:
+        report.reasons.append(f"missed occlusion {m['missed_occlusion']:.3f} is above "
+                              f"--max-missed {options.max_missed:g}")
+    report.passed = not report.reasons

@@ -1,0 +1,249 @@
+"""The OdSSAO renderer on llvmpipe: counting, masking, the pass graph, precision, goldens.
+
+Geometric oracle: in :func:`boxes_on_floor` every outline is a miter shell, so the
+outline of a box is the box grown by the extent ``r`` (sharp corners) and the
+floor's outline reaches ``r`` above the floor. A floor point is masked exactly
+when its Chebyshev distance to a box footprint is under ``r``; a box side point
+exactly when it is less than ``r`` above the floor.
+"""
+
+from __future__ import annotations
+
+import os
+from pathlib import Path
+
+import numpy as np
+import pytest
+
+from outlinebake.render import Camera, RenderOptions, Renderer, auto_views
+from outlinebake.render.context import create_context
+from outlinebake.render.renderer import needed_passes
+from outlinebake.render.scenes import box_positions, boxes_on_floor
+from outlinebake.render.verify import bake_outlines
+
+GOLDEN = Path(__file__).parent / "golden"
+REGEN = os.environ.get("OUTLINEBAKE_REGEN_GOLDEN") == "1"
+R = 0.3
+
+
+@pytest.fixture(scope="module")
+def ctx():
+    c = create_context()
+    yield c
+    c.release()
+
+
+@pytest.fixture(scope="module")
+def boxes():
+    scene = boxes_on_floor()
+    return scene, bake_outlines(scene, R)
+
+
+def world_positions(frame, camera: Camera) -> np.ndarray:
+    inv = np.linalg.inv(camera.view_matrix())
+    p = frame.images["position"].astype(np.float64)
+    return p @ inv[:3, :3].T + inv[:3, 3]
+
+
+def expected_mask(scene, world, visible, r, offset=(0.0, 0.0, 0.0)):
+    """(expected, decidable): the oracle, and pixels far enough from its boundary."""
+    world = world - np.asarray(offset)
+    x, y, z = world[..., 0], world[..., 1], world[..., 2]
+    boxes = [(lo - offset, hi - offset) for lo, hi in box_positions(scene)]
+    cheb = np.full(x.shape, np.inf)
+    for lo, hi in boxes:
+        dx = np.maximum(lo[0] - x, x - hi[0])
+        dz = np.maximum(lo[2] - z, z - hi[2])
+        cheb = np.minimum(cheb, np.maximum(dx, dz))
+    floor = visible & (np.abs(y) < 1e-4 * r)
+    side = visible & ~floor & (cheb < 1e-3 * r) & (y > 0)
+    expected = (floor & (cheb < r)) | (side & (y < r))
+    margin = 0.12 * r
+    decidable = (floor & (np.abs(cheb - r) > margin)) | (side & (np.abs(y - r) > margin))
+    return expected, decidable
+
+
+def close_camera(scene, offset=(0.0, 0.0, 0.0), scale=1.0, eye_height=None):
+    lo, hi = box_positions(scene)[0]
+    corner = np.array([hi[0], lo[1], hi[2]])
+    d = np.array([1.0, 0.0, 1.0]) / np.sqrt(2) * 3.0 * scale
+    eye = corner + d
+    eye[1] = lo[1] + (eye_height if eye_height is not None else 1.2 * scale)
+    return Camera(tuple(eye), tuple(corner + np.array([0, 0.3 * scale, 0])), fov=50.0)
+
+
+def test_passes_run_only_when_an_output_needs_them(ctx, boxes):
+    scene, outlines = boxes
+    cam = auto_views(scene, 1)[0]
+    with Renderer(scene, outlines, RenderOptions(width=96, height=64, radius=R), ctx=ctx) as r:
+        assert r.render(cam, outputs=("mask",)).ran == ["gbuffer", "count"]
+        assert r.render(cam, outputs=("phong",)).ran == ["gbuffer", "phong"]
+        assert r.render(cam, outputs=("full_ao_raw",)).ran == ["gbuffer", "full_ao"]
+        ran = r.render(cam, outputs=("masked_ao",)).ran
+        assert ran == ["gbuffer", "count", "classify", "masked_ao", "blur_masked"]
+        assert "full_ao" not in ran
+    # nothing about outlines is needed for full AO alone: no outlines given works
+    with Renderer(scene, None, RenderOptions(width=96, height=64, radius=R), ctx=ctx) as r:
+        assert r.render(cam, outputs=("full_ao",)).ran == ["gbuffer", "full_ao", "blur_full"]
+        with pytest.raises(Exception, match="need the outlines"):
+            r.render(cam, outputs=("mask",))
+    assert needed_passes(["composed"]) == ["gbuffer", "count", "classify", "masked_ao",
+                                           "blur_masked", "compose"]
+
+
+@pytest.mark.parametrize("strategy", ["compute", "depth"])
+def test_masked_ao_equals_full_ao_bit_for_bit_on_the_mask(ctx, boxes, strategy):
+    scene, outlines = boxes
+    opts = RenderOptions(width=200, height=136, radius=R, strategy=strategy)
+    with Renderer(scene, outlines, opts, ctx=ctx) as r:
+        for cam in auto_views(scene, 2):
+            img = r.render(cam, outputs=("mask", "masked_ao_raw", "full_ao_raw")).images
+            m = img["mask"]
+            assert m.sum() > 200
+            masked, full = img["masked_ao_raw"], img["full_ao_raw"]
+            assert np.array_equal(masked[m].view(np.uint32), full[m].view(np.uint32))
+            assert (masked[~m] == 1.0).all()
+            assert (full[m] < 1.0).any()  # the identity is not between two blank images
+
+
+def test_compute_and_depth_strategies_agree(ctx, boxes):
+    scene, outlines = boxes
+    cam = auto_views(scene, 1)[0]
+    out = {}
+    for strategy in ("compute", "depth"):
+        with Renderer(scene, outlines, RenderOptions(width=160, height=100, radius=R,
+                                                     strategy=strategy), ctx=ctx) as r:
+            f = r.render(cam, outputs=("masked_ao_raw", "tiles", "mask"))
+            out[strategy] = f
+    a, b = out["compute"].images, out["depth"].images
+    np.testing.assert_allclose(a["masked_ao_raw"], b["masked_ao_raw"], atol=1e-6)
+    np.testing.assert_array_equal(a["tiles"], b["tiles"])
+    assert out["compute"].masked_tiles == int(a["tiles"].sum()) > 0
+
+
+def test_boxes_on_a_floor_mask_the_contact_bands_not_the_open_floor(ctx, boxes):
+    scene, outlines = boxes
+    with Renderer(scene, outlines, RenderOptions(width=320, height=220, radius=R),
+                  ctx=ctx) as r:
+        for cam in auto_views(scene, 2) + [close_camera(scene)]:
+            f = r.render(cam, outputs=("position", "visible", "mask"))
+            expected, decidable = expected_mask(scene, world_positions(f, cam),
+                                                f.images["visible"], R)
+            got = f.images["mask"]
+            assert expected[decidable].sum() > 100
+            wrong = (got != expected) & decidable
+            assert wrong.sum() <= 0.002 * decidable.sum(), (cam.name, wrong.sum())
+            # the open floor far from every box is never masked
+            assert not (got & decidable & ~expected).any() or wrong.sum() < 5
+
+
+def test_counting_with_the_camera_inside_an_outline(ctx, boxes):
+    """The eye is inside the floor's outline (lower than the extent): zfail stays right,
+    zpass (the paper's) loses the contact bands, since it counts from the eye."""
+    scene, outlines = boxes
+    cam = close_camera(scene, eye_height=0.5 * R)
+    got = {}
+    for counting in ("zfail", "zpass"):
+        with Renderer(scene, outlines, RenderOptions(width=240, height=160, radius=R,
+                                                     counting=counting), ctx=ctx) as r:
+            f = r.render(cam, outputs=("position", "visible", "mask"))
+            expected, decidable = expected_mask(scene, world_positions(f, cam),
+                                                f.images["visible"], R)
+            got[counting] = ((f.images["mask"] != expected) & decidable).sum(), \
+                expected[decidable].sum()
+    wrong, total = got["zfail"]
+    assert total > 100 and wrong <= 0.002 * total
+    wrong_zpass, _ = got["zpass"]
+    assert wrong_zpass > 0.5 * total
+
+
+def test_counting_survives_a_far_translation_and_a_tiny_extent(ctx):
+    """1e5 from the origin, extent 1e-3 of the scene's size: camera-relative matrices in
+    float64 and a tight depth range keep the mask the same as at the origin."""
+    masks = []
+    for offset in ((0.0, 0.0, 0.0), (1e5, 1e5, -1e5)):
+        scene = boxes_on_floor(offset=offset)
+        diag = float(np.linalg.norm(np.ptp(np.vstack([
+            scene.meshes[0].vertices + offset]), axis=0)))
+        r = 1e-3 * diag
+        outlines = bake_outlines(scene, r)
+        lo, _ = box_positions(scene)[0]
+        _, hi = box_positions(scene)[0]
+        corner = np.array([hi[0], lo[1], hi[2]])
+        eye = corner + np.array([0.05, 0.04, 0.07])
+        cam = Camera(tuple(eye), tuple(corner), fov=50.0)
+        with Renderer(scene, outlines, RenderOptions(width=240, height=160, radius=r),
+                      ctx=ctx) as rr:
+            f = rr.render(cam, outputs=("position", "visible", "mask"))
+        expected, decidable = expected_mask(scene, world_positions(f, cam),
+                                            f.images["visible"], r, offset)
+        got = f.images["mask"]
+        assert expected[decidable].sum() > 200
+        assert ((got != expected) & decidable).sum() <= 0.003 * decidable.sum()
+        masks.append(got)
+    assert (masks[0] != masks[1]).mean() < 0.003
+
+
+def test_a_room_counts_one_on_its_walls_in_both_countings(ctx):
+    from outlinebake.io import read_scene
+    from conftest import EXAMPLES
+
+    scene = read_scene(EXAMPLES / "assets" / "rooms" / "hall.obj")
+    r = 0.2
+    outlines = bake_outlines(scene, r)
+    cams = auto_views(scene, 2)
+    assert cams[0].name.startswith("interior")
+    for counting in ("zfail", "zpass"):
+        with Renderer(scene, outlines, RenderOptions(width=160, height=100, radius=r,
+                                                     counting=counting), ctx=ctx) as rr:
+            f = rr.render(cams[0], outputs=("count", "visible"))
+            c = f.images["count"][f.images["visible"]]
+            assert (c == 1.0).mean() > 0.995, (counting, np.unique(c, return_counts=True))
+
+
+def test_stand_alone_and_blur_stay_in_range(ctx, boxes):
+    scene, outlines = boxes
+    cam = auto_views(scene, 1)[0]
+    with Renderer(scene, outlines, RenderOptions(width=160, height=100, radius=R),
+                  ctx=ctx) as r:
+        img = r.render(cam, outputs=("standalone", "masked_ao", "full_ao", "mask")).images
+    for k in ("standalone", "masked_ao", "full_ao"):
+        assert np.isfinite(img[k]).all() and img[k].min() >= 0 and img[k].max() <= 1.0 + 1e-6
+    assert img["standalone"][img["mask"]].mean() < 0.9
+    assert img["standalone"][~img["mask"]].min() >= 0.5
+
+
+# ------------------------------------------------------------------ golden images
+
+def _compare_golden(name: str, image: np.ndarray, tmp_path: Path) -> None:
+    from PIL import Image
+
+    path = GOLDEN / f"{name}.png"
+    if REGEN or not path.exists():
+        if not REGEN:
+            pytest.fail(f"no golden image {path}; run with OUTLINEBAKE_REGEN_GOLDEN=1")
+        Image.fromarray(image).save(path)
+        return
+    ref = np.asarray(Image.open(path).convert(image.ndim == 3 and "RGB" or "L"))
+    assert ref.shape == image.shape, f"{name}: size {image.shape} != golden {ref.shape}"
+    diff = np.abs(ref.astype(np.int16) - image.astype(np.int16))
+    bad = diff > 3
+    if bad.mean() > 0.002 or diff.mean() > 0.5:
+        out = tmp_path / f"{name}.diff.png"
+        Image.fromarray((np.clip(diff * 16, 0, 255)).astype(np.uint8)).save(out)
+        Image.fromarray(image).save(tmp_path / f"{name}.actual.png")
+        pytest.fail(f"{name} differs from {path} on {bad.mean():.2%} of pixels (mean "
+                    f"{diff.mean():.2f}/255); diff image: {out}; regenerate with "
+                    "OUTLINEBAKE_REGEN_GOLDEN=1 if the change is intended")
+
+
+def test_golden_images(ctx, boxes, tmp_path):
+    scene, outlines = boxes
+    cam = auto_views(scene, 1)[0]
+    with Renderer(scene, outlines, RenderOptions(width=192, height=128, radius=R),
+                  ctx=ctx) as r:
+        img = r.render(cam, outputs=("composed", "mask", "full_ao")).images
+    _compare_golden("boxes_composed", img["composed"], tmp_path)
+    _compare_golden("boxes_mask", (img["mask"] * 255).astype(np.uint8), tmp_path)
+    _compare_golden("boxes_full_ao", (np.clip(img["full_ao"], 0, 1) * 255).astype(np.uint8),
+                    tmp_path)
