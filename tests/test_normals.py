@@ -913,13 +913,19 @@ def boxes_and_prisms(draw):
     angles = np.cumsum(gaps) - gaps[0] + draw(st.floats(0, 2 * np.pi))
     radii = draw(st.tuples(st.floats(0.2, 5.0), st.floats(0.2, 5.0)))
     # adjacent sides at least 5 deg apart (distinct regions, see the xfail above), convex
-    p = np.c_[radii[0] * np.cos(angles), radii[1] * np.sin(angles)]
-    e = np.roll(p, -1, axis=0) - p
-    e2 = np.roll(e, -1, axis=0)
-    turn = np.degrees(np.arctan2(e[:, 0] * e2[:, 1] - e[:, 1] * e2[:, 0],
-                                 np.einsum("ij,ij->i", e, e2)))
-    if turn.min() < 5.0:
+    def min_turn(angles, radii):
+        p = np.c_[radii[0] * np.cos(angles), radii[1] * np.sin(angles)]
+        e = np.roll(p, -1, axis=0) - p
+        e2 = np.roll(e, -1, axis=0)
+        return np.degrees(np.arctan2(e[:, 0] * e2[:, 1] - e[:, 1] * e2[:, 0],
+                                     np.einsum("ij,ij->i", e, e2))).min()
+
+    if min_turn(angles, radii) < 5.0:
         angles = np.arange(k) * 2 * np.pi / k
+        # evenly spaced points on a long ellipse still turn by less than the dedup
+        # angle near its ends (found by Hypothesis: radii 5 : 0.2 with 12 sides)
+        if min_turn(angles, radii) < 5.0:
+            radii = (radii[0], radii[0])
     height = draw(st.floats(0.01, 10.0))
     cap = draw(st.sampled_from(["centre"] + [f"fan{j}" for j in range(k)]))
     diagonals = draw(st.lists(st.sampled_from(["ac", "bd", "centre"]), min_size=k, max_size=k))
