@@ -226,6 +226,7 @@ class Renderer:
         diag = float(np.linalg.norm(hi - lo))
         o = self.options
         self.radius = float(o.radius) if o.radius is not None else o.radius_rel * diag
+        self._buffers: list = []
         self._build_programs()
         self._scene_draws = self._upload_scene(scene)
         self._outline_draws = self._upload_outlines(outlines) if outlines is not None else []
@@ -266,6 +267,7 @@ class Renderer:
                 data[:, :, :3] = v[m.faces]
                 data[:, :, 3:] = n[:, None, :]
                 vbo = self.ctx.buffer(data.tobytes())
+                self._buffers.append(vbo)
                 vao = self.ctx.vertex_array(self.p_gbuffer,
                                             [(vbo, "3f 3f", "in_position", "in_normal")])
                 vaos[node.mesh] = (vao, centre, _closed(m))
@@ -288,6 +290,7 @@ class Renderer:
                 volume = float(np.einsum("ij,ij->i", a, np.cross(b, c)).sum())
                 vbo = self.ctx.buffer(v.astype(np.float32).tobytes())
                 ibo = self.ctx.buffer(m.faces.astype(np.int32).tobytes())
+                self._buffers += [vbo, ibo]
                 vao = self.ctx.vertex_array(self.p_count, [(vbo, "3f", "in_position")],
                                             index_buffer=ibo, index_element_size=4)
                 cache[node.mesh] = (vao, centre, volume)
@@ -327,8 +330,26 @@ class Renderer:
 
     def release(self) -> None:
         """Free the GL objects (and the context, if this renderer made it)."""
-        if self._own_ctx and self.ctx is not None:
+        if self.ctx is None:
+            return
+        if self._own_ctx:
             self.ctx.release()
+        else:  # a shared context lives on: free what this renderer made in it
+            seen: set[int] = set()
+
+            def free(obj) -> None:
+                if isinstance(obj, dict):
+                    obj = list(obj.values())
+                if isinstance(obj, (list, tuple)):
+                    for o in obj:
+                        free(o)
+                elif isinstance(obj, _Draw):
+                    free(obj.vao)
+                elif hasattr(obj, "release") and hasattr(obj, "mglo") and id(obj) not in seen:
+                    seen.add(id(obj))
+                    obj.release()
+
+            free([v for k, v in vars(self).items() if k not in ("ctx", "mgl")])
         self.ctx = None
 
     def __enter__(self) -> "Renderer":
