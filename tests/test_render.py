@@ -238,6 +238,8 @@ def _compare_golden(name: str, image: np.ndarray, tmp_path: Path) -> None:
 
 
 def test_golden_images(ctx, boxes, tmp_path):
+    if "llvmpipe" not in ctx.info["GL_RENDERER"]:
+        pytest.skip("golden images are for Mesa llvmpipe only; other renderers round differently")
     scene, outlines = boxes
     cam = auto_views(scene, 1)[0]
     with Renderer(scene, outlines, RenderOptions(width=192, height=128, radius=R),

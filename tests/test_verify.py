@@ -66,6 +66,14 @@ def test_verify_fails_outlines_that_do_not_enclose(boxes):
     assert "below --min-recall" in rep.reasons[0] and "inside no outline" in rep.reasons[1]
 
 
+def test_verify_fails_outlines_of_extent_zero(boxes):
+    """Outlines that are the meshes themselves: nothing overlaps, the contacts are lost."""
+    scene, _ = boxes
+    rep = verify(scene, scene, render=RenderOptions(width=160, height=112, radius=0.3),
+                 options=VerifyOptions(views=1, repeat=1))
+    assert not rep.passed and rep.overall["mask"]["recall"] < 0.2
+
+
 def test_verify_max_missed_gate(boxes):
     scene, outlines = boxes
     rep = verify(scene, outlines, render=RenderOptions(width=160, height=112, radius=0.3),
