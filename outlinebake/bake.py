@@ -38,7 +38,8 @@ from .config import Config
 from .core.check import Severity, check_scene
 from .core.mesh import Mesh, Scene
 from .core.options import option
-from .core.outline import OutlineOptions, outline_shell
+from .core.outline import OutlineOptions
+from .core.regions import ConcaveOptions, mesh_outline
 from .errors import OutlinebakeError, ReadError
 from .io.registry import atomic_path, format_for, read_scene, temp_prefix
 
@@ -74,6 +75,7 @@ class AssetJob:
     mesh_class: str | None = None
     force: bool = False
     cache_dir: str | None = None
+    concave: ConcaveOptions = field(default_factory=ConcaveOptions)
 
 
 @dataclass
@@ -238,7 +240,7 @@ def _options_dict(job: AssetJob, check_options) -> dict:
                     {kk: getattr(vv, "value", vv) for kk, vv in v.items()}
                     if isinstance(v, dict) else v) for k, v in d.items()}
     return {"bake": plain(job.bake), "outline": plain(job.outline),
-            "check": plain(check_options)}
+            "concave": plain(job.concave), "check": plain(check_options)}
 
 
 def _cache_file(job: AssetJob) -> Path | None:
@@ -322,11 +324,14 @@ def _bake_asset(job: AssetJob, result: AssetResult) -> None:
         errors = [f for f in rep.findings if f.severity is Severity.ERROR]
         if not errors:
             continue
+        if cls == "open" and job.concave.concave == "split":
+            continue  # open surfaces get slabs
         if cls == "open":
             result.findings += [{"mesh": rep.name, "code": f.code, "message": f.message}
                                 for f in errors]
-            result.error = (f"mesh '{rep.name}' is open; outlines of open meshes (slabs) are "
-                            "not supported yet: close it (outlinebake repair) or leave it out")
+            result.error = (f"mesh '{rep.name}' is open and --concave {job.concave.concave} "
+                            "needs closed meshes: use --concave split (slabs), or close it "
+                            "(outlinebake repair)")
             return
         if job.bake.repair:
             repair_opts = dataclasses.replace(job.config.options("repair"), mesh_class=cls)
@@ -352,22 +357,34 @@ def _bake_asset(job: AssetJob, result: AssetResult) -> None:
             outlines.append(None)
             mesh_meta.append(None)
             continue
-        shell, orep = outline_shell(mesh, job.outline)
-        if not (orep.closed and orep.inside_all):
+        shell, orep = mesh_outline(mesh, job.outline, job.concave)
+        if not (orep["closed"] and orep["inside_all"]):
+            what = (f"min clearance {orep['min_clearance']:.3f} x extent"
+                    if orep.get("min_clearance") is not None
+                    else f"{orep.get('uncovered', 0)} points inside no slab")
             raise OutlinebakeError(f"the outline of mesh '{mesh.name}' does not enclose it "
-                                   f"(min clearance {orep.min_clearance:.3f} x extent): lower "
-                                   "--simplify or raise --extent")
-        meta = {"source_mesh": mesh.name, "class": cls, "extent": orep.extent,
-                "clearance": orep.min_clearance, "faces_in": mesh.n_faces,
-                "faces_out": shell.n_faces, "simplify_achieved": orep.simplify_achieved,
-                "self_intersections": orep.self_intersections}
+                                   f"({what}): lower --simplify or --extent")
+        meta = {"source_mesh": mesh.name, "class": cls or orep["mesh_class"],
+                "kind": orep["kind"], "concave": job.concave.concave,
+                "extent": orep["extent"], "clearance": orep.get("min_clearance"),
+                "faces_in": mesh.n_faces, "faces_out": shell.n_faces,
+                "simplify_achieved": orep.get("simplify_achieved", 0.0),
+                "self_intersections": orep.get("self_intersections")}
+        if orep["kind"] == "slabs":
+            meta.update(patches=orep["patches"], slabs=orep["slabs"],
+                        crease_edges=orep["crease_edges"])
         outlines.append(shell.replace(name=f"{mesh.name}_outline",
                                       metadata={"extras": {"outlinebake": meta}}))
         mesh_meta.append(meta)
         result.meshes.append({"name": mesh.name, "nodes": len(scene.nodes_of(i)), **meta})
-        if orep.self_intersections:
-            result.warnings.append(f"mesh '{mesh.name}': outline has {orep.self_intersections} "
-                                   "self-intersecting faces (deep concavity; lower the extent)")
+        if orep.get("self_intersections"):
+            result.warnings.append(f"mesh '{mesh.name}': outline has "
+                                   f"{orep['self_intersections']} self-intersecting faces "
+                                   "(deep concavity; lower the extent)")
+        if orep.get("thinned_patches"):
+            result.warnings.append(f"mesh '{mesh.name}': {orep['thinned_patches']} slabs were "
+                                   "thinned where they folded over (patches narrower than "
+                                   "the extent)")
 
     provenance = {"tool": "outlinebake", "version": __version__, "options": options,
                   "source": {"name": src.name, "sha256": own_hash, "content_sha256": full_hash}}
@@ -409,10 +426,12 @@ def _write_outputs(job: AssetJob, scene: Scene, outlines: list[Mesh | None],
 
 def plan_jobs(pairs: Sequence[tuple[Path, Path]], config: Config, bake: BakeOptions,
               outline: OutlineOptions, *, out_dir: Path | None, mesh_class: str | None = None,
-              force: bool = False, cache_dir: Path | None = None) -> list[AssetJob]:
+              force: bool = False, cache_dir: Path | None = None,
+              concave: ConcaveOptions | None = None) -> list[AssetJob]:
     cache = cache_dir or (out_dir or Path.cwd()) / ".outlinebake-cache"
+    concave = concave or config.options("concave")
     return [AssetJob(str(f), sidecar_paths(f, base, out_dir, bake), config, bake, outline,
-                     mesh_class, force, str(cache)) for f, base in pairs]
+                     mesh_class, force, str(cache), concave) for f, base in pairs]
 
 
 def run_jobs(jobs: Sequence[AssetJob], *, workers: int = 1, scheduler: str | None = None,
@@ -462,7 +481,7 @@ def _run_dask(jobs: Sequence[AssetJob], address: str, done) -> None:
 
 def bake(inputs: Iterable[str | os.PathLike], config: Config | None = None, *,
          bake_options: BakeOptions | None = None, outline_options: OutlineOptions | None = None,
-         out_dir: str | os.PathLike | None = None, workers: int = 1, force: bool = False,
+         concave_options: ConcaveOptions | None = None, out_dir: str | os.PathLike | None = None, workers: int = 1, force: bool = False,
          dry_run: bool = False, shard_spec: str | None = None, scheduler: str | None = None,
          mesh_class: str | None = None, cache_dir: str | os.PathLike | None = None,
          on_start: Callable[[int], None] | None = None,
@@ -475,7 +494,8 @@ def bake(inputs: Iterable[str | os.PathLike], config: Config | None = None, *,
     pairs = shard(pairs, shard_spec)
     jobs = plan_jobs(pairs, config, bake_options, outline_options,
                      out_dir=Path(out_dir) if out_dir else None, mesh_class=mesh_class,
-                     force=force, cache_dir=Path(cache_dir) if cache_dir else None)
+                     force=force, cache_dir=Path(cache_dir) if cache_dir else None,
+                     concave=concave_options)
     if on_start:
         on_start(len(jobs))
     if dry_run:

@@ -185,12 +185,15 @@ def test_counting_survives_a_far_translation_and_a_tiny_extent(ctx):
 
 
 def test_a_room_counts_one_on_its_walls_in_both_countings(ctx):
+    """The paper's single (inward) outline of a room: one everywhere, corners lost. The
+    target starts at the number of inward outlines under zfail (they hold infinity)."""
+    from outlinebake.core.regions import ConcaveOptions
     from outlinebake.io import read_scene
     from conftest import EXAMPLES
 
     scene = read_scene(EXAMPLES / "assets" / "rooms" / "hall.obj")
     r = 0.2
-    outlines = bake_outlines(scene, r)
+    outlines = bake_outlines(scene, r, concave=ConcaveOptions(concave="ignore"))
     cams = auto_views(scene, 2)
     assert cams[0].name.startswith("interior")
     for counting in ("zfail", "zpass"):

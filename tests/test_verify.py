@@ -132,10 +132,14 @@ def test_verify_real_scenes_with_their_baked_outlines(tmp_path, capsys, rel, min
 
 def test_verify_text_output_and_exit_codes(tmp_path, capsys):
     hall = EXAMPLES / "assets" / "rooms" / "hall.obj"
-    code = main(["verify", str(hall), "--views", "1", "--repeat", "1", *SMALL])
+    code = main(["verify", str(hall), "--views", "1", "--repeat", "1", "--concave", "ignore",
+                 *SMALL])
     out = capsys.readouterr().out
-    # a single room outline cannot see its own corners (the paper's Corridor)
+    # a single room outline cannot see its own corners (the paper's Corridor) ...
     assert code == 1 and "FAILED: mask recall" in out and "interior0" in out
+    # ... slabs split at its concave creases can (the default)
+    assert main(["verify", str(hall), "--views", "1", "--repeat", "1", *SMALL]) == 0
+    assert "PASSED" in capsys.readouterr().out
     assert main(["verify", str(tmp_path / "missing.obj")]) == 2
     assert main(["verify", str(hall), "--width", "4"]) == 2
     assert main(["verify", str(hall), "--camera", "1,2:3"]) == 2

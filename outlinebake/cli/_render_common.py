@@ -19,8 +19,18 @@ def add_render_arguments(p: argparse.ArgumentParser) -> list[str]:
                    help="a view: 'EX,EY,EZ:TX,TY,TZ[:FOV]' in scene units, FOV vertical in "
                         "degrees (repeatable); default: the glTF's cameras, else --views "
                         "views framed around the scene (from inside, for a room)")
-    return add_option_flags(p, RenderOptions, title="render options (also "
-                            "[tool.outlinebake.render] in the config)")
+    names = add_option_flags(p, RenderOptions, title="render options (also "
+                             "[tool.outlinebake.render] in the config)")
+    from ..core.regions import ConcaveOptions
+    p.set_defaults(concave_names=add_option_flags(
+        p, ConcaveOptions, title="outlines baked in memory: concave creases, rooms, open "
+        "surfaces (also [tool.outlinebake.concave])"))
+    return names
+
+
+def concave_options(args: argparse.Namespace, config):
+    """The concave options of the config with the flags given applied."""
+    return apply_flags(config.options("concave"), args, args.concave_names)
 
 
 def load_inputs(args: argparse.Namespace, render_names: list[str], views: int):

@@ -69,7 +69,11 @@ def register(sub) -> None:
     outline_names = add_option_flags(p, OutlineOptions, title="outline options (also "
                                      "[tool.outlinebake.outline] in the config)")
     add_common(p)
-    p.set_defaults(run=run, bake_names=bake_names, outline_names=outline_names)
+    from ..core.regions import ConcaveOptions
+    concave_names = add_option_flags(p, ConcaveOptions, title="concave creases, rooms and open "
+                                     "surfaces (also [tool.outlinebake.concave])")
+    p.set_defaults(run=run, bake_names=bake_names, outline_names=outline_names,
+                   concave_names=concave_names)
 
 
 def _plain_line(n: int, total: int, r: AssetResult) -> str:
@@ -83,10 +87,12 @@ def run(args: argparse.Namespace) -> int:
     config = Config() if args.no_config else load_config(args.config)
     bake_options = apply_flags(config.options("bake"), args, args.bake_names)
     outline_options = apply_flags(config.options("outline"), args, args.outline_names)
+    concave_options = apply_flags(config.options("concave"), args, args.concave_names)
     progress = Progress("baking", args.quiet or args.dry_run, plain=_plain_line)
     try:
         result = bake(args.paths, config, bake_options=bake_options,
-                      outline_options=outline_options, out_dir=args.output, workers=args.jobs,
+                      outline_options=outline_options, concave_options=concave_options,
+                      out_dir=args.output, workers=args.jobs,
                       force=args.force, dry_run=args.dry_run, shard_spec=args.shard,
                       scheduler=args.scheduler, mesh_class=args.mesh_class,
                       cache_dir=args.cache_dir, on_start=progress.start,

@@ -7,7 +7,8 @@ import json
 import sys
 from pathlib import Path
 
-from ..core.outline import OutlineOptions, outline_shell
+from ..core.outline import OutlineOptions
+from ..core.regions import ConcaveOptions, mesh_outline
 from ..io.registry import write_scene
 from ._common import (EXIT_FINDINGS, EXIT_OK, add_common, add_option_flags, emit,
                       mesh_command_inputs)
@@ -40,17 +41,24 @@ def register(sub) -> None:
     p.add_argument("--json", action="store_true", help="print the outline reports as JSON")
     names = add_option_flags(p, OutlineOptions, title="outline options (also "
                              "[tool.outlinebake.outline] in the config)")
+    concave_names = add_option_flags(p, ConcaveOptions, title="concave creases, rooms and open "
+                                     "surfaces (also [tool.outlinebake.concave])")
     add_common(p)
-    p.set_defaults(run=run, option_names=names)
+    p.set_defaults(run=run, option_names=names, concave_names=concave_names)
 
 
 def run(args: argparse.Namespace) -> int:
+    from ..config import Config, load_config
+    from ._common import apply_flags
+
     options, scene = mesh_command_inputs(args, "outline")
+    config = Config() if args.no_config else load_config(args.config)
+    concave = apply_flags(config.options("concave"), args, args.concave_names)
     shells, reports = [], []
     for mesh in scene.meshes:
-        shell, rep = outline_shell(mesh, options)
+        shell, rep = mesh_outline(mesh, options, concave)
         shells.append(shell)
-        reports.append({"mesh": mesh.name, **rep.to_dict()})
+        reports.append({"mesh": mesh.name, **rep})
     write_scene(args.output, scene.replace_meshes(shells))
     ok = all(r["inside_all"] and r["closed"] for r in reports)
     if args.json:
@@ -59,10 +67,15 @@ def run(args: argparse.Namespace) -> int:
     elif not args.quiet:
         for r in reports:
             state = "encloses" if r["inside_all"] else "DOES NOT enclose"
+            if r["kind"] == "slabs":
+                detail = (f"{r['slabs']} slabs and {r['shells']} shells over {r['patches']} "
+                          f"patches split at {r['crease_edges']} concave crease edges")
+            else:
+                detail = (f"min clearance {r['min_clearance']:.2f} x extent, "
+                          f"{r['self_intersections']} self-intersecting faces")
             sys.stdout.write(
-                f"{args.input}: mesh '{r['mesh']}': {r['faces_in']:,} -> {r['faces_out']:,} "
-                f"faces, extent {r['extent']:.4g}, {state} its mesh (min clearance "
-                f"{r['min_clearance']:.2f} x extent), {r['self_intersections']} "
-                "self-intersecting faces\n")
+                f"{args.input}: mesh '{r['mesh']}' ({r['mesh_class']}): {r['faces_in']:,} -> "
+                f"{r['faces_out']:,} faces, extent {r['extent']:.4g}, {state} its mesh "
+                f"({detail})\n")
         sys.stdout.write(f"wrote {args.output}\n")
     return EXIT_OK if ok else EXIT_FINDINGS

@@ -10,7 +10,7 @@ from pathlib import Path
 from ..render.preview import DEFAULT_PANELS, PANELS, panel_outputs
 from ..render.renderer import needed_passes
 from ._common import EXIT_OK, UsageError, add_common, emit
-from ._render_common import add_render_arguments, load_inputs
+from ._render_common import add_render_arguments, concave_options, load_inputs
 
 DESCRIPTION = """\
 Render the scene with its outlines (headless OpenGL: a GPU, or Mesa llvmpipe on
@@ -64,7 +64,8 @@ def run(args: argparse.Namespace) -> int:
         raise UsageError("--views must be at least 1")
     config, render, scene, outlines, cameras = load_inputs(args, args.option_names, args.views)
     sheet, frames = preview(scene, outlines, render=render, cameras=cameras, panels=panels,
-                            outline_options=config.options("outline"))
+                            outline_options=config.options("outline"),
+                            concave=concave_options(args, config))
     args.output.parent.mkdir(parents=True, exist_ok=True)
     with atomic_path(args.output) as tmp:
         sheet.save(tmp, format="PNG")

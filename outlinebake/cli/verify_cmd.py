@@ -8,7 +8,7 @@ import sys
 
 from ..render.verify import VerifyOptions
 from ._common import EXIT_FINDINGS, EXIT_OK, add_common, add_option_flags, apply_flags, emit
-from ._render_common import add_render_arguments, load_inputs
+from ._render_common import add_render_arguments, concave_options, load_inputs
 
 DESCRIPTION = """\
 Render the scene with its outlines and measure, per view and overall: mask
@@ -59,6 +59,7 @@ def run(args: argparse.Namespace) -> int:
     try:
         report = verify(scene, outlines, render=render, options=options, cameras=cameras,
                         outline_options=config.options("outline"),
+                        concave=concave_options(args, config),
                         progress=lambda n, total, cam: progress.advance(cam.name, cam))
     finally:
         progress.close()

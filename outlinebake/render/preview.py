@@ -82,7 +82,7 @@ def compose_sheet(rows: list[list[tuple[str, np.ndarray]]]):
 
 def preview(scene: Scene, outlines: Scene | None = None, *, render: RenderOptions | None = None,
             cameras: list[Camera] | None = None, views: int = 1, panels=DEFAULT_PANELS,
-            outline_options: OutlineOptions | None = None, ctx=None):
+            outline_options: OutlineOptions | None = None, concave=None, ctx=None):
     """Render the panels of every view; returns ``(PIL image, frames)``.
 
     Without ``outlines`` they are baked in memory with the AO radius as extent.
@@ -95,7 +95,7 @@ def preview(scene: Scene, outlines: Scene | None = None, *, render: RenderOption
     needs_outlines = any(o not in ("phong", "full_ao", "full_ao_raw", "visible")
                          for o in outputs)
     if outlines is None and needs_outlines:
-        outlines = bake_outlines(scene, ao_radius(scene, render), outline_options)
+        outlines = bake_outlines(scene, ao_radius(scene, render), outline_options, concave)
     cameras = cameras or auto_views(scene, views)
     frames: list[Frame] = []
     rows = []

@@ -14,7 +14,9 @@ import numpy as np
 
 from ..core.mesh import Scene
 from ..core.options import option
-from ..core.outline import OutlineOptions, outline_shell
+from ..core.mesh import weld
+from ..core.outline import OutlineOptions
+from ..core.regions import ConcaveOptions, classify_components, mesh_outline
 from ..errors import InputError, OutlinebakeError
 from .camera import Camera, auto_views, scene_bounds
 from .renderer import Frame, RenderOptions, Renderer
@@ -60,28 +62,37 @@ def ao_radius(scene: Scene, options: RenderOptions) -> float:
     return options.radius_rel * float(np.linalg.norm(hi - lo))
 
 
-def bake_outlines(scene: Scene, extent: float, options: OutlineOptions | None = None) -> Scene:
+def bake_outlines(scene: Scene, extent: float, options: OutlineOptions | None = None,
+                  concave: ConcaveOptions | None = None) -> Scene:
     """The outline of every placed mesh, in memory, with ``extent`` in scene units.
 
-    Returns a scene with the same nodes whose meshes are the shells (a mesh no
-    node draws gets an empty one). Raises when a mesh is not closed or its shell
-    does not enclose it.
+    ``concave`` picks how a mesh's own concave creases are outlined (default
+    ``split``: slabs; see :mod:`outlinebake.core.regions`). Returns a scene
+    with the same nodes whose meshes are the outlines (a mesh no node draws
+    gets an empty one). Raises when an outline does not enclose its mesh, or a
+    mesh that is not closed is asked for a single shell.
     """
     import dataclasses
 
     options = dataclasses.replace(options or OutlineOptions(), extent=float(extent))
+    concave = concave or ConcaveOptions()
     shells = []
     for i, mesh in enumerate(scene.meshes):
         if not scene.nodes_of(i) or not mesh.n_faces:
             shells.append(mesh.replace(faces=mesh.faces[:0]))
             continue
-        shell, rep = outline_shell(mesh, options)
-        if not rep.closed:
-            raise OutlinebakeError(f"mesh '{mesh.name}' is not closed, so its outline is not "
-                                   "either: run 'outlinebake check' and 'outlinebake repair'")
-        if not rep.inside_all:
-            raise OutlinebakeError(f"the outline of mesh '{mesh.name}' does not enclose it "
-                                   f"(min clearance {rep.min_clearance:.3f} x extent)")
+        if concave.concave != "split":
+            w = weld(mesh.vertices, mesh.faces, options.weld_tolerance)
+            _, comps = classify_components(w.vertices, w.faces, 0.0)
+            if any(not c.closed for c in comps):
+                raise OutlinebakeError(
+                    f"mesh '{mesh.name}' is not closed, so a single outline cannot enclose it: "
+                    "use --concave split (slabs), or 'outlinebake repair' it")
+        shell, rep = mesh_outline(mesh, options, concave)
+        if not rep["closed"]:
+            raise OutlinebakeError(f"the outline of mesh '{mesh.name}' is not closed")
+        if not rep["inside_all"]:
+            raise OutlinebakeError(f"the outline of mesh '{mesh.name}' does not enclose it")
         shells.append(shell.replace(name=f"{mesh.name}_outline"))
     return scene.replace_meshes(shells)
 
@@ -167,7 +178,7 @@ VERIFY_OUTPUTS = ("visible", "mask", "count", "masked_ao_raw", "full_ao_raw", "m
 def verify(scene: Scene, outlines: Scene | None = None, *,
            render: RenderOptions | None = None, options: VerifyOptions | None = None,
            cameras: list[Camera] | None = None, outline_options: OutlineOptions | None = None,
-           ctx=None, progress=None) -> VerifyReport:
+           concave: ConcaveOptions | None = None, ctx=None, progress=None) -> VerifyReport:
     """Render ``scene`` with its outlines from each camera and measure the mask.
 
     Without ``outlines`` they are baked in memory with the AO radius as extent.
@@ -180,7 +191,7 @@ def verify(scene: Scene, outlines: Scene | None = None, *,
     radius = ao_radius(scene, render)
     baked = outlines is None
     if baked:
-        outlines = bake_outlines(scene, radius, outline_options)
+        outlines = bake_outlines(scene, radius, outline_options, concave)
     cameras = cameras or auto_views(scene, options.views)
     report = VerifyReport(scene.source, "", render.width, render.height, radius,
                           render.counting, render.strategy,
