@@ -357,6 +357,11 @@ def _bake_asset(job: AssetJob, result: AssetResult) -> None:
             outlines.append(None)
             mesh_meta.append(None)
             continue
+        if job.concave.concave != "split" and _has_open_part(mesh, job.outline):
+            result.error = (f"mesh '{mesh.name}' is open and --concave {job.concave.concave} "
+                            "needs closed meshes: use --concave split (slabs), or close it "
+                            "(outlinebake repair)")
+            return
         shell, orep = mesh_outline(mesh, job.outline, job.concave)
         if not (orep["closed"] and orep["inside_all"]):
             what = (f"min clearance {orep['min_clearance']:.3f} x extent"
@@ -364,7 +369,8 @@ def _bake_asset(job: AssetJob, result: AssetResult) -> None:
                     else f"{orep.get('uncovered', 0)} points inside no slab")
             raise OutlinebakeError(f"the outline of mesh '{mesh.name}' does not enclose it "
                                    f"({what}): lower --simplify or --extent")
-        meta = {"source_mesh": mesh.name, "class": cls or orep["mesh_class"],
+        meta = {"source_mesh": mesh.name,
+                "class": orep["mesh_class"] if cls in (None, "auto") else cls,
                 "kind": orep["kind"], "concave": job.concave.concave,
                 "extent": orep["extent"], "clearance": orep.get("min_clearance"),
                 "faces_in": mesh.n_faces, "faces_out": shell.n_faces,
@@ -396,6 +402,14 @@ def _bake_asset(job: AssetJob, result: AssetResult) -> None:
     _write_outputs(job, scene, outlines, mesh_meta, provenance, src)
     _cache_store(job, key)
     result.status = "built"
+
+
+def _has_open_part(mesh: Mesh, outline: OutlineOptions) -> bool:
+    from .core.mesh import weld
+    from .core.regions import classify_components
+
+    w = weld(mesh.vertices, mesh.faces, outline.weld_tolerance)
+    return any(not c.closed for c in classify_components(w.vertices, w.faces, 0.0)[1])
 
 
 def _write_outputs(job: AssetJob, scene: Scene, outlines: list[Mesh | None],

@@ -87,6 +87,10 @@ def format_text(report) -> str:
             f"outline {_pct(m['outside_outlines'])}; masked vs "
             f"full AO max {e['max_abs']:.3g} rmse {e['rmse']:.3g}; masked/full AO time "
             f"{t['masked_over_full']}, OdSSAO frame/full AO {t['odssao_frame_over_full']}")
+        if v.geometric and v.geometric["samples"]:
+            g = v.geometric
+            lines.append(f"    geometric check on {g['samples']} pixels: mask agrees "
+                         f"{_pct(g['agreement'])}, count agrees {_pct(g['count_agreement'])}")
         passes = ", ".join(f"{k} {p['ms']:.2f}" for k, p in v.passes.items())
         lines.append(f"    passes (median ms): {passes}")
         if v.reference:

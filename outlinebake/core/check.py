@@ -186,8 +186,9 @@ class CheckOptions:
         False, "Also look for self-intersecting faces (slow on big meshes: ~3 s per 1 M faces).")
     max_locations: int = option(5, "Example locations kept per finding.", "count")
     mesh_class: str = option(
-        "object", "What the mesh is: a closed object (outward), a closed room (inward) "
-        "or an open surface (may have borders).", choices=MESH_CLASSES)
+        "object", "What the mesh is: a closed object (outward), a closed room (inward), "
+        "an open surface (may have borders), or auto: each closed part is an object or a room "
+        "by its orientation (scenes that mix rooms and furniture).", choices=MESH_CLASSES)
     severities: Mapping[str, Severity] = field(default_factory=dict)
 
     def severity_of(self, code: str) -> Severity:
@@ -363,6 +364,8 @@ def check_mesh(mesh: Mesh, options: CheckOptions | None = None, *,
             faces=face_ids[first_face[flat]])
     room = options.mesh_class == "room"
     wrong = closed & ~flat & ((volumes > 0) if room else (volumes < 0))
+    if options.mesh_class == "auto":  # either orientation is a class of its own
+        wrong[:] = False
     n_wrong = int(wrong.sum())
     if n_wrong:
         what = ("faces outward, but the mesh is marked as a room (rooms face inward)" if room

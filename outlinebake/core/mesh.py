@@ -24,7 +24,7 @@ from ..errors import InputError
 log = logging.getLogger(__name__)
 
 MeshClass = str  #: "object" (closed, outward), "room" (closed, inward) or "open"
-MESH_CLASSES = ("object", "room", "open")
+MESH_CLASSES = ("object", "room", "open", "auto")
 
 
 def _readonly(a: np.ndarray) -> np.ndarray:

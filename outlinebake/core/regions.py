@@ -419,6 +419,14 @@ def concave_outline(mesh: Mesh, outline_options=None, options: ConcaveOptions | 
     keep = ~((f[:, 0] == f[:, 1]) | (f[:, 1] == f[:, 2]) | (f[:, 0] == f[:, 2]))
     _, area = face_normals(v, f)
     keep &= area > 0
+    # a face repeated with the same orientation would give two identical slabs (count 2
+    # everywhere on it); the same face both ways round (a two-sided wall) keeps both
+    rot = np.argmin(f, axis=1)
+    canon = np.stack([f[np.arange(len(f)), (rot + i) % 3] for i in range(3)], axis=1)
+    _, first = np.unique(canon, axis=0, return_index=True)
+    dup = np.ones(len(f), bool)
+    dup[first] = False
+    keep &= ~dup
     extent = resolve_extent(mesh.vertices, outline_options.offset_options())
     eps = options.slab_epsilon * extent
     _, comps = classify_components(v, f, 0.0)

@@ -81,7 +81,8 @@ class RepairOptions:
         "Hausdorff distance between input and result; hole fillings are limited by "
         "max-hole-edges instead).", "bbox diagonal")
     mesh_class: str = option(
-        "object", "What the mesh is: a closed object (outward), a closed room (inward) "
+        "object", "What the mesh is (auto: a room if its largest closed part faces inward, "
+        "else an object): a closed object (outward), a closed room (inward) "
         "or an open surface (may have borders).", choices=MESH_CLASSES)
 
 
@@ -207,6 +208,8 @@ def repair_mesh(mesh: Mesh, options: RepairOptions | None = None) -> tuple[Mesh,
     require_valid(mesh, what="mesh")
     name = mesh.name
     cls = options.mesh_class
+    if cls == "auto":
+        cls = _auto_class(mesh, options.weld_tolerance)
     closed_class = cls != "open"
     messages: list[str] = []
     counts: dict[str, int] = {}
@@ -864,6 +867,18 @@ def _open_message(name: str, f: np.ndarray, n: int, loops: np.ndarray,
         msg += (": a part made of a single triangle or a flat sheet has no inside to close; "
                 "model it as a solid, or mark the mesh as open (--class open)")
     return msg
+
+
+def _auto_class(mesh: Mesh, weld_tolerance: float) -> str:
+    """'room' when the mesh's largest part encloses negative volume, else 'object'."""
+    from .mesh import signed_volumes
+
+    w = weld(mesh.vertices, mesh.faces, weld_tolerance)
+    n, labels = connected_components(w.faces, len(w.vertices))
+    if n == 0:
+        return "object"
+    vols = signed_volumes(w.vertices, w.faces, labels, n)
+    return "room" if vols[np.argmax(np.abs(vols))] < 0 else "object"
 
 
 def _orient_parts(name: str, v: np.ndarray, f: np.ndarray, n: int, *, room: bool,

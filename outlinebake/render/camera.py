@@ -117,6 +117,39 @@ def scene_is_room(scene: Scene) -> bool:
     return sign < 0
 
 
+def _open_spot(scene: Scene, lo: np.ndarray, hi: np.ndarray, ax: int) -> np.ndarray:
+    """A point inside the room at 40 % of its height, as far from every surface as a
+    5 x 5 grid over its middle allows (not inside a crate or a pillar)."""
+    from scipy.spatial import cKDTree
+
+    samples = []
+    for node in scene.nodes:
+        if node.mesh is None or not scene.meshes[node.mesh].n_faces:
+            continue
+        m = scene.meshes[node.mesh]
+        samples.append(transform_points(m.vertices, node.transform))
+        samples.append(transform_points(m.vertices[m.faces].mean(axis=1), node.transform))
+        # the middle of each edge too, so large faces are not only seen at their corners
+        for i, j in ((0, 1), (1, 2), (2, 0)):
+            mid = (m.vertices[m.faces[:, i]] + m.vertices[m.faces[:, j]]) / 2
+            samples.append(transform_points(mid, node.transform))
+    tree = cKDTree(np.concatenate(samples))
+    h = [i for i in range(3) if i != ax]
+    best, best_d = None, -1.0
+    for a in np.linspace(0.2, 0.8, 5):
+        for b in np.linspace(0.2, 0.8, 5):
+            p = lo + (hi - lo) * 0.5
+            p[h[0]] = lo[h[0]] + a * (hi[h[0]] - lo[h[0]])
+            p[h[1]] = lo[h[1]] + b * (hi[h[1]] - lo[h[1]])
+            p[ax] = lo[ax] + 0.4 * (hi[ax] - lo[ax])
+            d = float(tree.query(p)[0])
+            # prefer the middle when spots are about as open
+            d -= 1e-3 * float(np.linalg.norm(p - (lo + hi) / 2))
+            if d > best_d:
+                best, best_d = p, d
+    return best
+
+
 def _fit_distance(corners: np.ndarray, centre: np.ndarray, d: np.ndarray, up: np.ndarray,
                   fov: float, aspect: float, far: float) -> float:
     """The least distance along ``d`` from which every corner is in the frustum (5 % margin)."""
@@ -163,8 +196,8 @@ def auto_views(scene: Scene, n: int = 1, *, room: bool | None = None,
         horiz = np.zeros(3)
         horiz[h1], horiz[h2] = math.cos(az), math.sin(az)
         if room:
-            eye = centre.copy()
-            eye[ax] = lo[ax] + 0.4 * size[ax]
+            eye = _open_spot(scene, lo, hi, ax) if k == 0 or not views else \
+                np.asarray(views[0].eye)
             reach = 0.5 * math.hypot(size[h1], size[h2])
             target = eye + horiz * reach - up * 0.25 * reach
             views.append(Camera(tuple(eye), tuple(target), tuple(up), fov=max(fov, 70.0),

@@ -43,6 +43,9 @@ class VerifyOptions:
         False, "Also ray-trace AO from the G-buffer (needs outlinebake[raytrace], embreex) and "
         "compare every AO image and the mask with it.")
     reference_samples: int = option(64, "Rays per pixel of the ray-traced reference.", "rays")
+    geometric_samples: int = option(
+        2000, "Visible pixels per view whose mask is checked against the geometric count "
+        "(winding numbers of the outlines at the pixel's surface point; 0: off).", "pixels")
     seed: int = option(0, "Seed of the reference's ray directions.")
 
     def __post_init__(self) -> None:
@@ -124,6 +127,7 @@ class ViewReport:
     masked_tiles: int | None
     total_tiles: int
     reference: dict | None = None
+    geometric: dict | None = None
 
     def timing(self) -> dict:
         p = self.passes
@@ -143,6 +147,8 @@ class ViewReport:
              "passes": self.passes, "timing": self.timing()}
         if self.reference is not None:
             d["reference"] = self.reference
+        if self.geometric is not None:
+            d["geometric"] = self.geometric
         return d
 
 
@@ -171,7 +177,7 @@ class VerifyReport:
                 "views": [v.to_dict() for v in self.views]}
 
 
-VERIFY_OUTPUTS = ("visible", "mask", "count", "masked_ao_raw", "full_ao_raw", "masked_ao", "full_ao",
+VERIFY_OUTPUTS = ("visible", "mask", "count", "position", "masked_ao_raw", "full_ao_raw", "masked_ao", "full_ao",
                   "standalone")
 
 
@@ -203,7 +209,7 @@ def verify(scene: Scene, outlines: Scene | None = None, *,
         # one untimed frame first: llvmpipe compiles shaders on first use
         renderer.render(cameras[0], outputs=VERIFY_OUTPUTS)
         for i, cam in enumerate(cameras):
-            want = VERIFY_OUTPUTS + (("position", "normal") if options.reference else ())
+            want = VERIFY_OUTPUTS + (("normal",) if options.reference else ())
             frames = [renderer.render(cam, outputs=want) for _ in range(options.repeat)]
             img = frames[0].images
             full = img["full_ao_raw"]
@@ -231,12 +237,36 @@ def verify(scene: Scene, outlines: Scene | None = None, *,
                     "full_ao": ao_error(img["full_ao"], ref, vis).to_dict(),
                     "masked_ao": ao_error(img["masked_ao"], ref, vis).to_dict(),
                     "standalone": ao_error(img["standalone"], ref, vis).to_dict()}
+            if options.geometric_samples:
+                view.geometric = _geometric_agreement(outlines, renderer, img,
+                                                      options.geometric_samples)
             report.views.append(view)
             if progress:
                 progress(i + 1, len(cameras), cam)
     report.overall = _overall(report, stacks, render, options)
     _gate(report, options)
     return report
+
+
+def _geometric_agreement(outlines: Scene, renderer: Renderer, img: dict, n: int) -> dict:
+    """The rendered mask against the count of outline volumes holding each sampled
+    surface point (:func:`~outlinebake.core.regions.coverage`), on evenly spaced
+    visible pixels."""
+    from ..core.regions import coverage
+
+    vis = np.flatnonzero(img["visible"].reshape(-1))
+    if not len(vis):
+        return {"samples": 0, "agreement": 1.0, "count_agreement": 1.0}
+    pick = vis[np.linspace(0, len(vis) - 1, min(n, len(vis))).astype(np.int64)]
+    inv = np.linalg.inv(renderer.view)
+    p = img["position"].reshape(-1, 3)[pick].astype(np.float64)
+    world = p @ inv[:3, :3].T + inv[:3, 3]
+    count = coverage(renderer.scene, outlines, world)
+    mask = img["mask"].reshape(-1)[pick]
+    rendered = img["count"].reshape(-1)[pick]
+    return {"samples": int(len(pick)),
+            "agreement": round(float(np.mean((count >= 2) == mask)), 6),
+            "count_agreement": round(float(np.mean(np.rint(rendered) == count)), 6)}
 
 
 def _outside(img: dict) -> float:
@@ -278,6 +308,12 @@ def _overall(report: VerifyReport, stacks: dict, render: RenderOptions,
     m["coverage_tiles"] = round(float(np.mean([v.metrics["coverage_tiles"]
                                                for v in report.views])), 6)
     out = {"mask": m, "masked_vs_full": ao_error(masked, full, vis).to_dict()}
+    geo = [v.geometric for v in report.views if v.geometric and v.geometric["samples"]]
+    if geo:
+        total = sum(g["samples"] for g in geo)
+        out["geometric"] = {"samples": total, **{k: round(sum(g[k] * g["samples"] for g in geo)
+                                                         / total, 6)
+                                                 for k in ("agreement", "count_agreement")}}
     timings = [v.timing() for v in report.views]
     for key in ("masked_over_full", "odssao_frame_over_full", "standalone_over_full"):
         vals = [t[key] for t in timings if t[key] is not None]
