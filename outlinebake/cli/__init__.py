@@ -14,12 +14,12 @@ from typing import Sequence
 
 from .._version import __version__
 from ..errors import OutlinebakeError
-from . import (bake_cmd, check_cmd, formats_cmd, normals_cmd, outline_cmd, preview_cmd,
+from . import (bake_cmd, bench_cmd, check_cmd, formats_cmd, normals_cmd, outline_cmd, preview_cmd,
                repair_cmd, verify_cmd)
 from ._common import EXIT_USAGE, UsageError, error_line, setup_logging
 
 COMMANDS = (bake_cmd, check_cmd, repair_cmd, outline_cmd, normals_cmd, preview_cmd, verify_cmd,
-            formats_cmd)
+            bench_cmd, formats_cmd)
 
 DESCRIPTION = """\
 Prepare meshes for Outline-dependent Screen-Space Ambient Occlusion (OdSSAO).
@@ -40,6 +40,7 @@ examples:
   outlinebake normals crate.glb -o crate.normals.glb
   outlinebake preview town.glb -o preview.png    the corner mask and the AO, as panels
   outlinebake verify town.glb                    mask recall and pass times (exit 1 if poor)
+  outlinebake bench town.glb --sweep counting=zpass,zfail -o bench/   accuracy against time
   outlinebake formats                        list the readable file formats
 
 Run 'outlinebake COMMAND --help' for the options of each command.

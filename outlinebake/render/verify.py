@@ -113,6 +113,20 @@ def _median_passes(frames: list[Frame]) -> dict[str, dict]:
     return out
 
 
+def _frame_totals(frames: list[Frame]) -> dict[str, list[float]]:
+    """Per frame, in ms: full AO (its pass), the OdSSAO AO work (count + classify +
+    masked AO); the G-buffer, blur and lighting are shared and left out, as in the
+    paper's Table 1. Stand-alone (count + the mask blurred) is compared, as in the
+    paper's Section 5, with full AO and its blur (``full_blurred``)."""
+    def ms(f: Frame, *names: str) -> float:
+        return round(sum(f.pass_seconds(n) for n in names) * 1e3, 4)
+
+    return {"full": [ms(f, "full_ao") for f in frames],
+            "odssao": [ms(f, "count", "classify", "masked_ao") for f in frames],
+            "full_blurred": [ms(f, "full_ao", "blur_full") for f in frames],
+            "standalone": [ms(f, "count", "standalone") for f in frames]}
+
+
 def _ratio(a: float, b: float) -> float | None:
     return round(a / b, 4) if b > 0 else None
 
@@ -128,6 +142,7 @@ class ViewReport:
     total_tiles: int
     reference: dict | None = None
     geometric: dict | None = None
+    frame_ms: dict | None = None  #: per frame: full AO, OdSSAO, stand-alone (ms)
 
     def timing(self) -> dict:
         p = self.passes
@@ -149,6 +164,8 @@ class ViewReport:
             d["reference"] = self.reference
         if self.geometric is not None:
             d["geometric"] = self.geometric
+        if self.frame_ms is not None:
+            d["frame_ms"] = self.frame_ms
         return d
 
 
@@ -184,11 +201,14 @@ VERIFY_OUTPUTS = ("visible", "mask", "count", "position", "masked_ao_raw", "full
 def verify(scene: Scene, outlines: Scene | None = None, *,
            render: RenderOptions | None = None, options: VerifyOptions | None = None,
            cameras: list[Camera] | None = None, outline_options: OutlineOptions | None = None,
-           concave: ConcaveOptions | None = None, ctx=None, progress=None) -> VerifyReport:
+           concave: ConcaveOptions | None = None, ctx=None, progress=None,
+           reference_cache: dict | None = None) -> VerifyReport:
     """Render ``scene`` with its outlines from each camera and measure the mask.
 
     Without ``outlines`` they are baked in memory with the AO radius as extent.
-    ``progress(i, n, camera)`` is called after each view.
+    ``progress(i, n, camera)`` is called after each view. ``reference_cache``
+    (a dict) keeps ray-traced reference images between calls on the same scene:
+    they depend on the camera, radius and size only, not on the outlines.
     """
     from .metrics import ao_error, mask_metrics
 
@@ -222,13 +242,21 @@ def verify(scene: Scene, outlines: Scene | None = None, *,
                               err.to_dict(), serr.to_dict(),
                               _median_passes(frames), frames[0].masked_tiles,
                               frames[0].total_tiles)
+            view.frame_ms = _frame_totals(frames)
             stacks["outside"].append((img["count"] < 0.5) & img["visible"])
             stacks["mask"].append(img["mask"])
             stacks["visible"].append(img["visible"])
             stacks["full"].append(full)
             stacks["masked"].append(img["masked_ao_raw"])
             if options.reference:
-                ref = _reference_image(scene, renderer, img, radius, options)
+                key = (cam, radius, render.width, render.height, options.reference_samples,
+                       options.seed)
+                if reference_cache is not None and key in reference_cache:
+                    ref = reference_cache[key]
+                else:
+                    ref = _reference_image(scene, renderer, img, radius, options)
+                    if reference_cache is not None:
+                        reference_cache[key] = ref
                 stacks["ref"].append(ref)
                 vis = img["visible"]
                 view.reference = {
