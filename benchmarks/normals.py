@@ -1,6 +1,7 @@
 """Cost of integrated normals + miter offsets against trimesh's vertex normals, in one run.
 
     python benchmarks/normals.py [--subdivisions 8] [--repeat 3] [--asset PATH] [--cold]
+    python benchmarks/normals.py --outline [--subdivisions 8] [--repeat 3] [--stages]
 
 Meshes: trimesh.creation.icosphere(subdivisions=8) (1,310,720 faces), and the real
 asset with the most triangles under ../shared/assets that outlinebake.io.read_scene
@@ -19,6 +20,13 @@ growth of the resident set (everything). Goal: ratio <= 0.25, peak <= 1.5 GiB.
 The kernels are compiled on first use and cached on disk beside outlinebake/core/
 _kernels.py; the first call below is timed on its own and says whether it compiled or
 loaded them from the cache. --cold compiles from scratch (into a temporary cache).
+
+--outline instead times outline_shell(mesh, OutlineOptions(simplify=0.5)) on the
+icosphere against fast_simplification.simplify(v, f, target_reduction=0.5) alone (the
+two in turn, --repeat times, after one warm-up outline of a small sphere; medians).
+Goal: ratio <= 3. --stages adds the time of the main steps inside one outline_shell
+call (wall clock around the functions of core/outline.py; nested steps count in their
+callers too).
 """
 
 from __future__ import annotations
@@ -170,6 +178,72 @@ def bench(name: str, v: np.ndarray, f: np.ndarray, repeat: int) -> None:
           f"degenerate faces {len(n.degenerate_faces):,}; clamped {len(off.clamped):,}")
 
 
+#: steps of core/outline.py timed by --stages (nested ones are inside their callers)
+STAGES = ("vertex_offsets", "_Source", "_simplify", "_assess", "_closed", "_Triangles",
+          "_self_intersections", "_winding", "_closest", "_boundary_faces", "_exact_min")
+
+
+def bench_outline(subdivisions: int, repeat: int, stages: bool) -> None:
+    import fast_simplification
+
+    from outlinebake.core import outline
+    from outlinebake.core.outline import OutlineOptions, outline_shell
+
+    sphere = trimesh.creation.icosphere(subdivisions=subdivisions)
+    mesh = Mesh(f"icosphere({subdivisions})", np.array(sphere.vertices), np.array(sphere.faces))
+    small = trimesh.creation.icosphere(subdivisions=3)
+    options = OutlineOptions(simplify=0.5)
+    t = time.perf_counter()
+    outline_shell(Mesh("warm-up", np.array(small.vertices), np.array(small.faces)), options)
+    first = time.perf_counter() - t
+    print(f"mesh: {mesh.name}, {mesh.n_faces:,} faces; warm-up outline of icosphere(3) "
+          f"(kernels compiled or loaded): {first:.3f} s")
+
+    def baseline():
+        return fast_simplification.simplify(np.array(mesh.vertices), np.array(mesh.faces),
+                                            target_reduction=0.5)
+
+    def ours():
+        return outline_shell(mesh, options)
+
+    (base_t, _), (ours_t, (shell, rep)) = timed([baseline, ours], repeat)
+    print(f"  fast-simplification alone (0.5):        {base_t:8.3f} s")
+    print(f"  outline_shell(simplify=0.5):            {ours_t:8.3f} s  "
+          f"({rep.faces_out:,} faces, {rep.attempts} shells measured, min clearance "
+          f"{rep.min_clearance:.6f} x extent, closed {rep.closed}, "
+          f"self-intersections {rep.self_intersections})")
+    print(f"  ratio ours / fast-simplification:       {ours_t / base_t:8.2f}  (goal <= 3)")
+    if not stages:
+        return
+    spent: dict[str, list[float]] = {}
+    saved = {name: getattr(outline, name) for name in STAGES}
+
+    def wrap(name, fn):
+        def timed_fn(*args, **kwargs):
+            t0 = time.perf_counter()
+            try:
+                return fn(*args, **kwargs)
+            finally:
+                spent.setdefault(name, []).append(time.perf_counter() - t0)
+        return timed_fn
+
+    for name, fn in saved.items():
+        setattr(outline, name, wrap(name, fn))
+    try:
+        t = time.perf_counter()
+        outline_shell(mesh, options)
+        total = time.perf_counter() - t
+    finally:
+        for name, fn in saved.items():
+            setattr(outline, name, fn)
+    print(f"  stages of one more call ({total:.3f} s in all):")
+    for name in STAGES:
+        if name in spent:
+            calls = spent[name]
+            print(f"    {name:22s} {sum(calls):7.3f} s  ({len(calls)} calls: "
+                  + ", ".join(f"{x:.3f}" for x in calls) + ")")
+
+
 def main() -> None:
     ap = argparse.ArgumentParser(description=__doc__, formatter_class=argparse.RawTextHelpFormatter)
     ap.add_argument("--subdivisions", type=int, default=8)
@@ -179,8 +253,16 @@ def main() -> None:
     ap.add_argument("--cold", action="store_true",
                     help="compile the kernels from scratch (into a temporary numba cache) "
                          "instead of loading them from the cache")
+    ap.add_argument("--outline", action="store_true",
+                    help="time outline_shell (50 %% simplification) against "
+                         "fast-simplification alone instead")
+    ap.add_argument("--stages", action="store_true",
+                    help="with --outline: also time the steps inside one outline_shell call")
     args = ap.parse_args()
 
+    if args.outline:
+        bench_outline(args.subdivisions, args.repeat, args.stages)
+        return
     sphere = trimesh.creation.icosphere(subdivisions=args.subdivisions)
     bench(f"icosphere({args.subdivisions})", np.array(sphere.vertices),
           np.array(sphere.faces), args.repeat)

@@ -401,6 +401,242 @@ def test_self_intersection_check_can_be_switched_off():
 
 
 # --------------------------------------------------------------------------
+# the compiled self-intersection test against pymeshlab's face-face test
+
+
+def pymeshlab_hits(v: np.ndarray, f: np.ndarray) -> np.ndarray:
+    from outlinebake.core.check import _self_intersecting_faces
+
+    return _self_intersecting_faces(np.asarray(v, float), np.asarray(f, np.int64))
+
+
+def our_hits(v: np.ndarray, f: np.ndarray) -> np.ndarray:
+    from outlinebake.core import outline as ol
+
+    v = np.asarray(v, float)
+    f = np.asarray(f, np.int64)
+    return ol._self_intersections(ol._Triangles(v - v.mean(axis=0), f), f)
+
+
+def attempt_shells(monkeypatch, mesh: Mesh, options: OutlineOptions) -> list:
+    """Every shell outline_shell builds and measures, in order."""
+    from outlinebake.core import outline as ol
+
+    shells = []
+    assess = ol._assess
+
+    def recording(v, f, *args, **kwargs):
+        shells.append((v.copy(), f.copy()))
+        return assess(v, f, *args, **kwargs)
+
+    monkeypatch.setattr(ol, "_assess", recording)
+    outline_shell(mesh, options)
+    monkeypatch.setattr(ol, "_assess", assess)
+    return shells
+
+
+TRIANGLE_PAIRS = {
+    # name: (six corners, pymeshlab's verdict) for faces [0, 1, 2] and [3, 4, 5]
+    "crossing": ([[0.5, 0.5, -1], [0.5, 0.5, 1], [1.5, 0.2, 0.3]], True),
+    "through an edge": ([[0.5, 0.5, -1], [0.5, 0.5, 1], [3, 3, 0]], True),
+    "through a corner": ([[-1, -1, -1], [-1, -1, 1], [1, 1, 0]], True),
+    "corner inside, crossing": ([[0.5, 0.5, 0], [0.5, 0.2, 1], [0.2, 0.5, -1]], True),
+    "edge lying on it": ([[0.3, 0.5, 0], [0.6, 0.5, 0], [0.45, 0.5, 1]], False),
+    "corner touching": ([[0.5, 0.5, 0], [0.5, 0.6, 1], [0.6, 0.5, 1]], False),
+    "coplanar overlap": ([[0.5, 0.5, 0], [3, 0.5, 0], [0.5, 3, 0]], False),
+    "tip on an edge": ([[1, -1, -1], [1, -1, 1], [1, 0, 0]], False),
+    "just outside": ([[1, -0.1, -1], [1, -0.1, 1], [1, -0.001, 0]], False),
+    "apart": ([[0, 0, 1], [2, 0, 1], [0, 2, 1]], False),
+}
+
+
+@pytest.mark.parametrize("name", list(TRIANGLE_PAIRS))
+def test_self_intersection_of_two_triangles_matches_pymeshlab(name):
+    other, crossing = TRIANGLE_PAIRS[name]
+    v = np.array([[0, 0, 0], [2, 0, 0], [0, 2, 0]] + other, float)
+    f = np.array([[0, 1, 2], [3, 4, 5]])
+    expected = [0, 1] if crossing else []
+    np.testing.assert_array_equal(pymeshlab_hits(v, f), expected)
+    np.testing.assert_array_equal(our_hits(v, f), expected)
+
+
+def test_self_intersection_of_faces_sharing_vertices_matches_pymeshlab():
+    v = np.array([[0, 0, 0], [2, 0, 0], [0, 2, 0], [1, 0.5, -1], [0.5, 1, 1], [2, 1, 0],
+                  [1, 2, 0], [2, 2, 1], [-1, 2, 1]], float)
+    cases = {  # faces sharing vertex 0 (or an edge, or all three)
+        "fold pierces": ([[0, 1, 2], [0, 3, 4]], [0, 1]),
+        "flat fan overlap": ([[0, 1, 2], [0, 5, 6]], []),
+        "hinge": ([[0, 1, 2], [0, 7, 8]], []),
+        "shared edge": ([[0, 1, 2], [0, 2, 3]], []),
+        "same vertices": ([[0, 1, 2], [0, 2, 1]], []),
+    }
+    for name, (f, expected) in cases.items():
+        f = np.array(f)
+        np.testing.assert_array_equal(pymeshlab_hits(v, f), expected, err_msg=name)
+        np.testing.assert_array_equal(our_hits(v, f), expected, err_msg=name)
+
+
+def test_self_intersections_of_overlapping_cubes_match_pymeshlab():
+    a = cube_mesh()
+    v = np.concatenate([a.vertices, a.vertices + [0.5, 0.2, 0.1]])
+    f = np.concatenate([a.faces, a.faces + 8])
+    ours = our_hits(v, f)
+    assert len(ours) > 0
+    np.testing.assert_array_equal(ours, pymeshlab_hits(v, f))
+
+
+@pytest.mark.parametrize("make,options", [
+    (icosphere, OutlineOptions(simplify=0.5)),
+    (capsule, OutlineOptions(simplify=0.5, extent_rel=0.05)),
+    (l_block, OutlineOptions(extent=1.0)),
+    (lambda: slot_block(0.2), OutlineOptions(extent=0.15, simplify=0.5)),
+    (lambda: slot_block(0.1), OutlineOptions(extent=0.3, simplify=0.3)),
+], ids=["icosphere", "capsule", "L", "slot", "deep-slot"])
+def test_self_intersections_of_shells_match_pymeshlab(monkeypatch, make, options):
+    shells = attempt_shells(monkeypatch, make(), options)
+    assert shells
+    for v, f in shells:
+        np.testing.assert_array_equal(our_hits(v, f), pymeshlab_hits(v, f))
+
+
+@pytest.mark.parametrize("rel", ["c_spot_cow/spot.obj", "c_khronos_duck/Duck.gltf",
+                                 "e_usdwg_chess_knight_usdc/Knight_geom.usd"])
+def test_self_intersections_of_real_shells_match_pymeshlab(monkeypatch, rel):
+    shells = attempt_shells(monkeypatch, read_first_mesh(rel), OutlineOptions(simplify=0.5))
+    crossing = 0
+    for v, f in shells:
+        ours = our_hits(v, f)
+        crossing += len(ours)
+        # pymeshlab's shared-vertex test has an absolute epsilon (1e-6 on a
+        # determinant of squared lengths): on a model a few cm across (the knight)
+        # it misses crossings it finds on the same model scaled up; ours does not
+        # depend on the scale
+        scale = 100.0 / max(float(np.ptp(v, axis=0).max()), 1e-300)
+        np.testing.assert_array_equal(ours, pymeshlab_hits(v * scale, f))
+        np.testing.assert_array_equal(ours, our_hits(v * scale, f))
+    assert crossing > 0
+
+
+# --------------------------------------------------------------------------
+# closedness: the compiled proof against check_mesh
+
+
+def _closed_cases() -> dict:
+    from conftest import cube_mesh as cube
+
+    c = cube()
+    far = cube("far").vertices + [3.0, 0, 0]
+    two_tets = tetra_mesh()
+    tv = two_tets.vertices
+    bowtie_v = np.concatenate([tv, tv[1:] * -1.0 + 2 * tv[0]])
+    bowtie_f = np.concatenate([two_tets.faces, np.where(two_tets.faces == 0, 0,
+                                                         two_tets.faces + 3)])
+    flipped = c.faces.copy()
+    flipped[3] = flipped[3, ::-1]
+    near = c.vertices.copy()
+    near[7] = near[6] + [0, 0, 1e-9]  # welds into vertex 6
+    flat = c.vertices.copy()
+    flat[:, 2] *= 1e-12
+    return {
+        "cube": (c.vertices, c.faces, False),
+        "room": (c.vertices, c.faces[:, ::-1], True),
+        "room judged as an object": (c.vertices, c.faces[:, ::-1], False),
+        "open": (c.vertices, c.faces[2:], False),
+        "flipped face": (c.vertices, flipped, False),
+        "two cubes": (np.concatenate([c.vertices, far]), np.concatenate([c.faces, c.faces + 8]),
+                      False),
+        "bow-tie": (bowtie_v, bowtie_f, False),
+        "weld merges": (near, c.faces, False),
+        "flat": (flat, c.faces, False),
+        "duplicate face": (c.vertices, np.concatenate([c.faces, c.faces[:1]]), False),
+    }
+
+
+@pytest.mark.parametrize("name", list(_closed_cases()))
+def test_closedness_proof_agrees_with_check_mesh(name):
+    from outlinebake.core import outline as ol
+    from outlinebake.core.check import CheckOptions
+
+    v, f, inward = _closed_cases()[name]
+    rep = check_mesh(Mesh("s", v, f), CheckOptions(mesh_class="room" if inward else "object"))
+    expected = (rep.is_closed, tuple(x.code for x in rep.findings))
+    clean = ol._clean_closed(v, f, 1e-6, inward)
+    assert clean == (expected == (True, ())), (name, expected)
+    assert ol._closed(v, f, 1e-6, inward) == expected
+    if name in ("cube", "room"):
+        assert clean
+    if name == "open":
+        assert not expected[0] and "OB001" in expected[1]
+
+
+def test_closedness_proof_agrees_with_check_mesh_on_every_shell(monkeypatch):
+    from outlinebake.core import outline as ol
+    from outlinebake.core.check import CheckOptions
+
+    for make, options in ((icosphere, OutlineOptions(simplify=0.5)),
+                          (lambda: slot_block(0.1), OutlineOptions(extent=0.3, simplify=0.3)),
+                          (cube_mesh, OutlineOptions(simplify=0.5))):
+        for v, f in attempt_shells(monkeypatch, make(), options):
+            rep = check_mesh(Mesh("s", v, f), CheckOptions())
+            assert ol._closed(v, f, 1e-6) == (rep.is_closed,
+                                               tuple(x.code for x in rep.findings))
+
+
+def test_a_simplified_shell_that_opens_up_is_reported_open_and_not_used(monkeypatch):
+    from outlinebake.core import outline as ol
+
+    simplify = ol._simplify
+
+    def tearing(v, f, ratio):  # fast-simplification that leaves a hole
+        vs, fs = simplify(v, f, ratio)
+        return vs, fs[1:]
+
+    monkeypatch.setattr(ol, "_simplify", tearing)
+    shells = []
+    assess = ol._assess
+
+    def recording(v, f, *args, **kwargs):
+        att = assess(v, f, *args, **kwargs)
+        shells.append(att)
+        return att
+
+    monkeypatch.setattr(ol, "_assess", recording)
+    shell, rep = outline_shell(icosphere(3), OutlineOptions(simplify=0.5, max_attempts=2))
+    assert len(shells) == 3 and shells[0].closed
+    for att in shells[1:]:
+        assert not att.closed and "OB001" in att.codes  # the hole is found
+    assert any("is not closed (OB001" in m for m in rep.messages)
+    assert rep.simplify_achieved == 0 and rep.closed and rep.check_codes == ()
+    assert_closed(shell)
+
+
+def test_an_open_result_is_reported_open():
+    cube = cube_mesh()
+    mesh = Mesh("open", cube.vertices, cube.faces[2:])
+    shell, rep = outline_shell(mesh, OutlineOptions(extent=0.1, simplify=0.5))
+    full = check_mesh(shell)
+    assert not rep.closed and not full.is_closed
+    assert rep.check_codes == tuple(x.code for x in full.findings)
+
+
+def test_block_normals_are_the_smallest_eigenvectors():
+    from outlinebake.core import _geom_kernels as gk
+
+    rng = np.random.default_rng(5)
+    x = rng.normal(size=(200, 6, 3)) * [1.0, 0.5, 0.01]
+    x = x @ np.linalg.qr(rng.normal(size=(3, 3)))[0]
+    d = x - x.mean(axis=1, keepdims=True)
+    cov = np.einsum("bki,bkj->bij", d, d)
+    rows = np.zeros((15, len(cov)))
+    gk.block_normals(cov, rows)
+    ref = np.linalg.eigh(cov)[1][:, :, 0]
+    np.testing.assert_allclose(np.abs(np.einsum("bi,ib->b", ref, rows[3:6])), 1.0, atol=1e-9)
+    zero = np.zeros((15, 1))
+    gk.block_normals(np.zeros((1, 3, 3)), zero)
+    assert np.linalg.norm(zero[3:6]) == pytest.approx(1.0)
+
+
+# --------------------------------------------------------------------------
 # contract: determinism, inputs, errors, numerics
 
 

@@ -1,11 +1,14 @@
 """Numba kernels of :mod:`outlinebake.core.outline` (the tree descent, the exact
-point-triangle distance, the ray crossings of the winding number).
+point-triangle distance, the ray crossings of the winding number, the shells'
+self-intersections and the proof that a shell is closed).
 
 They do in compiled loops what the NumPy code in ``outline.py`` did with array
 operations, with the same floating-point operations in the same order (dot
 products summed ``x0 y0 + x1 y1 + x2 y2`` left to right, as ``_dot3``), so the
 distances, bounds and crossings are bitwise the same; only the chunked NumPy
-temporaries are gone.
+temporaries are gone. The later kernels (self-intersections, closedness, block
+normals) replaced pymeshlab, ``check_mesh`` and ``np.linalg.eigh`` calls; their
+own docstrings say how they relate to what they replaced.
 
 Importing this module compiles nothing: ``numba.njit`` compiles on the first
 call and caches the machine code next to this file (``cache=True``), as in
@@ -535,3 +538,477 @@ def triangle_rows(tri, a, b, c, cross, normal, centroid, radius, lo, hi, own, s,
         leaf[6, L] = math.sqrt(r2)
         leaf[7, L] = pmin
         leaf[8, L] = pmax
+
+
+# --- self-intersections -------------------------------------------------------
+#
+# The face-face test of pymeshlab's ``compute_selection_by_self_intersections_per_face``
+# (VCG ``Clean::TestFaceFaceIntersection``, as pymeshlab 2025.7 behaves), in
+# float64 and without its absolute epsilons: faces sharing an edge (or all three
+# vertices: duplicates are ``check``'s OB007) never cross; faces sharing one vertex
+# cross where the segment between the midpoints of one face's two edges at that
+# vertex pierces the other face's interior, strictly (either way round); faces
+# sharing nothing cross where no plane separates them even weakly (a
+# separating-axis test: touching and coplanar faces do not cross).
+
+
+@numba.njit(**_JIT)
+def _boxes_meet(A, a, B, b):
+    """Whether the boxes (rows 9-14) of nodes ``A[:, a]`` and ``B[:, b]`` meet (closed)."""
+    return ((A[9, a] <= B[12, b]) and (B[9, b] <= A[12, a]) and (A[10, a] <= B[13, b])
+            and (B[10, b] <= A[13, a]) and (A[11, a] <= B[14, b]) and (B[11, b] <= A[14, a]))
+
+
+@numba.njit(**_JIT)
+def self_expand(T, ai, bi, ft, out_a, out_b):
+    """One step of the self-join of a triangle tree: the children pairs ``(ca, cb)``,
+    ``ca <= cb``, of the node pairs ``(ai, bi)`` (``ai <= bi``) whose boxes meet.
+    Returns how many were written."""
+    n = T.shape[1]
+    k = 0
+    for i in range(ai.shape[0]):
+        a0, b0 = ai[i], bi[i]
+        for x in range(ft):
+            ca = a0 * ft + x
+            if ca >= n:
+                break
+            y0 = x if a0 == b0 else 0
+            for y in range(y0, ft):
+                cb = b0 * ft + y
+                if cb >= n:
+                    break
+                if _boxes_meet(T, ca, T, cb):
+                    out_a[k] = ca
+                    out_b[k] = cb
+                    k += 1
+    return k
+
+
+@numba.njit(**_JIT)
+def _orient(a0, a1, a2, b0, b1, b2, c0, c1, c2, p0, p1, p2):
+    """``((b - a) x (c - a)) . (p - a)``: positive where ``p`` is in front of ``abc``."""
+    u0, u1, u2 = b0 - a0, b1 - a1, b2 - a2
+    w0, w1, w2 = c0 - a0, c1 - a1, c2 - a2
+    return ((u1 * w2 - u2 * w1) * (p0 - a0) + (u2 * w0 - u0 * w2) * (p1 - a1)
+            + (u0 * w1 - u1 * w0) * (p2 - a2))
+
+
+@numba.njit(**_JIT)
+def _separates(V, x0, x1, x2):
+    """Whether axis ``x`` separates the projections of triangles ``V[0:3]`` and ``V[3:6]``
+    at least weakly (projections that only touch are separated; a zero axis separates
+    nothing). Projections relative to ``V[0]``."""
+    if x0 == 0 and x1 == 0 and x2 == 0:
+        return False
+    lo_a = np.inf
+    hi_a = -np.inf
+    lo_b = np.inf
+    hi_b = -np.inf
+    for k in range(6):
+        d = (V[k, 0] - V[0, 0]) * x0 + (V[k, 1] - V[0, 1]) * x1 + (V[k, 2] - V[0, 2]) * x2
+        if k < 3:
+            if d < lo_a:
+                lo_a = d
+            if d > hi_a:
+                hi_a = d
+        else:
+            if d < lo_b:
+                lo_b = d
+            if d > hi_b:
+                hi_b = d
+    return hi_a <= lo_b or hi_b <= lo_a
+
+
+@numba.njit(**_JIT)
+def _triangles_cross(V, E):
+    """Whether triangles ``V[0:3]`` and ``V[3:6]`` (rows: points) cross: no plane
+    separates them even weakly (with both on its closed sides), so they still meet
+    when either is moved a little in any direction. Triangles that only touch (a
+    vertex or an edge on the other, coplanar overlaps) do not cross.
+
+    The separating-axis theorem with the 17 axes of two triangles (the facet normals
+    of their Minkowski difference): both normals, the 9 edge-edge cross products and
+    each normal crossed with its own edges. ``E`` (6, 3): scratch for the edges.
+    """
+    for t in range(2):
+        o = 3 * t
+        for i in range(3):
+            j = o + (i + 1) % 3
+            E[o + i, 0] = V[j, 0] - V[o + i, 0]
+            E[o + i, 1] = V[j, 1] - V[o + i, 1]
+            E[o + i, 2] = V[j, 2] - V[o + i, 2]
+    # the planes: all three corners of one triangle strictly on one side of the other
+    for t in range(2):
+        o, q = 3 * t, 3 - 3 * t
+        n0 = E[o, 1] * (-E[o + 2, 2]) - E[o, 2] * (-E[o + 2, 1])
+        n1 = E[o, 2] * (-E[o + 2, 0]) - E[o, 0] * (-E[o + 2, 2])
+        n2 = E[o, 0] * (-E[o + 2, 1]) - E[o, 1] * (-E[o + 2, 0])
+        pos = neg = 0
+        for k in range(3):
+            d = ((V[q + k, 0] - V[o, 0]) * n0 + (V[q + k, 1] - V[o, 1]) * n1
+                 + (V[q + k, 2] - V[o, 2]) * n2)
+            if d > 0:
+                pos += 1
+            elif d < 0:
+                neg += 1
+        if pos == 0 or neg == 0:
+            return False
+    for i in range(3):
+        for j in range(3, 6):
+            x0 = E[i, 1] * E[j, 2] - E[i, 2] * E[j, 1]
+            x1 = E[i, 2] * E[j, 0] - E[i, 0] * E[j, 2]
+            x2 = E[i, 0] * E[j, 1] - E[i, 1] * E[j, 0]
+            if _separates(V, x0, x1, x2):
+                return False
+    for t in range(2):
+        o = 3 * t
+        n0 = E[o, 1] * (-E[o + 2, 2]) - E[o, 2] * (-E[o + 2, 1])
+        n1 = E[o, 2] * (-E[o + 2, 0]) - E[o, 0] * (-E[o + 2, 2])
+        n2 = E[o, 0] * (-E[o + 2, 1]) - E[o, 1] * (-E[o + 2, 0])
+        for i in range(o, o + 3):
+            x0 = n1 * E[i, 2] - n2 * E[i, 1]
+            x1 = n2 * E[i, 0] - n0 * E[i, 2]
+            x2 = n0 * E[i, 1] - n1 * E[i, 0]
+            if _separates(V, x0, x1, x2):
+                return False
+    return True
+
+
+@numba.njit(**_JIT)
+def _pierces(p0, p1, p2, q0, q1, q2, a0, a1, a2, b0, b1, b2, c0, c1, c2):
+    """Whether segment ``pq`` crosses the plane of triangle ``abc`` inside it, away from
+    its edges (strictly: a segment that ends on the plane, or lies in it, does not)."""
+    dp = _orient(a0, a1, a2, b0, b1, b2, c0, c1, c2, p0, p1, p2)
+    dq = _orient(a0, a1, a2, b0, b1, b2, c0, c1, c2, q0, q1, q2)
+    if not ((dp > 0 and dq < 0) or (dp < 0 and dq > 0)):
+        return False
+    # the line pq passes through the interior: the three edges are seen turning
+    # the same way (strictly) along it
+    s0 = _orient(p0, p1, p2, a0, a1, a2, b0, b1, b2, q0, q1, q2)
+    s1 = _orient(p0, p1, p2, b0, b1, b2, c0, c1, c2, q0, q1, q2)
+    s2 = _orient(p0, p1, p2, c0, c1, c2, a0, a1, a2, q0, q1, q2)
+    return (s0 > 0 and s1 > 0 and s2 > 0) or (s0 < 0 and s1 < 0 and s2 < 0)
+
+
+@numba.njit(**_JIT)
+def _faces_cross(fv, s, t, ta, tb, tc, V, E):
+    """The face-face test of faces ``s`` and ``t`` (vertex indices ``fv`` (m, 3),
+    corners ``ta``, ``tb``, ``tc`` (3, m)); ``V``, ``E``: (6, 3) scratch."""
+    sv = 0
+    i0 = i1 = 0
+    for i in range(3):
+        for j in range(3):
+            if fv[s, i] == fv[t, j]:
+                sv += 1
+                i0, i1 = i, j
+    if sv >= 2:
+        return False
+    for k in range(3):
+        V[0, k], V[1, k], V[2, k] = ta[k, s], tb[k, s], tc[k, s]
+        V[3, k], V[4, k], V[5, k] = ta[k, t], tb[k, t], tc[k, t]
+    if sv == 0:
+        return _triangles_cross(V, E)
+    # one shared vertex: V[i0] == V[3 + i1]; the midpoints of each face's two edges
+    # at it, against the other face
+    for side in range(2):
+        o, q = (0, 3) if side == 0 else (3, 0)
+        c = i0 if side == 0 else i1
+        j1, j2 = o + (c + 1) % 3, o + (c + 2) % 3
+        sh = o + c
+        if _pierces(0.5 * V[j1, 0] + 0.5 * V[sh, 0], 0.5 * V[j1, 1] + 0.5 * V[sh, 1],
+                    0.5 * V[j1, 2] + 0.5 * V[sh, 2],
+                    0.5 * V[j2, 0] + 0.5 * V[sh, 0], 0.5 * V[j2, 1] + 0.5 * V[sh, 1],
+                    0.5 * V[j2, 2] + 0.5 * V[sh, 2],
+                    V[q, 0], V[q, 1], V[q, 2], V[q + 1, 0], V[q + 1, 1], V[q + 1, 2],
+                    V[q + 2, 0], V[q + 2, 1], V[q + 2, 2]):
+            return True
+    return False
+
+
+@numba.njit(**_JIT)
+def self_hits_leaves(la, lb, leaf_rows, lo, hi, ta, tb, tc, fv, span, hit):
+    """The face-face test over the triangles of the leaf pairs ``(la, lb)`` (each
+    unordered triangle pair once; a triangle's box against the other leaf's box, then
+    the two triangles' boxes); ``hit[s]`` set for every face that crosses another
+    (triangles in curve order)."""
+    m = ta.shape[1]
+    V = np.empty((6, 3))
+    E = np.empty((6, 3))
+    box = np.empty((m, 6))  # per-triangle boxes, one row each (one cache line)
+    for i in range(m):
+        for k in range(3):
+            box[i, k] = lo[k, i]
+            box[i, 3 + k] = hi[k, i]
+    for i in range(la.shape[0]):
+        A, B = la[i], lb[i]
+        b0, b1, b2 = leaf_rows[9, B], leaf_rows[10, B], leaf_rows[11, B]
+        b3, b4, b5 = leaf_rows[12, B], leaf_rows[13, B], leaf_rows[14, B]
+        for x in range(span):
+            s = A * span + x
+            if s >= m:
+                break
+            s0, s1, s2 = box[s, 0], box[s, 1], box[s, 2]
+            s3, s4, s5 = box[s, 3], box[s, 4], box[s, 5]
+            if not ((s0 <= b3) and (b0 <= s3) and (s1 <= b4) and (b1 <= s4) and (s2 <= b5)
+                    and (b2 <= s5)):
+                continue
+            y0 = x + 1 if A == B else 0
+            for y in range(y0, span):
+                t = B * span + y
+                if t >= m:
+                    break
+                if not ((s0 <= box[t, 3]) and (box[t, 0] <= s3) and (s1 <= box[t, 4])
+                        and (box[t, 1] <= s4) and (s2 <= box[t, 5]) and (box[t, 2] <= s5)):
+                    continue
+                if hit[s] and hit[t]:
+                    continue
+                if _faces_cross(fv, s, t, ta, tb, tc, V, E):
+                    hit[s] = True
+                    hit[t] = True
+
+
+# --- closedness ---------------------------------------------------------------
+
+
+@numba.njit(**_JIT)
+def _find_root(parent, x):
+    while parent[x] != x:
+        parent[x] = parent[parent[x]]
+        x = parent[x]
+    return x
+
+
+@numba.njit(**_JIT)
+def closed_clean_topology(f, n):
+    """Whether faces ``f`` (m, 3) on ``n`` vertices form one closed, consistently
+    wound, edge- and vertex-manifold surface: every half-edge ``a -> b`` is the only
+    one from ``a`` to ``b`` and has exactly one twin ``b -> a``, no face repeats a
+    vertex, the faces around every used vertex form a single fan, and all faces are
+    connected through their vertices. (Then ``check_mesh`` finds no open, non-manifold,
+    bow-tie, winding or duplicate-face problem and one component.) Half-edge
+    ``3 i + k`` runs from corner ``k`` to corner ``k + 1`` of face ``i``."""
+    m = f.shape[0]
+    deg = np.zeros(n + 1, np.int64)
+    for i in range(m):
+        a, b, c = f[i, 0], f[i, 1], f[i, 2]
+        if a == b or b == c or c == a or a < 0 or b < 0 or c < 0 or a >= n or b >= n \
+                or c >= n:
+            return False
+        deg[a + 1] += 1
+        deg[b + 1] += 1
+        deg[c + 1] += 1
+    for v in range(n):
+        deg[v + 1] += deg[v]
+    start = deg  # start[v]:start[v + 1] are the half-edges leaving v
+    fill = start[:n].copy()
+    out = np.empty(3 * m, np.int64)
+    dest = np.empty(3 * m, np.int64)
+    for i in range(m):
+        for k in range(3):
+            a = f[i, k]
+            out[fill[a]] = 3 * i + k
+            dest[fill[a]] = f[i, (k + 1) % 3]
+            fill[a] += 1
+    # each directed edge once, with one twin
+    for a in range(n):
+        for j in range(start[a], start[a + 1]):
+            b = dest[j]
+            for jj in range(start[a], start[a + 1]):
+                if jj != j and dest[jj] == b:
+                    return False
+            twins = 0
+            for jj in range(start[b], start[b + 1]):
+                if dest[jj] == a:
+                    twins += 1
+            if twins != 1:
+                return False
+    # one fan per vertex: from a half-edge v -> b of face i, the next one around v
+    # is the twin of the half-edge c -> v that ends there (c: face i's third corner)
+    for v in range(n):
+        d = start[v + 1] - start[v]
+        if d == 0:
+            continue
+        h0 = out[start[v]]
+        h = h0
+        steps = 0
+        while True:
+            i, k = h // 3, h % 3
+            c = f[i, (k + 2) % 3]
+            nxt = -1
+            for jj in range(start[v], start[v + 1]):
+                if dest[jj] == c:
+                    nxt = out[jj]
+                    break
+            steps += 1
+            if nxt < 0 or steps > d:
+                return False
+            h = nxt
+            if h == h0:
+                break
+        if steps != d:
+            return False
+    # one component
+    parent = np.arange(n)
+    for i in range(m):
+        for k in range(2):
+            ra = _find_root(parent, f[i, k])
+            rb = _find_root(parent, f[i, k + 1])
+            if ra != rb:
+                if ra < rb:
+                    parent[rb] = ra
+                else:
+                    parent[ra] = rb
+    r0 = _find_root(parent, f[0, 0])
+    for i in range(m):
+        if _find_root(parent, f[i, 0]) != r0:
+            return False
+    return True
+
+
+@numba.njit(**_JIT)
+def face_area_volume(v, f, centre, out):
+    """Per face, relative to ``centre`` as ``mesh.face_cross`` computes it: twice the
+    area squared into ``out[i]``; returns the enclosed volume (sum of ``v0 . cross / 6``
+    in face order) and the sum of the terms' magnitudes (for a rounding bound)."""
+    vol = 0.0
+    mag = 0.0
+    for i in range(f.shape[0]):
+        a, b, c = f[i, 0], f[i, 1], f[i, 2]
+        a0, a1, a2 = v[a, 0] - centre[0], v[a, 1] - centre[1], v[a, 2] - centre[2]
+        u0 = (v[b, 0] - centre[0]) - a0
+        u1 = (v[b, 1] - centre[1]) - a1
+        u2 = (v[b, 2] - centre[2]) - a2
+        w0 = (v[c, 0] - centre[0]) - a0
+        w1 = (v[c, 1] - centre[1]) - a1
+        w2 = (v[c, 2] - centre[2]) - a2
+        x0 = u1 * w2 - u2 * w1
+        x1 = u2 * w0 - u0 * w2
+        x2 = u0 * w1 - u1 * w0
+        out[i] = x0 * x0 + x1 * x1 + x2 * x2
+        t = (a0 * x0 + a1 * x1 + a2 * x2) / 6.0
+        vol += t
+        mag += abs(t)
+    return vol, mag
+
+
+@numba.njit(**_JIT)
+def block_normals(cov, rows):
+    """Rows 3-5 of the blocks: a unit eigenvector of the smallest eigenvalue of each
+    block's scatter matrix ``cov`` (nblocks, 3, 3), by cyclic Jacobi rotations (any
+    unit vector gives valid bounds: the thickness is measured along it)."""
+    A = np.empty((3, 3))
+    V = np.empty((3, 3))
+    for blk in range(cov.shape[0]):
+        for i in range(3):
+            for j in range(3):
+                A[i, j] = cov[blk, i, j]
+                V[i, j] = 1.0 if i == j else 0.0
+        for _ in range(12):
+            off = A[0, 1] * A[0, 1] + A[0, 2] * A[0, 2] + A[1, 2] * A[1, 2]
+            diag = A[0, 0] * A[0, 0] + A[1, 1] * A[1, 1] + A[2, 2] * A[2, 2]
+            if not off > 1e-30 * diag:
+                break
+            for p, q in ((0, 1), (0, 2), (1, 2)):
+                apq = A[p, q]
+                if apq == 0.0:
+                    continue
+                theta = (A[q, q] - A[p, p]) / (2.0 * apq)
+                t = (1.0 if theta >= 0 else -1.0) / (abs(theta) + math.sqrt(theta * theta + 1.0))
+                c = 1.0 / math.sqrt(t * t + 1.0)
+                s = t * c
+                for k in range(3):  # A <- J^T A J, V <- V J
+                    akp, akq = A[k, p], A[k, q]
+                    A[k, p] = c * akp - s * akq
+                    A[k, q] = s * akp + c * akq
+                for k in range(3):
+                    apk, aqk = A[p, k], A[q, k]
+                    A[p, k] = c * apk - s * aqk
+                    A[q, k] = s * apk + c * aqk
+                for k in range(3):
+                    vkp, vkq = V[k, p], V[k, q]
+                    V[k, p] = c * vkp - s * vkq
+                    V[k, q] = s * vkp + c * vkq
+        best = 0
+        if A[1, 1] < A[best, best]:
+            best = 1
+        if A[2, 2] < A[best, best]:
+            best = 2
+        x0, x1, x2 = _unit3(V[0, best], V[1, best], V[2, best])
+        if x0 == 0.0 and x1 == 0.0 and x2 == 0.0:
+            x0 = 1.0
+        rows[3, blk], rows[4, blk], rows[5, blk] = x0, x1, x2
+
+
+@numba.njit(**_JIT)
+def _unit_cross(v, f, i, centre):
+    """``mesh.face_normals`` of face ``i`` of ``v`` (relative to ``centre``)."""
+    a, b, c = f[i, 0], f[i, 1], f[i, 2]
+    a0, a1, a2 = v[a, 0] - centre[0], v[a, 1] - centre[1], v[a, 2] - centre[2]
+    u0 = (v[b, 0] - centre[0]) - a0
+    u1 = (v[b, 1] - centre[1]) - a1
+    u2 = (v[b, 2] - centre[2]) - a2
+    w0 = (v[c, 0] - centre[0]) - a0
+    w1 = (v[c, 1] - centre[1]) - a1
+    w2 = (v[c, 2] - centre[2]) - a2
+    x0 = u1 * w2 - u2 * w1
+    x1 = u2 * w0 - u0 * w2
+    x2 = u0 * w1 - u1 * w0
+    length = math.sqrt(x0 * x0 + x1 * x1 + x2 * x2)
+    if length > 0:
+        return x0 / length, x1 / length, x2 / length
+    return 0.0, 0.0, 0.0
+
+
+@numba.njit(**_JIT)
+def folded_faces(vs, cs, vt, ct, f, out):
+    """``out[i]``: the unit normal of face ``i`` on ``vt`` points against the one on
+    ``vs`` (negative dot product; zero-area faces are not folded). ``cs``, ``ct``: the
+    bounding-box centres the normals are computed around, as ``mesh.face_normals``."""
+    for i in range(f.shape[0]):
+        n0, n1, n2 = _unit_cross(vs, f, i, cs)
+        m0, m1, m2 = _unit_cross(vt, f, i, ct)
+        out[i] = n0 * m0 + n1 * m1 + n2 * m2 < 0
+
+
+@numba.njit(**_JIT)
+def face_centroids(v, f, out):
+    """``v[f].mean(axis=1)`` (the corners summed in order, then divided by 3)."""
+    for i in range(f.shape[0]):
+        a, b, c = f[i, 0], f[i, 1], f[i, 2]
+        for k in range(3):
+            out[i, k] = ((v[a, k] + v[b, k]) + v[c, k]) / 3.0
+
+
+@numba.njit(**_JIT)
+def gather_triangles(v, f, order, tri):
+    """``v[f][order]`` into ``tri`` (m, 3, 3) without the intermediate copy."""
+    for i in range(order.shape[0]):
+        r = order[i]
+        for j in range(3):
+            x = f[r, j]
+            for k in range(3):
+                tri[i, j, k] = v[x, k]
+
+
+@numba.njit(**_JIT)
+def winding_reps(k, spans, hit, offsets, need, inverse):
+    """The ray of each of ``k`` points (``_winding``): the first point of its coarsest
+    block that touches no triangle (``hit[offsets[L] + block]`` False at level ``L``,
+    block size ``spans[L]``, coarsest first), else the point itself. The rays are in
+    ascending order (nested blocks), so ``need`` gets each once, as ``np.unique``
+    would, and ``inverse`` the ray of each point. Returns how many rays."""
+    count = 0
+    last = -1
+    for i in range(k):
+        r = i
+        for L in range(spans.shape[0]):
+            b = i // spans[L]
+            if not hit[offsets[L] + b]:
+                r = b * spans[L]
+                break
+        if r != last:
+            need[count] = r
+            count += 1
+            last = r
+        inverse[i] = count - 1
+    return count

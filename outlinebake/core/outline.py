@@ -57,7 +57,7 @@ from typing import Any
 import numpy as np
 
 from ..errors import ConfigError, InputError
-from .mesh import (Mesh, bbox_diagonal, edge_topology, face_normals, require_valid,
+from .mesh import (Mesh, bbox_diagonal, edge_topology, require_valid,
                    signed_volumes, weld)
 from .normals import NormalsOptions, OffsetOptions, resolve_extent, vertex_offsets
 from .options import option
@@ -302,9 +302,13 @@ def outline_shell(mesh: Mesh, options: OutlineOptions | None = None) -> tuple[Me
     remap[ref_idx] = np.arange(len(ref_idx))
     shell_faces = remap[wf[keep]]
     base = w.vertices[ref_idx]
+    from . import _geom_kernels as gk
+
+    base_centre = (base.min(axis=0) + base.max(axis=0)) * 0.5
     # a room (negative enclosed volume) gets an inward shell, judged as one
-    inward = bool(signed_volumes(base, shell_faces, np.zeros(len(shell_faces), np.int64),
-                                 1)[0] < 0)
+    # (mesh.signed_volumes, summed in face order in one compiled pass)
+    inward = bool(gk.face_area_volume(base, shell_faces, base_centre,
+                                      np.empty(len(shell_faces)))[0] < 0)
     offsets_cache: dict[float, Any] = {e_req: first}
 
     def offsets_at(e: float):
@@ -337,9 +341,10 @@ def outline_shell(mesh: Mesh, options: OutlineOptions | None = None) -> tuple[Me
     full_v = build(e_req)
     # faces that turned over (the offsets of a slot narrower than twice the extent
     # cross): the shell overlaps itself there even where no faces cross
-    n_src = face_normals(base, shell_faces)[0]
-    n_shell = face_normals(full_v, shell_faces)[0]
-    folded = np.flatnonzero(np.einsum("ij,ij->i", n_src, n_shell) < 0)
+    turned = np.empty(len(shell_faces), bool)
+    gk.folded_faces(base, base_centre, full_v, (full_v.min(axis=0) + full_v.max(axis=0)) * 0.5,
+                    shell_faces, turned)
+    folded = np.flatnonzero(turned)
     full = measure(full_v, shell_faces, e_req, 0.0, _FULL_CLEARANCE * e_req, folded)
     folds = len(folded) > 0
     c0 = full.clearance  # exact below 0.8 extent, inf above
@@ -467,27 +472,25 @@ def _assess(v: np.ndarray, f: np.ndarray, src: _Source, bound: np.ndarray | floa
     closed, codes = _closed(v, f, options.weld_tolerance, inward)
     hits = overlap = None
     vc = v - src.centre
+    tris = _Triangles(vc, f)
     if options.check_self_intersections:
-        from .check import _self_intersecting_faces
-
-        hits = _self_intersecting_faces(v, f)
+        hits = _self_intersections(tris, f)
         fold = np.zeros(0, np.int64) if folded is None else folded
         boundary = _boundary_faces(vc, f, hits, closed and not folds and len(fold) == 0,
                                    inward)
         overlap = np.union1d(np.union1d(hits, fold), np.flatnonzero(~boundary))
     else:
         boundary = np.ones(len(f), bool)
-    tris = _Triangles(vc, f)
     inside = _winding(vc, f, src.p, tris=tris, pts=src.tree) >= _inside_from(inward)
     every = bool(boundary.all())
     fb = f if every else f[boundary]
     tb = tris if every else _Triangles(vc, fb)
     d = _closest(vc, fb, src.p, bound=np.broadcast_to(np.asarray(bound, np.float64),
                                                       (len(src.p),)),
-                 tris=tb, pts=src.tree)[0]
+                 tris=tb, pts=src.tree, distance_only=True)[0]
     out = ~inside & ~np.isfinite(d)
     if out.any():  # how far outside: measured to the end
-        d[out] = _closest(vc, fb, src.p[out], tris=tb)[0]
+        d[out] = _closest(vc, fb, src.p[out], tris=tb, distance_only=True)[0]
     return _Attempt(v, f, 0.0, 0.0, np.where(inside, d, -d), closed, codes, overlap, boundary,
                     tb)
 
@@ -499,7 +502,7 @@ def _exact_min(att: _Attempt, src: _Source) -> np.ndarray:
         return c  # the outside points are exact already, and smallest
     vc = att.vertices - src.centre
     d = _closest(vc, att.faces[att.boundary], src.p, bound="min", tris=att.boundary_tris,
-                 pts=src.tree)[0]
+                 pts=src.tree, distance_only=True)[0]
     return np.where(np.isfinite(d), d, c)
 
 
@@ -527,12 +530,66 @@ def _inside_from(inward: bool) -> int:
 
 def _closed(v: np.ndarray, f: np.ndarray, weld_tolerance: float,
             inward: bool = False) -> tuple[bool, tuple[str, ...]]:
+    """``check_mesh``'s verdict on a shell: closed (no error), and every code it reports.
+
+    A shell that :func:`_clean_closed` proves clean gets ``(True, ())`` without
+    running the rule set; any other shell is checked in full.
+    """
+    if _clean_closed(v, f, weld_tolerance, inward):
+        return True, ()
     from .check import CheckOptions, check_mesh
 
     rep = check_mesh(Mesh("shell", v, f), CheckOptions(weld_tolerance=weld_tolerance,
                                                        mesh_class="room" if inward
                                                        else "object"))
     return rep.is_closed, tuple(fd.code for fd in rep.findings)
+
+
+def _clean_closed(v: np.ndarray, f: np.ndarray, weld_tolerance: float,
+                  inward: bool = False) -> bool:
+    """Whether ``check_mesh`` (default rules, this weld tolerance, ``mesh_class`` room
+    when ``inward``, else object) certainly finds nothing at all in the mesh.
+
+    A sufficient test in O(faces): the weld merges no vertices (every vertex in a
+    cell of its own), the faces form one closed, consistently wound, edge- and
+    vertex-manifold surface (:func:`._geom_kernels.closed_clean_topology`: then
+    no face repeats another), no face is near the degenerate-area threshold and
+    the enclosed volume is clearly above the zero-volume threshold with the
+    sign of the mesh class (margins cover the rounding of the two summations).
+    False means "not proven": the caller runs the rule set.
+    """
+    from . import _geom_kernels as gk
+    from .check import CheckOptions
+
+    v = np.asarray(v, np.float64)
+    f = np.ascontiguousarray(f, np.int64)
+    n, m = len(v), len(f)
+    if m < 4 or f.ndim != 2 or f.shape[1] != 3 or not np.all(np.isfinite(v)):
+        return False
+    lo, hi = v.min(axis=0), v.max(axis=0)
+    centre = (lo + hi) * 0.5
+    diag = float(np.linalg.norm(hi - lo))
+    cell = weld_tolerance * diag
+    if not (cell > 0 and math.isfinite(cell)):
+        return False
+    q = np.floor((v - centre) / cell + 0.5)  # mesh.weld's grid
+    if not np.abs(q).max() < (1 << 20):
+        return False
+    q = q.astype(np.int64) + (1 << 20)
+    key = np.sort((q[:, 0] << 42) | (q[:, 1] << 21) | q[:, 2])
+    if np.any(key[1:] == key[:-1]):
+        return False  # the weld merges vertices: topology changes
+    if not gk.closed_clean_topology(f, n):
+        return False
+    opts = CheckOptions()
+    area2 = np.empty(m)
+    vol, mag = gk.face_area_volume(v, f, centre, area2)
+    if not area2.min() > (2.0 * opts.area_tolerance * diag * diag) ** 2 * (1.0 + 1e-6):
+        return False
+    err = 4.0 * (m + 3) * np.finfo(np.float64).eps * mag
+    if not abs(vol) > opts.volume_tolerance * diag ** 3 + err:
+        return False
+    return bool(vol < 0) if inward else bool(vol > 0)
 
 
 def _simplify(v: np.ndarray, f: np.ndarray, ratio: float) -> tuple[np.ndarray, np.ndarray]:
@@ -549,10 +606,14 @@ def _simplify(v: np.ndarray, f: np.ndarray, ratio: float) -> tuple[np.ndarray, n
                                              target_reduction=float(ratio))
     tris = np.asarray(tris, np.int64).reshape(-1, 3)
     pts = np.asarray(pts, np.float64)
-    tris = tris[~_repeated(tris)]
+    tris = np.ascontiguousarray(tris[~_repeated(tris)])
     # a collapse can leave a fin: two faces on the same three vertices, opposite
-    # windings (a non-manifold edge); the pair is no surface, so both go
-    tris = _remove_duplicates(tris, len(pts), cancel_opposite=True)[0]
+    # windings (a non-manifold edge); the pair is no surface, so both go. (A closed,
+    # connected manifold of more than two faces has no such pair: skip the search.)
+    from . import _geom_kernels as gk
+
+    if not (len(tris) > 2 and gk.closed_clean_topology(tris, len(pts))):
+        tris = _remove_duplicates(tris, len(pts), cancel_opposite=True)[0]
     used = np.zeros(len(pts), bool)
     used[tris.reshape(-1)] = True
     remap = np.cumsum(used) - 1
@@ -636,13 +697,13 @@ def measure_clearance(shell_vertices: np.ndarray, shell_faces: np.ndarray, point
         d, tri, region, q = _closest(vc, f, pc)
         normal = _pseudo_normals(vc, f)[tri, region]
         return np.where(np.einsum("ij,ij->i", pc - q, normal) < 0, d, -d)
-    from .check import _self_intersecting_faces
-
     if inward is None:
         inward = bool(signed_volumes(v, f, np.zeros(len(f), np.int64), 1)[0] < 0)
-    inside = _winding(vc, f, pc) >= _inside_from(inward)
-    d = _closest(vc, f[_boundary_faces(vc, f, _self_intersecting_faces(v, f), inward=inward)],
-                 pc)[0]
+    tris = _Triangles(vc, f)
+    inside = _winding(vc, f, pc, tris=tris) >= _inside_from(inward)
+    boundary = _boundary_faces(vc, f, _self_intersections(tris, f), inward=inward)
+    d = _closest(vc, f[boundary], pc, tris=tris if boundary.all() else None,
+                 distance_only=True)[0]
     return np.where(inside, d, -d)
 
 
@@ -792,12 +853,17 @@ class _Triangles:
     """
 
     def __init__(self, v: np.ndarray, f: np.ndarray) -> None:
-        tri = v[f]  # (m, 3, 3)
-        order = _curve_order(tri.mean(axis=1))
-        self.order = order
-        tri = np.ascontiguousarray(tri[order], np.float64)
-        self.m = m = len(tri)
         from . import _geom_kernels as gk
+
+        v = np.ascontiguousarray(v, np.float64)
+        f = np.ascontiguousarray(f, np.int64).reshape(-1, 3)
+        centroids = np.empty((len(f), 3))
+        gk.face_centroids(v, f, centroids)  # v[f].mean(axis=1), bitwise
+        order = _curve_order(centroids)
+        self.order = order
+        tri = np.empty((len(f), 3, 3))
+        gk.gather_triangles(v, f, order, tri)  # v[f][order]
+        self.m = m = len(tri)
 
         self.a, self.b, self.c, cross, self.normal, self.centroid, self.lo, self.hi = (
             np.empty((3, m)) for _ in range(8))
@@ -862,8 +928,7 @@ class _Points:
             rows = np.empty((15, count))
             cov = np.empty((count, 3, 3))
             gk.block_rows(self.p, s, rows, cov)
-            nb = np.linalg.eigh(cov)[1][:, :, 0].T
-            rows[3:6] = nb
+            gk.block_normals(cov, rows)
             gk.block_thickness(self.p, s, rows)
             rows[8] = 0.0
             self.levels.append(rows)
@@ -880,8 +945,8 @@ class _Points:
         return out
 
 
-def _dual(points: _Points, tris: _Triangles, mode: int, skip: int = 0, slack2: float = 0.0
-          ) -> tuple[np.ndarray, np.ndarray, dict[int, np.ndarray]]:
+def _dual(points: _Points, tris: _Triangles, mode: int, skip: int = 0, slack2: float = 0.0,
+          touched: bool = True) -> tuple[np.ndarray, np.ndarray, dict[int, np.ndarray]]:
     """(block, leaf) pairs that the keep test ``mode`` cannot rule out: a
     level-synchronous dual descent of both trees, aligned at the bottom (the point
     tree's bottom less ``skip`` levels).
@@ -890,7 +955,7 @@ def _dual(points: _Points, tris: _Triangles, mode: int, skip: int = 0, slack2: f
     bound is within the block's upper bound (``_geom_kernels._lb2 <= P[8]^2``),
     ``MODE_SLACK`` those within ``slack2``, ``MODE_RAY`` those a +z ray can join
     (``_geom_kernels._ray``). Also returns, per point level, the blocks that still
-    had a pair there.
+    had a pair there (with ``touched`` False: an empty dict).
     """
     from . import _geom_kernels as gk
 
@@ -905,7 +970,7 @@ def _dual(points: _Points, tris: _Triangles, mode: int, skip: int = 0, slack2: f
 
     zero = np.zeros(1, np.int64)
     bi, ti = expand(points.levels[0], tris.levels[0], zero, zero, 1, 1)
-    touched = {0: np.unique(bi)}
+    hit = {0: np.unique(bi)} if touched else {}
     ip = it = 0
     for s in range(1, steps + 1):
         nip = max(0, dp - 1 - (steps - s))
@@ -922,13 +987,14 @@ def _dual(points: _Points, tris: _Triangles, mode: int, skip: int = 0, slack2: f
         bi = np.concatenate(out_b) if out_b else np.zeros(0, np.int64)
         ti = np.concatenate(out_t) if out_t else np.zeros(0, np.int64)
         ip, it = nip, nit
-        touched[ip] = np.unique(bi)
-    return bi, ti, touched
+        if touched:
+            hit[ip] = np.unique(bi)
+    return bi, ti, hit
 
 
 def _closest(v: np.ndarray, f: np.ndarray, p: np.ndarray, bound: Any = None, *,
-             tris: "_Triangles | None" = None, pts: "_Points | None" = None
-             ) -> tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray]:
+             tris: "_Triangles | None" = None, pts: "_Points | None" = None,
+             distance_only: bool = False) -> tuple[np.ndarray, Any, Any, Any]:
     """Exact nearest point on the triangles ``v[f]`` of each point ``p`` (k, 3).
 
     Returns distance (k,), triangle index into ``f`` (k,), region (k,: 0
@@ -941,6 +1007,7 @@ def _closest(v: np.ndarray, f: np.ndarray, p: np.ndarray, bound: Any = None, *,
     that near); ``"min"`` measures only the points that can be nearest of all
     (the others get ``inf``), so the smallest distance is exact. ``tris`` and
     ``pts``: the trees of ``v[f]`` and ``p``, when the caller has them.
+    ``distance_only``: only the distances are returned (the rest ``None``).
     """
     from scipy.spatial import cKDTree
 
@@ -974,7 +1041,7 @@ def _closest(v: np.ndarray, f: np.ndarray, p: np.ndarray, bound: Any = None, *,
     # blocks of _BLOCK * _PBRANCH points against leaves, then blocks of _BLOCK
     # points against triangles, then points against triangles
     skip = 1 if len(pts.spans) > 1 else 0
-    bi, ti, _ = _dual(pts, tris, gk.MODE_BOUND, skip)
+    bi, ti, _ = _dual(pts, tris, gk.MODE_BOUND, skip, touched=False)
     best_d2 = np.full(k, np.inf)
     best_t = np.zeros(k, np.int64)
     best_r = np.zeros(k, np.int64)
@@ -988,8 +1055,50 @@ def _closest(v: np.ndarray, f: np.ndarray, p: np.ndarray, bound: Any = None, *,
     if bound is None and not found.all():  # pragma: no cover - the bounds are valid
         raise AssertionError("nearest-triangle search lost a point")
     d = np.where(found, np.sqrt(best_d2), np.inf)
+    if distance_only:
+        return pts.unsort(d), None, None, None
     tri = np.where(found, tris.order[best_t], -1)
     return pts.unsort(d), pts.unsort(tri), pts.unsort(best_r), pts.unsort(best_q.T)
+
+
+def _self_intersections(tris: _Triangles, f: np.ndarray) -> np.ndarray:
+    """Faces that cross another face, ascending indices into ``f`` (the triangles of
+    ``tris``): pymeshlab's face-face test (``check._self_intersecting_faces``) in
+    float64 over the tree's self-join (see :mod:`._geom_kernels`).
+
+    Faces sharing an edge (or all three vertices) do not cross; faces sharing
+    one vertex cross where one face's edge opposite it, moved halfway towards
+    it, pierces the other face's interior; other faces cross where they still
+    meet when either is moved a little (touching and coplanar faces do not
+    cross). pymeshlab's shared-vertex test has an absolute epsilon that hides
+    such crossings on small models (a few cm across); this one does not
+    depend on the scale. Deterministic (the set does not depend on the order
+    pairs are visited in).
+    """
+    from . import _geom_kernels as gk
+
+    m = tris.m
+    if m < 2:
+        return np.zeros(0, np.int64)
+    fv = np.ascontiguousarray(np.asarray(f, np.int64)[tris.order])
+    ai = bi = np.zeros(1, np.int64)
+    step = max(1, _CHUNK // (_BRANCH * _BRANCH))
+    for level in tris.levels[1:]:
+        out_a, out_b = [], []
+        for k in range(0, len(ai), step):
+            a, b = ai[k:k + step], bi[k:k + step]
+            ca = np.empty(len(a) * _BRANCH * _BRANCH, np.int64)
+            cb = np.empty_like(ca)
+            n = gk.self_expand(level, a, b, _BRANCH, ca, cb)
+            out_a.append(ca[:n])
+            out_b.append(cb[:n])
+        ai, bi = np.concatenate(out_a), np.concatenate(out_b)
+    hit = np.zeros(m, bool)
+    gk.self_hits_leaves(ai, bi, tris.levels[-1], tris.lo, tris.hi, tris.a, tris.b, tris.c,
+                        fv, tris.spans[-1], hit)
+    out = np.zeros(m, bool)
+    out[tris.order] = hit
+    return np.flatnonzero(out)
 
 
 def _winding(v: np.ndarray, f: np.ndarray, p: np.ndarray, *, tris: "_Triangles | None" = None,
@@ -1011,18 +1120,16 @@ def _winding(v: np.ndarray, f: np.ndarray, p: np.ndarray, *, tris: "_Triangles |
     from . import _geom_kernels as gk
 
     _, _, touched = _dual(pts, tris, gk.MODE_SLACK, slack2=slack2)
-    idx = np.arange(k)
-    rep = idx.copy()
-    assigned = np.zeros(k, bool)
-    for level, span in enumerate(pts.spans):
-        block = idx // span
-        hit = np.zeros(pts.levels[level].shape[1], bool)
-        hit[touched.get(level, np.zeros(0, np.int64))] = True
-        free = ~hit[block] & ~assigned
-        rep[free] = block[free] * span
-        assigned |= free
-    need, inverse = np.unique(rep, return_inverse=True)
-    w = _ray_winding(tris, pts.p[:, need].T)[inverse.reshape(-1)]
+    sizes = [pts.levels[level].shape[1] for level in range(len(pts.spans))]
+    offsets = np.concatenate([[0], np.cumsum(sizes)[:-1]]).astype(np.int64)
+    hit = np.zeros(int(sum(sizes)), bool)
+    for level in range(len(pts.spans)):
+        hit[offsets[level] + touched.get(level, np.zeros(0, np.int64))] = True
+    need = np.empty(k, np.int64)
+    inverse = np.empty(k, np.int64)
+    n_rays = gk.winding_reps(k, np.asarray(pts.spans, np.int64), hit, offsets, need, inverse)
+    need = need[:n_rays]
+    w = _ray_winding(tris, pts.p[:, need].T)[inverse]
     log.debug("winding: %d points, %d rays", k, len(need))
     return pts.unsort(w)
 
@@ -1044,7 +1151,7 @@ def _ray_winding(tris: _Triangles, p: np.ndarray, exclude: np.ndarray | None = N
 
     k = len(p)
     pts = _Points(p)
-    bi, ti, _ = _dual(pts, tris, gk.MODE_RAY)
+    bi, ti, _ = _dual(pts, tris, gk.MODE_RAY, touched=False)
     wn = np.zeros(k, np.int64)
     ex = np.zeros(1, np.int64) if exclude is None else np.asarray(exclude, np.int64)
     gk.ray_winding_pairs(bi, ti, tris.levels[-1], tris.lo, tris.hi, tris.a, tris.b, tris.c,
