@@ -53,3 +53,41 @@ def test_public_api_is_exported():
         assert callable(getattr(ob, name))
     import importlib
     assert importlib.import_module("outlinebake.bake").bake is ob.bake_assets
+
+
+def test_make_scenes_example_reproduces_the_committed_scenes(tmp_path):
+    ns = runpy.run_path(str(EXAMPLES / "make_scenes.py"))
+    written = ns["main"](tmp_path)
+    assert [p.name for p in written] == ["desert_city.glb", "temple.glb", "corridor.glb"]
+    for p in written:
+        assert p.read_bytes() == (EXAMPLES / "scenes" / p.name).read_bytes(), p.name
+
+
+def test_examples_readme_commands_run(tmp_path, monkeypatch, capsys):
+    """The three commands of examples/README.md, as written, on the committed scenes
+    (the bench at a smaller size and fewer frames to keep the suite quick)."""
+    import re
+    import shlex
+    import shutil
+
+    from outlinebake.cli import main
+
+    text = (EXAMPLES / "README.md").read_text()
+    block = re.search(r"```bash\n(.*?)```", text, re.S).group(1)
+    commands = [shlex.split(line) for line in block.strip().splitlines()]
+    assert [c[:2] for c in commands] == [["outlinebake", "bake"], ["outlinebake", "preview"],
+                                         ["outlinebake", "bench"]]
+    shutil.copytree(EXAMPLES, tmp_path / "examples")
+    shutil.copy(ROOT / "pyproject.toml", tmp_path / "pyproject.toml")
+    monkeypatch.chdir(tmp_path)
+    bake, preview, bench = (c[1:] for c in commands)
+    assert main(bake) == 0
+    assert main(preview) == 0 and (tmp_path / "temple.png").is_file()
+    small = bench[:bench.index("--size")] + ["--size", "160x112", "--repeat", "1",
+                                              "--reference-samples", "4"] + \
+        bench[bench.index("-o"):]
+    assert main(small) == 0
+    assert (tmp_path / "build" / "bench" / "results.md").is_file()
+    md = (tmp_path / "build" / "bench" / "results.md").read_text()
+    for scene in ("desert_city.glb", "temple.glb", "corridor.glb"):
+        assert f"| {scene} | concave=ignore |" in md
