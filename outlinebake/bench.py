@@ -222,7 +222,7 @@ def _row(name, scene, outlines, point, prep, cached, rep, radius, extent) -> dic
            "renderer": rep.renderer, "width": rep.width, "height": rep.height,
            "views": len(rep.views), "radius": radius, "extent": extent,
            "counting": rep.counting, "strategy": rep.strategy,
-           "triangles": int(scene.n_faces), "outline_triangles": int(outlines.n_faces),
+           "triangles": _placed(scene), "outline_triangles": _placed(outlines),
            "preprocess_s": round(prep, 4), "preprocess_cached": cached,
            "full_avg_ms": _mean(frames["full"]), "full_worst_ms": _max(frames["full"]),
            "odssao_avg_ms": _mean(frames["odssao"]), "odssao_worst_ms": _max(frames["odssao"]),
@@ -253,6 +253,11 @@ def _row(name, scene, outlines, point, prep, cached, rep, radius, extent) -> dic
                     "ssim_masked_vs_rt": pooled("masked_ao", "ssim"),
                     "ssim_standalone_vs_rt": pooled("standalone", "ssim")})
     return row
+
+
+def _placed(scene: Scene) -> int:
+    """Triangles drawn: every node's mesh, instances counted each time (Table 1's)."""
+    return int(sum(scene.meshes[n.mesh].n_faces for n in scene.nodes if n.mesh is not None))
 
 
 def _mean(x) -> float:

@@ -123,8 +123,8 @@ def mesh_class(components: list[Component]) -> str:
 
 # ---------------------------------------------------------------------------- patches
 
-def concave_edges(vertices: np.ndarray, faces: np.ndarray, crease_angle: float
-                  ) -> tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray, np.ndarray]:
+def concave_edges(vertices: np.ndarray, faces: np.ndarray, crease_angle: float, *,
+                  topo=None) -> tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray, np.ndarray]:
     """Manifold edges of a welded mesh and how sharp each is.
 
     Returns ``(face_a, face_b, crease, sharp, angle)`` per interior edge: the
@@ -135,7 +135,7 @@ def concave_edges(vertices: np.ndarray, faces: np.ndarray, crease_angle: float
     """
     v = np.asarray(vertices, np.float64)
     f = np.asarray(faces, np.int64)
-    topo = edge_topology(f, len(v))
+    topo = topo if topo is not None else edge_topology(f, len(v))
     _, h1, h2 = topo.manifold_pairs()
     fa, fb = h1 // 3, h2 // 3
     n, area = face_normals(v, f)
@@ -580,21 +580,26 @@ def mesh_outline(mesh: Mesh, outline_options=None, options: ConcaveOptions | Non
 
     outline_options = outline_options or OutlineOptions()
     options = options or ConcaveOptions()
+    w = weld(mesh.vertices, mesh.faces, outline_options.weld_tolerance)
+    topo = edge_topology(w.faces, len(w.vertices))
+    closed = bool(len(topo) and (topo.face_count == 2).all() and (topo.winding == 0).all())
     if options.concave == "split":
-        w = weld(mesh.vertices, mesh.faces, outline_options.weld_tolerance)
-        _, comps = classify_components(w.vertices, w.faces, 0.0)
-        crease = concave_edges(w.vertices, w.faces, options.crease_angle)[2]
-        if crease.any() or any(not c.closed for c in comps):
+        crease = concave_edges(w.vertices, w.faces, options.crease_angle, topo=topo)[2]
+        if crease.any() or not closed:
             out, rep = concave_outline(mesh, outline_options, options)
             d = rep.to_dict()
             d.update(kind="slabs", min_clearance=None, simplify_achieved=0.0,
                      self_intersections=None)
             return out, d
-        cls = mesh_class(comps)
+    if closed:  # one sign for the whole mesh is enough here: the largest part decides
+        _, comps = classify_components(w.vertices, w.faces, 0.0) if len(w.faces) < 200_000 \
+            else (None, [Component(0, len(w.faces), True, float(signed_volumes(
+                w.vertices, w.faces, np.zeros(len(w.faces), np.int64), 1)[0]), "object")])
+        if len(comps) == 1 and comps[0].volume < 0:
+            comps = [dataclasses.replace(comps[0], mesh_class="room")]
     else:
-        w = weld(mesh.vertices, mesh.faces, outline_options.weld_tolerance)
         _, comps = classify_components(w.vertices, w.faces, 0.0)
-        cls = mesh_class(comps)
+    cls = mesh_class(comps)
     shell, rep = outline_shell(mesh, outline_options)
     d = rep.to_dict()
     d.update(kind="shell", mode=options.concave, mesh_class=cls)
