@@ -10,9 +10,9 @@ copied here; these procedural stand-ins have the same character:
   rectangular blocks: a hall (a room: its faces point inwards), pillars,
   stepped platforms, an altar and stacked blocks.
 * ``corridor.glb`` - "Corridor": a science-fiction corridor whose room mesh the
-  paper's authors did not prepare (a single inward mesh whose own corners one
-  outline cannot see), with wall panels, ribs, pipes along the ceiling and
-  crates.
+  paper's authors did not prepare: one inward mesh that carries the ribs of the
+  walls and ceiling and a raised walkway (its own creases, which one outline
+  cannot see), with wall panels, a pipe and crates as separate meshes.
 
 Meshes are shared between nodes (instancing) wherever the same block repeats.
 The output is deterministic: a test regenerates the files and compares bytes.
@@ -103,24 +103,43 @@ def temple() -> ob.Scene:
     return ob.Scene(meshes, tuple(nodes), source="temple")
 
 
+def _manifold_mesh(name: str, solid) -> ob.Mesh:
+    m = solid.to_mesh()
+    return ob.Mesh(name, np.asarray(m.vert_properties, np.float64)[:, :3],
+                   np.asarray(m.tri_verts, np.int64))
+
+
 def corridor() -> ob.Scene:
-    length = 24.0
-    hall = _tessellate(_room("corridor", (-length / 2, 0.0, -2.0), (length / 2, 3.2, 2.0)), 5)
-    panel = _tessellate(box_mesh("wall_panel", (-0.9, 0.4, -0.08), (0.9, 2.4, 0.08)), 2)
-    rib = box_mesh("rib", (-0.15, 0.0, -0.15), (0.15, 3.2, 0.15))
+    """The room mesh carries the corridor's structure itself: ribs framing the walls
+    and ceiling are cut out of one inward mesh (the space inside minus the ribs),
+    as a modelled sci-fi corridor would be. One outline of it sees none of that."""
+    import manifold3d as m3
+
+    length, width, height = 24.0, 4.0, 3.2
+    space = m3.Manifold.cube([length, height, width]).translate([-length / 2, 0.0, -width / 2])
+    ribs = []
+    for x in np.arange(-length / 2 + 2.0, length / 2 - 1.0, 3.0):
+        for z0 in (-width / 2 - 0.1, width / 2 - 0.35):  # wall ribs, 0.25 into the corridor
+            ribs.append(m3.Manifold.cube([0.4, height + 0.2, 0.45]).translate(
+                [x - 0.2, -0.1, z0]))
+        ribs.append(m3.Manifold.cube([0.4, 0.45, width + 0.2]).translate(  # ceiling beam
+            [x - 0.2, height - 0.3, -width / 2 - 0.1]))
+    # a raised walkway edge along one wall
+    ribs.append(m3.Manifold.cube([length + 0.2, 0.25, 0.6]).translate(
+        [-length / 2 - 0.1, -0.1, width / 2 - 0.5]))
+    interior = space - m3.Manifold.batch_boolean(ribs, m3.OpType.Add)
+    room = _manifold_mesh("corridor", interior)
+    room = _tessellate(room.replace(faces=room.faces[:, ::-1]), 2)  # inward: a room
+    panel = _tessellate(box_mesh("wall_panel", (-0.9, 0.4, -0.08), (0.9, 2.2, 0.08)), 2)
     pipe = box_mesh("pipe", (-length / 2, -0.12, -0.12), (length / 2, 0.12, 0.12))
     crate = box_mesh("crate", (-0.45, 0.0, -0.45), (0.45, 0.9, 0.45))
-    meshes = (hall, panel, rib, pipe, crate)
+    meshes = (room, panel, pipe, crate)
     nodes = [ob.Node("/corridor", np.eye(4), 0)]
-    for k, x in enumerate(np.arange(-length / 2 + 2.0, length / 2 - 1.0, 4.0)):
-        for side, z in (("n", -2.0 + 0.08), ("s", 2.0 - 0.08)):
-            nodes.append(ob.Node(f"/panels/{side}{k}", translation((x, 0.0, z)), 1))
-            nodes.append(ob.Node(f"/ribs/{side}{k}",
-                                 translation((x + 2.0, 0.0, z * 0.96)), 2))
-    nodes.append(ob.Node("/pipes/a", translation((0.0, 3.2 - 0.12, -1.2)), 3))
-    nodes.append(ob.Node("/pipes/b", translation((0.0, 3.2 - 0.12, -0.9)), 3))
-    for k, (x, z) in enumerate([(-6.0, 0.8), (-5.1, 0.8), (3.0, -1.0), (9.0, 0.2)]):
-        nodes.append(ob.Node(f"/crates/c{k}", translation((x, 0.0, z)), 4))
+    for k, x in enumerate(np.arange(-length / 2 + 3.5, length / 2 - 1.0, 6.0)):
+        nodes.append(ob.Node(f"/panels/n{k}", translation((x, 0.0, -width / 2 + 0.08)), 1))
+    nodes.append(ob.Node("/pipes/a", translation((0.0, height - 0.42, -1.2)), 2))
+    for k, (x, z) in enumerate([(-6.5, 0.3), (-5.6, 0.3), (3.5, -1.0), (8.0, 0.0)]):
+        nodes.append(ob.Node(f"/crates/c{k}", translation((x, 0.0, z)), 3))
     return ob.Scene(meshes, tuple(nodes), source="corridor")
 
 

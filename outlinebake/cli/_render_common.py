@@ -38,34 +38,15 @@ def load_inputs(args: argparse.Namespace, render_names: list[str], views: int):
     from ..config import Config, load_config
     from ..io.registry import read_scene
     from ..render.camera import auto_views, gltf_cameras, parse_camera
+    from ..render.verify import load_outlines
 
     config = Config() if args.no_config else load_config(args.config)
     render = apply_flags(config.options("render"), args, render_names)
     scene = read_scene(args.scene)
-    outlines = read_outlines(args.outlines) if args.outlines else None
+    outlines = load_outlines(args.outlines) if args.outlines else None
     if args.camera:
         cameras = [parse_camera(c, scene.up_axis) for c in args.camera]
     else:
         cameras = gltf_cameras(args.scene) or auto_views(scene, views,
                                                          aspect=render.width / render.height)
     return config, render, scene, outlines, cameras
-
-
-def read_outlines(path: Path):
-    """An outline side-car as a scene of outline meshes only.
-
-    A file whose meshes are named ``*_outline`` (what bake writes, also a USD
-    stage that composes the source and its side-car) keeps just those.
-    """
-    from ..core.mesh import Scene
-    from ..errors import InputError
-    from ..io.registry import read_scene
-
-    sc = read_scene(path)
-    keep = {i for i, m in enumerate(sc.meshes) if m.name.endswith("_outline")}
-    if keep and len(keep) < len(sc.meshes):
-        sc = Scene(sc.meshes, tuple(n for n in sc.nodes if n.mesh is None or n.mesh in keep),
-                   source=sc.source, up_axis=sc.up_axis, meters_per_unit=sc.meters_per_unit)
-    if not any(n.mesh is not None and sc.meshes[n.mesh].n_faces for n in sc.nodes):
-        raise InputError(f"{path}: holds no outline mesh")
-    return sc

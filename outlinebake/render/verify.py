@@ -100,6 +100,24 @@ def bake_outlines(scene: Scene, extent: float, options: OutlineOptions | None = 
     return scene.replace_meshes(shells)
 
 
+def load_outlines(path) -> Scene:
+    """An outline side-car as a scene of outline meshes only.
+
+    A file whose meshes are named ``*_outline`` (what bake writes, also a USD
+    stage that composes the source and its side-car) keeps just those nodes.
+    """
+    from ..io.registry import read_scene
+
+    sc = read_scene(path)
+    keep = {i for i, m in enumerate(sc.meshes) if m.name.endswith("_outline")}
+    if keep and len(keep) < len(sc.meshes):
+        sc = Scene(sc.meshes, tuple(n for n in sc.nodes if n.mesh is None or n.mesh in keep),
+                   source=sc.source, up_axis=sc.up_axis, meters_per_unit=sc.meters_per_unit)
+    if not any(n.mesh is not None and sc.meshes[n.mesh].n_faces for n in sc.nodes):
+        raise InputError(f"{path}: holds no outline mesh")
+    return sc
+
+
 def _median_passes(frames: list[Frame]) -> dict[str, dict]:
     out: dict[str, dict] = {}
     for name in frames[0].ran:
