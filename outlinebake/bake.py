@@ -15,6 +15,16 @@ Guarantees:
   are written, so an interrupted run is picked up where it stopped;
 - side-cars are byte-identical whatever the number of workers.
 
+With ``--concave bake`` every drawn mesh also gets its own ambient occlusion,
+ray-traced on the mesh alone in its own space (once per distinct mesh,
+:mod:`outlinebake.core.bakeao`; Embree when ``embreex`` is installed, trimesh's
+ray casting otherwise), bounded by the outline's extent. It is written as a
+mesh ``<mesh>_ao`` holding the welded source geometry: in the glTF side-car
+with the AO as a float RGB grey ``COLOR_0`` on a child node of every node that
+draws the source mesh (identity transform, so it sits where the source does);
+in the USD side-car as ``primvars:ambientOcclusion`` (vertex interpolation)
+on a Mesh prim beside ``<mesh>_outline``.
+
 Jobs run in-process (``jobs=1``), in a process pool, or on a Dask cluster.
 """
 
@@ -35,8 +45,9 @@ from typing import Any, Callable, Iterable, Sequence
 from ._version import __version__
 from .batch import discover_inputs
 from .config import Config
+from .core.bakeao import AO_SUFFIX, BakeAOOptions, BakedAO, bake_mesh_ao
 from .core.check import Severity, check_scene
-from .core.mesh import Mesh, Scene
+from .core.mesh import Mesh, Node, Scene
 from .core.options import option
 from .core.outline import OutlineOptions
 from .core.regions import ConcaveOptions, mesh_outline
@@ -76,6 +87,7 @@ class AssetJob:
     force: bool = False
     cache_dir: str | None = None
     concave: ConcaveOptions = field(default_factory=ConcaveOptions)
+    bakeao: BakeAOOptions = field(default_factory=BakeAOOptions)
 
 
 @dataclass
@@ -239,8 +251,11 @@ def _options_dict(job: AssetJob, check_options) -> dict:
         return {k: (v.value if isinstance(v, Severity) else
                     {kk: getattr(vv, "value", vv) for kk, vv in v.items()}
                     if isinstance(v, dict) else v) for k, v in d.items()}
-    return {"bake": plain(job.bake), "outline": plain(job.outline),
-            "concave": plain(job.concave), "check": plain(check_options)}
+    out = {"bake": plain(job.bake), "outline": plain(job.outline),
+           "concave": plain(job.concave), "check": plain(check_options)}
+    if job.concave.concave == "bake":     # only where it matters: other modes keep their key
+        out["bakeao"] = plain(job.bakeao)
+    return out
 
 
 def _cache_file(job: AssetJob) -> Path | None:
@@ -352,10 +367,13 @@ def _bake_asset(job: AssetJob, result: AssetResult) -> None:
 
     outlines: list[Mesh | None] = []
     mesh_meta: list[dict | None] = []
+    baked: list[Mesh | None] = []
+    tracer = _ao_tracer() if job.concave.concave == "bake" else None
     for i, mesh in enumerate(meshes):
         if not scene.nodes_of(i):
             outlines.append(None)
             mesh_meta.append(None)
+            baked.append(None)
             continue
         if job.concave.concave != "split" and _has_open_part(mesh, job.outline):
             result.error = (f"mesh '{mesh.name}' is open and --concave {job.concave.concave} "
@@ -382,7 +400,15 @@ def _bake_asset(job: AssetJob, result: AssetResult) -> None:
         outlines.append(shell.replace(name=f"{mesh.name}_outline",
                                       metadata={"extras": {"outlinebake": meta}}))
         mesh_meta.append(meta)
-        result.meshes.append({"name": mesh.name, "nodes": len(scene.nodes_of(i)), **meta})
+        entry = {"name": mesh.name, "nodes": len(scene.nodes_of(i)), **meta}
+        if tracer is not None:
+            ao: BakedAO = bake_mesh_ao(mesh, orep["extent"], tracer, job.bakeao,
+                                       weld_tolerance=job.outline.weld_tolerance)
+            baked.append(ao.mesh(f"{mesh.name}{AO_SUFFIX}"))
+            entry["baked_ao"] = ao.stats()
+        else:
+            baked.append(None)
+        result.meshes.append(entry)
         if orep.get("self_intersections"):
             result.warnings.append(f"mesh '{mesh.name}': outline has "
                                    f"{orep['self_intersections']} self-intersecting faces "
@@ -399,9 +425,63 @@ def _bake_asset(job: AssetJob, result: AssetResult) -> None:
     if content_hash(src)[1] != full_hash:
         result.error = "the source changed during the run; nothing written (rerun to bake it)"
         return
-    _write_outputs(job, scene, outlines, mesh_meta, provenance, src)
+    _write_outputs(job, scene, outlines, mesh_meta, provenance, src,
+                   baked if tracer is not None else None)
     _cache_store(job, key)
     result.status = "built"
+
+
+def _ao_tracer() -> Callable[..., Any]:
+    """The ray tracer of ``--concave bake``: Embree, else trimesh's ray casting.
+
+    Raises MissingDependencyError (naming ``pip install "outlinebake[raytrace]"``)
+    when neither is available; the asset then fails with that message.
+    """
+    import functools
+
+    from .render.reference import has_embree, raytraced_ao
+
+    if not has_embree():
+        try:
+            import rtree  # noqa: F401  (trimesh's ray casting needs it)
+        except (ImportError, OSError):
+            from .errors import MissingDependencyError
+            raise MissingDependencyError(
+                "--concave bake ray-traces AO and needs Embree: "
+                'pip install "outlinebake[raytrace]" (or rtree, for trimesh\'s much slower '
+                "ray casting)") from None
+    return functools.partial(raytraced_ao, allow_slow=True)
+
+
+def _gltf_scene(scene: Scene, shells: list[Mesh], baked: list[Mesh | None] | None) -> Scene:
+    """The glTF side-car's scene: the outlines, and each baked-AO mesh on child nodes.
+
+    Every node that draws a mesh with baked AO gets a child node named like the
+    AO mesh (``<mesh>_ao``, made unique among the node paths) with the same world
+    transform, drawing the AO mesh; the AO meshes follow the outlines.
+    """
+    out = scene.replace_meshes(shells)
+    if not baked or not any(b is not None for b in baked):
+        return out
+    meshes = list(shells)
+    index: dict[int, int] = {}
+    for i, b in enumerate(baked):
+        if b is not None:
+            index[i] = len(meshes)
+            meshes.append(b)
+    taken = {n.path for n in scene.nodes}
+    nodes = list(scene.nodes)
+    for node in scene.nodes:
+        if node.mesh is None or node.mesh not in index:
+            continue
+        base = f"{node.path.rstrip('/')}/{meshes[index[node.mesh]].name or 'mesh'}"
+        path, n = base, 1
+        while path in taken:
+            path, n = f"{base}_{n}", n + 1
+        taken.add(path)
+        nodes.append(Node(path, node.transform, index[node.mesh]))
+    return Scene(tuple(meshes), tuple(nodes), source=scene.source, up_axis=scene.up_axis,
+                 meters_per_unit=scene.meters_per_unit, metadata=scene.metadata)
 
 
 def _has_open_part(mesh: Mesh, outline: OutlineOptions) -> bool:
@@ -413,7 +493,8 @@ def _has_open_part(mesh: Mesh, outline: OutlineOptions) -> bool:
 
 
 def _write_outputs(job: AssetJob, scene: Scene, outlines: list[Mesh | None],
-                   mesh_meta: list[dict | None], provenance: dict, src: Path) -> None:
+                   mesh_meta: list[dict | None], provenance: dict, src: Path,
+                   baked: list[Mesh | None] | None = None) -> None:
     from .io.gltf_write import write_gltf
     from .io.usd_sidecar import write_usd_sidecar
 
@@ -427,12 +508,13 @@ def _write_outputs(job: AssetJob, scene: Scene, outlines: list[Mesh | None],
                 # a mesh no node draws has no outline: an empty mesh, which the writer skips
                 shells = [o if o is not None else scene.meshes[i].replace(
                     faces=scene.meshes[i].faces[:0]) for i, o in enumerate(outlines)]
-                write_gltf(tmp, scene.replace_meshes(shells), extras={"outlinebake": provenance})
+                write_gltf(tmp, _gltf_scene(scene, shells, baked),
+                           extras={"outlinebake": provenance})
             else:
                 write_usd_sidecar(tmp, scene, outlines, provenance=provenance,
                                   mesh_provenance=mesh_meta,
                                   source_layer=str(src) if format_for(src).name == "usd"
-                                  else None)
+                                  else None, ao=baked)
 
 
 # --------------------------------------------------------------------------- the run
@@ -441,11 +523,13 @@ def _write_outputs(job: AssetJob, scene: Scene, outlines: list[Mesh | None],
 def plan_jobs(pairs: Sequence[tuple[Path, Path]], config: Config, bake: BakeOptions,
               outline: OutlineOptions, *, out_dir: Path | None, mesh_class: str | None = None,
               force: bool = False, cache_dir: Path | None = None,
-              concave: ConcaveOptions | None = None) -> list[AssetJob]:
+              concave: ConcaveOptions | None = None,
+              bakeao: BakeAOOptions | None = None) -> list[AssetJob]:
     cache = cache_dir or (out_dir or Path.cwd()) / ".outlinebake-cache"
     concave = concave or config.options("concave")
+    bakeao = bakeao or config.options("bakeao", BakeAOOptions)
     return [AssetJob(str(f), sidecar_paths(f, base, out_dir, bake), config, bake, outline,
-                     mesh_class, force, str(cache), concave) for f, base in pairs]
+                     mesh_class, force, str(cache), concave, bakeao) for f, base in pairs]
 
 
 def run_jobs(jobs: Sequence[AssetJob], *, workers: int = 1, scheduler: str | None = None,
@@ -495,12 +579,17 @@ def _run_dask(jobs: Sequence[AssetJob], address: str, done) -> None:
 
 def bake(inputs: Iterable[str | os.PathLike], config: Config | None = None, *,
          bake_options: BakeOptions | None = None, outline_options: OutlineOptions | None = None,
-         concave_options: ConcaveOptions | None = None, out_dir: str | os.PathLike | None = None, workers: int = 1, force: bool = False,
+         concave_options: ConcaveOptions | None = None,
+         bakeao_options: BakeAOOptions | None = None,
+         out_dir: str | os.PathLike | None = None, workers: int = 1, force: bool = False,
          dry_run: bool = False, shard_spec: str | None = None, scheduler: str | None = None,
          mesh_class: str | None = None, cache_dir: str | os.PathLike | None = None,
          on_start: Callable[[int], None] | None = None,
          on_done: Callable[[AssetResult], None] | None = None) -> BakeRun:
-    """Bake every asset under ``inputs``; the library call behind ``outlinebake bake``."""
+    """Bake every asset under ``inputs``; the library call behind ``outlinebake bake``.
+
+    ``bakeao_options`` (rays per vertex, seed) apply with ``--concave bake`` only.
+    """
     config = config or Config()
     bake_options = bake_options or config.options("bake")
     outline_options = outline_options or config.options("outline")
@@ -509,7 +598,7 @@ def bake(inputs: Iterable[str | os.PathLike], config: Config | None = None, *,
     jobs = plan_jobs(pairs, config, bake_options, outline_options,
                      out_dir=Path(out_dir) if out_dir else None, mesh_class=mesh_class,
                      force=force, cache_dir=Path(cache_dir) if cache_dir else None,
-                     concave=concave_options)
+                     concave=concave_options, bakeao=bakeao_options)
     if on_start:
         on_start(len(jobs))
     if dry_run:

@@ -60,11 +60,13 @@ def _load_sections() -> dict[str, type]:
     if "bake" not in SECTIONS:
         from .bake import BakeOptions
         from .core.outline import OutlineOptions
+        from .core.bakeao import BakeAOOptions
         from .core.regions import ConcaveOptions
         from .render.renderer import RenderOptions
         from .render.verify import VerifyOptions
         SECTIONS["outline"] = OutlineOptions
         SECTIONS["concave"] = ConcaveOptions
+        SECTIONS["bakeao"] = BakeAOOptions
         SECTIONS["bake"] = BakeOptions
         SECTIONS["render"] = RenderOptions
         SECTIONS["verify"] = VerifyOptions

@@ -259,7 +259,10 @@ def test_quick_start_bake_of_the_examples(tmp_path, capsys, monkeypatch):
     names = sorted(p.relative_to(out).as_posix() for p in out.rglob("*.outline.*"))
     assert names == ["assets/Box.outline.glb", "assets/Box.outline.usda",
                      "assets/rooms/hall.outline.glb", "assets/rooms/hall.outline.usda",
-                     "assets/spot.outline.glb", "assets/spot.outline.usda"]
+                     "assets/spot.outline.glb", "assets/spot.outline.usda",
+                     "scenes/corridor.outline.glb", "scenes/corridor.outline.usda",
+                     "scenes/desert_city.outline.glb", "scenes/desert_city.outline.usda",
+                     "scenes/temple.outline.glb", "scenes/temple.outline.usda"]
 
 
 def test_real_assets_through_the_cli(work, capsys):

@@ -72,8 +72,12 @@ def register(sub) -> None:
     from ..core.regions import ConcaveOptions
     concave_names = add_option_flags(p, ConcaveOptions, title="concave creases, rooms and open "
                                      "surfaces (also [tool.outlinebake.concave])")
+    from ..core.bakeao import BakeAOOptions
+    bakeao_names = add_option_flags(p, BakeAOOptions, title="--concave bake: the baked AO "
+                                    "(also [tool.outlinebake.bakeao])",
+                                    rename={"samples": "ao-samples", "seed": "ao-seed"})
     p.set_defaults(run=run, bake_names=bake_names, outline_names=outline_names,
-                   concave_names=concave_names)
+                   concave_names=concave_names, bakeao_names=bakeao_names)
 
 
 def _plain_line(n: int, total: int, r: AssetResult) -> str:
@@ -88,10 +92,12 @@ def run(args: argparse.Namespace) -> int:
     bake_options = apply_flags(config.options("bake"), args, args.bake_names)
     outline_options = apply_flags(config.options("outline"), args, args.outline_names)
     concave_options = apply_flags(config.options("concave"), args, args.concave_names)
+    bakeao_options = apply_flags(config.options("bakeao"), args, args.bakeao_names)
     progress = Progress("baking", args.quiet or args.dry_run, plain=_plain_line)
     try:
         result = bake(args.paths, config, bake_options=bake_options,
                       outline_options=outline_options, concave_options=concave_options,
+                      bakeao_options=bakeao_options,
                       out_dir=args.output, workers=args.jobs,
                       force=args.force, dry_run=args.dry_run, shard_spec=args.shard,
                       scheduler=args.scheduler, mesh_class=args.mesh_class,

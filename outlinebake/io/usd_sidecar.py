@@ -80,6 +80,19 @@ not be instanced) are skipped with a warning and listed in
 (the instance *is* the gprim) are ordinary prims: each gets its sibling,
 all referencing one stored prototype as above.
 
+Baked AO (``--concave bake``): ``ao[i]``, when given, is a mesh holding the
+welded geometry of ``scene.meshes[i]`` with its ray-traced accessibility as
+the grey ``COLOR_0`` attribute (:class:`~outlinebake.core.bakeao.BakedAO`).
+It is written as a Mesh prim ``<mesh name>_ao`` beside each
+``<mesh name>_outline`` (same parent, same transform, same instancing: a
+shared mesh's AO is stored once under the prototypes ``class`` and
+referenced), holding that geometry and ``float[] primvars:ambientOcclusion``
+with ``vertex`` interpolation (one value per point, 1 = unoccluded), with the
+AO mesh's ``extras["outlinebake"]`` (source mesh, samples, seed, radius) as
+its ``customData["outlinebake"]``. The prim has ``purpose = "guide"``: it
+carries data keyed to the source surface and would z-fight with the source if
+drawn (its ``visibility`` is copied from the source mesh like the outline's).
+
 Limits: transforms, visibility and variant selections are those of the
 default time code and of the bake; an animated source transform is copied
 as its default-time matrix. A variant set on the mesh prim itself (one
@@ -102,6 +115,7 @@ from typing import Any, Mapping, Sequence
 
 import numpy as np
 
+from ..core.bakeao import AO_ATTRIBUTE, AO_SUFFIX as _AO_SUFFIX
 from ..core.mesh import Mesh, Node, Scene, require_valid
 from ..errors import WriteError
 from .usd import (_col, _diagnostics, _local, _mesh_arrays, _pxr_reason, _safe_name,
@@ -109,10 +123,13 @@ from .usd import (_col, _diagnostics, _local, _mesh_arrays, _pxr_reason, _safe_n
 
 log = logging.getLogger(__name__)
 
-__all__ = ["write_usd_sidecar", "usd_dict_value", "PROTOTYPE_ROOT", "OUTLINE_SUFFIX"]
+__all__ = ["write_usd_sidecar", "usd_dict_value", "PROTOTYPE_ROOT", "OUTLINE_SUFFIX",
+           "AO_SUFFIX", "AO_PRIMVAR"]
 
 PROTOTYPE_ROOT = "_outline_prototypes"   #: root ``class`` prim holding shared outline geometry
 OUTLINE_SUFFIX = "_outline"              #: appended to the mesh name to name its outline prim
+AO_SUFFIX = _AO_SUFFIX                   #: appended to the mesh name to name its baked-AO prim
+AO_PRIMVAR = "ambientOcclusion"          #: the baked AO's primvar (``primvars:ambientOcclusion``)
 CUSTOM_KEY = "outlinebake"               #: key in customLayerData / customData
 
 # properties whose opinions inside a variant make the variant part of a mesh's geometry
@@ -227,6 +244,26 @@ def _author_geometry(spec: Any, mesh: Mesh, info: Any) -> None:
         spec.customData = {CUSTOM_KEY: info}
 
 
+def _author_ao(spec: Any, mesh: Mesh, info: Any) -> None:
+    """The baked AO's geometry, ``primvars:ambientOcclusion`` and provenance on a Mesh spec."""
+    from pxr import Sdf, UsdGeom, Vt
+
+    _author_geometry(spec, mesh, info)
+    _schema_attr(spec, "purpose", UsdGeom.Tokens.guide)
+    values = np.ascontiguousarray(np.asarray(mesh.attributes[AO_ATTRIBUTE])[:, 0],
+                                  dtype=np.float32)
+    attr = Sdf.AttributeSpec(spec, "primvars:" + AO_PRIMVAR, Sdf.ValueTypeNames.FloatArray)
+    attr.default = Vt.FloatArray.FromNumpy(values)
+    attr.SetInfo(UsdGeom.Tokens.interpolation, UsdGeom.Tokens.vertex)
+
+
+def _ao_info(mesh: Mesh) -> Any:
+    """The AO mesh's provenance (its ``extras["outlinebake"]``) as a VtDictionary value."""
+    extras = (mesh.metadata or {}).get("extras") or {}
+    data = extras.get(CUSTOM_KEY) if isinstance(extras, Mapping) else None
+    return usd_dict_value(data) if data else None
+
+
 def _def_prim(layer: Any, path: Any, type_name: str) -> Any:
     """A ``def`` prim spec at ``path``; missing ancestors become ``def Xform``."""
     from pxr import Sdf
@@ -251,38 +288,45 @@ class _Prototypes:
         while name in taken_roots:
             name, n = f"{PROTOTYPE_ROOT}_{n}", n + 1
         self.root_name = name
-        self.paths: dict[int, Any] = {}
+        self.paths: dict[tuple[str, int], Any] = {}
         self.names: set[str] = set()
 
-    def path(self, index: int, mesh: Mesh, info: Any) -> Any:
+    def path(self, index: int, mesh: Mesh, info: Any, kind: str = "outline") -> Any:
         from pxr import Sdf
 
-        if index in self.paths:
-            return self.paths[index]
+        if (kind, index) in self.paths:
+            return self.paths[(kind, index)]
         root = self.layer.GetPrimAtPath("/" + self.root_name)
         if not root:
             root = Sdf.PrimSpec(self.layer.pseudoRoot, self.root_name, Sdf.SpecifierClass)
-        base = _safe_name(mesh.name or "mesh") + OUTLINE_SUFFIX
+        # an AO mesh is already named <source>_ao
+        base = _safe_name(mesh.name or "mesh") + (OUTLINE_SUFFIX if kind == "outline" else "")
         name, n = base, 1
         while name in self.names:
             name, n = f"{base}_{n}", n + 1
         self.names.add(name)
         spec = Sdf.PrimSpec(root, name, Sdf.SpecifierDef, "Mesh")
-        _author_geometry(spec, mesh, info)
-        self.paths[index] = spec.path
+        (_author_geometry if kind == "outline" else _author_ao)(spec, mesh, info)
+        self.paths[(kind, index)] = spec.path
         return spec.path
 
 
 def _author_outline(spec: Any, index: int, mesh: Mesh, info: Any, shared: bool,
-                    prototypes: _Prototypes) -> None:
-    """Geometry in place, or an instanceable reference to the stored prototype."""
+                    prototypes: _Prototypes, kind: str = "outline") -> None:
+    """Geometry in place, or an instanceable reference to the stored prototype.
+
+    ``kind`` is ``"outline"`` (an outline shell) or ``"ao"`` (a baked-AO mesh).
+    """
     from pxr import Sdf
 
     if shared:
         spec.instanceable = True
-        spec.referenceList.Prepend(Sdf.Reference(primPath=prototypes.path(index, mesh, info)))
-    else:
+        spec.referenceList.Prepend(Sdf.Reference(primPath=prototypes.path(index, mesh, info,
+                                                                          kind)))
+    elif kind == "outline":
         _author_geometry(spec, mesh, info)
+    else:
+        _author_ao(spec, mesh, info)
 
 
 # --------------------------------------------------------------------------
@@ -291,7 +335,8 @@ def _author_outline(spec: Any, index: int, mesh: Mesh, info: Any, shared: bool,
 
 def write_usd_sidecar(path: Path, scene: Scene, outlines: Sequence[Mesh | None], *,
                       provenance: dict, mesh_provenance: Sequence[dict | None],
-                      source_layer: str | None = None) -> None:
+                      source_layer: str | None = None,
+                      ao: Sequence[Mesh | None] | None = None) -> None:
     """Write the outline side-car of ``scene`` at exactly ``path`` (see the module notes).
 
     Parameters
@@ -312,6 +357,12 @@ def write_usd_sidecar(path: Path, scene: Scene, outlines: Sequence[Mesh | None],
     source_layer : str, optional
         For a USD source: the source file (as the caller names it; it is
         opened to place the overrides). ``None`` for any other format.
+    ao : sequence of Mesh or None, optional
+        Per mesh, its baked AO (``--concave bake``): the welded source
+        geometry with the accessibility as grey ``COLOR_0``
+        (:meth:`~outlinebake.core.bakeao.BakedAO.mesh`), written as
+        ``<mesh name>_ao`` beside the outline; ``None`` writes none. An AO
+        mesh is only written for a mesh that also has an outline.
 
     Raises
     ------
@@ -330,6 +381,9 @@ def write_usd_sidecar(path: Path, scene: Scene, outlines: Sequence[Mesh | None],
     if len(outlines) != n or len(mesh_provenance) != n:
         raise ValueError(f"write_usd_sidecar: {len(outlines)} outlines and "
                          f"{len(mesh_provenance)} mesh provenance entries for {n} meshes")
+    ao = list(ao) if ao is not None else [None] * n
+    if len(ao) != n:
+        raise ValueError(f"write_usd_sidecar: {len(ao)} AO meshes for {n} meshes")
     suffix = path.suffix.lower()
     if suffix not in (".usda", ".usdc", ".usd"):
         raise WriteError(path, f"a USD side-car is .usda or .usdc, not {suffix or '(none)'}")
@@ -339,16 +393,23 @@ def write_usd_sidecar(path: Path, scene: Scene, outlines: Sequence[Mesh | None],
     for outline in outlines:
         if outline is not None:
             require_valid(outline, what="outline")
+    for a in ao:
+        if a is not None:
+            require_valid(a, what="AO mesh")
+            col = a.attributes.get(AO_ATTRIBUTE)
+            if col is None or len(col) != a.n_vertices:
+                raise ValueError(f"write_usd_sidecar: AO mesh {a.name!r} has no {AO_ATTRIBUTE}")
 
     with _diagnostics():
         try:
             layer = Sdf.Layer.CreateAnonymous(".usda")
             infos = [usd_dict_value(p) if p else None for p in mesh_provenance]
             if source_layer is None:
-                default, skipped = _author_hierarchy(layer, scene, outlines, infos, path)
+                default, skipped = _author_hierarchy(layer, scene, outlines, infos, path, ao)
             else:
                 source = _open_source(scene, source_layer, path)
-                default, skipped = _author_overrides(layer, scene, source, outlines, infos, path)
+                default, skipped = _author_overrides(layer, scene, source, outlines, infos, path,
+                                                     ao)
             data = usd_dict_value(dict(provenance or {})) or {}
             if skipped:
                 data["skipped"] = usd_dict_value(sorted(set(skipped)))
@@ -390,8 +451,10 @@ def _outline_name(base: str, taken: set[str]) -> str:
 
 
 def _author_hierarchy(layer: Any, scene: Scene, outlines: Sequence[Mesh | None],
-                      infos: Sequence[Any], where: Path) -> tuple[str | None, list[str]]:
-    """The source's node hierarchy as Xforms, an outline Mesh under each mesh node."""
+                      infos: Sequence[Any], where: Path,
+                      ao: Sequence[Mesh | None] | None = None) -> tuple[str | None, list[str]]:
+    """The source's node hierarchy as Xforms, an outline Mesh (and AO Mesh) under each
+    mesh node."""
     from pxr import Sdf
 
     prim_paths = node_prim_paths(scene.nodes, where=where)
@@ -427,6 +490,12 @@ def _author_hierarchy(layer: Any, scene: Scene, outlines: Sequence[Mesh | None],
         child = Sdf.PrimSpec(spec, name, Sdf.SpecifierDef, "Mesh")
         _author_outline(child, node.mesh, outlines[node.mesh], infos[node.mesh],
                         drawn[node.mesh] > 1, prototypes)
+        if ao is not None and ao[node.mesh] is not None:
+            ao_name = _outline_name(_safe_name(mesh.name or "mesh") + AO_SUFFIX,
+                                    children[safe])
+            ao_spec = Sdf.PrimSpec(spec, ao_name, Sdf.SpecifierDef, "Mesh")
+            _author_outline(ao_spec, node.mesh, ao[node.mesh], _ao_info(ao[node.mesh]),
+                            drawn[node.mesh] > 1, prototypes, kind="ao")
     return default, []
 
 
@@ -444,6 +513,7 @@ class _Placement:
     reset: bool                # the source mesh resets the transform stack
     mesh: int
     copied: dict[str, Any]     # purpose / visibility values to copy
+    ao_name: str | None = None  # the baked-AO sibling's name, when there is one
 
 
 def _open_source(scene: Scene, source_layer: str, where: Path) -> Any:
@@ -609,7 +679,8 @@ def _copied_opinions(prim: Any) -> dict[str, Any]:
 
 
 def _author_overrides(layer: Any, scene: Scene, stage: Any, outlines: Sequence[Mesh | None],
-                      infos: Sequence[Any], where: Path) -> tuple[str | None, list[str]]:
+                      infos: Sequence[Any], where: Path,
+                      ao: Sequence[Mesh | None] | None = None) -> tuple[str | None, list[str]]:
     """Over prims along each source mesh's path (``stage``: the source), outlines beside."""
     from pxr import Sdf, UsdGeom
 
@@ -638,8 +709,10 @@ def _author_overrides(layer: Any, scene: Scene, stage: Any, outlines: Sequence[M
         if key not in names:
             names[key] = set(parent.GetAllChildrenNames())
         name = _outline_name(_safe_name(prim.GetName()) + OUTLINE_SUFFIX, names[key])
+        ao_name = (_outline_name(_safe_name(prim.GetName()) + AO_SUFFIX, names[key])
+                   if ao is not None and ao[mesh] is not None else None)
         placements.append(_Placement(str(prim.GetPath()), _variant_parent(prim), name,
-                                     local, reset, mesh, _copied_opinions(prim)))
+                                     local, reset, mesh, _copied_opinions(prim), ao_name))
 
     for node in sorted(scene.nodes, key=lambda nd: nd.path):
         if node.mesh is None or outlines[node.mesh] is None:
@@ -685,6 +758,16 @@ def _author_overrides(layer: Any, scene: Scene, stage: Any, outlines: Sequence[M
             _schema_attr(spec, name, value)
         _author_outline(spec, pl.mesh, outlines[pl.mesh], infos[pl.mesh], drawn[pl.mesh] > 1,
                         prototypes)
+        if pl.ao_name is not None and ao is not None:
+            ao_spec = Sdf.CreatePrimInLayer(layer, pl.parent.AppendChild(pl.ao_name))
+            ao_spec.specifier = Sdf.SpecifierDef
+            ao_spec.typeName = "Mesh"
+            if pl.reset or not np.array_equal(pl.transform, np.eye(4)):
+                _author_transform(ao_spec, pl.transform, pl.reset)
+            if "visibility" in pl.copied:       # purpose stays "guide" (see the module notes)
+                _schema_attr(ao_spec, "visibility", pl.copied["visibility"])
+            _author_outline(ao_spec, pl.mesh, ao[pl.mesh], _ao_info(ao[pl.mesh]),
+                            drawn[pl.mesh] > 1, prototypes, kind="ao")
 
     default_prim = stage.GetDefaultPrim()
     if default_prim:
