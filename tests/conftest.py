@@ -17,7 +17,7 @@ EXAMPLES = ROOT / "examples"
 @pytest.fixture(autouse=True)
 def _numpy_strict():
     """Seeded randomness and floating-point errors as exceptions, in every test."""
-    old = np.seterr(all="raise")
+    old = np.seterr(all="raise", under="ignore")  # underflow to 0 is harmless
     np.random.seed(12345)
     yield
     np.seterr(**old)

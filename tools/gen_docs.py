@@ -77,12 +77,25 @@ def _value(v) -> str:
     return f'`"{v}"`' if isinstance(v, str) else f"`{str(v).lower() if isinstance(v, bool) else v}`"
 
 
+#: the commands whose flags each section's keys are
+SECTION_COMMANDS = {
+    "check": "`outlinebake check`", "repair": "`outlinebake repair`",
+    "outline": "`outlinebake outline` and `bake`", "bake": "`outlinebake bake`",
+    "concave": "`outlinebake bake`, `outline`, `preview` and `verify`",
+    "bakeao": "`outlinebake bake` (`--ao-samples`, `--ao-seed`)",
+    "render": "`outlinebake preview`, `verify` and `bench`",
+    "verify": "`outlinebake verify`",
+}
+
+
 def configuration() -> str:
     out = [CONFIG_HEAD]
     out += [f"| {r.code} | {r.name} | {r.severity.value} |\n" for r in RULES.values()]
     for name, cls in _load_sections().items():
-        out.append(f"\n## `[{name}]`\n\n{(cls.__doc__ or '').strip()} Also the flags of "
-                   f"`outlinebake {name}`.\n\n| key | default | unit | meaning |\n|---|---|---|---|\n")
+        users = SECTION_COMMANDS.get(name, name)
+        out.append(f"\n## `[{name}]`\n\n{(cls.__doc__ or '').strip()} The same keys are the "
+                   f"flags of {users} (`--key`).\n\n| key | default | unit | meaning |\n"
+                   "|---|---|---|---|\n")
         for info in describe(cls):
             if info.name == "mesh_class":  # set per glob with overrides' class
                 continue

@@ -8,6 +8,7 @@ Exit codes: 0 fine, 1 findings at or above ``--fail-on`` (or a refused repair),
 from __future__ import annotations
 
 import argparse
+import os
 import sys
 import traceback
 from typing import Sequence
@@ -16,7 +17,7 @@ from .._version import __version__
 from ..errors import OutlinebakeError
 from . import (bake_cmd, bench_cmd, check_cmd, formats_cmd, normals_cmd, outline_cmd, preview_cmd,
                repair_cmd, verify_cmd)
-from ._common import EXIT_USAGE, UsageError, error_line, setup_logging
+from ._common import EXIT_OK, EXIT_USAGE, UsageError, error_line, setup_logging
 
 COMMANDS = (bake_cmd, check_cmd, repair_cmd, outline_cmd, normals_cmd, preview_cmd, verify_cmd,
             bench_cmd, formats_cmd)
@@ -86,6 +87,12 @@ def main(argv: Sequence[str] | None = None) -> int:
     except KeyboardInterrupt:
         error_line("interrupted")
         return 130
+    except BrokenPipeError:  # `outlinebake ... | head`: the reader has gone, nothing to say
+        try:
+            sys.stdout = open(os.devnull, "w")  # no second error when Python flushes at exit
+        except OSError:
+            pass
+        return EXIT_OK
     except Exception as exc:  # noqa: BLE001
         if args is not None and getattr(args, "debug", False):
             raise
