@@ -79,6 +79,8 @@ def test_virtual_city_reads_and_flags_open_parts():
 
 
 def test_asset_folder_discovery_finds_every_format():
+    if not ASSETS.is_dir():
+        pytest.skip(f"the real test assets are not beside the project ({ASSETS})")
     files, _ = discover([ASSETS])
     suffixes = {f.suffix.lower() for f in files}
     assert {".obj", ".stl", ".glb", ".gltf", ".usd", ".usda", ".usdz"} <= suffixes
