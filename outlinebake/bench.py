@@ -352,9 +352,14 @@ def results_csv(run: BenchRun) -> str:
 
 def plot_pareto(run: BenchRun, path: Path) -> None:
     """Accuracy against time per scene, the Pareto front marked, the baselines labelled."""
-    import matplotlib
-    matplotlib.use("Agg")
-    import matplotlib.pyplot as plt
+    try:
+        import matplotlib
+        matplotlib.use("Agg")
+        import matplotlib.pyplot as plt
+    except ImportError as exc:  # pragma: no cover - a declared dependency
+        from .errors import MissingDependencyError
+        raise MissingDependencyError("matplotlib draws pareto.png: pip install matplotlib") \
+            from exc
 
     scenes = list(dict.fromkeys(r["scene"] for r in run.rows))
     rt = all("recall_rt" in r for r in run.rows)
