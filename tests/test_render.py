@@ -252,3 +252,33 @@ def test_golden_images(ctx, boxes, tmp_path):
     _compare_golden("boxes_mask", (img["mask"] * 255).astype(np.uint8), tmp_path)
     _compare_golden("boxes_full_ao", (np.clip(img["full_ao"], 0, 1) * 255).astype(np.uint8),
                     tmp_path)
+
+
+def test_inward_parts_count_per_part_not_per_mesh(ctx):
+    """Two rooms' single (inward) shells, as two meshes or merged into one: the
+    depth-fail count starts at the number of inward *parts*, so both agree."""
+    from outlinebake.core.mesh import Mesh, Node, Scene
+    from outlinebake.core.regions import ConcaveOptions
+    from outlinebake.render.scenes import box_room, translation
+
+    one = box_room((4.0, 3.0, 4.0))
+    room = one.meshes[0]
+    scene = Scene((room,), (Node("/a", np.eye(4), 0), Node("/b", translation((5, 0, 0)), 0)))
+    shells = bake_outlines(scene, 0.2, concave=ConcaveOptions(concave="ignore"))
+    verts, faces, offset = [], [], 0
+    for node in shells.nodes:
+        m = shells.meshes[node.mesh]
+        verts.append(m.vertices @ node.transform[:3, :3].T + node.transform[:3, 3])
+        faces.append(m.faces + offset)
+        offset += m.n_vertices
+    merged = Scene((Mesh("all", np.vstack(verts), np.vstack(faces)),),
+                   (Node("/all", np.eye(4), 0),))
+    cam = Camera((0.0, 1.2, 0.0), (1.9, 0.5, 1.0), fov=70.0)
+    opts = RenderOptions(width=120, height=80, radius=0.2)
+    with Renderer(scene, shells, opts, ctx=ctx) as a, Renderer(scene, merged, opts,
+                                                               ctx=ctx) as b:
+        fa = a.render(cam, outputs=("count", "visible"))
+        fb = b.render(cam, outputs=("count",))
+    vis = fa.images["visible"]
+    assert vis.any()
+    np.testing.assert_array_equal(fa.images["count"][vis], fb.images["count"][vis])

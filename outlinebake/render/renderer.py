@@ -28,7 +28,8 @@ from importlib import resources
 
 import numpy as np
 
-from ..core.mesh import Scene, edge_topology, face_normals, weld
+from ..core.mesh import (Scene, connected_components, edge_topology, face_normals,
+                         signed_volumes, weld)
 from ..core.options import option
 from ..errors import InputError
 from .camera import Camera, scene_bounds
@@ -188,7 +189,7 @@ class _Draw:
     centre: np.ndarray
     transform: np.ndarray
     mirrored: bool
-    inverted: bool = False
+    inverted: int = 0  #: inward closed parts (in world space): each holds infinity
     closed: bool = False
 
 
@@ -252,54 +253,54 @@ class Renderer:
         self._fullscreen = {id(p): ctx.vertex_array(p, []) for p in (
             self.p_ao_frag, self.p_mask_depth, self.p_blur, self.p_standalone, self.p_compose)}
 
-    def _upload_scene(self, scene: Scene) -> list[_Draw]:
-        vaos: dict[int, tuple[object, np.ndarray, bool]] = {}
+    def _upload(self, scene: Scene, build) -> list[_Draw]:
+        """One GPU copy per mesh (``build(mesh, centred vertices)`` -> ``(vao, facts)``),
+        one draw per node: instancing kept, vertices relative to each mesh's centre."""
+        cache: dict[int, tuple[object, np.ndarray, dict]] = {}
         draws = []
         for node in scene.nodes:
             if node.mesh is None or not scene.meshes[node.mesh].n_faces:
                 continue
-            if node.mesh not in vaos:
+            if node.mesh not in cache:
                 m = scene.meshes[node.mesh]
                 centre = (m.vertices.min(axis=0) + m.vertices.max(axis=0)) / 2
-                v = m.vertices - centre
-                n, _ = face_normals(v, m.faces)
-                data = np.empty((m.n_faces, 3, 6), np.float32)
-                data[:, :, :3] = v[m.faces]
-                data[:, :, 3:] = n[:, None, :]
-                vbo = self.ctx.buffer(data.tobytes())
-                self._buffers.append(vbo)
-                vao = self.ctx.vertex_array(self.p_gbuffer,
-                                            [(vbo, "3f 3f", "in_position", "in_normal")])
-                vaos[node.mesh] = (vao, centre, _closed(m))
-            vao, centre, closed = vaos[node.mesh]
-            draws.append(_Draw(vao, centre, node.transform,
-                               bool(np.linalg.det(node.transform[:3, :3]) < 0), closed=closed))
+                vao, facts = build(m, m.vertices - centre)
+                cache[node.mesh] = (vao, centre, facts)
+            vao, centre, facts = cache[node.mesh]
+            mirrored = bool(np.linalg.det(node.transform[:3, :3]) < 0)
+            draws.append(_Draw(vao, centre, node.transform, mirrored,
+                               closed=facts.get("closed", False),
+                               inverted=facts.get("outward" if mirrored else "inward", 0)))
         return draws
 
+    def _upload_scene(self, scene: Scene) -> list[_Draw]:
+        def build(m, v):
+            n, _ = face_normals(v, m.faces)
+            data = np.empty((m.n_faces, 3, 6), np.float32)
+            data[:, :, :3] = v[m.faces]
+            data[:, :, 3:] = n[:, None, :]
+            vbo = self.ctx.buffer(data.tobytes())
+            self._buffers.append(vbo)
+            vao = self.ctx.vertex_array(self.p_gbuffer,
+                                        [(vbo, "3f 3f", "in_position", "in_normal")])
+            return vao, {"closed": _closed(m)}
+
+        return self._upload(scene, build)
+
     def _upload_outlines(self, outlines: Scene) -> list[_Draw]:
-        cache: dict[int, tuple[object, np.ndarray, float]] = {}
-        draws = []
-        for node in outlines.nodes:
-            if node.mesh is None or not outlines.meshes[node.mesh].n_faces:
-                continue
-            if node.mesh not in cache:
-                m = outlines.meshes[node.mesh]
-                centre = (m.vertices.min(axis=0) + m.vertices.max(axis=0)) / 2
-                v = m.vertices - centre
-                a, b, c = v[m.faces[:, 0]], v[m.faces[:, 1]], v[m.faces[:, 2]]
-                volume = float(np.einsum("ij,ij->i", a, np.cross(b, c)).sum())
-                vbo = self.ctx.buffer(v.astype(np.float32).tobytes())
-                ibo = self.ctx.buffer(m.faces.astype(np.int32).tobytes())
-                self._buffers += [vbo, ibo]
-                vao = self.ctx.vertex_array(self.p_count, [(vbo, "3f", "in_position")],
-                                            index_buffer=ibo, index_element_size=4)
-                cache[node.mesh] = (vao, centre, volume)
-            vao, centre, volume = cache[node.mesh]
-            mirrored = bool(np.linalg.det(node.transform[:3, :3]) < 0)
-            # an inward shell bounds an unbounded solid that holds infinity (a room)
-            draws.append(_Draw(vao, centre, node.transform, mirrored,
-                               inverted=(volume < 0) != mirrored))
-        return draws
+        def build(m, v):
+            # an inward part bounds an unbounded solid that holds infinity (a room's
+            # single shell): under depth-fail counting each adds one everywhere
+            k, labels = connected_components(m.faces, m.n_vertices)
+            vols = signed_volumes(v, m.faces, labels, k)
+            vbo = self.ctx.buffer(v.astype(np.float32).tobytes())
+            ibo = self.ctx.buffer(m.faces.astype(np.int32).tobytes())
+            self._buffers += [vbo, ibo]
+            vao = self.ctx.vertex_array(self.p_count, [(vbo, "3f", "in_position")],
+                                        index_buffer=ibo, index_element_size=4)
+            return vao, {"inward": int((vols < 0).sum()), "outward": int((vols > 0).sum())}
+
+        return self._upload(outlines, build)
 
     def _build_targets(self) -> None:
         ctx, o = self.ctx, self.options
@@ -643,11 +644,12 @@ class Renderer:
             count = self._read(self.t_count, 1)[..., 0]
             if "count" in need:
                 img["count"] = count
-            mask = visible & (count >= MASK_THRESHOLD)
-            if "mask" in need:
-                img["mask"] = mask
-            if "tiles" in need:
-                img["tiles"] = self._tiles(mask)
+            if need & {"mask", "tiles"}:
+                mask = visible & (count >= MASK_THRESHOLD)
+                if "mask" in need:
+                    img["mask"] = mask
+                if "tiles" in need:
+                    img["tiles"] = self._tiles(mask)
         for name, tex in (("masked_ao_raw", self.t_ao["masked"]),
                           ("full_ao_raw", self.t_ao["full"]),
                           ("masked_ao", self.t_blurred["masked"]),
