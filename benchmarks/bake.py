@@ -7,7 +7,10 @@ Assets are generated (icospheres and boxes of a few thousand faces, written
 as .glb) into a temporary folder. Goals (issue 4): -j 2 at least 1.7x faster
 than -j 1; the cached rerun under 5 % of the first run; the 1 M-face asset
 (check, normals, shell, 50 % simplification, both side-cars) under 4x the time
-of loading it and running fast-simplification alone.
+of loading it and running fast-simplification alone. The 1 M-face asset is baked
+in-process (-j 1), where the outline kernels use numba's threads
+(core/_geom_kernels.parallel_ok), and once more with them forced serial, as in a
+pool worker (-j 2 and more).
 """
 
 from __future__ import annotations
@@ -18,6 +21,7 @@ import tempfile
 import time
 from pathlib import Path
 
+import numba
 import numpy as np
 import trimesh
 
@@ -86,11 +90,24 @@ def main() -> None:
         tb, rb = timed(lambda: bake([big_path], out_dir=tmp / "bigout", workers=1,
                                     outline_options=OutlineOptions(simplify=0.5)))
         assert not rb.failed, rb.failed[0].error
+        from outlinebake.core import _geom_kernels as gk
+
+        gk._FORCE = False
+        try:
+            ts, rs = timed(lambda: bake([big_path], out_dir=tmp / "bigser", workers=1,
+                                        force=True,
+                                        outline_options=OutlineOptions(simplify=0.5)))
+        finally:
+            gk._FORCE = None
+        assert not rs.failed, rs.failed[0].error
         m = rb.results[0].meshes[0]
         print(f"1 M-face asset ({m['faces_in']:,} -> {m['faces_out']:,} faces):")
         print(f"  load + fast-simplification alone: {tb_base:8.2f} s")
+        threads = numba.get_num_threads() if gk.parallel_ok() else 1
         print(f"  bake (check, normals, shell, 50 % simplify, glb + usda): {tb:8.2f} s   "
-              f"ratio {tb / tb_base:.2f}  (goal < 4)")
+              f"ratio {tb / tb_base:.2f}  (goal < 4; outline kernels on {threads} threads)")
+        print(f"  the same, outline kernels serial:                       {ts:8.2f} s   "
+              f"ratio {ts / tb_base:.2f}")
 
 
 if __name__ == "__main__":

@@ -24,7 +24,9 @@ loaded them from the cache. --cold compiles from scratch (into a temporary cache
 --outline instead times outline_shell(mesh, OutlineOptions(simplify=0.5)) on the
 icosphere against fast_simplification.simplify(v, f, target_reduction=0.5) alone (the
 two in turn, --repeat times, after one warm-up outline of a small sphere; medians).
-Goal: ratio <= 3. --stages adds the time of the main steps inside one outline_shell
+The outline is also timed with its kernels forced serial (what bake's pool workers
+run), in the same turns; the two must give the same shell and report (asserted). Goal:
+ratio <= 3. --stages adds the time of the main steps inside one outline_shell
 call (wall clock around the functions of core/outline.py; nested steps count in their
 callers too).
 """
@@ -44,6 +46,7 @@ from pathlib import Path
 if __name__ == "__main__" and "--cold" in sys.argv:  # before anything imports numba
     os.environ["NUMBA_CACHE_DIR"] = tempfile.mkdtemp(prefix="outlinebake-numba-")
 
+import numba
 import numpy as np
 import trimesh
 
@@ -203,16 +206,32 @@ def bench_outline(subdivisions: int, repeat: int, stages: bool) -> None:
         return fast_simplification.simplify(np.array(mesh.vertices), np.array(mesh.faces),
                                             target_reduction=0.5)
 
+    from outlinebake.core import _geom_kernels as gk
+
     def ours():
         return outline_shell(mesh, options)
 
-    (base_t, _), (ours_t, (shell, rep)) = timed([baseline, ours], repeat)
+    def serial():
+        gk._FORCE = False
+        try:
+            return outline_shell(mesh, options)
+        finally:
+            gk._FORCE = None
+
+    serial()  # the serial variants' first use (cache load) out of the timings
+    (base_t, _), (ours_t, (shell, rep)), (ser_t, (shell1, rep1)) = timed(
+        [baseline, ours, serial], repeat)
+    assert rep1 == rep and np.array_equal(shell1.vertices, shell.vertices) \
+        and np.array_equal(shell1.faces, shell.faces), "serial and parallel kernels differ"
+    threads = numba.get_num_threads() if gk.parallel_ok() else 1
     print(f"  fast-simplification alone (0.5):        {base_t:8.3f} s")
     print(f"  outline_shell(simplify=0.5):            {ours_t:8.3f} s  "
-          f"({rep.faces_out:,} faces, {rep.attempts} shells measured, min clearance "
-          f"{rep.min_clearance:.6f} x extent, closed {rep.closed}, "
+          f"({threads} threads; {rep.faces_out:,} faces, {rep.attempts} shells measured, min "
+          f"clearance {rep.min_clearance:.6f} x extent, closed {rep.closed}, "
           f"self-intersections {rep.self_intersections})")
-    print(f"  ratio ours / fast-simplification:       {ours_t / base_t:8.2f}  (goal <= 3)")
+    print(f"  the same, kernels serial:               {ser_t:8.3f} s  (same shell and report)")
+    print(f"  ratio ours / fast-simplification:       {ours_t / base_t:8.2f}  (goal <= 3; "
+          f"serial {ser_t / base_t:.2f})")
     if not stages:
         return
     spent: dict[str, list[float]] = {}

@@ -63,6 +63,19 @@ CACHE_VERSION = 1
 _POOL_START = "fork" if os.name == "posix" and os.uname().sysname == "Linux" else "spawn"
 
 
+def _pool_worker_start() -> None:
+    """Start-up of a pool worker: the compiled kernels run single-threaded here.
+
+    numba's thread pool must not be used in a forked child (the parent's pool
+    threads are not there, and its workqueue would hang), and the workers
+    already use the cores; the outline kernels also check this themselves
+    (``core._geom_kernels.parallel_ok``).
+    """
+    from .core import _geom_kernels
+
+    _geom_kernels.serial_only()
+
+
 @dataclass(frozen=True)
 class BakeOptions:
     """Options of `bake` (what to write; the outline itself is [outline])."""
@@ -551,7 +564,8 @@ def run_jobs(jobs: Sequence[AssetJob], *, workers: int = 1, scheduler: str | Non
     else:
         import multiprocessing as mp
         with ProcessPoolExecutor(max_workers=min(workers, len(jobs)),
-                                 mp_context=mp.get_context(_POOL_START)) as pool:
+                                 mp_context=mp.get_context(_POOL_START),
+                                 initializer=_pool_worker_start) as pool:
             futures = {pool.submit(bake_asset, job): i for i, job in enumerate(jobs)}
             try:
                 for fut in as_completed(futures):

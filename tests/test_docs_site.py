@@ -129,7 +129,7 @@ def test_getting_started_matches_the_readme_quick_start():
     readme = (ROOT / "README.md").read_text()
     page = (DOCS / "getting-started.md").read_text()
     for cmd in ("outlinebake bake examples/ -o build/outlines",
-                "outlinebake preview examples/assets/Box.gltf -o preview.png"):
+                "outlinebake preview examples/scenes/temple.glb -o preview.png"):
         assert cmd in readme and cmd in page, cmd
 
 

@@ -649,6 +649,103 @@ def test_same_input_gives_identical_arrays_and_report():
     assert r1.to_dict() == r2.to_dict()
 
 
+@pytest.fixture
+def kernels(monkeypatch):
+    """The outline kernels, with the parallel variants used for any size of work."""
+    from outlinebake.core import _geom_kernels as gk
+
+    monkeypatch.setattr(gk, "_MIN_ITEMS", 0)
+    monkeypatch.setattr(gk, "_MIN_PAIRS", 0)
+    monkeypatch.setattr(gk, "_FORCE", None)
+    return gk
+
+
+def _outline_with(gk, mode, mesh, options, threads=None):
+    import numba
+
+    gk._FORCE = mode
+    old = numba.get_num_threads()
+    try:
+        if threads:
+            numba.set_num_threads(threads)
+        shell, rep = outline_shell(mesh, options)
+        c = measure_clearance(shell.vertices, shell.faces, source_points(mesh))
+    finally:
+        numba.set_num_threads(old)
+        gk._FORCE = None
+    return shell, rep, c
+
+
+@pytest.mark.parametrize("make,options", [
+    (lambda: icosphere(4), OutlineOptions(simplify=0.5)),
+    (capsule, OutlineOptions(simplify=0.7)),
+    (lambda: slot_block(0.1), OutlineOptions(extent=0.08, simplify=0.5)),
+    (lambda: read_first_mesh("c_spot_cow/spot.obj"), OutlineOptions(simplify=0.5)),
+])
+def test_parallel_and_serial_kernels_give_identical_results(kernels, make, options):
+    import numba
+
+    mesh = make()
+    assert kernels.parallel_ok() and numba.get_num_threads() >= 1
+    serial = _outline_with(kernels, False, mesh, options)
+    runs = [_outline_with(kernels, True, mesh, options)]
+    if numba.config.NUMBA_NUM_THREADS > 1:
+        runs.append(_outline_with(kernels, True, mesh, options, threads=1))
+    for shell, rep, c in runs:
+        assert shell.vertices.tobytes() == serial[0].vertices.tobytes()
+        assert shell.faces.tobytes() == serial[0].faces.tobytes()
+        assert rep.to_dict() == serial[1].to_dict()
+        assert c.tobytes() == serial[2].tobytes()
+
+
+def test_parallel_and_serial_kernels_agree_on_random_triangles(kernels):
+    from outlinebake.core import outline as ol
+
+    rng = np.random.default_rng(11)
+    v = rng.uniform(-1, 1, (3000, 3))
+    f = rng.integers(0, len(v), (2000, 3))
+    f = f[(f[:, 0] != f[:, 1]) & (f[:, 1] != f[:, 2]) & (f[:, 2] != f[:, 0])]
+    p = rng.uniform(-1.2, 1.2, (5000, 3))
+    out = {}
+    for mode in (False, True):
+        kernels._FORCE = mode
+        tris = ol._Triangles(v, f)
+        d, t, r, q = ol._closest(v, f, p, tris=tris)
+        dm = ol._closest(v, f, p, bound="min", tris=tris)[0]
+        db = ol._closest(v, f, p, bound=np.full(len(p), 0.05), tris=tris)[0]
+        out[mode] = (d, t, r, q, dm, db, ol._winding(v, f, p, tris=tris),
+                     ol._self_intersections(tris, f), tris.own, tris.levels[0], tris.levels[-1])
+    kernels._FORCE = None
+    assert len(out[True][7]) > 0  # random triangles cross
+    for a, b in zip(out[False], out[True]):
+        assert a.dtype == b.dtype and a.tobytes() == b.tobytes()
+
+
+def _parallel_ok_in_child(queue):
+    from outlinebake.core import _geom_kernels as gk
+
+    queue.put(gk.parallel_ok())
+
+
+def test_parallel_kernels_stay_out_of_threads_and_child_processes():
+    import multiprocessing as mp
+    import threading
+
+    from outlinebake.core import _geom_kernels as gk
+
+    seen = []
+    t = threading.Thread(target=lambda: seen.append(gk.parallel_ok()))
+    t.start()
+    t.join()
+    assert seen == [False]
+    ctx = mp.get_context("fork")
+    queue = ctx.Queue()
+    child = ctx.Process(target=_parallel_ok_in_child, args=(queue,))
+    child.start()
+    assert queue.get(timeout=60) is False
+    child.join(timeout=60)
+
+
 def test_fast_simplification_is_deterministic():
     import fast_simplification
 

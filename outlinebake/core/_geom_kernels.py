@@ -14,16 +14,157 @@ Importing this module compiles nothing: ``numba.njit`` compiles on the first
 call and caches the machine code next to this file (``cache=True``), as in
 :mod:`outlinebake.core._kernels`. ``outline.py`` imports this module only when
 a kernel is first needed. Output arrays are allocated by the caller with NumPy.
+
+The tree builds, the descents, the exact distances, the ray crossings and the
+self-intersection tests also have a multithreaded variant (``numba.prange``),
+used for large inputs in the main thread of the main process only (see
+:func:`parallel_ok`); both variants give the same bytes (see the comment at
+``_SERIAL``).
 """
 
 from __future__ import annotations
 
 import math
+import multiprocessing
+import os
+import threading
+import types
 
 import numba
 import numpy as np
 
 _JIT = dict(cache=True, nogil=True, error_model="numpy", boundscheck=False)
+
+# --- serial and parallel variants ----------------------------------------------
+#
+# The hot kernels exist twice: compiled serially and with ``parallel=True``
+# (``numba.prange`` over independent items: points, triangles, blocks, pairs). Each
+# output element is written by one iteration, or is a minimum under a total order,
+# an integer count or a logical or, so both variants give the same bytes whatever
+# the thread count. The parallel variants run only where numba's thread pool is
+# safe (:func:`parallel_ok`): in the main thread of the process that imported this
+# module, outside multiprocessing children and bake's pool workers (fork after the
+# pool started can hang a child; the workqueue layer must not be entered from two
+# threads at once). ``NUMBA_NUM_THREADS=1`` turns them off too.
+
+#: set by :func:`serial_only` (bake's pool workers): never the parallel variants
+_SERIAL = False
+#: the process this module was imported in (a forked child has another pid)
+_PID = os.getpid()
+#: tests force one variant: None (decide), True (parallel where safe), False (serial)
+_FORCE: bool | None = None
+
+
+def serial_only() -> None:
+    """Use only the serial variants in this process (bake's pool worker start-up)."""
+    global _SERIAL
+    _SERIAL = True
+
+
+def parallel_ok() -> bool:
+    """Whether the parallel variants may run here (see the comment above)."""
+    if _SERIAL or _FORCE is False or numba.config.NUMBA_NUM_THREADS < 2:
+        return False
+    return (os.getpid() == _PID and threading.current_thread() is threading.main_thread()
+            and multiprocessing.parent_process() is None)
+
+
+_LAYER_CHOSEN = False
+
+
+def _choose_layer() -> None:
+    """Before numba's first parallel launch: its ``workqueue`` threading layer, unless
+    ``NUMBA_THREADING_LAYER`` says otherwise. It is fork-safe (bake forks its pool
+    workers; GNU OpenMP's pool is not), and is only entered from the main thread here;
+    its threads sleep between kernels instead of spinning on the shared cores."""
+    global _LAYER_CHOSEN
+    if _LAYER_CHOSEN:
+        return
+    _LAYER_CHOSEN = True
+    from numba.np.ufunc import parallel
+
+    if "NUMBA_THREADING_LAYER" not in os.environ and not getattr(parallel, "_is_initialized",
+                                                                 True):
+        numba.config.THREADING_LAYER = "workqueue"
+
+
+def _twin(fn, suffix):
+    """A copy of ``fn`` under another name (numba caches per qualified name)."""
+    g = types.FunctionType(fn.__code__, fn.__globals__, fn.__name__ + suffix,
+                           fn.__defaults__, fn.__closure__)
+    g.__qualname__ = fn.__qualname__ + suffix
+    g.__doc__ = fn.__doc__
+    return g
+
+
+#: work below which a kernel runs serially anyway (waking the threads costs a few
+#: microseconds, and milliseconds when other processes keep the cores busy):
+#: items of the cheap per-item kernels, pairs of the pair kernels
+_MIN_ITEMS = 1 << 18
+_MIN_PAIRS = 1 << 15
+
+
+#: scratch arrays of the parallel variants, reused from call to call (first touch of
+#: fresh memory is what costs on some machines; numba's allocator also gets no huge
+#: pages): only the main thread uses them (``parallel_ok``)
+_BUFFERS: dict = {}
+
+
+def _scratch(key: str, n: int, dtype=np.int64) -> np.ndarray:
+    """A reusable scratch array of ``n`` elements (contents undefined)."""
+    buf = _BUFFERS.get(key)
+    if buf is None or buf.size < n or buf.dtype != dtype:
+        old = 0 if buf is None else buf.size
+        buf = _BUFFERS[key] = np.empty(max(n, old + old // 4), dtype)
+    return buf[:n]
+
+
+def release_scratch() -> None:
+    """Free the scratch arrays (``outline_shell`` does at the end)."""
+    _BUFFERS.clear()
+
+
+def _dispatch(serial, parallel, name, doc, size, threads=False, extra=None):
+    """``serial(*args)`` or ``parallel(*args)``: parallel where :func:`parallel_ok` and
+    the work (``size(args)``) is large enough. With ``threads``, ``parallel(*args,
+    numba.get_num_threads())`` (called inside a kernel it would keep it out of the
+    cache); ``extra(args, parallel)``: more arguments (scratch arrays) for either."""
+    def run(*args):
+        par = size(args) >= (_MIN_PAIRS if threads else _MIN_ITEMS) and parallel_ok()
+        if par:
+            _choose_layer()  # before anything starts numba's threads
+        more = extra(args, par) if extra is not None else ()
+        if not par:
+            return serial(*args, *more)
+        if threads:
+            return parallel(*args, *more, numba.get_num_threads())
+        return parallel(*args, *more)
+
+    run.__name__ = run.__qualname__ = name
+    run.__doc__ = doc
+    run.serial = serial
+    run.parallel = parallel
+    return run
+
+
+def _both(size):
+    """Decorator: the kernel compiled serially and in parallel (its ``prange`` loops
+    threaded); the returned function picks one per call (``_dispatch``)."""
+    def wrap(fn):
+        return _dispatch(numba.njit(**_JIT)(fn),
+                         numba.njit(parallel=True, **_JIT)(_twin(fn, "_par")),
+                         fn.__name__, fn.__doc__, size)
+    return wrap
+
+
+def _rows(i, axis=0):
+    """Work size: ``args[i].shape[axis]``."""
+    return lambda args: args[i].shape[axis]
+
+
+#: chunks per thread of the chunked parallel loops (balance: chunks are dealt out
+#: round-robin to the threads)
+_CHUNKS_PER_THREAD = 64
 
 #: keep modes of :func:`dual_expand`
 MODE_BOUND = 0   # lb2(P, T) <= P[8]^2
@@ -68,10 +209,57 @@ def _ray(P, b, T, t):
 
 
 @numba.njit(**_JIT)
-def dual_expand(P, T, bi, ti, fb, ft, mode, slack2, out_b, out_t):
-    """One step of ``_dual``: the children pairs (``fb`` x ``ft``) of the pairs
-    ``(bi, ti)`` that the keep test cannot rule out, in the order the NumPy code
-    made them. Returns how many were written to ``out_b``, ``out_t``."""
+def _dual_keep(P, T, b0, t0, fb, ft, mode, slack2):
+    """Bit ``j * ft + jj`` set: child pair ``(j, jj)`` of ``(b0, t0)`` is kept
+    (``dual_expand``); and how many are."""
+    nb, nt = P.shape[1], T.shape[1]
+    mask = np.int64(0)
+    count = 0
+    for j in range(fb):
+        b = b0 * fb + j if fb > 1 else b0
+        if b >= nb:
+            continue
+        for jj in range(ft):
+            t = t0 * ft + jj if ft > 1 else t0
+            if t >= nt:
+                continue
+            if mode == 0:
+                ok = _lb2(P, b, T, t, True) <= P[8, b] * P[8, b]
+            elif mode == 1:
+                ok = _lb2(P, b, T, t, True) <= slack2
+            else:
+                ok = _ray(P, b, T, t)
+            if ok:
+                mask |= np.int64(1) << np.int64(j * ft + jj)
+                count += 1
+    return mask, count
+
+
+@numba.njit(parallel=True, **_JIT)
+def _dual_expand_par(P, T, bi, ti, fb, ft, mode, slack2, out_b, out_t, mask, start,
+                     nthreads):
+    """``dual_expand`` in two passes (keep masks in parallel, offsets, writes in
+    parallel): the same pairs in the same order. ``mask``, ``start``: scratch (n, n + 1)."""
+    n = bi.shape[0]
+    for i in numba.prange(n):
+        mask[i], start[i + 1] = _dual_keep(P, T, bi[i], ti[i], fb, ft, mode, slack2)
+    start[0] = 0
+    for i in range(n):
+        start[i + 1] += start[i]
+    for i in numba.prange(n):
+        k = start[i]
+        mk = mask[i]
+        for j in range(fb):
+            for jj in range(ft):
+                if (mk >> np.int64(j * ft + jj)) & 1:
+                    out_b[k] = bi[i] * fb + j if fb > 1 else bi[i]
+                    out_t[k] = ti[i] * ft + jj if ft > 1 else ti[i]
+                    k += 1
+    return start[n]
+
+
+@numba.njit(**_JIT)
+def _dual_expand_serial(P, T, bi, ti, fb, ft, mode, slack2, out_b, out_t):
     nb, nt = P.shape[1], T.shape[1]
     k = 0
     for i in range(bi.shape[0]):
@@ -95,6 +283,22 @@ def dual_expand(P, T, bi, ti, fb, ft, mode, slack2, out_b, out_t):
                     out_t[k] = t
                     k += 1
     return k
+
+
+def _mask_start(key):
+    def extra(args, par):
+        n = args[2].shape[0]
+        if not par:
+            return ()
+        return _scratch(key + "mask", n), _scratch(key + "start", n + 1)
+    return extra
+
+
+dual_expand = _dispatch(_dual_expand_serial, _dual_expand_par, "dual_expand", size=_rows(2),
+                        threads=True, extra=_mask_start("dual"), doc="""One step
+    of ``_dual``: the children pairs (``fb`` x ``ft``, at most 63) of the pairs ``(bi, ti)``
+    that the keep test cannot rule out, in the order the NumPy code made them. Returns
+    how many were written to ``out_b``, ``out_t``.""")
 
 
 @numba.njit(**_JIT)
@@ -199,19 +403,17 @@ def point_triangle_many(p, a, b, c, d2, region, q):
 
 
 @numba.njit(**_JIT)
-def closest_leaves(bi, ti, upper, lower, own, ta, tb, tc, normal, centroid, radius,
-                   pp, ub, tspan, pspan, fan, skip, best_d2, best_t, best_r, best_q):
-    """The exact stage of ``_closest``: every (point, triangle) of the (block, leaf)
-    pairs that the block/triangle and point/triangle bounds keep, measured exactly;
-    the nearest per point (ties to the lower curve rank) in ``best_*``."""
+def _closest_serial(bi, ti, upper, lower, own, ta, tb, tc, normal, centroid, radius,
+                    pp, ub, tspan, pspan, fan, skip, best_d2, best_t, best_r, best_q):
     m = ta.shape[1]
     k = pp.shape[1]
     nlower = lower.shape[1]
     qq = np.empty(3)
     for i in range(bi.shape[0]):
         bu = bi[i]
+        tleaf = ti[i]
         for jt in range(tspan):
-            tid = ti[i] * tspan + jt
+            tid = tleaf * tspan + jt
             if tid >= m:
                 break
             if skip:
@@ -252,6 +454,103 @@ def closest_leaves(bi, ti, upper, lower, own, ta, tb, tc, normal, centroid, radi
 
 
 @numba.njit(**_JIT)
+def _group(keys, n, start, fill, idx):
+    """Stable counting sort of the indices of ``keys`` (values in ``[0, n)``): the
+    indices of key ``g`` are ``idx[start[g]:start[g + 1]]``, ascending (``start``
+    (n + 1), ``fill`` (n), ``idx`` (len(keys)): scratch)."""
+    for g in range(n + 1):
+        start[g] = 0
+    for i in range(keys.shape[0]):
+        start[keys[i] + 1] += 1
+    for g in range(n):
+        start[g + 1] += start[g]
+        fill[g] = start[g]
+    for i in range(keys.shape[0]):
+        g = keys[i]
+        idx[fill[g]] = i
+        fill[g] += 1
+
+
+def _group_scratch(nkeys, ngroups):
+    return (_scratch("gstart", ngroups + 1), _scratch("gfill", ngroups),
+            _scratch("gidx", nkeys))
+
+
+@numba.njit(**_JIT)
+def _deal(j, per, nthreads):
+    """Chunk of parallel iteration ``j`` (``per`` per thread): numba gives each thread
+    a contiguous run of iterations, so chunks are dealt round-robin for balance."""
+    return (j % per) * nthreads + j // per
+
+
+@numba.njit(parallel=True, **_JIT)
+def _closest_par(bi, ti, upper, lower, own, ta, tb, tc, normal, centroid, radius,
+                 pp, ub, tspan, pspan, fan, skip, best_d2, best_t, best_r, best_q, start, fill,
+                 idx, nthreads):
+    """Pairs grouped by point block, each block's pairs in one thread (in their order)."""
+    nu = upper.shape[1]
+    _group(bi, nu, start, fill, idx)
+    m = ta.shape[1]
+    k = pp.shape[1]
+    nlower = lower.shape[1]
+    per = _CHUNKS_PER_THREAD
+    nchunks = per * nthreads
+    for j in numba.prange(nchunks):
+        g0, g1 = _chunk(_deal(j, per, nthreads), nchunks, nu)
+        qq = np.empty(3)
+        for bu in range(g0, g1):
+            for r in range(start[bu], start[bu + 1]):
+                tleaf = ti[idx[r]]
+                for jt in range(tspan):
+                    tid = tleaf * tspan + jt
+                    if tid >= m:
+                        break
+                    if skip:
+                        if not _lb2(upper, bu, own, tid, False) <= upper[8, bu] * upper[8, bu]:
+                            continue
+                    for jb in range(fan):
+                        bb = bu * fan + jb if skip else bu
+                        if bb >= nlower:
+                            break
+                        if not _lb2(lower, bb, own, tid, False) <= lower[8, bb] * lower[8, bb]:
+                            continue
+                        n0, n1, n2 = normal[0, tid], normal[1, tid], normal[2, tid]
+                        for jp in range(pspan):
+                            pid = bb * pspan + jp
+                            if pid >= k:
+                                break
+                            p0, p1, p2 = pp[0, pid], pp[1, pid], pp[2, pid]
+                            plane = n0 * (p0 - ta[0, tid]) + n1 * (p1 - ta[1, tid]) \
+                                + n2 * (p2 - ta[2, tid])
+                            q0 = p0 - centroid[0, tid]
+                            q1 = p1 - centroid[1, tid]
+                            q2 = p2 - centroid[2, tid]
+                            qn = n0 * q0 + n1 * q1 + n2 * q2
+                            td = _mx(math.sqrt(_mx((q0 * q0 + q1 * q1 + q2 * q2) - qn * qn, 0.0))
+                                     - radius[tid], 0.0)
+                            u = ub[pid]
+                            if not plane * plane + td * td <= u * u:
+                                continue
+                            dd, r = point_triangle(p0, p1, p2, ta[0, tid], ta[1, tid], ta[2, tid],
+                                                   tb[0, tid], tb[1, tid], tb[2, tid],
+                                                   tc[0, tid], tc[1, tid], tc[2, tid], qq)
+                            cur = best_d2[pid]
+                            if dd < cur or (dd == cur and tid < best_t[pid]):
+                                best_d2[pid] = dd
+                                best_t[pid] = tid
+                                best_r[pid] = r
+                                best_q[0, pid], best_q[1, pid], best_q[2, pid] = qq[0], qq[1], qq[2]
+
+
+closest_leaves = _dispatch(_closest_serial, _closest_par, "closest_leaves", size=_rows(0), threads=True,
+    extra=lambda a, par: _group_scratch(a[0].shape[0], a[2].shape[1]) if par else (), doc="""The exact
+    stage of ``_closest``: every (point, triangle) of the (block, leaf) pairs that the
+    block/triangle and point/triangle bounds keep, measured exactly; the nearest per
+    point (ties to the lower curve rank: the result does not depend on the order the
+    pairs are visited in) in ``best_*``.""")
+
+
+@numba.njit(**_JIT)
 def _edge_sign(s0x, s0y, s0z, s1x, s1y, s1z, px, py, out, j):
     """Sign and value of one edge function (``_ray_winding``); value into ``out[j]``."""
     swap = (s1x < s0x) or ((s1x == s0x) and ((s1y < s0y) or ((s1y == s0y) and (s1z < s0z))))
@@ -274,48 +573,77 @@ def _edge_sign(s0x, s0y, s0z, s1x, s1y, s1z, px, py, out, j):
 
 
 @numba.njit(**_JIT)
-def ray_winding_pairs(bi, ti, leaf_rows, lo, hi, ta, tb, tc, torder, pp, porder,
-                      exclude, use_exclude, pspan, tspan, wn):
-    """The crossings of ``_ray_winding`` over the (block, leaf) pairs, added to ``wn``
-    (points in curve order)."""
-    m = ta.shape[1]
-    k = pp.shape[1]
+def _ray_serial(bi, ti, leaf_rows, lo, hi, ta, tb, tc, torder, pp, porder,
+                exclude, use_exclude, pspan, tspan, wn):
     vals = np.empty(3)
     for i in range(bi.shape[0]):
-        leaf = ti[i]
-        for jp in range(pspan):
-            pid = bi[i] * pspan + jp
-            if pid >= k:
+        _ray_pair(bi[i], ti[i], leaf_rows, lo, hi, ta, tb, tc, torder, pp, porder, exclude,
+                  use_exclude, pspan, tspan, wn, vals)
+
+
+@numba.njit(parallel=True, **_JIT)
+def _ray_par(bi, ti, leaf_rows, lo, hi, ta, tb, tc, torder, pp, porder,
+             exclude, use_exclude, pspan, tspan, wn, start, fill, idx, nthreads):
+    """Pairs grouped by point block, each block's pairs in one thread."""
+    nb = -(-pp.shape[1] // pspan)
+    _group(bi, nb, start, fill, idx)
+    per = _CHUNKS_PER_THREAD
+    nchunks = per * nthreads
+    for j in numba.prange(nchunks):
+        g0, g1 = _chunk(_deal(j, per, nthreads), nchunks, nb)
+        vals = np.empty(3)
+        for g in range(g0, g1):
+            for r in range(start[g], start[g + 1]):
+                _ray_pair(g, ti[idx[r]], leaf_rows, lo, hi, ta, tb, tc, torder, pp, porder,
+                          exclude, use_exclude, pspan, tspan, wn, vals)
+
+
+ray_winding_pairs = _dispatch(_ray_serial, _ray_par, "ray_winding_pairs", size=_rows(0), threads=True,
+    extra=lambda a, par: _group_scratch(a[0].shape[0], -(-a[9].shape[1] // a[13])) if par
+    else (), doc="""The crossings
+    of ``_ray_winding`` over the (block, leaf) pairs, added to ``wn`` (points in curve
+    order; integer counts: the order of the pairs does not matter).""")
+
+
+@numba.njit(inline="always", **_JIT)
+def _ray_pair(block, leaf, leaf_rows, lo, hi, ta, tb, tc, torder, pp, porder, exclude,
+              use_exclude, pspan, tspan, wn, vals):
+    """One (block, leaf) pair of ``ray_winding_pairs``."""
+    m = ta.shape[1]
+    k = pp.shape[1]
+    for jp in range(pspan):
+        pid = block * pspan + jp
+        if pid >= k:
+            break
+        px, py, pz = pp[0, pid], pp[1, pid], pp[2, pid]
+        if not ((leaf_rows[9, leaf] <= px) and (px <= leaf_rows[12, leaf])
+                and (leaf_rows[10, leaf] <= py) and (py <= leaf_rows[13, leaf])
+                and (pz <= leaf_rows[14, leaf])):
+            continue
+        for jt in range(tspan):
+            tid = leaf * tspan + jt
+            if tid >= m:
                 break
-            px, py, pz = pp[0, pid], pp[1, pid], pp[2, pid]
-            if not ((leaf_rows[9, leaf] <= px) and (px <= leaf_rows[12, leaf])
-                    and (leaf_rows[10, leaf] <= py) and (py <= leaf_rows[13, leaf])
-                    and (pz <= leaf_rows[14, leaf])):
+            if not ((lo[0, tid] <= px) and (px <= hi[0, tid]) and (lo[1, tid] <= py)
+                    and (py <= hi[1, tid]) and (pz <= hi[2, tid])):
                 continue
-            for jt in range(tspan):
-                tid = leaf * tspan + jt
-                if tid >= m:
-                    break
-                if not ((lo[0, tid] <= px) and (px <= hi[0, tid]) and (lo[1, tid] <= py)
-                        and (py <= hi[1, tid]) and (pz <= hi[2, tid])):
-                    continue
-                if use_exclude and torder[tid] == exclude[porder[pid]]:
-                    continue
-                ax, ay, az = ta[0, tid], ta[1, tid], ta[2, tid]
-                bx, by, bz = tb[0, tid], tb[1, tid], tb[2, tid]
-                cx, cy, cz = tc[0, tid], tc[1, tid], tc[2, tid]
-                s0 = _edge_sign(ax, ay, az, bx, by, bz, px, py, vals, 0)
-                s1 = _edge_sign(bx, by, bz, cx, cy, cz, px, py, vals, 1)
-                s2 = _edge_sign(cx, cy, cz, ax, ay, az, px, py, vals, 2)
-                if not ((s0 > 0 and s1 > 0 and s2 > 0) or (s0 < 0 and s1 < 0 and s2 < 0)):
-                    continue
-                tot = (vals[0] + vals[1]) + vals[2]
-                if tot != 0:
-                    z = ((vals[1] * az + vals[2] * bz) + vals[0] * cz) / tot
-                else:
-                    z = _mx(_mx(az, bz), cz)
-                if z > pz:
-                    wn[pid] += 1 if s0 > 0 else -1
+            if use_exclude and torder[tid] == exclude[porder[pid]]:
+                continue
+            ax, ay, az = ta[0, tid], ta[1, tid], ta[2, tid]
+            bx, by, bz = tb[0, tid], tb[1, tid], tb[2, tid]
+            cx, cy, cz = tc[0, tid], tc[1, tid], tc[2, tid]
+            s0 = _edge_sign(ax, ay, az, bx, by, bz, px, py, vals, 0)
+            s1 = _edge_sign(bx, by, bz, cx, cy, cz, px, py, vals, 1)
+            s2 = _edge_sign(cx, cy, cz, ax, ay, az, px, py, vals, 2)
+            if not ((s0 > 0 and s1 > 0 and s2 > 0) or (s0 < 0 and s1 < 0 and s2 < 0)):
+                continue
+            tot = (vals[0] + vals[1]) + vals[2]
+            if tot != 0:
+                z = ((vals[1] * az + vals[2] * bz) + vals[0] * cz) / tot
+            else:
+                z = _mx(_mx(az, bz), cz)
+            if z > pz:
+                wn[pid] += 1 if s0 > 0 else -1
 
 
 @numba.njit(**_JIT)
@@ -330,11 +658,26 @@ def _spread(x):
 
 
 @numba.njit(**_JIT)
+def _chunk(j, nchunks, n):
+    """Rows ``[r0, r1)`` of chunk ``j`` of ``nchunks`` over ``n`` rows."""
+    return j * n // nchunks, (j + 1) * n // nchunks
+
+
+@_both(_rows(0))
 def hilbert_codes(x, lo, span, bits, code):
     """The Hilbert keys of ``_curve_order`` (Skilling's transpose), one row at a time."""
+    n = x.shape[0]
+    nchunks = min(n, 1024)
+    for j in numba.prange(nchunks):
+        r0, r1 = _chunk(j, nchunks, n)
+        _hilbert_rows(x, lo, span, bits, code, r0, r1)
+
+
+@numba.njit(**_JIT)
+def _hilbert_rows(x, lo, span, bits, code, r0, r1):
     top = (1 << bits) - 1
     X = np.empty(3, np.int64)
-    for r in range(x.shape[0]):
+    for r in range(r0, r1):
         for i in range(3):
             v = np.int64((x[r, i] - lo[i]) / span[i] * top)
             if v < 0:
@@ -366,43 +709,13 @@ def hilbert_codes(x, lo, span, bits, code):
                    | _spread(np.uint64(X[2] ^ t)))
 
 
-@numba.njit(**_JIT)
+@_both(_rows(0, 1))
 def block_rows(p, s, rows, cov):
     """Rows 9-14 (lo, hi), 0-2 (box centre), 6 (radius) of the blocks of ``s``
     consecutive points of ``p`` (3, n), and each block's scatter matrix around
     its centre into ``cov`` (nblocks, 3, 3), as ``_Points`` computes them."""
-    n = p.shape[1]
-    nb = rows.shape[1]
-    for blk in range(nb):
-        i0 = blk * s
-        i1 = min(i0 + s, n)
-        for j in range(3):
-            lo = p[j, i0]
-            hi = p[j, i0]
-            for i in range(i0 + 1, i1):
-                x = p[j, i]
-                if x < lo:
-                    lo = x
-                if x > hi:
-                    hi = x
-            rows[9 + j, blk] = lo
-            rows[12 + j, blk] = hi
-            rows[j, blk] = (lo + hi) * 0.5
-        c0, c1, c2 = rows[0, blk], rows[1, blk], rows[2, blk]
-        r2 = 0.0
-        s00 = s01 = s02 = s11 = s12 = s22 = 0.0
-        for i in range(i0, i1):
-            d0, d1, d2 = p[0, i] - c0, p[1, i] - c1, p[2, i] - c2
-            dd = d0 * d0 + d1 * d1 + d2 * d2
-            if dd > r2:
-                r2 = dd
-            s00 += d0 * d0
-            s01 += d0 * d1
-            s02 += d0 * d2
-            s11 += d1 * d1
-            s12 += d1 * d2
-            s22 += d2 * d2
-        rows[6, blk] = math.sqrt(r2)
+    for blk in numba.prange(rows.shape[1]):
+        s00, s01, s02, s11, s12, s22 = _block_stats(p, s, rows, blk)
         cov[blk, 0, 0] = s00
         cov[blk, 0, 1] = s01
         cov[blk, 1, 0] = s01
@@ -414,21 +727,81 @@ def block_rows(p, s, rows, cov):
         cov[blk, 2, 2] = s22
 
 
+@_both(_rows(0, 1))
+def point_blocks(p, s, rows):
+    """``block_rows``, ``block_normals`` and ``block_thickness`` in one pass per block
+    (rows 0-7 and 9-14; no scatter matrices in memory): the same values."""
+    n = rows.shape[1]
+    nchunks = min(n, 1024)
+    for j in numba.prange(nchunks):
+        r0, r1 = _chunk(j, nchunks, n)
+        A = np.empty((3, 3))
+        V = np.empty((3, 3))
+        for blk in range(r0, r1):
+            s00, s01, s02, s11, s12, s22 = _block_stats(p, s, rows, blk)
+            A[0, 0], A[0, 1], A[0, 2] = s00, s01, s02
+            A[1, 0], A[1, 1], A[1, 2] = s01, s11, s12
+            A[2, 0], A[2, 1], A[2, 2] = s02, s12, s22
+            _jacobi_normal(A, V, rows, blk)
+            _block_thick(p, s, rows, blk)
+
+
 @numba.njit(**_JIT)
+def _block_stats(p, s, rows, blk):
+    """Rows 9-14, 0-2 and 6 of block ``blk``; returns its scatter matrix's entries."""
+    n = p.shape[1]
+    i0 = blk * s
+    i1 = min(i0 + s, n)
+    for j in range(3):
+        lo = p[j, i0]
+        hi = p[j, i0]
+        for i in range(i0 + 1, i1):
+            x = p[j, i]
+            if x < lo:
+                lo = x
+            if x > hi:
+                hi = x
+        rows[9 + j, blk] = lo
+        rows[12 + j, blk] = hi
+        rows[j, blk] = (lo + hi) * 0.5
+    c0, c1, c2 = rows[0, blk], rows[1, blk], rows[2, blk]
+    r2 = 0.0
+    s00 = s01 = s02 = s11 = s12 = s22 = 0.0
+    for i in range(i0, i1):
+        d0, d1, d2 = p[0, i] - c0, p[1, i] - c1, p[2, i] - c2
+        dd = d0 * d0 + d1 * d1 + d2 * d2
+        if dd > r2:
+            r2 = dd
+        s00 += d0 * d0
+        s01 += d0 * d1
+        s02 += d0 * d2
+        s11 += d1 * d1
+        s12 += d1 * d2
+        s22 += d2 * d2
+    rows[6, blk] = math.sqrt(r2)
+    return s00, s01, s02, s11, s12, s22
+
+
+@_both(_rows(0, 1))
 def block_thickness(p, s, rows):
     """Row 7 of the blocks: the largest ``|(x - centre) . normal|`` of their points."""
+    for blk in numba.prange(rows.shape[1]):
+        _block_thick(p, s, rows, blk)
+
+
+@numba.njit(**_JIT)
+def _block_thick(p, s, rows, blk):
     n = p.shape[1]
-    for blk in range(rows.shape[1]):
-        i0 = blk * s
-        i1 = min(i0 + s, n)
-        c0, c1, c2 = rows[0, blk], rows[1, blk], rows[2, blk]
-        n0, n1, n2 = rows[3, blk], rows[4, blk], rows[5, blk]
-        t = 0.0
-        for i in range(i0, i1):
-            x = abs((p[0, i] - c0) * n0 + (p[1, i] - c1) * n1 + (p[2, i] - c2) * n2)
-            if x > t:
-                t = x
-        rows[7, blk] = t
+    i0 = blk * s
+    i1 = min(i0 + s, n)
+    c0, c1, c2 = rows[0, blk], rows[1, blk], rows[2, blk]
+    n0, n1, n2 = rows[3, blk], rows[4, blk], rows[5, blk]
+    t = 0.0
+    for i in range(i0, i1):
+        x = abs((p[0, i] - c0) * n0 + (p[1, i] - c1) * n1 + (p[2, i] - c2) * n2)
+        if x > t:
+            t = x
+    rows[7, blk] = t
 
 
 @numba.njit(**_JIT)
@@ -441,23 +814,27 @@ def _unit3(x0, x1, x2):
 
 
 @numba.njit(**_JIT)
-def triangle_rows(tri, a, b, c, cross, normal, centroid, radius, lo, hi, own, s, leaf, nsum):
-    """The per-triangle arrays of ``_Triangles`` from ``tri`` (m, 3, 3) in curve order,
-    the rows of every triangle as a node of its own (``own``) and the leaves of ``s``
-    triangles (``leaf``, with their summed cross products ``nsum``), with the
-    operations of the NumPy code."""
-    m = tri.shape[0]
-    for i in range(m):
+def _tri_cross(a, b, c, i):
+    """The cross product ``(b - a) x (c - a)`` of triangle ``i``."""
+    u0, u1, u2 = b[0, i] - a[0, i], b[1, i] - a[1, i], b[2, i] - a[2, i]
+    w0, w1, w2 = c[0, i] - a[0, i], c[1, i] - a[1, i], c[2, i] - a[2, i]
+    return u1 * w2 - u2 * w1, u2 * w0 - u0 * w2, u0 * w1 - u1 * w0
+
+
+@_both(_rows(2))
+def triangle_rows(v, f, order, a, b, c, normal, centroid, radius, lo, hi, own, s, leaf, nsum):
+    """The per-triangle arrays of ``_Triangles`` from the triangles ``v[f][order]``
+    (in curve order), the rows 0-8 of every triangle as a node of its own (``own``)
+    and the leaves of ``s`` triangles (``leaf``, with their summed cross products
+    ``nsum``), with the operations of the NumPy code."""
+    m = order.shape[0]
+    for i in numba.prange(m):
+        r = order[i]
         for j in range(3):
-            a[j, i] = tri[i, 0, j]
-            b[j, i] = tri[i, 1, j]
-            c[j, i] = tri[i, 2, j]
-        u0, u1, u2 = b[0, i] - a[0, i], b[1, i] - a[1, i], b[2, i] - a[2, i]
-        w0, w1, w2 = c[0, i] - a[0, i], c[1, i] - a[1, i], c[2, i] - a[2, i]
-        x0 = u1 * w2 - u2 * w1
-        x1 = u2 * w0 - u0 * w2
-        x2 = u0 * w1 - u1 * w0
-        cross[0, i], cross[1, i], cross[2, i] = x0, x1, x2
+            a[j, i] = v[f[r, 0], j]
+            b[j, i] = v[f[r, 1], j]
+            c[j, i] = v[f[r, 2], j]
+        x0, x1, x2 = _tri_cross(a, b, c, i)
         n0, n1, n2 = _unit3(x0, x1, x2)
         normal[0, i], normal[1, i], normal[2, i] = n0, n1, n2
         r2 = 0.0
@@ -468,8 +845,6 @@ def triangle_rows(tri, a, b, c, cross, normal, centroid, radius, lo, hi, own, s,
             centroid[j, i] = (a[j, i] + b[j, i] + c[j, i]) / 3.0
             lo[j, i] = min(min(a[j, i], b[j, i]), c[j, i])
             hi[j, i] = max(max(a[j, i], b[j, i]), c[j, i])
-            own[9 + j, i] = lo[j, i]
-            own[12 + j, i] = hi[j, i]
             own[j, i] = (lo[j, i] + hi[j, i]) * 0.5
             own[3 + j, i] = normal[j, i]
         for k in range(3):
@@ -496,23 +871,27 @@ def triangle_rows(tri, a, b, c, cross, normal, centroid, radius, lo, hi, own, s,
         own[6, i] = math.sqrt(q2)
         own[7, i] = pmin
         own[8, i] = pmax
-    for L in range(leaf.shape[1]):
+    for L in numba.prange(leaf.shape[1]):
         i0 = L * s
         i1 = min(i0 + s, m)
+        t0, t1, t2 = _tri_cross(a, b, c, i0)
+        for i in range(i0 + 1, i1):
+            x0, x1, x2 = _tri_cross(a, b, c, i)
+            t0 += x0
+            t1 += x1
+            t2 += x2
+        nsum[0, L], nsum[1, L], nsum[2, L] = t0, t1, t2
         for j in range(3):
             lmin = lo[j, i0]
             lmax = hi[j, i0]
-            t = cross[j, i0]
             for i in range(i0 + 1, i1):
                 if lo[j, i] < lmin:
                     lmin = lo[j, i]
                 if hi[j, i] > lmax:
                     lmax = hi[j, i]
-                t += cross[j, i]
             leaf[9 + j, L] = lmin
             leaf[12 + j, L] = lmax
             leaf[j, L] = (lmin + lmax) * 0.5
-            nsum[j, L] = t
         n0, n1, n2 = _unit3(nsum[0, L], nsum[1, L], nsum[2, L])
         leaf[3, L], leaf[4, L], leaf[5, L] = n0, n1, n2
         r2 = 0.0
@@ -560,10 +939,49 @@ def _boxes_meet(A, a, B, b):
 
 
 @numba.njit(**_JIT)
-def self_expand(T, ai, bi, ft, out_a, out_b):
-    """One step of the self-join of a triangle tree: the children pairs ``(ca, cb)``,
-    ``ca <= cb``, of the node pairs ``(ai, bi)`` (``ai <= bi``) whose boxes meet.
-    Returns how many were written."""
+def _self_keep(T, a0, b0, ft):
+    """Bit ``x * ft + y``: child pair ``(x, y)`` of ``(a0, b0)`` kept (``self_expand``)."""
+    n = T.shape[1]
+    mask = np.int64(0)
+    count = 0
+    for x in range(ft):
+        ca = a0 * ft + x
+        if ca >= n:
+            break
+        y0 = x if a0 == b0 else 0
+        for y in range(y0, ft):
+            cb = b0 * ft + y
+            if cb >= n:
+                break
+            if _boxes_meet(T, ca, T, cb):
+                mask |= np.int64(1) << np.int64(x * ft + y)
+                count += 1
+    return mask, count
+
+
+@numba.njit(parallel=True, **_JIT)
+def _self_expand_par(T, ai, bi, ft, out_a, out_b, mask, start, nthreads):
+    """``self_expand`` in two passes: the same pairs in the same order."""
+    n = ai.shape[0]
+    for i in numba.prange(n):
+        mask[i], start[i + 1] = _self_keep(T, ai[i], bi[i], ft)
+    start[0] = 0
+    for i in range(n):
+        start[i + 1] += start[i]
+    for i in numba.prange(n):
+        k = start[i]
+        mk = mask[i]
+        for x in range(ft):
+            for y in range(ft):
+                if (mk >> np.int64(x * ft + y)) & 1:
+                    out_a[k] = ai[i] * ft + x
+                    out_b[k] = bi[i] * ft + y
+                    k += 1
+    return start[n]
+
+
+@numba.njit(**_JIT)
+def _self_expand_serial(T, ai, bi, ft, out_a, out_b):
     n = T.shape[1]
     k = 0
     for i in range(ai.shape[0]):
@@ -582,6 +1000,17 @@ def self_expand(T, ai, bi, ft, out_a, out_b):
                     out_b[k] = cb
                     k += 1
     return k
+
+
+def _mask_start1(args, par):
+    return _mask_start("self")((None, None, args[1]), par)
+
+
+self_expand = _dispatch(_self_expand_serial, _self_expand_par, "self_expand", size=_rows(1),
+                        threads=True, extra=_mask_start1, doc="""One step of
+    the self-join of a triangle tree: the children pairs ``(ca, cb)``, ``ca <= cb``, of
+    the node pairs ``(ai, bi)`` (``ai <= bi``) whose boxes meet (``ft`` at most 7).
+    Returns how many were written.""")
 
 
 @numba.njit(**_JIT)
@@ -725,21 +1154,66 @@ def _faces_cross(fv, s, t, ta, tb, tc, V, E):
     return False
 
 
+def _self_hits_scratch(args, par):
+    m = args[5].shape[1]
+    if not par:
+        return (np.empty((m, 6)),)
+    return (_scratch("box", 6 * m, np.float64).reshape(m, 6),
+            _scratch("own", m * numba.get_num_threads(), np.bool_).reshape(-1, m))
+
+
 @numba.njit(**_JIT)
-def self_hits_leaves(la, lb, leaf_rows, lo, hi, ta, tb, tc, fv, span, hit):
-    """The face-face test over the triangles of the leaf pairs ``(la, lb)`` (each
-    unordered triangle pair once; a triangle's box against the other leaf's box, then
-    the two triangles' boxes); ``hit[s]`` set for every face that crosses another
-    (triangles in curve order)."""
+def _self_hits_serial(la, lb, leaf_rows, lo, hi, ta, tb, tc, fv, span, hit, box):
     m = ta.shape[1]
-    V = np.empty((6, 3))
-    E = np.empty((6, 3))
-    box = np.empty((m, 6))  # per-triangle boxes, one row each (one cache line)
-    for i in range(m):
+    for i in range(m):  # per-triangle boxes, one row each (one cache line)
         for k in range(3):
             box[i, k] = lo[k, i]
             box[i, 3 + k] = hi[k, i]
-    for i in range(la.shape[0]):
+    _self_hits_range(la, lb, leaf_rows, box, ta, tb, tc, fv, span, hit, 0, la.shape[0])
+
+
+@numba.njit(parallel=True, **_JIT)
+def _self_hits_par(la, lb, leaf_rows, lo, hi, ta, tb, tc, fv, span, hit, box, own,
+                   nthreads):
+    """Chunks of pairs dealt to the threads; each thread marks its own row of ``own``
+    (scratch, at least (nthreads, m)), or-ed into ``hit`` at the end (a set: the same
+    whatever the split)."""
+    m = ta.shape[1]
+    for i in numba.prange(m):
+        for k in range(3):
+            box[i, k] = lo[k, i]
+            box[i, 3 + k] = hi[k, i]
+    per = _CHUNKS_PER_THREAD
+    nchunks = per * nthreads
+    for i in numba.prange(m):  # get_thread_id() < get_num_threads()
+        for t in range(nthreads):
+            own[t, i] = False
+    n = la.shape[0]
+    for j in numba.prange(nchunks):
+        r0, r1 = _chunk(_deal(j, per, nthreads), nchunks, n)
+        _self_hits_range(la, lb, leaf_rows, box, ta, tb, tc, fv, span,
+                         own[numba.get_thread_id()], r0, r1)
+    for i in numba.prange(m):
+        h = hit[i]
+        for t in range(nthreads):
+            h = h or own[t, i]
+        hit[i] = h
+
+
+self_hits_leaves = _dispatch(_self_hits_serial, _self_hits_par, "self_hits_leaves", size=_rows(0), threads=True, extra=_self_hits_scratch, doc="""The
+    face-face test over the triangles of the leaf pairs ``(la, lb)`` (each unordered
+    triangle pair once; a triangle's box against the other leaf's box, then the two
+    triangles' boxes); ``hit[s]`` set for every face that crosses another (triangles in
+    curve order).""")
+
+
+@numba.njit(**_JIT)
+def _self_hits_range(la, lb, leaf_rows, box, ta, tb, tc, fv, span, hit, r0, r1):
+    """Pairs ``r0:r1`` of ``self_hits_leaves`` (``box``: the triangles' boxes)."""
+    m = ta.shape[1]
+    V = np.empty((6, 3))
+    E = np.empty((6, 3))
+    for i in range(r0, r1):
         A, B = la[i], lb[i]
         b0, b1, b2 = leaf_rows[9, B], leaf_rows[10, B], leaf_rows[11, B]
         b3, b4, b5 = leaf_rows[12, B], leaf_rows[13, B], leaf_rows[14, B]
@@ -891,52 +1365,70 @@ def face_area_volume(v, f, centre, out):
     return vol, mag
 
 
-@numba.njit(**_JIT)
+@_both(_rows(0))
 def block_normals(cov, rows):
     """Rows 3-5 of the blocks: a unit eigenvector of the smallest eigenvalue of each
     block's scatter matrix ``cov`` (nblocks, 3, 3), by cyclic Jacobi rotations (any
     unit vector gives valid bounds: the thickness is measured along it)."""
+    n = cov.shape[0]
+    nchunks = min(n, 1024)
+    for j in numba.prange(nchunks):
+        r0, r1 = _chunk(j, nchunks, n)
+        _block_normals_rows(cov, rows, r0, r1)
+
+
+@numba.njit(**_JIT)
+def _block_normals_rows(cov, rows, r0, r1):
     A = np.empty((3, 3))
     V = np.empty((3, 3))
-    for blk in range(cov.shape[0]):
+    for blk in range(r0, r1):
         for i in range(3):
             for j in range(3):
                 A[i, j] = cov[blk, i, j]
-                V[i, j] = 1.0 if i == j else 0.0
-        for _ in range(12):
-            off = A[0, 1] * A[0, 1] + A[0, 2] * A[0, 2] + A[1, 2] * A[1, 2]
-            diag = A[0, 0] * A[0, 0] + A[1, 1] * A[1, 1] + A[2, 2] * A[2, 2]
-            if not off > 1e-30 * diag:
-                break
-            for p, q in ((0, 1), (0, 2), (1, 2)):
-                apq = A[p, q]
-                if apq == 0.0:
-                    continue
-                theta = (A[q, q] - A[p, p]) / (2.0 * apq)
-                t = (1.0 if theta >= 0 else -1.0) / (abs(theta) + math.sqrt(theta * theta + 1.0))
-                c = 1.0 / math.sqrt(t * t + 1.0)
-                s = t * c
-                for k in range(3):  # A <- J^T A J, V <- V J
-                    akp, akq = A[k, p], A[k, q]
-                    A[k, p] = c * akp - s * akq
-                    A[k, q] = s * akp + c * akq
-                for k in range(3):
-                    apk, aqk = A[p, k], A[q, k]
-                    A[p, k] = c * apk - s * aqk
-                    A[q, k] = s * apk + c * aqk
-                for k in range(3):
-                    vkp, vkq = V[k, p], V[k, q]
-                    V[k, p] = c * vkp - s * vkq
-                    V[k, q] = s * vkp + c * vkq
-        best = 0
-        if A[1, 1] < A[best, best]:
-            best = 1
-        if A[2, 2] < A[best, best]:
-            best = 2
-        x0, x1, x2 = _unit3(V[0, best], V[1, best], V[2, best])
-        if x0 == 0.0 and x1 == 0.0 and x2 == 0.0:
-            x0 = 1.0
-        rows[3, blk], rows[4, blk], rows[5, blk] = x0, x1, x2
+        _jacobi_normal(A, V, rows, blk)
+
+
+@numba.njit(**_JIT)
+def _jacobi_normal(A, V, rows, blk):
+    """Rows 3-5 of block ``blk`` from its scatter matrix in ``A`` (overwritten; ``V``:
+    scratch)."""
+    for i in range(3):
+        for j in range(3):
+            V[i, j] = 1.0 if i == j else 0.0
+    for _ in range(12):
+        off = A[0, 1] * A[0, 1] + A[0, 2] * A[0, 2] + A[1, 2] * A[1, 2]
+        diag = A[0, 0] * A[0, 0] + A[1, 1] * A[1, 1] + A[2, 2] * A[2, 2]
+        if not off > 1e-30 * diag:
+            break
+        for p, q in ((0, 1), (0, 2), (1, 2)):
+            apq = A[p, q]
+            if apq == 0.0:
+                continue
+            theta = (A[q, q] - A[p, p]) / (2.0 * apq)
+            t = (1.0 if theta >= 0 else -1.0) / (abs(theta) + math.sqrt(theta * theta + 1.0))
+            c = 1.0 / math.sqrt(t * t + 1.0)
+            s = t * c
+            for k in range(3):  # A <- J^T A J, V <- V J
+                akp, akq = A[k, p], A[k, q]
+                A[k, p] = c * akp - s * akq
+                A[k, q] = s * akp + c * akq
+            for k in range(3):
+                apk, aqk = A[p, k], A[q, k]
+                A[p, k] = c * apk - s * aqk
+                A[q, k] = s * apk + c * aqk
+            for k in range(3):
+                vkp, vkq = V[k, p], V[k, q]
+                V[k, p] = c * vkp - s * vkq
+                V[k, q] = s * vkp + c * vkq
+    best = 0
+    if A[1, 1] < A[best, best]:
+        best = 1
+    if A[2, 2] < A[best, best]:
+        best = 2
+    x0, x1, x2 = _unit3(V[0, best], V[1, best], V[2, best])
+    if x0 == 0.0 and x1 == 0.0 and x2 == 0.0:
+        x0 = 1.0
+    rows[3, blk], rows[4, blk], rows[5, blk] = x0, x1, x2
 
 
 @numba.njit(**_JIT)
@@ -970,24 +1462,13 @@ def folded_faces(vs, cs, vt, ct, f, out):
         out[i] = n0 * m0 + n1 * m1 + n2 * m2 < 0
 
 
-@numba.njit(**_JIT)
+@_both(_rows(1))
 def face_centroids(v, f, out):
     """``v[f].mean(axis=1)`` (the corners summed in order, then divided by 3)."""
-    for i in range(f.shape[0]):
+    for i in numba.prange(f.shape[0]):
         a, b, c = f[i, 0], f[i, 1], f[i, 2]
         for k in range(3):
             out[i, k] = ((v[a, k] + v[b, k]) + v[c, k]) / 3.0
-
-
-@numba.njit(**_JIT)
-def gather_triangles(v, f, order, tri):
-    """``v[f][order]`` into ``tri`` (m, 3, 3) without the intermediate copy."""
-    for i in range(order.shape[0]):
-        r = order[i]
-        for j in range(3):
-            x = f[r, j]
-            for k in range(3):
-                tri[i, j, k] = v[x, k]
 
 
 @numba.njit(**_JIT)

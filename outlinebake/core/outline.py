@@ -447,6 +447,7 @@ def outline_shell(mesh: Mesh, options: OutlineOptions | None = None) -> tuple[Me
     out = Mesh(mesh.name, np.ascontiguousarray(result.vertices, np.float64),
                np.ascontiguousarray(result.faces, np.int64),
                metadata={"outline": {"extent": report.extent, "offset": options.offset}})
+    gk.release_scratch()
     return out, report
 
 
@@ -798,6 +799,11 @@ def _unit_cols(x: np.ndarray) -> np.ndarray:
     return out
 
 
+def _abs_max(x: np.ndarray) -> np.float64:
+    """``np.abs(x).max()`` without the temporary (the same value: negation is exact)."""
+    return max(x.max(), -x.min())
+
+
 def _dot3(a: np.ndarray, b: np.ndarray) -> np.ndarray:
     """Column-wise dot product of two (3, k) arrays."""
     return a[0] * b[0] + a[1] * b[1] + a[2] * b[2]
@@ -861,20 +867,20 @@ class _Triangles:
         gk.face_centroids(v, f, centroids)  # v[f].mean(axis=1), bitwise
         order = _curve_order(centroids)
         self.order = order
-        tri = np.empty((len(f), 3, 3))
-        gk.gather_triangles(v, f, order, tri)  # v[f][order]
-        self.m = m = len(tri)
+        self.m = m = len(f)
 
-        self.a, self.b, self.c, cross, self.normal, self.centroid, self.lo, self.hi = (
-            np.empty((3, m)) for _ in range(8))
+        self.a, self.b, self.c, self.normal, self.centroid, self.lo, self.hi = (
+            np.empty((3, m)) for _ in range(7))
         self.radius = np.empty(m)
-        self.own = np.empty((15, m))
+        # every triangle as a node of its own: rows 0-8 (the disk/slab bound; its box
+        # is lo, hi)
+        self.own = np.empty((9, m))
         self.spans = _spans(self.m, _LEAF, _BRANCH)
-        # the leaves from their triangles, exactly
+        # the leaves from their triangles (v[f][order]), exactly
         s = self.spans[-1]
         rows = np.empty((15, -(-m // s)))
         nsum = np.empty((3, rows.shape[1]))
-        gk.triangle_rows(tri, self.a, self.b, self.c, cross, self.normal, self.centroid,
+        gk.triangle_rows(v, f, order, self.a, self.b, self.c, self.normal, self.centroid,
                          self.radius, self.lo, self.hi, self.own, s, rows, nsum)
         levels = [rows]
         # the nodes above from their children: a child lies in its slab and its ball,
@@ -926,10 +932,7 @@ class _Points:
         for s in self.spans:
             count = -(-self.n // s)
             rows = np.empty((15, count))
-            cov = np.empty((count, 3, 3))
-            gk.block_rows(self.p, s, rows, cov)
-            gk.block_normals(cov, rows)
-            gk.block_thickness(self.p, s, rows)
+            gk.point_blocks(self.p, s, rows)  # block_rows, block_normals, block_thickness
             rows[8] = 0.0
             self.levels.append(rows)
 
@@ -970,7 +973,14 @@ def _dual(points: _Points, tris: _Triangles, mode: int, skip: int = 0, slack2: f
 
     zero = np.zeros(1, np.int64)
     bi, ti = expand(points.levels[0], tris.levels[0], zero, zero, 1, 1)
-    hit = {0: np.unique(bi)} if touched else {}
+
+    def blocks(level: int, b: np.ndarray) -> np.ndarray:
+        """``np.unique(b)`` for block indices of a point level, without a sort."""
+        seen = np.zeros(points.levels[level].shape[1], bool)
+        seen[b] = True
+        return np.flatnonzero(seen)
+
+    hit = {0: blocks(0, bi)} if touched else {}
     ip = it = 0
     for s in range(1, steps + 1):
         nip = max(0, dp - 1 - (steps - s))
@@ -988,7 +998,7 @@ def _dual(points: _Points, tris: _Triangles, mode: int, skip: int = 0, slack2: f
         ti = np.concatenate(out_t) if out_t else np.zeros(0, np.int64)
         ip, it = nip, nit
         if touched:
-            hit[ip] = np.unique(bi)
+            hit[ip] = blocks(ip, bi)
     return bi, ti, hit
 
 
@@ -1036,7 +1046,7 @@ def _closest(v: np.ndarray, f: np.ndarray, p: np.ndarray, bound: Any = None, *,
             ub = np.full(k, ub.min())
     else:
         ub = np.asarray(bound, np.float64).reshape(-1)
-    scale = float(np.abs(v).max() + np.abs(p).max()) + 1.0
+    scale = float(_abs_max(v) + _abs_max(p)) + 1.0
     pts.set_bound(ub * (1.0 + 1e-12) + 1e-12 * scale)
     # blocks of _BLOCK * _PBRANCH points against leaves, then blocks of _BLOCK
     # points against triangles, then points against triangles
@@ -1115,7 +1125,7 @@ def _winding(v: np.ndarray, f: np.ndarray, p: np.ndarray, *, tris: "_Triangles |
         return np.zeros(k, np.int64)
     tris = tris or _Triangles(v, f)
     pts = pts or _Points(p)
-    scale = float(np.abs(v).max() + np.abs(p).max()) + 1.0
+    scale = float(_abs_max(v) + _abs_max(p)) + 1.0
     slack2 = (1e-12 * scale) ** 2
     from . import _geom_kernels as gk
 
