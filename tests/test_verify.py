@@ -186,3 +186,20 @@ def test_auto_views_frame_objects_and_rooms():
     lo = np.min(hall.meshes[0].vertices, axis=0)
     hi = np.max(hall.meshes[0].vertices, axis=0)
     assert (np.asarray(inside.eye) > lo).all() and (np.asarray(inside.eye) < hi).all()
+
+
+def test_no_opengl_is_a_clear_error(monkeypatch, tmp_path, capsys):
+    import moderngl
+
+    from outlinebake.render.context import RenderError, create_context
+
+    def fail(**kwargs):
+        raise Exception("eglGetDisplay failed")
+
+    monkeypatch.setattr(moderngl, "create_standalone_context", fail)
+    with pytest.raises(RenderError, match="troubleshooting"):
+        create_context()
+    spot = EXAMPLES / "assets" / "spot.obj"
+    assert main(["preview", str(spot), "-o", str(tmp_path / "p.png"), *SMALL]) == 2
+    err = capsys.readouterr().err
+    assert "EGL" in err and "libegl1" in err and not (tmp_path / "p.png").exists()
