@@ -4,8 +4,9 @@ Passes (in order; each needs the ones before it that its outputs name):
 
 ``gbuffer``      view-space position and normal of the source meshes, and depth
 ``count``        outline faces counted per pixel against the scene depth (zfail or zpass)
-``classify``     which tiles hold a masked pixel (``strategy="compute"``: a compacted
-                 tile list and an indirect dispatch size; ``"depth"``: the mask
+``classify``     which tiles hold a masked pixel (``strategy="compute"``: a flag per
+                 tile, then one work group compacts them into a tile list in tile
+                 order and the indirect dispatch size; ``"depth"``: the mask
                  written into a depth buffer)
 ``masked_ao``    Alchemy AO on the masked pixels only (work skipped structurally)
 ``full_ao``      the same kernel over every pixel: the baseline
@@ -228,6 +229,7 @@ class Renderer:
         o = self.options
         self.radius = float(o.radius) if o.radius is not None else o.radius_rel * diag
         self._buffers: list = []
+        self._frames = 0
         self._build_programs()
         self._scene_draws = self._upload_scene(scene)
         self._outline_draws = self._upload_outlines(outlines) if outlines is not None else []
@@ -243,6 +245,7 @@ class Renderer:
         self.p_count = ctx.program(vertex_shader=_shader("count.vert"),
                                    fragment_shader=_shader("count.frag"))
         self.p_classify = ctx.compute_shader(_shader("classify.comp", t))
+        self.p_compact = ctx.compute_shader(_shader("compact.comp", t))
         self.p_ao = ctx.compute_shader(_shader("ao.comp", t))
         self.p_ao_frag = ctx.program(vertex_shader=fs, fragment_shader=_shader("ao.frag"))
         self.p_mask_depth = ctx.program(vertex_shader=fs, fragment_shader=_shader("mask_depth.frag"))
@@ -328,6 +331,7 @@ class Renderer:
         self.tiles_x = -(-o.width // o.tile)
         self.tiles_y = -(-o.height // o.tile)
         self.b_tiles = ctx.buffer(reserve=16 + 4 * self.tiles_x * self.tiles_y)
+        self.b_flags = ctx.buffer(reserve=4 * self.tiles_x * self.tiles_y)
 
     def release(self) -> None:
         """Free the GL objects (and the context, if this renderer made it)."""
@@ -371,6 +375,13 @@ class Renderer:
         frame = Frame(camera, o.width, o.height, self.renderer,
                       total_tiles=self.tiles_x * self.tiles_y)
         self._setup_view(camera)
+        # masked and full AO read the same G-buffer: whichever runs second finds it in
+        # the caches. Alternate their order frame by frame so that neither is favoured
+        # in timings taken over several frames (their results do not depend on it).
+        self._frames += 1
+        if self._frames % 2 == 0 and "masked_ao" in passes and "full_ao" in passes:
+            i, j = passes.index("masked_ao"), passes.index("full_ao")
+            passes[i], passes[j] = passes[j], passes[i]
         for name in passes:
             with self._timed(frame, name):
                 getattr(self, f"_pass_{name}")()
@@ -495,14 +506,20 @@ class Renderer:
     def _pass_classify(self) -> None:
         ctx, mgl, o = self.ctx, self.mgl, self.options
         if o.strategy == "compute":
-            self.b_tiles.write(np.array([0, 1, 1, 0], np.uint32).tobytes())
             self.t_count.use(2)
             p = self.p_classify
             p["u_count"].value = 2
             p["u_size"].value = (o.width, o.height)
             p["u_threshold"].value = MASK_THRESHOLD
-            self.b_tiles.bind_to_storage_buffer(0)
+            self.b_flags.bind_to_storage_buffer(1)
             p.run(self.tiles_x, self.tiles_y, 1)
+            ctx.memory_barrier()
+            c = self.p_compact
+            c["u_tiles"].value = self.tiles_x * self.tiles_y
+            c["u_tiles_x"].value = self.tiles_x
+            self.b_tiles.bind_to_storage_buffer(0)
+            self.b_flags.bind_to_storage_buffer(1)
+            c.run(1, 1, 1)
             ctx.memory_barrier()
         else:
             f = self.f_ao_masked_depth

@@ -1,14 +1,12 @@
 #version 430
-// Tile classification: one work group per tile; a tile that holds a masked
-// pixel appends its index to the tile list and bumps the indirect dispatch size.
+// Tile classification, step 1: one work group per tile; a tile that holds a
+// masked pixel sets its flag (row-major from the bottom-left tile).
 layout(local_size_x = TILE, local_size_y = TILE) in;
 uniform sampler2D u_count;
 uniform ivec2 u_size;
 uniform float u_threshold;
-layout(std430, binding = 0) buffer Tiles {
-    uint groups[3];   // indirect dispatch: (masked tiles, 1, 1)
-    uint pad;
-    uint tiles[];
+layout(std430, binding = 1) writeonly buffer Flags {
+    uint flags[];
 };
 shared uint any_masked;
 void main() {
@@ -18,8 +16,6 @@ void main() {
     if (all(lessThan(px, u_size)) && texelFetch(u_count, px, 0).r >= u_threshold)
         atomicOr(any_masked, 1u);
     barrier();
-    if (gl_LocalInvocationIndex == 0u && any_masked != 0u) {
-        uint slot = atomicAdd(groups[0], 1u);
-        tiles[slot] = gl_WorkGroupID.x | (gl_WorkGroupID.y << 16u);
-    }
+    if (gl_LocalInvocationIndex == 0u)
+        flags[gl_WorkGroupID.y * gl_NumWorkGroups.x + gl_WorkGroupID.x] = any_masked;
 }
