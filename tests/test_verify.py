@@ -203,3 +203,20 @@ def test_no_opengl_is_a_clear_error(monkeypatch, tmp_path, capsys):
     assert main(["preview", str(spot), "-o", str(tmp_path / "p.png"), *SMALL]) == 2
     err = capsys.readouterr().err
     assert "EGL" in err and "libegl1" in err and not (tmp_path / "p.png").exists()
+
+
+def test_usd_sidecar_of_a_usd_source_is_composed_over_it(tmp_path, capsys):
+    """The .usda side-car of a USD source holds overrides only: verify composes it over
+    the source and measures the same mask as with the .glb side-car."""
+    rel = "e_usdwg_chess_knight_usdc/Knight_geom.usd"
+    src = tmp_path / "Knight_geom.usd"
+    shutil.copy(asset(rel), src)
+    glb = _bake(src, tmp_path)
+    usda = glb.with_name(glb.name.replace(".glb", ".usda"))
+    masks = []
+    for side in (glb, usda):
+        assert main(["verify", str(src), "--outlines", str(side), "--views", "1",
+                     "--repeat", "1", "--min-recall", "0", "--json", "--no-config",
+                     *SMALL]) == 0
+        masks.append(json.loads(capsys.readouterr().out)["overall"]["mask"])
+    assert masks[0] == masks[1] and masks[0]["outside_outlines"] == 0.0

@@ -43,7 +43,7 @@ def load_inputs(args: argparse.Namespace, render_names: list[str], views: int):
     config = Config() if args.no_config else load_config(args.config)
     render = apply_flags(config.options("render"), args, render_names)
     scene = read_scene(args.scene)
-    outlines = load_outlines(args.outlines) if args.outlines else None
+    outlines = load_outlines(args.outlines, args.scene) if args.outlines else None
     if args.camera:
         cameras = [parse_camera(c, scene.up_axis) for c in args.camera]
     else:

@@ -100,19 +100,39 @@ def bake_outlines(scene: Scene, extent: float, options: OutlineOptions | None = 
     return scene.replace_meshes(shells)
 
 
-def load_outlines(path) -> Scene:
+def load_outlines(path, source=None) -> Scene:
     """An outline side-car as a scene of outline meshes only.
 
     A file whose meshes are named ``*_outline`` (what bake writes, also a USD
     stage that composes the source and its side-car) keeps just those nodes.
+    The USD side-car of a USD source holds only overrides of the source's prims;
+    given ``source``, it is composed over it (both as sublayers of a temporary
+    layer) and read from there.
     """
-    from ..io.registry import read_scene
+    import tempfile
+    from pathlib import Path
 
-    sc = read_scene(path)
+    from ..errors import ReadError
+    from ..io.registry import format_for, read_scene
+
+    try:
+        sc = read_scene(path)
+    except ReadError:
+        usd = source is not None and format_for(Path(path)).name == "usd" and \
+            format_for(Path(source)).name == "usd"
+        if not usd:
+            raise
+        with tempfile.TemporaryDirectory(prefix="outlinebake-compose-") as tmp:
+            layer = Path(tmp) / "composed.usda"
+            layer.write_text('#usda 1.0\n(\n    subLayers = [\n        @'
+                             f'{Path(path).resolve().as_posix()}@,\n        @'
+                             f'{Path(source).resolve().as_posix()}@\n    ]\n)\n',
+                             encoding="utf-8")
+            sc = read_scene(layer)
     keep = {i for i, m in enumerate(sc.meshes) if m.name.endswith("_outline")}
     if keep and len(keep) < len(sc.meshes):
         sc = Scene(sc.meshes, tuple(n for n in sc.nodes if n.mesh is None or n.mesh in keep),
-                   source=sc.source, up_axis=sc.up_axis, meters_per_unit=sc.meters_per_unit)
+                   source=str(path), up_axis=sc.up_axis, meters_per_unit=sc.meters_per_unit)
     if not any(n.mesh is not None and sc.meshes[n.mesh].n_faces for n in sc.nodes):
         raise InputError(f"{path}: holds no outline mesh")
     return sc
