@@ -50,7 +50,7 @@ from .core.check import Severity, check_scene
 from .core.mesh import Mesh, Node, Scene
 from .core.options import option
 from .core.outline import OutlineOptions
-from .core.regions import ConcaveOptions, mesh_outline
+from .core.regions import ConcaveOptions, is_closed, mesh_outline
 from .errors import OutlinebakeError, ReadError
 from .io.registry import atomic_path, format_for, read_scene, temp_prefix
 
@@ -388,7 +388,8 @@ def _bake_asset(job: AssetJob, result: AssetResult) -> None:
             mesh_meta.append(None)
             baked.append(None)
             continue
-        if job.concave.concave != "split" and _has_open_part(mesh, job.outline):
+        if job.concave.concave != "split" and not is_closed(mesh.vertices, mesh.faces,
+                                                            job.outline.weld_tolerance):
             result.error = (f"mesh '{mesh.name}' is open and --concave {job.concave.concave} "
                             "needs closed meshes: use --concave split (slabs), or close it "
                             "(outlinebake repair)")
@@ -495,14 +496,6 @@ def _gltf_scene(scene: Scene, shells: list[Mesh], baked: list[Mesh | None] | Non
         nodes.append(Node(path, node.transform, index[node.mesh]))
     return Scene(tuple(meshes), tuple(nodes), source=scene.source, up_axis=scene.up_axis,
                  meters_per_unit=scene.meters_per_unit, metadata=scene.metadata)
-
-
-def _has_open_part(mesh: Mesh, outline: OutlineOptions) -> bool:
-    from .core.mesh import weld
-    from .core.regions import classify_components
-
-    w = weld(mesh.vertices, mesh.faces, outline.weld_tolerance)
-    return any(not c.closed for c in classify_components(w.vertices, w.faces, 0.0)[1])
 
 
 def _write_outputs(job: AssetJob, scene: Scene, outlines: list[Mesh | None],

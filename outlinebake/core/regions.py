@@ -94,21 +94,38 @@ def classify_components(vertices: np.ndarray, faces: np.ndarray,
     Returns ``(face_labels, components)``.
     """
     w = weld(vertices, faces, weld_tolerance)
-    n, labels = connected_components(w.faces, len(w.vertices))
-    topo = edge_topology(w.faces, len(w.vertices))
+    return _classify_welded(w.vertices, w.faces)
+
+
+def _classify_welded(v: np.ndarray, f: np.ndarray, topo=None
+                     ) -> tuple[np.ndarray, list[Component]]:
+    """:func:`classify_components` of an already welded mesh (``topo``: its edges)."""
+    n, labels = connected_components(f, len(v))
+    topo = topo if topo is not None else edge_topology(f, len(v))
     bad_edge = (topo.face_count != 2) | (topo.winding != 0)
-    bad_face = np.zeros(len(w.faces), bool)
+    bad_face = np.zeros(len(f), bool)
     if bad_edge.any():
         he = np.flatnonzero(bad_edge[topo.halfedge_edge])
         bad_face[he // 3] = True
     open_comp = np.bincount(labels, weights=bad_face, minlength=n) > 0
-    vols = signed_volumes(w.vertices, w.faces, labels, n)
+    vols = signed_volumes(v, f, labels, n)
     counts = np.bincount(labels, minlength=n)
     comps = []
     for c in range(n):
         cls = "open" if open_comp[c] else ("room" if vols[c] < 0 else "object")
         comps.append(Component(c, int(counts[c]), not bool(open_comp[c]), float(vols[c]), cls))
     return labels, comps
+
+
+def is_closed(vertices: np.ndarray, faces: np.ndarray, weld_tolerance: float = 1e-6) -> bool:
+    """Every edge, after welding, shared by exactly two consistently wound faces (no part
+    of the mesh is open)."""
+    w = weld(vertices, faces, weld_tolerance)
+    return _closed_topology(edge_topology(w.faces, len(w.vertices)))
+
+
+def _closed_topology(topo) -> bool:
+    return bool(len(topo) and (topo.face_count == 2).all() and (topo.winding == 0).all())
 
 
 def mesh_class(components: list[Component]) -> str:
@@ -400,21 +417,24 @@ class ConcaveReport:
         return dataclasses.asdict(self)
 
 
-def concave_outline(mesh: Mesh, outline_options=None, options: ConcaveOptions | None = None
-                    ) -> tuple[Mesh, ConcaveReport]:
+def concave_outline(mesh: Mesh, outline_options=None, options: ConcaveOptions | None = None,
+                    *, welded=None) -> tuple[Mesh, ConcaveReport]:
     """Slab outlines for ``mesh`` split at its concave creases (``concave="split"``).
 
     Every source vertex and face centre is checked to lie inside at least one
     slab (winding numbers); ``inside_all`` says so. A mesh without any concave
     crease whose components are all closed is better served by
     :func:`~outlinebake.core.outline.outline_shell` (simplification, clearance
-    proof): :func:`mesh_outline` decides.
+    proof): :func:`mesh_outline` decides. ``welded``: ``(weld, edge topology)`` of
+    the mesh at the outline's weld tolerance, when the caller has them.
     """
     from .outline import OutlineOptions
 
     outline_options = outline_options or OutlineOptions()
     options = options or ConcaveOptions()
-    w = weld(mesh.vertices, mesh.faces, outline_options.weld_tolerance)
+    w, topo = welded or (None, None)
+    if w is None:
+        w = weld(mesh.vertices, mesh.faces, outline_options.weld_tolerance)
     v, f = w.vertices, w.faces
     keep = ~((f[:, 0] == f[:, 1]) | (f[:, 1] == f[:, 2]) | (f[:, 0] == f[:, 2]))
     _, area = face_normals(v, f)
@@ -429,7 +449,7 @@ def concave_outline(mesh: Mesh, outline_options=None, options: ConcaveOptions | 
     keep &= ~dup
     extent = resolve_extent(mesh.vertices, outline_options.offset_options())
     eps = options.slab_epsilon * extent
-    _, comps = classify_components(v, f, 0.0)
+    _, comps = _classify_welded(v, f, topo)
     n_patches, labels, n_crease = crease_patches(v, f[keep], options.crease_angle,
                                                  options.min_patch_faces)
     fk = f[keep]
@@ -485,8 +505,7 @@ def concave_outline(mesh: Mesh, outline_options=None, options: ConcaveOptions | 
         report.min_count = int(count.min()) if len(count) else 0
         report.uncovered = int((count < 1).sum())
         report.inside_all = bool(report.min_count >= 1)
-        topo = edge_topology(of, len(ov))
-        report.closed = bool((topo.face_count == 2).all() and (topo.winding == 0).all())
+        report.closed = _closed_topology(edge_topology(of, len(ov)))
     out = Mesh(mesh.name, ov, of)
     return out, report
 
@@ -582,23 +601,15 @@ def mesh_outline(mesh: Mesh, outline_options=None, options: ConcaveOptions | Non
     options = options or ConcaveOptions()
     w = weld(mesh.vertices, mesh.faces, outline_options.weld_tolerance)
     topo = edge_topology(w.faces, len(w.vertices))
-    closed = bool(len(topo) and (topo.face_count == 2).all() and (topo.winding == 0).all())
     if options.concave == "split":
         crease = concave_edges(w.vertices, w.faces, options.crease_angle, topo=topo)[2]
-        if crease.any() or not closed:
-            out, rep = concave_outline(mesh, outline_options, options)
+        if crease.any() or not _closed_topology(topo):
+            out, rep = concave_outline(mesh, outline_options, options, welded=(w, topo))
             d = rep.to_dict()
             d.update(kind="slabs", min_clearance=None, simplify_achieved=0.0,
                      self_intersections=None)
             return out, d
-    if closed:  # one sign for the whole mesh is enough here: the largest part decides
-        _, comps = classify_components(w.vertices, w.faces, 0.0) if len(w.faces) < 200_000 \
-            else (None, [Component(0, len(w.faces), True, float(signed_volumes(
-                w.vertices, w.faces, np.zeros(len(w.faces), np.int64), 1)[0]), "object")])
-        if len(comps) == 1 and comps[0].volume < 0:
-            comps = [dataclasses.replace(comps[0], mesh_class="room")]
-    else:
-        _, comps = classify_components(w.vertices, w.faces, 0.0)
+    _, comps = _classify_welded(w.vertices, w.faces, topo)
     cls = mesh_class(comps)
     shell, rep = outline_shell(mesh, outline_options)
     d = rep.to_dict()

@@ -14,9 +14,8 @@ import numpy as np
 
 from ..core.mesh import Scene
 from ..core.options import option
-from ..core.mesh import weld
 from ..core.outline import OutlineOptions
-from ..core.regions import ConcaveOptions, classify_components, mesh_outline
+from ..core.regions import ConcaveOptions, is_closed, mesh_outline
 from ..errors import InputError, OutlinebakeError
 from .camera import Camera, auto_views, scene_bounds
 from .renderer import Frame, RenderOptions, Renderer
@@ -84,11 +83,9 @@ def bake_outlines(scene: Scene, extent: float, options: OutlineOptions | None = 
         if not scene.nodes_of(i) or not mesh.n_faces:
             shells.append(mesh.replace(faces=mesh.faces[:0]))
             continue
-        if concave.concave != "split":
-            w = weld(mesh.vertices, mesh.faces, options.weld_tolerance)
-            _, comps = classify_components(w.vertices, w.faces, 0.0)
-            if any(not c.closed for c in comps):
-                raise OutlinebakeError(
+        if concave.concave != "split" and not is_closed(mesh.vertices, mesh.faces,
+                                                        options.weld_tolerance):
+            raise OutlinebakeError(
                     f"mesh '{mesh.name}' is not closed, so a single outline cannot enclose it: "
                     "use --concave split (slabs), or 'outlinebake repair' it")
         shell, rep = mesh_outline(mesh, options, concave)
