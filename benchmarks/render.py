@@ -44,8 +44,8 @@ PASSES = ("count", "classify", "masked_ao", "full_ao")
 
 def median_passes(renderer, cam, repeat: int) -> dict[str, float]:
     outputs = ("masked_ao_raw", "full_ao_raw")
-    renderer.render(cam, outputs=outputs)  # warm-up: llvmpipe compiles on first use
-    frames = [renderer.render(cam, outputs=outputs) for _ in range(repeat)]
+    renderer.render(cam, outputs=outputs, read=False)  # warm-up: llvmpipe compiles first
+    frames = [renderer.render(cam, outputs=outputs, read=False) for _ in range(repeat)]
     out = {p: float(np.median([f.pass_seconds(p) for f in frames])) for p in PASSES}
     gpu = [q.gpu_seconds for f in frames for q in f.passes if q.name == "full_ao"
            and q.gpu_seconds is not None]

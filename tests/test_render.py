@@ -77,6 +77,8 @@ def test_passes_run_only_when_an_output_needs_them(ctx, boxes):
     cam = auto_views(scene, 1)[0]
     with Renderer(scene, outlines, RenderOptions(width=96, height=64, radius=R), ctx=ctx) as r:
         assert r.render(cam, outputs=("mask",)).ran == ["gbuffer", "count"]
+        timing_only = r.render(cam, outputs=("mask",), read=False)
+        assert timing_only.ran == ["gbuffer", "count"] and timing_only.images == {}
         assert r.render(cam, outputs=("phong",)).ran == ["gbuffer", "phong"]
         assert r.render(cam, outputs=("full_ao_raw",)).ran == ["gbuffer", "full_ao"]
         ran = r.render(cam, outputs=("masked_ao",)).ran

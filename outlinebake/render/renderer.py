@@ -194,6 +194,13 @@ class _Draw:
     closed: bool = False
 
 
+def _set_uniforms(prog, values: dict) -> None:
+    """Set the uniforms a program uses (the compiler drops those it does not)."""
+    for k, v in values.items():
+        if k in prog:
+            prog[k].value = v
+
+
 def _closed(mesh) -> bool:
     """Every (welded) edge shared by exactly two faces: back faces are never seen."""
     w = weld(mesh.vertices, mesh.faces)
@@ -365,8 +372,12 @@ class Renderer:
 
     # ------------------------------------------------------------------ a frame
 
-    def render(self, camera: Camera, outputs=("composed",)) -> Frame:
-        """Render one view; only the passes the ``outputs`` need run."""
+    def render(self, camera: Camera, outputs=("composed",), *, read: bool = True) -> Frame:
+        """Render one view; only the passes the ``outputs`` need run.
+
+        ``read=False`` runs and times the passes but reads no image back (frames
+        rendered for their timings only).
+        """
         passes = needed_passes(outputs)
         if "count" in passes and self.outlines is None:
             raise InputError("outputs " + ", ".join(sorted(outputs)) + " need the outlines "
@@ -387,8 +398,16 @@ class Renderer:
                 getattr(self, f"_pass_{name}")()
         if "masked_ao" in passes and o.strategy == "compute":
             frame.masked_tiles = int(np.frombuffer(self.b_tiles.read(4), np.uint32)[0])
-        self._read_outputs(frame, outputs)
+        if read:
+            self._read_outputs(frame, outputs)
         return frame
+
+    def to_world(self, view_points: np.ndarray, *, directions: bool = False) -> np.ndarray:
+        """View-space points (or directions) of the last rendered view in world space
+        (float64): e.g. the ``position`` and ``normal`` outputs."""
+        inv = np.linalg.inv(self.view)
+        x = np.asarray(view_points, np.float64)
+        return x @ inv[:3, :3].T + (0.0 if directions else inv[:3, 3])
 
     @contextmanager
     def _timed(self, frame: Frame, name: str):
@@ -499,9 +518,7 @@ class Renderer:
                   "u_intensity": o.intensity, "u_beta": o.beta, "u_k": o.contrast,
                   "u_turns": o.turns, "u_size": (o.width, o.height),
                   "u_threshold": MASK_THRESHOLD}
-        for k, v in values.items():
-            if k in prog:
-                prog[k].value = v
+        _set_uniforms(prog, values)
 
     def _pass_classify(self) -> None:
         ctx, mgl, o = self.ctx, self.mgl, self.options
@@ -626,9 +643,7 @@ class Renderer:
         values = {"u_position": 0, "u_normal": 1, "u_ao": 2, "u_use_ao": int(use_ao),
                   "u_light": tuple(light / np.linalg.norm(light)),
                   "u_albedo": (0.78, 0.76, 0.72), "u_ambient": 0.35, "u_depth": 0.0}
-        for k, v in values.items():
-            if k in p:
-                p[k].value = v
+        _set_uniforms(p, values)
         self._fullscreen[id(p)].render(self.mgl.TRIANGLES, vertices=3)
 
     def _pass_phong(self) -> None:
@@ -686,8 +701,7 @@ class Renderer:
             # GL rows count from the bottom
             tiles[self.tiles_y - 1 - (ids >> 16), ids & 0xFFFF] = True
             return tiles
-        t = self.options.tile
-        h, w = mask.shape
-        pad = np.zeros((self.tiles_y * t, self.tiles_x * t), bool)
-        pad[pad.shape[0] - h:, :w] = mask  # tiles are aligned at the GL origin (bottom left)
-        return pad.reshape(self.tiles_y, t, self.tiles_x, t).any(axis=(1, 3))
+        from .metrics import tile_mask
+
+        # tiles are aligned at the GL origin (bottom left), rows of the mask at the top
+        return tile_mask(mask[::-1], self.options.tile)[::-1]

@@ -229,8 +229,8 @@ class VerifyReport:
                 "views": [v.to_dict() for v in self.views]}
 
 
-VERIFY_OUTPUTS = ("visible", "mask", "count", "position", "masked_ao_raw", "full_ao_raw", "masked_ao", "full_ao",
-                  "standalone")
+VERIFY_OUTPUTS = ("visible", "mask", "count", "position", "masked_ao_raw", "full_ao_raw",
+                  "masked_ao", "full_ao", "standalone")
 
 
 def verify(scene: Scene, outlines: Scene | None = None, *,
@@ -262,23 +262,30 @@ def verify(scene: Scene, outlines: Scene | None = None, *,
     with Renderer(scene, outlines, render, ctx=ctx) as renderer:
         report.renderer = renderer.renderer
         # one untimed frame first: llvmpipe compiles shaders on first use
-        renderer.render(cameras[0], outputs=VERIFY_OUTPUTS)
+        renderer.render(cameras[0], outputs=VERIFY_OUTPUTS, read=False)
+        flat = None
         for i, cam in enumerate(cameras):
             want = VERIFY_OUTPUTS + (("normal",) if options.reference else ())
-            frames = [renderer.render(cam, outputs=want) for _ in range(options.repeat)]
-            img = frames[0].images
+            # the last frame is read back; the others only time the same passes
+            frames = [renderer.render(cam, outputs=want, read=False)
+                      for _ in range(options.repeat - 1)]
+            frames.append(renderer.render(cam, outputs=want))
+            img = frames[-1].images
             full = img["full_ao_raw"]
             m = mask_metrics(img["mask"], img["visible"], full, tile=render.tile,
                              dark_threshold=options.dark_threshold)
-            outside = _outside(img)
+            vis = img["visible"]
+            outside_px = (img["count"] < 0.5) & vis
+            n_vis = int(vis.sum())
+            outside = round(float(outside_px.sum()) / n_vis, 6) if n_vis else 0.0
             err = ao_error(img["masked_ao_raw"], full, img["visible"])
             serr = ao_error(img["standalone"], img["full_ao"], img["visible"])
             view = ViewReport(cam, {**m.to_dict(), "outside_outlines": outside},
                               err.to_dict(), serr.to_dict(),
-                              _median_passes(frames), frames[0].masked_tiles,
-                              frames[0].total_tiles)
+                              _median_passes(frames), frames[-1].masked_tiles,
+                              frames[-1].total_tiles)
             view.frame_ms = _frame_totals(frames)
-            stacks["outside"].append((img["count"] < 0.5) & img["visible"])
+            stacks["outside"].append(outside_px)
             stacks["mask"].append(img["mask"])
             stacks["visible"].append(img["visible"])
             stacks["full"].append(full)
@@ -289,11 +296,11 @@ def verify(scene: Scene, outlines: Scene | None = None, *,
                 if reference_cache is not None and key in reference_cache:
                     ref = reference_cache[key]
                 else:
-                    ref = _reference_image(scene, renderer, img, radius, options)
+                    flat = flat or scene.flattened()
+                    ref = _reference_image(flat, renderer, img, radius, options)
                     if reference_cache is not None:
                         reference_cache[key] = ref
                 stacks["ref"].append(ref)
-                vis = img["visible"]
                 view.reference = {
                     "mask": mask_metrics(img["mask"], vis, ref, tile=render.tile,
                                          dark_threshold=options.dark_threshold).to_dict(),
@@ -321,9 +328,7 @@ def _geometric_agreement(outlines: Scene, renderer: Renderer, img: dict, n: int)
     if not len(vis):
         return {"samples": 0, "agreement": 1.0, "count_agreement": 1.0}
     pick = vis[np.linspace(0, len(vis) - 1, min(n, len(vis))).astype(np.int64)]
-    inv = np.linalg.inv(renderer.view)
-    p = img["position"].reshape(-1, 3)[pick].astype(np.float64)
-    world = p @ inv[:3, :3].T + inv[:3, 3]
+    world = renderer.to_world(img["position"].reshape(-1, 3)[pick])
     count = coverage(renderer.scene, outlines, world)
     mask = img["mask"].reshape(-1)[pick]
     rendered = img["count"].reshape(-1)[pick]
@@ -332,24 +337,15 @@ def _geometric_agreement(outlines: Scene, renderer: Renderer, img: dict, n: int)
             "count_agreement": round(float(np.mean(np.rint(rendered) == count)), 6)}
 
 
-def _outside(img: dict) -> float:
-    """Share of the visible pixels inside no outline (their own included)."""
-    vis = img["visible"]
-    n = int(vis.sum())
-    return round(float(((img["count"] < 0.5) & vis).sum()) / n, 6) if n else 0.0
-
-
-def _reference_image(scene: Scene, renderer: Renderer, img: dict, radius: float,
+def _reference_image(flat, renderer: Renderer, img: dict, radius: float,
                      options: VerifyOptions) -> np.ndarray:
+    """Ray-traced AO at the visible pixels of the frame just rendered; ``flat`` is the
+    scene as one world-space mesh."""
     from .reference import raytraced_ao
 
     vis = img["visible"]
-    inv = np.linalg.inv(renderer.view)
-    p = img["position"][vis].astype(np.float64)
-    n = img["normal"][vis].astype(np.float64)
-    world_p = p @ inv[:3, :3].T + inv[:3, 3]
-    world_n = n @ inv[:3, :3].T
-    flat = scene.flattened()
+    world_p = renderer.to_world(img["position"][vis])
+    world_n = renderer.to_world(img["normal"][vis], directions=True)
     ao = raytraced_ao(flat.vertices, flat.faces, world_p, world_n, radius=radius,
                       samples=options.reference_samples, seed=options.seed)
     ref = np.ones(vis.shape, np.float32)
