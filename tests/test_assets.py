@@ -3,7 +3,7 @@
 from __future__ import annotations
 
 import pytest
-from conftest import ASSETS, asset
+from conftest import asset
 
 from outlinebake.batch import check_file, discover
 from outlinebake.config import Config
@@ -79,8 +79,6 @@ def test_virtual_city_reads_and_flags_open_parts():
 
 
 def test_asset_folder_discovery_finds_every_format():
-    if not ASSETS.is_dir():
-        pytest.skip(f"the real test assets are not beside the project ({ASSETS})")
-    files, _ = discover([ASSETS])
+    files, _ = discover([asset(".")])  # the whole folder; skipped like every asset test
     suffixes = {f.suffix.lower() for f in files}
     assert {".obj", ".stl", ".glb", ".gltf", ".usd", ".usda", ".usdz"} <= suffixes
