@@ -107,20 +107,28 @@ def error_line(message: str) -> None:
     sys.stderr.write(f"outlinebake: error: {message}\n")
 
 
+def args_config(args: argparse.Namespace):
+    """The config the common flags ask for: ``--config FILE``, none with
+    ``--no-config``, else the one found upwards from the working directory."""
+    from ..config import Config, load_config
+
+    return Config() if args.no_config else load_config(args.config)
+
+
 def mesh_command_inputs(args: argparse.Namespace, section: str):
     """Shared start of the one-file commands: formats checked, options merged, scene read.
 
-    Returns ``(options, scene)``: the config's ``section`` options with the
-    flags given on the command line applied, and the scene of ``args.input``.
+    Returns ``(options, scene, config)``: the config's ``section`` options with
+    the flags given on the command line applied, the scene of ``args.input``,
+    and the config (for the commands that read other sections too).
     """
-    from ..config import Config, load_config
     from ..io.registry import format_for, read_scene
 
     format_for(args.input)
     format_for(args.output, write=True)
-    config = Config() if args.no_config else load_config(args.config)
+    config = args_config(args)
     options = apply_flags(config.options(section), args, args.option_names)
-    return options, read_scene(args.input)
+    return options, read_scene(args.input), config
 
 
 class Progress:

@@ -33,14 +33,12 @@ def concave_options(args: argparse.Namespace, config):
     return apply_flags(config.options("concave"), args, args.concave_names)
 
 
-def load_inputs(args: argparse.Namespace, render_names: list[str], views: int):
-    """``(config, render options, scene, outlines or None, cameras)``."""
-    from ..config import Config, load_config
+def load_inputs(args: argparse.Namespace, config, render_names: list[str], views: int):
+    """``(render options, scene, outlines or None, cameras)`` under ``config``."""
     from ..io.registry import read_scene
     from ..render.camera import auto_views, gltf_cameras, parse_camera
     from ..render.verify import load_outlines
 
-    config = Config() if args.no_config else load_config(args.config)
     render = apply_flags(config.options("render"), args, render_names)
     scene = read_scene(args.scene)
     outlines = load_outlines(args.outlines, args.scene) if args.outlines else None
@@ -49,4 +47,4 @@ def load_inputs(args: argparse.Namespace, render_names: list[str], views: int):
     else:
         cameras = gltf_cameras(args.scene) or auto_views(scene, views,
                                                          aspect=render.width / render.height)
-    return config, render, scene, outlines, cameras
+    return render, scene, outlines, cameras

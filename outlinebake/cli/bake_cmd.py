@@ -9,11 +9,10 @@ import sys
 from pathlib import Path
 
 from ..bake import AssetResult, BakeOptions, BakeRun, bake
-from ..config import Config, load_config
 from ..core.mesh import MESH_CLASSES
 from ..core.outline import OutlineOptions
 from ._common import (EXIT_FINDINGS, EXIT_OK, Progress, UsageError, add_common,
-                      add_option_flags, apply_flags, emit)
+                      add_option_flags, apply_flags, args_config, emit)
 
 DESCRIPTION = """\
 Bake OdSSAO outlines: for every asset, read it, check that its meshes are
@@ -88,7 +87,7 @@ def _plain_line(n: int, total: int, r: AssetResult) -> str:
 def run(args: argparse.Namespace) -> int:
     if args.jobs < 1:
         raise UsageError("--jobs must be at least 1")
-    config = Config() if args.no_config else load_config(args.config)
+    config = args_config(args)
     bake_options = apply_flags(config.options("bake"), args, args.bake_names)
     outline_options = apply_flags(config.options("outline"), args, args.outline_names)
     concave_options = apply_flags(config.options("concave"), args, args.concave_names)

@@ -87,12 +87,11 @@ def run(args: argparse.Namespace) -> int:
 
     from ..bench import BenchOptions, parse_sweep, plan_points, results_markdown, run_bench
     from ..bench import write_results
-    from ..config import Config, load_config
-    from ._common import Progress
+    from ._common import Progress, args_config
 
     if args.repeat < 1 or args.views < 1:
         raise UsageError("--repeat and --views must be at least 1")
-    config = Config() if args.no_config else load_config(args.config)
+    config = args_config(args)
     render = apply_flags(config.options("render"), args, args.option_names)
     if args.size:
         try:

@@ -9,11 +9,11 @@ from pathlib import Path
 
 from ..baseline import apply_baseline, read_baseline, write_baseline
 from ..batch import check_files, discover
-from ..config import Config, load_config
+from ..config import Config
 from ..core.check import RULES, CheckOptions, FileReport, Severity, rule_for
 from ..core.mesh import MESH_CLASSES
 from ._common import (EXIT_FINDINGS, EXIT_OK, EXIT_USAGE, Progress, UsageError, add_common,
-                      add_option_flags, apply_flags, emit, use_color)
+                      add_option_flags, apply_flags, args_config, emit, use_color)
 from .report_formats import FORMATS, render
 
 DESCRIPTION = """\
@@ -89,7 +89,7 @@ def _parse_rules(items: list[str]) -> dict[str, Severity]:
 
 
 def _load(args: argparse.Namespace) -> Config:
-    config = Config() if args.no_config else load_config(args.config)
+    config = args_config(args)
     check = apply_flags(config.options("check"), args, args.option_names)
     rules = {**config.rules, **_parse_rules(args.rule)}
     fail_on = Severity(args.fail_on) if args.fail_on else config.fail_on

@@ -49,7 +49,7 @@ def register(sub) -> None:
 
 
 def run(args: argparse.Namespace) -> int:
-    options, scene = mesh_command_inputs(args, "outline")
+    options, scene, _ = mesh_command_inputs(args, "outline")
     meshes, rows = [], []
     for mesh in scene.meshes:
         off = vertex_offsets(mesh.vertices, mesh.faces, options.offset_options(),

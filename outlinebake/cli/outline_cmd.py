@@ -48,11 +48,9 @@ def register(sub) -> None:
 
 
 def run(args: argparse.Namespace) -> int:
-    from ..config import Config, load_config
     from ._common import apply_flags
 
-    options, scene = mesh_command_inputs(args, "outline")
-    config = Config() if args.no_config else load_config(args.config)
+    options, scene, config = mesh_command_inputs(args, "outline")
     concave = apply_flags(config.options("concave"), args, args.concave_names)
     shells, reports = [], []
     for mesh in scene.meshes:

@@ -9,7 +9,7 @@ from pathlib import Path
 
 from ..render.preview import DEFAULT_PANELS, PANELS, panel_outputs
 from ..render.renderer import needed_passes
-from ._common import EXIT_OK, UsageError, add_common, emit
+from ._common import EXIT_OK, UsageError, add_common, args_config, emit
 from ._render_common import add_render_arguments, concave_options, load_inputs
 
 DESCRIPTION = """\
@@ -62,7 +62,8 @@ def run(args: argparse.Namespace) -> int:
         raise UsageError(f"-o {args.output}: the preview is a PNG (name it *.png)")
     if args.views < 1:
         raise UsageError("--views must be at least 1")
-    config, render, scene, outlines, cameras = load_inputs(args, args.option_names, args.views)
+    config = args_config(args)
+    render, scene, outlines, cameras = load_inputs(args, config, args.option_names, args.views)
     sheet, frames = preview(scene, outlines, render=render, cameras=cameras, panels=panels,
                             outline_options=config.options("outline"),
                             concave=concave_options(args, config))

@@ -9,13 +9,12 @@ import shutil
 import sys
 from pathlib import Path
 
-from ..config import Config, load_config
 from ..core.mesh import MESH_CLASSES
 from ..core.repair import RepairOptions, repair_mesh
 from ..errors import RepairError
 from ..io.registry import atomic_path, format_for, read_scene, write_scene
 from ._common import (EXIT_FINDINGS, EXIT_OK, UsageError, add_common, add_option_flags,
-                      apply_flags, emit)
+                      apply_flags, args_config, emit)
 
 DESCRIPTION = """\
 Repair meshes so that they pass 'outlinebake check': weld coincident vertices,
@@ -62,7 +61,7 @@ def run(args: argparse.Namespace) -> int:
     out: Path = src if args.in_place else args.output
     format_for(src)
     format_for(out, write=True)
-    config = Config() if args.no_config else load_config(args.config)
+    config = args_config(args)
     options = apply_flags(config.options("repair"), args, args.option_names)
     cls = args.class_ or config.mesh_class_for(src) or options.mesh_class
     options = dataclasses.replace(options, mesh_class=cls)

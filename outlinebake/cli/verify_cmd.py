@@ -7,7 +7,8 @@ import json
 import sys
 
 from ..render.verify import VerifyOptions
-from ._common import EXIT_FINDINGS, EXIT_OK, add_common, add_option_flags, apply_flags, emit
+from ._common import (EXIT_FINDINGS, EXIT_OK, add_common, add_option_flags, apply_flags,
+                      args_config, emit)
 from ._render_common import add_render_arguments, concave_options, load_inputs
 
 DESCRIPTION = """\
@@ -49,10 +50,10 @@ def run(args: argparse.Namespace) -> int:
     from ..render.verify import verify
     from ._common import Progress
 
-    from ..config import Config, load_config
-    config = Config() if args.no_config else load_config(args.config)
+    config = args_config(args)
     options = apply_flags(config.options("verify"), args, args.verify_names)
-    _, render, scene, outlines, cameras = load_inputs(args, args.option_names, options.views)
+    render, scene, outlines, cameras = load_inputs(args, config, args.option_names,
+                                                   options.views)
     progress = Progress("verify", args.quiet or args.json,
                         plain=lambda n, total, cam: f"[{n}/{total}] {cam.name}")
     progress.start(len(cameras))

@@ -10,7 +10,7 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from ..core.mesh import Scene, transform_points
+from ..core.mesh import Scene, signed_volumes, transform_points
 from ..errors import InputError
 
 
@@ -87,6 +87,12 @@ def _up(up_axis: str) -> tuple[float, float, float]:
     return (0.0, 0.0, 1.0) if up_axis.upper() == "Z" else (0.0, 1.0, 0.0)
 
 
+def box_corners(lo: np.ndarray, hi: np.ndarray) -> np.ndarray:
+    """The 8 corners (8, 3) of the axis-aligned box from ``lo`` to ``hi``."""
+    return np.array([[x, y, z] for x in (lo[0], hi[0]) for y in (lo[1], hi[1])
+                     for z in (lo[2], hi[2])], np.float64)
+
+
 def scene_bounds(scene: Scene) -> tuple[np.ndarray, np.ndarray]:
     """World-space bounding box of every placed mesh (float64 min, max)."""
     lo, hi = np.full(3, np.inf), np.full(3, -np.inf)
@@ -94,9 +100,8 @@ def scene_bounds(scene: Scene) -> tuple[np.ndarray, np.ndarray]:
         if node.mesh is None or not scene.meshes[node.mesh].n_vertices:
             continue
         m = scene.meshes[node.mesh]
-        corners = np.array([[x, y, z] for x in (0, 1) for y in (0, 1) for z in (0, 1)], float)
-        mlo, mhi = m.vertices.min(axis=0), m.vertices.max(axis=0)
-        w = transform_points(mlo + corners * (mhi - mlo), node.transform)
+        w = transform_points(box_corners(m.vertices.min(axis=0), m.vertices.max(axis=0)),
+                             node.transform)
         lo, hi = np.minimum(lo, w.min(axis=0)), np.maximum(hi, w.max(axis=0))
     if not np.isfinite(lo).all():
         raise InputError("the scene places no mesh: nothing to render")
@@ -109,9 +114,7 @@ def scene_is_room(scene: Scene) -> bool:
     for i, m in enumerate(scene.meshes):
         if not m.n_faces or not scene.nodes_of(i):
             continue
-        v = m.vertices - m.vertices.mean(axis=0)
-        a, b, c = v[m.faces[:, 0]], v[m.faces[:, 1]], v[m.faces[:, 2]]
-        vol = float(np.einsum("ij,ij->i", a, np.cross(b, c)).sum() / 6.0)
+        vol = float(signed_volumes(m.vertices, m.faces, np.zeros(m.n_faces, np.int64), 1)[0])
         if abs(vol) > best:
             best, sign = abs(vol), math.copysign(1.0, vol)
     return sign < 0
@@ -205,9 +208,7 @@ def auto_views(scene: Scene, n: int = 1, *, room: bool | None = None,
         else:
             radius = 0.5 * float(np.linalg.norm(size)) or 1.0
             d = horiz * math.cos(math.radians(30)) + up * math.sin(math.radians(30))
-            corners = np.array([[x, y, z] for x in (lo[0], hi[0]) for y in (lo[1], hi[1])
-                                for z in (lo[2], hi[2])])
-            dist = _fit_distance(corners, centre, d, up, fov, aspect,
+            dist = _fit_distance(box_corners(lo, hi), centre, d, up, fov, aspect,
                                  radius / math.sin(math.radians(fov) / 2) * 1.02 / min(aspect, 1))
             views.append(Camera(tuple(centre + d * dist), tuple(centre), tuple(up), fov=fov,
                                 name=f"view{k}"))

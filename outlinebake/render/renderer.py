@@ -33,7 +33,7 @@ from ..core.mesh import (Scene, connected_components, edge_topology, face_normal
                          signed_volumes, weld)
 from ..core.options import option
 from ..errors import InputError
-from .camera import Camera, scene_bounds
+from .camera import Camera, box_corners, scene_bounds
 from .context import create_context, is_software, renderer_name
 
 #: What each pass needs before it.
@@ -428,9 +428,7 @@ class Renderer:
         o = self.options
         view = camera.view_matrix()
         lo, hi = self.bounds
-        corners = np.array([[x, y, z] for x in (lo[0], hi[0]) for y in (lo[1], hi[1])
-                            for z in (lo[2], hi[2])])
-        depth = -(corners @ view[:3, :3].T + view[:3, 3])[:, 2]
+        depth = -(box_corners(lo, hi) @ view[:3, :3].T + view[:3, 3])[:, 2]
         far = max(float(depth.max()) * 1.02, 1e-30)
         near = float(depth.min()) * 0.98
         if near < far * 1e-3:
