@@ -357,9 +357,7 @@ def _bake_asset(job: AssetJob, result: AssetResult) -> None:
         if cls == "open":
             result.findings += [{"mesh": rep.name, "code": f.code, "message": f.message}
                                 for f in errors]
-            result.error = (f"mesh '{rep.name}' is open and --concave {job.concave.concave} "
-                            "needs closed meshes: use --concave split (slabs), or close it "
-                            "(outlinebake repair)")
+            result.error = _needs_closed(rep.name, job.concave.concave)
             return
         if job.bake.repair:
             repair_opts = dataclasses.replace(job.config.options("repair"), mesh_class=cls)
@@ -390,9 +388,7 @@ def _bake_asset(job: AssetJob, result: AssetResult) -> None:
             continue
         if job.concave.concave != "split" and not is_closed(mesh.vertices, mesh.faces,
                                                             job.outline.weld_tolerance):
-            result.error = (f"mesh '{mesh.name}' is open and --concave {job.concave.concave} "
-                            "needs closed meshes: use --concave split (slabs), or close it "
-                            "(outlinebake repair)")
+            result.error = _needs_closed(mesh.name, job.concave.concave)
             return
         shell, orep = mesh_outline(mesh, job.outline, job.concave)
         if not (orep["closed"] and orep["inside_all"]):
@@ -443,6 +439,11 @@ def _bake_asset(job: AssetJob, result: AssetResult) -> None:
                    baked if tracer is not None else None)
     _cache_store(job, key)
     result.status = "built"
+
+
+def _needs_closed(mesh: str, mode: str) -> str:
+    return (f"mesh '{mesh}' is open and --concave {mode} needs closed meshes: use --concave "
+            "split (slabs), or close it (outlinebake repair)")
 
 
 def _ao_tracer() -> Callable[..., Any]:
