@@ -311,7 +311,7 @@ def test_growth_when_simplification_cuts_into_the_surface():
     plain, _ = outline_shell(sphere, OutlineOptions(extent=e))
     from outlinebake.core.outline import _simplify
 
-    v, f = _simplify(plain.vertices, plain.faces, 0.9)
+    v, f, _ = _simplify(plain.vertices, plain.faces, 0.9)
     assert measure_clearance(v, f, source_points(sphere)).min() < 0.5 * e
 
 
@@ -588,8 +588,8 @@ def test_a_simplified_shell_that_opens_up_is_reported_open_and_not_used(monkeypa
     simplify = ol._simplify
 
     def tearing(v, f, ratio):  # fast-simplification that leaves a hole
-        vs, fs = simplify(v, f, ratio)
-        return vs, fs[1:]
+        vs, fs, _ = simplify(v, f, ratio)
+        return vs, fs[1:], False
 
     monkeypatch.setattr(ol, "_simplify", tearing)
     shells = []

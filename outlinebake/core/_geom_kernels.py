@@ -1493,3 +1493,170 @@ def winding_reps(k, spans, hit, offsets, need, inverse):
             last = r
         inverse[i] = count - 1
     return count
+
+
+@numba.njit(**_JIT)
+def source_components(v, f, wf, n, labels):
+    """Connected pieces of a source surface, and how far its faces reach from their
+    centres. ``labels[w]`` (``n`` welded vertices): the root of welded vertex ``w``'s
+    component (faces ``wf``, the welded twins of ``f``, joined through shared welded
+    vertices; -1 where no face uses ``w``). Returns the largest distance from a face
+    centre (``v[f].mean(axis=1)``, as :func:`face_centroids`) to one of its corners."""
+    parent = np.arange(n)
+    for i in range(wf.shape[0]):
+        for k in range(2):
+            ra = _find_root(parent, wf[i, k])
+            rb = _find_root(parent, wf[i, k + 1])
+            if ra != rb:
+                if ra < rb:
+                    parent[rb] = ra
+                else:
+                    parent[ra] = rb
+    for w in range(n):
+        labels[w] = -1
+    for i in range(wf.shape[0]):
+        for k in range(3):
+            w = wf[i, k]
+            labels[w] = _find_root(parent, w)
+    reach2 = 0.0
+    for i in range(f.shape[0]):
+        a, b, c = f[i, 0], f[i, 1], f[i, 2]
+        m0 = ((v[a, 0] + v[b, 0]) + v[c, 0]) / 3.0
+        m1 = ((v[a, 1] + v[b, 1]) + v[c, 1]) / 3.0
+        m2 = ((v[a, 2] + v[b, 2]) + v[c, 2]) / 3.0
+        for k in range(3):
+            x = f[i, k]
+            d0, d1, d2 = v[x, 0] - m0, v[x, 1] - m1, v[x, 2] - m2
+            d = d0 * d0 + d1 * d1 + d2 * d2
+            if d > reach2:
+                reach2 = d
+    return math.sqrt(reach2)
+
+
+@numba.njit(**_JIT)
+def first_of_each(label, n, out):
+    """The index of the first occurrence of each value of ``label`` (values in
+    ``[0, n)``), ascending, into ``out``; returns how many values occur."""
+    seen = np.zeros(n, np.bool_)
+    count = 0
+    for i in range(label.shape[0]):
+        x = label[i]
+        if not seen[x]:
+            seen[x] = True
+            out[count] = i
+            count += 1
+    return count
+
+
+@_both(_rows(0, 1))
+def point_blocks_moments(p, s, rows, mom):
+    """``point_blocks`` (but the normal of a block of four points is that of its two
+    diagonals: any unit vector gives valid bounds) and, per block, its moments about
+    its box centre into ``mom`` (10, nblocks): the point count, the sum of ``x - centre`` (1-3) and the scatter
+    matrix (4-9: xx, xy, xz, yy, yz, zz), for :func:`point_blocks_up`."""
+    n = rows.shape[1]
+    npts = p.shape[1]
+    nchunks = min(n, 1024)
+    for j in numba.prange(nchunks):
+        r0, r1 = _chunk(j, nchunks, n)
+        A = np.empty((3, 3))
+        V = np.empty((3, 3))
+        for blk in range(r0, r1):
+            s00, s01, s02, s11, s12, s22 = _block_stats(p, s, rows, blk)
+            i0 = blk * s
+            i1 = min(i0 + s, npts)
+            x0 = x1 = x2 = 0.0
+            if i1 - i0 == 4:  # four points: the normal of their two diagonals
+                u0, u1, u2 = (p[0, i0 + 2] - p[0, i0], p[1, i0 + 2] - p[1, i0],
+                              p[2, i0 + 2] - p[2, i0])
+                w0, w1, w2 = (p[0, i0 + 3] - p[0, i0 + 1], p[1, i0 + 3] - p[1, i0 + 1],
+                              p[2, i0 + 3] - p[2, i0 + 1])
+                x0, x1, x2 = _unit3(u1 * w2 - u2 * w1, u2 * w0 - u0 * w2, u0 * w1 - u1 * w0)
+            if x0 != 0.0 or x1 != 0.0 or x2 != 0.0:
+                rows[3, blk], rows[4, blk], rows[5, blk] = x0, x1, x2
+            else:
+                A[0, 0], A[0, 1], A[0, 2] = s00, s01, s02
+                A[1, 0], A[1, 1], A[1, 2] = s01, s11, s12
+                A[2, 0], A[2, 1], A[2, 2] = s02, s12, s22
+                _jacobi_normal(A, V, rows, blk)
+            _block_thick(p, s, rows, blk)
+            m0 = m1 = m2 = 0.0
+            for i in range(i0, i1):
+                m0 += p[0, i] - rows[0, blk]
+                m1 += p[1, i] - rows[1, blk]
+                m2 += p[2, i] - rows[2, blk]
+            mom[0, blk] = i1 - i0
+            mom[1, blk], mom[2, blk], mom[3, blk] = m0, m1, m2
+            mom[4, blk], mom[5, blk], mom[6, blk] = s00, s01, s02
+            mom[7, blk], mom[8, blk], mom[9, blk] = s11, s12, s22
+
+
+@_both(_rows(2, 1))
+def point_blocks_up(child, cmom, rows, mom, fan):
+    """The blocks of ``fan`` consecutive child blocks (rows and moments as
+    :func:`point_blocks_moments`): the box and its centre exactly; the radius as the
+    largest ``|c_i - C| + r_i``; the normal of the combined scatter matrix (any unit
+    vector gives valid bounds); the thickness along it from each child's ball and
+    slab, ``|n . (c_i - C)| + t_i |cos| + r_i |sin|`` (as the triangle tree's)."""
+    n = rows.shape[1]
+    nc = child.shape[1]
+    nchunks = min(n, 1024)
+    for j in numba.prange(nchunks):
+        r0, r1 = _chunk(j, nchunks, n)
+        A = np.empty((3, 3))
+        V = np.empty((3, 3))
+        for blk in range(r0, r1):
+            c0 = blk * fan
+            c1 = min(c0 + fan, nc)
+            for k in range(3):
+                lo = child[9 + k, c0]
+                hi = child[12 + k, c0]
+                for c in range(c0 + 1, c1):
+                    if child[9 + k, c] < lo:
+                        lo = child[9 + k, c]
+                    if child[12 + k, c] > hi:
+                        hi = child[12 + k, c]
+                rows[9 + k, blk] = lo
+                rows[12 + k, blk] = hi
+                rows[k, blk] = (lo + hi) * 0.5
+            C0, C1, C2 = rows[0, blk], rows[1, blk], rows[2, blk]
+            r = 0.0
+            cnt = 0.0
+            M0 = M1 = M2 = 0.0
+            s00 = s01 = s02 = s11 = s12 = s22 = 0.0
+            for c in range(c0, c1):
+                d0, d1, d2 = child[0, c] - C0, child[1, c] - C1, child[2, c] - C2
+                x = math.sqrt(d0 * d0 + d1 * d1 + d2 * d2) + child[6, c]
+                if x > r:
+                    r = x
+                w = cmom[0, c]
+                m0, m1, m2 = cmom[1, c], cmom[2, c], cmom[3, c]
+                cnt += w
+                M0 += m0 + w * d0
+                M1 += m1 + w * d1
+                M2 += m2 + w * d2
+                s00 += cmom[4, c] + 2.0 * m0 * d0 + w * d0 * d0
+                s01 += cmom[5, c] + m0 * d1 + d0 * m1 + w * d0 * d1
+                s02 += cmom[6, c] + m0 * d2 + d0 * m2 + w * d0 * d2
+                s11 += cmom[7, c] + 2.0 * m1 * d1 + w * d1 * d1
+                s12 += cmom[8, c] + m1 * d2 + d1 * m2 + w * d1 * d2
+                s22 += cmom[9, c] + 2.0 * m2 * d2 + w * d2 * d2
+            rows[6, blk] = r
+            mom[0, blk] = cnt
+            mom[1, blk], mom[2, blk], mom[3, blk] = M0, M1, M2
+            mom[4, blk], mom[5, blk], mom[6, blk] = s00, s01, s02
+            mom[7, blk], mom[8, blk], mom[9, blk] = s11, s12, s22
+            A[0, 0], A[0, 1], A[0, 2] = s00, s01, s02
+            A[1, 0], A[1, 1], A[1, 2] = s01, s11, s12
+            A[2, 0], A[2, 1], A[2, 2] = s02, s12, s22
+            _jacobi_normal(A, V, rows, blk)
+            n0, n1, n2 = rows[3, blk], rows[4, blk], rows[5, blk]
+            t = 0.0
+            for c in range(c0, c1):
+                d0, d1, d2 = child[0, c] - C0, child[1, c] - C1, child[2, c] - C2
+                cos = abs(n0 * child[3, c] + n1 * child[4, c] + n2 * child[5, c])
+                x = abs(n0 * d0 + n1 * d1 + n2 * d2) + child[7, c] * cos \
+                    + child[6, c] * math.sqrt(_mx(1.0 - cos * cos, 0.0))
+                if x > t:
+                    t = x
+            rows[7, blk] = t

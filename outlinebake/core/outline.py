@@ -59,7 +59,7 @@ import numpy as np
 from ..errors import ConfigError, InputError
 from .mesh import (Mesh, bbox_diagonal, edge_topology, require_valid,
                    signed_volumes, weld)
-from .normals import NormalsOptions, OffsetOptions, resolve_extent, vertex_offsets
+from .normals import NormalsOptions, OffsetOptions, _bbox, resolve_extent, vertex_offsets
 from .options import option
 
 log = logging.getLogger(__name__)
@@ -230,6 +230,8 @@ class _Attempt:
     #: the tree of the boundary faces (centred on the source points' centre), kept
     #: for :func:`_exact_min`
     boundary_tris: Any = None
+    #: the smallest clearance is exact already (:func:`_prove`)
+    exact: bool = False
 
     @property
     def min(self) -> float:
@@ -271,8 +273,10 @@ def outline_shell(mesh: Mesh, options: OutlineOptions | None = None) -> tuple[Me
     require_valid(mesh, what="mesh")
     if mesh.n_faces == 0 or mesh.n_vertices == 0:
         raise InputError(f"mesh {mesh.name!r} has no faces; an outline needs a surface")
-    v_src = np.asarray(mesh.vertices, np.float64)
-    f_src = np.asarray(mesh.faces, np.int64)
+    from . import _geom_kernels as gk
+
+    v_src = np.ascontiguousarray(mesh.vertices, np.float64)
+    f_src = np.ascontiguousarray(mesh.faces, np.int64)
     e_req = resolve_extent(v_src, options.offset_options())
     if not e_req > 0:
         raise InputError(f"mesh {mesh.name!r}: the outline extent is 0 (a point-sized mesh, "
@@ -283,7 +287,10 @@ def outline_shell(mesh: Mesh, options: OutlineOptions | None = None) -> tuple[Me
     used = np.zeros(len(v_src), bool)
     used[f_src.reshape(-1)] = True
     used_idx = np.flatnonzero(used)
-    points = np.concatenate([v_src[used_idx], v_src[f_src].mean(axis=1)])
+    centres = np.empty((len(f_src), 3))
+    gk.face_centroids(v_src, f_src, centres)  # v_src[f_src].mean(axis=1), bitwise
+    points = np.concatenate([v_src[used_idx], centres])
+    del centres
 
     first = vertex_offsets(v_src, f_src, options.offset_options(e_req),
                            options.normals_options())
@@ -302,9 +309,8 @@ def outline_shell(mesh: Mesh, options: OutlineOptions | None = None) -> tuple[Me
     remap[ref_idx] = np.arange(len(ref_idx))
     shell_faces = remap[wf[keep]]
     base = w.vertices[ref_idx]
-    from . import _geom_kernels as gk
 
-    base_centre = (base.min(axis=0) + base.max(axis=0)) * 0.5
+    base_centre = sum(_bbox(base)) * 0.5
     # a room (negative enclosed volume) gets an inward shell, judged as one
     # (mesh.signed_volumes, summed in face order in one compiled pass)
     inward = bool(gk.face_area_volume(base, shell_faces, base_centre,
@@ -321,16 +327,17 @@ def outline_shell(mesh: Mesh, options: OutlineOptions | None = None) -> tuple[Me
         return base + offsets_at(e).welded_offsets[ref_idx]
 
     attempts = 0
-    lo, hi = v_src.min(axis=0), v_src.max(axis=0)
+    lo, hi = _bbox(v_src)
     src = _Source(points, (lo + hi) * 0.5)
 
     folds = False
 
     def measure(vs: np.ndarray, fs: np.ndarray, e: float, ratio: float,
-                bound: np.ndarray | float, folded: np.ndarray | None = None) -> _Attempt:
+                bound: np.ndarray | float, folded: np.ndarray | None = None,
+                pre: tuple | None = None) -> _Attempt:
         nonlocal attempts
         attempts += 1
-        att = _assess(vs, fs, src, bound, options, folded, folds, inward)
+        att = _assess(vs, fs, src, bound, options, folded, folds, inward, pre)
         att.extent, att.ratio = e, ratio
         log.debug("outline %s: attempt %d, extent %.6g, ratio %.3f: %d faces, closed %s, "
                   "min clearance %.6g (bound-limited where inf)", mesh.name, attempts, e, ratio,
@@ -342,21 +349,33 @@ def outline_shell(mesh: Mesh, options: OutlineOptions | None = None) -> tuple[Me
     # faces that turned over (the offsets of a slot narrower than twice the extent
     # cross): the shell overlaps itself there even where no faces cross
     turned = np.empty(len(shell_faces), bool)
-    gk.folded_faces(base, base_centre, full_v, (full_v.min(axis=0) + full_v.max(axis=0)) * 0.5,
+    gk.folded_faces(base, base_centre, full_v, sum(_bbox(full_v)) * 0.5,
                     shell_faces, turned)
     folded = np.flatnonzero(turned)
-    full = measure(full_v, shell_faces, e_req, 0.0, _FULL_CLEARANCE * e_req, folded)
     folds = len(folded) > 0
-    c0 = full.clearance  # exact below 0.8 extent, inf above
-    required = options.min_clearance * np.minimum(e_req, np.maximum(c0, 0.0) / _FULL_CLEARANCE)
-    slope = np.clip(c0 / e_req, 0.1, 1.0)
+    # it is measured only when needed: a simplified shell that clears every point by
+    # min_clearance x extent meets every requirement the reference could set
+    ref: dict[str, Any] = {}
+
+    def reference() -> _Attempt:
+        if "full" not in ref:
+            full = ref["full"] = measure(full_v, shell_faces, e_req, 0.0,
+                                         _FULL_CLEARANCE * e_req, folded)
+            c0 = full.clearance  # exact below 0.8 extent, inf above
+            ref["required"] = options.min_clearance * np.minimum(
+                e_req, np.maximum(c0, 0.0) / _FULL_CLEARANCE)
+            ref["slope"] = np.clip(c0 / e_req, 0.1, 1.0)
+        return ref["full"]
+
+    pieces = _Pieces(v_src, f_src, wf, len(w.vertices), w.inverse, used_idx,
+                     options.weld_tolerance * bbox_diagonal(v_src))
 
     # (2) simplification, growing the extent or backing off the ratio
-    result = full
+    result = None
     ratio = float(options.simplify)
     faces_before = len(shell_faces)
     if options.max_error is not None:
-        ratio = _ratio_for_error(full.vertices, shell_faces, ratio or _MAX_REDUCTION,
+        ratio = _ratio_for_error(full_v, shell_faces, ratio or _MAX_REDUCTION,
                                  options.max_error * bbox_diagonal(v_src))
         messages.append(f"max-error {options.max_error:g} allows removing {ratio:.3f} of the "
                         "faces")
@@ -367,15 +386,30 @@ def outline_shell(mesh: Mesh, options: OutlineOptions | None = None) -> tuple[Me
         e = e_req
         last = None
         while done < options.max_attempts and ratio >= _MIN_RATIO:
-            vs, fs = _simplify(full.vertices if e == e_req else build(e), shell_faces, ratio)
+            vs, fs, clean = _simplify(full_v if e == e_req else build(e), shell_faces, ratio)
             done += 1
-            att = measure(vs, fs, e, ratio, required) if len(fs) else None
-            if att is None or (full.closed and not att.closed):
+            att = None
+            if len(fs):
+                attempts += 1
+                att, pre = _prove(vs, fs, src, pieces, options, folds, inward,
+                                  options.min_clearance * e_req, clean)
+                if att is not None:
+                    att.extent, att.ratio = e, ratio
+                    log.debug("outline %s: attempt %d, extent %.6g, ratio %.3f: %d faces, "
+                              "proved, min clearance %.6g", mesh.name, attempts, e, ratio,
+                              len(fs), att.min)
+                    found = att
+                    break
+                reference()
+                attempts -= 1  # the same shell, measured in full
+                att = measure(vs, fs, e, ratio, ref["required"], pre=pre)
+            if att is None or (not att.closed and reference().closed):
                 why = f"is not closed ({', '.join(att.codes)})" if att else "is empty"
                 messages.append(f"simplified shell (ratio {ratio:.3g}, extent {e:.4g}) {why}; "
                                 "halving the ratio")
                 ratio, e, last = ratio / 2, e_req, None
                 continue
+            required, slope = ref["required"], ref["slope"]
             short = required - att.clearance
             worst = int(np.argmax(short))
             if short[worst] <= 0:
@@ -401,10 +435,12 @@ def outline_shell(mesh: Mesh, options: OutlineOptions | None = None) -> tuple[Me
         else:
             messages.append("no simplified shell enclosed the surface within max-attempts; "
                             "returning the unsimplified shell")
+    if result is None:
+        result = reference()
 
     # exact minimum clearance of the result (branch and bound: only the points
     # that can be the minimum are measured to the end)
-    c = _exact_min(result, src)
+    c = result.clearance if result.exact else _exact_min(result, src)
     i = int(np.argmin(c))
     c_min = float(c[i])
     if c_min <= 0:
@@ -460,22 +496,91 @@ class _Source:
         self.tree = _Points(self.p)
 
 
+class _Pieces:
+    """The connected pieces of the source surface, for :func:`_prove`.
+
+    Faces join through shared welded vertices (pieces that only the weld joins
+    are bridged by segments shorter than ``sqrt(3)`` weld cells). ``label``:
+    the piece of each source point (vertices, then face centres); ``reps``: one
+    point per piece; ``margin``: no point of the surface, nor of a bridge, is
+    farther than this from a source point (the largest distance from a face
+    centre to its corners, or a weld cell's diagonal).
+    """
+
+    def __init__(self, v: np.ndarray, f: np.ndarray, wf: np.ndarray, n_welded: int,
+                 inverse: np.ndarray, used_idx: np.ndarray, cell: float) -> None:
+        from . import _geom_kernels as gk
+
+        roots = np.empty(n_welded, np.int64)
+        reach = gk.source_components(np.ascontiguousarray(v, np.float64),
+                                     np.ascontiguousarray(f, np.int64),
+                                     np.ascontiguousarray(wf, np.int64), n_welded, roots)
+        self.label = np.concatenate([roots[inverse[used_idx]], roots[wf[:, 0]]])
+        first = np.empty(len(self.label), np.int64)
+        self.reps = first[:gk.first_of_each(self.label, n_welded, first)].copy()
+        self.margin = max(reach, math.sqrt(3.0) * cell)
+
+
+def _prove(v: np.ndarray, f: np.ndarray, src: _Source, pieces: _Pieces,
+           options: OutlineOptions, folds: bool, inward: bool, clearance: float,
+           topology: bool | None = None) -> tuple[_Attempt | None, tuple]:
+    """A simplified shell proved to clear every source point by ``min_clearance x
+    extent`` without measuring each point: the exact smallest distance ``d`` from a
+    point to the shell, then one winding number per piece of the source surface.
+    ``clearance``: what every point needs (scene units); ``topology``: what
+    :func:`._geom_kernels.closed_clean_topology` said of the faces, if known.
+
+    Where ``d`` exceeds the pieces' margin no piece meets the shell (the distance to
+    it is 1-Lipschitz), so every point of a piece has the winding number of its
+    representative: all are inside, by ``d`` or more. Only for a shell that is
+    closed exactly (:func:`_clean_closed`) and crosses and folds nowhere (every face
+    bounds the inside); anything else returns ``None`` with what was computed
+    (``closed, codes, tree, self-hits``) for :func:`_assess`.
+    """
+    vc = v - src.centre
+    closed = _clean_closed(v, f, options.weld_tolerance, inward, topology)
+    codes: tuple[str, ...] = ()
+    if not closed:
+        closed, codes = _closed(v, f, options.weld_tolerance, inward)
+        return None, (closed, codes, None, None)
+    tris = _Triangles(vc, f)
+    hits = _self_intersections(tris, f) if options.check_self_intersections else None
+    pre = (closed, codes, tris, hits)
+    if folds or (hits is not None and len(hits)):
+        return None, pre
+    d = _closest(vc, f, src.p, bound="min", tris=tris, pts=src.tree, distance_only=True)[0]
+    low = float(d.min())
+    scale = float(_abs_max(vc) + _abs_max(src.p)) + 1.0
+    need = max(pieces.margin * (1.0 + 1e-9) + 1e-12 * scale, clearance)
+    if not low > need:
+        return None, pre
+    wn = _ray_winding(tris, src.p[pieces.reps])
+    if not np.all(wn >= _inside_from(inward)):
+        return None, pre
+    hits = None if hits is None else np.zeros(0, np.int64)
+    return _Attempt(v, f, 0.0, 0.0, d, True, (), hits, np.ones(len(f), bool), tris,
+                    exact=True), pre
+
+
 def _assess(v: np.ndarray, f: np.ndarray, src: _Source, bound: np.ndarray | float,
             options: OutlineOptions, folded: np.ndarray | None = None,
-            folds: bool = False, inward: bool = False) -> _Attempt:
+            folds: bool = False, inward: bool = False, pre: tuple | None = None) -> _Attempt:
     """Closedness, self-overlaps and clearance (exact up to ``bound``) of one shell.
 
     ``folded``: faces known to be folded over (normal against their source
     face); ``folds``: the shell may overlap itself without crossing (its
     unsimplified shell had folded faces), so which faces bound the inside is
-    always worked out face by face.
+    always worked out face by face. ``pre``: ``(closed, codes, tree, self-hits)``
+    as :func:`_prove` left them (a ``None`` is computed here).
     """
-    closed, codes = _closed(v, f, options.weld_tolerance, inward)
-    hits = overlap = None
+    closed, codes, tris, hits = pre or (None, None, None, None)
+    if closed is None:
+        closed, codes = _closed(v, f, options.weld_tolerance, inward)
+    overlap = None
     vc = v - src.centre
-    tris = _Triangles(vc, f)
+    tris = tris or _Triangles(vc, f)
     if options.check_self_intersections:
-        hits = _self_intersections(tris, f)
+        hits = _self_intersections(tris, f) if hits is None else hits
         fold = np.zeros(0, np.int64) if folded is None else folded
         boundary = _boundary_faces(vc, f, hits, closed and not folds and len(fold) == 0,
                                    inward)
@@ -508,7 +613,7 @@ def _exact_min(att: _Attempt, src: _Source) -> np.ndarray:
 
 
 def _centred(v: np.ndarray, p: np.ndarray) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
-    lo, hi = v.min(axis=0), v.max(axis=0)
+    lo, hi = _bbox(v)
     centre = (lo + hi) * 0.5
     return v - centre, p - centre, centre
 
@@ -547,7 +652,7 @@ def _closed(v: np.ndarray, f: np.ndarray, weld_tolerance: float,
 
 
 def _clean_closed(v: np.ndarray, f: np.ndarray, weld_tolerance: float,
-                  inward: bool = False) -> bool:
+                  inward: bool = False, topology: bool | None = None) -> bool:
     """Whether ``check_mesh`` (default rules, this weld tolerance, ``mesh_class`` room
     when ``inward``, else object) certainly finds nothing at all in the mesh.
 
@@ -557,7 +662,8 @@ def _clean_closed(v: np.ndarray, f: np.ndarray, weld_tolerance: float,
     no face repeats another), no face is near the degenerate-area threshold and
     the enclosed volume is clearly above the zero-volume threshold with the
     sign of the mesh class (margins cover the rounding of the two summations).
-    False means "not proven": the caller runs the rule set.
+    False means "not proven": the caller runs the rule set. ``topology``: the
+    verdict of ``closed_clean_topology`` on ``f``, where the caller has it.
     """
     from . import _geom_kernels as gk
     from .check import CheckOptions
@@ -567,7 +673,7 @@ def _clean_closed(v: np.ndarray, f: np.ndarray, weld_tolerance: float,
     n, m = len(v), len(f)
     if m < 4 or f.ndim != 2 or f.shape[1] != 3 or not np.all(np.isfinite(v)):
         return False
-    lo, hi = v.min(axis=0), v.max(axis=0)
+    lo, hi = _bbox(v)
     centre = (lo + hi) * 0.5
     diag = float(np.linalg.norm(hi - lo))
     cell = weld_tolerance * diag
@@ -580,7 +686,7 @@ def _clean_closed(v: np.ndarray, f: np.ndarray, weld_tolerance: float,
     key = np.sort((q[:, 0] << 42) | (q[:, 1] << 21) | q[:, 2])
     if np.any(key[1:] == key[:-1]):
         return False  # the weld merges vertices: topology changes
-    if not gk.closed_clean_topology(f, n):
+    if not (gk.closed_clean_topology(f, n) if topology is None else topology):
         return False
     opts = CheckOptions()
     area2 = np.empty(m)
@@ -593,13 +699,18 @@ def _clean_closed(v: np.ndarray, f: np.ndarray, weld_tolerance: float,
     return bool(vol < 0) if inward else bool(vol > 0)
 
 
-def _simplify(v: np.ndarray, f: np.ndarray, ratio: float) -> tuple[np.ndarray, np.ndarray]:
-    """fast-simplification around the bounding-box centre; unreferenced vertices dropped."""
+def _simplify(v: np.ndarray, f: np.ndarray, ratio: float
+              ) -> tuple[np.ndarray, np.ndarray, bool]:
+    """fast-simplification around the bounding-box centre; unreferenced vertices dropped.
+
+    The third value: the faces form one closed, consistently wound manifold
+    (``closed_clean_topology``; unreferenced vertices do not change it).
+    """
     import fast_simplification
 
     from .repair import _remove_duplicates, _repeated
 
-    lo, hi = v.min(axis=0), v.max(axis=0)
+    lo, hi = _bbox(v)
     centre = (lo + hi) * 0.5
     # fresh, writable, C-ordered copies: its bindings refuse read-only arrays
     pts, tris = fast_simplification.simplify(np.array(v - centre, np.float64, order="C"),
@@ -613,12 +724,14 @@ def _simplify(v: np.ndarray, f: np.ndarray, ratio: float) -> tuple[np.ndarray, n
     # connected manifold of more than two faces has no such pair: skip the search.)
     from . import _geom_kernels as gk
 
-    if not (len(tris) > 2 and gk.closed_clean_topology(tris, len(pts))):
+    clean = len(tris) > 2 and gk.closed_clean_topology(tris, len(pts))
+    if not clean:
         tris = _remove_duplicates(tris, len(pts), cancel_opposite=True)[0]
+        clean = len(tris) > 2 and gk.closed_clean_topology(tris, len(pts))
     used = np.zeros(len(pts), bool)
     used[tris.reshape(-1)] = True
     remap = np.cumsum(used) - 1
-    return pts[used] + centre, remap[tris]
+    return pts[used] + centre, remap[tris], bool(clean)
 
 
 def _ratio_for_error(v: np.ndarray, f: np.ndarray, hi: float, limit: float) -> float:
@@ -633,7 +746,7 @@ def _ratio_for_error(v: np.ndarray, f: np.ndarray, hi: float, limit: float) -> f
     a = np.concatenate([vc, vc[f].mean(axis=1)])
 
     def within(r: float) -> bool:
-        vs, fs = _simplify(v, f, r)
+        vs, fs, _ = _simplify(v, f, r)
         if len(fs) == 0:
             return False
         vs = vs - centre
@@ -825,21 +938,30 @@ _CHUNK = 1 << 19  # pairs evaluated at once
 _MIN_SAMPLE = 1 << 16  # points looked up for the upper bound of a "min" search
 
 
-def _curve_order(x: np.ndarray, bits: int = 21) -> np.ndarray:
-    """Order of the rows of ``x`` (n, 3) along a 3-d Hilbert curve (stable, deterministic).
+def _curve_order(x: np.ndarray) -> tuple[np.ndarray, np.ndarray, tuple]:
+    """Order of the rows of ``x`` (n, 3) along a 3-d Hilbert curve (deterministic).
 
-    Skilling's transpose algorithm (AIP Conf. Proc. 707, 2004) on a 2**bits
-    grid over the bounding box; unlike a Morton curve, consecutive cells are
-    always neighbours, so runs of the order are compact blocks.
+    Skilling's transpose algorithm (AIP Conf. Proc. 707, 2004) on a grid of
+    ``2**bits`` cells per side over the bounding box; unlike a Morton curve,
+    consecutive cells are always neighbours, so runs of the order are compact
+    blocks. Rows in one cell keep their order (as a stable sort would): the key
+    sorted is the code with the row index in its low bits, so ``bits`` is what
+    the index leaves of 64 (21 at most; 14 for two million rows). Returns the
+    order, the sorted codes and the grid ``(lo, span, bits)``.
     """
     from . import _geom_kernels as gk
 
     x = np.ascontiguousarray(x, np.float64)
-    lo, hi = x.min(axis=0), x.max(axis=0)
+    n = len(x)
+    lo, hi = _bbox(x)
     span = np.where(hi > lo, hi - lo, 1.0)
-    code = np.empty(len(x), np.uint64)
+    low = max(1, (n - 1).bit_length())
+    bits = min(21, (64 - low) // 3)
+    code = np.empty(n, np.uint64)
     gk.hilbert_codes(x, lo, span, bits, code)
-    return np.argsort(code, kind="stable")
+    key = np.sort((code << np.uint64(low)) | np.arange(n, dtype=np.uint64))
+    return ((key & np.uint64((1 << low) - 1)).astype(np.int64), key >> np.uint64(low),
+            (lo, span, bits))
 
 
 def _spans(n: int, leaf: int, branch: int) -> list[int]:
@@ -865,7 +987,7 @@ class _Triangles:
         f = np.ascontiguousarray(f, np.int64).reshape(-1, 3)
         centroids = np.empty((len(f), 3))
         gk.face_centroids(v, f, centroids)  # v[f].mean(axis=1), bitwise
-        order = _curve_order(centroids)
+        order, self.codes, self.grid = _curve_order(centroids)
         self.order = order
         self.m = m = len(f)
 
@@ -920,7 +1042,7 @@ class _Points:
     """
 
     def __init__(self, p: np.ndarray) -> None:
-        order = _curve_order(p)
+        order = _curve_order(p)[0]
         self.order = order
         self.p = np.ascontiguousarray(p[order].T)  # (3, n)
         self.ub = np.zeros(len(p))
@@ -929,12 +1051,20 @@ class _Points:
         self.levels = []
         from . import _geom_kernels as gk
 
-        for s in self.spans:
+        # the two finest levels from their points, the coarser ones from their
+        # children (looser bounds, a fraction of the work)
+        mom = None
+        for level, s in enumerate(self.spans[::-1]):
             count = -(-self.n // s)
             rows = np.empty((15, count))
-            gk.point_blocks(self.p, s, rows)  # block_rows, block_normals, block_thickness
+            child_mom, mom = mom, np.empty((10, count))
+            if level < 2:
+                gk.point_blocks_moments(self.p, s, rows, mom)
+            else:
+                gk.point_blocks_up(self.levels[-1], child_mom, rows, mom, _PBRANCH)
             rows[8] = 0.0
             self.levels.append(rows)
+        self.levels.reverse()
 
     def set_bound(self, ub: np.ndarray) -> None:
         """Per-point upper bounds (in the caller's order); blocks get their largest."""
@@ -1032,9 +1162,18 @@ def _closest(v: np.ndarray, f: np.ndarray, p: np.ndarray, bound: Any = None, *,
     if bound is None or isinstance(bound, str):
         # upper bound: the exact distance to the triangle with the nearest centroid;
         # for "min" any point's will do, so only an even sample of the points (in
-        # curve order) is looked up
-        q = p if bound is None else pts.p[:, ::max(1, k // _MIN_SAMPLE)].T
-        near = cKDTree(tris.centroid.T).query(q, k=1, workers=-1)[1]
+        # curve order) is measured, to the triangles next to it along the curve
+        if bound is None:
+            q = p
+            near = cKDTree(tris.centroid.T).query(q, k=1, workers=-1)[1]
+        else:
+            q = np.ascontiguousarray(pts.p[:, ::max(1, k // _MIN_SAMPLE)].T)
+            lo, span, bits = tris.grid
+            code = np.empty(len(q), np.uint64)
+            gk.hilbert_codes(q, lo, span, bits, code)
+            at = np.searchsorted(tris.codes, code)
+            near = np.clip(at[:, None] + np.arange(-2, 2), 0, tris.m - 1).reshape(-1)
+            q = np.repeat(q, 4, axis=0)
         pt = np.ascontiguousarray(q.T)
         d2 = np.empty(len(q))
         gk.point_triangle_many(pt, np.ascontiguousarray(tris.a[:, near]),
