@@ -709,43 +709,6 @@ def _hilbert_rows(x, lo, span, bits, code, r0, r1):
                    | _spread(np.uint64(X[2] ^ t)))
 
 
-@_both(_rows(0, 1))
-def block_rows(p, s, rows, cov):
-    """Rows 9-14 (lo, hi), 0-2 (box centre), 6 (radius) of the blocks of ``s``
-    consecutive points of ``p`` (3, n), and each block's scatter matrix around
-    its centre into ``cov`` (nblocks, 3, 3), as ``_Points`` computes them."""
-    for blk in numba.prange(rows.shape[1]):
-        s00, s01, s02, s11, s12, s22 = _block_stats(p, s, rows, blk)
-        cov[blk, 0, 0] = s00
-        cov[blk, 0, 1] = s01
-        cov[blk, 1, 0] = s01
-        cov[blk, 0, 2] = s02
-        cov[blk, 2, 0] = s02
-        cov[blk, 1, 1] = s11
-        cov[blk, 1, 2] = s12
-        cov[blk, 2, 1] = s12
-        cov[blk, 2, 2] = s22
-
-
-@_both(_rows(0, 1))
-def point_blocks(p, s, rows):
-    """``block_rows``, ``block_normals`` and ``block_thickness`` in one pass per block
-    (rows 0-7 and 9-14; no scatter matrices in memory): the same values."""
-    n = rows.shape[1]
-    nchunks = min(n, 1024)
-    for j in numba.prange(nchunks):
-        r0, r1 = _chunk(j, nchunks, n)
-        A = np.empty((3, 3))
-        V = np.empty((3, 3))
-        for blk in range(r0, r1):
-            s00, s01, s02, s11, s12, s22 = _block_stats(p, s, rows, blk)
-            A[0, 0], A[0, 1], A[0, 2] = s00, s01, s02
-            A[1, 0], A[1, 1], A[1, 2] = s01, s11, s12
-            A[2, 0], A[2, 1], A[2, 2] = s02, s12, s22
-            _jacobi_normal(A, V, rows, blk)
-            _block_thick(p, s, rows, blk)
-
-
 @numba.njit(**_JIT)
 def _block_stats(p, s, rows, blk):
     """Rows 9-14, 0-2 and 6 of block ``blk``; returns its scatter matrix's entries."""
@@ -780,13 +743,6 @@ def _block_stats(p, s, rows, blk):
         s22 += d2 * d2
     rows[6, blk] = math.sqrt(r2)
     return s00, s01, s02, s11, s12, s22
-
-
-@_both(_rows(0, 1))
-def block_thickness(p, s, rows):
-    """Row 7 of the blocks: the largest ``|(x - centre) . normal|`` of their points."""
-    for blk in numba.prange(rows.shape[1]):
-        _block_thick(p, s, rows, blk)
 
 
 @numba.njit(**_JIT)
@@ -1550,113 +1506,163 @@ def first_of_each(label, n, out):
 
 @_both(_rows(0, 1))
 def point_blocks_moments(p, s, rows, mom):
-    """``point_blocks`` (but the normal of a block of four points is that of its two
-    diagonals: any unit vector gives valid bounds) and, per block, its moments about
-    its box centre into ``mom`` (10, nblocks): the point count, the sum of ``x - centre`` (1-3) and the scatter
-    matrix (4-9: xx, xy, xz, yy, yz, zz), for :func:`point_blocks_up`."""
+    """Rows 0-7 and 9-14 of the blocks of ``s`` consecutive points of ``p`` (3, n):
+    box, box centre, radius, a unit normal (a block of four points: that of its two
+    diagonals; others: the smallest eigenvector of its scatter matrix; any unit
+    vector gives valid bounds) and the thickness along it; and per block its
+    moments about its box centre into ``mom`` (10, nblocks): the point count, the
+    sum of ``x - centre`` (1-3) and the scatter matrix (4-9: xx, xy, xz, yy, yz,
+    zz), for :func:`point_blocks_up`."""
     n = rows.shape[1]
-    npts = p.shape[1]
     nchunks = min(n, 1024)
     for j in numba.prange(nchunks):
         r0, r1 = _chunk(j, nchunks, n)
-        A = np.empty((3, 3))
-        V = np.empty((3, 3))
-        for blk in range(r0, r1):
-            s00, s01, s02, s11, s12, s22 = _block_stats(p, s, rows, blk)
-            i0 = blk * s
-            i1 = min(i0 + s, npts)
-            x0 = x1 = x2 = 0.0
-            if i1 - i0 == 4:  # four points: the normal of their two diagonals
-                u0, u1, u2 = (p[0, i0 + 2] - p[0, i0], p[1, i0 + 2] - p[1, i0],
-                              p[2, i0 + 2] - p[2, i0])
-                w0, w1, w2 = (p[0, i0 + 3] - p[0, i0 + 1], p[1, i0 + 3] - p[1, i0 + 1],
-                              p[2, i0 + 3] - p[2, i0 + 1])
-                x0, x1, x2 = _unit3(u1 * w2 - u2 * w1, u2 * w0 - u0 * w2, u0 * w1 - u1 * w0)
-            if x0 != 0.0 or x1 != 0.0 or x2 != 0.0:
-                rows[3, blk], rows[4, blk], rows[5, blk] = x0, x1, x2
-            else:
-                A[0, 0], A[0, 1], A[0, 2] = s00, s01, s02
-                A[1, 0], A[1, 1], A[1, 2] = s01, s11, s12
-                A[2, 0], A[2, 1], A[2, 2] = s02, s12, s22
-                _jacobi_normal(A, V, rows, blk)
-            _block_thick(p, s, rows, blk)
-            m0 = m1 = m2 = 0.0
-            for i in range(i0, i1):
-                m0 += p[0, i] - rows[0, blk]
-                m1 += p[1, i] - rows[1, blk]
-                m2 += p[2, i] - rows[2, blk]
-            mom[0, blk] = i1 - i0
-            mom[1, blk], mom[2, blk], mom[3, blk] = m0, m1, m2
-            mom[4, blk], mom[5, blk], mom[6, blk] = s00, s01, s02
-            mom[7, blk], mom[8, blk], mom[9, blk] = s11, s12, s22
+        _moments_range(p, s, rows, mom, r0, r1)
+
+
+@numba.njit(**_JIT)
+def _moments_range(p, s, rows, mom, r0, r1):
+    npts = p.shape[1]
+    A = np.empty((3, 3))
+    V = np.empty((3, 3))
+    for blk in range(r0, r1):
+        s00, s01, s02, s11, s12, s22 = _block_stats(p, s, rows, blk)
+        i0 = blk * s
+        i1 = min(i0 + s, npts)
+        x0 = x1 = x2 = 0.0
+        if i1 - i0 == 4:  # four points: the normal of their two diagonals
+            u0, u1, u2 = (p[0, i0 + 2] - p[0, i0], p[1, i0 + 2] - p[1, i0],
+                          p[2, i0 + 2] - p[2, i0])
+            w0, w1, w2 = (p[0, i0 + 3] - p[0, i0 + 1], p[1, i0 + 3] - p[1, i0 + 1],
+                          p[2, i0 + 3] - p[2, i0 + 1])
+            x0, x1, x2 = _unit3(u1 * w2 - u2 * w1, u2 * w0 - u0 * w2, u0 * w1 - u1 * w0)
+        if x0 != 0.0 or x1 != 0.0 or x2 != 0.0:
+            rows[3, blk], rows[4, blk], rows[5, blk] = x0, x1, x2
+        else:
+            A[0, 0], A[0, 1], A[0, 2] = s00, s01, s02
+            A[1, 0], A[1, 1], A[1, 2] = s01, s11, s12
+            A[2, 0], A[2, 1], A[2, 2] = s02, s12, s22
+            _jacobi_normal(A, V, rows, blk)
+        _block_thick(p, s, rows, blk)
+        m0 = m1 = m2 = 0.0
+        for i in range(i0, i1):
+            m0 += p[0, i] - rows[0, blk]
+            m1 += p[1, i] - rows[1, blk]
+            m2 += p[2, i] - rows[2, blk]
+        mom[0, blk] = i1 - i0
+        mom[1, blk], mom[2, blk], mom[3, blk] = m0, m1, m2
+        mom[4, blk], mom[5, blk], mom[6, blk] = s00, s01, s02
+        mom[7, blk], mom[8, blk], mom[9, blk] = s11, s12, s22
 
 
 @_both(_rows(2, 1))
 def point_blocks_up(child, cmom, rows, mom, fan):
     """The blocks of ``fan`` consecutive child blocks (rows and moments as
     :func:`point_blocks_moments`): the box and its centre exactly; the radius as the
-    largest ``|c_i - C| + r_i``; the normal of the combined scatter matrix (any unit
-    vector gives valid bounds); the thickness along it from each child's ball and
-    slab, ``|n . (c_i - C)| + t_i |cos| + r_i |sin|`` (as the triangle tree's)."""
+    largest ``|c_i - C| + r_i``; the normal of the combined scatter matrix; the
+    thickness along it from each child's ball and slab, ``|n . (c_i - C)| + t_i
+    |cos| + r_i |sin|`` (as the triangle tree's)."""
     n = rows.shape[1]
-    nc = child.shape[1]
     nchunks = min(n, 1024)
     for j in numba.prange(nchunks):
         r0, r1 = _chunk(j, nchunks, n)
-        A = np.empty((3, 3))
-        V = np.empty((3, 3))
-        for blk in range(r0, r1):
-            c0 = blk * fan
-            c1 = min(c0 + fan, nc)
-            for k in range(3):
-                lo = child[9 + k, c0]
-                hi = child[12 + k, c0]
-                for c in range(c0 + 1, c1):
-                    if child[9 + k, c] < lo:
-                        lo = child[9 + k, c]
-                    if child[12 + k, c] > hi:
-                        hi = child[12 + k, c]
-                rows[9 + k, blk] = lo
-                rows[12 + k, blk] = hi
-                rows[k, blk] = (lo + hi) * 0.5
-            C0, C1, C2 = rows[0, blk], rows[1, blk], rows[2, blk]
-            r = 0.0
-            cnt = 0.0
-            M0 = M1 = M2 = 0.0
-            s00 = s01 = s02 = s11 = s12 = s22 = 0.0
-            for c in range(c0, c1):
-                d0, d1, d2 = child[0, c] - C0, child[1, c] - C1, child[2, c] - C2
-                x = math.sqrt(d0 * d0 + d1 * d1 + d2 * d2) + child[6, c]
-                if x > r:
-                    r = x
-                w = cmom[0, c]
-                m0, m1, m2 = cmom[1, c], cmom[2, c], cmom[3, c]
-                cnt += w
-                M0 += m0 + w * d0
-                M1 += m1 + w * d1
-                M2 += m2 + w * d2
-                s00 += cmom[4, c] + 2.0 * m0 * d0 + w * d0 * d0
-                s01 += cmom[5, c] + m0 * d1 + d0 * m1 + w * d0 * d1
-                s02 += cmom[6, c] + m0 * d2 + d0 * m2 + w * d0 * d2
-                s11 += cmom[7, c] + 2.0 * m1 * d1 + w * d1 * d1
-                s12 += cmom[8, c] + m1 * d2 + d1 * m2 + w * d1 * d2
-                s22 += cmom[9, c] + 2.0 * m2 * d2 + w * d2 * d2
-            rows[6, blk] = r
-            mom[0, blk] = cnt
-            mom[1, blk], mom[2, blk], mom[3, blk] = M0, M1, M2
-            mom[4, blk], mom[5, blk], mom[6, blk] = s00, s01, s02
-            mom[7, blk], mom[8, blk], mom[9, blk] = s11, s12, s22
-            A[0, 0], A[0, 1], A[0, 2] = s00, s01, s02
-            A[1, 0], A[1, 1], A[1, 2] = s01, s11, s12
-            A[2, 0], A[2, 1], A[2, 2] = s02, s12, s22
-            _jacobi_normal(A, V, rows, blk)
-            n0, n1, n2 = rows[3, blk], rows[4, blk], rows[5, blk]
-            t = 0.0
-            for c in range(c0, c1):
-                d0, d1, d2 = child[0, c] - C0, child[1, c] - C1, child[2, c] - C2
-                cos = abs(n0 * child[3, c] + n1 * child[4, c] + n2 * child[5, c])
-                x = abs(n0 * d0 + n1 * d1 + n2 * d2) + child[7, c] * cos \
-                    + child[6, c] * math.sqrt(_mx(1.0 - cos * cos, 0.0))
-                if x > t:
-                    t = x
-            rows[7, blk] = t
+        _up_range(child, cmom, rows, mom, fan, r0, r1)
+
+
+@numba.njit(**_JIT)
+def _up_range(child, cmom, rows, mom, fan, r0, r1):
+    nc = child.shape[1]
+    A = np.empty((3, 3))
+    V = np.empty((3, 3))
+    for blk in range(r0, r1):
+        c0 = blk * fan
+        c1 = min(c0 + fan, nc)
+        for k in range(3):
+            lo = child[9 + k, c0]
+            hi = child[12 + k, c0]
+            for c in range(c0 + 1, c1):
+                if child[9 + k, c] < lo:
+                    lo = child[9 + k, c]
+                if child[12 + k, c] > hi:
+                    hi = child[12 + k, c]
+            rows[9 + k, blk] = lo
+            rows[12 + k, blk] = hi
+            rows[k, blk] = (lo + hi) * 0.5
+        C0, C1, C2 = rows[0, blk], rows[1, blk], rows[2, blk]
+        r = 0.0
+        cnt = 0.0
+        M0 = M1 = M2 = 0.0
+        s00 = s01 = s02 = s11 = s12 = s22 = 0.0
+        for c in range(c0, c1):
+            d0, d1, d2 = child[0, c] - C0, child[1, c] - C1, child[2, c] - C2
+            x = math.sqrt(d0 * d0 + d1 * d1 + d2 * d2) + child[6, c]
+            if x > r:
+                r = x
+            w = cmom[0, c]
+            m0, m1, m2 = cmom[1, c], cmom[2, c], cmom[3, c]
+            cnt += w
+            M0 += m0 + w * d0
+            M1 += m1 + w * d1
+            M2 += m2 + w * d2
+            s00 += cmom[4, c] + 2.0 * m0 * d0 + w * d0 * d0
+            s01 += cmom[5, c] + m0 * d1 + d0 * m1 + w * d0 * d1
+            s02 += cmom[6, c] + m0 * d2 + d0 * m2 + w * d0 * d2
+            s11 += cmom[7, c] + 2.0 * m1 * d1 + w * d1 * d1
+            s12 += cmom[8, c] + m1 * d2 + d1 * m2 + w * d1 * d2
+            s22 += cmom[9, c] + 2.0 * m2 * d2 + w * d2 * d2
+        rows[6, blk] = r
+        mom[0, blk] = cnt
+        mom[1, blk], mom[2, blk], mom[3, blk] = M0, M1, M2
+        mom[4, blk], mom[5, blk], mom[6, blk] = s00, s01, s02
+        mom[7, blk], mom[8, blk], mom[9, blk] = s11, s12, s22
+        A[0, 0], A[0, 1], A[0, 2] = s00, s01, s02
+        A[1, 0], A[1, 1], A[1, 2] = s01, s11, s12
+        A[2, 0], A[2, 1], A[2, 2] = s02, s12, s22
+        _jacobi_normal(A, V, rows, blk)
+        n0, n1, n2 = rows[3, blk], rows[4, blk], rows[5, blk]
+        t = 0.0
+        for c in range(c0, c1):
+            d0, d1, d2 = child[0, c] - C0, child[1, c] - C1, child[2, c] - C2
+            cos = abs(n0 * child[3, c] + n1 * child[4, c] + n2 * child[5, c])
+            x = abs(n0 * d0 + n1 * d1 + n2 * d2) + child[7, c] * cos \
+                + child[6, c] * math.sqrt(_mx(1.0 - cos * cos, 0.0))
+            if x > t:
+                t = x
+        rows[7, blk] = t
+
+
+@numba.njit(**_JIT)
+def point_tree(x, lo, span, bits, low, spans, exact, order, p, rows, mom, offsets):
+    """The whole tree of :class:`outline._Points` in one serial call (it holds no
+    lock: it can run beside fast-simplification, which holds Python's): the curve
+    order of the rows of ``x`` (n, 3) (``hilbert_codes`` on the grid ``lo, span,
+    bits``, sorted with the row index in the ``low`` low bits), the points in that
+    order into ``p`` (3, n), and the blocks of every level, finest first (block
+    sizes ``spans``; the ``exact`` finest from their points, the others from their
+    children; row 8 zero). Level ``L`` has ``c = offsets[L + 1] - offsets[L]``
+    blocks, its rows at ``rows[15 * offsets[L]:15 * offsets[L + 1]]`` as (15, c)
+    and its moments at ``mom[10 * offsets[L]:...]`` as (10, c)."""
+    n = x.shape[0]
+    code = np.empty(n, np.uint64)
+    _hilbert_rows(x, lo, span, bits, code, 0, n)
+    for i in range(n):
+        code[i] = (code[i] << np.uint64(low)) | np.uint64(i)
+    code.sort()
+    mask = np.uint64((1 << low) - 1)
+    for i in range(n):
+        j = np.int64(code[i] & mask)
+        order[i] = j
+        p[0, i], p[1, i], p[2, i] = x[j, 0], x[j, 1], x[j, 2]
+    for L in range(spans.shape[0]):
+        a, b = offsets[L], offsets[L + 1]
+        R = rows[15 * a:15 * b].reshape((15, b - a))
+        M = mom[10 * a:10 * b].reshape((10, b - a))
+        if L < exact:
+            _moments_range(p, spans[L], R, M, 0, b - a)
+        else:
+            c = offsets[L - 1]
+            _up_range(rows[15 * c:15 * a].reshape((15, a - c)),
+                      mom[10 * c:10 * a].reshape((10, a - c)), R, M,
+                      spans[L] // spans[L - 1], 0, b - a)
+        for j in range(b - a):
+            R[8, j] = 0.0

@@ -51,6 +51,7 @@ from __future__ import annotations
 import dataclasses
 import logging
 import math
+import threading
 from dataclasses import dataclass
 from typing import Any
 
@@ -292,11 +293,19 @@ def outline_shell(mesh: Mesh, options: OutlineOptions | None = None) -> tuple[Me
     points = np.concatenate([v_src[used_idx], centres])
     del centres
 
+    # the tree of the source points is built while the offsets are computed and the
+    # shell is simplified (see _Source)
+    lo, hi = _bbox(v_src)
+    simplifying = options.simplify > 0 or options.max_error is not None
+    src = _Source(points, (lo + hi) * 0.5, background=simplifying)
+
     first = vertex_offsets(v_src, f_src, options.offset_options(e_req),
                            options.normals_options())
     normals = first.normals
     w = normals.welded
     wf = w.faces
+    src.set_pieces(lambda: _Pieces(v_src, f_src, wf, len(w.vertices), w.inverse, used_idx,
+                                   options.weld_tolerance * bbox_diagonal(v_src)))
     repeated = (wf[:, 0] == wf[:, 1]) | (wf[:, 1] == wf[:, 2]) | (wf[:, 2] == wf[:, 0])
     keep = np.flatnonzero(~repeated)
     if len(keep) == 0:
@@ -327,8 +336,6 @@ def outline_shell(mesh: Mesh, options: OutlineOptions | None = None) -> tuple[Me
         return base + offsets_at(e).welded_offsets[ref_idx]
 
     attempts = 0
-    lo, hi = _bbox(v_src)
-    src = _Source(points, (lo + hi) * 0.5)
 
     folds = False
 
@@ -367,8 +374,6 @@ def outline_shell(mesh: Mesh, options: OutlineOptions | None = None) -> tuple[Me
             ref["slope"] = np.clip(c0 / e_req, 0.1, 1.0)
         return ref["full"]
 
-    pieces = _Pieces(v_src, f_src, wf, len(w.vertices), w.inverse, used_idx,
-                     options.weld_tolerance * bbox_diagonal(v_src))
 
     # (2) simplification, growing the extent or backing off the ratio
     result = None
@@ -391,7 +396,7 @@ def outline_shell(mesh: Mesh, options: OutlineOptions | None = None) -> tuple[Me
             att = None
             if len(fs):
                 attempts += 1
-                att, pre = _prove(vs, fs, src, pieces, options, folds, inward,
+                att, pre = _prove(vs, fs, src, src.pieces, options, folds, inward,
                                   options.min_clearance * e_req, clean)
                 if att is not None:
                     att.extent, att.ratio = e, ratio
@@ -487,13 +492,75 @@ def outline_shell(mesh: Mesh, options: OutlineOptions | None = None) -> tuple[Me
     return out, report
 
 
-class _Source:
-    """The source points (vertices and face centres) around a fixed centre, in a tree."""
+#: points from which the source tree is built beside fast-simplification
+_BACKGROUND_POINTS = 1 << 16
 
-    def __init__(self, points: np.ndarray, centre: np.ndarray) -> None:
+
+class _Source:
+    """The source points (vertices and face centres) around a fixed centre, in a tree.
+
+    With ``background`` (and enough points) the tree is built by one serial kernel
+    call in a thread of its own, started here: fast-simplification, which the
+    caller runs next, holds Python's lock for its whole run and uses one core, so
+    the other one builds the tree meanwhile. ``tree`` waits for it (and so does
+    ``pieces``, see :meth:`set_pieces`).
+    """
+
+    def __init__(self, points: np.ndarray, centre: np.ndarray, background: bool = False
+                 ) -> None:
         self.centre = centre
         self.p = points - centre
-        self.tree = _Points(self.p)
+        self._tree: _Points | None = None
+        self._pieces: _Pieces | None = None
+        self._thread: threading.Thread | None = None
+        self._error: BaseException | None = None
+        self._make_pieces: Any = None
+        if not (background and len(self.p) >= _BACKGROUND_POINTS):
+            self._tree = _Points(self.p)
+            return
+        started = threading.Event()
+
+        def build() -> None:
+            try:
+                self._tree = _Points(self.p, started=started)
+                make = self._make_pieces  # set by then, or built when first asked for
+                if make is not None:
+                    self._pieces = make()
+            except BaseException as exc:  # pragma: no cover - re-raised by .tree
+                self._error = exc
+                started.set()
+
+        self._thread = threading.Thread(target=build, name="outlinebake-source-tree",
+                                        daemon=True)
+        self._thread.start()
+        started.wait()  # the kernel is running (or about to): the lock is free
+
+    def _join(self) -> None:
+        if self._thread is not None:
+            self._thread.join()
+            self._thread = None
+            if self._error is not None:
+                raise self._error
+
+    @property
+    def tree(self) -> "_Points":
+        self._join()
+        assert self._tree is not None
+        return self._tree
+
+    def set_pieces(self, make: Any) -> None:
+        """How to build :attr:`pieces`: the tree's thread does after the tree, if it
+        has this by then; else the first :attr:`pieces` does."""
+        self._make_pieces = make
+
+    @property
+    def pieces(self) -> "_Pieces":
+        """The :class:`_Pieces` that ``pieces()`` built (after the tree, in its thread)."""
+        self._join()
+        if self._pieces is None and self._make_pieces is not None:
+            self._pieces = self._make_pieces()
+        assert self._pieces is not None
+        return self._pieces
 
 
 class _Pieces:
@@ -713,7 +780,7 @@ def _simplify(v: np.ndarray, f: np.ndarray, ratio: float
     lo, hi = _bbox(v)
     centre = (lo + hi) * 0.5
     # fresh, writable, C-ordered copies: its bindings refuse read-only arrays
-    pts, tris = fast_simplification.simplify(np.array(v - centre, np.float64, order="C"),
+    pts, tris = fast_simplification.simplify(np.ascontiguousarray(v - centre, np.float64),
                                              np.array(f, np.int64, order="C"),
                                              target_reduction=float(ratio))
     tris = np.asarray(tris, np.int64).reshape(-1, 3)
@@ -1041,16 +1108,19 @@ class _Points:
     are all the disk/slab bound needs.
     """
 
-    def __init__(self, p: np.ndarray) -> None:
-        order = _curve_order(p)[0]
-        self.order = order
-        self.p = np.ascontiguousarray(p[order].T)  # (3, n)
+    def __init__(self, p: np.ndarray, started: threading.Event | None = None) -> None:
+        from . import _geom_kernels as gk
+
         self.ub = np.zeros(len(p))
         self.n = len(p)
         self.spans = _spans(self.n, _BLOCK, _PBRANCH)
         self.levels = []
-        from . import _geom_kernels as gk
-
+        if started is not None:
+            self._one_call(np.ascontiguousarray(p, np.float64), started)
+            return
+        order = _curve_order(p)[0]
+        self.order = order
+        self.p = np.ascontiguousarray(p[order].T)  # (3, n)
         # the two finest levels from their points, the coarser ones from their
         # children (looser bounds, a fraction of the work)
         mom = None
@@ -1066,8 +1136,35 @@ class _Points:
             self.levels.append(rows)
         self.levels.reverse()
 
-    def set_bound(self, ub: np.ndarray) -> None:
-        """Per-point upper bounds (in the caller's order); blocks get their largest."""
+    def _one_call(self, p: np.ndarray, started: threading.Event) -> None:
+        """The same tree by :func:`._geom_kernels.point_tree` (one call, serial)."""
+        from . import _geom_kernels as gk
+
+        n = self.n
+        lo, hi = _bbox(p)
+        span = np.where(hi > lo, hi - lo, 1.0)
+        low = max(1, (n - 1).bit_length())
+        bits = min(21, (64 - low) // 3)
+        spans = np.asarray(self.spans[::-1], np.int64)  # finest first
+        sizes = -(-n // spans)
+        offsets = np.concatenate([[0], np.cumsum(sizes)]).astype(np.int64)
+        self.order = np.empty(n, np.int64)
+        self.p = np.empty((3, n))
+        rows = np.empty(15 * int(offsets[-1]))
+        mom = np.empty(10 * int(offsets[-1]))
+        started.set()
+        gk.point_tree(p, lo, span, bits, low, spans, 2, self.order, self.p, rows, mom, offsets)
+        self.levels = [rows[15 * offsets[L]:15 * offsets[L + 1]].reshape(15, -1)
+                       for L in range(len(spans))][::-1]
+
+    def set_bound(self, ub: np.ndarray | float) -> None:
+        """Per-point upper bounds (in the caller's order), or one for all; blocks get
+        their largest."""
+        if np.ndim(ub) == 0:
+            self.ub = np.full(self.n, float(ub))
+            for rows in self.levels:
+                rows[8] = float(ub)
+            return
         self.ub = np.asarray(ub, np.float64)[self.order]
         for s, rows in zip(self.spans, self.levels):
             rows[8] = np.maximum.reduceat(self.ub, np.arange(0, self.n, s))
@@ -1096,9 +1193,16 @@ def _dual(points: _Points, tris: _Triangles, mode: int, skip: int = 0, slack2: f
     steps = max(dp, dt) - 1
 
     def expand(P, T, b, t, fb, ft):
+        """The kept child pairs of pairs ``b, t``, chunk by chunk, written straight
+        into one array per level (reserved for the worst case: only the pages
+        written are ever touched)."""
         out_b = np.empty(len(b) * fb * ft, np.int64)
         out_t = np.empty(len(b) * fb * ft, np.int64)
-        n = gk.dual_expand(P, T, b, t, fb, ft, mode, float(slack2), out_b, out_t)
+        step = max(1, _CHUNK // (fb * ft))
+        n = 0
+        for k in range(0, len(b), step):
+            n += gk.dual_expand(P, T, b[k:k + step], t[k:k + step], fb, ft, mode,
+                                float(slack2), out_b[n:], out_t[n:])
         return out_b[:n], out_t[:n]
 
     zero = np.zeros(1, np.int64)
@@ -1117,15 +1221,7 @@ def _dual(points: _Points, tris: _Triangles, mode: int, skip: int = 0, slack2: f
         nit = max(0, dt - 1 - (steps - s))
         fb = _PBRANCH if nip > ip else 1
         ft = _BRANCH if nit > it else 1
-        out_b, out_t = [], []
-        step = max(1, _CHUNK // (fb * ft))
-        for k in range(0, len(bi), step):
-            b, t = expand(points.levels[nip], tris.levels[nit], bi[k:k + step],
-                          ti[k:k + step], fb, ft)
-            out_b.append(b)
-            out_t.append(t)
-        bi = np.concatenate(out_b) if out_b else np.zeros(0, np.int64)
-        ti = np.concatenate(out_t) if out_t else np.zeros(0, np.int64)
+        bi, ti = expand(points.levels[nip], tris.levels[nit], bi, ti, fb, ft)
         ip, it = nip, nit
         if touched:
             hit[ip] = blocks(ip, bi)
@@ -1182,7 +1278,7 @@ def _closest(v: np.ndarray, f: np.ndarray, p: np.ndarray, bound: Any = None, *,
                                np.empty(len(q), np.int64), np.empty((3, len(q))))
         ub = np.sqrt(d2)
         if bound == "min":
-            ub = np.full(k, ub.min())
+            ub = ub.min()  # one bound for every point
     else:
         ub = np.asarray(bound, np.float64).reshape(-1)
     scale = float(_abs_max(v) + _abs_max(p)) + 1.0
