@@ -182,8 +182,9 @@ def bench(name: str, v: np.ndarray, f: np.ndarray, repeat: int) -> None:
 
 
 #: steps of core/outline.py timed by --stages (nested ones are inside their callers)
-STAGES = ("vertex_offsets", "_Source", "_simplify", "_assess", "_closed", "_Triangles",
-          "_self_intersections", "_winding", "_closest", "_boundary_faces", "_exact_min")
+STAGES = ("vertex_offsets", "_Source", "_simplify", "_prove", "_assess", "_closed",
+          "_Triangles", "_self_intersections", "_winding", "_closest", "_ray_winding",
+          "_boundary_faces", "_measure_min")
 
 
 def bench_outline(subdivisions: int, repeat: int, stages: bool) -> None:

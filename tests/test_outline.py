@@ -93,6 +93,18 @@ def clearance_of(shell: Mesh, mesh: Mesh) -> np.ndarray:
     return measure_clearance(shell.vertices, shell.faces, source_points(mesh))
 
 
+def assert_reported_min(c: np.ndarray, rep, mesh: Mesh, tolerance: float) -> None:
+    """The documented contract of ``min_clearance``: the clearance of the point it
+    names, and no point's clearance more than ``tolerance`` x extent below it."""
+    where = rep.min_clearance_point
+    used = np.unique(mesh.faces)
+    i = int(np.searchsorted(used, where["vertex"])) if "vertex" in where \
+        else len(used) + where["face"]
+    assert c[i] == pytest.approx(rep.min_clearance_abs, rel=1e-9)
+    assert c.min() >= rep.min_clearance_abs - tolerance * rep.extent_requested * (1 + 1e-9)
+    assert c.min() <= rep.min_clearance_abs * (1 + 1e-9)
+
+
 def brute_distance(v: np.ndarray, f: np.ndarray, p: np.ndarray) -> np.ndarray:
     tri = v[f]
     best = np.full(len(p), np.inf)
@@ -152,7 +164,9 @@ def test_options_convert_to_normals_and_offset_options():
 
 @pytest.mark.parametrize("bad", [{"simplify": 1.0}, {"simplify": -0.1}, {"max_error": -1.0},
                                  {"min_clearance": 1.5}, {"max_growth": 0.5},
-                                 {"max_attempts": 0}])
+                                 {"max_attempts": 0}, {"clearance_tolerance": -0.01},
+                                 {"clearance_tolerance": 0.5},
+                                 {"clearance_tolerance": float("nan")}])
 def test_invalid_options_are_config_errors(bad):
     with pytest.raises(ConfigError):
         OutlineOptions(**bad)
@@ -261,7 +275,12 @@ def test_every_shell_is_closed_and_encloses_its_surface(name, offset):
     assert_closed(shell)
     assert rep.closed and rep.check_codes == () and rep.inside_all
     c = clearance_of(shell, mesh)
-    assert c.min() == pytest.approx(rep.min_clearance_abs, rel=1e-9)
+    assert_reported_min(c, rep, mesh, opts.clearance_tolerance)
+    # with no tolerance the smallest clearance is exact (the same shell)
+    shell0, rep0 = outline_shell(mesh, dataclasses.replace(opts, simplify=0.5,
+                                                           clearance_tolerance=0.0))
+    assert np.array_equal(shell0.vertices, shell.vertices)
+    assert c.min() == pytest.approx(rep0.min_clearance_abs, rel=1e-9)
     # the documented rule: min_clearance x min(extent, c0 / 0.8) at every point
     assert np.all(c >= opts.min_clearance * np.minimum(e, c0 / 0.8) * (1 - 1e-9))
     if offset == "miter" or name not in PAPER_BELOW_HALF:
@@ -960,3 +979,16 @@ def test_room_gets_an_inward_shell_that_encloses_it():
     c = measure_clearance(shell.vertices, shell.faces, walls)
     assert np.all(c > 0)
     assert np.all(measure_clearance(shell.vertices, shell.faces, np.zeros((1, 3))) < 0)
+
+
+def test_the_smallest_clearance_is_known_to_the_tolerance_or_exactly():
+    # a simplified sphere clears every point by nearly the same distance: the case
+    # the tolerance is for (the search stops once the minimum is known that closely)
+    sphere = icosphere(5)
+    for tol in (0.01, 0.002, 0.0):
+        shell, rep = outline_shell(sphere, OutlineOptions(simplify=0.5,
+                                                          clearance_tolerance=tol))
+        c = clearance_of(shell, sphere)
+        assert_reported_min(c, rep, sphere, tol)
+        if tol == 0:
+            assert rep.min_clearance_abs == pytest.approx(c.min(), rel=1e-9)

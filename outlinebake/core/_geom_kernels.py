@@ -1407,12 +1407,12 @@ def _unit_cross(v, f, i, centre):
     return 0.0, 0.0, 0.0
 
 
-@numba.njit(**_JIT)
+@_both(_rows(4))
 def folded_faces(vs, cs, vt, ct, f, out):
     """``out[i]``: the unit normal of face ``i`` on ``vt`` points against the one on
     ``vs`` (negative dot product; zero-area faces are not folded). ``cs``, ``ct``: the
     bounding-box centres the normals are computed around, as ``mesh.face_normals``."""
-    for i in range(f.shape[0]):
+    for i in numba.prange(f.shape[0]):
         n0, n1, n2 = _unit_cross(vs, f, i, cs)
         m0, m1, m2 = _unit_cross(vt, f, i, ct)
         out[i] = n0 * m0 + n1 * m1 + n2 * m2 < 0
@@ -1507,10 +1507,10 @@ def first_of_each(label, n, out):
 @_both(_rows(0, 1))
 def point_blocks_moments(p, s, rows, mom):
     """Rows 0-7 and 9-14 of the blocks of ``s`` consecutive points of ``p`` (3, n):
-    box, box centre, radius, a unit normal (a block of four points: that of its two
-    diagonals; others: the smallest eigenvector of its scatter matrix; any unit
+    box, centroid, radius around it, a unit normal (a block of four points: that of
+    its two diagonals; others: the smallest eigenvector of its covariance; any unit
     vector gives valid bounds) and the thickness along it; and per block its
-    moments about its box centre into ``mom`` (10, nblocks): the point count, the
+    moments about its centroid into ``mom`` (10, nblocks): the point count, the
     sum of ``x - centre`` (1-3) and the scatter matrix (4-9: xx, xy, xz, yy, yz,
     zz), for :func:`point_blocks_up`."""
     n = rows.shape[1]
@@ -1522,15 +1522,52 @@ def point_blocks_moments(p, s, rows, mom):
 
 @numba.njit(**_JIT)
 def _moments_range(p, s, rows, mom, r0, r1):
+    """Blocks ``r0:r1`` of ``point_blocks_moments``. The centre (rows 0-2) is the
+    block's centroid: the slab through it along the best-fit normal is the
+    thinnest (around the box centre it is thicker by the centroid's offset)."""
     npts = p.shape[1]
     A = np.empty((3, 3))
     V = np.empty((3, 3))
     for blk in range(r0, r1):
-        s00, s01, s02, s11, s12, s22 = _block_stats(p, s, rows, blk)
         i0 = blk * s
         i1 = min(i0 + s, npts)
+        cnt = i1 - i0
+        for j in range(3):
+            lo = p[j, i0]
+            hi = p[j, i0]
+            tot = 0.0
+            for i in range(i0, i1):
+                x = p[j, i]
+                tot += x
+                if x < lo:
+                    lo = x
+                if x > hi:
+                    hi = x
+            rows[9 + j, blk] = lo
+            rows[12 + j, blk] = hi
+            c = tot / cnt
+            rows[j, blk] = min(max(c, lo), hi)
+        c0, c1, c2 = rows[0, blk], rows[1, blk], rows[2, blk]
+        r2 = 0.0
+        m0 = m1 = m2 = 0.0
+        s00 = s01 = s02 = s11 = s12 = s22 = 0.0
+        for i in range(i0, i1):
+            d0, d1, d2 = p[0, i] - c0, p[1, i] - c1, p[2, i] - c2
+            dd = d0 * d0 + d1 * d1 + d2 * d2
+            if dd > r2:
+                r2 = dd
+            m0 += d0
+            m1 += d1
+            m2 += d2
+            s00 += d0 * d0
+            s01 += d0 * d1
+            s02 += d0 * d2
+            s11 += d1 * d1
+            s12 += d1 * d2
+            s22 += d2 * d2
+        rows[6, blk] = math.sqrt(r2)
         x0 = x1 = x2 = 0.0
-        if i1 - i0 == 4:  # four points: the normal of their two diagonals
+        if cnt == 4:  # four points: the normal of their two diagonals
             u0, u1, u2 = (p[0, i0 + 2] - p[0, i0], p[1, i0 + 2] - p[1, i0],
                           p[2, i0 + 2] - p[2, i0])
             w0, w1, w2 = (p[0, i0 + 3] - p[0, i0 + 1], p[1, i0 + 3] - p[1, i0 + 1],
@@ -1539,26 +1576,31 @@ def _moments_range(p, s, rows, mom, r0, r1):
         if x0 != 0.0 or x1 != 0.0 or x2 != 0.0:
             rows[3, blk], rows[4, blk], rows[5, blk] = x0, x1, x2
         else:
-            A[0, 0], A[0, 1], A[0, 2] = s00, s01, s02
-            A[1, 0], A[1, 1], A[1, 2] = s01, s11, s12
-            A[2, 0], A[2, 1], A[2, 2] = s02, s12, s22
-            _jacobi_normal(A, V, rows, blk)
+            _centred_normal(A, V, rows, blk, cnt, m0, m1, m2, s00, s01, s02, s11, s12, s22)
         _block_thick(p, s, rows, blk)
-        m0 = m1 = m2 = 0.0
-        for i in range(i0, i1):
-            m0 += p[0, i] - rows[0, blk]
-            m1 += p[1, i] - rows[1, blk]
-            m2 += p[2, i] - rows[2, blk]
-        mom[0, blk] = i1 - i0
+        mom[0, blk] = cnt
         mom[1, blk], mom[2, blk], mom[3, blk] = m0, m1, m2
         mom[4, blk], mom[5, blk], mom[6, blk] = s00, s01, s02
         mom[7, blk], mom[8, blk], mom[9, blk] = s11, s12, s22
 
 
+@numba.njit(**_JIT)
+def _centred_normal(A, V, rows, blk, cnt, m0, m1, m2, s00, s01, s02, s11, s12, s22):
+    """Rows 3-5 of block ``blk``: the best-fit plane's normal, from the scatter matrix
+    ``s`` about the box centre and the sum ``m`` of offsets from it (``cnt`` points):
+    the covariance about the centroid is ``s - m m^T / cnt`` (the scatter about the
+    box centre alone tilts the normal wherever the centroid is off the box centre)."""
+    w = 1.0 / cnt if cnt > 0 else 0.0
+    A[0, 0], A[0, 1], A[0, 2] = s00 - m0 * m0 * w, s01 - m0 * m1 * w, s02 - m0 * m2 * w
+    A[1, 0], A[1, 1], A[1, 2] = A[0, 1], s11 - m1 * m1 * w, s12 - m1 * m2 * w
+    A[2, 0], A[2, 1], A[2, 2] = A[0, 2], A[1, 2], s22 - m2 * m2 * w
+    _jacobi_normal(A, V, rows, blk)
+
+
 @_both(_rows(2, 1))
 def point_blocks_up(child, cmom, rows, mom, fan):
     """The blocks of ``fan`` consecutive child blocks (rows and moments as
-    :func:`point_blocks_moments`): the box and its centre exactly; the radius as the
+    :func:`point_blocks_moments`): the box and the centroid exactly; the radius as the
     largest ``|c_i - C| + r_i``; the normal of the combined scatter matrix; the
     thickness along it from each child's ball and slab, ``|n . (c_i - C)| + t_i
     |cos| + r_i |sin|`` (as the triangle tree's)."""
@@ -1587,7 +1629,13 @@ def _up_range(child, cmom, rows, mom, fan, r0, r1):
                     hi = child[12 + k, c]
             rows[9 + k, blk] = lo
             rows[12 + k, blk] = hi
-            rows[k, blk] = (lo + hi) * 0.5
+            tot = 0.0
+            cnt = 0.0
+            for c in range(c0, c1):
+                tot += cmom[0, c] * child[k, c] + cmom[1 + k, c]
+                cnt += cmom[0, c]
+            x = tot / cnt if cnt > 0 else (lo + hi) * 0.5
+            rows[k, blk] = min(max(x, lo), hi)  # the centroid
         C0, C1, C2 = rows[0, blk], rows[1, blk], rows[2, blk]
         r = 0.0
         cnt = 0.0
@@ -1615,10 +1663,7 @@ def _up_range(child, cmom, rows, mom, fan, r0, r1):
         mom[1, blk], mom[2, blk], mom[3, blk] = M0, M1, M2
         mom[4, blk], mom[5, blk], mom[6, blk] = s00, s01, s02
         mom[7, blk], mom[8, blk], mom[9, blk] = s11, s12, s22
-        A[0, 0], A[0, 1], A[0, 2] = s00, s01, s02
-        A[1, 0], A[1, 1], A[1, 2] = s01, s11, s12
-        A[2, 0], A[2, 1], A[2, 2] = s02, s12, s22
-        _jacobi_normal(A, V, rows, blk)
+        _centred_normal(A, V, rows, blk, cnt, M0, M1, M2, s00, s01, s02, s11, s12, s22)
         n0, n1, n2 = rows[3, blk], rows[4, blk], rows[5, blk]
         t = 0.0
         for c in range(c0, c1):

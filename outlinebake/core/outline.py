@@ -33,7 +33,8 @@ Clearance (:func:`measure_clearance`) is signed: positive inside.
   finished with exact distances; every bound is valid, so the minimum is
   exact. A search can be cut off at a bound (each point measured only as far
   as it must be), and ``"min"`` measures only the points that can hold the
-  smallest clearance (branch and bound).
+  smallest clearance (branch and bound), or, with a tolerance, only those
+  that can be that much nearer than the best found so far.
 - ``sign="pseudonormal"`` instead takes the side of the nearest feature's
   angle-weighted pseudo-normal (Baerentzen & Aanaes 2005) and the distance to
   the nearest face: the same on a closed shell that does not cross itself,
@@ -120,6 +121,11 @@ class OutlineOptions:
     max_attempts: int = option(
         6, "Simplified shells built and measured at most (growing the extent and halving "
         "the ratio); then the unsimplified shell is returned.", "count")
+    clearance_tolerance: float = option(
+        0.01, "How far below the reported smallest clearance the true one may be: the "
+        "search for it stops once it is known this closely (0: exact, but on shells "
+        "that clear everything by nearly the same distance, such as a simplified sphere, "
+        "it measures every point against its nearest faces).", "extent")
     check_self_intersections: bool = option(
         True, "Find shell faces that cross other shell faces or fold over (deep concavities, "
         "slots narrower than twice the extent) and leave the sheets inside the shell out "
@@ -137,6 +143,10 @@ class OutlineOptions:
             raise ConfigError(f"max-growth must be at least 1; got {self.max_growth!r}")
         if self.max_attempts < 1:
             raise ConfigError(f"max-attempts must be at least 1; got {self.max_attempts!r}")
+        if not (math.isfinite(self.clearance_tolerance) and 0.0 <= self.clearance_tolerance
+                <= 0.1):
+            raise ConfigError("clearance-tolerance must be in [0, 0.1]; got "
+                              f"{self.clearance_tolerance!r}")
 
     def normals_options(self) -> NormalsOptions:
         """The :class:`NormalsOptions` these options imply."""
@@ -158,10 +168,11 @@ class OutlineReport:
     simplified shell had to grow). ``min_clearance`` is the smallest signed
     clearance of a source vertex or face centre (negative: outside) divided
     by ``extent_requested`` (the unit of the ``min_clearance`` option),
-    ``min_clearance_abs`` the same in scene units, exact; near faces that
-    cross other faces it is a lower bound. ``min_clearance_point`` is
-    ``{"position": [x, y, z], "vertex": i}`` or ``{..., "face": j}`` (source
-    indices). ``inside_all``: every point has positive clearance. ``closed``:
+    ``min_clearance_abs`` the same in scene units: the exact clearance of the
+    point ``min_clearance_point`` names (``{"position": [x, y, z], "vertex":
+    i}`` or ``{..., "face": j}``, source indices), and no point's clearance is
+    more than ``clearance_tolerance`` x extent below it (with tolerance 0 it is
+    the exact minimum); near faces that cross other faces it is a lower bound. ``inside_all``: every point has positive clearance. ``closed``:
     ``check_mesh`` finds no error in the shell (``check_codes``: every code it
     reports). ``self_intersections``: shell faces that cross another shell
     face, are folded over (normal against their source face) or lie inside
@@ -229,10 +240,10 @@ class _Attempt:
     self_hits: np.ndarray | None
     boundary: np.ndarray
     #: the tree of the boundary faces (centred on the source points' centre), kept
-    #: for :func:`_exact_min`
+    #: for :func:`_measure_min`
     boundary_tris: Any = None
-    #: the smallest clearance is exact already (:func:`_prove`)
-    exact: bool = False
+    #: the smallest clearance is measured already (:func:`_prove`)
+    measured_min: bool = False
 
     @property
     def min(self) -> float:
@@ -263,7 +274,15 @@ def outline_shell(mesh: Mesh, options: OutlineOptions | None = None) -> tuple[Me
     ratio is halved. After ``max_attempts`` simplified shells, or below a
     ratio of 0.01, the unsimplified shell is returned (``simplify_achieved``
     0, and ``messages`` says why). The smallest clearance of the returned
-    shell is then measured exactly.
+    shell is then measured, to ``clearance_tolerance`` (branch and bound).
+
+    The unsimplified shell is measured only when needed: a simplified shell
+    that is closed exactly, crosses itself nowhere and keeps every point
+    inside by ``min_clearance x extent`` (the most ``required`` can be) is
+    proved so directly (:func:`_prove`: the smallest distance from a source
+    point to it, and one winding number per connected piece of the source).
+    The tree of the source points is built in a thread of its own while
+    fast-simplification runs (see :class:`_Source`).
 
     Deterministic: fast-simplification is (same input, same output), and so
     is everything here. fast-simplification keeps its state in its module,
@@ -311,13 +330,18 @@ def outline_shell(mesh: Mesh, options: OutlineOptions | None = None) -> tuple[Me
     if len(keep) == 0:
         raise InputError(f"mesh {mesh.name!r}: every face collapses to a point or a line "
                          "when welded; there is no surface to outline")
+    kept = wf if len(keep) == len(wf) else wf[keep]
     ref = np.zeros(len(w.vertices), bool)
-    ref[wf[keep].reshape(-1)] = True
-    ref_idx = np.flatnonzero(ref)
-    remap = np.full(len(w.vertices), -1, np.int64)
-    remap[ref_idx] = np.arange(len(ref_idx))
-    shell_faces = remap[wf[keep]]
-    base = w.vertices[ref_idx]
+    ref[kept.reshape(-1)] = True
+    if ref.all():  # the common case: nothing to renumber
+        ref_idx = np.arange(len(w.vertices))
+        shell_faces, base = np.ascontiguousarray(kept, np.int64), w.vertices
+    else:
+        ref_idx = np.flatnonzero(ref)
+        remap = np.full(len(w.vertices), -1, np.int64)
+        remap[ref_idx] = np.arange(len(ref_idx))
+        shell_faces = remap[kept]
+        base = w.vertices[ref_idx]
 
     base_centre = sum(_bbox(base)) * 0.5
     # a room (negative enclosed volume) gets an inward shell, judged as one
@@ -333,7 +357,8 @@ def outline_shell(mesh: Mesh, options: OutlineOptions | None = None) -> tuple[Me
         return offsets_cache[e]
 
     def build(e: float) -> np.ndarray:
-        return base + offsets_at(e).welded_offsets[ref_idx]
+        off = offsets_at(e).welded_offsets
+        return base + (off if len(ref_idx) == len(off) else off[ref_idx])
 
     attempts = 0
 
@@ -380,6 +405,7 @@ def outline_shell(mesh: Mesh, options: OutlineOptions | None = None) -> tuple[Me
     ratio = float(options.simplify)
     faces_before = len(shell_faces)
     if options.max_error is not None:
+        src.wait_running()
         ratio = _ratio_for_error(full_v, shell_faces, ratio or _MAX_REDUCTION,
                                  options.max_error * bbox_diagonal(v_src))
         messages.append(f"max-error {options.max_error:g} allows removing {ratio:.3f} of the "
@@ -391,13 +417,15 @@ def outline_shell(mesh: Mesh, options: OutlineOptions | None = None) -> tuple[Me
         e = e_req
         last = None
         while done < options.max_attempts and ratio >= _MIN_RATIO:
+            src.wait_running()
             vs, fs, clean = _simplify(full_v if e == e_req else build(e), shell_faces, ratio)
             done += 1
             att = None
             if len(fs):
                 attempts += 1
                 att, pre = _prove(vs, fs, src, src.pieces, options, folds, inward,
-                                  options.min_clearance * e_req, clean)
+                                  options.min_clearance * e_req, clean,
+                                  options.clearance_tolerance * e_req)
                 if att is not None:
                     att.extent, att.ratio = e, ratio
                     log.debug("outline %s: attempt %d, extent %.6g, ratio %.3f: %d faces, "
@@ -443,9 +471,10 @@ def outline_shell(mesh: Mesh, options: OutlineOptions | None = None) -> tuple[Me
     if result is None:
         result = reference()
 
-    # exact minimum clearance of the result (branch and bound: only the points
-    # that can be the minimum are measured to the end)
-    c = result.clearance if result.exact else _exact_min(result, src)
+    # the smallest clearance of the result (branch and bound: only the points that
+    # can be within the tolerance of the minimum are measured to the end)
+    tol = options.clearance_tolerance * e_req
+    c = result.clearance if result.measured_min else _measure_min(result, src, tol)
     i = int(np.argmin(c))
     c_min = float(c[i])
     if c_min <= 0:
@@ -509,20 +538,24 @@ class _Source:
     def __init__(self, points: np.ndarray, centre: np.ndarray, background: bool = False
                  ) -> None:
         self.centre = centre
-        self.p = points - centre
+        self._points = points
+        self._p: np.ndarray | None = None
         self._tree: _Points | None = None
         self._pieces: _Pieces | None = None
         self._thread: threading.Thread | None = None
         self._error: BaseException | None = None
         self._make_pieces: Any = None
-        if not (background and len(self.p) >= _BACKGROUND_POINTS):
-            self._tree = _Points(self.p)
+        self._started: threading.Event | None = None
+        if not (background and len(points) >= _BACKGROUND_POINTS):
+            self._p = points - centre
+            self._tree = _Points(self._p)
             return
         started = threading.Event()
 
         def build() -> None:
             try:
-                self._tree = _Points(self.p, started=started)
+                self._p = points - centre  # NumPy lets go of the lock for this
+                self._tree = _Points(self._p, started=started)
                 make = self._make_pieces  # set by then, or built when first asked for
                 if make is not None:
                     self._pieces = make()
@@ -533,7 +566,13 @@ class _Source:
         self._thread = threading.Thread(target=build, name="outlinebake-source-tree",
                                         daemon=True)
         self._thread.start()
-        started.wait()  # the kernel is running (or about to): the lock is free
+        self._started = started
+
+    def wait_running(self) -> None:
+        """Return once the tree's kernel runs (Python's lock is free of it): call
+        before something that holds the lock for long (fast-simplification)."""
+        if self._started is not None:
+            self._started.wait()
 
     def _join(self) -> None:
         if self._thread is not None:
@@ -541,6 +580,13 @@ class _Source:
             self._thread = None
             if self._error is not None:
                 raise self._error
+
+    @property
+    def p(self) -> np.ndarray:
+        """The points minus ``centre`` (n, 3)."""
+        self._join()
+        assert self._p is not None
+        return self._p
 
     @property
     def tree(self) -> "_Points":
@@ -590,12 +636,14 @@ class _Pieces:
 
 def _prove(v: np.ndarray, f: np.ndarray, src: _Source, pieces: _Pieces,
            options: OutlineOptions, folds: bool, inward: bool, clearance: float,
-           topology: bool | None = None) -> tuple[_Attempt | None, tuple]:
+           topology: bool | None = None, tolerance: float = 0.0
+           ) -> tuple[_Attempt | None, tuple]:
     """A simplified shell proved to clear every source point by ``min_clearance x
     extent`` without measuring each point: the exact smallest distance ``d`` from a
     point to the shell, then one winding number per piece of the source surface.
     ``clearance``: what every point needs (scene units); ``topology``: what
-    :func:`._geom_kernels.closed_clean_topology` said of the faces, if known.
+    :func:`._geom_kernels.closed_clean_topology` said of the faces, if known;
+    ``tolerance``: of the smallest distance (``_closest``'s ``"min"``).
 
     Where ``d`` exceeds the pieces' margin no piece meets the shell (the distance to
     it is 1-Lipschitz), so every point of a piece has the winding number of its
@@ -615,8 +663,9 @@ def _prove(v: np.ndarray, f: np.ndarray, src: _Source, pieces: _Pieces,
     pre = (closed, codes, tris, hits)
     if folds or (hits is not None and len(hits)):
         return None, pre
-    d = _closest(vc, f, src.p, bound="min", tris=tris, pts=src.tree, distance_only=True)[0]
-    low = float(d.min())
+    d = _closest(vc, f, src.p, bound="min", tris=tris, pts=src.tree, distance_only=True,
+                 tolerance=tolerance)[0]
+    low = float(d.min()) - tolerance  # no point is nearer than this
     scale = float(_abs_max(vc) + _abs_max(src.p)) + 1.0
     need = max(pieces.margin * (1.0 + 1e-9) + 1e-12 * scale, clearance)
     if not low > need:
@@ -626,7 +675,7 @@ def _prove(v: np.ndarray, f: np.ndarray, src: _Source, pieces: _Pieces,
         return None, pre
     hits = None if hits is None else np.zeros(0, np.int64)
     return _Attempt(v, f, 0.0, 0.0, d, True, (), hits, np.ones(len(f), bool), tris,
-                    exact=True), pre
+                    measured_min=True), pre
 
 
 def _assess(v: np.ndarray, f: np.ndarray, src: _Source, bound: np.ndarray | float,
@@ -668,14 +717,16 @@ def _assess(v: np.ndarray, f: np.ndarray, src: _Source, bound: np.ndarray | floa
                     tb)
 
 
-def _exact_min(att: _Attempt, src: _Source) -> np.ndarray:
-    """Clearances of an attempt with the smallest one exact (others may stay bounds)."""
+def _measure_min(att: _Attempt, src: _Source, tolerance: float = 0.0) -> np.ndarray:
+    """Clearances of an attempt with the smallest one measured: exact at its point,
+    and no point's clearance more than ``tolerance`` below it (others may stay
+    bounds)."""
     c = att.clearance
     if not np.all(c > 0):
         return c  # the outside points are exact already, and smallest
     vc = att.vertices - src.centre
     d = _closest(vc, att.faces[att.boundary], src.p, bound="min", tris=att.boundary_tris,
-                 pts=src.tree, distance_only=True)[0]
+                 pts=src.tree, distance_only=True, tolerance=tolerance)[0]
     return np.where(np.isfinite(d), d, c)
 
 
@@ -1102,8 +1153,8 @@ class _Triangles:
 class _Points:
     """Query points in curve order and the bounds of every block.
 
-    Block rows: box centre (0-2), unit normal of the best-fit plane (3-5),
-    radius around the centre (6), thickness along the normal (7), largest
+    Block rows: centroid (0-2), unit normal of the best-fit plane (3-5),
+    radius around the centroid (6), thickness along the normal (7), largest
     upper bound of the block's points (8), lo (9-11), hi (12-14). Rows 0-8
     are all the disk/slab bound needs.
     """
@@ -1230,7 +1281,8 @@ def _dual(points: _Points, tris: _Triangles, mode: int, skip: int = 0, slack2: f
 
 def _closest(v: np.ndarray, f: np.ndarray, p: np.ndarray, bound: Any = None, *,
              tris: "_Triangles | None" = None, pts: "_Points | None" = None,
-             distance_only: bool = False) -> tuple[np.ndarray, Any, Any, Any]:
+             distance_only: bool = False, tolerance: float = 0.0
+             ) -> tuple[np.ndarray, Any, Any, Any]:
     """Exact nearest point on the triangles ``v[f]`` of each point ``p`` (k, 3).
 
     Returns distance (k,), triangle index into ``f`` (k,), region (k,: 0
@@ -1244,6 +1296,14 @@ def _closest(v: np.ndarray, f: np.ndarray, p: np.ndarray, bound: Any = None, *,
     (the others get ``inf``), so the smallest distance is exact. ``tris`` and
     ``pts``: the trees of ``v[f]`` and ``p``, when the caller has them.
     ``distance_only``: only the distances are returned (the rest ``None``).
+
+    ``tolerance`` (with ``"min"``): the smallest distance is only found this
+    closely. The upper bound ``U`` (a sample point's distance to the triangles
+    next to it along the curve) less ``tolerance`` is the bound every point is
+    measured to; where no point is that near, the smallest distance is known to
+    lie in ``[U - tolerance, U]`` and only the sample point's own exact distance
+    (at most ``U``) is returned, so the smallest value returned is exact at its
+    point and at most ``tolerance`` above the true minimum.
     """
     from scipy.spatial import cKDTree
 
@@ -1270,6 +1330,7 @@ def _closest(v: np.ndarray, f: np.ndarray, p: np.ndarray, bound: Any = None, *,
             at = np.searchsorted(tris.codes, code)
             near = np.clip(at[:, None] + np.arange(-2, 2), 0, tris.m - 1).reshape(-1)
             q = np.repeat(q, 4, axis=0)
+            step = max(1, k // _MIN_SAMPLE)
         pt = np.ascontiguousarray(q.T)
         d2 = np.empty(len(q))
         gk.point_triangle_many(pt, np.ascontiguousarray(tris.a[:, near]),
@@ -1278,7 +1339,10 @@ def _closest(v: np.ndarray, f: np.ndarray, p: np.ndarray, bound: Any = None, *,
                                np.empty(len(q), np.int64), np.empty((3, len(q))))
         ub = np.sqrt(d2)
         if bound == "min":
-            ub = ub.min()  # one bound for every point
+            witness = int(np.argmin(ub))
+            top = float(ub[witness])
+            witness = witness // 4 * step  # its index in curve order
+            ub = max(top - tolerance, 0.0) if tolerance > 0 else top  # one for all
     else:
         ub = np.asarray(bound, np.float64).reshape(-1)
     scale = float(_abs_max(v) + _abs_max(p)) + 1.0
@@ -1300,6 +1364,22 @@ def _closest(v: np.ndarray, f: np.ndarray, p: np.ndarray, bound: Any = None, *,
     if bound is None and not found.all():  # pragma: no cover - the bounds are valid
         raise AssertionError("nearest-triangle search lost a point")
     d = np.where(found, np.sqrt(best_d2), np.inf)
+    if isinstance(bound, str) and tolerance > 0 and not found.any():
+        # nothing within U - tolerance: the sample point's own exact distance (<= U)
+        # stands for the minimum
+        wp = np.ascontiguousarray(pts.p[:, witness:witness + 1].T)
+        dw, tw, rw, qw = _closest(v, f, wp, bound=np.array([top * (1.0 + 1e-12)
+                                                            + 1e-12 * scale]), tris=tris)
+        if not np.isfinite(dw[0]):  # pragma: no cover - U is a distance to a triangle
+            raise AssertionError("nearest-triangle search lost the sample point")
+        d[witness] = dw[0]
+        if distance_only:
+            return pts.unsort(d), None, None, None
+        tri = np.full(k, -1, np.int64)
+        tri[witness] = tw[0]
+        best_r[witness] = rw[0]
+        best_q[:, witness] = qw[0]
+        return pts.unsort(d), pts.unsort(tri), pts.unsort(best_r), pts.unsort(best_q.T)
     if distance_only:
         return pts.unsort(d), None, None, None
     tri = np.where(found, tris.order[best_t], -1)
