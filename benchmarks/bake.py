@@ -1,7 +1,7 @@
 """Throughput of `bake`: 200 small assets with 1 and 2 workers and a cached rerun, and one
 1 M-face asset against loading it plus fast-simplification alone, all in one run.
 
-    python benchmarks/bake.py [--assets 200] [--big-subdivisions 8]
+    python benchmarks/bake.py [--assets 200] [--big-subdivisions 8] [--big-repeat 3]
 
 Assets are generated (icospheres and boxes of a few thousand faces, written
 as .glb) into a temporary folder. Goals (issue 4): -j 2 at least 1.7x faster
@@ -10,13 +10,15 @@ than -j 1; the cached rerun under 5 % of the first run; the 1 M-face asset
 of loading it and running fast-simplification alone. The 1 M-face asset is baked
 in-process (-j 1), where the outline kernels use numba's threads
 (core/_geom_kernels.parallel_ok), and once more with them forced serial, as in a
-pool worker (-j 2 and more).
+pool worker (-j 2 and more); the baseline and the two bakes run in turn,
+--big-repeat times, and the medians are compared.
 """
 
 from __future__ import annotations
 
 import argparse
 import os
+import statistics
 import tempfile
 import time
 from pathlib import Path
@@ -57,23 +59,26 @@ def main() -> None:
     ap = argparse.ArgumentParser(description=__doc__, formatter_class=argparse.RawTextHelpFormatter)
     ap.add_argument("--assets", type=int, default=200)
     ap.add_argument("--big-subdivisions", type=int, default=8)
+    ap.add_argument("--big-repeat", type=int, default=3,
+                    help="runs of the 1 M-face comparison (medians)")
     args = ap.parse_args()
     print(f"machine: {os.cpu_count()} CPUs")
     with tempfile.TemporaryDirectory() as tmp:
         tmp = Path(tmp)
-        src = tmp / "src"
-        src.mkdir()
-        faces = make_assets(src, args.assets)
-        print(f"{args.assets} assets, {faces:,} faces in all ({faces // args.assets:,} each)")
-        t1, r1 = timed(lambda: bake([src], out_dir=tmp / "j1", workers=1))
-        t2, r2 = timed(lambda: bake([src], out_dir=tmp / "j2", workers=2))
-        tc, rc = timed(lambda: bake([src], out_dir=tmp / "j1", workers=1))
-        assert not r1.failed and not r2.failed, [r.error for r in r1.failed + r2.failed]
-        assert {r.status for r in rc.results} == {"cached"}
-        print(f"bake -j 1:          {t1:8.2f} s")
-        print(f"bake -j 2:          {t2:8.2f} s   speed-up {t1 / t2:.2f}x  (goal >= 1.7)")
-        print(f"cached rerun -j 1:  {tc:8.2f} s   {100 * tc / t1:.1f} % of the first run "
-              "(goal < 5 %)")
+        if args.assets:  # --assets 0: only the 1 M-face comparison
+            src = tmp / "src"
+            src.mkdir()
+            faces = make_assets(src, args.assets)
+            print(f"{args.assets} assets, {faces:,} faces in all ({faces // args.assets:,} each)")
+            t1, r1 = timed(lambda: bake([src], out_dir=tmp / "j1", workers=1))
+            t2, r2 = timed(lambda: bake([src], out_dir=tmp / "j2", workers=2))
+            tc, rc = timed(lambda: bake([src], out_dir=tmp / "j1", workers=1))
+            assert not r1.failed and not r2.failed, [r.error for r in r1.failed + r2.failed]
+            assert {r.status for r in rc.results} == {"cached"}
+            print(f"bake -j 1:          {t1:8.2f} s")
+            print(f"bake -j 2:          {t2:8.2f} s   speed-up {t1 / t2:.2f}x  (goal >= 1.7)")
+            print(f"cached rerun -j 1:  {tc:8.2f} s   {100 * tc / t1:.1f} % of the first run "
+                  "(goal < 5 %)")
 
         big = trimesh.creation.icosphere(subdivisions=args.big_subdivisions)
         big_path = tmp / "big" / "big.glb"
@@ -86,20 +91,30 @@ def main() -> None:
             return fast_simplification.simplify(m.vertices.astype(np.float32),
                                                 m.faces.astype(np.int32), target_reduction=0.5)
 
-        tb_base, _ = timed(load_and_simplify)
-        tb, rb = timed(lambda: bake([big_path], out_dir=tmp / "bigout", workers=1,
-                                    outline_options=OutlineOptions(simplify=0.5)))
-        assert not rb.failed, rb.failed[0].error
         from outlinebake.core import _geom_kernels as gk
 
-        gk._FORCE = False
-        try:
-            ts, rs = timed(lambda: bake([big_path], out_dir=tmp / "bigser", workers=1,
-                                        force=True,
-                                        outline_options=OutlineOptions(simplify=0.5)))
-        finally:
-            gk._FORCE = None
-        assert not rs.failed, rs.failed[0].error
+        def bake_big(out: str, serial: bool):
+            gk._FORCE = False if serial else None
+            try:
+                return bake([big_path], out_dir=tmp / out, workers=1, force=True,
+                            outline_options=OutlineOptions(simplify=0.5))
+            finally:
+                gk._FORCE = None
+
+        # the three in turn, --big-repeat times (medians), so that a noisy machine
+        # slows them alike
+        times: dict[str, list[float]] = {"base": [], "bake": [], "serial": []}
+        for _ in range(args.big_repeat):
+            times["base"].append(timed(load_and_simplify)[0])
+            t, rb = timed(lambda: bake_big("bigout", False))
+            assert not rb.failed, rb.failed[0].error
+            times["bake"].append(t)
+            t, rs = timed(lambda: bake_big("bigser", True))
+            assert not rs.failed, rs.failed[0].error
+            times["serial"].append(t)
+        tb_base, tb, ts = (statistics.median(times[k]) for k in ("base", "bake", "serial"))
+        print("  runs: " + "; ".join(f"{k} " + " ".join(f"{t:.2f}" for t in v)
+                                     for k, v in times.items()))
         m = rb.results[0].meshes[0]
         print(f"1 M-face asset ({m['faces_in']:,} -> {m['faces_out']:,} faces):")
         print(f"  load + fast-simplification alone: {tb_base:8.2f} s")

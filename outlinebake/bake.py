@@ -74,6 +74,45 @@ def _pool_worker_start() -> None:
     from .core import _geom_kernels
 
     _geom_kernels.serial_only()
+    keep_freed_memory()
+
+
+#: glibc ``mallopt`` parameters (malloc.h)
+_M_TRIM_THRESHOLD, _M_MMAP_THRESHOLD = -1, -3
+_TUNED = False
+
+
+def keep_freed_memory() -> bool:
+    """Let this process's allocator keep freed memory for reuse (glibc only).
+
+    By default glibc maps every block over 32 MB afresh and returns it when freed,
+    so each of the big temporaries of an outline (a 1 M-face mesh has dozens of
+    10-100 MB arrays) costs a page fault and a zeroed page per 4 KB, every time:
+    about 0.5 s of a 3.5 s bake of a 1 M-face asset (``benchmarks/bake.py``
+    with and without). With blocks up to 1 GiB taken from the heap and the heap
+    never trimmed below 2 GiB, freed memory is reused instead; the process keeps
+    its peak memory until it exits, which suits a batch run. :func:`bake` and its
+    pool workers call this; ``OUTLINEBAKE_KEEP_FREED_MEMORY=0`` turns it off.
+    Returns whether the allocator was tuned (now or before).
+    """
+    global _TUNED
+    if _TUNED:
+        return True
+    if os.environ.get("OUTLINEBAKE_KEEP_FREED_MEMORY", "1") == "0":
+        return False
+    import ctypes
+    import platform
+
+    if platform.system() != "Linux" or platform.libc_ver()[0] != "glibc":
+        return False
+    try:
+        libc = ctypes.CDLL("libc.so.6")
+        ok = libc.mallopt(_M_MMAP_THRESHOLD, 1 << 30) == 1
+        ok = libc.mallopt(_M_TRIM_THRESHOLD, 2 << 30) == 1 and ok
+    except (OSError, AttributeError):  # pragma: no cover - not glibc after all
+        return False
+    _TUNED = ok
+    return ok
 
 
 @dataclass(frozen=True)
@@ -597,10 +636,12 @@ def bake(inputs: Iterable[str | os.PathLike], config: Config | None = None, *,
     """Bake every asset under ``inputs``; the library call behind ``outlinebake bake``.
 
     ``bakeao_options`` (rays per vertex, seed) apply with ``--concave bake`` only.
+    The process's allocator is tuned to reuse freed memory (:func:`keep_freed_memory`).
     """
     config = config or Config()
     bake_options = bake_options or config.options("bake")
     outline_options = outline_options or config.options("outline")
+    keep_freed_memory()
     pairs, problems = discover_sources(inputs)
     pairs = shard(pairs, shard_spec)
     jobs = plan_jobs(pairs, config, bake_options, outline_options,

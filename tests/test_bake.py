@@ -6,6 +6,8 @@ import json
 import shutil
 import struct
 
+import os
+
 import numpy as np
 import pytest
 import trimesh
@@ -331,3 +333,19 @@ def test_dask_local_cluster_gives_the_same_bytes(tmp_path):
         remote = bake([work], out_dir=tmp_path / "dask", scheduler=cluster.scheduler_address)
     assert not remote.failed, [r.error for r in remote.failed]
     assert _tree_bytes(tmp_path / "local") == _tree_bytes(tmp_path / "dask")
+
+
+@pytest.mark.parametrize("setting,expected", [("0", False), ("1", True)])
+def test_bake_keeps_freed_memory_unless_told_not_to(setting, expected):
+    # a fresh process: the allocator setting is process-wide
+    import platform
+    import subprocess
+    import sys
+
+    if expected and not (platform.system() == "Linux" and platform.libc_ver()[0] == "glibc"):
+        pytest.skip("glibc only")
+    code = "from outlinebake.bake import keep_freed_memory as k; print(k(), k())"
+    out = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True,
+                         env={**os.environ, "OUTLINEBAKE_KEEP_FREED_MEMORY": setting},
+                         check=True).stdout.split()
+    assert out == [str(expected)] * 2

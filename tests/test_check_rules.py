@@ -218,3 +218,31 @@ def test_two_cones_touching_at_their_tips_make_one_bow_tie():
     report = check_mesh(joined(up, down))
     assert {f.code: f.count for f in report.findings} == {"OB003": 1}
     assert report.findings[0].locations[0].position == (0.0, 0.0, 1.0)
+
+
+def test_the_compiled_clean_path_agrees_with_the_rule_set(monkeypatch):
+    import trimesh
+
+    from outlinebake.core import check as chk
+
+    ico = trimesh.creation.icosphere(4)
+    cap = trimesh.creation.capsule(height=1.0, radius=0.3)
+    inward = cube_mesh()
+    inward = Mesh("room", inward.vertices, inward.faces[:, ::-1])
+    cases = [(cube_mesh(), "object"), (Mesh("ico", ico.vertices, ico.faces), "object"),
+             (Mesh("capsule", cap.vertices, cap.faces), "auto"), (inward, "room"),
+             (inward, "auto"), (inward, "object"),  # the last: OB005, not proved clean
+             (Mesh("open", cube_mesh().vertices, cube_mesh().faces[1:]), "object")]
+    for mesh, cls in cases:
+        opts = CheckOptions(mesh_class=cls)
+        fast = chk._clean_stats(mesh, opts)
+        got = check_mesh(mesh, opts)
+        monkeypatch.setattr(chk, "_clean_stats", lambda *a: None)
+        full = check_mesh(mesh, opts)
+        monkeypatch.undo()
+        assert got.findings == full.findings, mesh.name
+        assert set(got.stats) == set(full.stats), mesh.name
+        for key, value in full.stats.items():
+            assert got.stats[key] == pytest.approx(value, rel=1e-12, abs=1e-300), key
+        # proved clean exactly where the rule set finds nothing
+        assert (fast is not None) == (not full.findings), (mesh.name, cls)

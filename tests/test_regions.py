@@ -316,3 +316,50 @@ def test_auto_class_accepts_rooms_and_objects_in_one_file():
     codes = {f.code for rep in check_scene(scene, CheckOptions(mesh_class="auto"))
              for f in rep.findings}
     assert "OB005" not in codes
+
+
+def _inverted(mesh: Mesh) -> Mesh:
+    return Mesh(mesh.name + "_in", mesh.vertices, mesh.faces[:, ::-1])
+
+
+@pytest.mark.parametrize("mode", ["split", "ignore"])
+def test_the_compiled_closed_mesh_path_agrees_with_the_general_one(mode):
+    # regions._closed_class (one clean closed piece, no concave crease, compiled)
+    # against concave_edges + _classify_welded (edge table, per-edge arrays)
+    import trimesh
+
+    from outlinebake.core.mesh import weld
+    from outlinebake.core.regions import _classify_welded, _closed_class, concave_edges, mesh_class
+
+    opts = ConcaveOptions(concave=mode)
+    ico = trimesh.creation.icosphere(3)
+    star = trimesh.creation.annulus(0.5, 1.0, 1.0)  # inner wall: concave, no crease
+    cases = [cube_mesh(), _inverted(cube_mesh()), l_block(), box_room().flattened(),
+             Mesh("ico", ico.vertices, ico.faces), Mesh("annulus", star.vertices, star.faces),
+             _inverted(l_block())]
+    for mesh in cases:
+        w = weld(mesh.vertices, mesh.faces, 1e-6)
+        topo = edge_topology(w.faces, len(w.vertices))
+        closed = bool((topo.face_count == 2).all() and (topo.winding == 0).all())
+        crease = concave_edges(w.vertices, w.faces, opts.crease_angle, topo=topo)[2].any()
+        cls = _closed_class(w.vertices, w.faces, opts)
+        general = mesh_class(_classify_welded(w.vertices, w.faces, topo)[1])
+        if mode == "split" and (crease or not closed):
+            assert cls is None, mesh.name
+        elif cls is not None:
+            assert cls == general, mesh.name
+        if closed and mode == "ignore" and mesh.name in ("cube", "ico", "L"):
+            assert cls == "object", mesh.name
+    # and the fast path is taken where it should be
+    assert _closed_class(*_welded(l_block()), ConcaveOptions(concave="split")) is None
+    # a room's edges are all concave creases: split mode slabs them
+    assert _closed_class(*_welded(_inverted(cube_mesh())), opts) == (
+        None if mode == "split" else "room")
+    assert _closed_class(*_welded(cube_mesh()), opts) == "object"
+
+
+def _welded(mesh: Mesh):
+    from outlinebake.core.mesh import weld
+
+    w = weld(mesh.vertices, mesh.faces, 1e-6)
+    return w.vertices, w.faces

@@ -1208,7 +1208,6 @@ def _find_root(parent, x):
     return x
 
 
-@numba.njit(**_JIT)
 def closed_clean_topology(f, n):
     """Whether faces ``f`` (m, 3) on ``n`` vertices form one closed, consistently
     wound, edge- and vertex-manifold surface: every half-edge ``a -> b`` is the only
@@ -1217,19 +1216,32 @@ def closed_clean_topology(f, n):
     connected through their vertices. (Then ``check_mesh`` finds no open, non-manifold,
     bow-tie, winding or duplicate-face problem and one component.) Half-edge
     ``3 i + k`` runs from corner ``k`` to corner ``k + 1`` of face ``i``."""
+    return clean_scan(_NO_V, f, n, _NO_C, 0.0, False) == 2
+
+
+_NO_V = np.zeros((1, 3))
+_NO_C = np.zeros(3)
+
+
+@numba.njit(**_JIT)
+def _half_edges(f, n):
+    """The half-edges of ``f`` by origin: ``start[v]:start[v + 1]`` index ``out``
+    (half-edge ``3 i + k``: corner ``k`` to ``k + 1`` of face ``i``) and ``dest``
+    (its end vertex). ``ok`` False (and empty arrays) where a face repeats a
+    vertex or an index is out of range."""
     m = f.shape[0]
     deg = np.zeros(n + 1, np.int64)
     for i in range(m):
         a, b, c = f[i, 0], f[i, 1], f[i, 2]
         if a == b or b == c or c == a or a < 0 or b < 0 or c < 0 or a >= n or b >= n \
                 or c >= n:
-            return False
+            return False, deg, np.empty(0, np.int64), np.empty(0, np.int64)
         deg[a + 1] += 1
         deg[b + 1] += 1
         deg[c + 1] += 1
     for v in range(n):
         deg[v + 1] += deg[v]
-    start = deg  # start[v]:start[v + 1] are the half-edges leaving v
+    start = deg
     fill = start[:n].copy()
     out = np.empty(3 * m, np.int64)
     dest = np.empty(3 * m, np.int64)
@@ -1239,45 +1251,53 @@ def closed_clean_topology(f, n):
             out[fill[a]] = 3 * i + k
             dest[fill[a]] = f[i, (k + 1) % 3]
             fill[a] += 1
-    # each directed edge once, with one twin
-    for a in range(n):
-        for j in range(start[a], start[a + 1]):
-            b = dest[j]
-            for jj in range(start[a], start[a + 1]):
-                if jj != j and dest[jj] == b:
-                    return False
-            twins = 0
-            for jj in range(start[b], start[b + 1]):
-                if dest[jj] == a:
-                    twins += 1
-            if twins != 1:
+    return True, start, out, dest
+
+
+@numba.njit(**_JIT)
+def _vertex_ok(a, f, start, out, dest):
+    """At vertex ``a`` (on :func:`_half_edges`): each half-edge leaving it is the only
+    one to its end vertex and has exactly one twin, and its faces form one fan."""
+    for j in range(start[a], start[a + 1]):
+        b = dest[j]
+        for jj in range(start[a], start[a + 1]):
+            if jj != j and dest[jj] == b:
                 return False
-    # one fan per vertex: from a half-edge v -> b of face i, the next one around v
-    # is the twin of the half-edge c -> v that ends there (c: face i's third corner)
-    for v in range(n):
-        d = start[v + 1] - start[v]
-        if d == 0:
-            continue
-        h0 = out[start[v]]
-        h = h0
-        steps = 0
-        while True:
-            i, k = h // 3, h % 3
-            c = f[i, (k + 2) % 3]
-            nxt = -1
-            for jj in range(start[v], start[v + 1]):
-                if dest[jj] == c:
-                    nxt = out[jj]
-                    break
-            steps += 1
-            if nxt < 0 or steps > d:
-                return False
-            h = nxt
-            if h == h0:
-                break
-        if steps != d:
+        twins = 0
+        for jj in range(start[b], start[b + 1]):
+            if dest[jj] == a:
+                twins += 1
+        if twins != 1:
             return False
-    # one component
+    # one fan: from a half-edge a -> b of face i, the next one around a is the twin of
+    # the half-edge c -> a that ends there (c: face i's third corner)
+    d = start[a + 1] - start[a]
+    if d == 0:
+        return True
+    h0 = out[start[a]]
+    h = h0
+    steps = 0
+    while True:
+        i, k = h // 3, h % 3
+        c = f[i, (k + 2) % 3]
+        nxt = -1
+        for jj in range(start[a], start[a + 1]):
+            if dest[jj] == c:
+                nxt = out[jj]
+                break
+        steps += 1
+        if nxt < 0 or steps > d:
+            return False
+        h = nxt
+        if h == h0:
+            break
+    return steps == d
+
+
+@numba.njit(**_JIT)
+def _one_component(f, n):
+    """All faces connected through their vertices (union-find)."""
+    m = f.shape[0]
     parent = np.arange(n)
     for i in range(m):
         for k in range(2):
@@ -1711,3 +1731,74 @@ def point_tree(x, lo, span, bits, low, spans, exact, order, p, rows, mom, offset
                       spans[L] // spans[L - 1], 0, b - a)
         for j in range(b - a):
             R[8, j] = 0.0
+
+
+@_both(_rows(1))
+def clean_scan(v, f, n, centre, cos_limit, creases):
+    """Whether faces ``f`` (m, 3) on ``n`` vertices form one closed, consistently wound,
+    edge- and vertex-manifold surface (:func:`closed_clean_topology`), and with
+    ``creases`` whether an edge is a concave crease as
+    :func:`outlinebake.core.regions.concave_edges` decides it (both faces have
+    area, their unit normals (``mesh.face_normals``, around ``centre``) meet at a
+    cosine below ``cos_limit`` and each face's far vertex lies in front of the
+    other face's plane), on one half-edge table. Returns 0 (not one clean closed
+    surface), 1 (clean, with a concave crease) or 2 (clean, none; or ``creases``
+    False). The vertices and the faces are tested in parallel."""
+    if f.shape[0] == 0:
+        return 0
+    ok, start, out, dest = _half_edges(f, n)
+    if not ok:
+        return 0
+    bad = np.zeros(n, np.bool_)
+    for a in numba.prange(n):
+        bad[a] = not _vertex_ok(a, f, start, out, dest)
+    for a in range(n):
+        if bad[a]:
+            return 0
+    if not _one_component(f, n):
+        return 0
+    if creases:
+        m = f.shape[0]
+        hit = np.zeros(m, np.bool_)
+        for i in numba.prange(m):
+            hit[i] = _face_creased(v, f, centre, cos_limit, start, out, dest, i)
+        for i in range(m):
+            if hit[i]:
+                return 1
+    return 2
+
+
+@numba.njit(**_JIT)
+def _face_creased(v, f, centre, cos_limit, start, out, dest, i):
+    """Whether an edge of face ``i`` (from its lower vertex) is a concave crease."""
+    na0, na1, na2 = _unit_cross(v, f, i, centre)
+    if na0 == 0.0 and na1 == 0.0 and na2 == 0.0:
+        return False
+    for k in range(3):
+        a, b = f[i, k], f[i, (k + 1) % 3]
+        if a > b:
+            continue  # each edge once, from its lower vertex
+        h2 = -1
+        for jj in range(start[b], start[b + 1]):
+            if dest[jj] == a:
+                h2 = out[jj]
+                break
+        if h2 < 0:
+            continue
+        j, kk = h2 // 3, h2 % 3
+        nb0, nb1, nb2 = _unit_cross(v, f, j, centre)
+        if nb0 == 0.0 and nb1 == 0.0 and nb2 == 0.0:
+            continue
+        cos = na0 * nb0 + na1 * nb1 + na2 * nb2
+        if not cos < cos_limit:
+            continue
+        far_a = f[i, (k + 2) % 3]
+        far_b = f[j, (kk + 2) % 3]
+        e0, e1, e2 = v[a, 0] - centre[0], v[a, 1] - centre[1], v[a, 2] - centre[2]
+        sa = (na0 * ((v[far_b, 0] - centre[0]) - e0) + na1 * ((v[far_b, 1] - centre[1]) - e1)
+              + na2 * ((v[far_b, 2] - centre[2]) - e2))
+        sb = (nb0 * ((v[far_a, 0] - centre[0]) - e0) + nb1 * ((v[far_a, 1] - centre[1]) - e1)
+              + nb2 * ((v[far_a, 2] - centre[2]) - e2))
+        if sa + sb > 0:
+            return True
+    return False

@@ -278,6 +278,11 @@ def check_mesh(mesh: Mesh, options: CheckOptions | None = None, *,
             stats["faces"] = 0
         return report()
 
+    clean = _clean_stats(mesh, options)
+    if clean is not None:  # proved: no rule finds anything
+        stats.update(clean)
+        return report()
+
     w = weld(mesh.vertices, mesh.faces, options.weld_tolerance)
     stats["welded_vertices"] = float(len(w.vertices))
     diag = float(np.linalg.norm(w.vertices.max(axis=0) - w.vertices.min(axis=0)))
@@ -380,6 +385,47 @@ def check_mesh(mesh: Mesh, options: CheckOptions | None = None, *,
     log.debug("checked %s: %d faces, %d welded vertices, %d findings", mesh.name,
               mesh.n_faces, len(w.vertices), len(col.findings))
     return report()
+
+
+def _clean_stats(mesh: Mesh, options: CheckOptions) -> dict[str, float] | None:
+    """The stats of a mesh in which no rule can find anything, proved in a few
+    compiled passes; ``None`` where that is not proved (the rule set then runs).
+
+    Proved when, after the weld (the same as :func:`~.mesh.weld`), the faces form
+    one closed, consistently wound, edge- and vertex-manifold surface with no
+    repeated face (``closed_clean_topology``: no OB001-OB004, OB007, OB012), every
+    face's area is clearly above the degenerate threshold (OB006; a margin of
+    1e-6 covers the rounding of the two computations), the volume is clearly
+    above the zero-volume threshold (OB011) with the sign of the mesh class
+    (OB005), and the self-intersection rule is off. On a clean 1 M-face mesh the
+    rule set's edge table and per-face arrays cost about a second; this about
+    0.2 s. The stats are the rule set's (the volume summed in face order, the
+    same value up to rounding).
+    """
+    from . import _geom_kernels as gk
+    from .normals import _weld_numba
+
+    if options.self_intersections or mesh.n_faces < 4:
+        return None
+    w, lo, hi = _weld_numba(mesh.vertices, mesh.faces, options.weld_tolerance)
+    v = np.ascontiguousarray(w.vertices, np.float64)
+    f = np.ascontiguousarray(w.faces, np.int64)
+    m = len(f)
+    if not gk.closed_clean_topology(f, len(v)):
+        return None
+    diag = float(np.linalg.norm(hi - lo))
+    area2 = np.empty(m)
+    vol, mag = gk.face_area_volume(v, f, (lo + hi) * 0.5, area2)
+    if not area2.min() > (2.0 * options.area_tolerance * diag * diag) ** 2 * (1.0 + 1e-6):
+        return None
+    margin = options.volume_tolerance * diag ** 3 + 4.0 * (m + 3) * np.finfo(np.float64).eps * mag
+    if not abs(vol) > margin:
+        return None
+    if (options.mesh_class == "object" and vol < 0) or (options.mesh_class == "room"
+                                                         and vol > 0):
+        return None
+    return {"welded_vertices": float(len(v)), "edges": float(3 * m // 2),
+            "boundary_edges": 0.0, "components": 1.0, "volume": float(vol)}
 
 
 def _bowtie_vertices(faces: np.ndarray, topo: EdgeTopology, n_vertices: int) -> np.ndarray:

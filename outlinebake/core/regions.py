@@ -599,7 +599,15 @@ def mesh_outline(mesh: Mesh, outline_options=None, options: ConcaveOptions | Non
 
     outline_options = outline_options or OutlineOptions()
     options = options or ConcaveOptions()
-    w = weld(mesh.vertices, mesh.faces, outline_options.weld_tolerance)
+    from .normals import _weld_numba
+
+    w = _weld_numba(mesh.vertices, mesh.faces, outline_options.weld_tolerance)[0]  # = weld
+    cls = _closed_class(w.vertices, w.faces, options)
+    if cls is not None:  # one closed, clean piece without a concave crease: a shell
+        shell, rep = outline_shell(mesh, outline_options)
+        d = rep.to_dict()
+        d.update(kind="shell", mode=options.concave, mesh_class=cls)
+        return shell, d
     topo = edge_topology(w.faces, len(w.vertices))
     if options.concave == "split":
         crease = concave_edges(w.vertices, w.faces, options.crease_angle, topo=topo)[2]
@@ -615,6 +623,32 @@ def mesh_outline(mesh: Mesh, outline_options=None, options: ConcaveOptions | Non
     d = rep.to_dict()
     d.update(kind="shell", mode=options.concave, mesh_class=cls)
     return shell, d
+
+
+def _closed_class(v: np.ndarray, f: np.ndarray, options: ConcaveOptions) -> str | None:
+    """The mesh class of a welded mesh that is one closed, consistently wound
+    manifold (``closed_clean_topology``) and, in ``split`` mode, has no concave
+    crease: ``"object"`` or ``"room"`` by the sign of its volume, as
+    :func:`_classify_welded` and :func:`mesh_class` give it. ``None`` for any
+    other mesh (the caller takes the general path). Compiled, in one pass each:
+    the general path's edge table and per-edge arrays cost seconds on a 1 M-face
+    mesh."""
+    from . import _geom_kernels as gk
+
+    f = np.ascontiguousarray(f, np.int64)
+    v = np.ascontiguousarray(v, np.float64)
+    if len(f) == 0:
+        return None
+    from .normals import _bbox
+
+    lo, hi = _bbox(v)
+    centre = (lo + hi) * 0.5
+    split = options.concave == "split"
+    if gk.clean_scan(v, f, len(v), centre, math.cos(math.radians(options.crease_angle)),
+                     split) != 2:
+        return None
+    vol = gk.face_area_volume(v, f, centre, np.empty(len(f)))[0]
+    return "room" if vol < 0 else "object"
 
 
 # ---------------------------------------------------------------------------- coverage
