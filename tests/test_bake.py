@@ -3,10 +3,9 @@
 from __future__ import annotations
 
 import json
+import os
 import shutil
 import struct
-
-import os
 
 import numpy as np
 import pytest
