@@ -334,15 +334,15 @@ def test_dask_local_cluster_gives_the_same_bytes(tmp_path):
     assert _tree_bytes(tmp_path / "local") == _tree_bytes(tmp_path / "dask")
 
 
-@pytest.mark.parametrize("setting,expected", [("0", False), ("1", True)])
-def test_bake_keeps_freed_memory_unless_told_not_to(setting, expected):
-    # a fresh process: the allocator setting is process-wide
+@pytest.mark.parametrize("setting", ["0", "1"])
+def test_bake_keeps_freed_memory_unless_told_not_to(setting):
+    # a fresh process: the allocator setting is process-wide; only glibc has it
     import platform
     import subprocess
     import sys
 
-    if expected and not (platform.system() == "Linux" and platform.libc_ver()[0] == "glibc"):
-        pytest.skip("glibc only")
+    glibc = platform.system() == "Linux" and platform.libc_ver()[0] == "glibc"
+    expected = setting == "1" and glibc
     code = "from outlinebake.bake import keep_freed_memory as k; print(k(), k())"
     out = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True,
                          env={**os.environ, "OUTLINEBAKE_KEEP_FREED_MEMORY": setting},

@@ -639,19 +639,21 @@ def test_an_open_result_is_reported_open():
 
 
 def test_block_normals_are_the_smallest_eigenvectors():
+    # the point tree's blocks (of more than four points): the normal is the
+    # smallest eigenvector of the points' covariance about their centroid
     from outlinebake.core import _geom_kernels as gk
 
     rng = np.random.default_rng(5)
     x = rng.normal(size=(200, 6, 3)) * [1.0, 0.5, 0.01]
-    x = x @ np.linalg.qr(rng.normal(size=(3, 3)))[0]
+    x = x @ np.linalg.qr(rng.normal(size=(3, 3)))[0] + rng.normal(size=(200, 1, 3))
     d = x - x.mean(axis=1, keepdims=True)
     cov = np.einsum("bki,bkj->bij", d, d)
-    rows = np.zeros((15, len(cov)))
-    gk.block_normals(cov, rows)
+    rows, mom = np.zeros((15, len(cov))), np.zeros((10, len(cov)))
+    gk.point_blocks_moments(np.ascontiguousarray(x.reshape(-1, 3).T), 6, rows, mom)
     ref = np.linalg.eigh(cov)[1][:, :, 0]
     np.testing.assert_allclose(np.abs(np.einsum("bi,ib->b", ref, rows[3:6])), 1.0, atol=1e-9)
-    zero = np.zeros((15, 1))
-    gk.block_normals(np.zeros((1, 3, 3)), zero)
+    zero, zmom = np.zeros((15, 1)), np.zeros((10, 1))
+    gk.point_blocks_moments(np.ones((3, 6)), 6, zero, zmom)
     assert np.linalg.norm(zero[3:6]) == pytest.approx(1.0)
 
 

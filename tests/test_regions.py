@@ -363,3 +363,20 @@ def _welded(mesh: Mesh):
 
     w = weld(mesh.vertices, mesh.faces, 1e-6)
     return w.vertices, w.faces
+
+
+def test_is_closed_agrees_with_the_edge_table():
+    from outlinebake.core.mesh import weld
+    from outlinebake.core.regions import _closed_topology, is_closed
+
+    cube = cube_mesh()
+    two = Mesh("two", np.concatenate([cube.vertices, cube.vertices + 3.0]),
+               np.concatenate([cube.faces, cube.faces + 8]))  # closed, two pieces
+    cases = [cube, _inverted(cube), two, l_block(), Mesh("open", cube.vertices, cube.faces[1:]),
+             Mesh("flip", cube.vertices, np.concatenate([cube.faces[:1, ::-1], cube.faces[1:]]))]
+    got = [is_closed(m.vertices, m.faces) for m in cases]
+    want = []
+    for m in cases:
+        w = weld(m.vertices, m.faces, 1e-6)
+        want.append(_closed_topology(edge_topology(w.faces, len(w.vertices))))
+    assert got == want == [True, True, True, True, False, False]

@@ -710,42 +710,6 @@ def _hilbert_rows(x, lo, span, bits, code, r0, r1):
 
 
 @numba.njit(**_JIT)
-def _block_stats(p, s, rows, blk):
-    """Rows 9-14, 0-2 and 6 of block ``blk``; returns its scatter matrix's entries."""
-    n = p.shape[1]
-    i0 = blk * s
-    i1 = min(i0 + s, n)
-    for j in range(3):
-        lo = p[j, i0]
-        hi = p[j, i0]
-        for i in range(i0 + 1, i1):
-            x = p[j, i]
-            if x < lo:
-                lo = x
-            if x > hi:
-                hi = x
-        rows[9 + j, blk] = lo
-        rows[12 + j, blk] = hi
-        rows[j, blk] = (lo + hi) * 0.5
-    c0, c1, c2 = rows[0, blk], rows[1, blk], rows[2, blk]
-    r2 = 0.0
-    s00 = s01 = s02 = s11 = s12 = s22 = 0.0
-    for i in range(i0, i1):
-        d0, d1, d2 = p[0, i] - c0, p[1, i] - c1, p[2, i] - c2
-        dd = d0 * d0 + d1 * d1 + d2 * d2
-        if dd > r2:
-            r2 = dd
-        s00 += d0 * d0
-        s01 += d0 * d1
-        s02 += d0 * d2
-        s11 += d1 * d1
-        s12 += d1 * d2
-        s22 += d2 * d2
-    rows[6, blk] = math.sqrt(r2)
-    return s00, s01, s02, s11, s12, s22
-
-
-@numba.njit(**_JIT)
 def _block_thick(p, s, rows, blk):
     n = p.shape[1]
     i0 = blk * s
@@ -1295,11 +1259,11 @@ def _vertex_ok(a, f, start, out, dest):
 
 
 @numba.njit(**_JIT)
-def _one_component(f, n):
-    """All faces connected through their vertices (union-find)."""
-    m = f.shape[0]
+def _join_faces(f, n):
+    """Union-find parents of ``n`` vertices joined through the faces ``f`` (each root
+    the lowest vertex of its set)."""
     parent = np.arange(n)
-    for i in range(m):
+    for i in range(f.shape[0]):
         for k in range(2):
             ra = _find_root(parent, f[i, k])
             rb = _find_root(parent, f[i, k + 1])
@@ -1308,6 +1272,14 @@ def _one_component(f, n):
                     parent[rb] = ra
                 else:
                     parent[ra] = rb
+    return parent
+
+
+@numba.njit(**_JIT)
+def _one_component(f, n):
+    """All faces connected through their vertices (union-find)."""
+    m = f.shape[0]
+    parent = _join_faces(f, n)
     r0 = _find_root(parent, f[0, 0])
     for i in range(m):
         if _find_root(parent, f[i, 0]) != r0:
@@ -1339,29 +1311,6 @@ def face_area_volume(v, f, centre, out):
         vol += t
         mag += abs(t)
     return vol, mag
-
-
-@_both(_rows(0))
-def block_normals(cov, rows):
-    """Rows 3-5 of the blocks: a unit eigenvector of the smallest eigenvalue of each
-    block's scatter matrix ``cov`` (nblocks, 3, 3), by cyclic Jacobi rotations (any
-    unit vector gives valid bounds: the thickness is measured along it)."""
-    n = cov.shape[0]
-    nchunks = min(n, 1024)
-    for j in numba.prange(nchunks):
-        r0, r1 = _chunk(j, nchunks, n)
-        _block_normals_rows(cov, rows, r0, r1)
-
-
-@numba.njit(**_JIT)
-def _block_normals_rows(cov, rows, r0, r1):
-    A = np.empty((3, 3))
-    V = np.empty((3, 3))
-    for blk in range(r0, r1):
-        for i in range(3):
-            for j in range(3):
-                A[i, j] = cov[blk, i, j]
-        _jacobi_normal(A, V, rows, blk)
 
 
 @numba.njit(**_JIT)
@@ -1478,16 +1427,7 @@ def source_components(v, f, wf, n, labels):
     component (faces ``wf``, the welded twins of ``f``, joined through shared welded
     vertices; -1 where no face uses ``w``). Returns the largest distance from a face
     centre (``v[f].mean(axis=1)``, as :func:`face_centroids`) to one of its corners."""
-    parent = np.arange(n)
-    for i in range(wf.shape[0]):
-        for k in range(2):
-            ra = _find_root(parent, wf[i, k])
-            rb = _find_root(parent, wf[i, k + 1])
-            if ra != rb:
-                if ra < rb:
-                    parent[rb] = ra
-                else:
-                    parent[ra] = rb
+    parent = _join_faces(wf, n)
     for w in range(n):
         labels[w] = -1
     for i in range(wf.shape[0]):

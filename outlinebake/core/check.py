@@ -402,16 +402,27 @@ def _clean_stats(mesh: Mesh, options: CheckOptions) -> dict[str, float] | None:
     0.2 s. The stats are the rule set's (the volume summed in face order, the
     same value up to rounding).
     """
-    from . import _geom_kernels as gk
     from .normals import _weld_numba
 
     if options.self_intersections or mesh.n_faces < 4:
         return None
     w, lo, hi = _weld_numba(mesh.vertices, mesh.faces, options.weld_tolerance)
-    v = np.ascontiguousarray(w.vertices, np.float64)
-    f = np.ascontiguousarray(w.faces, np.int64)
+    return clean_welded_stats(w.vertices, w.faces, lo, hi, options)
+
+
+def clean_welded_stats(v: np.ndarray, f: np.ndarray, lo: np.ndarray, hi: np.ndarray,
+                       options: CheckOptions, topology: bool | None = None
+                       ) -> dict[str, float] | None:
+    """:func:`_clean_stats` of a mesh already welded (``lo``, ``hi``: its bounding
+    box); ``topology``: what ``closed_clean_topology`` said of ``f``, if known."""
+    from . import _geom_kernels as gk
+
+    v = np.ascontiguousarray(v, np.float64)
+    f = np.ascontiguousarray(f, np.int64)
     m = len(f)
-    if not gk.closed_clean_topology(f, len(v)):
+    if options.self_intersections or m < 4:
+        return None
+    if not (gk.closed_clean_topology(f, len(v)) if topology is None else topology):
         return None
     diag = float(np.linalg.norm(hi - lo))
     area2 = np.empty(m)

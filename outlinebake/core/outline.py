@@ -172,7 +172,8 @@ class OutlineReport:
     point ``min_clearance_point`` names (``{"position": [x, y, z], "vertex":
     i}`` or ``{..., "face": j}``, source indices), and no point's clearance is
     more than ``clearance_tolerance`` x extent below it (with tolerance 0 it is
-    the exact minimum); near faces that cross other faces it is a lower bound. ``inside_all``: every point has positive clearance. ``closed``:
+    the exact minimum); near faces that cross other faces it is a lower bound.
+    ``inside_all``: every point has positive clearance. ``closed``:
     ``check_mesh`` finds no error in the shell (``check_codes``: every code it
     reports). ``self_intersections``: shell faces that cross another shell
     face, are folded over (normal against their source face) or lie inside
@@ -399,7 +400,6 @@ def outline_shell(mesh: Mesh, options: OutlineOptions | None = None) -> tuple[Me
             ref["slope"] = np.clip(c0 / e_req, 0.1, 1.0)
         return ref["full"]
 
-
     # (2) simplification, growing the extent or backing off the ratio
     result = None
     ratio = float(options.simplify)
@@ -538,7 +538,6 @@ class _Source:
     def __init__(self, points: np.ndarray, centre: np.ndarray, background: bool = False
                  ) -> None:
         self.centre = centre
-        self._points = points
         self._p: np.ndarray | None = None
         self._tree: _Points | None = None
         self._pieces: _Pieces | None = None
@@ -772,49 +771,31 @@ def _closed(v: np.ndarray, f: np.ndarray, weld_tolerance: float,
 def _clean_closed(v: np.ndarray, f: np.ndarray, weld_tolerance: float,
                   inward: bool = False, topology: bool | None = None) -> bool:
     """Whether ``check_mesh`` (default rules, this weld tolerance, ``mesh_class`` room
-    when ``inward``, else object) certainly finds nothing at all in the mesh.
+    when ``inward``, else object) certainly finds nothing at all in the mesh, and
+    the weld merges none of its vertices (so the faces themselves, not only their
+    welded twins, form a closed surface).
 
-    A sufficient test in O(faces): the weld merges no vertices (every vertex in a
-    cell of its own), the faces form one closed, consistently wound, edge- and
-    vertex-manifold surface (:func:`._geom_kernels.closed_clean_topology`: then
-    no face repeats another), no face is near the degenerate-area threshold and
-    the enclosed volume is clearly above the zero-volume threshold with the
-    sign of the mesh class (margins cover the rounding of the two summations).
-    False means "not proven": the caller runs the rule set. ``topology``: the
-    verdict of ``closed_clean_topology`` on ``f``, where the caller has it.
+    A sufficient test in O(faces): :func:`.check.clean_welded_stats` (one closed,
+    wound, manifold piece; areas and volume clearly above the thresholds, with
+    the class's sign). False means "not proven": the caller runs the rule set.
+    ``topology``: the verdict of ``closed_clean_topology`` on ``f``, where the
+    caller has it.
     """
-    from . import _geom_kernels as gk
-    from .check import CheckOptions
+    from .check import CheckOptions, clean_welded_stats
+    from .normals import _weld_numba
 
     v = np.asarray(v, np.float64)
     f = np.ascontiguousarray(f, np.int64)
-    n, m = len(v), len(f)
-    if m < 4 or f.ndim != 2 or f.shape[1] != 3 or not np.all(np.isfinite(v)):
+    if len(f) < 4 or f.ndim != 2 or f.shape[1] != 3 or not np.all(np.isfinite(v)):
         return False
     lo, hi = _bbox(v)
-    centre = (lo + hi) * 0.5
-    diag = float(np.linalg.norm(hi - lo))
-    cell = weld_tolerance * diag
-    if not (cell > 0 and math.isfinite(cell)):
-        return False
-    q = np.floor((v - centre) / cell + 0.5)  # mesh.weld's grid
-    if not np.abs(q).max() < (1 << 20):
-        return False
-    q = q.astype(np.int64) + (1 << 20)
-    key = np.sort((q[:, 0] << 42) | (q[:, 1] << 21) | q[:, 2])
-    if np.any(key[1:] == key[:-1]):
+    if not weld_tolerance * float(np.linalg.norm(hi - lo)) > 0:
+        return False  # no weld grid
+    w, lo, hi = _weld_numba(v, f, weld_tolerance)
+    if len(w.vertices) != len(v):
         return False  # the weld merges vertices: topology changes
-    if not (gk.closed_clean_topology(f, n) if topology is None else topology):
-        return False
-    opts = CheckOptions()
-    area2 = np.empty(m)
-    vol, mag = gk.face_area_volume(v, f, centre, area2)
-    if not area2.min() > (2.0 * opts.area_tolerance * diag * diag) ** 2 * (1.0 + 1e-6):
-        return False
-    err = 4.0 * (m + 3) * np.finfo(np.float64).eps * mag
-    if not abs(vol) > opts.volume_tolerance * diag ** 3 + err:
-        return False
-    return bool(vol < 0) if inward else bool(vol > 0)
+    opts = CheckOptions(weld_tolerance=weld_tolerance, mesh_class="room" if inward else "object")
+    return clean_welded_stats(v, f, lo, hi, opts, topology) is not None
 
 
 def _simplify(v: np.ndarray, f: np.ndarray, ratio: float
@@ -1071,15 +1052,20 @@ def _curve_order(x: np.ndarray) -> tuple[np.ndarray, np.ndarray, tuple]:
 
     x = np.ascontiguousarray(x, np.float64)
     n = len(x)
-    lo, hi = _bbox(x)
-    span = np.where(hi > lo, hi - lo, 1.0)
-    low = max(1, (n - 1).bit_length())
-    bits = min(21, (64 - low) // 3)
+    lo, span, low, bits = _curve_grid(x)
     code = np.empty(n, np.uint64)
     gk.hilbert_codes(x, lo, span, bits, code)
     key = np.sort((code << np.uint64(low)) | np.arange(n, dtype=np.uint64))
     return ((key & np.uint64((1 << low) - 1)).astype(np.int64), key >> np.uint64(low),
             (lo, span, bits))
+
+
+def _curve_grid(x: np.ndarray) -> tuple[np.ndarray, np.ndarray, int, int]:
+    """The grid of :func:`_curve_order` for the rows of ``x``: its corner and
+    size, the bits the row index takes, and the bits per axis of the code."""
+    lo, hi = _bbox(x)
+    low = max(1, (len(x) - 1).bit_length())
+    return lo, np.where(hi > lo, hi - lo, 1.0), low, min(21, (64 - low) // 3)
 
 
 def _spans(n: int, leaf: int, branch: int) -> list[int]:
@@ -1192,10 +1178,7 @@ class _Points:
         from . import _geom_kernels as gk
 
         n = self.n
-        lo, hi = _bbox(p)
-        span = np.where(hi > lo, hi - lo, 1.0)
-        low = max(1, (n - 1).bit_length())
-        bits = min(21, (64 - low) // 3)
+        lo, span, low, bits = _curve_grid(p)
         spans = np.asarray(self.spans[::-1], np.int64)  # finest first
         sizes = -(-n // spans)
         offsets = np.concatenate([[0], np.cumsum(sizes)]).astype(np.int64)
@@ -1244,17 +1227,8 @@ def _dual(points: _Points, tris: _Triangles, mode: int, skip: int = 0, slack2: f
     steps = max(dp, dt) - 1
 
     def expand(P, T, b, t, fb, ft):
-        """The kept child pairs of pairs ``b, t``, chunk by chunk, written straight
-        into one array per level (reserved for the worst case: only the pages
-        written are ever touched)."""
-        out_b = np.empty(len(b) * fb * ft, np.int64)
-        out_t = np.empty(len(b) * fb * ft, np.int64)
-        step = max(1, _CHUNK // (fb * ft))
-        n = 0
-        for k in range(0, len(b), step):
-            n += gk.dual_expand(P, T, b[k:k + step], t[k:k + step], fb, ft, mode,
-                                float(slack2), out_b[n:], out_t[n:])
-        return out_b[:n], out_t[:n]
+        return _expand_pairs(b, t, fb * ft, lambda b, t, ob, ot: gk.dual_expand(
+            P, T, b, t, fb, ft, mode, float(slack2), ob, ot))
 
     zero = np.zeros(1, np.int64)
     bi, ti = expand(points.levels[0], tris.levels[0], zero, zero, 1, 1)
@@ -1277,6 +1251,21 @@ def _dual(points: _Points, tris: _Triangles, mode: int, skip: int = 0, slack2: f
         if touched:
             hit[ip] = blocks(ip, bi)
     return bi, ti, hit
+
+
+def _expand_pairs(a: np.ndarray, b: np.ndarray, fan: int, expand: Any
+                  ) -> tuple[np.ndarray, np.ndarray]:
+    """One step of a tree descent: ``expand(a, b, out_a, out_b)`` (a kernel that
+    writes the kept child pairs of the pairs ``a, b``, at most ``fan`` each, and
+    returns how many) chunk by chunk, straight into one array per side (reserved
+    for the worst case: only the pages written are ever touched)."""
+    out_a = np.empty(len(a) * fan, np.int64)
+    out_b = np.empty(len(a) * fan, np.int64)
+    step = max(1, _CHUNK // fan)
+    n = 0
+    for k in range(0, len(a), step):
+        n += expand(a[k:k + step], b[k:k + step], out_a[n:], out_b[n:])
+    return out_a[:n], out_b[:n]
 
 
 def _closest(v: np.ndarray, f: np.ndarray, p: np.ndarray, bound: Any = None, *,
@@ -1323,14 +1312,14 @@ def _closest(v: np.ndarray, f: np.ndarray, p: np.ndarray, bound: Any = None, *,
             q = p
             near = cKDTree(tris.centroid.T).query(q, k=1, workers=-1)[1]
         else:
-            q = np.ascontiguousarray(pts.p[:, ::max(1, k // _MIN_SAMPLE)].T)
+            step = max(1, k // _MIN_SAMPLE)
+            q = np.ascontiguousarray(pts.p[:, ::step].T)
             lo, span, bits = tris.grid
             code = np.empty(len(q), np.uint64)
             gk.hilbert_codes(q, lo, span, bits, code)
             at = np.searchsorted(tris.codes, code)
             near = np.clip(at[:, None] + np.arange(-2, 2), 0, tris.m - 1).reshape(-1)
             q = np.repeat(q, 4, axis=0)
-            step = max(1, k // _MIN_SAMPLE)
         pt = np.ascontiguousarray(q.T)
         d2 = np.empty(len(q))
         gk.point_triangle_many(pt, np.ascontiguousarray(tris.a[:, near]),
@@ -1407,17 +1396,9 @@ def _self_intersections(tris: _Triangles, f: np.ndarray) -> np.ndarray:
         return np.zeros(0, np.int64)
     fv = np.ascontiguousarray(np.asarray(f, np.int64)[tris.order])
     ai = bi = np.zeros(1, np.int64)
-    step = max(1, _CHUNK // (_BRANCH * _BRANCH))
     for level in tris.levels[1:]:
-        out_a, out_b = [], []
-        for k in range(0, len(ai), step):
-            a, b = ai[k:k + step], bi[k:k + step]
-            ca = np.empty(len(a) * _BRANCH * _BRANCH, np.int64)
-            cb = np.empty_like(ca)
-            n = gk.self_expand(level, a, b, _BRANCH, ca, cb)
-            out_a.append(ca[:n])
-            out_b.append(cb[:n])
-        ai, bi = np.concatenate(out_a), np.concatenate(out_b)
+        ai, bi = _expand_pairs(ai, bi, _BRANCH * _BRANCH, lambda a, b, oa, ob, T=level:
+                               gk.self_expand(T, a, b, _BRANCH, oa, ob))
     hit = np.zeros(m, bool)
     gk.self_hits_leaves(ai, bi, tris.levels[-1], tris.lo, tris.hi, tris.a, tris.b, tris.c,
                         fv, tris.spans[-1], hit)

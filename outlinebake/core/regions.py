@@ -119,8 +119,15 @@ def _classify_welded(v: np.ndarray, f: np.ndarray, topo=None
 
 def is_closed(vertices: np.ndarray, faces: np.ndarray, weld_tolerance: float = 1e-6) -> bool:
     """Every edge, after welding, shared by exactly two consistently wound faces (no part
-    of the mesh is open)."""
-    w = weld(vertices, faces, weld_tolerance)
+    of the mesh is open). One clean closed piece is proved in one compiled pass
+    (``closed_clean_topology``); anything else is judged on the edge table."""
+    from . import _geom_kernels as gk
+    from .normals import _weld_numba
+
+    w = _weld_numba(vertices, faces, weld_tolerance)[0]  # = weld
+    f = np.ascontiguousarray(w.faces, np.int64)
+    if len(f) and gk.closed_clean_topology(f, len(w.vertices)):
+        return True
     return _closed_topology(edge_topology(w.faces, len(w.vertices)))
 
 
