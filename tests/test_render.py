@@ -284,3 +284,52 @@ def test_inward_parts_count_per_part_not_per_mesh(ctx):
     vis = fa.images["visible"]
     assert vis.any()
     np.testing.assert_array_equal(fa.images["count"][vis], fb.images["count"][vis])
+
+
+@pytest.mark.parametrize("size,blur_radius,tile", [((200, 136), 4, 8), ((203, 131), 9, 8),
+                                                    ((160, 100), 4, 4)])
+def test_masked_blur_equals_the_full_blur_of_masked_ao_bit_for_bit(ctx, boxes, size,
+                                                                    blur_radius, tile):
+    """The blur of masked AO runs on the masked tiles dilated by the blur radius only;
+    everywhere (on and off those tiles) it gives the bits of the same blur run over the
+    whole image, since off the mask masked AO is exactly 1."""
+    scene, outlines = boxes
+    common = dict(width=size[0], height=size[1], radius=R, blur_radius=blur_radius, tile=tile)
+    out = {}
+    for masked_blur in (True, False):
+        with Renderer(scene, outlines, RenderOptions(masked_blur=masked_blur, **common),
+                      ctx=ctx) as r:
+            out[masked_blur] = [r.render(cam, outputs=("masked_ao", "masked_ao_raw", "mask",
+                                                       "tiles"))
+                                for cam in auto_views(scene, 2) + [close_camera(scene)]]
+    for a, b in zip(out[True], out[False]):
+        ia, ib = a.images, b.images
+        assert np.array_equal(ia["masked_ao_raw"].view(np.uint32),
+                              ib["masked_ao_raw"].view(np.uint32))
+        assert np.array_equal(ia["masked_ao"].view(np.uint32), ib["masked_ao"].view(np.uint32))
+        m = ia["mask"]
+        assert m.sum() > 100 and (ia["masked_ao"] < 1.0).any()
+        # work skipped: fewer tiles than the image, more than the masked ones
+        assert a.masked_tiles < a.blur_tiles < a.total_tiles and b.blur_tiles is None
+        # off the dilated tiles the blur is exactly 1 (a tile edge around every masked tile)
+        reach = -(-blur_radius // tile)
+        tiles = ia["tiles"]
+        near = np.zeros_like(tiles)
+        for dy in range(-reach, reach + 1):
+            for dx in range(-reach, reach + 1):
+                near |= np.roll(np.roll(np.pad(tiles, reach), dy, 0), dx, 1)[
+                    reach:-reach, reach:-reach]
+        assert a.blur_tiles == int(near.sum())
+
+
+def test_blur_of_an_all_one_image_is_exactly_one(ctx, boxes):
+    """The property the masked blur rests on, on the full-image path: where every tap
+    reads 1 the bilateral blur writes exactly 1 (not 1 - 1 ulp from a division)."""
+    scene, _ = boxes
+    with Renderer(scene, None, RenderOptions(width=96, height=64, radius=R), ctx=ctx) as r:
+        cam = auto_views(scene, 1)[0]
+        r.render(cam, outputs=("full_ao_raw",), read=False)
+        r.f_ao["full"].clear(1.0, 1.0, 1.0, 1.0)
+        r._blur("full")
+        out = r._read(r.t_blurred["full"], 1)[..., 0]
+    assert (out.view(np.uint32) == np.float32(1.0).view(np.uint32)).all()

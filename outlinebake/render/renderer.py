@@ -100,6 +100,10 @@ class RenderOptions:
     contrast: float = option(1.0, "Alchemy exponent k.")
     turns: float = option(1.75, "Turns of the sample spiral around each pixel.", "turns")
     blur_radius: int = option(4, "Half-width of the bilateral blur; 0 turns it off.", "pixels")
+    masked_blur: bool = option(
+        True, "Blur masked AO only on the masked tiles and those within the blur radius of "
+        "one (a tile list, indirect dispatch; compute strategy); elsewhere it is exactly 1. "
+        "Off: over the whole image (the same bits).")
     standalone_strength: float = option(
         0.5, "How dark a masked pixel is in stand-alone mode before the blur.", "fraction")
 
@@ -144,6 +148,7 @@ class Frame:
     images: dict[str, np.ndarray] = field(default_factory=dict)
     passes: list[PassTime] = field(default_factory=list)
     masked_tiles: int | None = None
+    blur_tiles: int | None = None  #: tiles the masked blur ran on (masked_blur)
     total_tiles: int = 0
 
     def pass_seconds(self, name: str) -> float:
@@ -256,12 +261,12 @@ class Renderer:
         self.p_ao = ctx.compute_shader(_shader("ao.comp", t))
         self.p_ao_frag = ctx.program(vertex_shader=fs, fragment_shader=_shader("ao.frag"))
         self.p_mask_depth = ctx.program(vertex_shader=fs, fragment_shader=_shader("mask_depth.frag"))
-        self.p_blur = ctx.program(vertex_shader=fs, fragment_shader=_shader("blur.frag"))
+        self.p_blur = ctx.compute_shader(_shader("blur.comp", t))
         self.p_standalone = ctx.program(vertex_shader=fs,
                                         fragment_shader=_shader("standalone.frag"))
         self.p_compose = ctx.program(vertex_shader=fs, fragment_shader=_shader("compose.frag"))
         self._fullscreen = {id(p): ctx.vertex_array(p, []) for p in (
-            self.p_ao_frag, self.p_mask_depth, self.p_blur, self.p_standalone, self.p_compose)}
+            self.p_ao_frag, self.p_mask_depth, self.p_standalone, self.p_compose)}
 
     def _upload(self, scene: Scene, build) -> list[_Draw]:
         """One GPU copy per mesh (``build(mesh, centred vertices)`` -> ``(vao, facts)``),
@@ -339,6 +344,12 @@ class Renderer:
         self.tiles_y = -(-o.height // o.tile)
         self.b_tiles = ctx.buffer(reserve=16 + 4 * self.tiles_x * self.tiles_y)
         self.b_flags = ctx.buffer(reserve=4 * self.tiles_x * self.tiles_y)
+        self.b_blur_tiles = ctx.buffer(reserve=16 + 4 * self.tiles_x * self.tiles_y)
+        # the blur's taps reach blur_radius pixels: that many tiles around a masked one
+        self.blur_dilate = -(-o.blur_radius // o.tile)
+        sigma = max(o.blur_radius / 2.0, 0.5)
+        i = np.arange(33, dtype=np.float64)
+        self._blur_weights = np.exp(-0.5 * i * i / (sigma * sigma)).astype(np.float32).tobytes()
 
     def release(self) -> None:
         """Free the GL objects (and the context, if this renderer made it)."""
@@ -398,6 +409,8 @@ class Renderer:
                 getattr(self, f"_pass_{name}")()
         if "masked_ao" in passes and o.strategy == "compute":
             frame.masked_tiles = int(np.frombuffer(self.b_tiles.read(4), np.uint32)[0])
+            if "blur_masked" in passes and o.masked_blur and o.blur_radius:
+                frame.blur_tiles = int(np.frombuffer(self.b_blur_tiles.read(4), np.uint32)[0])
         if read:
             self._read_outputs(frame, outputs)
         return frame
@@ -482,28 +495,27 @@ class Renderer:
         self.f_count.depth_mask = False
         inverted = sum(d.inverted for d in self._outline_draws) if zfail else 0
         self.f_count.clear(float(inverted), 0.0, 0.0, 0.0)
-        ctx.enable(mgl.DEPTH_TEST | mgl.BLEND | mgl.CULL_FACE)
+        ctx.enable(mgl.DEPTH_TEST | mgl.BLEND)
+        ctx.disable(mgl.CULL_FACE)
         ctx.depth_func = ">" if zfail else "<"
         ctx.blend_func = mgl.ONE, mgl.ONE
-        if zfail:
-            ctx.enable_direct(GL_DEPTH_CLAMP)
-        self.p_count["u_proj"].write(self._mat(self.proj))
-        # zfail: faces behind the surface, back faces +1 and front faces -1;
-        # zpass: faces in front of it, front faces +1 and back faces -1
-        order = (("front", mgl.FUNC_ADD), ("back", mgl.FUNC_REVERSE_SUBTRACT)) if zfail else \
-                (("back", mgl.FUNC_ADD), ("front", mgl.FUNC_REVERSE_SUBTRACT))
-        for cull, equation in order:
-            ctx.cull_face = cull
-            ctx.blend_equation = equation
-            for d in self._outline_draws:
-                self.p_count["u_modelview"].write(self._mat(self._modelview(d)))
-                ctx.front_face = "cw" if d.mirrored else "ccw"
-                d.vao.render(mgl.TRIANGLES)
-        ctx.front_face = "ccw"
         ctx.blend_equation = mgl.FUNC_ADD
         if zfail:
+            ctx.enable_direct(GL_DEPTH_CLAMP)
+        p = self.p_count
+        p["u_proj"].write(self._mat(self.proj))
+        # one two-sided draw per outline, the sign from the face's orientation:
+        # zfail counts faces behind the surface, back faces +1 and front faces -1;
+        # zpass faces in front of it, front faces +1 and back faces -1
+        p["u_back_sign"].value = 1.0 if zfail else -1.0
+        for d in self._outline_draws:
+            p["u_modelview"].write(self._mat(self._modelview(d)))
+            ctx.front_face = "cw" if d.mirrored else "ccw"
+            d.vao.render(mgl.TRIANGLES)
+        ctx.front_face = "ccw"
+        if zfail:
             ctx.disable_direct(GL_DEPTH_CLAMP)
-        ctx.disable(mgl.DEPTH_TEST | mgl.BLEND | mgl.CULL_FACE)
+        ctx.disable(mgl.DEPTH_TEST | mgl.BLEND)
         self.f_count.depth_mask = True
 
     def _ao_uniforms(self, prog) -> None:
@@ -526,14 +538,18 @@ class Renderer:
             p["u_count"].value = 2
             p["u_size"].value = (o.width, o.height)
             p["u_threshold"].value = MASK_THRESHOLD
+            p["u_tiles_x"].value = self.tiles_x
+            p["u_tiles"].value = self.tiles_x * self.tiles_y
             self.b_flags.bind_to_storage_buffer(1)
-            p.run(self.tiles_x, self.tiles_y, 1)
+            p.run(-(-self.tiles_x * self.tiles_y // 64), 1, 1)
             ctx.memory_barrier()
             c = self.p_compact
             c["u_tiles"].value = self.tiles_x * self.tiles_y
             c["u_tiles_x"].value = self.tiles_x
+            c["u_dilate"].value = self.blur_dilate
             self.b_tiles.bind_to_storage_buffer(0)
             self.b_flags.bind_to_storage_buffer(1)
+            self.b_blur_tiles.bind_to_storage_buffer(2)
             c.run(1, 1, 1)
             ctx.memory_barrier()
         else:
@@ -590,30 +606,38 @@ class Renderer:
     def _pass_full_ao(self) -> None:
         self._run_ao("full")
 
-    def _blur(self, which: str) -> None:
-        o, mgl = self.options, self.mgl
-        p = self.p_blur
-        vao = self._fullscreen[id(p)]
+    def _blur(self, which: str, tiles: bool = False) -> None:
+        """Blur ``t_ao[which]`` into ``t_blurred[which]``: over every tile, or (``tiles``)
+        over the blur tile list only, the rest of the image set to 1, where the blur of
+        an image that is 1 off the masked tiles is exactly 1."""
+        ctx, o = self.ctx, self.options
         if o.blur_radius == 0:
             self.f_blurred[which].use()
-            self.ctx.copy_framebuffer(self.f_blurred[which], self.f_ao[which])
+            ctx.copy_framebuffer(self.f_blurred[which], self.f_ao[which])
             return
+        p = self.p_blur
+        if tiles:  # the horizontal pass leaves the rest of both targets as they were
+            self.f_blur_tmp.clear(1.0, 1.0, 1.0, 1.0)
+            self.f_blurred[which].clear(1.0, 1.0, 1.0, 1.0)
         self.t_position.use(0)
-        p["u_position"].value = 0
-        p["u_input"].value = 1
-        p["u_blur_radius"].value = o.blur_radius
-        p["u_blur_sigma"].value = max(o.blur_radius / 2.0, 0.5)
-        p["u_depth_scale"].value = self.radius * 0.5
-        p["u_depth"].value = 0.0
-        for src, dst, direction in ((self.t_ao[which], self.f_blur_tmp, (1, 0)),
-                                    (self.t_blur_tmp, self.f_blurred[which], (0, 1))):
-            dst.use()
+        _set_uniforms(p, {"u_position": 0, "u_input": 1, "u_blur_radius": o.blur_radius,
+                          "u_inv_depth_scale": 1.0 / (self.radius * 0.5),
+                          "u_use_list": int(tiles), "u_size": (o.width, o.height)})
+        p["u_spatial"].write(self._blur_weights)
+        self.b_blur_tiles.bind_to_storage_buffer(0)
+        for src, dst, direction in ((self.t_ao[which], self.t_blur_tmp, (1, 0)),
+                                    (self.t_blur_tmp, self.t_blurred[which], (0, 1))):
             src.use(1)
+            dst.bind_to_image(0, read=False, write=True)
             p["u_direction"].value = direction
-            vao.render(mgl.TRIANGLES, vertices=3)
+            if tiles:
+                p.run_indirect(self.b_blur_tiles, 0)
+            else:
+                p.run(self.tiles_x, self.tiles_y, 1)
+            ctx.memory_barrier()
 
     def _pass_blur_masked(self) -> None:
-        self._blur("masked")
+        self._blur("masked", tiles=self.options.masked_blur and self.options.strategy == "compute")
 
     def _pass_blur_full(self) -> None:
         self._blur("full")

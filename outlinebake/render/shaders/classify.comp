@@ -1,21 +1,25 @@
 #version 430
-// Tile classification, step 1: one work group per tile; a tile that holds a
-// masked pixel sets its flag (row-major from the bottom-left tile).
-layout(local_size_x = TILE, local_size_y = TILE) in;
+// Tile classification, step 1: one invocation per tile reads the tile's counts
+// until it finds a masked pixel and sets the tile's flag (row-major from the
+// bottom-left tile). No shared memory or barriers: on a CPU rasteriser (llvmpipe)
+// a barrier costs more than the 64 reads it would spread.
+layout(local_size_x = 64) in;
 uniform sampler2D u_count;
 uniform ivec2 u_size;
 uniform float u_threshold;
+uniform int u_tiles_x;
+uniform int u_tiles;
 layout(std430, binding = 1) writeonly buffer Flags {
     uint flags[];
 };
-shared uint any_masked;
 void main() {
-    if (gl_LocalInvocationIndex == 0u) any_masked = 0u;
-    barrier();
-    ivec2 px = ivec2(gl_GlobalInvocationID.xy);
-    if (all(lessThan(px, u_size)) && texelFetch(u_count, px, 0).r >= u_threshold)
-        atomicOr(any_masked, 1u);
-    barrier();
-    if (gl_LocalInvocationIndex == 0u)
-        flags[gl_WorkGroupID.y * gl_NumWorkGroups.x + gl_WorkGroupID.x] = any_masked;
+    uint i = gl_GlobalInvocationID.x;
+    if (i >= uint(u_tiles)) return;
+    ivec2 base = ivec2(int(i) % u_tiles_x, int(i) / u_tiles_x) * TILE;
+    ivec2 top = min(base + TILE, u_size);
+    uint masked = 0u;
+    for (int y = base.y; y < top.y && masked == 0u; ++y)
+        for (int x = base.x; x < top.x; ++x)
+            if (texelFetch(u_count, ivec2(x, y), 0).r >= u_threshold) { masked = 1u; break; }
+    flags[i] = masked;
 }

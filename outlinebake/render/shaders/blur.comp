@@ -1,0 +1,45 @@
+#version 430
+// Separable depth-aware (bilateral) blur of an AO image over tiles; u_direction
+// picks the axis. u_use_list = 1: one work group per entry of the blur tile list
+// (the masked tiles dilated by the blur radius, dispatched indirectly); 0: every
+// tile. Both run this one program, so on the tiles of the list they give the same
+// bits; off the list the blur of masked AO is exactly 1 (every tap reads 1).
+layout(local_size_x = TILE, local_size_y = TILE) in;
+uniform sampler2D u_input;
+uniform sampler2D u_position;
+uniform ivec2 u_direction;
+uniform int u_blur_radius;
+uniform float u_spatial[33];   // exp(-i^2 / (2 sigma^2)), i = 0..radius
+uniform float u_inv_depth_scale;  // 1 / the view-space depth difference that halves a weight
+uniform int u_use_list;
+uniform ivec2 u_size;
+layout(std430, binding = 0) readonly buffer Tiles {
+    uint groups[3];
+    uint pad;
+    uint tiles[];
+};
+layout(r32f, binding = 0) uniform writeonly image2D u_out;
+void main() {
+    uvec2 tile = gl_WorkGroupID.xy;
+    if (u_use_list != 0) {
+        uint t = tiles[gl_WorkGroupID.x];
+        tile = uvec2(t & 0xFFFFu, t >> 16u);
+    }
+    ivec2 px = ivec2(tile * uint(TILE) + gl_LocalInvocationID.xy);
+    if (any(greaterThanEqual(px, u_size))) return;
+    vec4 c = texelFetch(u_position, px, 0);
+    float centre = texelFetch(u_input, px, 0).r;
+    if (c.w == 0.0) { imageStore(u_out, px, vec4(centre)); return; }
+    float sum = 0.0;
+    float wsum = 0.0;
+    for (int i = -u_blur_radius; i <= u_blur_radius; ++i) {
+        ivec2 q = clamp(px + i * u_direction, ivec2(0), u_size - 1);
+        vec4 p = texelFetch(u_position, q, 0);
+        float dz = (p.z - c.z) * u_inv_depth_scale;
+        float w = p.w * u_spatial[abs(i)] * exp2(-dz * dz);
+        sum += w * texelFetch(u_input, q, 0).r;
+        wsum += w;
+    }
+    // all taps 1 gives sum == wsum: exactly 1 on every driver, however it divides
+    imageStore(u_out, px, vec4(sum == wsum ? 1.0 : sum / wsum));
+}
