@@ -32,6 +32,7 @@ examples:
   outlinebake check examples/
   outlinebake check --format json -o report.json assets/
   outlinebake check --format sarif -o outlinebake.sarif "assets/**/*.glb"
+  outlinebake check --format html -o report.html assets/   # findings drawn in 3D (WebGL2)
   outlinebake check --class room rooms/hall.glb
   outlinebake check --rule OB012=off --self-intersections props/
   outlinebake check --write-baseline baseline.json assets/   # accept what is there today
@@ -127,8 +128,13 @@ def run(args: argparse.Namespace) -> int:
         if dropped and args.verbose:
             sys.stderr.write(f"outlinebake: {dropped} known findings suppressed by {baseline}\n")
 
+    extra = {}
+    if args.format == "html":  # the page draws the findings: read the meshes again
+        from .html_report import report_geometry
+        extra["geometry"] = report_geometry(reports, config)
     text = render(args.format, reports, color=use_color(args, sys.stdout) and not args.output,
-                  fail_on=config.fail_on, root=config.root if config.path else Path.cwd())
+                  fail_on=config.fail_on, root=config.root if config.path else Path.cwd(),
+                  **extra)
     if not (args.quiet and args.format == "text" and not args.output):
         emit(text, args.output)
     return exit_code(reports, config.fail_on, args.exit_zero)

@@ -44,7 +44,7 @@ __all__ = ["FORMATS", "JSON_SCHEMA_VERSION", "render", "render_text", "render_js
            "render_sarif", "render_junit", "render_github", "reports_from_json",
            "UNREADABLE_CODE", "UNREADABLE_NAME"]
 
-FORMATS = ("text", "json", "sarif", "junit", "github")
+FORMATS = ("text", "json", "sarif", "junit", "github", "html")
 
 #: version of the JSON document's schema; bumped only for breaking changes
 JSON_SCHEMA_VERSION = 1
@@ -466,11 +466,13 @@ def render_github(reports: Sequence[FileReport], *, root: Path | None = None) ->
 # ----------------------------------------------------------------------------- dispatch
 
 def render(fmt: str, reports: Sequence[FileReport], *, color: bool = False,
-           fail_on: Severity = Severity.ERROR, root: Path | None = None) -> str:
+           fail_on: Severity = Severity.ERROR, root: Path | None = None,
+           geometry=None) -> str:
     """Render ``reports`` in format ``fmt`` (one of :data:`FORMATS`).
 
     ``color`` only affects ``text``; ``fail_on`` only affects ``junit`` (which
-    findings are failures).
+    findings are failures); ``geometry`` (from :func:`.html_report.report_geometry`)
+    only ``html``, the page with a 3D view.
     """
     reports = list(reports)
     renderers: dict[str, Callable[[], str]] = {
@@ -479,6 +481,7 @@ def render(fmt: str, reports: Sequence[FileReport], *, color: bool = False,
         "sarif": lambda: render_sarif(reports, root=root),
         "junit": lambda: render_junit(reports, fail_on=fail_on, root=root),
         "github": lambda: render_github(reports, root=root),
+        "html": lambda: _render_html(reports, geometry, root=root, fail_on=fail_on),
     }
     try:
         fn = renderers[fmt]
@@ -486,3 +489,9 @@ def render(fmt: str, reports: Sequence[FileReport], *, color: bool = False,
         raise ValueError(f"unknown output format {fmt!r}; choose one of "
                          f"{', '.join(FORMATS)}") from None
     return fn()
+
+
+def _render_html(reports, geometry, **kw) -> str:
+    from .html_report import render_html  # the page and its web assets, only when asked
+
+    return render_html(reports, geometry, **kw)
