@@ -504,6 +504,172 @@ def test_self_intersections_of_overlapping_cubes_match_pymeshlab():
     np.testing.assert_array_equal(ours, pymeshlab_hits(v, f))
 
 
+# Exact arithmetic decides where the two tests disagree. Floats convert to Fractions
+# without rounding, so these predicates are the geometry of the coordinates as stored;
+# they follow the compiled test step by step (the separating-axis test for faces with
+# no common vertex, the midpoint segment through the other face for one common
+# vertex), without its rounding. pymeshlab's test has absolute epsilons (a segment
+# nearly parallel to a face is "parallel"; the knight test above): it may differ from
+# the exact answer only on borderline pairs, whose margin (below) is within
+# BORDERLINE of zero.
+
+#: |margin| / bounding-box diagonal below which a pair is borderline for pymeshlab
+BORDERLINE = 1e-9
+
+
+def _exact(p):
+    from fractions import Fraction
+    return tuple(Fraction(float(x)) for x in p)
+
+
+def _sub(a, b):
+    return (a[0] - b[0], a[1] - b[1], a[2] - b[2])
+
+
+def _cross(a, b):
+    return (a[1] * b[2] - a[2] * b[1], a[2] * b[0] - a[0] * b[2], a[0] * b[1] - a[1] * b[0])
+
+
+def _dot(a, b):
+    return a[0] * b[0] + a[1] * b[1] + a[2] * b[2]
+
+
+def _orient(a, b, c, p):
+    return _dot(_cross(_sub(b, a), _sub(c, a)), _sub(p, a))
+
+
+def _axes(T, U):
+    """The 17 candidate separating axes of two triangles (nonzero ones)."""
+    et = [_sub(T[(i + 1) % 3], T[i]) for i in range(3)]
+    eu = [_sub(U[(i + 1) % 3], U[i]) for i in range(3)]
+    nt, nu = _cross(et[0], et[1]), _cross(eu[0], eu[1])
+    axes = [nt, nu] + [_cross(a, b) for a in et for b in eu]
+    axes += [_cross(nt, e) for e in et] + [_cross(nu, e) for e in eu]
+    return [x for x in axes if x != (0, 0, 0)]
+
+
+def exact_cross(T, U, shared: int) -> bool:
+    """The face-face test of ``_geom_kernels._faces_cross`` in exact arithmetic on
+    triangles ``T``, ``U`` (tuples of three exact points) with ``shared`` common
+    vertices (for one: ``T[0] == U[0]`` is the common one)."""
+    if shared >= 2:
+        return False
+    if shared == 0:  # no plane separates them, even weakly
+        for x in _axes(T, U):
+            pt, pu = [_dot(p, x) for p in T], [_dot(p, x) for p in U]
+            if max(pt) <= min(pu) or max(pu) <= min(pt):
+                return False
+        return True
+
+    def pierces(p, q, a, b, c):  # pq crosses abc's plane strictly inside abc
+        if not _orient(a, b, c, p) * _orient(a, b, c, q) < 0:
+            return False
+        s = (_orient(p, a, b, q), _orient(p, b, c, q), _orient(p, c, a, q))
+        return all(x > 0 for x in s) or all(x < 0 for x in s)
+
+    for P, Q in ((T, U), (U, T)):
+        m1 = tuple((x + y) / 2 for x, y in zip(P[1], P[0]))
+        m2 = tuple((x + y) / 2 for x, y in zip(P[2], P[0]))
+        if pierces(m1, m2, *Q):
+            return True
+    return False
+
+
+def exact_margin(T, U) -> float:
+    """Signed distance of the two triangles along their best separating axis: the gap
+    where one separates them, minus the least overlap where none does."""
+    best = -math.inf
+    for x in _axes(T, U):
+        pt, pu = [_dot(p, x) for p in T], [_dot(p, x) for p in U]
+        gap = max(min(pu) - max(pt), min(pt) - max(pu))
+        best = max(best, float(gap) / math.sqrt(float(_dot(x, x))))
+    return best
+
+
+def _pair(v, f, s, t):
+    """Faces ``s``, ``t`` as exact triangles, the common vertex first, and how many
+    vertices they share."""
+    a, b = [int(i) for i in f[s]], [int(i) for i in f[t]]
+    common = [i for i in a if i in b]
+    if len(common) == 1:
+        k, m = a.index(common[0]), b.index(common[0])
+        a, b = a[k:] + a[:k], b[m:] + b[:m]
+    return [_exact(v[i]) for i in a], [_exact(v[i]) for i in b], len(common)
+
+
+def exact_partners(v, f, s) -> list[tuple[int, float]]:
+    """The faces face ``s`` crosses in exact arithmetic, with each pair's margin."""
+    lo, hi = v[f].min(axis=1), v[f].max(axis=1)
+    near = np.flatnonzero(np.all((lo <= hi[s]) & (lo[s] <= hi), axis=1))
+    out = []
+    for t in near:
+        if t != s:
+            T, U, shared = _pair(v, f, s, t)
+            if exact_cross(T, U, shared):
+                out.append((int(t), exact_margin(T, U)))
+    return out
+
+
+def exact_hits(v, f) -> np.ndarray:
+    return np.array([s for s in range(len(f)) if exact_partners(v, f, s)], np.int64)
+
+
+def assert_hits_agree(v: np.ndarray, f: np.ndarray, scale: float = 1.0,
+                      exact: bool = False) -> np.ndarray:
+    """Our self-intersecting faces are the exact ones (all of them with ``exact``, else
+    where we and pymeshlab disagree); pymeshlab (on ``v * scale``) differs from them
+    only on borderline pairs. Returns ours."""
+    ours = our_hits(v, f)
+    if exact:
+        np.testing.assert_array_equal(ours, exact_hits(v, f))
+    theirs = pymeshlab_hits(v * scale, f)
+    size = float(np.linalg.norm(np.ptp(v, axis=0)))
+    for s in np.setxor1d(ours, theirs):
+        partners = exact_partners(v, f, s)
+        assert bool(partners) == (s in ours), (s, partners)  # ours is the exact answer
+        if partners:  # pymeshlab missed them: every crossing is borderline
+            assert all(abs(m) <= BORDERLINE * size for _, m in partners), (s, partners)
+        else:  # pymeshlab's extra face touches or nearly touches another
+            lo, hi = v[f].min(axis=1), v[f].max(axis=1)
+            near = np.flatnonzero(np.all((lo <= hi[s]) & (lo[s] <= hi), axis=1))
+            margins = [exact_margin(*_pair(v, f, s, t)[:2]) for t in near if t != s]
+            assert min(margins) <= BORDERLINE * size, (s, min(margins))
+    return ours
+
+
+# faces 9 and 14 of a deep-slot shell (manifold3d 4.0.0): face 9 [A, B, C] and face 14
+# [A, D, E] share corner A; B lies 1e-15 below face 14's plane and C far below, so face
+# 9 passes through face 14, at an angle of 1e-15 (pymeshlab: "parallel", no crossing)
+BORDERLINE_PAIR = [[float.fromhex(x) for x in p] for p in (
+    ("0x1.e1a6e2701ba44p+0", "0x1.edf86f8ae1f34p-1", "0x1.6e73af3ce8712p+0"),  # A
+    ("0x1.e1a6e2701ba44p+0", "0x1.6e73af3ce8711p+0", "-0x1.b9cebcf3a1c44p-2"),  # C
+    ("-0x1.b9cebcf3a1c44p-2", "0x1.6e73af3ce8711p+0", "0x1.6e73af3ce8711p+0"),  # B
+    ("0x1.b739d79e74388p+1", "-0x1.b9cebcf3a1c44p-2", "0x1.6e73af3ce8711p+0"),  # D
+    ("0x1.1e591d8fe45bcp+0", "0x1.32b7f3812cb55p+0", "0x1.6e73af3ce8710p+0"),  # E
+)]
+
+
+def test_borderline_shell_pair_crosses_in_exact_arithmetic():
+    """The pair on which our test and pymeshlab's disagreed: exact predicates say the
+    faces cross (B and C strictly on opposite sides of face 14's plane, the segment
+    between the midpoints strictly inside face 14), and so does the compiled test;
+    the crossing is 1e-16 deep, below pymeshlab's epsilon."""
+    from outlinebake.core import _geom_kernels as gk
+
+    v = np.array(BORDERLINE_PAIR)
+    f = np.array([[0, 1, 2], [3, 4, 0]])  # face 9 (A C B = its winding), face 14 (D E A)
+    T, U, shared = _pair(v, f, 0, 1)
+    assert shared == 1
+    plane = [_orient(*U, p) for p in T[1:]]
+    assert plane[0] * plane[1] < 0  # B and C on opposite sides, exactly
+    assert exact_cross(T, U, shared)
+    assert 0 < -exact_margin(T, U) < 1e-15  # borderline: 1e-16 deep
+    c = np.ascontiguousarray(v[f].transpose(1, 2, 0))  # (3 corners, 3 coords, 2 faces)
+    hit = gk._faces_cross(f, 0, 1, c[0], c[1], c[2], np.empty((6, 3)), np.empty((6, 3)))
+    assert hit
+    np.testing.assert_array_equal(exact_hits(v, f), [0, 1])
+
+
 @pytest.mark.parametrize("make,options", [
     (icosphere, OutlineOptions(simplify=0.5)),
     (capsule, OutlineOptions(simplify=0.5, extent_rel=0.05)),
@@ -512,10 +678,13 @@ def test_self_intersections_of_overlapping_cubes_match_pymeshlab():
     (lambda: slot_block(0.1), OutlineOptions(extent=0.3, simplify=0.3)),
 ], ids=["icosphere", "capsule", "L", "slot", "deep-slot"])
 def test_self_intersections_of_shells_match_pymeshlab(monkeypatch, make, options):
+    """The shells depend on manifold3d and fast-simplification (their versions change
+    the triangles); whatever they are, ours are the exact answer and pymeshlab agrees
+    but on borderline pairs."""
     shells = attempt_shells(monkeypatch, make(), options)
     assert shells
     for v, f in shells:
-        np.testing.assert_array_equal(our_hits(v, f), pymeshlab_hits(v, f))
+        assert_hits_agree(v, f, exact=len(f) <= 400)
 
 
 @pytest.mark.parametrize("rel", ["c_spot_cow/spot.obj", "c_khronos_duck/Duck.gltf",
@@ -524,14 +693,13 @@ def test_self_intersections_of_real_shells_match_pymeshlab(monkeypatch, rel):
     shells = attempt_shells(monkeypatch, read_first_mesh(rel), OutlineOptions(simplify=0.5))
     crossing = 0
     for v, f in shells:
-        ours = our_hits(v, f)
-        crossing += len(ours)
         # pymeshlab's shared-vertex test has an absolute epsilon (1e-6 on a
         # determinant of squared lengths): on a model a few cm across (the knight)
         # it misses crossings it finds on the same model scaled up; ours does not
         # depend on the scale
         scale = 100.0 / max(float(np.ptp(v, axis=0).max()), 1e-300)
-        np.testing.assert_array_equal(ours, pymeshlab_hits(v * scale, f))
+        ours = assert_hits_agree(v, f, scale)
+        crossing += len(ours)
         np.testing.assert_array_equal(ours, our_hits(v * scale, f))
     assert crossing > 0
 
