@@ -318,8 +318,10 @@ def _cache_file(job: AssetJob) -> Path | None:
 
 
 def _cache_key(full_hash: str, options: dict) -> str:
+    from ._deps import output_versions  # a new manifold3d (numba, ...) may change outlines
+
     blob = json.dumps({"v": CACHE_VERSION, "tool": __version__, "source": full_hash,
-                       "options": options}, sort_keys=True)
+                       "options": options, "libraries": output_versions()}, sort_keys=True)
     return hashlib.sha256(blob.encode()).hexdigest()
 
 

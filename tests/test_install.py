@@ -111,3 +111,43 @@ def test_docs_say_how_to_use_the_constraints_file():
     readme = (ROOT / "README.md").read_text(encoding="utf-8")
     assert "pip install -c constraints/known-good.txt" in readme
     assert "python tools/freeze_constraints.py" in readme
+
+
+# --------------------------------------------------------------------------
+# the bake cache knows the dependency versions
+
+
+def test_cache_key_records_the_output_libraries():
+    from outlinebake import _deps
+
+    v = _deps.output_versions()
+    assert {"manifold3d", "numba", "trimesh", "fast-simplification", "pymeshlab",
+            "usd-core", "numpy"} <= set(v)
+    from importlib import metadata
+    assert v["manifold3d"] == metadata.version("manifold3d")
+
+
+def test_a_changed_library_version_rebuilds_the_asset(tmp_path, monkeypatch):
+    """A side-car cached under one manifold3d is rebuilt under another (and cached
+    again under that one); the side-car bytes do not record the versions."""
+    from conftest import cube_mesh
+
+    from outlinebake import _deps
+    from outlinebake.bake import bake
+    from outlinebake.core.mesh import Scene
+    from outlinebake.io import write_scene
+
+    monkeypatch.chdir(tmp_path)  # the default cache folder
+    src = tmp_path / "c.glb"
+    write_scene(src, Scene.single(cube_mesh("c")))
+    assert bake([src]).results[0].status == "built"
+    first = (tmp_path / "c.outline.glb").read_bytes()
+    assert bake([src]).results[0].status == "cached"
+    recorded = _deps.output_versions()
+    monkeypatch.setattr(_deps, "output_versions",
+                        lambda: {**recorded, "manifold3d": "3.5.5"})
+    assert bake([src]).results[0].status == "built"
+    assert bake([src]).results[0].status == "cached"
+    assert (tmp_path / "c.outline.glb").read_bytes() == first
+    monkeypatch.setattr(_deps, "output_versions", lambda: {**recorded, "numba": "0.69.0"})
+    assert bake([src]).results[0].status == "built"
