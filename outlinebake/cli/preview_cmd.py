@@ -29,6 +29,7 @@ examples:
   outlinebake preview town.glb --outlines build/town.outline.glb -o preview.png --views 3
   outlinebake preview hall.obj --show phong,corners --width 640 --height 400 -o corners.png
   outlinebake preview town.glb --camera 12,6,12:0,0,0:45 -o close.png
+  outlinebake preview town.glb --outlines build/town.outline.glb --html -o view.html
 """
 
 
@@ -38,7 +39,11 @@ def register(sub) -> None:
                        formatter_class=argparse.RawDescriptionHelpFormatter)
     names = add_render_arguments(p)
     p.add_argument("-o", "--output", type=Path, metavar="PNG", required=True,
-                   help="the PNG to write")
+                   help="the PNG to write (with --html: the HTML page)")
+    p.add_argument("--html", action="store_true",
+                   help="write one self-contained HTML page instead: the scene, its outlines "
+                        "and OdSSAO computed live in WebGL2, every panel, the camera free "
+                        "(docs/viewer.md)")
     p.add_argument("--show", metavar="PANELS", default=",".join(DEFAULT_PANELS),
                    help="panels to render, comma separated (see below)")
     p.add_argument("--views", type=int, default=1, metavar="N",
@@ -58,6 +63,8 @@ def run(args: argparse.Namespace) -> int:
     if bad or not panels:
         raise UsageError(f"--show: unknown panel {', '.join(bad) or '(none)'}; "
                          f"known: {', '.join(PANELS)}")
+    if args.html:
+        return _run_html(args)
     if args.output.suffix.lower() != ".png":
         raise UsageError(f"-o {args.output}: the preview is a PNG (name it *.png)")
     if args.views < 1:
@@ -83,4 +90,29 @@ def run(args: argparse.Namespace) -> int:
         sys.stdout.write(f"wrote {args.output}: {len(frames)} view(s) x {len(panels)} panels "
                          f"at {render.width}x{render.height} on {frames[0].renderer}\n"
                          f"  passes ({frames[0].camera.name}): {times}\n")
+    return EXIT_OK
+
+
+def _run_html(args: argparse.Namespace) -> int:
+    """``--html``: the live WebGL2 viewer (outlines baked in memory when not given)."""
+    from ..io.registry import atomic_path
+    from ..render.verify import ao_radius, bake_outlines
+    from .html_viewer import viewer_html
+
+    if args.output.suffix.lower() not in (".html", ".htm"):
+        raise UsageError(f"-o {args.output}: with --html the output is a page (name it *.html)")
+    config = args_config(args)
+    render, scene, outlines, cameras = load_inputs(args, config, args.option_names, args.views)
+    if outlines is None:
+        outlines = bake_outlines(scene, ao_radius(scene, render), config.options("outline"),
+                                 concave_options(args, config))
+    panel = next((p for p in args.show.split(",") if p.strip()), "corners").strip()
+    text = viewer_html(scene, outlines, render, cameras, title=f"outlinebake preview: "
+                       f"{args.scene.name}", panel=panel if panel in PANELS else "corners")
+    args.output.parent.mkdir(parents=True, exist_ok=True)
+    with atomic_path(args.output) as tmp:
+        tmp.write_text(text, encoding="utf-8")
+    if not args.quiet:
+        sys.stdout.write(f"wrote {args.output}: {len(cameras)} camera(s), outlines "
+                         f"{args.outlines or 'baked in memory'}\n")
     return EXIT_OK
