@@ -56,7 +56,10 @@
 
   // ------------------------------------------------------------ the list
   const list = document.getElementById("ob-list");
-  const state = { file: -1, mesh: -1, finding: -1, all: true, hidden: true };
+  // nothing selected: every file is drawn; a selection draws its file only, unless
+  // "all files" (the files of a folder may be parts of one scene, or separate assets
+  // that all sit at the origin)
+  const state = { file: -1, mesh: -1, finding: -1, all: false, hidden: true };
   const c = data.counts;
   document.getElementById("ob-summary").textContent =
     `${c.files} file${c.files === 1 ? "" : "s"}, ${c.meshes} mesh${c.meshes === 1 ? "" : "es"}: ` +

@@ -263,7 +263,7 @@
   function camera() {
     return fixed || { eye: orbit.eye, target: orbit.target, up, fov: orbit.fov };
   }
-  const state = { panel: data.panel, outlines: false, size: null };
+  const state = { panel: data.panel, outlines: false, size: null, scale: 1 };
 
   // ------------------------------------------------------------------ passes
   const NEEDS = {
@@ -450,7 +450,8 @@
     if (state.size) {
       canvas.width = state.size[0]; canvas.height = state.size[1];
     } else {
-      const dpr = window.devicePixelRatio || 1;
+      // fewer pixels on a slow (CPU) renderer: the page scales the canvas back up
+      const dpr = (window.devicePixelRatio || 1) * state.scale;
       const w = Math.max(16, Math.round(canvas.clientWidth * dpr));
       const h = Math.max(16, Math.round(canvas.clientHeight * dpr));
       if (canvas.width !== w || canvas.height !== h) { canvas.width = w; canvas.height = h; }
@@ -487,6 +488,8 @@
   }
   const outBox = document.getElementById("ob-outlines");
   outBox.addEventListener("change", () => { state.outlines = outBox.checked; requestDraw(); });
+  const scaleSel = document.getElementById("ob-scale");
+  scaleSel.addEventListener("change", () => { state.scale = Number(scaleSel.value); requestDraw(); });
   const camSel = document.getElementById("ob-camera");
   data.cameras.forEach((c, i) => {
     const opt = document.createElement("option");
