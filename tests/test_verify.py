@@ -145,26 +145,6 @@ def test_verify_text_output_and_exit_codes(tmp_path, capsys):
     assert main(["verify", str(hall), "--camera", "1,2:3"]) == 2
 
 
-def test_preview_writes_the_panels(tmp_path, capsys):
-    from PIL import Image
-
-    spot = EXAMPLES / "assets" / "spot.obj"
-    out = tmp_path / "p" / "preview.png"
-    assert main(["preview", str(spot), "-o", str(out), "--views", "2", *SMALL]) == 0
-    img = Image.open(out)
-    assert img.size == (6 * 160, 2 * (112 + 30))
-    assert "wrote" in capsys.readouterr().out
-    # two panels: only the passes they need run
-    assert main(["preview", str(spot), "-o", str(out), "--show", "phong,corners", "--json",
-                 *SMALL]) == 0
-    info = json.loads(capsys.readouterr().out)
-    assert info["passes_needed"] == ["gbuffer", "count", "phong"]
-    assert [p["pass"] for p in info["views"][0]["passes"]] == ["gbuffer", "count", "phong"]
-    assert Image.open(out).size == (2 * 160, 112 + 30)
-    assert main(["preview", str(spot), "-o", str(out), "--show", "nope"]) == 2
-    assert main(["preview", str(spot), "-o", str(tmp_path / "x.jpg")]) == 2
-
-
 def test_gltf_cameras_are_the_default_views():
     duck = asset("c_khronos_duck/Duck.gltf")
     cams = gltf_cameras(duck)

@@ -7,22 +7,23 @@ import json
 import sys
 from pathlib import Path
 
-from ..render.preview import DEFAULT_PANELS, PANELS, panel_outputs
+from ..render.preview import COLUMNS, DEFAULT_PANELS, PANELS, SHEET_WIDTH, panel_outputs
 from ..render.renderer import needed_passes
 from ._common import EXIT_OK, UsageError, add_common, args_config, emit
 from ._render_common import add_render_arguments, concave_options, load_inputs
 
 DESCRIPTION = """\
 Render the scene with its outlines (headless OpenGL: a GPU, or Mesa llvmpipe on
-the CPU) and write one PNG with a row of captioned panels per view, like the
-paper's Figure 5: Phong shading, the highlighted corners (where two outlines
-overlap), AO computed on the mask only, full AO, the stand-alone mode (the
-mask itself as AO) and the difference between masked and full AO.
-Only the passes the chosen panels need are run.
+the CPU) and write one PNG with the captioned panels of each view in a grid
+(3 x 2 for the six default panels, like the paper's Figure 5: Phong shading,
+the highlighted corners where two outlines overlap, AO computed on the mask
+only, full AO, the stand-alone mode (the mask itself as AO) and the difference
+between masked and full AO), scaled to fit a screen, and under them the time
+of every pass as a bar chart. Only the passes the chosen panels need are run.
 """
 
 EPILOG = f"""\
-panels (--show, comma separated; default {','.join(DEFAULT_PANELS)}):
+panels (--show or --panels, comma separated; default {','.join(DEFAULT_PANELS)}):
 """ + "".join(f"  {k:<11} {v[0]}\n" for k, v in PANELS.items()) + """
 examples:
   outlinebake preview town.glb -o preview.png
@@ -44,8 +45,19 @@ def register(sub) -> None:
                    help="write one self-contained HTML page instead: the scene, its outlines "
                         "and OdSSAO computed live in WebGL2, every panel, the camera free "
                         "(docs/viewer.md)")
-    p.add_argument("--show", metavar="PANELS", default=",".join(DEFAULT_PANELS),
+    p.add_argument("--show", "--panels", dest="show", metavar="PANELS",
+                   default=",".join(DEFAULT_PANELS),
                    help="panels to render, comma separated (see below)")
+    p.add_argument("--columns", type=int, default=COLUMNS, metavar="N",
+                   help=f"panels per row of a view's grid (default: {COLUMNS})")
+    p.add_argument("--sheet-width", type=int, default=SHEET_WIDTH, metavar="PX",
+                   help="scale the panels down so that the PNG is at most this wide "
+                        f"(default: {SHEET_WIDTH}; 0: panels at their rendered size)")
+    p.add_argument("--no-chart", action="store_true",
+                   help="no bar chart of the pass times under the panels")
+    p.add_argument("--repeat", type=int, default=3, metavar="N",
+                   help="frames per view for the pass times (median, after an untimed "
+                        "one; default: 3)")
     p.add_argument("--views", type=int, default=1, metavar="N",
                    help="views framed automatically when the scene has no camera (default: 1)")
     p.add_argument("--json", action="store_true",
@@ -69,26 +81,32 @@ def run(args: argparse.Namespace) -> int:
         raise UsageError(f"-o {args.output}: the preview is a PNG (name it *.png)")
     if args.views < 1:
         raise UsageError("--views must be at least 1")
+    if args.columns < 1 or args.repeat < 1 or args.sheet_width < 0:
+        raise UsageError("--columns and --repeat must be at least 1, --sheet-width at least 0")
     config = args_config(args)
     render, scene, outlines, cameras = load_inputs(args, config, args.option_names, args.views)
     sheet, frames = preview(scene, outlines, render=render, cameras=cameras, panels=panels,
                             outline_options=config.options("outline"),
-                            concave=concave_options(args, config))
+                            concave=concave_options(args, config), columns=args.columns,
+                            max_width=args.sheet_width or None, chart=not args.no_chart,
+                            repeat=args.repeat)
     args.output.parent.mkdir(parents=True, exist_ok=True)
     with atomic_path(args.output) as tmp:
         sheet.save(tmp, format="PNG")
     info = {"scene": str(args.scene), "output": str(args.output),
             "outlines": str(args.outlines) if args.outlines else "baked in memory",
             "renderer": frames[0].renderer, "resolution": [render.width, render.height],
-            "panels": panels, "passes_needed": needed_passes(panel_outputs(panels)),
+            "panels": panels, "size": [sheet.width, sheet.height],
+            "passes_needed": needed_passes(panel_outputs(panels)),
             "views": [{"camera": f.camera.to_dict(),
                        "passes": [p.to_dict() for p in f.passes]} for f in frames]}
     if args.json:
         emit(json.dumps(info, indent=2), None)
     elif not args.quiet:
         times = ", ".join(f"{p.name} {p.seconds * 1e3:.1f} ms" for p in frames[0].passes)
-        sys.stdout.write(f"wrote {args.output}: {len(frames)} view(s) x {len(panels)} panels "
-                         f"at {render.width}x{render.height} on {frames[0].renderer}\n"
+        sys.stdout.write(f"wrote {args.output} ({sheet.width}x{sheet.height}): {len(frames)} "
+                         f"view(s) x {len(panels)} panels rendered at {render.width}x"
+                         f"{render.height} on {frames[0].renderer}\n"
                          f"  passes ({frames[0].camera.name}): {times}\n")
     return EXIT_OK
 
