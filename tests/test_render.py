@@ -333,3 +333,33 @@ def test_blur_of_an_all_one_image_is_exactly_one(ctx, boxes):
         r._blur("full")
         out = r._read(r.t_blurred["full"], 1)[..., 0]
     assert (out.view(np.uint32) == np.float32(1.0).view(np.uint32)).all()
+
+
+def test_merged_outlines_count_as_one_draw_per_node(ctx, boxes):
+    """merge-outlines (the default) draws every placed outline from one world-space
+    buffer: the same counts as a draw per node, mirrored nodes and rooms included
+    (but for the odd silhouette pixel the two roundings put on different sides)."""
+    from outlinebake.core.mesh import Node, Scene
+    from outlinebake.core.regions import ConcaveOptions
+    from outlinebake.render.scenes import box_room
+
+    scene, outlines = boxes
+    mirror = np.diag([-1.0, 1.0, 1.0, 1.0])
+    mirrored = Scene(scene.meshes, scene.nodes + tuple(
+        Node(n.name + "_m", mirror @ n.transform, n.mesh) for n in scene.nodes[1:]))
+    room = box_room((9.0, 3.0, 9.0))
+    cases = [(scene, outlines, auto_views(scene, 1)[0]),
+             (mirrored, bake_outlines(mirrored, R), auto_views(mirrored, 1)[0]),
+             (room, bake_outlines(room, 0.2, concave=ConcaveOptions(concave="ignore")),
+              auto_views(room, 1)[0])]
+    for sc, ol, cam in cases:
+        counts = {}
+        for merge in (True, False):
+            with Renderer(sc, ol, RenderOptions(width=200, height=136, radius=R,
+                                                merge_outlines=merge), ctx=ctx) as r:
+                assert len(r._outline_draws) == (1 if merge else len(ol.nodes))
+                f = r.render(cam, outputs=("count", "visible"))
+                counts[merge] = f.images["count"][f.images["visible"]]
+        assert (counts[True] != counts[False]).mean() < 2e-3
+        # a mirrored node's outward outline stays outward: it does not hold infinity
+        assert counts[True].min() >= 1 and (counts[True] >= 2).mean() < 0.5

@@ -87,7 +87,9 @@ def format_text(report) -> str:
             f"{m['precision']:.3f}, missed occlusion {_pct(m['missed_occlusion'])}, inside no "
             f"outline {_pct(m['outside_outlines'])}; masked vs "
             f"full AO max {e['max_abs']:.3g} rmse {e['rmse']:.3g}; masked/full AO time "
-            f"{t['masked_over_full']}, OdSSAO frame/full AO {t['odssao_frame_over_full']}")
+            f"{t['masked_over_full']}, OdSSAO frame/full AO {t['odssao_frame_over_full']}; "
+            f"with the blur: masked/full blur {t['blur_masked_over_full']}, OdSSAO frame/full "
+            f"AO {t['odssao_blurred_over_full_blurred']}")
         if v.geometric and v.geometric["samples"]:
             g = v.geometric
             lines.append(f"    geometric check on {g['samples']} pixels: mask agrees "
@@ -106,6 +108,7 @@ def format_text(report) -> str:
                  f"occlusion {_pct(m['missed_occlusion'])}, coverage {_pct(m['coverage_pixels'])}"
                  f", inside no outline {_pct(m['outside_outlines'])}"
                  f"; masked/full AO time {o['masked_over_full']}, OdSSAO frame/full AO "
-                 f"{o['odssao_frame_over_full']}")
+                 f"{o['odssao_frame_over_full']} ({o['odssao_blurred_over_full_blurred']} "
+                 "with the blur)")
     lines.append("PASSED" if report.passed else "FAILED: " + "; ".join(report.reasons))
     return "\n".join(lines) + "\n"

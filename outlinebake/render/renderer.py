@@ -99,6 +99,9 @@ class RenderOptions:
     beta: float = option(1e-4, "Alchemy depth bias beta.", "of depth")
     contrast: float = option(1.0, "Alchemy exponent k.")
     turns: float = option(1.75, "Turns of the sample spiral around each pixel.", "turns")
+    merge_outlines: bool = option(
+        True, "Draw every outline of the (static) scene from one buffer in world space, one "
+        "draw call, instead of one draw per node (the same counts).")
     blur_radius: int = option(4, "Half-width of the bilateral blur; 0 turns it off.", "pixels")
     masked_blur: bool = option(
         True, "Blur masked AO only on the masked tiles and those within the blur radius of "
@@ -283,9 +286,11 @@ class Renderer:
                 cache[node.mesh] = (vao, centre, facts)
             vao, centre, facts = cache[node.mesh]
             mirrored = bool(np.linalg.det(node.transform[:3, :3]) < 0)
+            # a mirrored node is drawn with clockwise front faces: an outward part stays
+            # outward in world space (and an inward one inward)
             draws.append(_Draw(vao, centre, node.transform, mirrored,
                                closed=facts.get("closed", False),
-                               inverted=facts.get("outward" if mirrored else "inward", 0)))
+                               inverted=facts.get("inward", 0)))
         return draws
 
     def _upload_scene(self, scene: Scene) -> list[_Draw]:
@@ -303,6 +308,10 @@ class Renderer:
         return self._upload(scene, build)
 
     def _upload_outlines(self, outlines: Scene) -> list[_Draw]:
+        merged = self._merged_outlines(outlines) if self.options.merge_outlines else None
+        if merged is not None:
+            outlines = merged
+
         def build(m, v):
             # an inward part bounds an unbounded solid that holds infinity (a room's
             # single shell): under depth-fail counting each adds one everywhere
@@ -316,6 +325,33 @@ class Renderer:
             return vao, {"inward": int((vols < 0).sum()), "outward": int((vols > 0).sum())}
 
         return self._upload(outlines, build)
+
+    def _merged_outlines(self, outlines: Scene) -> Scene | None:
+        """Every placed outline in world space as one mesh (faces of mirrored nodes
+        reversed), drawn in one call: the outlines of a static scene never move apart.
+        None when there is nothing to merge, or when the scene is so much larger than
+        the AO radius that float32 vertices relative to one centre would blur the mask
+        (then every mesh keeps its own centre)."""
+        from ..core.mesh import Mesh, Node
+
+        placed = [(n, outlines.meshes[n.mesh]) for n in outlines.nodes
+                  if n.mesh is not None and outlines.meshes[n.mesh].n_faces]
+        if len(placed) < 2:
+            return None
+        verts, faces, offset = [], [], 0
+        for node, m in placed:
+            t = node.transform
+            verts.append(m.vertices @ t[:3, :3].T + t[:3, 3])
+            f = m.faces if np.linalg.det(t[:3, :3]) >= 0 else m.faces[:, ::-1]
+            faces.append(f + offset)
+            offset += m.n_vertices
+        v = np.vstack(verts)
+        lo, hi = v.min(axis=0), v.max(axis=0)
+        # float32 keeps ~2^-24 of the half-size; keep that under 1e-4 of the radius
+        if float(np.abs(hi - lo).max()) * 2.0 ** -24 > 1e-4 * self.radius:
+            return None
+        mesh = Mesh("outlines_merged", v, np.vstack(faces).astype(np.int64))
+        return Scene((mesh,), (Node("/outlines_merged", np.eye(4), 0),), source=outlines.source)
 
     def _build_targets(self) -> None:
         ctx, o = self.ctx, self.options
@@ -399,11 +435,14 @@ class Renderer:
         self._setup_view(camera)
         # masked and full AO read the same G-buffer: whichever runs second finds it in
         # the caches. Alternate their order frame by frame so that neither is favoured
-        # in timings taken over several frames (their results do not depend on it).
+        # in timings taken over several frames (their results do not depend on it);
+        # the same for the two blurs.
         self._frames += 1
-        if self._frames % 2 == 0 and "masked_ao" in passes and "full_ao" in passes:
-            i, j = passes.index("masked_ao"), passes.index("full_ao")
-            passes[i], passes[j] = passes[j], passes[i]
+        if self._frames % 2 == 0:
+            for a, b in (("masked_ao", "full_ao"), ("blur_masked", "blur_full")):
+                if a in passes and b in passes:
+                    i, j = passes.index(a), passes.index(b)
+                    passes[i], passes[j] = passes[j], passes[i]
         for name in passes:
             with self._timed(frame, name):
                 getattr(self, f"_pass_{name}")()
@@ -625,11 +664,18 @@ class Renderer:
                           "u_use_list": int(tiles), "u_size": (o.width, o.height)})
         p["u_spatial"].write(self._blur_weights)
         self.b_blur_tiles.bind_to_storage_buffer(0)
+        self.b_flags.bind_to_storage_buffer(1)
+        _set_uniforms(p, {"u_tiles_x": self.tiles_x})
         for src, dst, direction in ((self.t_ao[which], self.t_blur_tmp, (1, 0)),
                                     (self.t_blur_tmp, self.t_blurred[which], (0, 1))):
             src.use(1)
             dst.bind_to_image(0, read=False, write=True)
             p["u_direction"].value = direction
+            # the horizontal pass changes only the rows within its reach of a masked
+            # tile: the list's tiles farther in x return at once (the vertical pass
+            # needs the whole list: it reaches up and down)
+            _set_uniforms(p, {"u_reach_x": self.blur_dilate if tiles and direction == (1, 0)
+                              else 0})
             if tiles:
                 p.run_indirect(self.b_blur_tiles, 0)
             else:

@@ -148,18 +148,23 @@ def _median_passes(frames: list[Frame]) -> dict[str, dict]:
     return out
 
 
+#: the passes of each per-frame total (:func:`_frame_totals`)
+FRAME_TOTALS = {"full": ("full_ao",), "odssao": ("count", "classify", "masked_ao"),
+                "full_blurred": ("full_ao", "blur_full"),
+                "odssao_blurred": ("count", "classify", "masked_ao", "blur_masked"),
+                "standalone": ("count", "standalone")}
+
+
 def _frame_totals(frames: list[Frame]) -> dict[str, list[float]]:
     """Per frame, in ms: full AO (its pass), the OdSSAO AO work (count + classify +
-    masked AO); the G-buffer, blur and lighting are shared and left out, as in the
-    paper's Table 1. Stand-alone (count + the mask blurred) is compared, as in the
-    paper's Section 5, with full AO and its blur (``full_blurred``)."""
-    def ms(f: Frame, *names: str) -> float:
+    masked AO; the G-buffer, blur and lighting left out, as in the paper's Table 1),
+    and both with their blur (``full_blurred``, ``odssao_blurred``: what a frame
+    pays). Stand-alone (count + the mask blurred) is compared, as in the paper's
+    Section 5, with full AO and its blur."""
+    def ms(f: Frame, names) -> float:
         return round(sum(f.pass_seconds(n) for n in names) * 1e3, 4)
 
-    return {"full": [ms(f, "full_ao") for f in frames],
-            "odssao": [ms(f, "count", "classify", "masked_ao") for f in frames],
-            "full_blurred": [ms(f, "full_ao", "blur_full") for f in frames],
-            "standalone": [ms(f, "count", "standalone") for f in frames]}
+    return {k: [ms(f, names) for f in frames] for k, names in FRAME_TOTALS.items()}
 
 
 def _ratio(a: float, b: float) -> float | None:
@@ -184,8 +189,12 @@ class ViewReport:
         full = p.get("full_ao", {}).get("ms", 0.0)
         masked = p.get("masked_ao", {}).get("ms", 0.0)
         frame = sum(p.get(k, {}).get("ms", 0.0) for k in ("count", "classify", "masked_ao"))
+        blur_m = p.get("blur_masked", {}).get("ms", 0.0)
+        blur_f = p.get("blur_full", {}).get("ms", 0.0)
         return {"masked_over_full": _ratio(masked, full),
                 "odssao_frame_over_full": _ratio(frame, full),
+                "blur_masked_over_full": _ratio(blur_m, blur_f),
+                "odssao_blurred_over_full_blurred": _ratio(frame + blur_m, full + blur_f),
                 "standalone_over_full": _ratio(p.get("count", {}).get("ms", 0.0)
                                                + p.get("standalone", {}).get("ms", 0.0),
                                                full + p.get("blur_full", {}).get("ms", 0.0))}
@@ -374,7 +383,8 @@ def _overall(report: VerifyReport, stacks: dict, render: RenderOptions,
                                                          / total, 6)
                                                  for k in ("agreement", "count_agreement")}}
     timings = [v.timing() for v in report.views]
-    for key in ("masked_over_full", "odssao_frame_over_full", "standalone_over_full"):
+    for key in ("masked_over_full", "odssao_frame_over_full", "blur_masked_over_full",
+                "odssao_blurred_over_full_blurred", "standalone_over_full"):
         vals = [t[key] for t in timings if t[key] is not None]
         out[key] = round(float(np.median(vals)), 4) if vals else None
     if stacks["ref"]:

@@ -18,12 +18,27 @@ layout(std430, binding = 0) readonly buffer Tiles {
     uint pad;
     uint tiles[];
 };
+layout(std430, binding = 1) readonly buffer Flags {
+    uint flags[];   // masked tiles (classify)
+};
+uniform int u_reach_x;   // > 0: list mode, horizontal pass: tiles this far from a masked
+                         // tile in x (their rows hold no pixel below 1) keep the cleared 1
+uniform int u_tiles_x;
 layout(r32f, binding = 0) uniform writeonly image2D u_out;
 void main() {
     uvec2 tile = gl_WorkGroupID.xy;
     if (u_use_list != 0) {
         uint t = tiles[gl_WorkGroupID.x];
         tile = uvec2(t & 0xFFFFu, t >> 16u);
+        if (u_reach_x > 0) {
+            bool near = false;
+            for (int dx = -u_reach_x; dx <= u_reach_x; ++dx) {
+                int x = int(tile.x) + dx;
+                if (x >= 0 && x < u_tiles_x && flags[tile.y * uint(u_tiles_x) + uint(x)] != 0u)
+                    near = true;
+            }
+            if (!near) return;
+        }
     }
     ivec2 px = ivec2(tile * uint(TILE) + gl_LocalInvocationID.xy);
     if (any(greaterThanEqual(px, u_size))) return;
