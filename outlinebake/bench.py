@@ -4,11 +4,12 @@ A sweep changes bake and render options one key at a time (or as a grid) and,
 for every point, bakes the outlines (cached between points that share bake
 options), renders every view ``repeat`` times and measures: preprocessing time,
 outline triangles, the time of every pass, masked / full AO, the OdSSAO frame
-against full AO, mask coverage, recall, missed occlusion, RMSE / SSIM against
-full AO and against ray-traced AO (embreex, cached per view). Full AO,
-masked AO, stand-alone and ray-traced AO are in every point: they are the
-baselines. Results are data (:class:`BenchRun`); :func:`write_results` writes
-CSV, JSON, Markdown and the accuracy-vs-time plot.
+against full AO with and without each path's blur, mask coverage, recall,
+missed occlusion, RMSE / SSIM against full AO and against ray-traced AO
+(embreex, cached per view). Full AO, masked AO, stand-alone and ray-traced AO
+are in every point: they are the baselines. Results are data
+(:class:`BenchRun`); :func:`write_results` writes CSV, JSON, Markdown and the
+accuracy-vs-time plot.
 """
 
 from __future__ import annotations
@@ -213,7 +214,7 @@ def run_bench(scenes: list[tuple[str, Scene]], sweeps: list[tuple[str, list[Any]
 def _row(name, scene, outlines, point, prep, cached, rep, radius, extent) -> dict:
     o = rep.overall
     frames = {k: [x for v in rep.views for x in v.frame_ms[k]] for k in
-              ("full", "odssao", "standalone", "full_blurred")}
+              ("full", "odssao", "standalone", "full_blurred", "odssao_blurred")}
     passes: dict[str, list[float]] = {}
     for v in rep.views:
         for k, p in v.passes.items():
@@ -228,8 +229,13 @@ def _row(name, scene, outlines, point, prep, cached, rep, radius, extent) -> dic
            "odssao_avg_ms": _mean(frames["odssao"]), "odssao_worst_ms": _max(frames["odssao"]),
            "standalone_avg_ms": _mean(frames["standalone"]),
            "full_blurred_avg_ms": _mean(frames["full_blurred"]),
+           "full_blurred_worst_ms": _max(frames["full_blurred"]),
+           "odssao_blurred_avg_ms": _mean(frames["odssao_blurred"]),
+           "odssao_blurred_worst_ms": _max(frames["odssao_blurred"]),
            "masked_over_full": o["masked_over_full"],
            "odssao_over_full": o["odssao_frame_over_full"],
+           "blur_masked_over_full": o["blur_masked_over_full"],
+           "odssao_blurred_over_full_blurred": o["odssao_blurred_over_full_blurred"],
            "coverage_pixels": o["mask"]["coverage_pixels"],
            "coverage_tiles": o["mask"]["coverage_tiles"],
            "recall": o["mask"]["recall"], "precision": o["mask"]["precision"],
@@ -294,12 +300,15 @@ def best_settings(run: BenchRun, min_recall: float = 0.95) -> dict[str, dict | N
 
 
 def results_markdown(run: BenchRun, min_recall: float = 0.95) -> str:
-    """The paper's Table 1 (triangles, average and worst time of full AO and OdSSAO)
-    with the accuracy columns it lacks, per scene and point."""
+    """The paper's Table 1 (triangles, average and worst time of full AO and OdSSAO,
+    the blur left out as in the paper), beside it the same with each path's blur
+    (what a frame pays), and the accuracy columns it lacks, per scene and point."""
     rt = any("recall_rt" in r for r in run.rows)
     head = ["scene", "point", "triangles", "with outlines", "full AO avg ms", "full AO worst ms",
-            "OdSSAO avg ms", "OdSSAO worst ms", "masked/full", "coverage", "recall (full AO)",
-            "missed", "RMSE vs full"]
+            "OdSSAO avg ms", "OdSSAO worst ms", "full AO + blur avg ms",
+            "full AO + blur worst ms", "OdSSAO + blur avg ms", "OdSSAO + blur worst ms",
+            "masked/full", "frame/full", "frame/full with blur", "coverage", "tiles",
+            "recall (full AO)", "missed", "RMSE vs full"]
     if rt:
         head += ["recall (ray-traced)", "RMSE masked vs RT", "RMSE full vs RT",
                  "RMSE stand-alone vs RT", "SSIM masked vs RT"]
@@ -310,8 +319,12 @@ def results_markdown(run: BenchRun, min_recall: float = 0.95) -> str:
         cells = [r["scene"], r["point"], f"{r['triangles']:,}",
                  f"{r['triangles'] + r['outline_triangles']:,}", f"{r['full_avg_ms']:.2f}",
                  f"{r['full_worst_ms']:.2f}", f"{r['odssao_avg_ms']:.2f}",
-                 f"{r['odssao_worst_ms']:.2f}", _fmt(r["masked_over_full"]),
-                 f"{r['coverage_pixels']:.1%}", f"{r['recall']:.3f}",
+                 f"{r['odssao_worst_ms']:.2f}", f"{r['full_blurred_avg_ms']:.2f}",
+                 f"{r['full_blurred_worst_ms']:.2f}", f"{r['odssao_blurred_avg_ms']:.2f}",
+                 f"{r['odssao_blurred_worst_ms']:.2f}", _fmt(r["masked_over_full"]),
+                 _fmt(r["odssao_over_full"]), _fmt(r["odssao_blurred_over_full_blurred"]),
+                 f"{r['coverage_pixels']:.1%}", f"{r['coverage_tiles']:.1%}",
+                 f"{r['recall']:.3f}",
                  f"{r['missed_occlusion']:.1%}", f"{r['rmse_vs_full']:.4f}"]
         if rt:
             cells += [f"{r.get('recall_rt', float('nan')):.3f}",
@@ -329,8 +342,12 @@ def results_markdown(run: BenchRun, min_recall: float = 0.95) -> str:
                          f"{best['point']} ({best['odssao_avg_ms']:.2f} ms against "
                          f"{best['full_avg_ms']:.2f} ms of full AO)")
     lines.append(f"\nTimes: ctx.finish() and a wall clock around each pass, mean and worst "
-                 f"of the frames; G-buffer, blur and lighting are shared and left out, as in "
-                 f"the paper's Table 1. Total run: {run.seconds:.1f} s.")
+                 f"of the frames. OdSSAO = count + classify + masked AO, full AO its pass: "
+                 f"G-buffer, blur and lighting left out, as in the paper's Table 1; the "
+                 f"'+ blur' columns add each path's blur (masked blur: the masked tiles and "
+                 f"those within the blur radius; full blur: every tile); frame/full are the "
+                 f"medians of the per-view ratios; tiles: masked share of the tiles that "
+                 f"show a surface. Total run: {run.seconds:.1f} s.")
     return "\n".join(lines) + "\n"
 
 

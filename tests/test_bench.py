@@ -41,6 +41,7 @@ def test_bench_writes_table_csv_json_and_plot(tmp_path, capsys):
     assert main(args) == 0
     printed = capsys.readouterr().out
     assert "| scene | point |" in printed and "least OdSSAO time" in printed
+    assert "| OdSSAO + blur avg ms |" in printed and "frame/full with blur" in printed
     assert {p.name for p in out.iterdir()} >= {"results.csv", "results.json", "results.md",
                                                 "pareto.png"}
     rows = list(csv.DictReader((out / "results.csv").open()))
@@ -55,6 +56,10 @@ def test_bench_writes_table_csv_json_and_plot(tmp_path, capsys):
     assert room_split["outline_triangles"] > room_ignore["outline_triangles"]
     for r in data["rows"]:
         assert r["full_avg_ms"] > 0 and r["odssao_worst_ms"] >= r["odssao_avg_ms"] > 0
+        # the blur-included columns beside the paper's
+        assert r["odssao_blurred_worst_ms"] >= r["odssao_blurred_avg_ms"] > r["odssao_avg_ms"]
+        assert r["full_blurred_avg_ms"] > r["full_avg_ms"]
+        assert r["odssao_blurred_over_full_blurred"] > 0
         assert 0 <= r["coverage_pixels"] <= 1
     if "recall_rt" in data["rows"][0]:
         assert room_split["recall_rt"] >= 0.95
