@@ -51,6 +51,7 @@ from .core.mesh import Mesh, Node, Scene
 from .core.options import option
 from .core.outline import OutlineOptions
 from .core.regions import ConcaveOptions, is_closed, mesh_outline
+from .core.wrap import WrapOptions
 from .errors import OutlinebakeError, ReadError
 from .io.registry import atomic_path, format_for, read_scene, temp_prefix
 
@@ -119,8 +120,17 @@ def keep_freed_memory() -> bool:
 class BakeOptions:
     """Options of `bake` (what to write; the outline itself is [outline])."""
 
-    repair: bool = option(False, "Repair meshes that are not closed before baking; without "
-                          "it such an asset fails with the check's findings.")
+    strict: bool = option(
+        False, "Gate like check: a mesh that is not closed fails its asset with the check's "
+        "findings, and so does an outline that cannot be proven. Without it every mesh gets "
+        "an outline: closed shell, repaired shell, crease slabs or a wrap (docs/bake.md).")
+    repair: bool = option(False, "With --strict: repair meshes that are not closed before "
+                          "baking instead of failing the asset (without --strict repair is "
+                          "always tried).")
+    max_fill_area: float = option(
+        0.25, "Without --strict: repair may cap holes only when the fillings add at most this "
+        "much to the mesh's area; a larger border (a curtain, a terrain tile, a decal) stays "
+        "open and the mesh is wrapped.", "fraction of the area")
     gltf: bool = option(True, "Write NAME.outline.glb.")
     usd: bool = option(True, "Write NAME.outline.usda (or .usdc).")
     usd_format: str = option("usda", "USD side-car encoding.", choices=("usda", "usdc"))
@@ -140,6 +150,7 @@ class AssetJob:
     cache_dir: str | None = None
     concave: ConcaveOptions = field(default_factory=ConcaveOptions)
     bakeao: BakeAOOptions = field(default_factory=BakeAOOptions)
+    wrap: WrapOptions = field(default_factory=WrapOptions)
 
 
 @dataclass
@@ -307,6 +318,9 @@ def _options_dict(job: AssetJob, check_options) -> dict:
            "concave": plain(job.concave), "check": plain(check_options)}
     if job.concave.concave == "bake":     # only where it matters: other modes keep their key
         out["bakeao"] = plain(job.bakeao)
+    if not job.bake.strict:               # the ladder repairs and wraps
+        out["repair"] = plain(job.config.options("repair"))
+        out["wrap"] = plain(job.wrap)
     return out
 
 
@@ -372,8 +386,6 @@ def bake_asset(job: AssetJob) -> AssetResult:
 
 
 def _bake_asset(job: AssetJob, result: AssetResult) -> None:
-    from .core.repair import repair_mesh
-
     src = Path(job.source)
     own_hash, full_hash = content_hash(src)
     check_options = job.config.check_options_for(src)
@@ -387,87 +399,14 @@ def _bake_asset(job: AssetJob, result: AssetResult) -> None:
 
     scene = read_scene(src)
     reports = check_scene(scene, check_options, file=str(src))
-    meshes = list(scene.meshes)
-    cls = check_options.mesh_class
-    for i, rep in enumerate(reports):
-        errors = [f for f in rep.findings if f.severity is Severity.ERROR]
-        if not errors:
-            continue
-        if cls == "open" and job.concave.concave == "split":
-            continue  # open surfaces get slabs
-        if cls == "open":
-            result.findings += [{"mesh": rep.name, "code": f.code, "message": f.message}
-                                for f in errors]
-            result.error = _needs_closed(rep.name, job.concave.concave)
-            return
-        if job.bake.repair:
-            repair_opts = dataclasses.replace(job.config.options("repair"), mesh_class=cls)
-            fixed, rrep = repair_mesh(meshes[i], repair_opts)
-            meshes[i] = fixed
-            result.warnings.append(f"mesh '{rep.name}' repaired: {rrep.summary()}")
-        else:
-            result.findings += [{"mesh": rep.name, "code": f.code, "message": f.message,
-                                 "count": f.count} for f in errors]
-    if result.findings:
-        codes = sorted({f["code"] for f in result.findings})
-        result.error = (f"not closed ({', '.join(codes)}); fix the source, run with --repair, "
-                        "or mark the mesh open in the config")
-        return
-    for rep in reports:
-        result.warnings += [f"mesh '{rep.name}': {f.code} {f.message}" for f in rep.findings
-                            if f.severity is Severity.WARNING]
-
-    outlines: list[Mesh | None] = []
-    mesh_meta: list[dict | None] = []
-    baked: list[Mesh | None] = []
     tracer = _ao_tracer() if job.concave.concave == "bake" else None
-    for i, mesh in enumerate(meshes):
-        if not scene.nodes_of(i):
-            outlines.append(None)
-            mesh_meta.append(None)
-            baked.append(None)
-            continue
-        if job.concave.concave != "split" and not is_closed(mesh.vertices, mesh.faces,
-                                                            job.outline.weld_tolerance):
-            result.error = _needs_closed(mesh.name, job.concave.concave)
-            return
-        shell, orep = mesh_outline(mesh, job.outline, job.concave)
-        if not (orep["closed"] and orep["inside_all"]):
-            what = (f"min clearance {orep['min_clearance']:.3f} x extent"
-                    if orep.get("min_clearance") is not None
-                    else f"{orep.get('uncovered', 0)} points inside no slab")
-            raise OutlinebakeError(f"the outline of mesh '{mesh.name}' does not enclose it "
-                                   f"({what}): lower --simplify or --extent")
-        meta = {"source_mesh": mesh.name,
-                "class": orep["mesh_class"] if cls in (None, "auto") else cls,
-                "kind": orep["kind"], "concave": job.concave.concave,
-                "extent": orep["extent"], "clearance": orep.get("min_clearance"),
-                "faces_in": mesh.n_faces, "faces_out": shell.n_faces,
-                "simplify_achieved": orep.get("simplify_achieved", 0.0),
-                "self_intersections": orep.get("self_intersections")}
-        if orep["kind"] == "slabs":
-            meta.update(patches=orep["patches"], slabs=orep["slabs"],
-                        crease_edges=orep["crease_edges"])
-        outlines.append(shell.replace(name=f"{mesh.name}_outline",
-                                      metadata={"extras": {"outlinebake": meta}}))
-        mesh_meta.append(meta)
-        entry = {"name": mesh.name, "nodes": len(scene.nodes_of(i)), **meta}
-        if tracer is not None:
-            ao: BakedAO = bake_mesh_ao(mesh, orep["extent"], tracer, job.bakeao,
-                                       weld_tolerance=job.outline.weld_tolerance)
-            baked.append(ao.mesh(f"{mesh.name}{AO_SUFFIX}"))
-            entry["baked_ao"] = ao.stats()
-        else:
-            baked.append(None)
-        result.meshes.append(entry)
-        if orep.get("self_intersections"):
-            result.warnings.append(f"mesh '{mesh.name}': outline has "
-                                   f"{orep['self_intersections']} self-intersecting faces "
-                                   "(deep concavity; lower the extent)")
-        if orep.get("thinned_patches"):
-            result.warnings.append(f"mesh '{mesh.name}': {orep['thinned_patches']} slabs were "
-                                   "thinned where they folded over (patches narrower than "
-                                   "the extent)")
+    if job.bake.strict:
+        built = _outlines_strict(job, scene, reports, check_options.mesh_class, result, tracer)
+    else:
+        built = _outlines_ladder(job, scene, reports, check_options.mesh_class, result, tracer)
+    if built is None:
+        return
+    outlines, mesh_meta, baked = built
 
     provenance = {"tool": "outlinebake", "version": __version__, "options": options,
                   "source": {"name": src.name, "sha256": own_hash, "content_sha256": full_hash}}
@@ -480,6 +419,144 @@ def _bake_asset(job: AssetJob, result: AssetResult) -> None:
                    baked if tracer is not None else None)
     _cache_store(job, key)
     result.status = "built"
+
+
+def _outlines_ladder(job: AssetJob, scene: Scene, reports, cls: str | None,
+                     result: AssetResult, tracer) -> tuple[list, list, list]:
+    """The default: every drawn mesh gets an outline by the first rung of the ladder
+    that proves it (:func:`~outlinebake.core.ladder.outline_ladder`); the check's
+    findings become warnings, and one mesh never fails the asset."""
+    from .core.ladder import Rung, outline_ladder
+
+    repair_options = job.config.options("repair")
+    outlines: list[Mesh | None] = []
+    mesh_meta: list[dict | None] = []
+    baked: list[Mesh | None] = []
+    for i, (mesh, rep) in enumerate(zip(scene.meshes, reports)):
+        if not scene.nodes_of(i):
+            outlines.append(None)
+            mesh_meta.append(None)
+            baked.append(None)
+            continue
+        result.warnings += [f"mesh '{rep.name}': {f.code} {f.message}" for f in rep.findings
+                            if f.severity in (Severity.ERROR, Severity.WARNING)]
+        out = outline_ladder(mesh, rep, job.outline, job.concave, repair_options, job.wrap,
+                             max_fill_area=job.bake.max_fill_area, mesh_class=cls)
+        result.warnings += out.warnings
+        if out.outline is None:
+            outlines.append(None)
+            mesh_meta.append(None)
+            baked.append(None)
+            result.meshes.append({"name": mesh.name, "nodes": len(scene.nodes_of(i)),
+                                  "rung": str(out.rung), "reason": out.reason,
+                                  "faces_in": mesh.n_faces, "faces_out": 0})
+            result.warnings.append(f"mesh '{mesh.name}': {out.reason}")
+            continue
+        _record(job, scene, i, mesh, out.outline, out.report, cls, tracer, result,
+                (outlines, mesh_meta, baked), rung=out.rung, reason=out.reason)
+    return outlines, mesh_meta, baked
+
+
+def _record(job: AssetJob, scene: Scene, i: int, mesh: Mesh, shell: Mesh, orep: dict,
+            cls: str | None, tracer, result: AssetResult, into: tuple[list, list, list],
+            rung=None, reason: str | None = None) -> None:
+    """Append mesh ``i``'s outline, its side-car metadata, its baked AO (``--concave
+    bake``) and its report entry; warn about self-intersections and thinned slabs."""
+    outlines, mesh_meta, baked = into
+    meta = {"source_mesh": mesh.name,
+            "class": orep["mesh_class"] if cls in (None, "auto") else cls,
+            "kind": orep["kind"], "concave": job.concave.concave,
+            "extent": orep["extent"], "clearance": orep.get("min_clearance"),
+            "faces_in": mesh.n_faces, "faces_out": shell.n_faces,
+            "simplify_achieved": orep.get("simplify_achieved", 0.0),
+            "self_intersections": orep.get("self_intersections")}
+    if rung is not None:
+        meta.update(rung=str(rung), reason=reason)
+    if orep["kind"] == "slabs":
+        meta.update(patches=orep["patches"], slabs=orep["slabs"],
+                    crease_edges=orep["crease_edges"])
+    if orep["kind"] == "wrap":
+        meta.update(method=orep["method"], alpha=orep["alpha"])
+    outlines.append(shell.replace(name=f"{mesh.name}_outline",
+                                  metadata={"extras": {"outlinebake": meta}}))
+    mesh_meta.append(meta)
+    entry = {"name": mesh.name, "nodes": len(scene.nodes_of(i)), **meta}
+    if tracer is not None:
+        ao: BakedAO = bake_mesh_ao(mesh, orep["extent"], tracer, job.bakeao,
+                                   weld_tolerance=job.outline.weld_tolerance)
+        baked.append(ao.mesh(f"{mesh.name}{AO_SUFFIX}"))
+        entry["baked_ao"] = ao.stats()
+    else:
+        baked.append(None)
+    result.meshes.append(entry)
+    if orep.get("self_intersections"):
+        result.warnings.append(f"mesh '{mesh.name}': outline has "
+                               f"{orep['self_intersections']} self-intersecting faces "
+                               "(deep concavity; lower the extent)")
+    if orep.get("thinned_patches"):
+        result.warnings.append(f"mesh '{mesh.name}': {orep['thinned_patches']} slabs were "
+                               "thinned where they folded over (patches narrower than "
+                               "the extent)")
+
+
+def _outlines_strict(job: AssetJob, scene: Scene, reports, cls: str | None,
+                     result: AssetResult, tracer) -> tuple[list, list, list] | None:
+    """``--strict``: a mesh that is not closed fails the asset with the check's findings
+    (or is repaired first with ``--repair``); an outline that is not proven fails it."""
+    from .core.repair import repair_mesh
+
+    meshes = list(scene.meshes)
+    for i, rep in enumerate(reports):
+        errors = [f for f in rep.findings if f.severity is Severity.ERROR]
+        if not errors:
+            continue
+        if cls == "open" and job.concave.concave == "split":
+            continue  # open surfaces get slabs
+        if cls == "open":
+            result.findings += [{"mesh": rep.name, "code": f.code, "message": f.message}
+                                for f in errors]
+            result.error = _needs_closed(rep.name, job.concave.concave)
+            return None
+        if job.bake.repair:
+            repair_opts = dataclasses.replace(job.config.options("repair"), mesh_class=cls)
+            fixed, rrep = repair_mesh(meshes[i], repair_opts)
+            meshes[i] = fixed
+            result.warnings.append(f"mesh '{rep.name}' repaired: {rrep.summary()}")
+        else:
+            result.findings += [{"mesh": rep.name, "code": f.code, "message": f.message,
+                                 "count": f.count} for f in errors]
+    if result.findings:
+        codes = sorted({f["code"] for f in result.findings})
+        result.error = (f"not closed ({', '.join(codes)}); fix the source, run with --repair, "
+                        "or mark the mesh open in the config")
+        return None
+    for rep in reports:
+        result.warnings += [f"mesh '{rep.name}': {f.code} {f.message}" for f in rep.findings
+                            if f.severity is Severity.WARNING]
+
+    outlines: list[Mesh | None] = []
+    mesh_meta: list[dict | None] = []
+    baked: list[Mesh | None] = []
+    for i, mesh in enumerate(meshes):
+        if not scene.nodes_of(i):
+            outlines.append(None)
+            mesh_meta.append(None)
+            baked.append(None)
+            continue
+        if job.concave.concave != "split" and not is_closed(mesh.vertices, mesh.faces,
+                                                            job.outline.weld_tolerance):
+            result.error = _needs_closed(mesh.name, job.concave.concave)
+            return None
+        shell, orep = mesh_outline(mesh, job.outline, job.concave)
+        if not (orep["closed"] and orep["inside_all"]):
+            what = (f"min clearance {orep['min_clearance']:.3f} x extent"
+                    if orep.get("min_clearance") is not None
+                    else f"{orep.get('uncovered', 0)} points inside no slab")
+            raise OutlinebakeError(f"the outline of mesh '{mesh.name}' does not enclose it "
+                                   f"({what}): lower --simplify or --extent")
+        _record(job, scene, i, mesh, shell, orep, cls, tracer, result,
+                (outlines, mesh_meta, baked))
+    return outlines, mesh_meta, baked
 
 
 def _needs_closed(mesh: str, mode: str) -> str:
@@ -572,12 +649,14 @@ def plan_jobs(pairs: Sequence[tuple[Path, Path]], config: Config, bake: BakeOpti
               outline: OutlineOptions, *, out_dir: Path | None, mesh_class: str | None = None,
               force: bool = False, cache_dir: Path | None = None,
               concave: ConcaveOptions | None = None,
-              bakeao: BakeAOOptions | None = None) -> list[AssetJob]:
+              bakeao: BakeAOOptions | None = None,
+              wrap: WrapOptions | None = None) -> list[AssetJob]:
     cache = cache_dir or (out_dir or Path.cwd()) / ".outlinebake-cache"
     concave = concave or config.options("concave")
     bakeao = bakeao or config.options("bakeao", BakeAOOptions)
+    wrap = wrap or config.options("wrap", WrapOptions)
     return [AssetJob(str(f), sidecar_paths(f, base, out_dir, bake), config, bake, outline,
-                     mesh_class, force, str(cache), concave, bakeao) for f, base in pairs]
+                     mesh_class, force, str(cache), concave, bakeao, wrap) for f, base in pairs]
 
 
 def run_jobs(jobs: Sequence[AssetJob], *, workers: int = 1, scheduler: str | None = None,
@@ -630,6 +709,7 @@ def bake(inputs: Iterable[str | os.PathLike], config: Config | None = None, *,
          bake_options: BakeOptions | None = None, outline_options: OutlineOptions | None = None,
          concave_options: ConcaveOptions | None = None,
          bakeao_options: BakeAOOptions | None = None,
+         wrap_options: WrapOptions | None = None,
          out_dir: str | os.PathLike | None = None, workers: int = 1, force: bool = False,
          dry_run: bool = False, shard_spec: str | None = None, scheduler: str | None = None,
          mesh_class: str | None = None, cache_dir: str | os.PathLike | None = None,
@@ -649,7 +729,7 @@ def bake(inputs: Iterable[str | os.PathLike], config: Config | None = None, *,
     jobs = plan_jobs(pairs, config, bake_options, outline_options,
                      out_dir=Path(out_dir) if out_dir else None, mesh_class=mesh_class,
                      force=force, cache_dir=Path(cache_dir) if cache_dir else None,
-                     concave=concave_options, bakeao=bakeao_options)
+                     concave=concave_options, bakeao=bakeao_options, wrap=wrap_options)
     if on_start:
         on_start(len(jobs))
     if dry_run:

@@ -62,11 +62,13 @@ def _load_sections() -> dict[str, type]:
         from .core.outline import OutlineOptions
         from .core.bakeao import BakeAOOptions
         from .core.regions import ConcaveOptions
+        from .core.wrap import WrapOptions
         from .render.renderer import RenderOptions
         from .render.verify import VerifyOptions
         SECTIONS["outline"] = OutlineOptions
         SECTIONS["concave"] = ConcaveOptions
         SECTIONS["bakeao"] = BakeAOOptions
+        SECTIONS["wrap"] = WrapOptions
         SECTIONS["bake"] = BakeOptions
         SECTIONS["render"] = RenderOptions
         SECTIONS["verify"] = VerifyOptions

@@ -141,15 +141,21 @@ def test_real_assets_bake_and_load_back(tmp_path, rel):
 
 def test_an_outline_that_does_not_enclose_fails_the_asset_and_writes_nothing(tmp_path):
     """Paper offsets (the unit average) cut into a sharp tetrahedron: its outline does not
-    enclose it, so the asset fails with the reason and no side-car is written."""
+    enclose it, so with --strict the asset fails with the reason and no side-car is
+    written; by default the mesh takes the wrap and says why."""
+    from outlinebake.bake import BakeOptions
     from outlinebake.core.outline import OutlineOptions
     src = tmp_path / "tetra.glb"
     write_scene(src, Scene.single(tetra_mesh("tetra")))
-    (r,) = bake([src], outline_options=OutlineOptions(offset="paper")).results
+    (r,) = bake([src], outline_options=OutlineOptions(offset="paper"),
+                bake_options=BakeOptions(strict=True)).results
     assert r.status == "failed" and "does not enclose" in r.error
     assert not list(tmp_path.glob("*.outline.*"))
-    (r,) = bake([src]).results  # miter offsets keep every face extent away
+    (r,) = bake([src], outline_options=OutlineOptions(offset="paper")).results
     assert r.status == "built"
+    assert r.meshes[0]["rung"] == "wrap" and "could not be proven" in r.meshes[0]["reason"]
+    (r,) = bake([src], force=True).results  # miter offsets keep every face extent away
+    assert r.status == "built" and r.meshes[0]["rung"] == "shell"
 
 
 def test_instancing_is_kept(tmp_path):
@@ -216,7 +222,8 @@ def test_failing_asset_does_not_stop_the_others(tmp_path, capsys):
     holed = cube_mesh("holed")
     write_scene(tmp_path / "holed.glb", Scene.single(holed.replace(faces=holed.faces[1:])))
     (tmp_path / "junk.glb").write_bytes(b"junk" * 10)
-    code = main(["bake", str(tmp_path), "-j", "1", "--report", str(tmp_path / "r.json")])
+    code = main(["bake", str(tmp_path), "-j", "1", "--strict", "--report",
+                 str(tmp_path / "r.json")])
     assert code == 1
     report = json.loads((tmp_path / "r.json").read_text())
     by = {r["source"].rsplit("/", 1)[-1]: r for r in report["assets"]}
@@ -226,8 +233,19 @@ def test_failing_asset_does_not_stop_the_others(tmp_path, capsys):
     assert report["summary"]["failed"] == 2
     out = capsys.readouterr().out
     assert "holed.glb: failed" in out and "--repair" in out
-    # --repair bakes it
-    assert main(["bake", str(tmp_path / "holed.glb"), "--repair", "-j", "1"]) == 0
+    # --strict --repair bakes it
+    assert main(["bake", str(tmp_path / "holed.glb"), "--strict", "--repair", "-j", "1"]) == 0
+    capsys.readouterr()
+    # by default the holed mesh is repaired and only the unreadable file fails
+    code = main(["bake", str(tmp_path), "-j", "1", "--force", "--report",
+                 str(tmp_path / "r2.json")])
+    assert code == 1
+    report = json.loads((tmp_path / "r2.json").read_text())
+    by = {r["source"].rsplit("/", 1)[-1]: r for r in report["assets"]}
+    assert by["holed.glb"]["status"] == "built"
+    assert by["holed.glb"]["meshes"][0]["rung"] == "repaired"
+    assert any("OB001" in w for w in by["holed.glb"]["warnings"])
+    assert report["summary"]["failed"] == 1
     capsys.readouterr()
 
 

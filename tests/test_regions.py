@@ -265,7 +265,7 @@ def test_split_on_the_real_interior_scene():
 # ------------------------------------------------------------------ bake
 
 def test_open_meshes_marked_open_bake_to_slabs_and_load_back(tmp_path):
-    from outlinebake.bake import bake, sidecar_stem
+    from outlinebake.bake import BakeOptions, bake, sidecar_stem
     from outlinebake.io import read_scene, write_scene
 
     src = tmp_path / "plate.glb"
@@ -278,12 +278,16 @@ def test_open_meshes_marked_open_bake_to_slabs_and_load_back(tmp_path):
     mesh = read_scene(src).meshes[0]
     pts = np.vstack([mesh.vertices, mesh.vertices[mesh.faces].mean(axis=1)])
     assert (coverage(read_scene(src), back, pts) >= 1).all()
-    # without the class, an open mesh still fails the lint
-    run = bake([src], out_dir=tmp_path / "out2", cache_dir=tmp_path / "c2")
+    # without the class, an open mesh fails a strict bake (the lint) ...
+    strict = BakeOptions(strict=True)
+    run = bake([src], out_dir=tmp_path / "out2", cache_dir=tmp_path / "c2", bake_options=strict)
     assert run.results[0].status == "failed" and "not closed" in run.results[0].error
+    # ... and by default gets an outline all the same
+    run = bake([src], out_dir=tmp_path / "out4", cache_dir=tmp_path / "c4")
+    assert run.results[0].status == "built" and run.results[0].meshes[0]["rung"] == "wrap"
     # the paper's single outline refuses open meshes with a clear reason
     run = bake([src], out_dir=tmp_path / "out3", cache_dir=tmp_path / "c3", mesh_class="open",
-               concave_options=ConcaveOptions(concave="ignore"))
+               concave_options=ConcaveOptions(concave="ignore"), bake_options=strict)
     assert run.results[0].status == "failed" and "--concave split" in run.results[0].error
 
 

@@ -75,8 +75,15 @@ def register(sub) -> None:
     bakeao_names = add_option_flags(p, BakeAOOptions, title="--concave bake: the baked AO "
                                     "(also [tool.outlinebake.bakeao])",
                                     rename={"samples": "ao-samples", "seed": "ao-seed"})
+    from ..core.wrap import WrapOptions
+    wrap_names = add_option_flags(p, WrapOptions, title="the wrap, for meshes that neither "
+                                  "closed shells nor slabs serve (also [tool.outlinebake.wrap])",
+                                  rename={n: f"wrap-{n.replace('_', '-')}" for n in
+                                          ("alpha", "offset", "grow", "simplify",
+                                           "min_clearance")})
     p.set_defaults(run=run, bake_names=bake_names, outline_names=outline_names,
-                   concave_names=concave_names, bakeao_names=bakeao_names)
+                   concave_names=concave_names, bakeao_names=bakeao_names,
+                   wrap_names=wrap_names)
 
 
 def _plain_line(n: int, total: int, r: AssetResult) -> str:
@@ -92,11 +99,12 @@ def run(args: argparse.Namespace) -> int:
     outline_options = apply_flags(config.options("outline"), args, args.outline_names)
     concave_options = apply_flags(config.options("concave"), args, args.concave_names)
     bakeao_options = apply_flags(config.options("bakeao"), args, args.bakeao_names)
+    wrap_options = apply_flags(config.options("wrap"), args, args.wrap_names)
     progress = Progress("baking", args.quiet or args.dry_run, plain=_plain_line)
     try:
         result = bake(args.paths, config, bake_options=bake_options,
                       outline_options=outline_options, concave_options=concave_options,
-                      bakeao_options=bakeao_options,
+                      bakeao_options=bakeao_options, wrap_options=wrap_options,
                       out_dir=args.output, workers=args.jobs,
                       force=args.force, dry_run=args.dry_run, shard_spec=args.shard,
                       scheduler=args.scheduler, mesh_class=args.mesh_class,

@@ -1303,6 +1303,13 @@ def _closest(v: np.ndarray, f: np.ndarray, p: np.ndarray, bound: Any = None, *,
     from . import _geom_kernels as gk
 
     tris = tris or _Triangles(v, f)
+    if pts is None and k > 1:
+        # the point tree's block bounds assume distinct points: measure each position
+        # once and give its result to every copy
+        pu, inv = np.unique(p, axis=0, return_inverse=True)
+        if len(pu) < k:
+            return _closest_unique(v, f, p, pu, inv.reshape(-1), bound, tris,
+                                   distance_only, tolerance)
     pts = pts or _Points(p)
     if bound is None or isinstance(bound, str):
         # upper bound: the exact distance to the triangle with the nearest centroid;
@@ -1373,6 +1380,31 @@ def _closest(v: np.ndarray, f: np.ndarray, p: np.ndarray, bound: Any = None, *,
         return pts.unsort(d), None, None, None
     tri = np.where(found, tris.order[best_t], -1)
     return pts.unsort(d), pts.unsort(tri), pts.unsort(best_r), pts.unsort(best_q.T)
+
+
+def _closest_unique(v, f, p, pu, inv, bound, tris, distance_only, tolerance):
+    """:func:`_closest` of points with repeats: each distinct point ``pu`` once
+    (``p = pu[inv]``); a per-point ``bound`` is measured to the largest of its
+    copies' bounds and cut back to each copy's own."""
+    own = None
+    b = bound
+    if bound is not None and not isinstance(bound, str):
+        own = np.asarray(bound, np.float64).reshape(-1)
+        b = np.full(len(pu), -np.inf)
+        np.maximum.at(b, inv, own)
+    d, t, r, q = _closest(v, f, pu, b, tris=tris, distance_only=distance_only,
+                          tolerance=tolerance)
+    d = d[inv]
+    far = None
+    if own is not None:
+        far = d > own
+        d = np.where(far, np.inf, d)
+    if distance_only:
+        return d, None, None, None
+    t, r, q = t[inv], r[inv], q[inv]
+    if far is not None:
+        t = np.where(far, -1, t)
+    return d, t, r, q
 
 
 def _self_intersections(tris: _Triangles, f: np.ndarray) -> np.ndarray:

@@ -1,0 +1,104 @@
+"""`bake` on real content: every asset of ../shared/assets with default settings.
+
+    python benchmarks/corpus.py [--assets ../shared/assets] [--jobs 1,2] [--json out.json]
+
+Baseline, measured in the same run: reading every file and running
+fast-simplification (50 %) on each of its meshes, which is the least a baker
+must do. Then ``bake`` of the same files, no cache, once per ``--jobs`` value.
+Prints per setting the time and the ratio to the baseline (goal: <= 4), the
+meshes by rung of the outline ladder (shell, repaired, slabs, wrap, none),
+the outline faces over the source faces (goal: <= 3), the smallest clearance
+and the assets over 1 s per 10k faces (goal: none; from the -j 1 run).
+"""
+
+from __future__ import annotations
+
+import argparse
+import collections
+import json
+import sys
+import tempfile
+import time
+from pathlib import Path
+
+import numpy as np
+
+from outlinebake.bake import bake, discover_sources
+from outlinebake.io import read_scene
+
+
+def baseline(files: list[Path]) -> tuple[float, int]:
+    import fast_simplification
+
+    t = time.perf_counter()
+    faces = 0
+    for f in files:
+        for m in read_scene(f).meshes:
+            faces += m.n_faces
+            if m.n_faces >= 4:
+                fast_simplification.simplify(np.array(m.vertices, np.float64, order="C"),
+                                             np.array(m.faces, np.int64, order="C"),
+                                             target_reduction=0.5)
+    return time.perf_counter() - t, faces
+
+
+def main() -> int:
+    here = Path(__file__).resolve().parent
+    ap = argparse.ArgumentParser(description=__doc__,
+                                 formatter_class=argparse.RawTextHelpFormatter)
+    ap.add_argument("--assets", type=Path, default=here.parent.parent / "shared" / "assets")
+    ap.add_argument("--jobs", default="1,2", help="comma-separated worker counts")
+    ap.add_argument("--json", type=Path, help="write every figure here")
+    args = ap.parse_args()
+    if not args.assets.is_dir():
+        print(f"no assets at {args.assets}", file=sys.stderr)
+        return 2
+    pairs, problems = discover_sources([args.assets])
+    files = [p for p, _ in pairs]
+    print(f"{len(files)} files under {args.assets} ({len(problems)} not readable)")
+    base_s, faces = baseline(files)
+    print(f"baseline (read + fast-simplification): {base_s:.2f} s for {faces:,} faces")
+    figures: dict = {"files": len(files), "faces": faces, "baseline_s": base_s, "runs": {}}
+    for jobs in [int(j) for j in args.jobs.split(",")]:
+        with tempfile.TemporaryDirectory(prefix="outlinebake-corpus-") as out:
+            t = time.perf_counter()
+            run = bake([args.assets], out_dir=out, workers=jobs, force=True,
+                       cache_dir=Path(out) / "cache")
+            s = time.perf_counter() - t
+        rungs = collections.Counter(m.get("rung", m.get("kind")) for r in run.results
+                                    for m in r.meshes)
+        faces_in = sum(r.faces_in for r in run.results)
+        faces_out = sum(r.faces_out for r in run.results)
+        clear = [m["clearance"] for r in run.results for m in r.meshes
+                 if m.get("clearance") is not None]
+        slow = sorted(((r.seconds / max(r.faces_in, 1) * 1e4, r.source, r.seconds, r.faces_in)
+                       for r in run.results if r.status == "built"), reverse=True)
+        over = [x for x in slow if x[0] > 1.0 and x[2] > 0.2]
+        built = sum(r.status == "built" for r in run.results)
+        print(f"\n-j {jobs}: {s:.2f} s, {s / base_s:.2f}x the baseline; files built {built} "
+              f"of {len(run.results)}; meshes {sum(rungs.values())}: "
+              + ", ".join(f"{k} {v}" for k, v in sorted(rungs.items())))
+        print(f"  outline faces {faces_out:,} / source {faces_in:,} = "
+              f"{faces_out / max(faces_in, 1):.2f}x; smallest clearance "
+              f"{min(clear) if clear else float('nan'):.3f} x extent, "
+              f"{sum(c < 0.25 for c in clear)} meshes under 0.25")
+        if jobs == 1:
+            print(f"  assets over 1 s per 10k faces (and 0.2 s): {len(over)}")
+            for per, src, sec, n in slow[:8]:
+                print(f"    {per:6.2f} s/10k  {sec:6.2f} s  {n:7,} faces  {Path(src).name}")
+        for r in run.results:
+            if r.status == "failed":
+                print(f"  FAILED {r.source}: {r.error}")
+        figures["runs"][str(jobs)] = {
+            "seconds": s, "ratio": s / base_s, "built": built, "assets": len(run.results),
+            "rungs": dict(rungs), "faces_in": faces_in, "faces_out": faces_out,
+            "min_clearance": min(clear) if clear else None,
+            "slowest": [{"s_per_10k": a, "source": b, "seconds": c, "faces": d}
+                        for a, b, c, d in slow[:20]]}
+    if args.json:
+        args.json.write_text(json.dumps(figures, indent=1))
+    return 0
+
+
+if __name__ == "__main__":
+    sys.exit(main())

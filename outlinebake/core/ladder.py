@@ -1,0 +1,218 @@
+"""The outline ladder: an outline for every mesh, whatever state it is in.
+
+Real content is open, non-manifold and made of loose pieces. ``bake`` by
+default gives every mesh an outline and says which rung of this ladder it
+took and why (:class:`Rung`):
+
+1. ``shell`` / ``slabs`` — the mesh is closed: its extruded shell, or crease
+   slabs where it has concave creases (``concave="split"``), proven to enclose it.
+2. ``repaired`` — the check finds errors, but :func:`~outlinebake.core.repair.repair_mesh`
+   closes it within ``max-deviation`` and its hole fillings stay small (at most
+   ``max-fill-area`` of the mesh's area: a border as large as the mesh is a
+   sheet meant to be open, a curtain, a terrain tile or a decal, and is not
+   capped): the repaired mesh's shell or slabs.
+3. ``slabs`` for a mesh the configuration marks ``open`` (with ``concave="split"``),
+   where they prove enclosure.
+4. ``wrap`` — anything else, and any outline above that could not be proven:
+   :func:`~outlinebake.core.wrap.wrap_outline`, closed and enclosing by
+   construction, proven like the others.
+
+``bake --strict`` does not use the ladder: a mesh that is not closed is an
+error there (the asset fails with the check's findings), as ``check`` reports it.
+Everything here is data: no printing, no files.
+"""
+
+from __future__ import annotations
+
+import dataclasses
+import enum
+from dataclasses import dataclass, field
+from typing import Any
+
+import numpy as np
+
+from ..errors import OutlinebakeError
+from .check import MeshReport, Severity
+from .mesh import Mesh
+from .normals import resolve_extent
+from .wrap import WrapOptions, WrapReport, wrap_outline
+
+
+class Rung(str, enum.Enum):
+    """How a mesh got its outline."""
+
+    SHELL = "shell"
+    SLABS = "slabs"
+    REPAIRED = "repaired"
+    WRAP = "wrap"
+    NONE = "none"
+
+    def __str__(self) -> str:
+        return self.value
+
+
+@dataclass
+class MeshOutcome:
+    """The outline of one mesh and how it was made. ``outline`` is ``None`` only for
+    a mesh without size (every vertex in one point)."""
+
+    name: str
+    rung: Rung
+    reason: str
+    outline: Mesh | None
+    report: dict[str, Any]
+    warnings: list[str] = field(default_factory=list)
+
+
+def _errors(rep: MeshReport) -> list:
+    return [f for f in rep.findings if f.severity is Severity.ERROR]
+
+
+class _OpenSheet(Exception):
+    def __init__(self, share: float) -> None:
+        super().__init__(share)
+        self.share = share
+
+
+def fill_area_bound(mesh: Mesh, weld_tolerance: float) -> float:
+    """A lower bound on the area any filling of the mesh's borders must add.
+
+    A surface spanning a closed loop has at least the length of the loop's vector
+    area (1/2 sum of p_i x p_i+1) as area; this sums it over the border loops
+    (boundary edges of the welded mesh, grouped by connectivity). O(faces), and
+    cheap next to repair's hole filling, so sheets meant to be open are told
+    apart before any triangulation.
+    """
+    from scipy.sparse import coo_matrix
+    from scipy.sparse.csgraph import connected_components
+
+    from .mesh import edge_topology, weld
+
+    w = weld(mesh.vertices, mesh.faces, weld_tolerance)
+    f = np.asarray(w.faces, np.int64)
+    f = f[(f[:, 0] != f[:, 1]) & (f[:, 1] != f[:, 2]) & (f[:, 0] != f[:, 2])]
+    if not len(f):
+        return 0.0
+    v = np.asarray(w.vertices, np.float64)
+    v = v - (v.min(axis=0) + v.max(axis=0)) * 0.5
+    topo = edge_topology(f, len(v))
+    border = np.flatnonzero(topo.face_count == 1)
+    if not len(border):
+        return 0.0
+    h = topo.order[topo.start[border]]
+    a = f[h // 3, h % 3]
+    b = f[h // 3, (h % 3 + 1) % 3]
+    n = len(v)
+    graph = coo_matrix((np.ones(len(a)), (a, b)), shape=(n, n))
+    _, label = connected_components(graph, directed=False)
+    loop = label[a]
+    cross = 0.5 * np.cross(v[a], v[b])
+    vec = np.zeros((label.max() + 1, 3))
+    np.add.at(vec, loop, cross)
+    return float(np.linalg.norm(vec, axis=1).sum())
+
+
+def _area(mesh: Mesh) -> float:
+    v = np.asarray(mesh.vertices, np.float64)
+    f = np.asarray(mesh.faces, np.int64).reshape(-1, 3)
+    if not len(f):
+        return 0.0
+    t = v[f]
+    a = 0.5 * np.linalg.norm(np.cross(t[:, 1] - t[:, 0], t[:, 2] - t[:, 0]), axis=1)
+    return float(a[np.isfinite(a)].sum())
+
+
+def _proven(orep: dict) -> bool:
+    return bool(orep.get("closed") and orep.get("inside_all"))
+
+
+def _why_not(orep: dict) -> str:
+    if not orep.get("closed"):
+        return "the outline is not closed"
+    if orep.get("min_clearance") is not None:
+        return f"smallest clearance {orep['min_clearance']:.3f} x extent"
+    n = orep.get("uncovered", 0)
+    return f"{n} {'point' if n == 1 else 'points'} inside no slab"
+
+
+def outline_ladder(mesh: Mesh, check: MeshReport, outline_options, concave_options,
+                   repair_options, wrap_options: WrapOptions | None = None, *,
+                   max_fill_area: float = 0.25,
+                   mesh_class: str | None = None) -> MeshOutcome:
+    """An outline for ``mesh`` by the first rung of the ladder that proves it.
+
+    ``check``: the mesh's check report (its errors decide whether it is closed).
+    ``mesh_class``: the configured class (``open`` allows slabs without repair).
+    ``max_fill_area``: the largest area repair may add in hole fillings, as a
+    fraction of the mesh's own area. Never raises for a bad mesh.
+    """
+    from .regions import mesh_outline
+    from .repair import repair_mesh
+
+    errors = _errors(check)
+    split = concave_options.concave == "split"
+    tried: list[str] = []
+    warnings: list[str] = []
+    if not errors:
+        shell, orep = mesh_outline(mesh, outline_options, concave_options)
+        if _proven(orep):
+            rung = Rung.SLABS if orep["kind"] == "slabs" else Rung.SHELL
+            return MeshOutcome(mesh.name, rung, "closed", shell, orep)
+        tried.append(f"its {orep['kind']} could not be proven ({_why_not(orep)})")
+    else:
+        codes = ", ".join(sorted({f.code for f in errors}))
+        if mesh_class == "open" and split:
+            shell, orep = mesh_outline(mesh, outline_options, concave_options)
+            if _proven(orep):
+                return MeshOutcome(mesh.name, Rung.SLABS, f"open ({codes})", shell, orep)
+            tried.append(f"its slabs could not be proven ({_why_not(orep)})")
+        else:
+            cls = mesh_class if mesh_class not in (None, "auto", "open") else "object"
+            area = _area(mesh)
+            least = fill_area_bound(mesh, outline_options.weld_tolerance)
+            try:
+                if least > max_fill_area * area:
+                    raise _OpenSheet(least / max(area, 1e-300))
+                fixed, rrep = repair_mesh(mesh, dataclasses.replace(repair_options,
+                                                                    mesh_class=cls))
+            except _OpenSheet as exc:
+                tried.append(f"not closed ({codes}); capping its borders would add at least "
+                             f"{100 * exc.share:.3g}% to its area (limit "
+                             f"{100 * max_fill_area:.3g}%): an open sheet")
+            except OutlinebakeError as exc:
+                tried.append(f"not closed ({codes}) and repair refused: {exc}")
+            else:
+                added = _area(fixed) / max(area, 1e-300) - 1.0
+                if rrep.holes_filled and added > max_fill_area:
+                    tried.append(
+                        f"not closed ({codes}); capping its borders would add "
+                        f"{100 * added:.3g}% to its area (limit {100 * max_fill_area:.3g}%): "
+                        "an open sheet")
+                else:
+                    shell, orep = mesh_outline(fixed, outline_options, concave_options)
+                    if _proven(orep):
+                        orep = {**orep, "repair": rrep.to_dict()}
+                        return MeshOutcome(mesh.name, Rung.REPAIRED,
+                                           f"not closed ({codes}); {rrep.summary()}",
+                                           shell, orep)
+                    tried.append(f"repaired ({codes}), but its {orep['kind']} could not be "
+                                 f"proven ({_why_not(orep)})")
+    extent = resolve_extent(mesh.vertices, outline_options.offset_options())
+    if not extent > 0:
+        return MeshOutcome(mesh.name, Rung.NONE, "the mesh has no size (all its vertices "
+                           "in one point): no outline", None, {}, warnings=warnings)
+    shell, wrep = wrap_outline(mesh, extent, wrap_options,
+                               weld_tolerance=outline_options.weld_tolerance)
+    warnings += [f"mesh '{mesh.name}': {m}" for m in wrep.messages]
+    return MeshOutcome(mesh.name, Rung.WRAP, "; ".join(tried), shell,
+                       _wrap_report(wrep, mesh), warnings)
+
+
+def _wrap_report(wrep: WrapReport, mesh: Mesh) -> dict[str, Any]:
+    """The wrap's report in the keys the other rungs' reports have."""
+    d = wrep.to_dict()
+    d.update(kind="wrap", closed=wrep.closed, inside_all=wrep.inside_all,
+             extent=wrep.extent, min_clearance=wrep.min_clearance, faces_in=mesh.n_faces,
+             faces_out=wrep.faces_out, simplify_achieved=wrep.simplify_achieved,
+             self_intersections=None, mesh_class="open")
+    return d

@@ -1,0 +1,293 @@
+"""Wrap outlines: a closed shell around any triangle soup, for meshes nothing else serves.
+
+A mesh that is open, non-manifold, inconsistently wound or made of loose
+pieces has no inside, so neither its own extruded shell nor crease slabs can
+be proven to enclose it. :func:`wrap_outline` builds an *offset wrap*: CGAL's
+3D alpha wrapping (``CGAL::alpha_wrap_3``, through the ``cgal`` package) of
+the mesh's faces (or of its points, where no face has area), at
+``offset = extent``. The result is watertight, orientable and 2-manifold, and
+lies outside the input by construction, about ``extent`` away from every part
+of it, on both sides of a sheet.
+
+The wrap is then simplified with fast-simplification (as far as
+``WrapOptions.simplify`` asks, backed off by halving) and *proven*: every source
+vertex and face centre must lie inside the simplified shell by at least
+``min_clearance`` x extent (:func:`~outlinebake.core.outline.measure_clearance`,
+exact float64 distances and winding numbers), and the shell must pass
+``check`` as a closed object. When even the unsimplified wrap cannot be
+proven (or CGAL is not installed), the convex hull of the points grown by a
+cube of half-side ``extent`` is returned: closed, convex and enclosing every
+point by at least ``extent`` by construction, if coarse.
+
+The probe size ``alpha`` (a multiple of the extent) decides how far the wrap
+follows concavities: cavities and gaps narrower than about ``alpha`` are
+bridged. The wrap's face count grows with the area over ``alpha**2``; the
+input's face count hardly matters.
+"""
+
+from __future__ import annotations
+
+import logging
+import math
+import os
+import tempfile
+from dataclasses import dataclass, field
+
+import numpy as np
+
+from ..errors import ConfigError
+from .mesh import Mesh, signed_volumes
+from .options import option
+
+log = logging.getLogger(__name__)
+
+#: simplification ratios below this are not tried (the unsimplified wrap is next)
+_MIN_RATIO = 0.1
+#: the wrap of a mesh whose box diagonal is under this x extent uses this x extent as scale
+_TINY = 1e-9
+
+
+@dataclass(frozen=True)
+class WrapOptions:
+    """Options of :func:`wrap_outline`."""
+
+    alpha: float = option(
+        4.0, "Size of the wrap's probe as a multiple of the extent: gaps and cavities "
+        "narrower than this are bridged; larger gives fewer faces and a looser wrap.",
+        "extent")
+    offset: float = option(
+        0.75, "How far the alpha wrap lies from the mesh before it is extruded.", "extent")
+    grow: float = option(
+        0.5, "How far the wrap is then extruded along its integrated normals (miter), so "
+        "that its faces, which may pass close to the mesh between their corners, clear it.",
+        "extent")
+    simplify: float = option(
+        0.75, "Fraction of the extruded wrap's faces removed with fast-simplification "
+        "(backed off until the result is proven to enclose the mesh).", "fraction")
+    min_clearance: float = option(
+        0.25, "Every source vertex and face centre must lie this far inside the wrap.",
+        "extent")
+
+    def __post_init__(self) -> None:
+        for name, value, lo in (("alpha", self.alpha, 0.5), ("offset", self.offset, 0.0),
+                                ("grow", self.grow, 0.0)):
+            if not (math.isfinite(value) and value > lo):
+                raise ConfigError(f"wrap {name} must be above {lo:g} (x extent); "
+                                  f"got {value!r}")
+        if not 0.0 <= self.simplify < 1.0:
+            raise ConfigError(f"wrap simplify must be in [0, 1); got {self.simplify!r}")
+        if not (math.isfinite(self.min_clearance) and 0.0 < self.min_clearance < 1.0):
+            raise ConfigError("wrap min-clearance must be in (0, 1); got "
+                              f"{self.min_clearance!r}")
+
+
+@dataclass(frozen=True)
+class WrapReport:
+    """What :func:`wrap_outline` built and proved. Data only.
+
+    ``method``: ``"alpha-wrap"`` (CGAL) or ``"hull"`` (the convex fallback).
+    ``min_clearance``: the smallest clearance of a source vertex or face centre,
+    divided by ``extent``. ``faces_wrap``: faces of the unsimplified wrap.
+    """
+
+    name: str
+    method: str
+    extent: float
+    alpha: float
+    faces_in: int
+    faces_wrap: int
+    faces_out: int
+    simplify_achieved: float
+    min_clearance: float
+    inside_all: bool
+    closed: bool
+    attempts: int
+    messages: tuple[str, ...] = field(default_factory=tuple)
+
+    def to_dict(self) -> dict:
+        return {"name": self.name, "method": self.method, "extent": self.extent,
+                "alpha": self.alpha, "faces_in": self.faces_in, "faces_wrap": self.faces_wrap,
+                "faces_out": self.faces_out, "simplify_achieved": self.simplify_achieved,
+                "min_clearance": self.min_clearance, "inside_all": self.inside_all,
+                "closed": self.closed, "attempts": self.attempts,
+                "messages": list(self.messages)}
+
+
+def has_cgal() -> bool:
+    """Whether CGAL's alpha wrapping can be imported."""
+    try:
+        import CGAL.CGAL_Alpha_wrap_3  # noqa: F401
+    except (ImportError, OSError):
+        return False
+    return True
+
+
+def source_points(vertices: np.ndarray, faces: np.ndarray) -> np.ndarray:
+    """The points an outline must enclose: the finite vertices the faces use and the
+    centres of the faces (all of them, in float64)."""
+    v = np.asarray(vertices, np.float64)
+    f = np.asarray(faces, np.int64).reshape(-1, 3)
+    ok = np.all(np.isfinite(v), axis=1)
+    f = f[np.all(ok[f], axis=1)] if len(f) else f
+    used = np.unique(f) if len(f) else np.flatnonzero(ok)
+    return np.concatenate([v[used], v[f].mean(axis=1)]) if len(f) else v[used]
+
+
+def wrap_outline(mesh: Mesh, extent: float, options: WrapOptions | None = None,
+                 *, weld_tolerance: float = 1e-6) -> tuple[Mesh, WrapReport]:
+    """A closed outward shell about ``extent`` outside every face of ``mesh``, proven.
+
+    Works on any input with at least one finite vertex: open, non-manifold,
+    inconsistently wound, self-intersecting, flat, a line or a point. Steps:
+    the alpha wrap at ``offset`` x extent; its miter extrusion by ``grow`` x
+    extent (:func:`~outlinebake.core.outline.outline_shell`, simplified as
+    ``simplify`` asks); the proof against the source (smallest clearance of a
+    source vertex or face centre >= ``min_clearance`` x extent, shell closed);
+    the same unsimplified if that fails; else the convex fallback
+    (:func:`hull_wrap`).
+    """
+    from .outline import OutlineOptions, _closed, measure_clearance, outline_shell
+
+    options = options or WrapOptions()
+    if not (math.isfinite(extent) and extent > 0):
+        raise ConfigError(f"wrap extent must be a positive distance; got {extent!r}")
+    v = np.asarray(mesh.vertices, np.float64)
+    f = np.asarray(mesh.faces, np.int64).reshape(-1, 3)
+    pts = source_points(v, f)
+    if not len(pts):
+        raise ConfigError(f"mesh {mesh.name!r} has no finite vertex to wrap")
+    messages: list[str] = []
+    need = options.min_clearance * extent
+    attempts, faces_wrap = 0, 0
+    wrap = None
+    if has_cgal():
+        try:
+            wv, wf = _alpha_wrap(v, f, options.alpha * extent, options.offset * extent)
+            if len(wf) >= 4:
+                wrap = Mesh(mesh.name, wv, wf)
+                faces_wrap = len(wf)
+        except RuntimeError as exc:  # pragma: no cover - CGAL refused the input
+            messages.append(f"alpha wrap failed ({exc}); convex hull used")
+    else:
+        messages.append('CGAL is not installed (pip install "outlinebake[wrap]"); '
+                        "convex hull used")
+    low = float("nan")
+    if wrap is not None:
+        for ratio in dict.fromkeys((options.simplify, 0.0)):
+            attempts += 1
+            shell, srep = outline_shell(wrap, OutlineOptions(
+                weld_tolerance=weld_tolerance, extent=options.grow * extent, simplify=ratio,
+                check_self_intersections=False))
+            if not srep.closed or shell.n_faces < 4:
+                continue
+            low = float(measure_clearance(shell.vertices, shell.faces, pts, inward=False).min())
+            if low >= need:
+                return shell, WrapReport(
+                    mesh.name, "alpha-wrap", float(extent), float(options.alpha), mesh.n_faces,
+                    faces_wrap, shell.n_faces, float(srep.simplify_achieved), low / extent,
+                    True, True, attempts, tuple(messages))
+        messages.append("the alpha wrap could not be proven to enclose the mesh (smallest "
+                        f"clearance {low / extent:.3f} x extent); convex hull used")
+    hv, hf = hull_wrap(pts, extent)
+    attempts += 1
+    low = float(measure_clearance(hv, hf, pts, inward=False).min())
+    closed = _closed(hv, hf, weld_tolerance)[0]
+    return Mesh(mesh.name, hv, hf), WrapReport(
+        mesh.name, "hull", float(extent), float(options.alpha), mesh.n_faces, faces_wrap,
+        len(hf), 0.0, low / extent, bool(low > 0), bool(closed), attempts, tuple(messages))
+
+
+def hull_wrap(points: np.ndarray, extent: float) -> tuple[np.ndarray, np.ndarray]:
+    """Convex hull of ``points`` grown by a cube of half-side ``extent`` (outward faces).
+
+    The cube holds the ball of radius ``extent``, so every point is at least
+    ``extent`` inside. Points are deduplicated first; the hull is taken around
+    their centre (float64).
+    """
+    from scipy.spatial import ConvexHull
+
+    p = np.unique(np.asarray(points, np.float64), axis=0)
+    centre = (p.min(axis=0) + p.max(axis=0)) * 0.5
+    corners = np.array([[x, y, z] for x in (-1, 1) for y in (-1, 1) for z in (-1, 1)],
+                       np.float64) * extent
+    grown = ((p - centre)[:, None, :] + corners[None]).reshape(-1, 3)
+    hull = ConvexHull(grown)
+    used = np.unique(hull.simplices)
+    remap = np.full(len(grown), -1, np.int64)
+    remap[used] = np.arange(len(used))
+    hv = grown[used]
+    hf = remap[hull.simplices].astype(np.int64)
+    # orient every face away from the hull's interior point
+    inner = hv.mean(axis=0)
+    n = np.cross(hv[hf[:, 1]] - hv[hf[:, 0]], hv[hf[:, 2]] - hv[hf[:, 0]])
+    flip = np.einsum("ij,ij->i", n, hv[hf[:, 0]] - inner) < 0
+    hf[flip] = hf[flip][:, ::-1]
+    return hv + centre, hf
+
+
+def _alpha_wrap(v: np.ndarray, f: np.ndarray, alpha: float, offset: float
+                ) -> tuple[np.ndarray, np.ndarray]:
+    """CGAL's alpha wrap of the faces with area (or of the points, if none has area),
+    computed around the box centre and scaled to a unit diagonal; outward faces."""
+    from CGAL.CGAL_Alpha_wrap_3 import Int_Vector, Point_3_Vector, Polygon_Vector, alpha_wrap_3
+    from CGAL.CGAL_Kernel import Point_3
+    from CGAL.CGAL_Polyhedron_3 import Polyhedron_3
+
+    finite = np.all(np.isfinite(v), axis=1)
+    if len(f):
+        f = f[np.all(finite[f], axis=1)]
+        a, b, c = v[f[:, 0]], v[f[:, 1]], v[f[:, 2]]
+        f = f[np.linalg.norm(np.cross(b - a, c - a), axis=1) > 0]
+    used = np.unique(f) if len(f) else np.flatnonzero(finite)
+    p = v[used]
+    lo, hi = p.min(axis=0), p.max(axis=0)
+    centre = (lo + hi) * 0.5
+    scale = max(float(np.linalg.norm(hi - lo)), offset, _TINY)
+    q = (p - centre) / scale
+    points = Point_3_Vector()
+    points.reserve(len(q))
+    for x, y, z in q.tolist():
+        points.append(Point_3(x, y, z))
+    out = Polyhedron_3()
+    if len(f):
+        remap = np.full(len(v), -1, np.int64)
+        remap[used] = np.arange(len(used))
+        polygons = Polygon_Vector()
+        polygons.reserve(len(f))
+        for i, j, k in remap[f].tolist():
+            tri = Int_Vector()
+            tri.append(i)
+            tri.append(j)
+            tri.append(k)
+            polygons.append(tri)
+        alpha_wrap_3(points, polygons, alpha / scale, offset / scale, out)
+    else:
+        alpha_wrap_3(points, alpha / scale, offset / scale, out)
+    wv = np.array([(pt.x(), pt.y(), pt.z()) for pt in out.points()], np.float64)
+    wf = _polyhedron_faces(out, len(wv))
+    if len(wf) and signed_volumes(wv, wf, np.zeros(len(wf), np.int64), 1)[0] < 0:
+        wf = wf[:, ::-1].copy()
+    return wv * scale + centre, wf
+
+
+def _polyhedron_faces(poly, n_vertices: int) -> np.ndarray:
+    """The triangles of a CGAL Polyhedron_3, as vertex indices in ``points()`` order.
+
+    The bindings give no vertex indices; its OFF writer numbers vertices in the
+    same order as ``points()``, so the faces are read back from that file.
+    """
+    with tempfile.TemporaryDirectory(prefix="outlinebake-wrap-") as d:
+        path = os.path.join(d, "wrap.off")
+        poly.write_to_file(path)
+        with open(path, encoding="ascii") as fh:
+            tokens = fh.read().split()
+    if not tokens or tokens[0] != "OFF":
+        raise RuntimeError("CGAL wrote no OFF file")
+    nv, nf = int(tokens[1]), int(tokens[2])
+    if nv != n_vertices:
+        raise RuntimeError(f"CGAL's OFF has {nv} vertices, points() {n_vertices}")
+    start = 4 + 3 * nv
+    rows = np.array(tokens[start:start + 4 * nf], np.int64).reshape(nf, 4)
+    if not np.all(rows[:, 0] == 3):
+        raise RuntimeError("the alpha wrap has faces that are not triangles")
+    return np.ascontiguousarray(rows[:, 1:])
