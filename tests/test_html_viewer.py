@@ -22,7 +22,7 @@ W, H = 320, 224
 READY = "window.OBViewer && window.OBViewer.ready"
 
 
-def _masks(scene_path: Path, tmp_path: Path, browser):  # noqa: F811
+def _masks(scene_path: Path, tmp_path: Path, browser, **options):  # noqa: F811
     from outlinebake.cli.html_viewer import viewer_html
     from outlinebake.io.registry import read_scene
     from outlinebake.render.camera import auto_views, gltf_cameras
@@ -31,7 +31,7 @@ def _masks(scene_path: Path, tmp_path: Path, browser):  # noqa: F811
     from outlinebake.render.verify import ao_radius, bake_outlines
 
     scene = read_scene(scene_path)
-    render = RenderOptions(width=W, height=H)
+    render = RenderOptions(width=W, height=H, **options)
     outlines = bake_outlines(scene, ao_radius(scene, render))
     cams = gltf_cameras(scene_path) or auto_views(scene, 1, aspect=W / H)
     cam = cams[0]
@@ -68,6 +68,14 @@ def test_browser_mask_agrees_with_renderer(scene_path, tmp_path, browser):  # no
           f"masked {ref.mean() * 100:.1f} % (renderer) / {web.mean() * 100:.1f} % (browser)")
     assert ref.any(), "the reference mask is empty: the comparison would say nothing"
     assert agree >= 0.99
+
+
+def test_browser_zpass_counting_agrees_too(tmp_path, browser):  # noqa: F811
+    """The paper's z-pass counting, from a camera outside every outline."""
+    ref, web = _masks(ROOT / "examples" / "scenes" / "desert_city.glb", tmp_path, browser,
+                      counting="zpass")
+    assert ref.any()
+    assert float((ref == web).mean()) >= 0.99
 
 
 @pytest.fixture(scope="module")

@@ -332,21 +332,25 @@
     gl.disable(gl.CULL_FACE);
     gl.bindVertexArray(G.open.vao);
     if (G.open.n) gl.drawElements(gl.TRIANGLES, G.open.n, gl.UNSIGNED_INT, 0);
-    // count (depth-fail)
+    // count: zfail (default) the faces behind the surface, back +1 and front -1;
+    // zpass (the paper's) the faces in front of it, front +1 and back -1
     if (needs.has("count")) {
+      const zfail = O.counting !== "zpass";
       gl.bindFramebuffer(gl.FRAMEBUFFER, T.fCount);
       gl.depthMask(false);
-      gl.clearBufferfv(gl.COLOR, 0, [data.inverted, 0, 0, 0]);
-      gl.depthFunc(gl.GREATER);
+      gl.clearBufferfv(gl.COLOR, 0, [zfail ? data.inverted : 0, 0, 0, 0]);
+      gl.depthFunc(zfail ? gl.GREATER : gl.LESS);
       gl.enable(gl.BLEND);
       gl.blendFunc(gl.ONE, gl.ONE);
       gl.enable(gl.CULL_FACE);
-      if (depthClamp) gl.enable(depthClamp.DEPTH_CLAMP_EXT);
+      if (depthClamp && zfail) gl.enable(depthClamp.DEPTH_CLAMP_EXT);
       gl.useProgram(P.count.program);
       gl.uniformMatrix4fv(P.count.u.u_mv, false, mv);
       gl.uniformMatrix4fv(P.count.u.u_proj, false, pj);
       gl.bindVertexArray(G.outline.vao);
-      for (const [cull, eq] of [[gl.FRONT, gl.FUNC_ADD], [gl.BACK, gl.FUNC_REVERSE_SUBTRACT]]) {
+      const order = zfail ? [[gl.FRONT, gl.FUNC_ADD], [gl.BACK, gl.FUNC_REVERSE_SUBTRACT]]
+        : [[gl.BACK, gl.FUNC_ADD], [gl.FRONT, gl.FUNC_REVERSE_SUBTRACT]];
+      for (const [cull, eq] of order) {
         gl.cullFace(cull);
         gl.blendEquation(eq);
         if (G.outline.n) gl.drawElements(gl.TRIANGLES, G.outline.n, gl.UNSIGNED_INT, 0);
@@ -500,6 +504,7 @@
   freeOpt.value = -1; freeOpt.textContent = "framed";
   camSel.append(freeOpt);
   function useCamera(i) {
+    camSel.value = i;
     if (i >= 0) {
       const c = data.cameras[i];
       orbit.set(c.eye, c.target, c.fov);
@@ -520,7 +525,8 @@
   status.textContent = `${data.counts.triangles.toLocaleString("en")} triangles, ` +
     `${data.counts.outline_triangles.toLocaleString("en")} outline triangles, ` +
     `${data.inverted} inward outline part${data.inverted === 1 ? "" : "s"} \u00b7 ` +
-    `count target ${floatBlend ? "R32F" : "R16F"}, depth clamp ${depthClamp ? "on" : "unavailable"} \u00b7 ` +
+    `${O.counting === "zpass" ? "z-pass" : "depth-fail"} counting into ${floatBlend ? "R32F" : "R16F"}, ` +
+    `depth clamp ${depthClamp ? "on" : "unavailable"} \u00b7 ` +
     OB.rendererName(gl);
 
   setPanel(state.panel);
