@@ -141,3 +141,19 @@ def test_sponza_report_stays_interactive(browser, tmp_path):  # noqa: F811
         p.close()
     print(f"\nSponza report: median frame {t['median']:.1f} ms (min {t['min']:.1f}, "
           f"max {t['max']:.1f}) over {t['n']} frames, {out.stat().st_size / 1e6:.1f} MB")
+
+
+def test_bake_report_html(browser, tmp_path):  # noqa: F811
+    """``bake --report-html``: the check's page of the sources, with what bake did."""
+    out = tmp_path / "bake.html"
+    rc = main(["bake", "--quiet", str(ROOT / "examples" / "assets"), "-o", str(tmp_path / "o"),
+               "--report-html", str(out)])
+    assert rc == 0
+    data = _data(out.read_text("utf-8"))
+    assert all(f["note"].startswith("bake: built") for f in data["files"])
+    p = Page(browser, out)
+    try:
+        assert p.eval("document.querySelectorAll('details.file .note').length") == len(data["files"])
+        p.check_clean()
+    finally:
+        p.close()

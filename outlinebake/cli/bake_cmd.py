@@ -31,6 +31,7 @@ EPILOG = """\
 examples:
   outlinebake bake examples/
   outlinebake bake assets/ -o build/outlines -j 8 --report bake.json
+  outlinebake bake assets/ -o build/outlines --report-html bake.html
   outlinebake bake "levels/**/*.glb" --extent 0.5 --simplify 0.5
   outlinebake bake assets/ --shard 2/4           # the 2nd of 4 CI jobs
   outlinebake bake assets/ --dry-run             # list what would be built
@@ -57,6 +58,9 @@ def register(sub) -> None:
                    "scheduler (pip install 'outlinebake[dask]')")
     p.add_argument("--report", type=Path, metavar="FILE.json",
                    help="write a JSON report of every asset and mesh")
+    p.add_argument("--report-html", type=Path, metavar="FILE.html",
+                   help="also write the check's HTML report of the sources: findings drawn "
+                        "in a WebGL2 view, what bake did per file (docs/viewer.md)")
     p.add_argument("--cache-dir", type=Path, metavar="DIR",
                    help="where the incremental cache lives (default: OUTDIR/.outlinebake-cache "
                         "or ./.outlinebake-cache)")
@@ -120,6 +124,12 @@ def run(args: argparse.Namespace) -> int:
     progress.close()
     if args.report:
         emit(json.dumps(result.to_dict(), indent=2), args.report)
+    if args.report_html and not args.dry_run:
+        from .html_report import sources_report_html
+        notes = {r.source: f"bake: {r.status}" + (f": {r.error}" if r.error else "")
+                 + (f": {', '.join(r.outputs)}" if r.outputs else "") for r in result.results}
+        emit(sources_report_html([r.source for r in result.results], config, notes=notes,
+                                 mesh_class=args.mesh_class), args.report_html)
     if args.dry_run:
         for r in result.results:
             line = f"{r.source}: error: {r.error}" if r.error else \

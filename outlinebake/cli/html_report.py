@@ -243,11 +243,13 @@ def _bounds(points: np.ndarray) -> list[float] | None:
 
 def render_html(reports: Sequence[FileReport], geometry: ReportGeometry | None = None, *,
                 root: Path | None = None, fail_on: Severity = Severity.ERROR,
-                title: str = "outlinebake check") -> str:
+                title: str = "outlinebake check", notes: dict[str, str] | None = None) -> str:
     """The whole page as one string: the findings list and the WebGL2 view.
 
     Without ``geometry`` the page lists the findings and has nothing to draw.
+    ``notes`` adds a line under a file (by its report path), e.g. what bake did.
     """
+    notes = notes or {}
     geometry = geometry or ReportGeometry({})
     all_pos = [g.positions for gs in geometry.meshes.values() for g in gs if g is not None]
     lo = np.min([p.min(axis=0) for p in all_pos if len(p)], axis=0) if any(
@@ -260,7 +262,8 @@ def render_html(reports: Sequence[FileReport], geometry: ReportGeometry | None =
     n_vert = n_tri = n_line = n_point = n_tint = 0
     files = []
     for rep in reports:
-        entry: dict = {"path": display_path(rep.path, root), "error": rep.error, "meshes": []}
+        entry: dict = {"path": display_path(rep.path, root), "error": rep.error, "meshes": [],
+                       "note": notes.get(rep.path)}
         geoms = geometry.meshes.get(rep.path, [])
         tri0 = n_tri
         for i, m in enumerate(rep.meshes):
@@ -331,3 +334,22 @@ def render_html(reports: Sequence[FileReport], geometry: ReportGeometry | None =
     }
     return page("report.html", title=title, data=data,
                 scripts=["glmath.js", "orbit.js", "report.js"], styles=["style.css"])
+
+
+def sources_report_html(paths: Sequence[str], config, *, mesh_class: str | None = None,
+                        root: Path | None = None, title: str = "outlinebake bake",
+                        notes: dict[str, str] | None = None) -> str:
+    """Check ``paths`` under ``config`` (``mesh_class`` over every override, as the
+    commands' ``--class``) and return the HTML report of them (``bake --report-html``)."""
+    import dataclasses
+
+    from ..batch import check_files
+
+    if mesh_class:
+        check = dataclasses.replace(config.options("check"), mesh_class=mesh_class)
+        config = dataclasses.replace(
+            config, sections={**config.sections, "check": check},
+            overrides=tuple(dataclasses.replace(o, mesh_class=None) for o in config.overrides))
+    reports = sorted(check_files([Path(p) for p in paths], config), key=lambda r: r.path)
+    return render_html(reports, report_geometry(reports, config), root=root,
+                       fail_on=config.fail_on, title=title, notes=notes)

@@ -83,6 +83,7 @@
     head.append(el("span", "badge", f.error ? "unreadable" : n ? `${n} finding${n === 1 ? "" : "s"}` : "ok"));
     head.addEventListener("click", () => select(fi, -1, -1));
     box.append(head);
+    if (f.note) box.append(el("div", "note", f.note));
     if (f.error) box.append(el("div", "error", f.error));
     f.meshes.forEach((m, mi) => {
       const mesh = el("div", "mesh" + (m.findings.length ? "" : " clean"));
