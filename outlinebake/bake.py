@@ -381,6 +381,8 @@ def bake_asset(job: AssetJob) -> AssetResult:
     except Exception as exc:  # noqa: BLE001 - one broken asset must not stop the run
         log.debug("unexpected error baking %s", job.source, exc_info=True)
         result.status, result.error = "failed", f"unexpected {type(exc).__name__}: {exc}"
+    if result.status == "failed":
+        result.outputs = []  # nothing was written for it
     result.seconds = round(time.perf_counter() - t0, 4)
     return result
 
@@ -549,14 +551,22 @@ def _outlines_strict(job: AssetJob, scene: Scene, reports, cls: str | None,
             return None
         shell, orep = mesh_outline(mesh, job.outline, job.concave)
         if not (orep["closed"] and orep["inside_all"]):
-            what = (f"min clearance {orep['min_clearance']:.3f} x extent"
-                    if orep.get("min_clearance") is not None
-                    else f"{orep.get('uncovered', 0)} points inside no slab")
-            raise OutlinebakeError(f"the outline of mesh '{mesh.name}' does not enclose it "
-                                   f"({what}): lower --simplify or --extent")
+            raise OutlinebakeError(_not_proven(mesh.name, orep, job.outline))
         _record(job, scene, i, mesh, shell, orep, cls, tracer, result,
                 (outlines, mesh_meta, baked))
     return outlines, mesh_meta, baked
+
+
+def _not_proven(mesh: str, orep: dict, outline: OutlineOptions) -> str:
+    """Why a mesh's outline failed its proof, and what to change (``--strict``)."""
+    from .core.ladder import why_not_proven
+
+    advice = ("lower --simplify or --extent" if outline.simplify > 0 or outline.max_error
+              else "lower --extent")
+    if not orep.get("closed"):
+        advice = "bake without --strict to wrap the mesh instead"
+    return (f"the outline of mesh '{mesh}' does not enclose it ({why_not_proven(orep)}): "
+            f"{advice}")
 
 
 def _needs_closed(mesh: str, mode: str) -> str:

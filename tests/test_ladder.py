@@ -332,3 +332,78 @@ def test_wrap_of_the_sponza_part_that_lost_a_point():
     out, rep = wrap_outline(mesh, extent, WrapOptions(alpha=3.0))
     assert rep.inside_all and rep.closed
     assert_encloses(out, mesh, n=200)
+
+
+# ------------------------------------------------------------------ the outline command
+
+def test_outline_command_wraps_an_open_quad_and_says_so(tmp_path, capsys):
+    from outlinebake.cli import main
+
+    src = tmp_path / "quad.glb"
+    write_scene(src, Scene.single(quad()))
+    assert main(["outline", str(src), "-o", str(tmp_path / "q.glb"), "--json"]) == 0
+    rep = json.loads(capsys.readouterr().out)
+    (m,) = rep["meshes"]
+    assert rep["ok"] and rep["written"] and m["rung"] == "wrap" and "open sheet" in m["reason"]
+    assert_encloses(read_scene(tmp_path / "q.glb").meshes[0], quad())
+
+
+def test_outline_command_strict_writes_nothing_when_a_shell_does_not_enclose(tmp_path, capsys):
+    from conftest import tetra_mesh
+    from outlinebake.cli import main
+
+    src = tmp_path / "tetra.glb"
+    write_scene(src, Scene.single(tetra_mesh()))
+    out = tmp_path / "t.glb"
+    assert main(["outline", str(src), "-o", str(out), "--offset", "paper", "--strict"]) == 1
+    assert not out.exists() and "nothing written" in capsys.readouterr().out
+    # without --strict the mesh takes the wrap
+    assert main(["outline", str(src), "-o", str(out), "--offset", "paper"]) == 0
+    assert "[wrap:" in capsys.readouterr().out and out.exists()
+
+
+def test_outline_command_takes_a_class(tmp_path, capsys):
+    from outlinebake.cli import main
+
+    src = tmp_path / "quad.glb"
+    write_scene(src, Scene.single(quad()))
+    assert main(["outline", str(src), "-o", str(tmp_path / "q.glb"), "--class", "open",
+                 "--json"]) == 0
+    (m,) = json.loads(capsys.readouterr().out)["meshes"]
+    assert m["rung"] == "slabs" and m["mesh_class"] == "open"
+
+
+def test_repair_refuses_a_flat_quad_and_a_stacked_triangle_instead_of_slivers():
+    from outlinebake.core.repair import repair_mesh
+    from outlinebake.errors import RepairError
+
+    with pytest.raises(RepairError, match="no volume"):
+        repair_mesh(quad())
+    stacked = Mesh("stack", np.array([[0, 0, 0], [1, 0, 0], [0, 1, 0]], float),
+                   np.tile([[0, 1, 2]], (16, 1)))
+    with pytest.raises(RepairError):
+        repair_mesh(stacked)
+    # the ladder gives both a wrap around the one triangle they are
+    out = ladder(stacked)
+    assert out.rung is Rung.WRAP
+    assert_encloses(out.outline, stacked)
+
+
+def test_a_failed_asset_lists_no_outputs(tmp_path):
+    (tmp_path / "junk.glb").write_bytes(b"junk" * 10)
+    (r,) = bake([tmp_path / "junk.glb"]).results
+    assert r.status == "failed" and r.outputs == []
+
+
+def test_strict_messages_say_what_is_wrong_and_advise_what_helps():
+    from outlinebake.bake import _not_proven
+    from outlinebake.core.ladder import why_not_proven
+
+    open_slabs = {"closed": False, "inside_all": True, "uncovered": 0}
+    msg = _not_proven("spider", open_slabs, OutlineOptions())
+    assert "not closed" in msg and "simplify" not in msg and "0 points" not in msg
+    one = {"closed": True, "inside_all": False, "uncovered": 1, "min_clearance": None}
+    assert why_not_proven(one) == "1 point inside no slab"
+    shell = {"closed": True, "inside_all": False, "min_clearance": -0.01}
+    assert "lower --extent" in _not_proven("m", shell, OutlineOptions())
+    assert "--simplify" in _not_proven("m", shell, OutlineOptions(simplify=0.5))

@@ -126,9 +126,11 @@ def _proven(orep: dict) -> bool:
     return bool(orep.get("closed") and orep.get("inside_all"))
 
 
-def _why_not(orep: dict) -> str:
+def why_not_proven(orep: dict) -> str:
+    """Why an outline report is not a proof of enclosure, in a few words."""
     if not orep.get("closed"):
-        return "the outline is not closed"
+        codes = orep.get("check_codes")
+        return "the outline is not closed" + (f" ({', '.join(codes)})" if codes else "")
     if orep.get("min_clearance") is not None:
         return f"smallest clearance {orep['min_clearance']:.3f} x extent"
     n = orep.get("uncovered", 0)
@@ -158,14 +160,14 @@ def outline_ladder(mesh: Mesh, check: MeshReport, outline_options, concave_optio
         if _proven(orep):
             rung = Rung.SLABS if orep["kind"] == "slabs" else Rung.SHELL
             return MeshOutcome(mesh.name, rung, "closed", shell, orep)
-        tried.append(f"its {orep['kind']} could not be proven ({_why_not(orep)})")
+        tried.append(f"its {orep['kind']} could not be proven ({why_not_proven(orep)})")
     else:
         codes = ", ".join(sorted({f.code for f in errors}))
         if mesh_class == "open" and split:
             shell, orep = mesh_outline(mesh, outline_options, concave_options)
             if _proven(orep):
                 return MeshOutcome(mesh.name, Rung.SLABS, f"open ({codes})", shell, orep)
-            tried.append(f"its slabs could not be proven ({_why_not(orep)})")
+            tried.append(f"its slabs could not be proven ({why_not_proven(orep)})")
         else:
             cls = mesh_class if mesh_class not in (None, "auto", "open") else "object"
             area = _area(mesh)
@@ -196,7 +198,7 @@ def outline_ladder(mesh: Mesh, check: MeshReport, outline_options, concave_optio
                                            f"not closed ({codes}); {rrep.summary()}",
                                            shell, orep)
                     tried.append(f"repaired ({codes}), but its {orep['kind']} could not be "
-                                 f"proven ({_why_not(orep)})")
+                                 f"proven ({why_not_proven(orep)})")
     extent = resolve_extent(mesh.vertices, outline_options.offset_options())
     if not extent > 0:
         return MeshOutcome(mesh.name, Rung.NONE, "the mesh has no size (all its vertices "
