@@ -135,12 +135,15 @@ def test_sponza_report_stays_interactive(browser, tmp_path):  # noqa: F811
     p = Page(browser, out)
     try:
         assert p.eval("OBReport.triangles") > 250_000
+        # a simplified copy is drawn while the camera moves
+        assert 0 < p.eval("OBReport.proxyTriangles") < 0.3 * p.eval("OBReport.triangles")
         t = p.eval("OBReport.frameTime(10)")
+        m = p.eval("OBReport.frameTime(10, true)")
         p.check_clean()
     finally:
         p.close()
-    print(f"\nSponza report: median frame {t['median']:.1f} ms (min {t['min']:.1f}, "
-          f"max {t['max']:.1f}) over {t['n']} frames, {out.stat().st_size / 1e6:.1f} MB")
+    print(f"\nSponza report ({out.stat().st_size / 1e6:.1f} MB): median frame {t['median']:.1f} ms "
+          f"(min {t['min']:.1f}), moving (proxy) {m['median']:.1f} ms (min {m['min']:.1f})")
 
 
 def test_bake_report_html(browser, tmp_path):  # noqa: F811

@@ -233,6 +233,33 @@ def mesh_geometry(mesh: Mesh, report: MeshReport, transform: np.ndarray, *,
 
 # ----------------------------------------------------------------------------- page
 
+#: above this many triangles the page also carries a simplified copy of the
+#: surfaces, drawn while the camera moves (the findings are always exact)
+PROXY_ABOVE = 100_000
+PROXY_TRIANGLES = 40_000
+
+
+def _proxy(positions: np.ndarray, faces: np.ndarray, keep: float) -> tuple[np.ndarray, np.ndarray]:
+    """``positions, faces`` simplified to about ``keep`` of the faces (welded first, so
+    that UV seams are no borders to the simplifier); small meshes stay as they are."""
+    if len(faces) < 64 or keep >= 1.0:
+        return positions, faces
+    import fast_simplification
+
+    w = weld(positions, faces)
+    good = (w.faces[:, 0] != w.faces[:, 1]) & (w.faces[:, 1] != w.faces[:, 2]) & (
+        w.faces[:, 2] != w.faces[:, 0])
+    lo, hi = w.vertices.min(axis=0), w.vertices.max(axis=0)
+    centre = (lo + hi) / 2
+    try:
+        pts, tris = fast_simplification.simplify(
+            np.ascontiguousarray(w.vertices - centre, np.float64),
+            np.array(w.faces[good], np.int64, order="C"), target_reduction=float(1.0 - keep))
+    except Exception:  # noqa: BLE001 - a proxy is only a convenience: keep the mesh
+        return positions, faces
+    return np.asarray(pts, np.float64) + centre, np.asarray(tris, np.int64).reshape(-1, 3)
+
+
 def _bounds(points: np.ndarray) -> list[float] | None:
     p = np.asarray(points, np.float64).reshape(-1, 3)
     p = p[np.all(np.isfinite(p), axis=1)]
@@ -260,12 +287,16 @@ def render_html(reports: Sequence[FileReport], geometry: ReportGeometry | None =
 
     positions, triangles, lines, points, tints = [], [], [], [], []
     n_vert = n_tri = n_line = n_point = n_tint = 0
+    total = sum(len(g.faces) for gs in geometry.meshes.values() for g in gs if g is not None)
+    keep = PROXY_TRIANGLES / total if total > PROXY_ABOVE else 1.0
+    proxy_pos, proxy_tri = [], []
+    n_pvert = n_ptri = 0
     files = []
     for rep in reports:
         entry: dict = {"path": display_path(rep.path, root), "error": rep.error, "meshes": [],
                        "note": notes.get(rep.path)}
         geoms = geometry.meshes.get(rep.path, [])
-        tri0 = n_tri
+        tri0, ptri0 = n_tri, n_ptri
         for i, m in enumerate(rep.meshes):
             g = geoms[i] if i < len(geoms) else None
             me: dict = {"name": m.name, "nodes": list(m.nodes), "class": m.mesh_class,
@@ -275,6 +306,12 @@ def render_html(reports: Sequence[FileReport], geometry: ReportGeometry | None =
                 triangles.append(g.faces + n_vert)
                 me["tris"] = [n_tri, len(g.faces)]
                 me["bounds"] = _bounds(g.positions - origin)
+                if keep < 1.0:
+                    pp, pt = _proxy(g.positions - origin, g.faces, keep)
+                    proxy_pos.append(pp)
+                    proxy_tri.append(pt + n_pvert)
+                    n_pvert += len(pp)
+                    n_ptri += len(pt)
                 n_vert += len(g.positions)
                 n_tri += len(g.faces)
             for fnd in _findings(m):
@@ -310,6 +347,7 @@ def render_html(reports: Sequence[FileReport], geometry: ReportGeometry | None =
                 me["findings"].append(fe)
             entry["meshes"].append(me)
         entry["tris"] = [tri0, n_tri - tri0]
+        entry["proxy"] = [ptri0, n_ptri - ptri0]
         files.append(entry)
 
     def cat(parts, shape, dtype):
@@ -330,6 +368,8 @@ def render_html(reports: Sequence[FileReport], geometry: ReportGeometry | None =
             "lines": b64(cat(lines, (0, 3), np.float32), np.float32),
             "points": b64(cat(points, (0, 3), np.float32), np.float32),
             "tints": b64(cat(tints, (0, 3), np.uint32), np.uint32),
+            "proxy_positions": b64(cat(proxy_pos, (0, 3), np.float32), np.float32),
+            "proxy_triangles": b64(cat(proxy_tri, (0, 3), np.uint32), np.uint32),
         },
     }
     return page("report.html", title=title, data=data,

@@ -12,6 +12,9 @@
   const linePos = OB.decode(B.lines, Float32Array);
   const pointPos = OB.decode(B.points, Float32Array);
   const tintIdx = OB.decode(B.tints, Uint32Array);
+  // a simplified copy of the surfaces for big reports, drawn while the camera moves
+  const proxyPos = OB.decode(B.proxy_positions, Float32Array);
+  const proxyTri = OB.decode(B.proxy_triangles, Uint32Array);
 
   // one colour per rule shown (RGB 0..255), from html_report.COLORS
   const COLORS = data.colors;
@@ -161,8 +164,18 @@
   const vLines = OB.vao(gl, linePos, null, colours(linePos.length / 3, "lines"));
   const vPoints = OB.vao(gl, pointPos, null, colours(pointPos.length / 3, "points"));
   const vTints = OB.vao(gl, tintPos, null, tintCol);
+  const vProxy = proxyTri.length ? OB.vao(gl, proxyPos, proxyTri) : null;
 
-  const orbit = new OB.Orbit(canvas, () => requestDraw());
+  // while the camera moves (and 200 ms after): the proxy, no hidden pass
+  let moving = false, still = null;
+  const orbit = new OB.Orbit(canvas, () => {
+    if (vProxy) {
+      moving = true;
+      clearTimeout(still);
+      still = setTimeout(() => { moving = false; requestDraw(); }, 200);
+    }
+    requestDraw();
+  });
   let pending = false;
   function requestDraw() {
     if (pending) return;
@@ -196,7 +209,9 @@
     const proj = OB.perspective(orbit.fov, canvas.width / canvas.height, near, far);
     const mv = OB.f32(view), pj = OB.f32(proj);
     const file = state.all || state.file < 0 ? null : data.files[state.file];
-    const tris = file ? file.tris : [0, triangles.length / 3];
+    const lod = moving && vProxy;
+    const tris = lod ? (file ? file.proxy : [0, proxyTri.length / 3])
+      : file ? file.tris : [0, triangles.length / 3];
     gl.enable(gl.DEPTH_TEST);
     gl.depthFunc(gl.LEQUAL);
     gl.disable(gl.CULL_FACE);
@@ -205,8 +220,9 @@
     gl.uniformMatrix4fv(surf.u.u_mv, false, mv);
     gl.uniformMatrix4fv(surf.u.u_proj, false, pj);
     gl.uniform4f(surf.u.u_color, 0.72, 0.72, 0.70, 1);
-    gl.bindVertexArray(vMesh);
+    gl.bindVertexArray(lod ? vProxy : vMesh);
     gl.drawElements(gl.TRIANGLES, tris[1] * 3, gl.UNSIGNED_INT, tris[0] * 12);
+    gl.bindVertexArray(vMesh);
     if (state.file >= 0 && state.mesh >= 0) {
       const m = data.files[state.file].meshes[state.mesh];
       if (m.tris) {
@@ -238,7 +254,7 @@
     };
     const shown = { lines: range("lines"), points: range("points"), tints: range("tints") };
     overlay(shown, 0.7, 5, 2e-4);
-    if (state.hidden) { // what the surfaces hide, faintly
+    if (state.hidden && !lod) { // what the surfaces hide, faintly
       gl.disable(gl.DEPTH_TEST);
       overlay({ lines: shown.lines, points: shown.points, tints: [0, 0] }, 0.18, 4, 0);
     }
@@ -301,7 +317,13 @@
     triangles: triangles.length / 3,
     renderer: OB.rendererName(gl),
     select: (id) => select(findings[id].file, findings[id].mesh, id),
-    frameTime: (n) => OB.timeFrames(gl, (i) => { orbit.yaw += 0.05; draw(); }, n || 20),
+    proxyTriangles: proxyTri.length / 3,
+    // lod: time the frames drawn while the camera moves (the proxy) instead
+    frameTime: (n, lod) => {
+      const t = OB.timeFrames(gl, () => { orbit.yaw += 0.05; moving = !!lod; draw(); }, n || 20);
+      moving = false;
+      return t;
+    },
     state, orbit,
   };
 })();
