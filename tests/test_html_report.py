@@ -51,6 +51,28 @@ def broken_report(tmp_path_factory):
     return out
 
 
+WEB = ROOT / "outlinebake" / "web"
+
+
+@pytest.mark.parametrize("js", sorted(WEB.glob("*.js")), ids=lambda p: p.name)
+def test_web_scripts_lint(js):
+    """The pages' own JavaScript: strict mode, no network, nothing evaluated from
+    strings, nothing that would end the inline <script> early; valid syntax
+    (``node --check``, where node is installed)."""
+    import shutil
+    import subprocess
+
+    text = js.read_text("utf-8")
+    assert '"use strict";' in text
+    assert not re.search(r"https?://|fetch\(|XMLHttpRequest|WebSocket|importScripts", text)
+    assert not re.search(r"\beval\(|new Function\(", text)
+    assert "</script" not in text.lower()
+    node = shutil.which("node")
+    if node:
+        res = subprocess.run([node, "--check", str(js)], capture_output=True, text=True)
+        assert res.returncode == 0, res.stderr
+
+
 def test_finding_geometry_is_all_of_it():
     """Every open edge is a segment (the report keeps only 5 example locations)."""
     mesh = _box(hole=True)
