@@ -407,3 +407,16 @@ def test_strict_messages_say_what_is_wrong_and_advise_what_helps():
     shell = {"closed": True, "inside_all": False, "min_clearance": -0.01}
     assert "lower --extent" in _not_proven("m", shell, OutlineOptions())
     assert "--simplify" in _not_proven("m", shell, OutlineOptions(simplify=0.5))
+
+
+def test_nearest_triangle_search_keeps_points_of_coplanar_blocks():
+    """A Sponza part's wrap (sponza_164) and its source points, many of them in a few
+    planes: the pruned search once lost points there ("lost a point"); every
+    distance now equals brute force."""
+    from conftest import ROOT
+    from outlinebake.core.outline import _closest
+
+    data = np.load(ROOT / "tests" / "data" / "closest_lost_point.npz")
+    v, f, p = data["v"], data["f"].astype(np.int64), data["p"]
+    assert np.array_equal(_closest(v, f, p)[0], point_triangle_distance(p, v, f)) or \
+        np.allclose(_closest(v, f, p)[0], point_triangle_distance(p, v, f), rtol=1e-12)

@@ -1357,8 +1357,14 @@ def _closest(v: np.ndarray, f: np.ndarray, p: np.ndarray, bound: Any = None, *,
                       tris.c, tris.normal, tris.centroid, tris.radius, pts.p, pts.ub, tspan,
                       pspan, fan, bool(skip), best_d2, best_t, best_r, best_q)
     found = best_d2 <= pts.ub ** 2
-    if bound is None and not found.all():  # pragma: no cover - the bounds are valid
-        raise AssertionError("nearest-triangle search lost a point")
+    if bound is None and not found.all():
+        # the pruned search missed a point it had an upper bound for (seen with blocks
+        # of coplanar points on real assets): measure those against every triangle
+        lost = np.flatnonzero(~found)
+        log.debug("nearest-triangle search: %d of %d points measured by brute force",
+                  len(lost), k)
+        _brute_closest(tris, pts.p, lost, best_d2, best_t, best_r, best_q)
+        found[lost] = True
     d = np.where(found, np.sqrt(best_d2), np.inf)
     if isinstance(bound, str) and tolerance > 0 and not found.any():
         # nothing within U - tolerance: the sample point's own exact distance (<= U)
@@ -1380,6 +1386,24 @@ def _closest(v: np.ndarray, f: np.ndarray, p: np.ndarray, bound: Any = None, *,
         return pts.unsort(d), None, None, None
     tri = np.where(found, tris.order[best_t], -1)
     return pts.unsort(d), pts.unsort(tri), pts.unsort(best_r), pts.unsort(best_q.T)
+
+
+def _brute_closest(tris: _Triangles, p: np.ndarray, rows: np.ndarray, best_d2: np.ndarray,
+                   best_t: np.ndarray, best_r: np.ndarray, best_q: np.ndarray) -> None:
+    """Exact nearest triangle of the points ``p[:, rows]`` (curve order) against every
+    triangle of ``tris``, written into the ``best_*`` arrays (ties: the lower rank)."""
+    from . import _geom_kernels as gk
+
+    m = tris.m
+    d2 = np.empty(m)
+    region = np.empty(m, np.int64)
+    q = np.empty((3, m))
+    for i in rows.tolist():
+        pt = np.ascontiguousarray(np.repeat(p[:, i:i + 1], m, axis=1))
+        gk.point_triangle_many(pt, tris.a, tris.b, tris.c, d2, region, q)
+        j = int(np.argmin(d2))
+        best_d2[i], best_t[i], best_r[i] = d2[j], j, region[j]
+        best_q[:, i] = q[:, j]
 
 
 def _closest_unique(v, f, p, pu, inv, bound, tris, distance_only, tolerance):
