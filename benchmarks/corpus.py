@@ -53,6 +53,14 @@ def main() -> int:
     if not args.assets.is_dir():
         print(f"no assets at {args.assets}", file=sys.stderr)
         return 2
+    # one small bake first: the compiled kernels load (or compile) once per process,
+    # which the first asset of a run would otherwise carry
+    with tempfile.TemporaryDirectory(prefix="outlinebake-warm-") as warm:
+        warm_src = Path(warm) / "quad.obj"
+        warm_src.write_text("v 0 0 0\nv 1 0 0\nv 1 1 0\nv 0 1 0\nf 1 2 3\nf 1 3 4\n"
+                            "v 0 0 1\nv 1 0 1\nv 0 1 1\nv 0 0 2\n"
+                            "f 5 7 6\nf 5 6 8\nf 5 8 7\nf 6 7 8\n")
+        bake([warm_src], out_dir=Path(warm) / "out", force=True)
     pairs, problems = discover_sources([args.assets])
     files = [p for p, _ in pairs]
     print(f"{len(files)} files under {args.assets} ({len(problems)} not readable)")
@@ -82,10 +90,22 @@ def main() -> int:
               f"{faces_out / max(faces_in, 1):.2f}x; smallest clearance "
               f"{min(clear) if clear else float('nan'):.3f} x extent, "
               f"{sum(c < 0.25 for c in clear)} meshes under 0.25")
+        by_rung: dict = collections.defaultdict(lambda: [0, 0.0, 0])
+        for r in run.results:
+            for m in r.meshes:
+                b = by_rung[m.get("rung", m.get("kind"))]
+                b[0] += 1
+                b[1] += m.get("seconds", 0.0)
+                b[2] += m.get("faces_in", 0)
         if jobs == 1:
+            print("  outline time by rung (s, meshes, faces): " + ", ".join(
+                f"{k} {v[1]:.1f} s / {v[0]} / {v[2]:,}" for k, v in sorted(by_rung.items())))
             print(f"  assets over 1 s per 10k faces (and 0.2 s): {len(over)}")
-            for per, src, sec, n in slow[:8]:
+            for per, src, sec, n in slow[:5]:
                 print(f"    {per:6.2f} s/10k  {sec:6.2f} s  {n:7,} faces  {Path(src).name}")
+            print("  slowest assets:")
+            for per, src, sec, n in sorted(slow, key=lambda x: -x[2])[:5]:
+                print(f"    {sec:6.2f} s  {per:6.2f} s/10k  {n:7,} faces  {Path(src).name}")
         for r in run.results:
             if r.status == "failed":
                 print(f"  FAILED {r.source}: {r.error}")
@@ -93,8 +113,10 @@ def main() -> int:
             "seconds": s, "ratio": s / base_s, "built": built, "assets": len(run.results),
             "rungs": dict(rungs), "faces_in": faces_in, "faces_out": faces_out,
             "min_clearance": min(clear) if clear else None,
-            "slowest": [{"s_per_10k": a, "source": b, "seconds": c, "faces": d}
-                        for a, b, c, d in slow[:20]]}
+            "by_rung": {k: {"meshes": v[0], "seconds": v[1], "faces": v[2]}
+                        for k, v in by_rung.items()},
+            "assets": [{"s_per_10k": a, "source": b, "seconds": c, "faces": d}
+                       for a, b, c, d in slow]}
     if args.json:
         args.json.write_text(json.dumps(figures, indent=1))
     return 0

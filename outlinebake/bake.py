@@ -442,8 +442,10 @@ def _outlines_ladder(job: AssetJob, scene: Scene, reports, cls: str | None,
             continue
         result.warnings += [f"mesh '{rep.name}': {f.code} {f.message}" for f in rep.findings
                             if f.severity in (Severity.ERROR, Severity.WARNING)]
+        t0 = time.perf_counter()
         out = outline_ladder(mesh, rep, job.outline, job.concave, repair_options, job.wrap,
                              max_fill_area=job.bake.max_fill_area, mesh_class=cls)
+        seconds = round(time.perf_counter() - t0, 4)
         result.warnings += out.warnings
         if out.outline is None:
             outlines.append(None)
@@ -451,11 +453,13 @@ def _outlines_ladder(job: AssetJob, scene: Scene, reports, cls: str | None,
             baked.append(None)
             result.meshes.append({"name": mesh.name, "nodes": len(scene.nodes_of(i)),
                                   "rung": str(out.rung), "reason": out.reason,
-                                  "faces_in": mesh.n_faces, "faces_out": 0})
+                                  "faces_in": mesh.n_faces, "faces_out": 0,
+                                  "seconds": seconds})
             result.warnings.append(f"mesh '{mesh.name}': {out.reason}")
             continue
         _record(job, scene, i, mesh, out.outline, out.report, cls, tracer, result,
                 (outlines, mesh_meta, baked), rung=out.rung, reason=out.reason)
+        result.meshes[-1]["seconds"] = seconds  # the report's, not the side-car's
     return outlines, mesh_meta, baked
 
 

@@ -157,7 +157,8 @@ def test_wrap_is_closed_and_encloses_with_clearance(make):
     mesh = make()
     extent = 0.02 * float(np.linalg.norm(np.ptp(mesh.vertices, axis=0)))
     out, rep = wrap_outline(mesh, extent)
-    assert rep.method == "alpha-wrap" and rep.inside_all and rep.closed
+    assert rep.method == ("hull" if make is quad else "alpha-wrap")
+    assert rep.inside_all and rep.closed
     assert check_mesh(out, CheckOptions()).is_closed
     assert rep.min_clearance >= WrapOptions().min_clearance
     assert_encloses(out, mesh, clearance=0.25 * extent * 0.99)
@@ -173,6 +174,12 @@ def test_hull_fallback_encloses_by_construction(monkeypatch):
     assert rep.min_clearance >= 1.0 - 1e-9
     assert any("CGAL" in m for m in rep.messages)
     assert_encloses(out, mesh, clearance=0.05 * 0.999)
+
+
+def test_a_convex_piece_gets_its_grown_hull():
+    out, rep = wrap_outline(quad(), 0.05)
+    assert rep.method == "hull" and rep.faces_out <= 20 and rep.min_clearance >= 1 - 1e-9
+    assert_encloses(out, quad(), clearance=0.05 * 0.999)
 
 
 def test_hull_of_a_single_point_is_a_cube_around_it():

@@ -19,6 +19,10 @@ proven (or CGAL is not installed), the convex hull of the points grown by a
 cube of half-side ``extent`` is returned: closed, convex and enclosing every
 point by at least ``extent`` by construction, if coarse.
 
+A convex piece (every point on its convex hull: a quad, a panel, a convex
+prop) skips the wrap: its hull grown by the cube is as close and has a handful
+of faces.
+
 The probe size ``alpha`` (a multiple of the extent) decides how far the wrap
 follows concavities: cavities and gaps narrower than about ``alpha`` are
 bridged. The wrap's face count grows with the area over ``alpha**2``; the
@@ -160,6 +164,15 @@ def wrap_outline(mesh: Mesh, extent: float, options: WrapOptions | None = None,
     need = options.min_clearance * extent
     attempts, faces_wrap = 0, 0
     wrap = None
+    if _convex(pts, 1e-3 * extent):
+        # a convex piece (a quad, a panel, a convex prop): its grown hull is as close
+        # as a wrap would be, with a handful of faces
+        hv, hf = hull_wrap(pts, extent)
+        low = float(measure_clearance(hv, hf, pts, inward=False).min())
+        if low >= need and _closed(hv, hf, weld_tolerance)[0]:
+            return Mesh(mesh.name, hv, hf), WrapReport(
+                mesh.name, "hull", float(extent), float(options.alpha), mesh.n_faces, 0,
+                len(hf), 0.0, low / extent, True, True, 1, ("convex: its grown hull",))
     if has_cgal():
         try:
             wv, wf = _alpha_wrap(v, f, options.alpha * extent, options.offset * extent)
@@ -195,6 +208,23 @@ def wrap_outline(mesh: Mesh, extent: float, options: WrapOptions | None = None,
     return Mesh(mesh.name, hv, hf), WrapReport(
         mesh.name, "hull", float(extent), float(options.alpha), mesh.n_faces, faces_wrap,
         len(hf), 0.0, low / extent, bool(low > 0), bool(closed), attempts, tuple(messages))
+
+
+def _convex(points: np.ndarray, tol: float) -> bool:
+    """Whether every point lies on the boundary of the points' convex hull (within
+    ``tol``): a convex surface, closed or open, flat or not."""
+    from scipy.spatial import ConvexHull, QhullError
+
+    p = np.unique(np.asarray(points, np.float64), axis=0)
+    if len(p) < 4:
+        return True
+    centre = (p.min(axis=0) + p.max(axis=0)) * 0.5
+    try:
+        hull = ConvexHull(p - centre, qhull_options="QJ")
+    except (QhullError, ValueError):
+        return False
+    signed = (p - centre) @ hull.equations[:, :3].T + hull.equations[:, 3]
+    return bool(np.all(signed.max(axis=1) >= -tol))
 
 
 def hull_wrap(points: np.ndarray, extent: float) -> tuple[np.ndarray, np.ndarray]:
