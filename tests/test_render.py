@@ -363,3 +363,38 @@ def test_merged_outlines_count_as_one_draw_per_node(ctx, boxes):
         assert (counts[True] != counts[False]).mean() < 2e-3
         # a mirrored node's outward outline stays outward: it does not hold infinity
         assert counts[True].min() >= 1 and (counts[True] >= 2).mean() < 0.5
+
+
+def test_isolated_outlines_are_skipped_with_the_same_counts(ctx, boxes):
+    """skip-isolated (the default) leaves out the outline of a mesh whose outline box
+    meets no other mesh's box: the G-buffer writes its 1 instead, and every count
+    (so the mask) stays the same; the floor's and the boxes' outlines, which overlap,
+    are drawn."""
+    from outlinebake.core.mesh import Node, Scene
+    from outlinebake.render.renderer import isolated_outlines
+    from outlinebake.render.scenes import box_mesh, translation
+
+    scene, outlines = boxes
+    assert isolated_outlines(scene, outlines)[0] == []
+    far = box_mesh("far", (-0.5, 0.0, -0.5), (0.5, 1.0, 0.5))
+    lone = Scene(scene.meshes + (far,), scene.nodes + (
+        Node("/far", translation((0.0, 0.0, 9.0)), len(scene.meshes)),))
+    lone_outlines = bake_outlines(lone, R)
+    skipped, based = isolated_outlines(lone, lone_outlines)
+    assert skipped == [len(lone.nodes) - 1] and based == {len(lone.nodes) - 1}
+    cam = Camera((6.0, 5.0, 12.0), (0.0, 0.3, 3.0), fov=60.0)
+    for counting in ("zfail", "zpass"):
+        got = {}
+        for skip in (True, False):
+            with Renderer(lone, lone_outlines, RenderOptions(
+                    width=240, height=160, radius=R, skip_isolated=skip, counting=counting),
+                    ctx=ctx) as r:
+                assert r.skipped == (skipped if skip else [])
+                f = r.render(cam, outputs=("count", "visible", "mask", "masked_ao"))
+                got[skip] = f.images
+        vis = got[True]["visible"]
+        assert np.array_equal(got[True]["count"][vis], got[False]["count"][vis]), counting
+        assert np.array_equal(got[True]["mask"], got[False]["mask"])
+        assert np.array_equal(got[True]["masked_ao"].view(np.uint32),
+                              got[False]["masked_ao"].view(np.uint32))
+        assert got[True]["mask"].sum() > 100

@@ -102,6 +102,10 @@ class RenderOptions:
     merge_outlines: bool = option(
         True, "Draw every outline of the (static) scene from one buffer in world space, one "
         "draw call, instead of one draw per node (the same counts).")
+    skip_isolated: bool = option(
+        True, "Leave out the outline of a placed mesh when it is one outward part whose box "
+        "meets no other placed mesh's box: it can raise no pixel to count >= 2; its own "
+        "surface counts 1 from the G-buffer instead (the same counts).")
     blur_radius: int = option(4, "Half-width of the bilateral blur; 0 turns it off.", "pixels")
     masked_blur: bool = option(
         True, "Blur masked AO only on the masked tiles and those within the blur radius of "
@@ -200,6 +204,7 @@ class _Draw:
     mirrored: bool
     inverted: int = 0  #: inward closed parts (in world space): each holds infinity
     closed: bool = False
+    base: float = 0.0  #: count the G-buffer writes on this surface (its outline skipped)
 
 
 def _set_uniforms(prog, values: dict) -> None:
@@ -214,6 +219,54 @@ def _closed(mesh) -> bool:
     w = weld(mesh.vertices, mesh.faces)
     topo = edge_topology(w.faces, len(w.vertices))
     return bool(len(topo) and (np.asarray(topo.face_count) == 2).all())
+
+
+def _world_box(mesh, transform: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+    c = box_corners(mesh.vertices.min(axis=0), mesh.vertices.max(axis=0))
+    c = c @ transform[:3, :3].T + transform[:3, 3]
+    return c.min(axis=0), c.max(axis=0)
+
+
+def isolated_outlines(scene: Scene, outlines: Scene) -> tuple[list[int], set[int]]:
+    """Outline nodes that counting can leave out, and the scene nodes they belong to.
+
+    The mask is ``count >= 2``, the count at a surface point the number of outline
+    volumes holding it. An outline of one outward part whose (world) box meets the
+    box of no other placed mesh holds no surface point but its own mesh's: elsewhere
+    it adds nothing; on its own surface it adds exactly 1, which the G-buffer writes
+    instead. So the counts stay the same. An outline node belongs to the scene node
+    with its path and transform (what bake writes); one without such a node, or
+    with several parts (slabs, which overlap each other at creases), is kept.
+    """
+    boxes = [(_world_box(scene.meshes[n.mesh], n.transform) if n.mesh is not None
+              and scene.meshes[n.mesh].n_faces else None) for n in scene.nodes]
+    by_path: dict[str, list[int]] = {}
+    for k, n in enumerate(scene.nodes):
+        by_path.setdefault(n.path, []).append(k)
+    parts: dict[int, tuple[int, bool]] = {}
+    skipped, based = [], set()
+    for i, node in enumerate(outlines.nodes):
+        if node.mesh is None or not outlines.meshes[node.mesh].n_faces:
+            continue
+        own = [k for k in by_path.get(node.path, ()) if boxes[k] is not None
+               and np.allclose(scene.nodes[k].transform, node.transform)]
+        if len(own) != 1:
+            continue
+        m = outlines.meshes[node.mesh]
+        if node.mesh not in parts:
+            k_parts, labels = connected_components(m.faces, m.n_vertices)
+            vol = signed_volumes(m.vertices - m.vertices.mean(axis=0), m.faces, labels,
+                                 k_parts)
+            parts[node.mesh] = (k_parts, bool(k_parts == 1 and vol[0] > 0))
+        if not parts[node.mesh][1]:
+            continue
+        lo, hi = _world_box(m, node.transform)
+        if any(k != own[0] and b is not None and (b[0] <= hi).all() and (lo <= b[1]).all()
+               for k, b in enumerate(boxes)):
+            continue
+        skipped.append(i)
+        based.add(own[0])
+    return skipped, based
 
 
 class Renderer:
@@ -246,7 +299,16 @@ class Renderer:
         self._buffers: list = []
         self._frames = 0
         self._build_programs()
-        self._scene_draws = self._upload_scene(scene)
+        self.skipped: list[int] = []  #: outline nodes left out (skip_isolated)
+        based: set[int] = set()
+        if outlines is not None and self.options.skip_isolated:
+            self.skipped, based = isolated_outlines(scene, outlines)
+            if self.skipped:
+                drop = set(self.skipped)
+                outlines = Scene(outlines.meshes, tuple(n for i, n in enumerate(outlines.nodes)
+                                                        if i not in drop),
+                                 source=outlines.source)
+        self._scene_draws = self._upload_scene(scene, based)
         self._outline_draws = self._upload_outlines(outlines) if outlines is not None else []
         self._build_targets()
 
@@ -271,12 +333,12 @@ class Renderer:
         self._fullscreen = {id(p): ctx.vertex_array(p, []) for p in (
             self.p_ao_frag, self.p_mask_depth, self.p_standalone, self.p_compose)}
 
-    def _upload(self, scene: Scene, build) -> list[_Draw]:
+    def _upload(self, scene: Scene, build, based: set[int] = frozenset()) -> list[_Draw]:
         """One GPU copy per mesh (``build(mesh, centred vertices)`` -> ``(vao, facts)``),
         one draw per node: instancing kept, vertices relative to each mesh's centre."""
         cache: dict[int, tuple[object, np.ndarray, dict]] = {}
         draws = []
-        for node in scene.nodes:
+        for k, node in enumerate(scene.nodes):
             if node.mesh is None or not scene.meshes[node.mesh].n_faces:
                 continue
             if node.mesh not in cache:
@@ -290,10 +352,11 @@ class Renderer:
             # outward in world space (and an inward one inward)
             draws.append(_Draw(vao, centre, node.transform, mirrored,
                                closed=facts.get("closed", False),
-                               inverted=facts.get("inward", 0)))
+                               inverted=facts.get("inward", 0),
+                               base=1.0 if k in based else 0.0))
         return draws
 
-    def _upload_scene(self, scene: Scene) -> list[_Draw]:
+    def _upload_scene(self, scene: Scene, based: set[int] = frozenset()) -> list[_Draw]:
         def build(m, v):
             n, _ = face_normals(v, m.faces)
             data = np.empty((m.n_faces, 3, 6), np.float32)
@@ -305,7 +368,7 @@ class Renderer:
                                         [(vbo, "3f 3f", "in_position", "in_normal")])
             return vao, {"closed": _closed(m)}
 
-        return self._upload(scene, build)
+        return self._upload(scene, build, based)
 
     def _upload_outlines(self, outlines: Scene) -> list[_Draw]:
         merged = self._merged_outlines(outlines) if self.options.merge_outlines else None
@@ -359,9 +422,15 @@ class Renderer:
         self.t_position = ctx.texture(size, 4, dtype="f4")
         self.t_normal = ctx.texture(size, 4, dtype="f4")
         self.t_depth = ctx.depth_texture(size)
-        self.f_gbuffer = ctx.framebuffer([self.t_position, self.t_normal], self.t_depth)
         self.t_count = ctx.texture(size, 1, dtype="f4")
+        # with outlines skipped, the G-buffer starts the count: the inward parts (zfail)
+        # everywhere, and 1 more on a surface whose outline was skipped; else the count
+        # pass clears its target to the inward parts
+        self.f_gbuffer = ctx.framebuffer(
+            [self.t_position, self.t_normal] + ([self.t_count] if self.skipped else []),
+            self.t_depth)
         self.f_count = ctx.framebuffer([self.t_count], self.t_depth)
+        self.f_count_clear = ctx.framebuffer([self.t_count])
         self.t_ao = {k: ctx.texture(size, 1, dtype="f4") for k in ("masked", "full", "standalone")}
         self.t_blurred = {k: ctx.texture(size, 1, dtype="f4") for k in self.t_ao}
         self.t_blur_tmp = ctx.texture(size, 1, dtype="f4")
@@ -506,6 +575,10 @@ class Renderer:
         self.f_gbuffer.use()
         self.f_gbuffer.depth_mask = True
         self.f_gbuffer.clear(0.0, 0.0, 0.0, 0.0, depth=1.0)
+        start = self._count_start()
+        if self.skipped:
+            self.f_count_clear.clear(start, 0.0, 0.0, 0.0)
+            self.f_gbuffer.use()
         ctx.disable(mgl.BLEND | mgl.CULL_FACE)
         ctx.enable(mgl.DEPTH_TEST)
         ctx.depth_func = "<"
@@ -515,6 +588,7 @@ class Renderer:
             self.p_gbuffer["u_modelview"].write(self._mat(mv))
             nm = np.linalg.inv(mv[:3, :3]).T
             self.p_gbuffer["u_normal_matrix"].write(self._mat(nm))
+            self.p_gbuffer["u_count"].value = start + d.base
             ctx.front_face = "cw" if d.mirrored else "ccw"
             # closed meshes cull back faces (else a back face can win a depth tie on the
             # silhouette); open ones are drawn two-sided, facing the camera
@@ -532,8 +606,8 @@ class Renderer:
         zfail = o.counting == "zfail"
         self.f_count.use()
         self.f_count.depth_mask = False
-        inverted = sum(d.inverted for d in self._outline_draws) if zfail else 0
-        self.f_count.clear(float(inverted), 0.0, 0.0, 0.0)
+        if not self.skipped:  # else the G-buffer started the count (_pass_gbuffer)
+            self.f_count_clear.clear(self._count_start(), 0.0, 0.0, 0.0)
         ctx.enable(mgl.DEPTH_TEST | mgl.BLEND)
         ctx.disable(mgl.CULL_FACE)
         ctx.depth_func = ">" if zfail else "<"
@@ -556,6 +630,13 @@ class Renderer:
             ctx.disable_direct(GL_DEPTH_CLAMP)
         ctx.disable(mgl.DEPTH_TEST | mgl.BLEND)
         self.f_count.depth_mask = True
+
+    def _count_start(self) -> float:
+        """The count before any outline face: the inward parts under zfail (each bounds
+        an unbounded solid, which holds the far end of every ray)."""
+        if self.options.counting != "zfail":
+            return 0.0
+        return float(sum(d.inverted for d in self._outline_draws))
 
     def _ao_uniforms(self, prog) -> None:
         o = self.options

@@ -262,6 +262,13 @@ def verify(scene: Scene, outlines: Scene | None = None, *,
     baked = outlines is None
     if baked:
         outlines = bake_outlines(scene, radius, outline_options, concave)
+    elif render.skip_isolated:
+        # a skipped outline's surface counts 1 whether or not the outline encloses it:
+        # the "inside no outline" gate needs a given side-car's outlines all drawn
+        # (those baked here were proven to enclose their meshes)
+        import dataclasses
+
+        render = dataclasses.replace(render, skip_isolated=False)
     cameras = cameras or auto_views(scene, options.views)
     report = VerifyReport(scene.source, "", render.width, render.height, radius,
                           render.counting, render.strategy,

@@ -1,7 +1,7 @@
 #version 430
 // AO over tiles. u_use_list = 1: one work group per entry of the tile list
 // (dispatched indirectly, so unmasked tiles cost nothing), and pixels outside
-// the mask read as unoccluded. u_use_list = 0: every tile (full AO baseline).
+// the mask read as unoccluded without computing. u_use_list = 0: every tile (full AO baseline).
 layout(local_size_x = TILE, local_size_y = TILE) in;
 #include "alchemy.glsl"
 uniform int u_use_list;
@@ -21,7 +21,9 @@ void main() {
     }
     ivec2 px = ivec2(tile * uint(TILE) + gl_LocalInvocationID.xy);
     if (any(greaterThanEqual(px, u_size))) return;
-    float a = alchemy_ao(px);
-    if (u_use_list != 0 && texelFetch(u_count, px, 0).r < u_threshold) a = 1.0;
+    // on a listed tile, only the masked pixels compute (lanes of a row that are all
+    // unmasked skip the samples); the others read as unoccluded
+    float a = 1.0;
+    if (u_use_list == 0 || texelFetch(u_count, px, 0).r >= u_threshold) a = alchemy_ao(px);
     imageStore(u_ao, px, vec4(a));
 }
