@@ -4,7 +4,9 @@ cache key, a read-only install, and what a cold start says."""
 from __future__ import annotations
 
 import re
+import shutil
 import sys
+from pathlib import Path
 
 import pytest
 from conftest import ROOT
@@ -151,3 +153,121 @@ def test_a_changed_library_version_rebuilds_the_asset(tmp_path, monkeypatch):
     assert (tmp_path / "c.outline.glb").read_bytes() == first
     monkeypatch.setattr(_deps, "output_versions", lambda: {**recorded, "numba": "0.69.0"})
     assert bake([src]).results[0].status == "built"
+
+
+# --------------------------------------------------------------------------
+# read-only installs: where the compiled kernels are cached
+
+
+def _block_writes(package: Path) -> None:
+    """Make a copy of the package unwritable: read-only modes, and (for root, whom
+    modes do not stop) a file where each ``__pycache__`` folder would go."""
+    import os
+
+    for d in [package, *[p for p in package.rglob("*") if p.is_dir()]]:
+        cache = d / "__pycache__"
+        if cache.is_dir():
+            shutil.rmtree(cache)
+        if os.geteuid() == 0:
+            cache.write_text("not a folder: this install is read-only\n")
+    for p in [package, *package.rglob("*")]:
+        p.chmod(p.stat().st_mode & ~0o222)
+
+
+def _tree(folder: Path) -> dict:
+    return {str(p.relative_to(folder)): p.stat().st_size for p in folder.rglob("*")}
+
+
+def test_the_cli_runs_from_a_read_only_install_and_caches_in_the_user_folder(tmp_path):
+    """A copy of the package made read-only (a container image, a system package):
+    `normals` (which compiles kernels) runs without errors or warnings, writes
+    nothing beside the package, caches the kernels in the user cache folder, says
+    once that it compiles, and a second run loads them instead (and says nothing)."""
+    import os
+    import subprocess
+
+    from conftest import tetra_mesh
+
+    from outlinebake.core.mesh import Scene
+    from outlinebake.io import write_scene
+
+    site = tmp_path / "site"
+    shutil.copytree(ROOT / "outlinebake", site / "outlinebake",
+                    ignore=shutil.ignore_patterns("__pycache__", "*.nbi", "*.nbc"))
+    _block_writes(site / "outlinebake")
+    before = _tree(site)
+    src = write_scene(tmp_path / "t.glb", Scene.single(tetra_mesh()))
+    env = {k: v for k, v in os.environ.items() if not k.startswith(("NUMBA_CACHE_DIR",
+                                                                   "PYTHONPATH"))}
+    env.update(PYTHONPATH=str(site), XDG_CACHE_HOME=str(tmp_path / "cache"),
+               HOME=str(tmp_path / "home"), PYTHONWARNINGS="default")
+
+    def run(out):
+        return subprocess.run([sys.executable, "-m", "outlinebake", "normals", str(src),
+                               "-o", str(tmp_path / out)], cwd=tmp_path / "site", env=env,
+                              capture_output=True, text=True, timeout=600)
+
+    cold = run("n1.glb")
+    assert cold.returncode == 0, cold.stderr
+    lines = [ln for ln in cold.stderr.splitlines() if ln.strip()]
+    assert len(lines) == 1 and "compiling numba kernels" in lines[0], cold.stderr
+    assert str(tmp_path / "cache" / "outlinebake" / "numba") in lines[0]
+    assert "warning" not in cold.stderr.lower()
+    cached = list((tmp_path / "cache" / "outlinebake" / "numba").rglob("*.nbi"))
+    assert cached, "nothing cached in the user cache folder"
+    assert _tree(site) == before  # nothing written beside the package
+    warm = run("n2.glb")
+    assert warm.returncode == 0 and warm.stderr.strip() == "", warm.stderr
+    assert (tmp_path / "n1.glb").read_bytes() == (tmp_path / "n2.glb").read_bytes()
+
+
+def _kernel_module(folder: Path, name: str):
+    """A one-kernel module in ``folder``, imported, decorated by outlinebake's njit."""
+    import importlib.util
+
+    folder.mkdir(parents=True, exist_ok=True)
+    path = folder / f"{name}.py"
+    path.write_text("from outlinebake.core._jit import njit\n\n\n@njit\n"
+                    "def twice(x):\n    return 2 * x\n")
+    spec = importlib.util.spec_from_file_location(name, path)
+    mod = importlib.util.module_from_spec(spec)
+    spec.loader.exec_module(mod)
+    return mod
+
+
+def test_numba_cache_dir_is_honoured(tmp_path, monkeypatch):
+    import numba
+
+    monkeypatch.setattr(numba.config, "CACHE_DIR", str(tmp_path / "shared-cache"))
+    mod = _kernel_module(tmp_path / "pkg", "k_env")
+    assert mod.twice._cache._cache_path.startswith(str(tmp_path / "shared-cache"))
+    assert mod.twice(21) == 42
+    assert list((tmp_path / "shared-cache").rglob("*.nbi"))
+    assert not (tmp_path / "pkg" / "__pycache__").exists() or not list(
+        (tmp_path / "pkg" / "__pycache__").glob("*.nbi"))
+
+
+def test_beside_the_package_when_writable_else_the_user_folder_else_uncached(
+        tmp_path, monkeypatch, recwarn):
+    import numba
+
+    from outlinebake.core import _jit
+
+    monkeypatch.setattr(numba.config, "CACHE_DIR", "")
+    monkeypatch.setenv("XDG_CACHE_HOME", str(tmp_path / "xdg"))
+    monkeypatch.setattr(_jit, "user_cache_dir", lambda: str(tmp_path / "xdg" / "ob"))
+    mod = _kernel_module(tmp_path / "writable", "k_tree")
+    assert mod.twice._cache._cache_path == str(tmp_path / "writable" / "__pycache__")
+    # not writable beside the package: the user cache folder
+    (tmp_path / "ro").mkdir()
+    (tmp_path / "ro" / "__pycache__").write_text("a file, not a folder")
+    mod = _kernel_module(tmp_path / "ro", "k_user")
+    assert mod.twice._cache._cache_path.startswith(str(tmp_path / "xdg" / "ob"))
+    # nowhere writable: compiled in every process, no error, no warning
+    (tmp_path / "blocked").write_text("a file, not a folder")
+    monkeypatch.setattr(_jit, "user_cache_dir", lambda: str(tmp_path / "blocked" / "ob"))
+    mod = _kernel_module(tmp_path / "ro", "k_none")
+    assert type(mod.twice._cache).__name__ == "NullCache"
+    assert mod.twice(4) == 8
+    assert not [w for w in recwarn if "numba" in str(w.message).lower()
+                or "cache" in str(w.message).lower()]

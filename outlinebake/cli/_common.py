@@ -81,8 +81,27 @@ def setup_logging(args: argparse.Namespace) -> None:
         level = logging.DEBUG
     elif getattr(args, "verbose", 0) == 1:
         level = logging.INFO
+    _compile_notice(level)
     logging.basicConfig(level=level, format="%(levelname)s %(name)s: %(message)s",
                         stream=sys.stderr, force=True)
+
+
+def _compile_notice(level: int) -> None:
+    """The line that says numba kernels are being compiled (``core/_jit.py``, INFO on
+    ``outlinebake.compile``): shown as it is on stderr unless ``--quiet``; with ``-v``
+    the root handler shows it like every other record."""
+    notice = logging.getLogger("outlinebake.compile")
+    for h in [h for h in notice.handlers if getattr(h, "outlinebake_notice", False)]:
+        notice.removeHandler(h)
+    notice.propagate = True
+    notice.setLevel(logging.NOTSET)
+    if logging.INFO < level <= logging.WARNING:
+        h = logging.StreamHandler(sys.stderr)
+        h.setFormatter(logging.Formatter("%(message)s"))
+        h.outlinebake_notice = True  # type: ignore[attr-defined]
+        notice.addHandler(h)
+        notice.setLevel(logging.INFO)
+        notice.propagate = False
 
 
 def use_color(args: argparse.Namespace, stream: TextIO) -> bool:

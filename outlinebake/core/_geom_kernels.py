@@ -10,10 +10,11 @@ temporaries are gone. The later kernels (self-intersections, closedness, block
 normals) replaced pymeshlab, ``check_mesh`` and ``np.linalg.eigh`` calls; their
 own docstrings say how they relate to what they replaced.
 
-Importing this module compiles nothing: ``numba.njit`` compiles on the first
-call and caches the machine code next to this file (``cache=True``), as in
-:mod:`outlinebake.core._kernels`. ``outline.py`` imports this module only when
-a kernel is first needed. Output arrays are allocated by the caller with NumPy.
+Importing this module compiles nothing: each kernel compiles on its first
+call and its machine code is cached on disk (where: see
+:mod:`outlinebake.core._jit`), as in :mod:`outlinebake.core._kernels`.
+``outline.py`` imports this module only when a kernel is first needed. Output
+arrays are allocated by the caller with NumPy.
 
 The tree builds, the descents, the exact distances, the ray crossings and the
 self-intersection tests also have a multithreaded variant (``numba.prange``),
@@ -33,7 +34,8 @@ import types
 import numba
 import numpy as np
 
-_JIT = dict(cache=True, nogil=True, error_model="numpy", boundscheck=False)
+from ._jit import inputs, njit, readonly
+
 
 # --- serial and parallel variants ----------------------------------------------
 #
@@ -124,12 +126,16 @@ def release_scratch() -> None:
     _BUFFERS.clear()
 
 
-def _dispatch(serial, parallel, name, doc, size, threads=False, extra=None):
+def _dispatch(serial, parallel, name, doc, size, threads=False, extra=None, ro=()):
     """``serial(*args)`` or ``parallel(*args)``: parallel where :func:`parallel_ok` and
     the work (``size(args)``) is large enough. With ``threads``, ``parallel(*args,
     numba.get_num_threads())`` (called inside a kernel it would keep it out of the
-    cache); ``extra(args, parallel)``: more arguments (scratch arrays) for either."""
+    cache); ``extra(args, parallel)``: more arguments (scratch arrays) for either;
+    ``ro``: positions of input arrays, passed read-only (one compiled signature
+    whether the caller's arrays are writable or not: :func:`._jit.inputs`)."""
     def run(*args):
+        if ro:
+            args = tuple(readonly(a) if i in ro else a for i, a in enumerate(args))
         par = size(args) >= (_MIN_PAIRS if threads else _MIN_ITEMS) and parallel_ok()
         if par:
             _choose_layer()  # before anything starts numba's threads
@@ -147,13 +153,16 @@ def _dispatch(serial, parallel, name, doc, size, threads=False, extra=None):
     return run
 
 
-def _both(size):
+def _both(size, inputs=()):
     """Decorator: the kernel compiled serially and in parallel (its ``prange`` loops
-    threaded); the returned function picks one per call (``_dispatch``)."""
+    threaded); the returned function picks one per call (``_dispatch``). ``inputs``:
+    names of the input arrays (passed read-only)."""
     def wrap(fn):
-        return _dispatch(numba.njit(**_JIT)(fn),
-                         numba.njit(parallel=True, **_JIT)(_twin(fn, "_par")),
-                         fn.__name__, fn.__doc__, size)
+        params = fn.__code__.co_varnames[:fn.__code__.co_argcount]
+        return _dispatch(njit(fn),
+                         njit(parallel=True)(_twin(fn, "_par")),
+                         fn.__name__, fn.__doc__, size,
+                         ro=tuple(params.index(n) for n in inputs))
     return wrap
 
 
@@ -172,13 +181,13 @@ MODE_SLACK = 1   # lb2(P, T) <= slack2
 MODE_RAY = 2     # a +z ray from the block's box can meet the node's box
 
 
-@numba.njit(**_JIT)
+@njit
 def _mx(x, y):
     """``np.maximum`` of two non-NaN floats."""
     return x if x >= y else y
 
 
-@numba.njit(**_JIT)
+@njit
 def _lb2(P, b, T, t, box):
     """Squared lower bound of the distance between point block ``P[:, b]`` and triangle
     node ``T[:, t]`` (their boxes, or with ``box`` False their bounding spheres)."""
@@ -201,14 +210,14 @@ def _lb2(P, b, T, t, box):
     return _mx(g0 * g0 + g1 * g1 + g2 * g2, lb2)
 
 
-@numba.njit(**_JIT)
+@njit
 def _ray(P, b, T, t):
     """Whether a +z ray from some point of block ``P[:, b]`` can cross node ``T[:, t]``."""
     return ((P[9, b] <= T[12, t]) and (T[9, t] <= P[12, b]) and (P[10, b] <= T[13, t])
             and (T[10, t] <= P[13, b]) and (P[11, b] <= T[14, t]))
 
 
-@numba.njit(**_JIT)
+@njit
 def _dual_keep(P, T, b0, t0, fb, ft, mode, slack2):
     """Bit ``j * ft + jj`` set: child pair ``(j, jj)`` of ``(b0, t0)`` is kept
     (``dual_expand``); and how many are."""
@@ -235,7 +244,7 @@ def _dual_keep(P, T, b0, t0, fb, ft, mode, slack2):
     return mask, count
 
 
-@numba.njit(parallel=True, **_JIT)
+@njit(parallel=True)
 def _dual_expand_par(P, T, bi, ti, fb, ft, mode, slack2, out_b, out_t, mask, start,
                      nthreads):
     """``dual_expand`` in two passes (keep masks in parallel, offsets, writes in
@@ -258,7 +267,7 @@ def _dual_expand_par(P, T, bi, ti, fb, ft, mode, slack2, out_b, out_t, mask, sta
     return start[n]
 
 
-@numba.njit(**_JIT)
+@njit
 def _dual_expand_serial(P, T, bi, ti, fb, ft, mode, slack2, out_b, out_t):
     nb, nt = P.shape[1], T.shape[1]
     k = 0
@@ -301,7 +310,7 @@ dual_expand = _dispatch(_dual_expand_serial, _dual_expand_par, "dual_expand", si
     how many were written to ``out_b``, ``out_t``.""")
 
 
-@numba.njit(**_JIT)
+@njit
 def _clip01(t):
     if t < 0.0:
         return 0.0
@@ -310,7 +319,7 @@ def _clip01(t):
     return t
 
 
-@numba.njit(**_JIT)
+@njit
 def point_triangle(p0, p1, p2, a0, a1, a2, b0, b1, b2, c0, c1, c2, q):
     """Squared distance from a point to a triangle (Ericson's region test): returns
     (d2, region: 0 face, 1-3 vertex a/b/c, 4-6 edge ab/bc/ca) and writes the nearest
@@ -390,7 +399,7 @@ def point_triangle(p0, p1, p2, a0, a1, a2, b0, b1, b2, c0, c1, c2, q):
     return r0 * r0 + r1 * r1 + r2 * r2, region
 
 
-@numba.njit(**_JIT)
+@njit
 def point_triangle_many(p, a, b, c, d2, region, q):
     """:func:`point_triangle` over (3, k) columns."""
     qq = np.empty(3)
@@ -402,7 +411,7 @@ def point_triangle_many(p, a, b, c, d2, region, q):
         q[0, i], q[1, i], q[2, i] = qq[0], qq[1], qq[2]
 
 
-@numba.njit(**_JIT)
+@njit
 def _closest_serial(bi, ti, upper, lower, own, ta, tb, tc, normal, centroid, radius,
                     pp, ub, tspan, pspan, fan, skip, best_d2, best_t, best_r, best_q):
     m = ta.shape[1]
@@ -453,7 +462,7 @@ def _closest_serial(bi, ti, upper, lower, own, ta, tb, tc, normal, centroid, rad
                         best_q[0, pid], best_q[1, pid], best_q[2, pid] = qq[0], qq[1], qq[2]
 
 
-@numba.njit(**_JIT)
+@njit
 def _group(keys, n, start, fill, idx):
     """Stable counting sort of the indices of ``keys`` (values in ``[0, n)``): the
     indices of key ``g`` are ``idx[start[g]:start[g + 1]]``, ascending (``start``
@@ -476,14 +485,14 @@ def _group_scratch(nkeys, ngroups):
             _scratch("gidx", nkeys))
 
 
-@numba.njit(**_JIT)
+@njit
 def _deal(j, per, nthreads):
     """Chunk of parallel iteration ``j`` (``per`` per thread): numba gives each thread
     a contiguous run of iterations, so chunks are dealt round-robin for balance."""
     return (j % per) * nthreads + j // per
 
 
-@numba.njit(parallel=True, **_JIT)
+@njit(parallel=True)
 def _closest_par(bi, ti, upper, lower, own, ta, tb, tc, normal, centroid, radius,
                  pp, ub, tspan, pspan, fan, skip, best_d2, best_t, best_r, best_q, start, fill,
                  idx, nthreads):
@@ -550,7 +559,7 @@ closest_leaves = _dispatch(_closest_serial, _closest_par, "closest_leaves", size
     pairs are visited in) in ``best_*``.""")
 
 
-@numba.njit(**_JIT)
+@njit
 def _edge_sign(s0x, s0y, s0z, s1x, s1y, s1z, px, py, out, j):
     """Sign and value of one edge function (``_ray_winding``); value into ``out[j]``."""
     swap = (s1x < s0x) or ((s1x == s0x) and ((s1y < s0y) or ((s1y == s0y) and (s1z < s0z))))
@@ -572,7 +581,7 @@ def _edge_sign(s0x, s0y, s0z, s1x, s1y, s1z, px, py, out, j):
     return sg * flip
 
 
-@numba.njit(**_JIT)
+@njit
 def _ray_serial(bi, ti, leaf_rows, lo, hi, ta, tb, tc, torder, pp, porder,
                 exclude, use_exclude, pspan, tspan, wn):
     vals = np.empty(3)
@@ -581,7 +590,7 @@ def _ray_serial(bi, ti, leaf_rows, lo, hi, ta, tb, tc, torder, pp, porder,
                   use_exclude, pspan, tspan, wn, vals)
 
 
-@numba.njit(parallel=True, **_JIT)
+@njit(parallel=True)
 def _ray_par(bi, ti, leaf_rows, lo, hi, ta, tb, tc, torder, pp, porder,
              exclude, use_exclude, pspan, tspan, wn, start, fill, idx, nthreads):
     """Pairs grouped by point block, each block's pairs in one thread."""
@@ -605,7 +614,7 @@ ray_winding_pairs = _dispatch(_ray_serial, _ray_par, "ray_winding_pairs", size=_
     order; integer counts: the order of the pairs does not matter).""")
 
 
-@numba.njit(inline="always", **_JIT)
+@njit(inline="always")
 def _ray_pair(block, leaf, leaf_rows, lo, hi, ta, tb, tc, torder, pp, porder, exclude,
               use_exclude, pspan, tspan, wn, vals):
     """One (block, leaf) pair of ``ray_winding_pairs``."""
@@ -646,7 +655,7 @@ def _ray_pair(block, leaf, leaf_rows, lo, hi, ta, tb, tc, torder, pp, porder, ex
                 wn[pid] += 1 if s0 > 0 else -1
 
 
-@numba.njit(**_JIT)
+@njit
 def _spread(x):
     x = x & np.uint64(0x1FFFFF)
     x = (x | (x << np.uint64(32))) & np.uint64(0x1F00000000FFFF)
@@ -657,7 +666,7 @@ def _spread(x):
     return x
 
 
-@numba.njit(**_JIT)
+@njit
 def _chunk(j, nchunks, n):
     """Rows ``[r0, r1)`` of chunk ``j`` of ``nchunks`` over ``n`` rows."""
     return j * n // nchunks, (j + 1) * n // nchunks
@@ -673,7 +682,7 @@ def hilbert_codes(x, lo, span, bits, code):
         _hilbert_rows(x, lo, span, bits, code, r0, r1)
 
 
-@numba.njit(**_JIT)
+@njit
 def _hilbert_rows(x, lo, span, bits, code, r0, r1):
     top = (1 << bits) - 1
     X = np.empty(3, np.int64)
@@ -709,7 +718,7 @@ def _hilbert_rows(x, lo, span, bits, code, r0, r1):
                    | _spread(np.uint64(X[2] ^ t)))
 
 
-@numba.njit(**_JIT)
+@njit
 def _block_thick(p, s, rows, blk):
     n = p.shape[1]
     i0 = blk * s
@@ -724,7 +733,7 @@ def _block_thick(p, s, rows, blk):
     rows[7, blk] = t
 
 
-@numba.njit(**_JIT)
+@njit
 def _unit3(x0, x1, x2):
     """``_unit_cols`` of one column."""
     length = math.sqrt(x0 * x0 + x1 * x1 + x2 * x2)
@@ -733,7 +742,7 @@ def _unit3(x0, x1, x2):
     return 0.0, 0.0, 0.0
 
 
-@numba.njit(**_JIT)
+@njit
 def _tri_cross(a, b, c, i):
     """The cross product ``(b - a) x (c - a)`` of triangle ``i``."""
     u0, u1, u2 = b[0, i] - a[0, i], b[1, i] - a[1, i], b[2, i] - a[2, i]
@@ -741,7 +750,7 @@ def _tri_cross(a, b, c, i):
     return u1 * w2 - u2 * w1, u2 * w0 - u0 * w2, u0 * w1 - u1 * w0
 
 
-@_both(_rows(2))
+@_both(_rows(2), inputs=("v", "f", "order"))
 def triangle_rows(v, f, order, a, b, c, normal, centroid, radius, lo, hi, own, s, leaf, nsum):
     """The per-triangle arrays of ``_Triangles`` from the triangles ``v[f][order]``
     (in curve order), the rows 0-8 of every triangle as a node of its own (``own``)
@@ -851,14 +860,14 @@ def triangle_rows(v, f, order, a, b, c, normal, centroid, radius, lo, hi, own, s
 # separating-axis test: touching and coplanar faces do not cross).
 
 
-@numba.njit(**_JIT)
+@njit
 def _boxes_meet(A, a, B, b):
     """Whether the boxes (rows 9-14) of nodes ``A[:, a]`` and ``B[:, b]`` meet (closed)."""
     return ((A[9, a] <= B[12, b]) and (B[9, b] <= A[12, a]) and (A[10, a] <= B[13, b])
             and (B[10, b] <= A[13, a]) and (A[11, a] <= B[14, b]) and (B[11, b] <= A[14, a]))
 
 
-@numba.njit(**_JIT)
+@njit
 def _self_keep(T, a0, b0, ft):
     """Bit ``x * ft + y``: child pair ``(x, y)`` of ``(a0, b0)`` kept (``self_expand``)."""
     n = T.shape[1]
@@ -879,7 +888,7 @@ def _self_keep(T, a0, b0, ft):
     return mask, count
 
 
-@numba.njit(parallel=True, **_JIT)
+@njit(parallel=True)
 def _self_expand_par(T, ai, bi, ft, out_a, out_b, mask, start, nthreads):
     """``self_expand`` in two passes: the same pairs in the same order."""
     n = ai.shape[0]
@@ -900,7 +909,7 @@ def _self_expand_par(T, ai, bi, ft, out_a, out_b, mask, start, nthreads):
     return start[n]
 
 
-@numba.njit(**_JIT)
+@njit
 def _self_expand_serial(T, ai, bi, ft, out_a, out_b):
     n = T.shape[1]
     k = 0
@@ -933,7 +942,7 @@ self_expand = _dispatch(_self_expand_serial, _self_expand_par, "self_expand", si
     Returns how many were written.""")
 
 
-@numba.njit(**_JIT)
+@njit
 def _orient(a0, a1, a2, b0, b1, b2, c0, c1, c2, p0, p1, p2):
     """``((b - a) x (c - a)) . (p - a)``: positive where ``p`` is in front of ``abc``."""
     u0, u1, u2 = b0 - a0, b1 - a1, b2 - a2
@@ -942,7 +951,7 @@ def _orient(a0, a1, a2, b0, b1, b2, c0, c1, c2, p0, p1, p2):
             + (u0 * w1 - u1 * w0) * (p2 - a2))
 
 
-@numba.njit(**_JIT)
+@njit
 def _separates(V, x0, x1, x2):
     """Whether axis ``x`` separates the projections of triangles ``V[0:3]`` and ``V[3:6]``
     at least weakly (projections that only touch are separated; a zero axis separates
@@ -968,7 +977,7 @@ def _separates(V, x0, x1, x2):
     return hi_a <= lo_b or hi_b <= lo_a
 
 
-@numba.njit(**_JIT)
+@njit
 def _triangles_cross(V, E):
     """Whether triangles ``V[0:3]`` and ``V[3:6]`` (rows: points) cross: no plane
     separates them even weakly (with both on its closed sides), so they still meet
@@ -1023,7 +1032,7 @@ def _triangles_cross(V, E):
     return True
 
 
-@numba.njit(**_JIT)
+@njit
 def _pierces(p0, p1, p2, q0, q1, q2, a0, a1, a2, b0, b1, b2, c0, c1, c2):
     """Whether segment ``pq`` crosses the plane of triangle ``abc`` inside it, away from
     its edges (strictly: a segment that ends on the plane, or lies in it, does not)."""
@@ -1039,7 +1048,7 @@ def _pierces(p0, p1, p2, q0, q1, q2, a0, a1, a2, b0, b1, b2, c0, c1, c2):
     return (s0 > 0 and s1 > 0 and s2 > 0) or (s0 < 0 and s1 < 0 and s2 < 0)
 
 
-@numba.njit(**_JIT)
+@njit
 def _faces_cross(fv, s, t, ta, tb, tc, V, E):
     """The face-face test of faces ``s`` and ``t`` (vertex indices ``fv`` (m, 3),
     corners ``ta``, ``tb``, ``tc`` (3, m)); ``V``, ``E``: (6, 3) scratch."""
@@ -1082,7 +1091,7 @@ def _self_hits_scratch(args, par):
             _scratch("own", m * numba.get_num_threads(), np.bool_).reshape(-1, m))
 
 
-@numba.njit(**_JIT)
+@njit
 def _self_hits_serial(la, lb, leaf_rows, lo, hi, ta, tb, tc, fv, span, hit, box):
     m = ta.shape[1]
     for i in range(m):  # per-triangle boxes, one row each (one cache line)
@@ -1092,7 +1101,7 @@ def _self_hits_serial(la, lb, leaf_rows, lo, hi, ta, tb, tc, fv, span, hit, box)
     _self_hits_range(la, lb, leaf_rows, box, ta, tb, tc, fv, span, hit, 0, la.shape[0])
 
 
-@numba.njit(parallel=True, **_JIT)
+@njit(parallel=True)
 def _self_hits_par(la, lb, leaf_rows, lo, hi, ta, tb, tc, fv, span, hit, box, own,
                    nthreads):
     """Chunks of pairs dealt to the threads; each thread marks its own row of ``own``
@@ -1127,7 +1136,7 @@ self_hits_leaves = _dispatch(_self_hits_serial, _self_hits_par, "self_hits_leave
     curve order).""")
 
 
-@numba.njit(**_JIT)
+@njit
 def _self_hits_range(la, lb, leaf_rows, box, ta, tb, tc, fv, span, hit, r0, r1):
     """Pairs ``r0:r1`` of ``self_hits_leaves`` (``box``: the triangles' boxes)."""
     m = ta.shape[1]
@@ -1164,7 +1173,7 @@ def _self_hits_range(la, lb, leaf_rows, box, ta, tb, tc, fv, span, hit, r0, r1):
 # --- closedness ---------------------------------------------------------------
 
 
-@numba.njit(**_JIT)
+@njit
 def _find_root(parent, x):
     while parent[x] != x:
         parent[x] = parent[parent[x]]
@@ -1187,7 +1196,7 @@ _NO_V = np.zeros((1, 3))
 _NO_C = np.zeros(3)
 
 
-@numba.njit(**_JIT)
+@njit
 def _half_edges(f, n):
     """The half-edges of ``f`` by origin: ``start[v]:start[v + 1]`` index ``out``
     (half-edge ``3 i + k``: corner ``k`` to ``k + 1`` of face ``i``) and ``dest``
@@ -1218,7 +1227,7 @@ def _half_edges(f, n):
     return True, start, out, dest
 
 
-@numba.njit(**_JIT)
+@njit
 def _vertex_ok(a, f, start, out, dest):
     """At vertex ``a`` (on :func:`_half_edges`): each half-edge leaving it is the only
     one to its end vertex and has exactly one twin, and its faces form one fan."""
@@ -1258,7 +1267,7 @@ def _vertex_ok(a, f, start, out, dest):
     return steps == d
 
 
-@numba.njit(**_JIT)
+@njit
 def _join_faces(f, n):
     """Union-find parents of ``n`` vertices joined through the faces ``f`` (each root
     the lowest vertex of its set)."""
@@ -1275,7 +1284,7 @@ def _join_faces(f, n):
     return parent
 
 
-@numba.njit(**_JIT)
+@njit
 def _one_component(f, n):
     """All faces connected through their vertices (union-find)."""
     m = f.shape[0]
@@ -1287,7 +1296,8 @@ def _one_component(f, n):
     return True
 
 
-@numba.njit(**_JIT)
+@inputs("v", "f", "centre")
+@njit
 def face_area_volume(v, f, centre, out):
     """Per face, relative to ``centre`` as ``mesh.face_cross`` computes it: twice the
     area squared into ``out[i]``; returns the enclosed volume (sum of ``v0 . cross / 6``
@@ -1313,7 +1323,7 @@ def face_area_volume(v, f, centre, out):
     return vol, mag
 
 
-@numba.njit(**_JIT)
+@njit
 def _jacobi_normal(A, V, rows, blk):
     """Rows 3-5 of block ``blk`` from its scatter matrix in ``A`` (overwritten; ``V``:
     scratch)."""
@@ -1356,7 +1366,7 @@ def _jacobi_normal(A, V, rows, blk):
     rows[3, blk], rows[4, blk], rows[5, blk] = x0, x1, x2
 
 
-@numba.njit(**_JIT)
+@njit
 def _unit_cross(v, f, i, centre):
     """``mesh.face_normals`` of face ``i`` of ``v`` (relative to ``centre``)."""
     a, b, c = f[i, 0], f[i, 1], f[i, 2]
@@ -1376,7 +1386,7 @@ def _unit_cross(v, f, i, centre):
     return 0.0, 0.0, 0.0
 
 
-@_both(_rows(4))
+@_both(_rows(4), inputs=("vs", "cs", "vt", "ct", "f"))
 def folded_faces(vs, cs, vt, ct, f, out):
     """``out[i]``: the unit normal of face ``i`` on ``vt`` points against the one on
     ``vs`` (negative dot product; zero-area faces are not folded). ``cs``, ``ct``: the
@@ -1387,7 +1397,7 @@ def folded_faces(vs, cs, vt, ct, f, out):
         out[i] = n0 * m0 + n1 * m1 + n2 * m2 < 0
 
 
-@_both(_rows(1))
+@_both(_rows(1), inputs=("v", "f"))
 def face_centroids(v, f, out):
     """``v[f].mean(axis=1)`` (the corners summed in order, then divided by 3)."""
     for i in numba.prange(f.shape[0]):
@@ -1396,7 +1406,7 @@ def face_centroids(v, f, out):
             out[i, k] = ((v[a, k] + v[b, k]) + v[c, k]) / 3.0
 
 
-@numba.njit(**_JIT)
+@njit
 def winding_reps(k, spans, hit, offsets, need, inverse):
     """The ray of each of ``k`` points (``_winding``): the first point of its coarsest
     block that touches no triangle (``hit[offsets[L] + block]`` False at level ``L``,
@@ -1420,7 +1430,7 @@ def winding_reps(k, spans, hit, offsets, need, inverse):
     return count
 
 
-@numba.njit(**_JIT)
+@njit
 def source_components(v, f, wf, n, labels):
     """Connected pieces of a source surface, and how far its faces reach from their
     centres. ``labels[w]`` (``n`` welded vertices): the root of welded vertex ``w``'s
@@ -1449,7 +1459,7 @@ def source_components(v, f, wf, n, labels):
     return math.sqrt(reach2)
 
 
-@numba.njit(**_JIT)
+@njit
 def first_of_each(label, n, out):
     """The index of the first occurrence of each value of ``label`` (values in
     ``[0, n)``), ascending, into ``out``; returns how many values occur."""
@@ -1480,7 +1490,7 @@ def point_blocks_moments(p, s, rows, mom):
         _moments_range(p, s, rows, mom, r0, r1)
 
 
-@numba.njit(**_JIT)
+@njit
 def _moments_range(p, s, rows, mom, r0, r1):
     """Blocks ``r0:r1`` of ``point_blocks_moments``. The centre (rows 0-2) is the
     block's centroid: the slab through it along the best-fit normal is the
@@ -1544,7 +1554,7 @@ def _moments_range(p, s, rows, mom, r0, r1):
         mom[7, blk], mom[8, blk], mom[9, blk] = s11, s12, s22
 
 
-@numba.njit(**_JIT)
+@njit
 def _centred_normal(A, V, rows, blk, cnt, m0, m1, m2, s00, s01, s02, s11, s12, s22):
     """Rows 3-5 of block ``blk``: the best-fit plane's normal, from the scatter matrix
     ``s`` about the box centre and the sum ``m`` of offsets from it (``cnt`` points):
@@ -1571,7 +1581,7 @@ def point_blocks_up(child, cmom, rows, mom, fan):
         _up_range(child, cmom, rows, mom, fan, r0, r1)
 
 
-@numba.njit(**_JIT)
+@njit
 def _up_range(child, cmom, rows, mom, fan, r0, r1):
     nc = child.shape[1]
     A = np.empty((3, 3))
@@ -1636,7 +1646,7 @@ def _up_range(child, cmom, rows, mom, fan, r0, r1):
         rows[7, blk] = t
 
 
-@numba.njit(**_JIT)
+@njit
 def point_tree(x, lo, span, bits, low, spans, exact, order, p, rows, mom, offsets):
     """The whole tree of :class:`outline._Points` in one serial call (it holds no
     lock: it can run beside fast-simplification, which holds Python's): the curve
@@ -1673,7 +1683,7 @@ def point_tree(x, lo, span, bits, low, spans, exact, order, p, rows, mom, offset
             R[8, j] = 0.0
 
 
-@_both(_rows(1))
+@_both(_rows(1), inputs=("v", "f", "centre"))
 def clean_scan(v, f, n, centre, cos_limit, creases):
     """Whether faces ``f`` (m, 3) on ``n`` vertices form one closed, consistently wound,
     edge- and vertex-manifold surface (:func:`closed_clean_topology`), and with
@@ -1708,7 +1718,7 @@ def clean_scan(v, f, n, centre, cos_limit, creases):
     return 2
 
 
-@numba.njit(**_JIT)
+@njit
 def _face_creased(v, f, centre, cos_limit, start, out, dest, i):
     """Whether an edge of face ``i`` (from its lower vertex) is a concave crease."""
     na0, na1, na2 = _unit_cross(v, f, i, centre)

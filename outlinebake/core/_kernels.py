@@ -6,9 +6,9 @@ does with array operations, in the same order of floating-point operations
 wherever that order is fixed (sums in face order, clusters in leader order),
 so the two agree to rounding and each is bitwise deterministic.
 
-Importing this module compiles nothing: ``numba.njit`` compiles on the first
-call (seconds) and caches the machine code next to this file (``cache=True``),
-so later processes load it in milliseconds. ``normals.py`` imports this module
+Importing this module compiles nothing: each kernel compiles on its first
+call (seconds) and its machine code is cached on disk (where: see
+:mod:`outlinebake.core._jit`), so later processes load it in milliseconds. ``normals.py`` imports this module
 only when a kernel is first needed.
 
 The kernels write into arrays the caller allocates with NumPy: NumPy asks the
@@ -25,23 +25,22 @@ same way as in the NumPy reference.
 
 from __future__ import annotations
 
-import numba
 import numpy as np
 
-_JIT = dict(cache=True, nogil=True, error_model="numpy", boundscheck=False)
+from ._jit import inputs, njit
 
 _EMPTY = -1
 #: floats of larger magnitude do not convert to int64 exactly (the weld falls back)
 _INT_LIMIT = 4.0e18
 
 
-@numba.njit(**_JIT)
+@njit
 def _dot(a0, a1, a2, b0, b1, b2):
     """``a . b`` in the order of ``np.einsum("ij,ij->i")`` (see the module docstring)."""
     return (a0 * b0 + a2 * b2) + a1 * b1
 
 
-@numba.njit(**_JIT)
+@njit
 def _hash(a, b, c, mask):
     """Slot of the key ``(a, b, c)`` in a table of ``mask + 1`` slots (a 64-bit mix)."""
     h = a * np.int64(-7046029254386353131) + b * np.int64(-4658895280553007687)
@@ -56,7 +55,8 @@ def _hash(a, b, c, mask):
 # weld
 
 
-@numba.njit(**_JIT)
+@inputs("v")
+@njit
 def bbox(v, lo, hi):
     """``lo, hi = v.min(axis=0), v.max(axis=0)`` of a non-empty, finite (n, 3) array."""
     for j in range(3):
@@ -71,7 +71,7 @@ def bbox(v, lo, hi):
                 hi[j] = x
 
 
-@numba.njit(**_JIT)
+@njit
 def weld_keys(v, centre, cell, keys):
     """The grid cell of each vertex (``cell > 0``) or its bits (otherwise, with -0.0
     folded into 0.0), as ``mesh.weld`` computes them. Returns False where a cell index
@@ -92,7 +92,7 @@ def weld_keys(v, centre, cell, keys):
     return True
 
 
-@numba.njit(**_JIT)
+@njit
 def weld_groups(keys, table, slots, inverse, first):
     """Group equal rows of ``keys`` (from ``weld_keys``) with a hash table.
 
@@ -125,7 +125,7 @@ def weld_groups(keys, table, slots, inverse, first):
     return k
 
 
-@numba.njit(**_JIT)
+@njit
 def take_faces(faces, inverse, out):
     """``out = inverse[faces]``."""
     for i in range(faces.shape[0]):
@@ -134,7 +134,7 @@ def take_faces(faces, inverse, out):
         out[i, 2] = inverse[faces[i, 2]]
 
 
-@numba.njit(**_JIT)
+@njit
 def take_rows(a, index, out):
     """``out = a[index]`` for (., 3) float arrays."""
     for i in range(index.shape[0]):
@@ -144,7 +144,7 @@ def take_rows(a, index, out):
         out[i, 2] = a[r, 2]
 
 
-@numba.njit(**_JIT)
+@njit
 def scale_take_rows(a, scale, index, out):
     """``a *= scale`` in place, then ``out = a[index]``."""
     for i in range(a.shape[0]):
@@ -158,13 +158,13 @@ def scale_take_rows(a, scale, index, out):
 # integrated normals
 
 
-@numba.njit(**_JIT)
+@njit
 def _before(i, j, d, key):
     """Corner ``i`` sorts strictly before ``j``: larger dot, then smaller key."""
     return d[i] > d[j] or (d[i] == d[j] and key[i] < key[j])
 
 
-@numba.njit(**_JIT)
+@njit
 def _stable_sort(order, n, d, key, tmp):
     """Sort ``order[:n]`` (indices into ``d``, ``key``) stably by ``_before``: insertion
     sort for the usual few corners, bottom-up merge sort through ``tmp`` above 24."""
@@ -198,7 +198,7 @@ def _stable_sort(order, n, d, key, tmp):
         width *= 2
 
 
-@numba.njit(**_JIT)
+@njit
 def _face_normal(wv, wf, i, c0, c1, c2, area_limit, height_limit):
     """Corners, unit normal and whether face ``i`` has one (not degenerate), as
     ``mesh.face_cross`` and ``normals._normalise`` compute them (relative to ``c``).
@@ -224,7 +224,7 @@ def _face_normal(wv, wf, i, c0, c1, c2, area_limit, height_limit):
     return a, b, c, x, y, z, good
 
 
-@numba.njit(**_JIT)
+@njit
 def corner_means(wv, wf, centre, area_limit, height_limit, cos_half, fn, acc, count, total, start,
                  degenerate):
     """First part of ``normals.integrated_normals``: face normals, the mean normal of
@@ -291,7 +291,7 @@ def corner_means(wv, wf, centre, area_limit, height_limit, cos_half, fn, acc, co
     return n_degenerate, n_multi, n_corners, max_corners
 
 
-@numba.njit(**_JIT)
+@njit
 def cluster(wf, fn, degenerate, cos_dedup, cos_half, sort_key, acc, count, total, start,
             fill, cn, gram, gram_vertices):
     """Second part: leader clustering at the vertices that ``corner_means`` left with
@@ -391,7 +391,7 @@ def cluster(wf, fn, degenerate, cos_dedup, cos_half, sort_key, acc, count, total
     return n_gram
 
 
-@numba.njit(**_JIT)
+@njit
 def finish(total, count, inverse, normals, valid, fallback, src_normals, src_valid,
            src_count):
     """Last part: unit normals, validity, the vertices whose unique normals cancel
@@ -422,7 +422,7 @@ def finish(total, count, inverse, normals, valid, fallback, src_normals, src_val
 # miter
 
 
-@numba.njit(**_JIT)
+@njit
 def miter(count, total, gram, gram_vertices, fallback, welded_normals, miter_limit, x,
           clamped):
     """Miter directions into ``x`` (zero on entry) and the clamped vertices into

@@ -1,0 +1,216 @@
+"""The numba set-up of the kernel modules (``_kernels.py``, ``_geom_kernels.py``).
+
+* :func:`njit`: ``numba.njit`` with the kernels' options, compiled lazily (on the
+  first call, for the types of that call) and cached on disk.
+* Where the cache goes: ``NUMBA_CACHE_DIR`` when it is set; else ``__pycache__``
+  beside the kernel modules when that folder is writable (a clone, a user's
+  virtual environment); else the user's cache folder
+  (:func:`user_cache_dir`, ``~/.cache/outlinebake/numba`` on Linux), so a
+  read-only install (a container image, a system package) caches there. Where
+  none is writable the kernels are compiled in every process, without a warning
+  (a debug log line says so).
+* :func:`inputs`: the entry kernels called from Python take their input arrays as
+  read-only views, so that one compiled signature serves callers that pass
+  writable and read-only arrays (numba compiles once per mutability).
+* The one line that says a compile is happening: the first time a process compiles
+  (not loads) an outlinebake kernel, an INFO record on the ``outlinebake.compile``
+  logger; the command line shows it on stderr (``cli._common.setup_logging``), a
+  library user's logging configuration decides. A bake's pool workers share one
+  notice (see :func:`_first_notice`). :func:`compile_seconds` is the time spent
+  compiling in this process.
+"""
+
+from __future__ import annotations
+
+import functools
+import logging
+import multiprocessing
+import os
+import tempfile
+import threading
+import time
+
+import numba
+from numba.core import caching, event
+
+log = logging.getLogger("outlinebake.compile")
+
+#: the options of every kernel (``cache`` is set up here, not through numba's option)
+OPTIONS = dict(nogil=True, error_model="numpy", boundscheck=False)
+
+
+def user_cache_dir() -> str:
+    """The user's cache folder for compiled kernels (the platform's convention;
+    ``$XDG_CACHE_HOME/outlinebake/numba`` or ``~/.cache/outlinebake/numba`` on Linux)."""
+    from numba.misc.appdirs import user_cache_dir as platform_cache_dir
+
+    return os.path.join(platform_cache_dir("outlinebake", appauthor=False), "numba")
+
+
+class _UserCacheLocator(caching._SourceFileBackedLocatorMixin, caching._CacheLocator):
+    """Cache files in :func:`user_cache_dir`, one subfolder per source folder."""
+
+    def __init__(self, py_func, py_file):
+        self._py_file = py_file
+        self._lineno = py_func.__code__.co_firstlineno
+        self._cache_path = os.path.join(user_cache_dir(),
+                                        self.get_suitable_cache_subpath(py_file))
+
+    def get_cache_path(self):
+        return self._cache_path
+
+
+class _CacheImpl(caching.CompileResultCacheImpl):
+    _locator_classes = [caching.UserProvidedCacheLocator, caching.InTreeCacheLocator,
+                        _UserCacheLocator]
+
+
+class _Cache(caching.FunctionCache):
+    """numba's function cache with our order of places (see the module docstring)."""
+
+    _impl_class = _CacheImpl
+
+
+_uncached: list[str] = []
+
+
+def _enable_cache(dispatcher) -> None:
+    if os.environ.get("NUMBA_DISABLE_CACHE"):  # pragma: no cover - a user's choice
+        return
+    try:
+        dispatcher._cache = _Cache(dispatcher.py_func)  # what enable_caching() does
+    except RuntimeError:  # no writable place: compile in every process
+        if not _uncached:
+            log.debug("no writable folder for numba's cache (set NUMBA_CACHE_DIR): kernels "
+                      "are compiled in every process")
+        _uncached.append(dispatcher.py_func.__qualname__)
+
+
+def cache_dir() -> str | None:
+    """Where this process caches compiled kernels (None: nowhere writable)."""
+    from . import _kernels
+
+    return getattr(getattr(_kernels._dot, "_cache", None), "_cache_path", None)
+
+
+def njit(fn=None, **options):
+    """``numba.njit(**OPTIONS, **options)``, cached as the module docstring says."""
+    def wrap(f):
+        d = numba.njit(**{**OPTIONS, **options})(f)
+        _enable_cache(d)
+        return d
+    return wrap if fn is None else wrap(fn)
+
+
+def readonly(a):
+    """A read-only view of array ``a`` (``a`` itself if it is one already)."""
+    if getattr(a, "flags", None) is None or not a.flags.writeable:
+        return a
+    v = a.view()
+    v.flags.writeable = False
+    return v
+
+
+def inputs(*names):
+    """Decorate a kernel called from Python (not from other kernels): the arguments
+    ``names`` (its input arrays) are passed as read-only views. Keeps ``py_func``
+    and the dispatcher (``.kernel``)."""
+    def wrap(kernel):
+        import inspect
+
+        params = list(inspect.signature(kernel.py_func).parameters)
+        idx = tuple(params.index(n) for n in names)
+
+        @functools.wraps(kernel.py_func)
+        def call(*args):
+            args = list(args)
+            for i in idx:
+                if i < len(args):
+                    args[i] = readonly(args[i])
+            return kernel(*args)
+
+        call.kernel = kernel
+        call.py_func = kernel.py_func
+        return call
+    return wrap
+
+
+# --------------------------------------------------------------------------- the notice
+
+_state = {"said": False, "seconds": 0.0, "depth": 0, "t0": 0.0}
+_lock = threading.Lock()
+#: the process the notice is shared with: the bake's parent for its pool workers
+_OWNER = os.getpid()
+
+
+def compile_seconds() -> float:
+    """Seconds this process has spent compiling outlinebake kernels (not loading them)."""
+    return _state["seconds"]
+
+
+def _marker() -> str:
+    parent = multiprocessing.parent_process()
+    owner = parent.pid if parent is not None else os.getpid()
+    uid = getattr(os, "getuid", lambda: 0)()
+    return os.path.join(tempfile.gettempdir(), f"outlinebake-compiling-{uid}-{owner}")
+
+
+def _first_notice() -> bool:
+    """Whether this process says it: the main process always; of a bake's pool
+    workers only the first (a marker file named after their parent, removed when
+    the worker that made it exits)."""
+    if multiprocessing.parent_process() is None:
+        return True
+    path = _marker()
+    try:
+        os.close(os.open(path, os.O_CREAT | os.O_EXCL | os.O_WRONLY, 0o600))
+    except FileExistsError:
+        return False
+    except OSError:
+        return True
+    from multiprocessing import util
+
+    util.Finalize(None, _unlink, args=(path,), exitpriority=0)  # pool workers skip atexit
+    return True
+
+
+def _unlink(path: str) -> None:
+    try:
+        os.unlink(path)
+    except OSError:
+        pass
+
+
+def _ours(ev) -> bool:
+    d = ev.data.get("dispatcher")
+    return getattr(getattr(d, "py_func", None), "__module__", "").startswith("outlinebake.")
+
+
+class _Notice(event.Listener):
+    def on_start(self, ev):
+        if not _ours(ev):
+            return
+        with _lock:
+            _state["depth"] += 1
+            if _state["depth"] > 1:
+                return
+            _state["t0"] = time.perf_counter()
+            if _state["said"]:
+                return
+            _state["said"] = True
+        if log.isEnabledFor(logging.INFO) and _first_notice():
+            where = cache_dir()
+            log.info("outlinebake: compiling numba kernels for this machine (once, "
+                     "typically 5-30 s; later runs load them from %s)",
+                     where or "nowhere: no writable cache folder, set NUMBA_CACHE_DIR")
+
+    def on_end(self, ev):
+        if not _ours(ev):
+            return
+        with _lock:
+            _state["depth"] -= 1
+            if _state["depth"] == 0:
+                _state["seconds"] += time.perf_counter() - _state["t0"]
+
+
+event.register("numba:compile", _Notice())
