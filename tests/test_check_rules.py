@@ -235,6 +235,7 @@ def test_the_compiled_clean_path_agrees_with_the_rule_set(monkeypatch):
              (Mesh("open", cube_mesh().vertices, cube_mesh().faces[1:]), "object")]
     for mesh, cls in cases:
         opts = CheckOptions(mesh_class=cls)
+        monkeypatch.setattr(chk, "COMPILED_PROOF_FACES", 0)  # small meshes take it too
         fast = chk._clean_stats(mesh, opts)
         got = check_mesh(mesh, opts)
         monkeypatch.setattr(chk, "_clean_stats", lambda *a: None)
@@ -246,3 +247,15 @@ def test_the_compiled_clean_path_agrees_with_the_rule_set(monkeypatch):
             assert got.stats[key] == pytest.approx(value, rel=1e-12, abs=1e-300), key
         # proved clean exactly where the rule set finds nothing
         assert (fast is not None) == (not full.findings), (mesh.name, cls)
+
+
+def test_small_meshes_are_checked_without_compiling(monkeypatch):
+    """Below COMPILED_PROOF_FACES the rule set alone runs: nothing to compile on a
+    cold start (a CI runner linting a few small meshes)."""
+    from outlinebake.core import check as chk
+
+    called = []
+    monkeypatch.setattr(chk, "clean_welded_stats", lambda *a, **k: called.append(1))
+    assert chk.COMPILED_PROOF_FACES >= 10_000
+    assert check_mesh(cube_mesh()).findings == ()
+    assert not called

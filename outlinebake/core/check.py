@@ -387,6 +387,12 @@ def check_mesh(mesh: Mesh, options: CheckOptions | None = None, *,
     return report()
 
 
+#: meshes with fewer faces are checked by the rule set alone: it takes milliseconds
+#: there, and the compiled proof would cost its compile (seconds, once per machine) on
+#: a cold start, as in a CI runner that lints a few small meshes
+COMPILED_PROOF_FACES = 100_000
+
+
 def _clean_stats(mesh: Mesh, options: CheckOptions) -> dict[str, float] | None:
     """The stats of a mesh in which no rule can find anything, proved in a few
     compiled passes; ``None`` where that is not proved (the rule set then runs).
@@ -404,7 +410,7 @@ def _clean_stats(mesh: Mesh, options: CheckOptions) -> dict[str, float] | None:
     """
     from .normals import _weld_numba
 
-    if options.self_intersections or mesh.n_faces < 4:
+    if options.self_intersections or mesh.n_faces < max(4, COMPILED_PROOF_FACES):
         return None
     w, lo, hi = _weld_numba(mesh.vertices, mesh.faces, options.weld_tolerance)
     return clean_welded_stats(w.vertices, w.faces, lo, hi, options)
