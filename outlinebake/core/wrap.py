@@ -9,7 +9,9 @@ the mesh's faces (or of its points, where no face has area), at
 lies outside the input by construction, about ``extent`` away from every part
 of it, on both sides of a sheet.
 
-The wrap is then simplified with fast-simplification (as far as
+The wrap is then extruded by ``grow`` x extent with miter offsets (its faces
+lie on the offset surface only at their corners and may pass close to a sharp
+edge between them), simplified with fast-simplification (as far as
 ``WrapOptions.simplify`` asks, backed off by halving) and *proven*: every source
 vertex and face centre must lie inside the simplified shell by at least
 ``min_clearance`` x extent (:func:`~outlinebake.core.outline.measure_clearance`,
@@ -144,13 +146,13 @@ def wrap_outline(mesh: Mesh, extent: float, options: WrapOptions | None = None,
     Works on any input with at least one finite vertex: open, non-manifold,
     inconsistently wound, self-intersecting, flat, a line or a point. Steps:
     the alpha wrap at ``offset`` x extent; its miter extrusion by ``grow`` x
-    extent (:func:`~outlinebake.core.outline.outline_shell`, simplified as
+    extent (miter offsets of its integrated normals, simplified as
     ``simplify`` asks); the proof against the source (smallest clearance of a
     source vertex or face centre >= ``min_clearance`` x extent, shell closed);
     the same unsimplified if that fails; else the convex fallback
     (:func:`hull_wrap`).
     """
-    from .outline import OutlineOptions, _closed, measure_clearance, outline_shell
+    from .outline import _closed, _simplify, measure_clearance
 
     options = options or WrapOptions()
     if not (math.isfinite(extent) and extent > 0):
@@ -186,18 +188,23 @@ def wrap_outline(mesh: Mesh, extent: float, options: WrapOptions | None = None,
                         "convex hull used")
     low = float("nan")
     if wrap is not None:
-        for ratio in dict.fromkeys((options.simplify, 0.0)):
+        base_v, base_f = _extrude(wrap, options.grow * extent, weld_tolerance)
+        ratios = [options.simplify] if options.simplify > 0 else []
+        while ratios and ratios[-1] / 2 >= _MIN_RATIO:
+            ratios.append(ratios[-1] / 2)
+        for ratio in ratios + [0.0]:
             attempts += 1
-            shell, srep = outline_shell(wrap, OutlineOptions(
-                weld_tolerance=weld_tolerance, extent=options.grow * extent, simplify=ratio,
-                check_self_intersections=False))
-            if not srep.closed or shell.n_faces < 4:
+            if ratio > 0:
+                sv, sf, clean = _simplify(base_v, base_f, ratio)
+            else:
+                sv, sf, clean = base_v, base_f, True
+            if not clean or len(sf) < 4:
                 continue
-            low = float(measure_clearance(shell.vertices, shell.faces, pts, inward=False).min())
-            if low >= need:
-                return shell, WrapReport(
+            low = proven_clearance(sv, sf, pts)
+            if low >= need and _closed(sv, sf, weld_tolerance)[0]:
+                return Mesh(mesh.name, sv, sf), WrapReport(
                     mesh.name, "alpha-wrap", float(extent), float(options.alpha), mesh.n_faces,
-                    faces_wrap, shell.n_faces, float(srep.simplify_achieved), low / extent,
+                    faces_wrap, len(sf), float(1 - len(sf) / len(base_f)), low / extent,
                     True, True, attempts, tuple(messages))
         messages.append("the alpha wrap could not be proven to enclose the mesh (smallest "
                         f"clearance {low / extent:.3f} x extent); convex hull used")
@@ -208,6 +215,38 @@ def wrap_outline(mesh: Mesh, extent: float, options: WrapOptions | None = None,
     return Mesh(mesh.name, hv, hf), WrapReport(
         mesh.name, "hull", float(extent), float(options.alpha), mesh.n_faces, faces_wrap,
         len(hf), 0.0, low / extent, bool(low > 0), bool(closed), attempts, tuple(messages))
+
+
+def _extrude(wrap: Mesh, distance: float, weld_tolerance: float
+             ) -> tuple[np.ndarray, np.ndarray]:
+    """The wrap moved ``distance`` along its integrated normals with miter offsets
+    (every face exactly that far from where it was; see
+    :func:`~outlinebake.core.normals.vertex_offsets`), on its welded vertices."""
+    from .normals import NormalsOptions, OffsetOptions, vertex_offsets
+
+    off = vertex_offsets(wrap.vertices, wrap.faces, OffsetOptions(extent=distance),
+                         NormalsOptions(weld_tolerance=weld_tolerance))
+    w = off.normals.welded
+    f = np.asarray(w.faces, np.int64)
+    f = f[(f[:, 0] != f[:, 1]) & (f[:, 1] != f[:, 2]) & (f[:, 0] != f[:, 2])]
+    return np.asarray(w.vertices, np.float64) + off.welded_offsets, np.ascontiguousarray(f)
+
+
+def proven_clearance(v: np.ndarray, f: np.ndarray, points: np.ndarray) -> float:
+    """The smallest clearance of ``points`` inside the closed shell ``v[f]``, exactly:
+    a negative number when a point is outside (winding number below 1, counted
+    exactly), else the distance of the point nearest to any shell face (float64
+    point-triangle distances; sheets inside the shell count too, so this is a lower
+    bound where the shell crosses itself)."""
+    from .outline import _centred, _closest, _Triangles, _winding
+
+    vc, pc, _ = _centred(np.asarray(v, np.float64), np.asarray(points, np.float64))
+    f = np.ascontiguousarray(f, np.int64)
+    tris = _Triangles(vc, f)
+    inside = _winding(vc, f, pc, tris=tris) >= 1
+    d = _closest(vc, f, pc, tris=tris, distance_only=True)[0]
+    low = float(d.min())
+    return low if inside.all() else -low
 
 
 def _convex(points: np.ndarray, tol: float) -> bool:
