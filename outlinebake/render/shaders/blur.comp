@@ -42,15 +42,14 @@ void main() {
     }
     ivec2 px = ivec2(tile * uint(TILE) + gl_LocalInvocationID.xy);
     if (any(greaterThanEqual(px, u_size))) return;
-    if (u_use_list != 0) {
-        // masked AO is 1 off the mask: where every tap reads 1 the result is exactly 1
-        // (below), so a listed pixel whose taps are all 1 writes it without the weights
-        bool ones = true;
-        for (int i = -u_blur_radius; i <= u_blur_radius && ones; ++i)
-            ones = texelFetch(u_input, clamp(px + i * u_direction, ivec2(0), u_size - 1),
-                              0).r == 1.0;
-        if (ones) { imageStore(u_out, px, vec4(1.0)); return; }
-    }
+    // where every tap reads 1 the result is exactly 1 (below): write it without the
+    // weights. Both modes do this: masked AO is 1 off the mask, full AO on open flat
+    // surfaces, and the baseline gets every short cut the masked path gets.
+    bool ones = true;
+    for (int i = -u_blur_radius; i <= u_blur_radius && ones; ++i)
+        ones = texelFetch(u_input, clamp(px + i * u_direction, ivec2(0), u_size - 1),
+                          0).r == 1.0;
+    if (ones) { imageStore(u_out, px, vec4(1.0)); return; }
     vec4 c = texelFetch(u_position, px, 0);
     float centre = texelFetch(u_input, px, 0).r;
     if (c.w == 0.0) { imageStore(u_out, px, vec4(centre)); return; }
