@@ -75,7 +75,7 @@ _uncached: list[str] = []
 
 
 def _enable_cache(dispatcher) -> None:
-    if os.environ.get("NUMBA_DISABLE_CACHE"):  # pragma: no cover - a user's choice
+    if not hasattr(dispatcher, "py_func"):  # pragma: no cover - NUMBA_DISABLE_JIT=1
         return
     try:
         dispatcher._cache = _Cache(dispatcher.py_func)  # what enable_caching() does
@@ -86,11 +86,14 @@ def _enable_cache(dispatcher) -> None:
         _uncached.append(dispatcher.py_func.__qualname__)
 
 
-def cache_dir() -> str | None:
-    """Where this process caches compiled kernels (None: nowhere writable)."""
-    from . import _kernels
+def cache_dir(kernel=None) -> str | None:
+    """Where ``kernel`` (by default those of ``_kernels.py``) is cached in this
+    process (None: nowhere writable)."""
+    if kernel is None:
+        from . import _kernels
 
-    return getattr(getattr(_kernels._dot, "_cache", None), "_cache_path", None)
+        kernel = _kernels._dot
+    return getattr(getattr(kernel, "_cache", None), "_cache_path", None)
 
 
 def njit(fn=None, **options):
@@ -199,7 +202,7 @@ class _Notice(event.Listener):
                 return
             _state["said"] = True
         if log.isEnabledFor(logging.INFO) and _first_notice():
-            where = cache_dir()
+            where = cache_dir(ev.data.get("dispatcher"))
             log.info("outlinebake: compiling numba kernels for this machine (once, "
                      "typically 5-30 s; later runs load them from %s)",
                      where or "nowhere: no writable cache folder, set NUMBA_CACHE_DIR")
