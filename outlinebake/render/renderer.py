@@ -740,7 +740,9 @@ class Renderer:
             self.f_blur_tmp.clear(1.0, 1.0, 1.0, 1.0)
             self.f_blurred[which].clear(1.0, 1.0, 1.0, 1.0)
         self.t_position.use(0)
-        _set_uniforms(p, {"u_position": 0, "u_input": 1, "u_blur_radius": o.blur_radius,
+        self.t_count.use(2)
+        _set_uniforms(p, {"u_position": 0, "u_input": 1, "u_count": 2,
+                          "u_threshold": MASK_THRESHOLD, "u_blur_radius": o.blur_radius,
                           "u_inv_depth_scale": 1.0 / (self.radius * 0.5),
                           "u_use_list": int(tiles), "u_size": (o.width, o.height)})
         p["u_spatial"].write(self._blur_weights)
