@@ -302,9 +302,11 @@ def test_every_real_asset_builds_by_default_and_every_outline_encloses(tmp_path)
             if outs[m.name]["rung"] == "none":
                 continue
             o = side[f"{m.name}_outline"]
-            if outs[m.name]["kind"] == "slabs":
-                continue  # slabs enclose per patch; their proof counts winding numbers
-            assert_encloses(o, m, n=60, cap=60)
+            try:  # slabs: the union of closed slabs, so the winding count is >= 1 inside
+                assert_encloses(o, m, n=60, cap=60)
+            except AssertionError as exc:
+                raise AssertionError(f"{r.source} mesh {m.name!r} ({outs[m.name]['rung']}, "
+                                     f"{outs[m.name]['kind']}): {exc}") from None
             checked += 1
     assert checked > 300
 
@@ -427,3 +429,38 @@ def test_nearest_triangle_search_keeps_points_of_coplanar_blocks():
     v, f, p = data["v"], data["f"].astype(np.int64), data["p"]
     assert np.array_equal(_closest(v, f, p)[0], point_triangle_distance(p, v, f)) or \
         np.allclose(_closest(v, f, p)[0], point_triangle_distance(p, v, f), rtol=1e-12)
+
+
+def dented_box() -> Mesh:
+    """The box [-1, 11] x [-1, 11] x [-1, 1] whose top is a fan around a dent at
+    (7, 1.5, -0.5), below the plane z = 0."""
+    lo, hi = -1.0, 11.0
+    v = np.array([[lo, lo, -1], [hi, lo, -1], [hi, hi, -1], [lo, hi, -1],
+                  [lo, lo, 1], [hi, lo, 1], [hi, hi, 1], [lo, hi, 1], [7, 1.5, -0.5]])
+    f = np.array([[0, 2, 1], [0, 3, 2],                     # bottom
+                  [0, 1, 5], [0, 5, 4], [1, 2, 6], [1, 6, 5],
+                  [2, 3, 7], [2, 7, 6], [3, 0, 4], [3, 4, 7],  # sides
+                  [4, 5, 8], [5, 6, 8], [6, 7, 8], [7, 4, 8]])  # top fan
+    return Mesh("dented", v, f)
+
+
+def test_certification_finds_a_dip_between_vertices_and_centres():
+    """A shell that holds every vertex and the centre of a large face, but dips
+    through the face between them: vertices and centres alone would pass it."""
+    from outlinebake.core.wrap import certify_clearance, proven_clearance, source_points
+
+    tri = Mesh("tri", np.array([[0, 0, 0], [10, 0, 0], [0, 10, 0]], float),
+               np.array([[0, 1, 2]]))
+    shell = dented_box()
+    assert check_mesh(shell, CheckOptions()).is_closed
+    assert proven_clearance(shell.vertices, shell.faces,
+                            source_points(tri.vertices, tri.faces)) > 0.1
+    ok, low = certify_clearance(shell.vertices, shell.faces, tri.vertices, tri.faces, 0.01)
+    assert not ok and low < 0.01
+    with pytest.raises(AssertionError, match="outside"):
+        assert_encloses(shell, tri, n=4000)
+    # the same box without the dent certifies
+    box = Mesh("box", shell.vertices[:8], np.concatenate(
+        [shell.faces[:10], [[4, 5, 6], [4, 6, 7]]]))
+    ok, low = certify_clearance(box.vertices, box.faces, tri.vertices, tri.faces, 0.5)
+    assert ok and low >= 0.5

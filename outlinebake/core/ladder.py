@@ -112,6 +112,17 @@ def fill_area_bound(mesh: Mesh, weld_tolerance: float) -> float:
     return float(np.linalg.norm(vec, axis=1).sum())
 
 
+def _source_clearance(outline: Mesh, source: Mesh, extent: float, need: float) -> float:
+    """The smallest clearance of the source's surface inside the outline, in extents,
+    as far as :func:`~outlinebake.core.wrap.certify_clearance` certifies ``need``
+    (x extent) for every point of it; ``-inf`` where it does not."""
+    from .wrap import certify_clearance
+
+    ok, low = certify_clearance(outline.vertices, outline.faces, source.vertices,
+                                source.faces, need * extent)
+    return low / extent if ok else float("-inf")
+
+
 def _area(mesh: Mesh) -> float:
     v = np.asarray(mesh.vertices, np.float64)
     f = np.asarray(mesh.faces, np.int64).reshape(-1, 3)
@@ -151,6 +162,7 @@ def outline_ladder(mesh: Mesh, check: MeshReport, outline_options, concave_optio
     from .regions import mesh_outline
     from .repair import repair_mesh
 
+    wrap_options = wrap_options or WrapOptions()
     errors = _errors(check)
     split = concave_options.concave == "split"
     tried: list[str] = []
@@ -191,14 +203,27 @@ def outline_ladder(mesh: Mesh, check: MeshReport, outline_options, concave_optio
                         f"{100 * added:.3g}% to its area (limit {100 * max_fill_area:.3g}%): "
                         "an open sheet")
                 else:
-                    shell, orep = mesh_outline(fixed, outline_options, concave_options)
-                    if _proven(orep):
-                        orep = {**orep, "repair": rrep.to_dict()}
+                    # one shell: proven against the repaired surface, and certified
+                    # against the source's own faces (which repair may have welded,
+                    # collapsed or dropped), every point of them; slabs, whose bottoms
+                    # lie just under the surface, could not be
+                    shell, orep = mesh_outline(fixed, outline_options, dataclasses.replace(
+                        concave_options, concave="ignore"))
+                    low = (_source_clearance(shell, mesh, orep["extent"],
+                                             wrap_options.min_clearance)
+                           if _proven(orep) and orep["extent"] > 0 else float("nan"))
+                    if _proven(orep) and low >= wrap_options.min_clearance:
+                        orep = {**orep, "repair": rrep.to_dict(),
+                                "min_clearance": min(low, orep["min_clearance"])}
                         return MeshOutcome(mesh.name, Rung.REPAIRED,
                                            f"not closed ({codes}); {rrep.summary()}",
                                            shell, orep)
-                    tried.append(f"repaired ({codes}), but its {orep['kind']} could not be "
-                                 f"proven ({why_not_proven(orep)})")
+                    if _proven(orep):
+                        tried.append(f"repaired ({codes}), but the source's own faces are "
+                                     "not certified inside its shell")
+                    else:
+                        tried.append(f"repaired ({codes}), but its {orep['kind']} could not "
+                                     f"be proven ({why_not_proven(orep)})")
     extent = resolve_extent(mesh.vertices, outline_options.offset_options())
     if not extent > 0:
         return MeshOutcome(mesh.name, Rung.NONE, "the mesh has no size (all its vertices "

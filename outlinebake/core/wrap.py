@@ -62,9 +62,9 @@ class WrapOptions:
         "narrower than this are bridged; larger gives fewer faces and a looser wrap.",
         "extent")
     offset: float = option(
-        0.75, "How far the alpha wrap lies from the mesh before it is extruded.", "extent")
+        0.7, "How far the alpha wrap lies from the mesh before it is extruded.", "extent")
     grow: float = option(
-        0.5, "How far the wrap is then extruded along its integrated normals (miter), so "
+        0.6, "How far the wrap is then extruded along its integrated normals (miter), so "
         "that its faces, which may pass close to the mesh between their corners, clear it.",
         "extent")
     simplify: float = option(
@@ -166,12 +166,15 @@ def wrap_outline(mesh: Mesh, extent: float, options: WrapOptions | None = None,
     need = options.min_clearance * extent
     attempts, faces_wrap = 0, 0
     wrap = None
-    if _convex(pts, 1e-3 * extent):
+    if _convex(pts, 1e-3 * extent, max_volume=_surface_area(v, f) * extent):
         # a convex piece (a quad, a panel, a convex prop): its grown hull is as close
-        # as a wrap would be, with a handful of faces
+        # as a wrap would be, with a handful of faces. Not a box without its lid (a
+        # sky box, a room's walls): its hull would fill the room, adding one to the
+        # count of everything inside; its hull must hold no more than a shell one
+        # extent thick around its surface would
         hv, hf = hull_wrap(pts, extent)
         low = float(measure_clearance(hv, hf, pts, inward=False).min())
-        if low >= need and _closed(hv, hf, weld_tolerance)[0]:
+        if low >= need and _closed(hv, hf, weld_tolerance)[0]:  # convex: exact
             return Mesh(mesh.name, hv, hf), WrapReport(
                 mesh.name, "hull", float(extent), float(options.alpha), mesh.n_faces, 0,
                 len(hf), 0.0, low / extent, True, True, 1, ("convex: its grown hull",))
@@ -188,24 +191,27 @@ def wrap_outline(mesh: Mesh, extent: float, options: WrapOptions | None = None,
                         "convex hull used")
     low = float("nan")
     if wrap is not None:
-        base_v, base_f = _extrude(wrap, options.grow * extent, weld_tolerance)
         ratios = [options.simplify] if options.simplify > 0 else []
         while ratios and ratios[-1] / 2 >= _MIN_RATIO:
             ratios.append(ratios[-1] / 2)
-        for ratio in ratios + [0.0]:
-            attempts += 1
-            if ratio > 0:
-                sv, sf, clean = _simplify(base_v, base_f, ratio)
-            else:
-                sv, sf, clean = base_v, base_f, True
-            if not clean or len(sf) < 4:
-                continue
-            low = proven_clearance(sv, sf, pts)
-            if low >= need and _closed(sv, sf, weld_tolerance)[0]:
-                return Mesh(mesh.name, sv, sf), WrapReport(
-                    mesh.name, "alpha-wrap", float(extent), float(options.alpha), mesh.n_faces,
-                    faces_wrap, len(sf), float(1 - len(sf) / len(base_f)), low / extent,
-                    True, True, attempts, tuple(messages))
+        # extruded by grow, then (where sharp or narrow places keep it closer) by twice that
+        for grow in (options.grow, 2 * options.grow):
+            base_v, base_f = _extrude(wrap, grow * extent, weld_tolerance)
+            for ratio in ratios + [0.0]:
+                attempts += 1
+                if ratio > 0:
+                    sv, sf, clean = _simplify(base_v, base_f, ratio)
+                else:
+                    sv, sf, clean = base_v, base_f, True
+                if not clean or len(sf) < 4:
+                    continue
+                ok, low = certify_clearance(sv, sf, v, f, need) if len(f) else (
+                    (lambda x: (x >= need, x))(proven_clearance(sv, sf, pts)))
+                if ok and _closed(sv, sf, weld_tolerance)[0]:
+                    return Mesh(mesh.name, sv, sf), WrapReport(
+                        mesh.name, "alpha-wrap", float(extent), float(options.alpha),
+                        mesh.n_faces, faces_wrap, len(sf), float(1 - len(sf) / len(base_f)),
+                        low / extent, True, True, attempts, tuple(messages))
         messages.append("the alpha wrap could not be proven to enclose the mesh (smallest "
                         f"clearance {low / extent:.3f} x extent); convex hull used")
     hv, hf = hull_wrap(pts, extent)
@@ -232,6 +238,55 @@ def _extrude(wrap: Mesh, distance: float, weld_tolerance: float
     return np.asarray(w.vertices, np.float64) + off.welded_offsets, np.ascontiguousarray(f)
 
 
+def certify_clearance(v: np.ndarray, f: np.ndarray, src_v: np.ndarray, src_f: np.ndarray,
+                      need: float, max_points: int = 2_000_000) -> tuple[bool, float]:
+    """Whether every point of the source *surface* lies at least ``need`` inside the
+    closed shell ``v[f]``, and the smallest clearance measured (at a face centroid).
+
+    Vertices and face centres are not enough where a shell was simplified: a shell
+    face may dip through the middle of a large source face between them. The
+    clearance (the distance to the shell, inside) is 1-Lipschitz, so a source
+    triangle whose centroid clears ``need + R`` (``R``: the centroid's distance to
+    the triangle's farthest vertex) clears ``need`` everywhere; one that does not
+    is split in four and its pieces are judged the same way, until every piece is
+    certified, a centroid itself is below ``need`` (not enclosed), or more than
+    ``max_points`` centroids would be measured (not proven). Exact winding numbers
+    and float64 distances (:func:`proven_clearance`'s), per centroid.
+    """
+    from .outline import _centred, _closest, _Triangles, _winding
+
+    sv = np.asarray(src_v, np.float64)
+    sf = np.asarray(src_f, np.int64).reshape(-1, 3)
+    sf = sf[np.all(np.isfinite(sv)[sf].all(axis=2), axis=1)] if len(sf) else sf
+    tri = sv[sf]                                                     # (m, 3, 3)
+    vc, _, centre = _centred(np.asarray(v, np.float64), tri.reshape(-1, 3))
+    f = np.ascontiguousarray(f, np.int64)
+    tris = _Triangles(vc, f)
+    tri = tri - centre
+    low = float("inf")
+    measured = 0
+    while len(tri):
+        c = tri.mean(axis=1)
+        radius = np.linalg.norm(tri - c[:, None, :], axis=2).max(axis=1)
+        measured += len(c)
+        if measured > max_points:
+            return False, low
+        inside = _winding(vc, f, c, tris=tris) >= 1
+        d = _closest(vc, f, c, tris=tris, distance_only=True)[0]
+        clear = np.where(inside, d, -d)
+        low = min(low, float(clear.min()))
+        if low < need:
+            return False, low
+        split = clear - radius < need
+        tri = tri[split]
+        if len(tri):
+            a, b, cc = tri[:, 0], tri[:, 1], tri[:, 2]
+            ab, bc, ca = (a + b) / 2, (b + cc) / 2, (cc + a) / 2
+            tri = np.concatenate([np.stack(t, axis=1) for t in
+                                  ((a, ab, ca), (ab, b, bc), (ca, bc, cc), (ab, bc, ca))])
+    return True, low
+
+
 def proven_clearance(v: np.ndarray, f: np.ndarray, points: np.ndarray) -> float:
     """The smallest clearance of ``points`` inside the closed shell ``v[f]``, exactly:
     a negative number when a point is outside (winding number below 1, counted
@@ -249,9 +304,18 @@ def proven_clearance(v: np.ndarray, f: np.ndarray, points: np.ndarray) -> float:
     return low if inside.all() else -low
 
 
-def _convex(points: np.ndarray, tol: float) -> bool:
+def _surface_area(v: np.ndarray, f: np.ndarray) -> float:
+    f = np.asarray(f, np.int64).reshape(-1, 3)
+    f = f[np.all((f >= 0) & (f < len(v)), axis=1)]
+    t = np.asarray(v, np.float64)[f]
+    a = 0.5 * np.linalg.norm(np.cross(t[:, 1] - t[:, 0], t[:, 2] - t[:, 0]), axis=1)
+    return float(a[np.isfinite(a)].sum())
+
+
+def _convex(points: np.ndarray, tol: float, max_volume: float | None = None) -> bool:
     """Whether every point lies on the boundary of the points' convex hull (within
-    ``tol``): a convex surface, closed or open, flat or not."""
+    ``tol``): a convex surface, closed or open, flat or not; and, given
+    ``max_volume``, whether the hull holds at most that volume."""
     from scipy.spatial import ConvexHull, QhullError
 
     p = np.unique(np.asarray(points, np.float64), axis=0)
@@ -263,6 +327,8 @@ def _convex(points: np.ndarray, tol: float) -> bool:
     except (QhullError, ValueError):
         return False
     signed = (p - centre) @ hull.equations[:, :3].T + hull.equations[:, 3]
+    if max_volume is not None and hull.volume > max_volume:
+        return False
     return bool(np.all(signed.max(axis=1) >= -tol))
 
 
