@@ -31,7 +31,6 @@ Jobs run in-process (``jobs=1``), in a process pool, or on a Dask cluster.
 from __future__ import annotations
 
 import dataclasses
-import glob
 import hashlib
 import json
 import logging
@@ -52,8 +51,9 @@ from .core.options import option
 from .core.outline import OutlineOptions
 from .core.regions import ConcaveOptions, is_closed, mesh_outline
 from .core.wrap import WrapOptions
-from .errors import OutlinebakeError, ReadError
-from .io.registry import atomic_path, format_for, read_scene, temp_prefix
+from .errors import OutlinebakeError, ReadError, WriteError
+from .io.registry import (atomic_path, check_regular_file, format_for, open_regular, os_reason,
+                          read_bytes, read_scene, remove_stale_temps)
 
 log = logging.getLogger(__name__)
 
@@ -64,8 +64,13 @@ CACHE_VERSION = 1
 _POOL_START = "fork" if os.name == "posix" and os.uname().sysname == "Linux" else "spawn"
 
 
-def _pool_worker_start() -> None:
-    """Start-up of a pool worker: the compiled kernels run single-threaded here.
+def _pool_worker_start(parent_pid: int | None = None) -> None:
+    """Start-up of a pool worker: it dies with its parent; compiled kernels run single-threaded.
+
+    A worker must not outlive the run that started it (a parent killed with
+    SIGKILL cannot tell its workers to stop): on Linux the kernel sends the
+    worker SIGKILL when the parent dies (``prctl(PR_SET_PDEATHSIG)``);
+    elsewhere a thread watches the parent's pid.
 
     numba's thread pool must not be used in a forked child (the parent's pool
     threads are not there, and its workqueue would hang), and the workers
@@ -74,8 +79,59 @@ def _pool_worker_start() -> None:
     """
     from .core import _geom_kernels
 
+    _die_with_parent(parent_pid)
     _geom_kernels.serial_only()
     keep_freed_memory()
+
+
+_PR_SET_PDEATHSIG = 1
+
+
+def _die_with_parent(parent_pid: int | None) -> str:
+    """Make this process end when ``parent_pid`` ends; returns how ("prctl", "thread", "")."""
+    import signal
+    import sys
+
+    how = ""
+    if sys.platform.startswith("linux"):
+        try:
+            import ctypes
+
+            libc = ctypes.CDLL(None, use_errno=True)
+            if libc.prctl(_PR_SET_PDEATHSIG, int(signal.SIGKILL), 0, 0, 0) == 0:
+                how = "prctl"
+        except (OSError, AttributeError):  # pragma: no cover - no prctl after all
+            how = ""
+    if parent_pid is not None and os.getppid() != parent_pid:
+        os._exit(1)          # the parent died before the death signal was armed
+    if not how and parent_pid is not None:
+        import threading
+
+        def watch() -> None:
+            while True:
+                time.sleep(0.5)
+                if os.getppid() != parent_pid:
+                    os._exit(1)
+        threading.Thread(target=watch, name="outlinebake-parent-watch", daemon=True).start()
+        how = "thread"
+    return how
+
+
+#: set by run_jobs' SIGINT handler: a Ctrl-C that a library (pxr) caught and
+#: printed instead of letting it through still stops the run
+_INTERRUPTED = False
+
+
+def _on_sigint(signum, frame) -> None:
+    global _INTERRUPTED
+    _INTERRUPTED = True
+    raise KeyboardInterrupt
+
+
+def raise_if_interrupted() -> None:
+    """Raise KeyboardInterrupt if Ctrl-C was pressed during this run, even if swallowed."""
+    if _INTERRUPTED:
+        raise KeyboardInterrupt
 
 
 #: glibc ``mallopt`` parameters (malloc.h)
@@ -259,20 +315,36 @@ def shard(items: Sequence[Any], spec: str | None) -> list[Any]:
 
 
 def _sha256_file(path: Path) -> str:
+    """SHA-256 of a regular file; a FIFO, a device or an unreadable file is a ReadError
+    (checked before anything is opened for reading, so nothing blocks or reads forever)."""
     h = hashlib.sha256()
-    with open(path, "rb") as fh:
-        for block in iter(lambda: fh.read(1 << 20), b""):
-            h.update(block)
+    with open_regular(path) as fh:
+        try:
+            for block in iter(lambda: fh.read(1 << 20), b""):
+                h.update(block)
+        except OSError as exc:
+            raise ReadError(path, os_reason(exc)) from None
     return h.hexdigest()
 
 
+def _real(p: Path) -> Path:
+    """``p`` with symlinks resolved as far as they go (a loop or a dangling link stays)."""
+    return Path(os.path.realpath(p))
+
+
 def source_files(source: Path) -> list[Path]:
-    """The source and every file it references (glTF buffers and images, USD layers)."""
+    """The source and every file it references (glTF buffers and images, USD layers).
+
+    Raises ReadError when the source itself is not a readable regular file (a
+    FIFO, a device, a dangling symlink, a loop): nothing is read from it then.
+    Only regular files are listed among the references.
+    """
+    check_regular_file(source)
     files = [source]
     suffix = source.suffix.lower()
     try:
         if suffix == ".gltf":
-            doc = json.loads(source.read_text(encoding="utf-8"))
+            doc = json.loads(read_bytes(source).decode("utf-8"))
             for kind in ("buffers", "images"):
                 for item in doc.get(kind) or []:
                     uri = item.get("uri") if isinstance(item, dict) else None
@@ -283,7 +355,10 @@ def source_files(source: Path) -> list[Path]:
                             files.append(p)
         elif suffix in (".usd", ".usda", ".usdc"):
             from pxr import UsdUtils
-            layers, assets, _ = UsdUtils.ComputeAllDependencies(str(source))
+
+            from .io.usd import _diagnostics
+            with _diagnostics():          # pxr's warnings go to the debug log, not stderr
+                layers, assets, _ = UsdUtils.ComputeAllDependencies(str(source))
             for layer in layers:
                 real = layer.realPath
                 if real and Path(real).is_file():
@@ -293,8 +368,8 @@ def source_files(source: Path) -> list[Path]:
                     files.append(Path(a))
     except Exception as exc:  # noqa: BLE001 - hashing references is best effort
         log.debug("could not list the references of %s: %s", source, exc)
-    unique = sorted({p.resolve() for p in files}, key=lambda p: p.as_posix())
-    return [source.resolve()] + [p for p in unique if p != source.resolve()]
+    unique = sorted({_real(p) for p in files}, key=lambda p: os.fsencode(p))
+    return [_real(source)] + [p for p in unique if p != _real(source)]
 
 
 def content_hash(source: Path) -> tuple[str, str]:
@@ -303,7 +378,7 @@ def content_hash(source: Path) -> tuple[str, str]:
     own = _sha256_file(files[0])
     h = hashlib.sha256(own.encode())
     for p in files[1:]:
-        h.update(p.name.encode())
+        h.update(os.fsencode(p.name))      # a file name need not be UTF-8
         h.update(_sha256_file(p).encode())
     return own, h.hexdigest()
 
@@ -327,7 +402,7 @@ def _options_dict(job: AssetJob, check_options) -> dict:
 def _cache_file(job: AssetJob) -> Path | None:
     if not job.cache_dir:
         return None
-    key = hashlib.sha1(str(Path(job.source).resolve()).encode()).hexdigest()[:20]
+    key = hashlib.sha1(os.fsencode(_real(Path(job.source)))).hexdigest()[:20]
     return Path(job.cache_dir) / f"{key}.json"
 
 
@@ -357,8 +432,11 @@ def _cache_store(job: AssetJob, key: str) -> None:
     cf = _cache_file(job)
     if cf is None:
         return
-    cf.parent.mkdir(parents=True, exist_ok=True)
-    entry = {"key": key, "source": str(Path(job.source).resolve()),
+    try:
+        cf.parent.mkdir(parents=True, exist_ok=True)
+    except OSError as exc:
+        raise WriteError(cf, f"cannot make the cache folder: {os_reason(exc)}") from None
+    entry = {"key": key, "source": str(_real(Path(job.source))),
              "outputs": {p: _sha256_file(Path(p)) for p in job.outputs}}
     with atomic_path(cf) as tmp:
         tmp.write_text(json.dumps(entry, indent=1, sort_keys=True), encoding="utf-8")
@@ -639,9 +717,14 @@ def _write_outputs(job: AssetJob, scene: Scene, outlines: list[Mesh | None],
 
     for out in job.outputs:
         out_path = Path(out)
-        out_path.parent.mkdir(parents=True, exist_ok=True)
-        for stale in out_path.parent.glob(glob.escape(temp_prefix(out_path)) + "*"):
-            stale.unlink(missing_ok=True)  # left by a run that was killed
+        try:
+            out_path.parent.mkdir(parents=True, exist_ok=True)
+        except OSError as exc:
+            raise WriteError(out_path, f"cannot make the folder {out_path.parent}: "
+                             f"{os_reason(exc)}") from None
+        # temporary files of this side-car left by a killed run; never those of a
+        # run still going (the owner's pid is in the name)
+        remove_stale_temps(out_path)
         with atomic_path(out_path) as tmp:
             if out_path.suffix.lower() == ".glb":
                 # a mesh no node draws has no outline: an empty mesh, which the writer skips
@@ -654,6 +737,9 @@ def _write_outputs(job: AssetJob, scene: Scene, outlines: list[Mesh | None],
                                   mesh_provenance=mesh_meta,
                                   source_layer=str(src) if format_for(src).name == "usd"
                                   else None, ao=baked)
+            # a Ctrl-C that a library swallowed while writing: the temporary file
+            # is removed and the run stops, instead of going on as if built
+            raise_if_interrupted()
 
 
 # --------------------------------------------------------------------------- the run
@@ -684,23 +770,40 @@ def run_jobs(jobs: Sequence[AssetJob], *, workers: int = 1, scheduler: str | Non
         if on_done:
             on_done(r)
 
-    if scheduler:
-        _run_dask(jobs, scheduler, done)
-    elif workers <= 1 or len(jobs) <= 1:
-        for i, job in enumerate(jobs):
-            done(i, bake_asset(job))
-    else:
-        import multiprocessing as mp
-        with ProcessPoolExecutor(max_workers=min(workers, len(jobs)),
-                                 mp_context=mp.get_context(_POOL_START),
-                                 initializer=_pool_worker_start) as pool:
-            futures = {pool.submit(bake_asset, job): i for i, job in enumerate(jobs)}
-            try:
-                for fut in as_completed(futures):
-                    done(futures[fut], fut.result())
-            except KeyboardInterrupt:
-                pool.shutdown(wait=True, cancel_futures=True)
-                raise
+    global _INTERRUPTED
+    import signal
+    import threading
+
+    _INTERRUPTED = False
+    hooked = (threading.current_thread() is threading.main_thread()
+              and signal.getsignal(signal.SIGINT) is signal.default_int_handler)
+    if hooked:
+        signal.signal(signal.SIGINT, _on_sigint)
+    try:
+        if scheduler:
+            _run_dask(jobs, scheduler, done)
+        elif workers <= 1 or len(jobs) <= 1:
+            for i, job in enumerate(jobs):
+                r = bake_asset(job)
+                raise_if_interrupted()
+                done(i, r)
+        else:
+            import multiprocessing as mp
+            with ProcessPoolExecutor(max_workers=min(workers, len(jobs)),
+                                     mp_context=mp.get_context(_POOL_START),
+                                     initializer=_pool_worker_start,
+                                     initargs=(os.getpid(),)) as pool:
+                futures = {pool.submit(bake_asset, job): i for i, job in enumerate(jobs)}
+                try:
+                    for fut in as_completed(futures):
+                        done(futures[fut], fut.result())
+                        raise_if_interrupted()
+                except KeyboardInterrupt:
+                    pool.shutdown(wait=True, cancel_futures=True)
+                    raise
+    finally:
+        if hooked:
+            signal.signal(signal.SIGINT, signal.default_int_handler)
     return BakeRun([r for r in results if r is not None], time.perf_counter() - t0,
                    1 if scheduler else max(1, workers))
 

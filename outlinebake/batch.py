@@ -16,7 +16,7 @@ from typing import Callable, Iterable, Sequence
 from .config import Config
 from .core.check import FileReport, check_scene
 from .errors import OutlinebakeError, ReadError
-from .io.registry import format_for, is_mesh_file, read_scene
+from .io.registry import format_for, is_mesh_file, os_reason, read_scene
 
 log = logging.getLogger(__name__)
 
@@ -46,7 +46,14 @@ def discover_inputs(inputs: Iterable[str | os.PathLike], *, sidecars_ok: bool = 
         s = str(raw)
         p = Path(s)
         if p.is_dir():
-            for root, dirs, files in os.walk(p):
+            def unreadable(exc: OSError, top: str = s) -> None:
+                # a folder that cannot be listed is an input that cannot be read,
+                # not an empty one: report it rather than pass with "0 files"
+                where = exc.filename if exc.filename is not None else top
+                problems.append((os.fsdecode(where), "cannot list the folder: "
+                                 + os_reason(exc)))
+
+            for root, dirs, files in os.walk(p, onerror=unreadable):
                 dirs[:] = sorted(d for d in dirs if not d.startswith("."))
                 for name in sorted(files):
                     f = Path(root) / name

@@ -81,9 +81,24 @@ def setup_logging(args: argparse.Namespace) -> None:
         level = logging.DEBUG
     elif getattr(args, "verbose", 0) == 1:
         level = logging.INFO
+    # a file name that is not UTF-8 is printed with its bytes escaped, never an error
+    for stream in (sys.stdout, sys.stderr):
+        try:
+            stream.reconfigure(errors="backslashreplace")  # type: ignore[union-attr]
+        except (AttributeError, ValueError, OSError):
+            pass
     _compile_notice(level)
     logging.basicConfig(level=level, format="%(levelname)s %(name)s: %(message)s",
                         stream=sys.stderr, force=True)
+    # third-party warnings (numpy's RuntimeWarnings on broken input, trimesh's, ...)
+    # go through the log, one line each, and only with -v: a run's standard error
+    # holds outlinebake's own messages
+    logging.captureWarnings(True)
+    logging.getLogger("py.warnings").setLevel(logging.INFO if level <= logging.INFO
+                                              else logging.CRITICAL)
+    if level > logging.INFO:
+        for name in ("trimesh", "numba", "distributed", "PIL"):
+            logging.getLogger(name).setLevel(logging.ERROR)
 
 
 def _compile_notice(level: int) -> None:
@@ -115,14 +130,27 @@ def use_color(args: argparse.Namespace, stream: TextIO) -> bool:
 def emit(text: str, output: Path | None) -> None:
     """Write a report to ``output`` atomically, or to stdout."""
     if output is None or str(output) == "-":
-        sys.stdout.write(text if text.endswith("\n") or not text else text + "\n")
+        text = text if text.endswith("\n") or not text else text + "\n"
+        try:
+            sys.stdout.write(text)
+        except UnicodeEncodeError:   # a file name that is not UTF-8: show its bytes escaped
+            sys.stdout.write(printable(text))
         sys.stdout.flush()
         return
     with atomic_path(output) as tmp:
-        tmp.write_text(text if text.endswith("\n") else text + "\n", encoding="utf-8")
+        # a non-UTF-8 file name is written as its own bytes
+        tmp.write_text(text if text.endswith("\n") else text + "\n", encoding="utf-8",
+                       errors="surrogateescape")
+
+
+def printable(text: str) -> str:
+    """``text`` with the bytes of non-UTF-8 file names (lone surrogates) as ``\\xNN``."""
+    return text.encode("utf-8", "surrogateescape").decode("utf-8", "backslashreplace")
 
 
 def error_line(message: str) -> None:
+    """One line on standard error: ``outlinebake: error: MESSAGE``."""
+    message = " ".join(printable(str(message)).split())
     sys.stderr.write(f"outlinebake: error: {message}\n")
 
 

@@ -100,7 +100,7 @@ def display_path(path: str, root: Path | None = None) -> str:
 def _resolve(p: Path) -> Path:
     try:
         return p.resolve()
-    except OSError:  # pragma: no cover - e.g. a symlink loop
+    except (OSError, RuntimeError):  # a symlink loop (RuntimeError before Python 3.13)
         return p
 
 

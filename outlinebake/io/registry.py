@@ -10,8 +10,13 @@ target only when complete, so a crash never leaves half a file.
 from __future__ import annotations
 
 import contextlib
+import errno
 import os
+import socket
+import stat
 import tempfile
+import threading
+import zlib
 from dataclasses import dataclass
 from pathlib import Path
 from typing import Callable, Iterator
@@ -44,9 +49,172 @@ def temp_prefix(target: str | os.PathLike) -> str:
     """Prefix of the temporary files that writes of ``target`` use (beside it).
 
     Named after the target, so that removing the leftovers of one target never
-    touches a concurrent write of another in the same folder.
+    touches a concurrent write of another in the same folder. A name that is
+    not plain printable ASCII (non-UTF-8 bytes, say) is replaced by a checksum
+    of its bytes, so that libraries that take ``str`` paths (USD) can write the
+    temporary file.
     """
-    return f"{TEMP_PREFIX}{Path(target).name}."
+    name = Path(target).name
+    if not (name.isascii() and name.isprintable()):
+        name = "x%08x" % zlib.crc32(os.fsencode(name))
+    return f"{TEMP_PREFIX}{name}."
+
+
+_HOST = "".join(c if c.isalnum() else "_" for c in socket.gethostname())[:32] or "host"
+
+
+def _owner_tag() -> str:
+    """``HOST-PID-``: which process owns a temporary file (see :func:`remove_stale_temps`)."""
+    return f"{_HOST}-{os.getpid()}-"
+
+
+def _pid_alive(pid: int) -> bool:
+    try:
+        os.kill(pid, 0)
+    except ProcessLookupError:
+        return False
+    except PermissionError:
+        return True          # someone else's live process
+    except OSError:
+        return True
+    return True
+
+
+def remove_stale_temps(target: str | os.PathLike) -> int:
+    """Remove temporary files of ``target`` left by killed runs; returns how many.
+
+    A temporary file is named ``.outlinebake-tmp-NAME.HOST-PID-XXXX...``: it is
+    removed only when it was made on this host by a process that no longer
+    exists. A concurrent run's in-flight file (its process is alive, or it is
+    on another host) is never touched.
+    """
+    target = Path(target)
+    folder = target.parent if str(target.parent) else Path(".")
+    prefix = temp_prefix(target)
+    removed = 0
+    try:
+        names = os.listdir(folder)
+    except OSError:
+        return 0
+    for name in names:
+        if not name.startswith(prefix):
+            continue
+        host, _, rest = name[len(prefix):].partition("-")
+        pid_text, sep, _ = rest.partition("-")
+        if not sep or host != _HOST or not pid_text.isdigit():
+            continue        # another host's file, or not one of ours: leave it
+        pid = int(pid_text)
+        if pid == os.getpid() or _pid_alive(pid):
+            continue
+        with contextlib.suppress(OSError):
+            os.unlink(folder / name)
+            removed += 1
+    return removed
+
+
+_UMASK_LOCK = threading.Lock()
+
+
+def _umask() -> int:
+    """The process's umask, read without changing it where Linux allows."""
+    try:
+        with open("/proc/self/status", encoding="ascii", errors="replace") as fh:
+            for line in fh:
+                if line.startswith("Umask:"):
+                    return int(line.split()[1], 8)
+    except (OSError, ValueError, IndexError):
+        pass
+    with _UMASK_LOCK:
+        mask = os.umask(0o022)
+        os.umask(mask)
+    return mask
+
+
+def _describe_special(mode: int) -> str:
+    if stat.S_ISFIFO(mode):
+        return "a named pipe (FIFO)"
+    if stat.S_ISCHR(mode):
+        return "a character device"
+    if stat.S_ISBLK(mode):
+        return "a block device"
+    if stat.S_ISSOCK(mode):
+        return "a socket"
+    return "not a regular file"
+
+
+def os_reason(exc: OSError) -> str:
+    """A one-line reason for an :class:`OSError`, without Python's names."""
+    code = getattr(exc, "errno", None)
+    if code == errno.ELOOP:
+        return "symlink loop"
+    if code == errno.EACCES or code == errno.EPERM:
+        return "permission denied"
+    if code == errno.ENOENT:
+        return "no such file"
+    if code == errno.EISDIR:
+        return "is a folder, not a file"
+    if code == errno.ENAMETOOLONG:
+        return "file name too long"
+    return (exc.strerror or str(exc) or "cannot be read").rstrip(".")
+
+
+def check_regular_file(path: str | os.PathLike) -> os.stat_result:
+    """The ``stat`` of ``path`` if it is a readable regular file, else :class:`ReadError`.
+
+    Nothing is opened, so a named pipe or a device (``/dev/zero``, directly or
+    through a symlink) is refused without blocking or reading forever; a
+    dangling symlink, a symlink loop and a missing file each get their own reason.
+    """
+    p = Path(path)
+    try:
+        st = os.stat(p)
+    except OSError as exc:
+        if exc.errno == errno.ENOENT and os.path.lexists(p):
+            try:
+                dest = os.readlink(p)
+            except OSError:
+                dest = "?"
+            raise ReadError(p, f"dangling symlink (points to {os.fsdecode(dest)!r}, which "
+                               "does not exist)") from None
+        raise ReadError(p, os_reason(exc)) from None
+    if stat.S_ISDIR(st.st_mode):
+        raise ReadError(p, "is a folder, not a file")
+    if not stat.S_ISREG(st.st_mode):
+        raise ReadError(p, f"is {_describe_special(st.st_mode)}, not a regular file; refused")
+    if not os.access(p, os.R_OK):
+        raise ReadError(p, "permission denied")
+    return st
+
+
+def open_regular(path: str | os.PathLike):
+    """Open ``path`` for binary reading only if it is a regular file (never blocks).
+
+    The check is made on the opened descriptor too (``O_NONBLOCK``, then
+    ``fstat``), so a file swapped for a FIFO between the check and the open is
+    refused as well.
+    """
+    p = Path(path)
+    check_regular_file(p)
+    try:
+        fd = os.open(p, os.O_RDONLY | getattr(os, "O_NONBLOCK", 0) | getattr(os, "O_CLOEXEC", 0))
+    except OSError as exc:
+        raise ReadError(p, os_reason(exc)) from None
+    st = os.fstat(fd)
+    if not stat.S_ISREG(st.st_mode):
+        os.close(fd)
+        raise ReadError(p, f"is {_describe_special(st.st_mode)}, not a regular file; refused")
+    if hasattr(os, "set_blocking"):
+        os.set_blocking(fd, True)
+    return os.fdopen(fd, "rb")
+
+
+def read_bytes(path: str | os.PathLike) -> bytes:
+    """The bytes of a regular file (see :func:`open_regular`); errors are :class:`ReadError`."""
+    with open_regular(path) as fh:
+        try:
+            return fh.read()
+        except OSError as exc:
+            raise ReadError(path, os_reason(exc)) from None
 
 
 def register_format(fmt: Format) -> Format:
@@ -107,11 +275,7 @@ def read_scene(path: str | os.PathLike) -> Scene:
     """
     p = Path(path)
     fmt = format_for(p)
-    if not p.exists():
-        raise ReadError(p, "no such file")
-    if p.is_dir():
-        raise ReadError(p, "is a folder, not a file")
-    if p.stat().st_size == 0:
+    if check_regular_file(p).st_size == 0:
         raise ReadError(p, "file is empty")
     try:
         scene = fmt.reader(p)  # type: ignore[misc]
@@ -119,12 +283,41 @@ def read_scene(path: str | os.PathLike) -> Scene:
         raise
     except MemoryError:
         raise ReadError(p, f"not a readable {fmt.name} file (out of memory while parsing)")
+    except RecursionError:
+        raise ReadError(p, f"not a readable {fmt.name} file (nested too deeply)") from None
+    except OSError as exc:
+        raise ReadError(p, f"not a readable {fmt.name} file: {os_reason(exc)}") from None
     except Exception as exc:  # noqa: BLE001 - third-party parsers raise anything
-        reason = str(exc).strip().splitlines()[0] if str(exc).strip() else type(exc).__name__
-        raise ReadError(p, f"not a readable {fmt.name} file: {reason}") from exc
+        raise ReadError(p, f"not a readable {fmt.name} file: {parser_reason(exc)}") from exc
     if scene.n_faces == 0:
         raise ReadError(p, "holds no triangles")
     return scene
+
+
+def parser_reason(exc: BaseException) -> str:
+    """A one-line reason for an exception a third-party parser raised.
+
+    The first line of its message when it says something; never the bare name of
+    a Python exception (an ``AssertionError`` without text, a missing optional
+    module trimesh reaches for when it guesses a text encoding, a ``None``
+    subscripted), which says nothing about the file.
+    """
+    text = str(exc).strip()
+    first = text.splitlines()[0].strip() if text else ""
+    if isinstance(exc, ImportError) or "charset_normalizer" in first or "chardet" in first:
+        return "corrupt data (binary data where text was expected, or a length that " \
+               "does not match the file)"
+    if isinstance(exc, AssertionError) or not first:
+        return "corrupt or inconsistent data"
+    if isinstance(exc, (TypeError, AttributeError, IndexError, KeyError)):
+        return "corrupt or inconsistent data (a field is missing or has the wrong type)"
+    if isinstance(exc, (OverflowError, ZeroDivisionError)):
+        return "corrupt data (a number out of range)"
+    if isinstance(exc, UnicodeError):
+        return "corrupt data (text that is not valid UTF-8)"
+    if len(first) > 200:
+        first = first[:200] + "..."
+    return first
 
 
 def write_scene(path: str | os.PathLike, scene: Scene) -> Path:
@@ -149,14 +342,24 @@ def atomic_path(target: str | os.PathLike) -> Iterator[Path]:
     if not folder.is_dir():
         raise WriteError(target, "the folder does not exist")
     suffix = "".join(target.suffixes[-2:])  # NAME.outline.glb keeps ".outline.glb"
+    if not (suffix.isascii() and suffix.isprintable()):
+        suffix = target.suffix if target.suffix.isascii() else ""
     try:
-        fd, tmp_name = tempfile.mkstemp(prefix=temp_prefix(target), suffix=suffix, dir=folder)
+        fd, tmp_name = tempfile.mkstemp(prefix=temp_prefix(target) + _owner_tag(),
+                                        suffix=suffix, dir=folder)
     except OSError as exc:
         raise WriteError(target, f"cannot write in {folder}: {exc.strerror or exc}") from exc
     os.close(fd)
     tmp = Path(tmp_name)
     try:
+        # the mode a plain open() would give: the target's own if it exists (an
+        # in-place rewrite keeps it), else 0666 less the umask (mkstemp's is 0600)
+        try:
+            mode = stat.S_IMODE(os.stat(target).st_mode)
+        except OSError:
+            mode = 0o666 & ~_umask()
         yield tmp
+        os.chmod(tmp, mode)   # after the writer: a library may have replaced the file
         os.replace(tmp, target)
     except OSError as exc:
         tmp.unlink(missing_ok=True)
