@@ -9,61 +9,158 @@ network, is refused before anything is loaded.
 from __future__ import annotations
 
 import io
-import json
 import logging
 import re
+import struct
 from pathlib import Path
-from urllib.parse import unquote
 
 import numpy as np
 
 from ..core.mesh import Mesh, Node, Scene
 from ..errors import ReadError
+from .gltf_check import _parse_json, check_uris, prepare_gltf, split_glb
 from .gltf_write import write_gltf
-from .registry import Format, register_format
+from .registry import Format, read_bytes, register_format
 
 log = logging.getLogger(__name__)
 
 
 def _check_gltf_uris(path: Path) -> None:
     """Refuse external references that leave the file's folder or need the network."""
+    data = read_bytes(path)
+    doc = split_glb(path, data)[0] if path.suffix.lower() == ".glb" else _parse_json(path, data)
+    check_uris(path, doc)
+
+
+#: the longest a node path may get in characters, all nodes together (paths are
+#: kept whole for every node, so a deep hierarchy costs depth x nodes)
+MAX_PATH_CHARS = 64 << 20
+
+
+def _text_bytes(path: Path, data: bytes, what: str) -> bytes:
+    """``data`` as UTF-8 text for trimesh's text parsers (which otherwise guess the
+    encoding with an optional module): UTF-8 as is, anything else read as Latin-1."""
+    zero = data.find(b"\0", 0, 4096)
+    if zero >= 0:
+        raise ReadError(path, f"not a {what} text file: it holds binary data (byte {zero})")
     try:
-        doc = json.loads(path.read_text(encoding="utf-8"))
-    except UnicodeDecodeError as exc:
-        raise ReadError(path, "not a glTF JSON file (not UTF-8 text)") from exc
-    except json.JSONDecodeError as exc:
-        raise ReadError(path, f"not a glTF JSON file: {exc.msg} at line {exc.lineno}") from exc
-    if not isinstance(doc, dict) or "asset" not in doc:
-        raise ReadError(path, "not a glTF file: no 'asset' object")
-    folder = path.parent.resolve()
-    for kind in ("buffers", "images"):
-        for i, item in enumerate(doc.get(kind) or []):
-            uri = item.get("uri") if isinstance(item, dict) else None
-            if not uri or uri.startswith("data:"):
-                continue
-            low = uri.lower()
-            if "://" in low or low.startswith(("//", "file:")):
-                raise ReadError(path, f"{kind}[{i}] uri '{uri}' points to the network or an "
-                                "absolute location; refused (only files beside the .gltf are read)")
-            target = (folder / unquote(uri)).resolve()
-            if target != folder and folder not in target.parents:
-                raise ReadError(path, f"{kind}[{i}] uri '{uri}' leaves the folder of the file; "
-                                "refused (no path traversal)")
-            if kind == "buffers" and not target.is_file():
-                raise ReadError(path, f"buffers[{i}] file '{uri}' is missing")
+        data.decode("utf-8")
+        return data
+    except UnicodeDecodeError:
+        return data.decode("latin-1").encode("utf-8")
 
 
-def _node_path(graph, node: str) -> str:
-    parents = graph.transforms.parents
-    names = [node]
-    seen = {node}
-    while names[-1] in parents:
-        parent = parents[names[-1]]
-        if parent == graph.base_frame or parent in seen:
+def _check_stl(path: Path, data: bytes) -> bytes:
+    """Binary STL: the triangle count in the header must match the file's length."""
+    if len(data) >= 84:
+        (count,) = struct.unpack_from("<I", data, 80)
+        if 84 + 50 * count == len(data):
+            return data
+    head = data[:1024].lstrip()
+    if head[:5].lower() == b"solid" and b"\0" not in data[:4096]:
+        return _text_bytes(path, data, "ASCII STL")
+    if len(data) < 84:
+        raise ReadError(path, f"not a readable stl file: {len(data)} bytes, shorter than a binary STL "
+                        "header and not ASCII STL ('solid ...') (header)")
+    raise ReadError(path, f"not a readable stl file: the binary header says {count} triangles "
+                    f"({84 + 50 * count} bytes) but the file has {len(data)} bytes, and it is "
+                    "not ASCII STL (header.face_count)")
+
+
+_PLY_SIZES = {"char": 1, "uchar": 1, "int8": 1, "uint8": 1, "short": 2, "ushort": 2,
+              "int16": 2, "uint16": 2, "int": 4, "uint": 4, "int32": 4, "uint32": 4,
+              "float": 4, "float32": 4, "double": 8, "float64": 8}
+
+
+def _check_ply(path: Path, data: bytes) -> bytes:
+    """PLY: the header's element counts must fit the bytes after it (before any allocation)."""
+    end = data.find(b"end_header")
+    if not data.startswith(b"ply") or end < 0:
+        raise ReadError(path, "not a PLY file: no 'ply' ... 'end_header' header (header)")
+    try:
+        header = data[:end].decode("ascii")
+    except UnicodeDecodeError:
+        raise ReadError(path, "not a PLY file: the header is not ASCII text (header)") from None
+    body = len(data) - end - len("end_header")
+    fmt, least = "", 0
+    element, count = None, 0
+    for line in header.splitlines():
+        words = line.split()
+        if not words:
+            continue
+        if words[0] == "format" and len(words) > 1:
+            fmt = words[1]
+        elif words[0] == "element":
+            if len(words) != 3 or not words[2].isdigit():
+                raise ReadError(path, f"PLY element line {line.strip()!r} is not "
+                                "'element NAME COUNT' (header.element)")
+            element, count = words[1], int(words[2])
+        elif words[0] == "property" and element is not None:
+            if len(words) >= 5 and words[1] == "list":
+                size = _PLY_SIZES.get(words[2], 1)          # at least the list's length
+            else:
+                size = _PLY_SIZES.get(words[1], 1) if len(words) >= 2 else 1
+            least += count * (size if fmt.startswith("binary") else 2)
+    if least > body:
+        raise ReadError(path, f"truncated or corrupt: the header's element counts need at "
+                        f"least {least} bytes but {body} follow it (header.element)")
+    return data
+
+
+def _check_off(path: Path, data: bytes) -> bytes:
+    text = _text_bytes(path, data, "OFF")
+    words = text[:4096].split()
+    if words and words[0].upper().endswith(b"OFF"):
+        words = words[1:]
+    nums = []
+    for w in words:
+        if w.startswith(b"#"):
             break
-        seen.add(parent)
-        names.append(parent)
-    return "/" + "/".join(str(n).replace("/", "_") for n in reversed(names))
+        nums.append(w)
+        if len(nums) == 3:
+            break
+    if len(nums) == 3 and all(n.isdigit() for n in nums):
+        nv, nf = int(nums[0]), int(nums[1])
+        if 2 * (3 * nv + 4 * nf) > len(text) + 16:
+            raise ReadError(path, f"truncated or corrupt: the header says {nv} vertices and "
+                            f"{nf} faces, more than {len(text)} bytes can hold (header)")
+    return text
+
+
+def _walk(graph) -> list[tuple[str, str, np.ndarray, str | None]]:
+    """Every frame below the base frame, parents first: ``(frame, path, world, geometry)``.
+
+    One pass from the root: each world transform is its parent's times the
+    edge's matrix, each path its parent's plus a name, so a chain of nested
+    nodes costs linear time (trimesh's ``graph.get`` walks from the root for
+    every node). Frames not connected to the root are left out.
+    """
+    base = graph.base_frame
+    edges = graph.transforms.edge_data
+    children: dict[str, list[str]] = {}
+    for (u, v) in edges:
+        children.setdefault(u, []).append(v)
+    out = []
+    stack = [(base, "", np.eye(4))]
+    seen = {base}
+    chars = 0
+    while stack:
+        frame, path, world = stack.pop()
+        for child in children.get(frame, ()):
+            if child in seen:
+                continue
+            seen.add(child)
+            data = edges[(frame, child)]
+            matrix = np.asarray(data.get("matrix", np.eye(4)), np.float64)
+            w = matrix if frame == base else world @ matrix
+            p = f"{path}/{str(child).replace('/', '_')}"
+            chars += len(p)
+            if chars > MAX_PATH_CHARS:
+                raise ValueError(f"node paths longer than {MAX_PATH_CHARS} characters in "
+                                 "all (the hierarchy is too deep)")
+            out.append((child, p, w, data.get("geometry")))
+            stack.append((child, p, w))
+    return out
 
 
 def read_trimesh(path: Path) -> Scene:
@@ -71,14 +168,29 @@ def read_trimesh(path: Path) -> Scene:
     import trimesh
 
     suffix = path.suffix.lower()
-    if suffix == ".gltf":
-        _check_gltf_uris(path)
     file_type = suffix.lstrip(".")
-    with open(path, "rb") as fh:
-        data = fh.read()
+    data = read_bytes(path)
+    try:
+        if suffix in (".gltf", ".glb"):
+            data = prepare_gltf(path, data)      # budget, plain messages, sparse made dense
+            doc = split_glb(path, data)[0] if suffix == ".glb" else _parse_json(path, data)
+            check_uris(path, doc)
+        elif suffix == ".stl":
+            data = _check_stl(path, data)
+        elif suffix == ".ply":
+            data = _check_ply(path, data)
+        elif suffix == ".off":
+            data = _check_off(path, data)
+        elif suffix == ".obj":
+            data = _text_bytes(path, data, "OBJ")
+    except ReadError as exc:
+        if exc.reason.startswith(("not a", "truncated")):
+            raise
+        name = "gltf" if suffix in (".gltf", ".glb") else file_type
+        raise ReadError(path, f"not a readable {name} file: {exc.reason}") from None
     loaded = trimesh.load_scene(io.BytesIO(data), file_type=file_type, process=False,
-                                resolver=trimesh.resolvers.FilePathResolver(str(path))
-                                if suffix in (".gltf", ".obj") else None)
+                                resolver=_SafeResolver(path)
+                                if suffix in (".gltf", ".glb", ".obj") else None)
     meshes: list[Mesh] = []
     index: dict[str, int] = {}
     skipped = []
@@ -92,15 +204,18 @@ def read_trimesh(path: Path) -> Scene:
                            faces.astype(np.int64).reshape(-1, 3)))
     nodes = []
     graph = loaded.graph
+    # trimesh adds a frame for a glTF camera, named after the camera or, when it has
+    # no name, "camera_" and random letters: it is not a node of the source (the
+    # source's camera node is left out by trimesh), and must not make two runs differ
+    camera = loaded.camera.name if getattr(loaded, "has_camera", False) else None
     # every node of the hierarchy, also those that only carry a transform, so
     # that writers can reproduce names and local transforms exactly
-    for node in sorted(graph.nodes, key=_natural_key):
-        if node == graph.base_frame:
+    for frame, node_path, transform, geom_name in _walk(graph):
+        if camera is not None and frame == camera:
             continue
-        transform, geom_name = graph.get(node)
         if geom_name is not None and geom_name not in index:
             geom_name = None  # a point cloud or path: keep the node, drop the geometry
-        nodes.append(Node(_node_path(graph, node), np.asarray(transform, np.float64),
+        nodes.append(Node(node_path, transform,
                           index.get(geom_name) if geom_name is not None else None))
     nodes.sort(key=lambda n: _natural_key(n.path))
     meta = {"format": file_type}
@@ -109,6 +224,34 @@ def read_trimesh(path: Path) -> Scene:
         log.debug("%s: skipped %d non-triangle geometries", path, len(skipped))
     return Scene(tuple(meshes), tuple(nodes), source=str(path), up_axis="Y",
                  meters_per_unit=1.0, metadata=meta)
+
+
+class _SafeResolver:
+    """trimesh's file resolver for a file's folder, that reads only regular files inside it."""
+
+    def __init__(self, path: Path) -> None:
+        import trimesh
+
+        self.path = path
+        self._inner = trimesh.resolvers.FilePathResolver(str(path))
+
+    def get(self, name: str) -> bytes:
+        target = _external_target(self.path, name)
+        return read_bytes(target)
+
+    def __getitem__(self, name: str) -> bytes:
+        return self.get(name)
+
+    def __getattr__(self, attr: str):
+        return getattr(self._inner, attr)
+
+
+def _external_target(path: Path, name: str) -> Path:
+    from .gltf_check import _external, _Fault
+    try:
+        return _external(path, name, "uri")
+    except _Fault as f:
+        raise ReadError(path, f"{f.what} ({f.where})") from None
 
 
 def _natural_key(s: str) -> list:
