@@ -188,8 +188,34 @@ def _triangulate_same_size(points: np.ndarray, corners: np.ndarray) -> np.ndarra
             xy = np.stack([np.einsum("kci,ki->kc", d[rows], u),
                            np.einsum("kci,ki->kc", d[rows], v)], axis=-1)   # counter-clockwise
         for r, poly in zip(rows.tolist(), xy):
-            local[r] = ear_clip(poly)
+            local[r] = _clip(poly)
     return local
+
+
+#: concave polygons with more corners than this go to manifold3d's triangulator
+#: (O(n log n)); the Python ear clipper below is quadratic in the corner count
+EAR_CLIP_MAX = 64
+
+
+def _clip(xy: np.ndarray) -> Any:
+    """Triangles of one concave counter-clockwise polygon: ear clipping when it is small,
+    manifold3d's sweep-line triangulator when it is large (a 40,000-corner polygon takes
+    a fraction of a second, not hours); a fan when neither gives ``n - 2`` triangles."""
+    n = len(xy)
+    if n <= EAR_CLIP_MAX:
+        return ear_clip(xy)
+    try:
+        import manifold3d
+
+        tris = np.asarray(manifold3d.triangulate([np.ascontiguousarray(xy, np.float64)]),
+                          np.int64).reshape(-1, 3)
+    except Exception:  # noqa: BLE001 - not installed, or it refused the polygon
+        tris = np.zeros((0, 3), np.int64)
+    if len(tris) == n - 2 and (tris.size == 0 or (tris.min() >= 0 and tris.max() < n)):
+        return tris
+    log.debug("a concave polygon of %d corners could not be triangulated in its plane; "
+              "fanned", n)
+    return _fan(n)
 
 
 def ear_clip(xy: np.ndarray) -> list[tuple[int, int, int]]:
@@ -299,7 +325,7 @@ def _diagnostics() -> Iterator[None]:
         yield
     finally:
         for diag in delegate.TakeUncoalescedDiagnostics():
-            log.debug("usd: %s", _PXR_NS.sub("", diag.commentary))
+            log.info("usd: %s", _PXR_NS.sub("", " ".join(str(diag.commentary).split())))
         del delegate
 
 
@@ -563,6 +589,11 @@ def read_usd(path: Path) -> Scene:
     from pxr import Tf, Usd
 
     path = Path(path)
+    try:
+        str(path).encode("utf-8")
+    except UnicodeEncodeError:
+        raise ReadError(path, "the file name is not valid UTF-8, and USD opens only UTF-8 "
+                        "paths; rename the file") from None
     try:
         if path.stat().st_size == 0:
             raise ReadError(path, "file is empty")

@@ -158,15 +158,15 @@ def usd_dict_value(value: Any) -> Any:
     if isinstance(value, (float, np.floating)):
         return float(value)
     if isinstance(value, str):
-        return value
+        return utf8_text(value)
     if isinstance(value, Path):
-        return str(value)
+        return utf8_text(str(value))
     if isinstance(value, Mapping):
         out = {}
         for k in sorted(value, key=str):
             v = usd_dict_value(value[k])
             if v is not None:
-                out[str(k)] = v
+                out[utf8_text(str(k))] = v
         return out
     if isinstance(value, np.ndarray):
         value = value.tolist()
@@ -184,9 +184,19 @@ def usd_dict_value(value: Any) -> Any:
         elif all(isinstance(v, (int, float)) and not isinstance(v, bool) for v in items):
             return Vt.DoubleArray([float(v) for v in items])
         if all(isinstance(v, str) for v in items):
-            return Vt.StringArray(items)
+            return Vt.StringArray([utf8_text(v) for v in items])
         return json.dumps(_jsonable(items), sort_keys=True, separators=(",", ":"))
     return str(value)
+
+
+def utf8_text(text: str) -> str:
+    """``text`` as valid UTF-8 for USD: bytes of a non-UTF-8 file name (which Python
+    keeps as lone surrogates) are written as ``\\xNN`` escapes."""
+    try:
+        text.encode("utf-8")
+        return text
+    except UnicodeEncodeError:
+        return text.encode("utf-8", "surrogateescape").decode("utf-8", "backslashreplace")
 
 
 def _jsonable(value: Any) -> Any:
@@ -433,7 +443,7 @@ def write_usd_sidecar(path: Path, scene: Scene, outlines: Sequence[Mesh | None],
 def _documentation(source_layer: str | None) -> str:
     if source_layer is None:
         return "OdSSAO outline side-car written by outlinebake."
-    name = Path(str(source_layer)).name
+    name = utf8_text(Path(str(source_layer)).name)
     return (f"OdSSAO outline side-car written by outlinebake: overrides for {name}. "
             f"Compose it over the source, e.g. a root layer with "
             f"subLayers = [@<this file>@, @{name}@].")
