@@ -74,7 +74,7 @@ RULES: dict[str, Rule] = {r.code: r for r in [
     Rule("OB007", "duplicate-face", Severity.WARNING,
          "Faces that use the same three vertices as another face."),
     Rule("OB008", "non-finite-coordinate", Severity.ERROR,
-         "Vertex coordinates that are NaN or infinite.", invalid_data=True),
+         "Vertex coordinates that are NaN, infinite, or beyond float32's range.", invalid_data=True),
     Rule("OB009", "index-out-of-range", Severity.ERROR,
          "Face indices that point past the vertex list.", invalid_data=True),
     Rule("OB010", "self-intersection", Severity.ERROR,
@@ -222,7 +222,8 @@ class _Collector:
             vertices = np.asarray(vertices, np.int64)
             _, first = np.unique(vertices, return_index=True)
             for i in vertices[np.sort(first)][:k]:
-                p = transform_points(v[i:i + 1], self.transform)[0]
+                with np.errstate(all="ignore"):    # a huge coordinate may overflow here
+                    p = transform_points(v[i:i + 1], self.transform)[0]
                 locs.append(Location(_finite_tuple(p), vertex=int(i)))
         elif faces is not None:
             f = self.mesh.faces
@@ -236,6 +237,23 @@ class _Collector:
                 locs.append(Location(_finite_tuple(p), face=int(j)))
         self.findings.append(Finding(code, self.options.severity_of(code), message, int(count),
                                      tuple(locs), self.file, self.node, self.mesh.name))
+
+
+#: the largest coordinate a side-car can hold: glTF and USD store float32, and
+#: the outline's extents and volumes overflow far below float64's own limit
+COORD_LIMIT = float(np.finfo(np.float32).max)
+
+
+def _huge_vertices(v: np.ndarray) -> np.ndarray:
+    """Vertices with a finite coordinate beyond :data:`COORD_LIMIT` (one reduction when none)."""
+    if not v.size:
+        return np.zeros(0, np.int64)
+    with np.errstate(all="ignore"):
+        top = np.abs(v).max()
+        if top <= COORD_LIMIT:
+            return np.zeros(0, np.int64)
+        big = np.isfinite(v) & (np.abs(v) > COORD_LIMIT)
+    return np.flatnonzero(big.any(axis=1))
 
 
 def _finite_tuple(p: np.ndarray) -> tuple[float, float, float]:
@@ -269,7 +287,13 @@ def check_mesh(mesh: Mesh, options: CheckOptions | None = None, *,
                                 tuple(sorted(col.findings, key=lambda f: f.code)), stats)
 
     bad_v, bad_f = invalid_data(mesh)
-    col.add("OB008", len(bad_v), f"{_plural(len(bad_v), 'vertex', 'vertices')} with NaN or infinite "
+    huge = _huge_vertices(mesh.vertices)
+    what = "NaN or infinite"
+    if huge.size:
+        bad_v = np.union1d(bad_v, huge)
+        what = ("NaN, infinite or huge (beyond float32, |x| > 3.4e38)" if len(bad_v) > len(huge)
+                else "huge (beyond float32, |x| > 3.4e38)")
+    col.add("OB008", len(bad_v), f"{_plural(len(bad_v), 'vertex', 'vertices')} with {what} "
             "coordinates", vertices=bad_v)
     col.add("OB009", len(bad_f), f"{_plural(len(bad_f), 'face')} index past the "
             f"{mesh.n_vertices:,} vertices", faces=bad_f)
