@@ -13,6 +13,7 @@ nav:
   - The algorithm: algorithm.md
   - Commands: commands.md
   - Bake: bake.md
+  - "Real content: the outline ladder": real-content.md
   - Side-car formats: sidecars.md
   - "Rendering: preview and verify": render.md
   - "See it in 3D: HTML report and viewer": viewer.md

@@ -71,8 +71,8 @@ class WrapOptions:
         0.75, "Fraction of the extruded wrap's faces removed with fast-simplification "
         "(backed off until the result is proven to enclose the mesh).", "fraction")
     min_clearance: float = option(
-        0.25, "Every source vertex and face centre must lie this far inside the wrap.",
-        "extent")
+        0.25, "Every point of the source's faces must lie this far inside the wrap "
+        "(certified, not sampled).", "extent")
 
     def __post_init__(self) -> None:
         for name, value, lo in (("alpha", self.alpha, 0.5), ("offset", self.offset, 0.0),
