@@ -13,7 +13,7 @@ from importlib import metadata
 
 #: distributions whose version can change a side-car's bytes
 OUTPUT_LIBRARIES = ("numpy", "scipy", "numba", "trimesh", "manifold3d", "fast-simplification",
-                    "pymeshlab", "usd-core", "embreex")
+                    "pymeshlab", "usd-core", "embreex", "cgal")
 
 
 @functools.lru_cache(maxsize=None)

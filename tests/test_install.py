@@ -73,7 +73,7 @@ def test_geometry_dependencies_have_upper_bounds():
     """The libraries whose output outlinebake relies on are bounded above (below the
     next untested major) and the pinned, tested version lies inside."""
     bounded = {"manifold3d", "pymeshlab", "trimesh", "fast-simplification", "usd-core",
-               "moderngl", "numba"}
+               "moderngl", "numba", "cgal"}
     p = pins()
     for line in project()["dependencies"]:
         r = Requirement(line)
