@@ -775,10 +775,15 @@ def run_jobs(jobs: Sequence[AssetJob], *, workers: int = 1, scheduler: str | Non
     import threading
 
     _INTERRUPTED = False
-    hooked = (threading.current_thread() is threading.main_thread()
-              and signal.getsignal(signal.SIGINT) is signal.default_int_handler)
-    if hooked:
-        signal.signal(signal.SIGINT, _on_sigint)
+    main = threading.current_thread() is threading.main_thread()
+    # Ctrl-C, and SIGTERM (a CI job cancelled) the same way: the asset in hand is
+    # abandoned (its temporary files removed), finished ones stay cached
+    hooked = {sig: old for sig, old, default in (
+        (signal.SIGINT, signal.getsignal(signal.SIGINT), signal.default_int_handler),
+        (signal.SIGTERM, signal.getsignal(signal.SIGTERM), signal.SIG_DFL))
+        if main and old is default}
+    for sig in hooked:
+        signal.signal(sig, _on_sigint)
     try:
         if scheduler:
             _run_dask(jobs, scheduler, done)
@@ -802,8 +807,8 @@ def run_jobs(jobs: Sequence[AssetJob], *, workers: int = 1, scheduler: str | Non
                     pool.shutdown(wait=True, cancel_futures=True)
                     raise
     finally:
-        if hooked:
-            signal.signal(signal.SIGINT, signal.default_int_handler)
+        for sig, old in hooked.items():
+            signal.signal(sig, old)
     return BakeRun([r for r in results if r is not None], time.perf_counter() - t0,
                    1 if scheduler else max(1, workers))
 

@@ -545,7 +545,7 @@ def test_gltf_faults_name_the_field_and_allocate_nothing(tmp_path, case):
     ("huge.ply", b"ply\nformat binary_little_endian 1.0\nelement vertex 100000000\n"
      b"property float x\nproperty float y\nproperty float z\nend_header\n" + b"\0" * 24,
      "(header.element)"),
-    ("binary.obj", b"v 0 0 0\n\0\0\0\xff", "holds binary data"),
+    ("binary.obj", b"v 0 0 0\n\0\0\0\xff", "binary data in a text format"),
 ])
 def test_broken_binary_lengths_get_a_plain_message(tmp_path, name, data, expect):
     p = tmp_path / name
@@ -604,3 +604,32 @@ def test_coordinates_of_1e308_fail_check(tmp_path, capsys):
     assert main(["check", str(d)]) == 2
     out = capsys.readouterr().out
     assert "OB008" in out and "beyond float32" in out
+
+
+# --------------------------------------------------------------------------- SIGTERM
+
+
+def test_sigterm_stops_a_bake_like_ctrl_c_and_a_rerun_continues(tmp_path):
+    import trimesh
+
+    src = tmp_path / "src"
+    src.mkdir()
+    sphere = trimesh.creation.icosphere(subdivisions=5)
+    for i in range(12):
+        sphere.export(src / f"s{i:02d}.ply")
+    out = tmp_path / "out"
+    p = subprocess.Popen([sys.executable, "-m", "outlinebake", "bake", str(src), "-o", str(out),
+                          "-j", "1"], env={**os.environ, "PYTHONPATH": str(ROOT)},
+                         stdout=subprocess.PIPE, stderr=subprocess.PIPE)
+    first = p.stderr.readline().decode()            # "[1/12] built ..." (no terminal)
+    assert "[1/12] built" in first, first
+    p.send_signal(signal.SIGTERM)
+    rc = p.wait(timeout=120)
+    err = p.stderr.read().decode()
+    assert rc == 130, (rc, err)
+    assert "interrupted; finished assets are cached" in err
+    assert not [f for f in out.iterdir() if f.name.startswith(TEMP_PREFIX)]
+    built = {f.name for f in out.glob("*.outline.glb")}
+    assert 1 <= len(built) < 12
+    rc, so, se = run_cli(["bake", src, "-o", out, "-j", "1"], timeout=600)
+    assert rc == 0 and f"{len(built)} cached" in so, so + se

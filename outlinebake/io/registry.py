@@ -315,9 +315,21 @@ def parser_reason(exc: BaseException) -> str:
         return "corrupt data (a number out of range)"
     if isinstance(exc, UnicodeError):
         return "corrupt data (text that is not valid UTF-8)"
+    for known, plain in _KNOWN_REASONS:
+        if known in first:
+            return plain
     if len(first) > 200:
         first = first[:200] + "..."
     return first
+
+
+#: messages of trimesh's parsers that read like a program fault, in plain words
+_KNOWN_REASONS = (
+    ("PLY is unexpected length", "truncated or corrupt: the data does not match the "
+     "header's element counts (header.element)"),
+    ("unexpected length", "truncated or corrupt: the data does not match the lengths its "
+     "header declares (header)"),
+)
 
 
 def write_scene(path: str | os.PathLike, scene: Scene) -> Path:

@@ -42,7 +42,8 @@ def _text_bytes(path: Path, data: bytes, what: str) -> bytes:
     encoding with an optional module): UTF-8 as is, anything else read as Latin-1."""
     zero = data.find(b"\0", 0, 4096)
     if zero >= 0:
-        raise ReadError(path, f"not a {what} text file: it holds binary data (byte {zero})")
+        raise ReadError(path, f"not a readable {what} file: binary data in a text format "
+                        f"(byte {zero})")
     try:
         data.decode("utf-8")
         return data
@@ -58,7 +59,7 @@ def _check_stl(path: Path, data: bytes) -> bytes:
             return data
     head = data[:1024].lstrip()
     if head[:5].lower() == b"solid" and b"\0" not in data[:4096]:
-        return _text_bytes(path, data, "ASCII STL")
+        return _text_bytes(path, data, "stl")
     if len(data) < 84:
         raise ReadError(path, f"not a readable stl file: {len(data)} bytes, shorter than a binary STL "
                         "header and not ASCII STL ('solid ...') (header)")
@@ -76,11 +77,13 @@ def _check_ply(path: Path, data: bytes) -> bytes:
     """PLY: the header's element counts must fit the bytes after it (before any allocation)."""
     end = data.find(b"end_header")
     if not data.startswith(b"ply") or end < 0:
-        raise ReadError(path, "not a PLY file: no 'ply' ... 'end_header' header (header)")
+        raise ReadError(path, "not a readable ply file: no 'ply' ... 'end_header' header "
+                        "(header)")
     try:
         header = data[:end].decode("ascii")
     except UnicodeDecodeError:
-        raise ReadError(path, "not a PLY file: the header is not ASCII text (header)") from None
+        raise ReadError(path, "not a readable ply file: the header is not ASCII text "
+                        "(header)") from None
     body = len(data) - end - len("end_header")
     fmt, least = "", 0
     element, count = None, 0
@@ -108,7 +111,7 @@ def _check_ply(path: Path, data: bytes) -> bytes:
 
 
 def _check_off(path: Path, data: bytes) -> bytes:
-    text = _text_bytes(path, data, "OFF")
+    text = _text_bytes(path, data, "off")
     words = text[:4096].split()
     if words and words[0].upper().endswith(b"OFF"):
         words = words[1:]
@@ -182,7 +185,7 @@ def read_trimesh(path: Path) -> Scene:
         elif suffix == ".off":
             data = _check_off(path, data)
         elif suffix == ".obj":
-            data = _text_bytes(path, data, "OBJ")
+            data = _text_bytes(path, data, "obj")
     except ReadError as exc:
         if exc.reason.startswith(("not a", "truncated")):
             raise
