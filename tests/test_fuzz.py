@@ -162,7 +162,8 @@ CHILD = textwrap.dedent(r"""
             os.close(saved[0]); os.close(saved[1])
         seconds = time.perf_counter() - t
         out.seek(0); err.seek(0)
-        return rc, out.read().decode("utf-8", "replace"), err.read().decode("utf-8", "replace"), seconds
+        text = [fh.read().decode("utf-8", "replace") for fh in (out, err)]
+        return rc, text[0], text[1], seconds
 
     results = []
     k = 0

@@ -243,7 +243,7 @@ def test_a_usda_concave_polygon_of_40000_corners_is_triangulated_quickly(tmp_pat
     assert float(cap_area) == pytest.approx(2 * area, rel=1e-4)   # no overlapping triangles
 
 
-# --------------------------------------------------------------------------- 5. two bakes, one folder
+# ------------------------------------------------------------------------ 5. two bakes, one folder
 
 
 def test_stale_temp_cleanup_leaves_a_live_runs_file_alone(tmp_path):
@@ -367,7 +367,7 @@ def test_bake_sidecars_and_cache_are_not_0600(tmp_path):
     assert {stat.S_IMODE(f.stat().st_mode) for f in files} == {0o664}
 
 
-# --------------------------------------------------------------------------- 8. Ctrl-C while writing
+# ------------------------------------------------------------------------ 8. Ctrl-C while writing
 
 
 def test_ctrl_c_swallowed_by_a_library_while_writing_stops_the_run(tmp_path, monkeypatch):

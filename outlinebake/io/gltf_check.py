@@ -96,11 +96,12 @@ def _numbers(value: Any, n: int, where: str) -> None:
 def split_glb(path: Path, data: bytes) -> tuple[dict, bytes | None]:
     """The JSON document and the BIN chunk (or None) of a GLB, every length checked."""
     if len(data) < 20:
-        raise ReadError(path, f"not a readable gltf file: {len(data)} bytes, shorter than a GLB header "
-                        "(header)")
+        raise ReadError(path, f"not a readable gltf file: {len(data)} bytes, shorter than a "
+                        "GLB header (header)")
     magic, version, length = struct.unpack_from("<III", data, 0)
     if magic != _GLB_MAGIC:
-        raise ReadError(path, "not a readable gltf file: the first 4 bytes are not 'glTF' (header.magic)")
+        raise ReadError(path, "not a readable gltf file: the first 4 bytes are not 'glTF' "
+                        "(header.magic)")
     if version != 2:
         raise ReadError(path, f"GLB version {version} is not supported, only 2 "
                         "(header.version)")

@@ -61,8 +61,8 @@ def _check_stl(path: Path, data: bytes) -> bytes:
     if head[:5].lower() == b"solid" and b"\0" not in data[:4096]:
         return _text_bytes(path, data, "stl")
     if len(data) < 84:
-        raise ReadError(path, f"not a readable stl file: {len(data)} bytes, shorter than a binary STL "
-                        "header and not ASCII STL ('solid ...') (header)")
+        raise ReadError(path, f"not a readable stl file: {len(data)} bytes, shorter than a "
+                        "binary STL header and not ASCII STL ('solid ...') (header)")
     raise ReadError(path, f"not a readable stl file: the binary header says {count} triangles "
                     f"({84 + 50 * count} bytes) but the file has {len(data)} bytes, and it is "
                     "not ASCII STL (header.face_count)")
