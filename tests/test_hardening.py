@@ -256,10 +256,14 @@ def test_stale_temp_cleanup_leaves_a_live_runs_file_alone(tmp_path):
         theirs = tmp_path / f"{temp_prefix(target)}{_HOST}-{live.pid}-abc.outline.glb"
         stale = tmp_path / f"{temp_prefix(target)}{_HOST}-{dead.pid}-abc.outline.glb"
         other = tmp_path / f"{temp_prefix(target)}otherhost-{dead.pid}-abc.outline.glb"
-        for f in (theirs, stale, other):
+        old_style = tmp_path / f"{temp_prefix(target)}k3j_x9a1.outline.glb"
+        new_style = tmp_path / f"{temp_prefix(target)}p0q_r7zz.outline.glb"
+        for f in (theirs, stale, other, old_style, new_style):
             f.write_bytes(b"in flight")
-        assert remove_stale_temps(target) == 1
-        assert theirs.exists() and other.exists() and not stale.exists()
+        os.utime(old_style, (time.time() - 2 * 86400,) * 2)   # an older version's, 2 days old
+        assert remove_stale_temps(target) == 2
+        assert theirs.exists() and other.exists() and new_style.exists()
+        assert not stale.exists() and not old_style.exists()
     finally:
         live.kill()
         live.wait()

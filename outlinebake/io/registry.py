@@ -16,6 +16,7 @@ import socket
 import stat
 import tempfile
 import threading
+import time
 import zlib
 from dataclasses import dataclass
 from pathlib import Path
@@ -80,13 +81,18 @@ def _pid_alive(pid: int) -> bool:
     return True
 
 
+#: a temporary file without an owner in its name is stale after this long
+OWNERLESS_TEMP_AGE_S = 24 * 3600
+
+
 def remove_stale_temps(target: str | os.PathLike) -> int:
     """Remove temporary files of ``target`` left by killed runs; returns how many.
 
     A temporary file is named ``.outlinebake-tmp-NAME.HOST-PID-XXXX...``: it is
     removed only when it was made on this host by a process that no longer
     exists. A concurrent run's in-flight file (its process is alive, or it is
-    on another host) is never touched.
+    on another host) is never touched. A file without an owner in its name (left
+    by an older version) is removed once it is a day old.
     """
     target = Path(target)
     folder = target.parent if str(target.parent) else Path(".")
@@ -101,10 +107,16 @@ def remove_stale_temps(target: str | os.PathLike) -> int:
             continue
         host, _, rest = name[len(prefix):].partition("-")
         pid_text, sep, _ = rest.partition("-")
-        if not sep or host != _HOST or not pid_text.isdigit():
-            continue        # another host's file, or not one of ours: leave it
-        pid = int(pid_text)
-        if pid == os.getpid() or _pid_alive(pid):
+        if not sep or not pid_text.isdigit():
+            # no owner in the name (written by an older version): only when old
+            try:
+                if time.time() - os.lstat(folder / name).st_mtime < OWNERLESS_TEMP_AGE_S:
+                    continue
+            except OSError:
+                continue
+        elif host != _HOST:
+            continue        # another host's file: its owner may be running there
+        elif int(pid_text) == os.getpid() or _pid_alive(int(pid_text)):
             continue
         with contextlib.suppress(OSError):
             os.unlink(folder / name)
