@@ -3,14 +3,18 @@
 Passes (in order; each needs the ones before it that its outputs name):
 
 ``gbuffer``      view-space position and normal of the source meshes, and depth
-``count``        outline faces counted per pixel against the scene depth (zfail or zpass)
+``count``        outline faces counted per pixel against the scene depth (zfail or
+                 zpass), one two-sided draw of the merged outlines
 ``classify``     which tiles hold a masked pixel (``strategy="compute"``: a flag per
-                 tile, then one work group compacts them into a tile list in tile
-                 order and the indirect dispatch size; ``"depth"``: the mask
+                 tile, then one work group compacts them, in tile order, into the
+                 tile list and the blur's tile list (dilated by the blur radius)
+                 with their indirect dispatch sizes; ``"depth"``: the mask
                  written into a depth buffer)
 ``masked_ao``    Alchemy AO on the masked pixels only (work skipped structurally)
 ``full_ao``      the same kernel over every pixel: the baseline
-``blur_masked``, ``blur_full``   separable bilateral blur of either
+``blur_masked``  separable bilateral blur of masked AO on the blur's tile list, only
+                 where the mask reaches (bit for bit the full-image blur of it)
+``blur_full``    the same blur of full AO over every pixel: the baseline
 ``standalone``   the mask itself as AO (paper, Section 5), blurred
 ``phong``        Lambert/Blinn-Phong shading without AO
 ``compose``      the same shading with the blurred masked AO applied
