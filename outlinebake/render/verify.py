@@ -15,8 +15,8 @@ import numpy as np
 from ..core.mesh import Scene
 from ..core.options import option
 from ..core.outline import OutlineOptions
-from ..core.regions import ConcaveOptions, is_closed, mesh_outline
-from ..errors import InputError, OutlinebakeError
+from ..core.regions import ConcaveOptions
+from ..errors import InputError
 from .camera import Camera, auto_views, scene_bounds
 from .renderer import Frame, RenderOptions, Renderer
 
@@ -65,36 +65,26 @@ def ao_radius(scene: Scene, options: RenderOptions) -> float:
 
 
 def bake_outlines(scene: Scene, extent: float, options: OutlineOptions | None = None,
-                  concave: ConcaveOptions | None = None) -> Scene:
+                  concave: ConcaveOptions | None = None, *, check=None, repair=None,
+                  wrap=None) -> Scene:
     """The outline of every placed mesh, in memory, with ``extent`` in scene units.
 
-    ``concave`` picks how a mesh's own concave creases are outlined (default
-    ``split``: slabs; see :mod:`outlinebake.core.regions`). Returns a scene
-    with the same nodes whose meshes are the outlines (a mesh no node draws
-    gets an empty one). Raises when an outline does not enclose its mesh, or a
-    mesh that is not closed is asked for a single shell.
+    Every mesh takes the first rung of the outline ladder that proves its outline
+    (:func:`~outlinebake.core.scene_outline.outline_scene`: closed shell, crease
+    slabs, repaired shell, wrap), so open and non-manifold meshes (real levels) get
+    one too; one ``extent`` serves all meshes. ``concave`` picks how a mesh's own
+    concave creases are outlined (default ``split``: slabs; see
+    :mod:`outlinebake.core.regions`). ``check`` (default: class ``auto``, so closed
+    inward parts are rooms), ``repair`` and ``wrap`` are the ladder's options.
+    Returns a scene with the same nodes whose meshes are the outlines (a mesh no
+    node draws, or without size, gets an empty one); never raises for a bad mesh.
     """
-    import dataclasses
+    from ..core.check import CheckOptions
+    from ..core.scene_outline import outline_scene
 
-    options = dataclasses.replace(options or OutlineOptions(), extent=float(extent))
-    concave = concave or ConcaveOptions()
-    shells = []
-    for i, mesh in enumerate(scene.meshes):
-        if not scene.nodes_of(i) or not mesh.n_faces:
-            shells.append(mesh.replace(faces=mesh.faces[:0]))
-            continue
-        if concave.concave != "split" and not is_closed(mesh.vertices, mesh.faces,
-                                                        options.weld_tolerance):
-            raise OutlinebakeError(
-                    f"mesh '{mesh.name}' is not closed, so a single outline cannot enclose it: "
-                    "use --concave split (slabs), or 'outlinebake repair' it")
-        shell, rep = mesh_outline(mesh, options, concave)
-        if not rep["closed"]:
-            raise OutlinebakeError(f"the outline of mesh '{mesh.name}' is not closed")
-        if not rep["inside_all"]:
-            raise OutlinebakeError(f"the outline of mesh '{mesh.name}' does not enclose it")
-        shells.append(shell.replace(name=f"{mesh.name}_outline"))
-    return scene.replace_meshes(shells)
+    result = outline_scene(scene, options, concave, repair, wrap,
+                           check or CheckOptions(mesh_class="auto"), extent=float(extent))
+    return result.outlines
 
 
 def load_outlines(path, source=None) -> Scene:
