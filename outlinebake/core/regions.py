@@ -501,6 +501,13 @@ def concave_outline(mesh: Mesh, outline_options=None, options: ConcaveOptions | 
                 changed = True
         if not changed:
             break
+    # A slab is a solid of its own, outward. One that folded over so far that it holds
+    # a negative volume would read as a room's inward shell, which bounds the unbounded
+    # solid outside it: it would add one to the count everywhere (renderer and
+    # coverage). Turn such a slab the right way out; the proof below measures it.
+    for p, (sv, sf, n) in enumerate(built):
+        if len(sf) and signed_volumes(sv, sf, np.zeros(len(sf), np.int64), 1)[0] < 0:
+            built[p] = (sv, np.ascontiguousarray(sf[:, ::-1]), n)
     ov, of = _concat(built)
     slabs = sum(b[2] for b in built)
     report = ConcaveReport(mesh.name, "split", mesh_class(comps), float(extent),
