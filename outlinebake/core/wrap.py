@@ -253,11 +253,13 @@ def certify_clearance(v: np.ndarray, f: np.ndarray, src_v: np.ndarray, src_f: np
     ``max_points`` centroids would be measured (not proven). Exact winding numbers
     and float64 distances (:func:`proven_clearance`'s), per centroid.
     """
-    from .outline import _centred, _closest, _Triangles, _winding
+    from .outline import _centred, _closest, _Points, _Triangles, _winding
 
     sv = np.asarray(src_v, np.float64)
     sf = np.asarray(src_f, np.int64).reshape(-1, 3)
     sf = sf[np.all(np.isfinite(sv)[sf].all(axis=2), axis=1)] if len(sf) else sf
+    if len(sf):  # a face repeated (stacked copies) is judged once
+        sf = sf[np.unique(np.sort(sf, axis=1), axis=0, return_index=True)[1]]
     tri = sv[sf]                                                     # (m, 3, 3)
     vc, _, centre = _centred(np.asarray(v, np.float64), tri.reshape(-1, 3))
     f = np.ascontiguousarray(f, np.int64)
@@ -271,8 +273,9 @@ def certify_clearance(v: np.ndarray, f: np.ndarray, src_v: np.ndarray, src_f: np
         measured += len(c)
         if measured > max_points:
             return False, low
-        inside = _winding(vc, f, c, tris=tris) >= 1
-        d = _closest(vc, f, c, tris=tris, distance_only=True)[0]
+        pts = _Points(c)  # one tree for both queries (the pieces' centroids are distinct)
+        inside = _winding(vc, f, c, tris=tris, pts=pts) >= 1
+        d = _closest(vc, f, c, tris=tris, pts=pts, distance_only=True)[0]
         clear = np.where(inside, d, -d)
         low = min(low, float(clear.min()))
         if low < need:
