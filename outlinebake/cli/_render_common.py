@@ -10,11 +10,13 @@ from ._common import add_option_flags, apply_flags
 
 
 def add_render_arguments(p: argparse.ArgumentParser) -> list[str]:
-    p.add_argument("scene", type=Path, metavar="SCENE", help="the scene (any readable format)")
+    p.add_argument("scenes", type=Path, nargs="+", metavar="SCENE",
+                   help="the scene (any readable format); several files or a folder "
+                        "(recursively) are one scene, a level")
     p.add_argument("--outlines", type=Path, metavar="SIDECAR",
                    help="the scene's outline side-car (NAME.outline.glb from 'outlinebake "
-                        "bake'); without it the outlines are baked in memory with the AO "
-                        "radius as extent")
+                        "bake'), or for a level the bake's output folder (-o DIR); without "
+                        "it the outlines are baked in memory with the AO radius as extent")
     p.add_argument("--camera", action="append", metavar="EYE:TARGET[:FOV]", default=[],
                    help="a view: 'EX,EY,EZ:TX,TY,TZ[:FOV]' in scene units, FOV vertical in "
                         "degrees (repeatable); default: the glTF's cameras, else --views "
@@ -35,16 +37,17 @@ def concave_options(args: argparse.Namespace, config):
 
 def load_inputs(args: argparse.Namespace, config, render_names: list[str], views: int):
     """``(render options, scene, outlines or None, cameras)`` under ``config``."""
-    from ..io.registry import read_scene
     from ..render.camera import auto_views, gltf_cameras, parse_camera
-    from ..render.verify import load_outlines
+    from ._level import display_path, load_inputs_outlines, read_inputs
 
     render = apply_flags(config.options("render"), args, render_names)
-    scene = read_scene(args.scene)
-    outlines = load_outlines(args.outlines, args.scene) if args.outlines else None
+    scene, level = read_inputs(args.scenes)  # level: its (file, base) pairs, else None
+    args.scene = display_path(args.scenes)
+    outlines = load_inputs_outlines(args.outlines, args.scenes, level) if args.outlines \
+        else None
     if args.camera:
         cameras = [parse_camera(c, scene.up_axis) for c in args.camera]
     else:
-        cameras = gltf_cameras(args.scene) or auto_views(scene, views,
-                                                         aspect=render.width / render.height)
+        cameras = (gltf_cameras(args.scene) if level is None else []) or \
+            auto_views(scene, views, aspect=render.width / render.height)
     return render, scene, outlines, cameras

@@ -41,7 +41,11 @@ def register(sub) -> None:
     p = sub.add_parser("bench", help="sweep options: accuracy against time, Table 1 and a plot",
                        description=DESCRIPTION, epilog=EPILOG,
                        formatter_class=argparse.RawDescriptionHelpFormatter)
-    p.add_argument("scenes", nargs="+", metavar="SCENE", help="scene files or builtin:NAME")
+    p.add_argument("scenes", nargs="+", metavar="SCENE",
+                   help="scene files or builtin:NAME; a folder is one scene (a level of its "
+                        "files, recursively)")
+    p.add_argument("--level", action="store_true",
+                   help="all the SCENE files and folders are one scene (a level)")
     p.add_argument("-o", "--output", type=Path, required=True, metavar="DIR",
                    help="folder for results.csv, results.json, results.md and pareto.png")
     p.add_argument("--sweep", action="append", default=[], metavar="KEY=V1,V2,...",
@@ -79,7 +83,16 @@ def load_scene(spec: str):
         if name not in makers:
             raise InputError(f"{spec}: unknown built-in scene; known: {', '.join(makers)}")
         return name, makers[name]()
+    if Path(spec).is_dir():
+        return load_level([spec])
     return Path(spec).name, read_scene(spec)
+
+
+def load_level(specs: list[str]):
+    """Several files or folders as one scene (a level)."""
+    from ._level import display_path, read_inputs
+
+    return display_path(specs).name, read_inputs(specs)[0]
 
 
 def run(args: argparse.Namespace) -> int:
@@ -101,7 +114,9 @@ def run(args: argparse.Namespace) -> int:
                 from None
         render = dataclasses.replace(render, width=w, height=h)
     sweeps = [parse_sweep(s) for s in args.sweep]
-    scenes = [load_scene(s) for s in args.scenes]
+    if args.level and any(s.startswith("builtin:") for s in args.scenes):
+        raise UsageError("--level: the scenes of a level are files or folders, not builtin:")
+    scenes = [load_level(args.scenes)] if args.level else [load_scene(s) for s in args.scenes]
     points = plan_points(sweeps, args.grid)
     options = BenchOptions(repeat=args.repeat, views=args.views, grid=args.grid,
                            reference=not args.no_reference,
