@@ -33,6 +33,7 @@ input's face count hardly matters.
 
 from __future__ import annotations
 
+import itertools
 import logging
 import math
 import os
@@ -239,55 +240,134 @@ def _extrude(wrap: Mesh, distance: float, weld_tolerance: float
 
 
 def certify_clearance(v: np.ndarray, f: np.ndarray, src_v: np.ndarray, src_f: np.ndarray,
-                      need: float, max_points: int = 2_000_000) -> tuple[bool, float]:
+                      need: float) -> tuple[bool, float]:
     """Whether every point of the source *surface* lies at least ``need`` inside the
-    closed shell ``v[f]``, and the smallest clearance measured (at a face centroid).
+    closed shell ``v[f]``, and the smallest clearance of the source surface.
 
     Vertices and face centres are not enough where a shell was simplified: a shell
-    face may dip through the middle of a large source face between them. The
-    clearance (the distance to the shell, inside) is 1-Lipschitz, so a source
-    triangle whose centroid clears ``need + R`` (``R``: the centroid's distance to
-    the triangle's farthest vertex) clears ``need`` everywhere; one that does not
-    is split in four and its pieces are judged the same way, until every piece is
-    certified, a centroid itself is below ``need`` (not enclosed), or more than
-    ``max_points`` centroids would be measured (not proven). Exact winding numbers
-    and float64 distances (:func:`proven_clearance`'s), per centroid.
+    face may dip through the middle of a large source face between them. This is
+    exact instead: the distance between every source triangle and every shell
+    triangle that could come within ``need`` of it (a conservative ball test on
+    their centroids) is the exact triangle-triangle distance in float64 (0 where
+    they cross; else the least of the six vertex-face and nine edge-edge
+    distances). A source triangle that keeps ``need`` from the whole shell surface
+    lies on one side of it, and its centroid's exact winding number says which.
     """
-    from .outline import _centred, _closest, _Points, _Triangles, _winding
+    from scipy.spatial import cKDTree
+
+    from .outline import _centred, _Triangles, _winding
 
     sv = np.asarray(src_v, np.float64)
     sf = np.asarray(src_f, np.int64).reshape(-1, 3)
-    sf = sf[np.all(np.isfinite(sv)[sf].all(axis=2), axis=1)] if len(sf) else sf
-    if len(sf):  # a face repeated (stacked copies) is judged once
+    if len(sf):
+        sf = sf[np.all(np.isfinite(sv)[sf].all(axis=2), axis=1)]
+        # a face repeated (stacked copies) is judged once
         sf = sf[np.unique(np.sort(sf, axis=1), axis=0, return_index=True)[1]]
+    if not len(sf):
+        return False, float("-inf")
     tri = sv[sf]                                                     # (m, 3, 3)
     vc, _, centre = _centred(np.asarray(v, np.float64), tri.reshape(-1, 3))
     f = np.ascontiguousarray(f, np.int64)
-    tris = _Triangles(vc, f)
     tri = tri - centre
-    low = float("inf")
-    measured = 0
-    while len(tri):
-        c = tri.mean(axis=1)
-        radius = np.linalg.norm(tri - c[:, None, :], axis=2).max(axis=1)
-        measured += len(c)
-        if measured > max_points:
-            return False, low
-        pts = _Points(c)  # one tree for both queries (the pieces' centroids are distinct)
-        inside = _winding(vc, f, c, tris=tris, pts=pts) >= 1
-        d = _closest(vc, f, c, tris=tris, pts=pts, distance_only=True)[0]
-        clear = np.where(inside, d, -d)
-        low = min(low, float(clear.min()))
-        if low < need:
-            return False, low
-        split = clear - radius < need
-        tri = tri[split]
-        if len(tri):
-            a, b, cc = tri[:, 0], tri[:, 1], tri[:, 2]
-            ab, bc, ca = (a + b) / 2, (b + cc) / 2, (cc + a) / 2
-            tri = np.concatenate([np.stack(t, axis=1) for t in
-                                  ((a, ab, ca), (ab, b, bc), (ca, bc, cc), (ab, bc, ca))])
-    return True, low
+    shell = vc[f]                                                    # (n, 3, 3)
+    c_src, c_sh = tri.mean(axis=1), shell.mean(axis=1)
+    r_src = np.linalg.norm(tri - c_src[:, None], axis=2).max(axis=1)
+    r_sh = np.linalg.norm(shell - c_sh[:, None], axis=2).max(axis=1)
+    inside = _winding(vc, f, c_src, tris=_Triangles(vc, f)) >= 1
+    if not inside.all():
+        return False, float("-inf")
+    # every shell triangle within need of a source triangle has its centroid within
+    # r_src + r_sh + need of the source triangle's centroid
+    reach = r_src + float(r_sh.max()) + need
+    lists = cKDTree(c_sh).query_ball_point(c_src, reach * (1 + 1e-9) + 1e-12)
+    counts = np.fromiter((len(x) for x in lists), np.int64, len(lists))
+    if not counts.sum():  # no shell face within reach of any source face
+        return True, float(reach.min())
+    i = np.repeat(np.arange(len(tri)), counts)
+    j = np.fromiter(itertools.chain.from_iterable(lists), np.int64, int(counts.sum()))
+    keep = np.linalg.norm(c_src[i] - c_sh[j], axis=1) <= (r_src[i] + r_sh[j] + need) * (
+        1 + 1e-9) + 1e-12
+    i, j = i[keep], j[keep]
+    # a triangle wholly on one side of the other's plane, farther than need, is farther
+    # than need from all of it (a point's distance to a plane is at most its distance
+    # to any part of the plane)
+    for a, b in ((tri, shell), (shell, tri)):
+        ia, ib = (i, j) if a is tri else (j, i)
+        ta, tb = a[ia], b[ib]
+        n = np.cross(ta[:, 1] - ta[:, 0], ta[:, 2] - ta[:, 0])
+        ln = np.linalg.norm(n, axis=1)
+        ok = ln > 0
+        h = np.einsum("ikj,ij->ik", tb - ta[:, :1], n) / np.where(ok, ln, 1.0)[:, None]
+        far = ok & ((h.min(axis=1) > need) | (h.max(axis=1) < -need))
+        i, j = i[~far], j[~far]
+    low = float(reach.min()) if not len(i) else float(_triangle_distances(tri[i],
+                                                                           shell[j]).min())
+    return low >= need, low
+
+
+def _triangle_distances(t1: np.ndarray, t2: np.ndarray) -> np.ndarray:
+    """Exact distance between triangle pairs (k, 3, 3) and (k, 3, 3): 0 where they
+    cross, else the least vertex-face and edge-edge distance."""
+    from . import _geom_kernels as gk
+
+    k = len(t1)
+    best = np.full(k, np.inf)
+    d2 = np.empty(k)
+    region = np.empty(k, np.int64)
+    q = np.empty((3, k))
+    for a, b in ((t1, t2), (t2, t1)):
+        ta, tb, tc = (np.ascontiguousarray(b[:, n].T) for n in range(3))
+        for n in range(3):
+            gk.point_triangle_many(np.ascontiguousarray(a[:, n].T), ta, tb, tc, d2, region, q)
+            best = np.minimum(best, np.sqrt(d2))
+    for m in range(3):
+        p1, q1 = t1[:, m], t1[:, (m + 1) % 3]
+        for n in range(3):
+            best = np.minimum(best, _segment_distances(p1, q1, t2[:, n], t2[:, (n + 1) % 3]))
+    crossing = np.zeros(k, bool)
+    for a, b in ((t1, t2), (t2, t1)):
+        for m in range(3):
+            crossing |= _segment_crosses(a[:, m], a[:, (m + 1) % 3], b)
+    return np.where(crossing, 0.0, best)
+
+
+def _segment_distances(p1, q1, p2, q2) -> np.ndarray:
+    """Distance between segments p1q1 and p2q2, row by row (Ericson 5.1.9)."""
+    d1, d2, r = q1 - p1, q2 - p2, p1 - p2
+    a = np.einsum("ij,ij->i", d1, d1)
+    e = np.einsum("ij,ij->i", d2, d2)
+    ff = np.einsum("ij,ij->i", d2, r)
+    c = np.einsum("ij,ij->i", d1, r)
+    b = np.einsum("ij,ij->i", d1, d2)
+    tiny = 1e-300
+    denom = a * e - b * b
+    with np.errstate(divide="ignore", invalid="ignore"):
+        s = np.where(denom > tiny, np.clip((b * ff - c * e) / denom, 0, 1), 0.0)
+        t = np.where(e > tiny, (b * s + ff) / e, 0.0)
+        s = np.where(t < 0, np.where(a > tiny, np.clip(-c / a, 0, 1), 0.0), s)
+        s = np.where(t > 1, np.where(a > tiny, np.clip((b - c) / a, 0, 1), 0.0), s)
+        t = np.clip(t, 0, 1)
+    s = np.nan_to_num(s)
+    t = np.nan_to_num(t)
+    return np.linalg.norm(p1 + d1 * s[:, None] - (p2 + d2 * t[:, None]), axis=1)
+
+
+def _segment_crosses(p, q, tri) -> np.ndarray:
+    """Whether segment pq passes through triangle ``tri`` (k, 3, 3) off its plane's
+    edge cases (touching within the plane is a distance 0 the other tests find)."""
+    a, b, c = tri[:, 0], tri[:, 1], tri[:, 2]
+    n = np.cross(b - a, c - a)
+    dp = np.einsum("ij,ij->i", n, p - a)
+    dq = np.einsum("ij,ij->i", n, q - a)
+    straddle = (dp * dq <= 0) & (dp != dq)
+    with np.errstate(divide="ignore", invalid="ignore"):
+        t = np.where(straddle, dp / (dp - dq), 0.0)
+    x = p + (q - p) * t[:, None]
+    s1 = np.einsum("ij,ij->i", np.cross(b - a, x - a), n)
+    s2 = np.einsum("ij,ij->i", np.cross(c - b, x - b), n)
+    s3 = np.einsum("ij,ij->i", np.cross(a - c, x - c), n)
+    inside = ((s1 >= 0) & (s2 >= 0) & (s3 >= 0)) | ((s1 <= 0) & (s2 <= 0) & (s3 <= 0))
+    return straddle & inside
 
 
 def proven_clearance(v: np.ndarray, f: np.ndarray, points: np.ndarray) -> float:
