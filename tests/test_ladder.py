@@ -464,3 +464,28 @@ def test_certification_finds_a_dip_between_vertices_and_centres():
         [shell.faces[:10], [[4, 5, 6], [4, 6, 7]]]))
     ok, low = certify_clearance(box.vertices, box.faces, tri.vertices, tri.faces, 0.5)
     assert ok and low >= 0.5
+
+
+def test_triangle_distances_match_dense_sampling():
+    """The exact triangle-triangle distance of the certification against dense
+    point sampling (which can only be larger) on random pairs, crossing ones too."""
+    from outlinebake.core.wrap import _triangle_distances
+
+    rng = np.random.default_rng(11)
+    t1 = rng.normal(size=(40, 3, 3))
+    t2 = rng.normal(size=(40, 3, 3)) + rng.normal(size=(40, 1, 3)) * 1.5
+    d = _triangle_distances(t1, t2)
+    g = np.linspace(0, 1, 41)
+    u, w = np.meshgrid(g, g)
+    keep = (u + w) <= 1
+    u, w = u[keep], w[keep]
+    for k in range(len(t1)):
+        a = t1[k, 0] + u[:, None] * (t1[k, 1] - t1[k, 0]) + w[:, None] * (t1[k, 2] - t1[k, 0])
+        exact_to_2 = point_triangle_distance(a, t2[k], np.array([[0, 1, 2]]))
+        sampled = exact_to_2.min()
+        assert d[k] <= sampled + 1e-12
+        # every point of t1 is within a grid step of a sample: the sampled minimum
+        # is at most that far above the true one
+        step = np.linalg.norm(t1[k] - t1[k].mean(axis=0), axis=1).max() * 2 / 40
+        assert sampled - d[k] <= step + 1e-9
+    assert (d == 0).any() and (d > 0).any()
