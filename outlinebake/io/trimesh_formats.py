@@ -140,6 +140,7 @@ def _walk(graph) -> list[tuple[str, str, np.ndarray, str | None]]:
     """
     base = graph.base_frame
     edges = graph.transforms.edge_data
+    node_data = graph.transforms.node_data      # where graph.get() finds the geometry
     children: dict[str, list[str]] = {}
     for (u, v) in edges:
         children.setdefault(u, []).append(v)
@@ -161,7 +162,7 @@ def _walk(graph) -> list[tuple[str, str, np.ndarray, str | None]]:
             if chars > MAX_PATH_CHARS:
                 raise ValueError(f"node paths longer than {MAX_PATH_CHARS} characters in "
                                  "all (the hierarchy is too deep)")
-            out.append((child, p, w, data.get("geometry")))
+            out.append((child, p, w, node_data.get(child, {}).get("geometry")))
             stack.append((child, p, w))
     return out
 
