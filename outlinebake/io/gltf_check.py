@@ -218,7 +218,7 @@ def _views(doc: dict, buffers: list[int]) -> list[tuple[int, int, int, int | Non
         v = _obj(raw, f"bufferViews[{i}]")
         b = _index(v.get("buffer"), len(buffers), f"bufferViews[{i}].buffer", "buffer")
         off = _int(v.get("byteOffset"), f"bufferViews[{i}].byteOffset", default=0)
-        length = _int(v.get("byteLength"), f"bufferViews[{i}].byteLength", low=1)
+        length = _int(v.get("byteLength"), f"bufferViews[{i}].byteLength")
         if off + length > buffers[b]:
             raise _Fault(f"bytes {off}..{off + length} lie past the end of buffer {b} "
                          f"({buffers[b]} bytes)", f"bufferViews[{i}].byteOffset")
@@ -257,7 +257,7 @@ def _check_accessors(doc: dict, views: list, file_size: int) -> list[dict]:
             raise _Fault(f"unknown componentType {_show(ct)}", f"{where}.componentType")
         if a.get("type") not in _TYPE:
             raise _Fault(f"unknown type {_show(a.get('type'))}", f"{where}.type")
-        count = _int(a.get("count"), f"{where}.count", low=1)
+        count = _int(a.get("count"), f"{where}.count")     # 0: lenient
         elem = _COMPONENT[ct] * _TYPE[a["type"]]
         if "bufferView" in a:
             _accessor_span(a, i, views, where, count, elem, _COMPONENT[ct])
