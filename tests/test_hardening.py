@@ -550,6 +550,7 @@ def test_gltf_faults_name_the_field_and_allocate_nothing(tmp_path, case):
      b"property float x\nproperty float y\nproperty float z\nend_header\n" + b"\0" * 24,
      "(header.element)"),
     ("binary.obj", b"v 0 0 0\n\0\0\0\xff", "binary data in a text format"),
+    ("words.obj", b"v 0 0 0\nv 1 0 zz\nv 0 1 0\nf 1 2 3\n", "text where numbers are expected"),
 ])
 def test_broken_binary_lengths_get_a_plain_message(tmp_path, name, data, expect):
     p = tmp_path / name

@@ -341,6 +341,10 @@ _KNOWN_REASONS = (
      "header's element counts (header.element)"),
     ("unexpected length", "truncated or corrupt: the data does not match the lengths its "
      "header declares (header)"),
+    ("could not be read to its end due to unmatched data", "corrupt data: text where "
+     "numbers are expected"),
+    ("cannot reshape array", "corrupt or inconsistent data: an array's length does not "
+     "match its declared shape"),
 )
 
 
