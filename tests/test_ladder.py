@@ -489,3 +489,17 @@ def test_triangle_distances_match_dense_sampling():
         step = np.linalg.norm(t1[k] - t1[k].mean(axis=0), axis=1).max() * 2 / 40
         assert sampled - d[k] <= step + 1e-9
     assert (d == 0).any() and (d > 0).any()
+
+
+def test_faces_with_bad_indices_or_non_finite_vertices_are_left_out():
+    v = np.array([[0, 0, 0], [1, 0, 0], [1, 1, 0], [0, 1, 0], [np.nan, 0, 0]], float)
+    f = np.array([[0, 1, 2], [0, 2, 3], [0, 1, 263], [0, 4, 1]])
+    mesh = Mesh("bad", v, f)
+    rep = check_mesh(mesh, CheckOptions())
+    out = outline_ladder(mesh, rep, OutlineOptions(), ConcaveOptions(), RepairOptions())
+    assert out.outline is not None and any("2 faces" in w for w in out.warnings)
+    assert_encloses(out.outline, quad())
+    nothing = Mesh("none", v[:3], np.array([[0, 1, 7]]))
+    out = outline_ladder(nothing, check_mesh(nothing, CheckOptions()), OutlineOptions(),
+                         ConcaveOptions(), RepairOptions())
+    assert out.rung is Rung.NONE and out.outline is None

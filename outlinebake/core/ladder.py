@@ -123,6 +123,24 @@ def _source_clearance(outline: Mesh, source: Mesh, extent: float, need: float) -
     return low / extent if ok else float("-inf")
 
 
+def _valid_part(mesh: Mesh) -> tuple[Mesh, int]:
+    """The mesh without the faces that index past its vertices or use a non-finite
+    one (the check reports them as OB009 and OB008), and how many were dropped."""
+    v = np.asarray(mesh.vertices, np.float64)
+    f = np.asarray(mesh.faces, np.int64).reshape(-1, 3)
+    ok = np.all((f >= 0) & (f < len(v)), axis=1)
+    if len(v):
+        finite = np.all(np.isfinite(v), axis=1)
+        ok[ok] = np.all(finite[f[ok]], axis=1)
+    if ok.all() and np.isfinite(v).all():
+        return mesh, 0
+    f = f[ok]
+    used = np.unique(f)
+    remap = np.zeros(len(v), np.int64)
+    remap[used] = np.arange(len(used))
+    return Mesh(mesh.name, v[used], remap[f]), int((~ok).sum())
+
+
 def _area(mesh: Mesh) -> float:
     v = np.asarray(mesh.vertices, np.float64)
     f = np.asarray(mesh.faces, np.int64).reshape(-1, 3)
@@ -163,10 +181,18 @@ def outline_ladder(mesh: Mesh, check: MeshReport, outline_options, concave_optio
     from .repair import repair_mesh
 
     wrap_options = wrap_options or WrapOptions()
-    errors = _errors(check)
-    split = concave_options.concave == "split"
     tried: list[str] = []
     warnings: list[str] = []
+    mesh, dropped = _valid_part(mesh)
+    if dropped:
+        warnings.append(f"mesh '{mesh.name}': {dropped:,} {'face' if dropped == 1 else 'faces'} "
+                        "with an index out of range or a non-finite vertex left out of the "
+                        "outline")
+    if mesh.n_faces == 0:
+        return MeshOutcome(mesh.name, Rung.NONE, "no face with valid indices and finite "
+                           "vertices: no outline", None, {}, warnings=warnings)
+    errors = _errors(check)
+    split = concave_options.concave == "split"
     if not errors:
         shell, orep = mesh_outline(mesh, outline_options, concave_options)
         if _proven(orep):
