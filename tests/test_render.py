@@ -398,3 +398,47 @@ def test_isolated_outlines_are_skipped_with_the_same_counts(ctx, boxes):
         assert np.array_equal(got[True]["masked_ao"].view(np.uint32),
                               got[False]["masked_ao"].view(np.uint32))
         assert got[True]["mask"].sum() > 100
+
+
+def _subdivided(mesh, times: int = 2):
+    """``mesh`` with every triangle split in four ``times`` times (vertices shared)."""
+    from outlinebake.core.mesh import Mesh
+
+    v, f = np.asarray(mesh.vertices, np.float64), np.asarray(mesh.faces, np.int64)
+    for _ in range(times):
+        edges = np.sort(np.concatenate([f[:, [0, 1]], f[:, [1, 2]], f[:, [2, 0]]]), axis=1)
+        uniq, inv = np.unique(edges, axis=0, return_inverse=True)
+        mid = len(v) + inv.reshape(3, -1).T
+        v = np.vstack([v, (v[uniq[:, 0]] + v[uniq[:, 1]]) / 2])
+        a, b, c = f.T
+        ab, bc, ca = mid.T
+        f = np.concatenate([np.stack(t, axis=1) for t in
+                            ((a, ab, ca), (ab, b, bc), (ca, bc, c), (ab, bc, ca))])
+    return Mesh(mesh.name, v, f)
+
+
+def test_box_shaped_outlines_are_drawn_as_twelve_triangles(ctx, boxes):
+    """box-outlines (the default): an outline that is an axis-aligned box, however
+    finely tessellated, is drawn as the box's 12 triangles: the same counts; an
+    outline that is not a box (a sphere-like or open one) is drawn as it is."""
+    from outlinebake.render.renderer import box_outline
+
+    scene, outlines = boxes
+    fine = outlines.replace_meshes(tuple(_subdivided(m) for m in outlines.meshes))
+    assert all(m.n_faces == 16 * n.n_faces for m, n in zip(fine.meshes, outlines.meshes))
+    assert all(box_outline(m) is not None for m in fine.meshes)
+    # not a box: a corner pulled in, or a face missing
+    bent = fine.meshes[0].vertices.copy()
+    bent[0] += 0.01 * (bent.mean(axis=0) - bent[0])
+    assert box_outline(fine.meshes[0].replace(vertices=bent)) is None
+    assert box_outline(fine.meshes[0].replace(faces=fine.meshes[0].faces[1:])) is None
+    cam = auto_views(scene, 1)[0]
+    counts = {}
+    for on in (True, False):
+        with Renderer(scene, fine, RenderOptions(width=200, height=136, radius=R,
+                                                 box_outlines=on), ctx=ctx) as r:
+            assert len(r.boxed) == (len(fine.meshes) if on else 0)
+            f = r.render(cam, outputs=("count", "visible", "mask"))
+            counts[on] = f.images["count"][f.images["visible"]]
+    assert (counts[True] != counts[False]).mean() < 2e-3
+    assert (counts[True] >= 2).sum() > 100

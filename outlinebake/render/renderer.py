@@ -110,6 +110,10 @@ class RenderOptions:
         True, "Leave out the outline of a placed mesh when it is one outward part whose box "
         "meets no other placed mesh's box: it can raise no pixel to count >= 2; its own "
         "surface counts 1 from the G-buffer instead (the same counts).")
+    box_outlines: bool = option(
+        True, "Draw an outline that is an axis-aligned box however finely it is "
+        "tessellated (one closed outward part, every vertex on its bounding box's faces, "
+        "the box's volume) as the box's 12 triangles: the same solid, so the same counts.")
     blur_radius: int = option(4, "Half-width of the bilateral blur; 0 turns it off.", "pixels")
     masked_blur: bool = option(
         True, "Blur masked AO only on the masked tiles and those within the blur radius of "
@@ -231,6 +235,37 @@ def _world_box(mesh, transform: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
     return c.min(axis=0), c.max(axis=0)
 
 
+def box_outline(mesh):
+    """The 12-triangle box ``mesh`` is, or None: one closed outward part whose every
+    vertex lies on a face of its bounding box and whose volume is the box's. Such a
+    surface bounds a region inside the box (its vertices are) of the box's volume,
+    so it bounds the box: the same solid, hence the same counts, in 12 triangles.
+    A box of 12 triangles already, or a flat or degenerate one, gives None."""
+    from .scenes import box_mesh
+
+    if mesh.n_faces <= 12:
+        return None
+    v = mesh.vertices
+    lo, hi = v.min(axis=0), v.max(axis=0)
+    size = hi - lo
+    if not (size > 0).all():
+        return None
+    tol = 1e-7 * float(size.max())
+    if not (np.minimum(np.abs(v - lo), np.abs(v - hi)) <= tol).any(axis=1).all():
+        return None
+    k, labels = connected_components(mesh.faces, mesh.n_vertices)
+    if k != 1:
+        return None
+    topo = edge_topology(mesh.faces, mesh.n_vertices)
+    if not len(topo) or not (np.asarray(topo.face_count) == 2).all():
+        return None
+    vol = float(signed_volumes(v - (lo + hi) / 2, mesh.faces, labels, 1)[0])
+    box = float(np.prod(size))
+    if abs(vol - box) > 1e-6 * box:
+        return None
+    return box_mesh(mesh.name, lo, hi)
+
+
 def isolated_outlines(scene: Scene, outlines: Scene) -> tuple[list[int], set[int]]:
     """Outline nodes that counting can leave out, and the scene nodes they belong to.
 
@@ -312,6 +347,17 @@ class Renderer:
                 outlines = Scene(outlines.meshes, tuple(n for i, n in enumerate(outlines.nodes)
                                                         if i not in drop),
                                  source=outlines.source)
+        self.boxed: list[int] = []  #: outline meshes drawn as 12-triangle boxes
+        if outlines is not None and self.options.box_outlines:
+            meshes = list(outlines.meshes)
+            for i, m in enumerate(meshes):
+                if outlines.nodes_of(i):
+                    b = box_outline(m)
+                    if b is not None:
+                        meshes[i] = b
+                        self.boxed.append(i)
+            if self.boxed:
+                outlines = outlines.replace_meshes(tuple(meshes))
         self._scene_draws = self._upload_scene(scene, based)
         self._outline_draws = self._upload_outlines(outlines) if outlines is not None else []
         self._build_targets()
