@@ -20,8 +20,8 @@ from typing import Mapping
 import numpy as np
 
 from .mesh import (MESH_CLASSES, EdgeTopology, Mesh, connected_components,
-                   edge_topology, face_cross, invalid_data, transform_points, unique_rows,
-                   volumes_from_cross, weld)
+                   edge_topology, face_cross, invalid_data, repeated_index, transform_points,
+                   unique_rows, volumes_from_cross, weld)
 from .options import option
 
 log = logging.getLogger(__name__)
@@ -315,7 +315,7 @@ def check_mesh(mesh: Mesh, options: CheckOptions | None = None, *,
     source_vertex = w.first  # welded index -> a source vertex index, for locations
 
     # --- degenerate faces: repeated index after welding, or no area
-    repeated = (f[:, 0] == f[:, 1]) | (f[:, 1] == f[:, 2]) | (f[:, 2] == f[:, 0])
+    repeated = repeated_index(f)
     cross, v0 = face_cross(w.vertices, f)
     twice_area_sq = np.einsum("ij,ij->i", cross, cross)
     tiny = twice_area_sq <= (2.0 * options.area_tolerance * diag * diag) ** 2

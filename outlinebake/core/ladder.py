@@ -33,7 +33,7 @@ import numpy as np
 
 from ..errors import OutlinebakeError
 from .check import MeshReport, Severity
-from .mesh import Mesh
+from .mesh import Mesh, invalid_data, surface_area
 from .normals import resolve_extent
 from .wrap import WrapOptions, WrapReport, wrap_outline
 
@@ -68,12 +68,6 @@ def _errors(rep: MeshReport) -> list:
     return [f for f in rep.findings if f.severity is Severity.ERROR]
 
 
-class _OpenSheet(Exception):
-    def __init__(self, share: float) -> None:
-        super().__init__(share)
-        self.share = share
-
-
 def fill_area_bound(mesh: Mesh, weld_tolerance: float) -> float:
     """A lower bound on the area any filling of the mesh's borders must add.
 
@@ -86,11 +80,11 @@ def fill_area_bound(mesh: Mesh, weld_tolerance: float) -> float:
     from scipy.sparse import coo_matrix
     from scipy.sparse.csgraph import connected_components
 
-    from .mesh import edge_topology, weld
+    from .mesh import edge_topology, repeated_index, weld
 
     w = weld(mesh.vertices, mesh.faces, weld_tolerance)
     f = np.asarray(w.faces, np.int64)
-    f = f[(f[:, 0] != f[:, 1]) & (f[:, 1] != f[:, 2]) & (f[:, 0] != f[:, 2])]
+    f = f[~repeated_index(f)]
     if not len(f):
         return 0.0
     v = np.asarray(w.vertices, np.float64)
@@ -125,30 +119,23 @@ def _source_clearance(outline: Mesh, source: Mesh, extent: float, need: float) -
 
 def _valid_part(mesh: Mesh) -> tuple[Mesh, int]:
     """The mesh without the faces that index past its vertices or use a non-finite
-    one (the check reports them as OB009 and OB008), and how many were dropped."""
-    v = np.asarray(mesh.vertices, np.float64)
-    f = np.asarray(mesh.faces, np.int64).reshape(-1, 3)
-    ok = np.all((f >= 0) & (f < len(v)), axis=1)
-    if len(v):
-        finite = np.all(np.isfinite(v), axis=1)
-        ok[ok] = np.all(finite[f[ok]], axis=1)
-    if ok.all() and np.isfinite(v).all():
+    one (:func:`~outlinebake.core.mesh.invalid_data`; the check reports them as OB009
+    and OB008), and how many were dropped."""
+    bad_v, bad_f = invalid_data(mesh)
+    if not len(bad_v) and not len(bad_f):
         return mesh, 0
+    f = np.asarray(mesh.faces, np.int64)
+    ok = np.ones(len(f), bool)
+    ok[bad_f] = False
+    finite = np.ones(mesh.n_vertices, bool)
+    finite[bad_v] = False
+    ok[ok] = finite[f[ok]].all(axis=1)
     f = f[ok]
     used = np.unique(f)
-    remap = np.zeros(len(v), np.int64)
+    remap = np.zeros(mesh.n_vertices, np.int64)
     remap[used] = np.arange(len(used))
-    return Mesh(mesh.name, v[used], remap[f]), int((~ok).sum())
-
-
-def _area(mesh: Mesh) -> float:
-    v = np.asarray(mesh.vertices, np.float64)
-    f = np.asarray(mesh.faces, np.int64).reshape(-1, 3)
-    if not len(f):
-        return 0.0
-    t = v[f]
-    a = 0.5 * np.linalg.norm(np.cross(t[:, 1] - t[:, 0], t[:, 2] - t[:, 0]), axis=1)
-    return float(a[np.isfinite(a)].sum())
+    return Mesh(mesh.name, np.asarray(mesh.vertices, np.float64)[used], remap[f]), \
+        int((~ok).sum())
 
 
 def _proven(orep: dict) -> bool:
@@ -208,21 +195,21 @@ def outline_ladder(mesh: Mesh, check: MeshReport, outline_options, concave_optio
             tried.append(f"its slabs could not be proven ({why_not_proven(orep)})")
         else:
             cls = mesh_class if mesh_class not in (None, "auto", "open") else "object"
-            area = _area(mesh)
-            least = fill_area_bound(mesh, outline_options.weld_tolerance)
-            try:
-                if least > max_fill_area * area:
-                    raise _OpenSheet(least / max(area, 1e-300))
-                fixed, rrep = repair_mesh(mesh, dataclasses.replace(repair_options,
-                                                                    mesh_class=cls))
-            except _OpenSheet as exc:
+            area = max(surface_area(mesh.vertices, mesh.faces), 1e-300)
+            least = fill_area_bound(mesh, outline_options.weld_tolerance) / area
+            fixed = None
+            if least > max_fill_area:
                 tried.append(f"not closed ({codes}); capping its borders would add at least "
-                             f"{100 * exc.share:.3g}% to its area (limit "
+                             f"{100 * least:.3g}% to its area (limit "
                              f"{100 * max_fill_area:.3g}%): an open sheet")
-            except OutlinebakeError as exc:
-                tried.append(f"not closed ({codes}) and repair refused: {exc}")
             else:
-                added = _area(fixed) / max(area, 1e-300) - 1.0
+                try:
+                    fixed, rrep = repair_mesh(mesh, dataclasses.replace(repair_options,
+                                                                        mesh_class=cls))
+                except OutlinebakeError as exc:
+                    tried.append(f"not closed ({codes}) and repair refused: {exc}")
+            if fixed is not None:
+                added = surface_area(fixed.vertices, fixed.faces) / area - 1.0
                 if rrep.holes_filled and added > max_fill_area:
                     tried.append(
                         f"not closed ({codes}); capping its borders would add "
@@ -258,14 +245,10 @@ def outline_ladder(mesh: Mesh, check: MeshReport, outline_options, concave_optio
                                weld_tolerance=outline_options.weld_tolerance)
     warnings += [f"mesh '{mesh.name}': {m}" for m in wrep.messages]
     return MeshOutcome(mesh.name, Rung.WRAP, "; ".join(tried), shell,
-                       _wrap_report(wrep, mesh), warnings)
+                       _wrap_report(wrep), warnings)
 
 
-def _wrap_report(wrep: WrapReport, mesh: Mesh) -> dict[str, Any]:
+def _wrap_report(wrep: WrapReport) -> dict[str, Any]:
     """The wrap's report in the keys the other rungs' reports have."""
-    d = wrep.to_dict()
-    d.update(kind="wrap", closed=wrep.closed, inside_all=wrep.inside_all,
-             extent=wrep.extent, min_clearance=wrep.min_clearance, faces_in=mesh.n_faces,
-             faces_out=wrep.faces_out, simplify_achieved=wrep.simplify_achieved,
-             self_intersections=None, mesh_class="open")
-    return d
+    return {**wrep.to_dict(), "kind": "wrap", "self_intersections": None,
+            "mesh_class": "open"}

@@ -368,6 +368,23 @@ def face_cross(vertices: np.ndarray, faces: np.ndarray) -> tuple[np.ndarray, np.
     return _cross(v[f[:, 1]] - v0, v[f[:, 2]] - v0), v0
 
 
+def repeated_index(faces: np.ndarray) -> np.ndarray:
+    """Mask of the faces that name one vertex twice (a point or a line, no triangle)."""
+    f = faces
+    return (f[:, 0] == f[:, 1]) | (f[:, 1] == f[:, 2]) | (f[:, 2] == f[:, 0])
+
+
+def surface_area(vertices: np.ndarray, faces: np.ndarray) -> float:
+    """Total area of the faces, float64; faces with an index out of range or a
+    non-finite vertex count nothing."""
+    v = np.asarray(vertices, np.float64)
+    f = np.asarray(faces, np.int64).reshape(-1, 3)
+    f = f[np.all((f >= 0) & (f < len(v)), axis=1)]
+    t = v[f]
+    a = 0.5 * np.linalg.norm(np.cross(t[:, 1] - t[:, 0], t[:, 2] - t[:, 0]), axis=1)
+    return float(a[np.isfinite(a)].sum())
+
+
 def face_normals(vertices: np.ndarray, faces: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
     """Unit normals and areas of triangles, computed relative to the vertices' centre.
 

@@ -31,7 +31,7 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from .mesh import Mesh, Welded, face_cross, require_valid, weld
+from .mesh import Mesh, Welded, face_cross, repeated_index, require_valid, weld
 from .options import option
 
 log = logging.getLogger(__name__)
@@ -211,7 +211,7 @@ def integrated_normals(vertices: np.ndarray, faces: np.ndarray,
 
     cross, _ = face_cross(w.vertices, f)
     fn, length = _normalise(cross)
-    repeated = (f[:, 0] == f[:, 1]) | (f[:, 1] == f[:, 2]) | (f[:, 2] == f[:, 0])
+    repeated = repeated_index(f)
     v = w.vertices
     longest = np.sqrt(np.max(np.stack([np.einsum("ij,ij->i", d, d) for d in (
         v[f[:, 1]] - v[f[:, 0]], v[f[:, 2]] - v[f[:, 1]], v[f[:, 0]] - v[f[:, 2]])]), axis=0)) \

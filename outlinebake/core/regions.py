@@ -30,7 +30,7 @@ from dataclasses import dataclass, field
 import numpy as np
 
 from .mesh import (Mesh, Scene, connected_components, edge_topology, face_normals,
-                   signed_volumes, transform_points, weld)
+                   repeated_index, signed_volumes, transform_points, weld)
 from .normals import NormalsOptions, OffsetOptions, resolve_extent, vertex_offsets
 from .options import option
 from ..errors import ConfigError, InputError
@@ -443,7 +443,7 @@ def concave_outline(mesh: Mesh, outline_options=None, options: ConcaveOptions | 
     if w is None:
         w = weld(mesh.vertices, mesh.faces, outline_options.weld_tolerance)
     v, f = w.vertices, w.faces
-    keep = ~((f[:, 0] == f[:, 1]) | (f[:, 1] == f[:, 2]) | (f[:, 0] == f[:, 2]))
+    keep = ~repeated_index(f)
     _, area = face_normals(v, f)
     keep &= area > 0
     # a face repeated with the same orientation would give two identical slabs (count 2

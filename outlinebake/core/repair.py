@@ -58,7 +58,8 @@ import numpy as np
 from ..errors import MissingDependencyError, RepairError
 from .check import CheckOptions, Severity, check_mesh
 from .mesh import (MESH_CLASSES, Mesh, bbox_diagonal, connected_components, edge_topology,
-                   face_normals, require_valid, signed_volumes, unique_rows, weld)
+                   face_normals, repeated_index, require_valid, signed_volumes, unique_rows,
+                   weld)
 from .options import option
 
 log = logging.getLogger(__name__)
@@ -388,7 +389,7 @@ def _plural(n: int, word: str) -> str:
 
 
 def _repeated(f: np.ndarray) -> np.ndarray:
-    return (f[:, 0] == f[:, 1]) | (f[:, 1] == f[:, 2]) | (f[:, 2] == f[:, 0])
+    return repeated_index(f)
 
 
 def _remove_duplicates(f: np.ndarray, n: int, *, cancel_opposite: bool

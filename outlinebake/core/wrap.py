@@ -43,7 +43,7 @@ from dataclasses import dataclass, field
 import numpy as np
 
 from ..errors import ConfigError
-from .mesh import Mesh, signed_volumes
+from .mesh import Mesh, repeated_index, signed_volumes, surface_area
 from .options import option
 
 log = logging.getLogger(__name__)
@@ -147,11 +147,12 @@ def wrap_outline(mesh: Mesh, extent: float, options: WrapOptions | None = None,
     Works on any input with at least one finite vertex: open, non-manifold,
     inconsistently wound, self-intersecting, flat, a line or a point. Steps:
     the alpha wrap at ``offset`` x extent; its miter extrusion by ``grow`` x
-    extent (miter offsets of its integrated normals, simplified as
-    ``simplify`` asks); the proof against the source (smallest clearance of a
-    source vertex or face centre >= ``min_clearance`` x extent, shell closed);
-    the same unsimplified if that fails; else the convex fallback
-    (:func:`hull_wrap`).
+    extent (miter offsets of its integrated normals), simplified as
+    ``simplify`` asks, the ratio halved until it is certified
+    (:func:`certify_clearance`: every point of every source face at least
+    ``min_clearance`` x extent inside, and the shell closed); the same extruded
+    by twice ``grow``; else the convex fallback (:func:`hull_wrap`). A convex
+    piece takes its grown hull first.
     """
     from .outline import _closed, _simplify, measure_clearance
 
@@ -167,7 +168,7 @@ def wrap_outline(mesh: Mesh, extent: float, options: WrapOptions | None = None,
     need = options.min_clearance * extent
     attempts, faces_wrap = 0, 0
     wrap = None
-    if _convex(pts, 1e-3 * extent, max_volume=_surface_area(v, f) * extent):
+    if _convex(pts, 1e-3 * extent, max_volume=surface_area(v, f) * extent):
         # a convex piece (a quad, a panel, a convex prop): its grown hull is as close
         # as a wrap would be, with a handful of faces. Not a box without its lid (a
         # sky box, a room's walls): its hull would fill the room, adding one to the
@@ -206,8 +207,11 @@ def wrap_outline(mesh: Mesh, extent: float, options: WrapOptions | None = None,
                     sv, sf, clean = base_v, base_f, True
                 if not clean or len(sf) < 4:
                     continue
-                ok, low = certify_clearance(sv, sf, v, f, need) if len(f) else (
-                    (lambda x: (x >= need, x))(proven_clearance(sv, sf, pts)))
+                if len(f):
+                    ok, low = certify_clearance(sv, sf, v, f, need)
+                else:  # points only: the points are the surface
+                    low = proven_clearance(sv, sf, pts)
+                    ok = low >= need
                 if ok and _closed(sv, sf, weld_tolerance)[0]:
                     return Mesh(mesh.name, sv, sf), WrapReport(
                         mesh.name, "alpha-wrap", float(extent), float(options.alpha),
@@ -235,7 +239,7 @@ def _extrude(wrap: Mesh, distance: float, weld_tolerance: float
                          NormalsOptions(weld_tolerance=weld_tolerance))
     w = off.normals.welded
     f = np.asarray(w.faces, np.int64)
-    f = f[(f[:, 0] != f[:, 1]) & (f[:, 1] != f[:, 2]) & (f[:, 0] != f[:, 2])]
+    f = f[~repeated_index(f)]
     return np.asarray(w.vertices, np.float64) + off.welded_offsets, np.ascontiguousarray(f)
 
 
@@ -385,14 +389,6 @@ def proven_clearance(v: np.ndarray, f: np.ndarray, points: np.ndarray) -> float:
     d = _closest(vc, f, pc, tris=tris, distance_only=True)[0]
     low = float(d.min())
     return low if inside.all() else -low
-
-
-def _surface_area(v: np.ndarray, f: np.ndarray) -> float:
-    f = np.asarray(f, np.int64).reshape(-1, 3)
-    f = f[np.all((f >= 0) & (f < len(v)), axis=1)]
-    t = np.asarray(v, np.float64)[f]
-    a = 0.5 * np.linalg.norm(np.cross(t[:, 1] - t[:, 0], t[:, 2] - t[:, 0]), axis=1)
-    return float(a[np.isfinite(a)].sum())
 
 
 def _convex(points: np.ndarray, tol: float, max_volume: float | None = None) -> bool:
