@@ -35,10 +35,7 @@ def _masks(scene_path: Path, tmp_path: Path, browser, **options):  # noqa: F811
     outlines = bake_outlines(scene, ao_radius(scene, render))
     cams = gltf_cameras(scene_path) or auto_views(scene, 1, aspect=W / H)
     cam = cams[0]
-    try:
-        ctx = create_context()
-    except Exception as exc:  # noqa: BLE001 - no EGL here: the comparison needs both
-        pytest.skip(f"no OpenGL context for the reference renderer: {exc}")
+    ctx = create_context()  # headless EGL, as every renderer test: no context is a failure
     try:
         with Renderer(scene, outlines, render, ctx=ctx) as r:
             ref = r.render(cam, outputs=("mask",)).images["mask"]

@@ -108,8 +108,8 @@ def test_constraints_file_is_what_the_freeze_script_writes_for_its_pins(tmp_path
     assert fc.main(["--check", "-o", str(out)]) == 0
 
 
-@pytest.mark.skipif(not CONSTRAINTS.is_file(), reason="no constraints file")
 def test_docs_say_how_to_use_the_constraints_file():
+    assert CONSTRAINTS.is_file()
     readme = (ROOT / "README.md").read_text(encoding="utf-8")
     assert "pip install -c constraints/known-good.txt" in readme
     assert "python tools/freeze_constraints.py" in readme
