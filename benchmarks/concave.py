@@ -31,11 +31,12 @@ from outlinebake.bake import bake, sidecar_stem
 from outlinebake.core.outline import OutlineOptions
 from outlinebake.core.regions import ConcaveOptions
 from outlinebake.io import read_scene, write_scene
+from outlinebake.io.sidecars import load_outlines
 from outlinebake.render import RenderOptions
 from outlinebake.render.camera import auto_views
 from outlinebake.render.reference import has_embree
 from outlinebake.render.scenes import box_room, corridor
-from outlinebake.render.verify import VerifyOptions, ao_radius, load_outlines, verify
+from outlinebake.render.verify import VerifyOptions, ao_radius, verify
 
 ROOT = Path(__file__).resolve().parents[1]
 

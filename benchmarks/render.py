@@ -37,10 +37,11 @@ from pathlib import Path
 import numpy as np
 
 from outlinebake.core.mesh import Node, Scene
+from outlinebake.outlines import bake_outlines
 from outlinebake.render import Camera, RenderOptions, Renderer, auto_views
 from outlinebake.render.context import create_context
 from outlinebake.render.scenes import box_mesh, boxes_on_floor
-from outlinebake.render.verify import ao_radius, bake_outlines
+from outlinebake.render.verify import ao_radius
 
 ROOT = Path(__file__).resolve().parents[1]
 REAL = ["a_recast_nav_test/nav_test.obj", "c_spot_cow/spot.obj", "c_khronos_duck/Duck.gltf",

@@ -28,7 +28,7 @@ import numpy as np
 from outlinebake.cli._level import load_inputs_outlines, read_inputs
 from outlinebake.core.check import CheckOptions
 from outlinebake.core.mesh import transform_points
-from outlinebake.core.scene_outline import outline_scene
+from outlinebake.core.scene_outline import SceneOutlineOptions, outline_scene
 from outlinebake.render.camera import parse_camera
 from outlinebake.render.reference import raytraced_ao
 from outlinebake.render.renderer import RenderOptions, Renderer
@@ -55,7 +55,8 @@ def main() -> None:
         outlines = load_inputs_outlines(Path(args.outlines), inputs, pairs)
     else:
         t0 = time.perf_counter()
-        res = outline_scene(scene, extent=radius, check_options=CheckOptions(mesh_class="auto"))
+        res = outline_scene(scene, SceneOutlineOptions(check=CheckOptions(mesh_class="auto"),
+                                                       extent=radius))
         outlines = res.outlines
         print(json.dumps({"rungs": res.rungs(), "outline_faces": outlines.n_faces,
                           "seconds": round(time.perf_counter() - t0, 1)}), flush=True)

@@ -156,8 +156,9 @@ def run_bench(scenes: list[tuple[str, Scene]], sweeps: list[tuple[str, list[Any]
     """Measure every point of the sweep on every scene (see the module docstring)."""
     from .render.camera import auto_views
     from .render.context import create_context
+    from .outlines import bake_outlines
     from .render.reference import has_embree
-    from .render.verify import VerifyOptions, ao_radius, bake_outlines, verify
+    from .render.verify import VerifyOptions, ao_radius, verify
 
     render = render or RenderOptions()
     outline = outline or OutlineOptions()

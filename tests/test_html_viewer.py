@@ -28,7 +28,8 @@ def _masks(scene_path: Path, tmp_path: Path, browser, **options):  # noqa: F811
     from outlinebake.render.camera import auto_views, gltf_cameras
     from outlinebake.render.context import create_context
     from outlinebake.render.renderer import Renderer, RenderOptions
-    from outlinebake.render.verify import ao_radius, bake_outlines
+    from outlinebake.outlines import bake_outlines
+    from outlinebake.render.verify import ao_radius
 
     scene = read_scene(scene_path)
     render = RenderOptions(width=W, height=H, **options)

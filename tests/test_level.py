@@ -15,11 +15,11 @@ from outlinebake.core.check import CheckOptions, check_mesh
 from outlinebake.core.ladder import Rung
 from outlinebake.core.mesh import Mesh, Node, Scene
 from outlinebake.core.regions import ConcaveOptions
-from outlinebake.core.scene_outline import outline_scene
+from outlinebake.core.scene_outline import SceneOutlineOptions, outline_scene
 from outlinebake.core.wrap import wrap_outline
 from outlinebake.io import write_scene
 from outlinebake.io.level import SidecarExtent, mixed_extents, read_level, sidecar_extents
-from outlinebake.render.verify import bake_outlines
+from outlinebake.outlines import bake_outlines
 
 SMALL = ["--width", "96", "--height", "64", "--repeat", "1", "--views", "1"]
 
@@ -76,7 +76,7 @@ def test_outline_scene_says_which_rung_each_mesh_took():
     cube = cube_mesh()
     scene = Scene((cube, floor_quad(), cube.replace(name="unplaced")),
                   (Node("/cube", np.eye(4), 0), Node("/floor", np.eye(4), 1)))
-    res = outline_scene(scene, extent=0.1)
+    res = outline_scene(scene, SceneOutlineOptions(extent=0.1))
     assert [m.rung for m in res.meshes] == [Rung.SHELL, Rung.WRAP, None]
     assert res.rungs() == {"shell": 1, "wrap": 1}
     assert res.meshes[1].check is not None and "OB001" in res.to_dict()["meshes"][1]["findings"]

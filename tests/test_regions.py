@@ -231,7 +231,8 @@ def test_split_masks_creases_and_contacts_against_ray_traced_ao(name):
     open floor and wall centres stay out of the mask; ignore shows the paper's recall."""
     pytest.importorskip("embreex")
     from outlinebake.render import RenderOptions
-    from outlinebake.render.verify import VerifyOptions, verify
+    from outlinebake.outlines import verify
+    from outlinebake.render.verify import VerifyOptions
 
     scene = SCENES[name]()
     opts = VerifyOptions(views=2, repeat=1, reference=True, reference_samples=32)
@@ -252,7 +253,8 @@ def test_split_on_the_real_interior_scene():
     pytest.importorskip("embreex")
     from outlinebake.io import read_scene
     from outlinebake.render import RenderOptions
-    from outlinebake.render.verify import VerifyOptions, verify
+    from outlinebake.outlines import verify
+    from outlinebake.render.verify import VerifyOptions
 
     scene = read_scene(asset("a_recast_nav_test/nav_test.obj"))
     rep = verify(scene, render=RenderOptions(width=240, height=160),

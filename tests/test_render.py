@@ -15,11 +15,11 @@ from pathlib import Path
 import numpy as np
 import pytest
 
+from outlinebake.outlines import bake_outlines
 from outlinebake.render import Camera, RenderOptions, Renderer, auto_views
 from outlinebake.render.context import create_context
 from outlinebake.render.renderer import needed_passes
 from outlinebake.render.scenes import box_positions, boxes_on_floor
-from outlinebake.render.verify import bake_outlines
 
 GOLDEN = Path(__file__).parent / "golden"
 REGEN = os.environ.get("OUTLINEBAKE_REGEN_GOLDEN") == "1"

@@ -12,10 +12,11 @@ from conftest import EXAMPLES, asset
 from outlinebake.cli import main
 from outlinebake.core.mesh import Scene
 from outlinebake.io import read_scene, write_scene
+from outlinebake.outlines import bake_outlines
 from outlinebake.render import RenderOptions, auto_views
 from outlinebake.render.camera import gltf_cameras
 from outlinebake.render.scenes import boxes_on_floor
-from outlinebake.render.verify import VerifyOptions, bake_outlines, verify
+from outlinebake.render.verify import VerifyOptions, verify
 
 SMALL = ["--width", "160", "--height", "112"]
 

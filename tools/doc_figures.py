@@ -2,7 +2,7 @@
 
 Our own versions of the paper's figures (Park & Baek 2021), rendered by the
 library itself: the procedural scenes of ``outlinebake.render.scenes``, the
-outlines baked in memory by ``outlinebake.render.preview.preview`` (with the AO
+outlines baked in memory by ``outlinebake.outlines.preview`` (with the AO
 radius as the extent), headless OpenGL through EGL (a GPU, or Mesa llvmpipe on
 the CPU). Every panel is 480x320; the files stay well under 300 KB.
 
@@ -34,8 +34,9 @@ import time
 from pathlib import Path
 
 from outlinebake.core.regions import ConcaveOptions
+from outlinebake.outlines import preview
 from outlinebake.render import Camera, RenderOptions, scenes
-from outlinebake.render.preview import PANELS, compose_sheet, panel_image, preview
+from outlinebake.render.preview import PANELS, compose_sheet, panel_image
 
 ROOT = Path(__file__).resolve().parents[1]
 OUT = ROOT / "docs" / "img"

@@ -95,7 +95,7 @@ def load_inputs_outlines(outlines: Path, inputs: Sequence[str | Path],
     folder (one side-car per source, node paths prefixed as the level's). Warns
     (once) when the side-cars of a level record mixed per-file extents."""
     from ..io.level import combine_scenes, level_prefix, sidecar_extents, warn_mixed_extents
-    from ..render.verify import load_outlines
+    from ..io.sidecars import load_outlines
 
     if not outlines.is_dir():
         return load_outlines(outlines, inputs[0] if pairs is None else None)

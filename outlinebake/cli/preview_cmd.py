@@ -68,7 +68,7 @@ def register(sub) -> None:
 
 def run(args: argparse.Namespace) -> int:
     from ..io.registry import atomic_path
-    from ..render.preview import preview
+    from ..outlines import preview
 
     panels = [s.strip() for s in args.show.split(",") if s.strip()]
     bad = [s for s in panels if s not in PANELS]
@@ -114,7 +114,7 @@ def run(args: argparse.Namespace) -> int:
 def _run_html(args: argparse.Namespace) -> int:
     """``--html``: the live WebGL2 viewer (outlines baked in memory when not given)."""
     from ..io.registry import atomic_path
-    from ..render.verify import ao_radius, bake_outlines
+    from ..outlines import render_outlines
     from .html_viewer import viewer_html
 
     if args.output.suffix.lower() not in (".html", ".htm"):
@@ -122,8 +122,8 @@ def _run_html(args: argparse.Namespace) -> int:
     config = args_config(args)
     render, scene, outlines, cameras = load_inputs(args, config, args.option_names, args.views)
     if outlines is None:
-        outlines = bake_outlines(scene, ao_radius(scene, render), config.options("outline"),
-                                 concave_options(args, config))
+        outlines = render_outlines(scene, render, config.options("outline"),
+                                   concave_options(args, config))
     panel = next((p for p in args.show.split(",") if p.strip()), "corners").strip()
     text = viewer_html(scene, outlines, render, cameras, title=f"outlinebake preview: "
                        f"{args.scene.name}", panel=panel if panel in PANELS else "corners")

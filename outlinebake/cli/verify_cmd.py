@@ -47,7 +47,7 @@ def register(sub) -> None:
 
 
 def run(args: argparse.Namespace) -> int:
-    from ..render.verify import verify
+    from ..outlines import verify
     from ._common import Progress
 
     config = args_config(args)

@@ -1,43 +1,84 @@
-"""The outlines of a whole scene, in memory: the outline ladder on every placed mesh.
+"""The outlines of a whole scene: one outline per placed mesh, and how each was made.
 
-``bake`` runs the ladder per mesh of a file and writes side-cars;
-:func:`outline_scene` does the same for a scene held in memory (what ``verify``,
-``preview`` and ``bench`` draw when no side-car is given, a level of many files
-included), with one extent in scene units for every mesh. Each mesh is checked
-(:func:`~outlinebake.core.check.check_mesh`) and takes the first rung of
-:func:`~outlinebake.core.ladder.outline_ladder` that proves its outline, so an
-open or non-manifold mesh gets a repaired shell or a wrap instead of an error.
+:func:`outline_scene` is the one loop over a scene's meshes that every command
+uses: ``bake`` (which writes the result as side-cars), ``outline`` (one file's
+shells), and ``verify``, ``preview`` and ``bench`` (which draw outlines baked in
+memory when no side-car is given, a level of many files included, with one
+extent in scene units for every mesh). Each mesh is checked
+(:func:`~outlinebake.core.check.check_mesh`, unless the caller already has the
+reports) and takes the first rung of :func:`~outlinebake.core.ladder.outline_ladder`
+that proves its outline, so an open or non-manifold mesh gets a repaired shell or
+a wrap instead of an error. With ``strict`` it takes no rung: a mesh that is not
+closed gets no outline (``Rung.NONE``, :data:`NOT_CLOSED`) and the outline of a
+closed one is reported whether or not it is proven (:attr:`MeshOutline.proven`).
 Everything here is data: no printing, no files.
 """
 
 from __future__ import annotations
 
 import dataclasses
+import time
 from collections import Counter
 from dataclasses import dataclass, field
-from typing import Any
+from typing import Any, Callable, Iterator, Sequence
 
 from .check import CheckOptions, MeshReport, check_mesh
 from .ladder import Rung, outline_ladder
 from .mesh import Mesh, Scene
 from .outline import OutlineOptions
-from .regions import ConcaveOptions
+from .regions import ConcaveOptions, is_closed, mesh_outline
 from .repair import RepairOptions
 from .wrap import WrapOptions
 
 #: the suffix of an outline mesh's name (what ``bake`` writes and ``load_outlines`` keeps)
 OUTLINE_SUFFIX = "_outline"
 
+#: the reason of a mesh that ``strict`` does not outline
+NOT_CLOSED = "not closed"
+
+
+@dataclass(frozen=True)
+class SceneOutlineOptions:
+    """How :func:`outline_scene` outlines each mesh.
+
+    ``extent`` (scene units) overrides ``outline.extent`` for every mesh: a scene
+    (a level of many files) needs one AO radius, and so one extent; without
+    either, each mesh gets ``extent_rel`` of its own diagonal. ``check`` decides
+    which meshes are closed (its ``mesh_class`` is the ladder's class: ``open``
+    allows slabs without repair; ``auto`` takes closed inward parts as rooms).
+    ``max_fill_area``: as ``bake --max-fill-area``. ``strict``: closed meshes only,
+    no ladder (``bake --strict``, ``outline --strict``). ``undrawn``: also outline
+    the meshes no node draws (``outline`` writes every mesh of its file).
+    """
+
+    outline: OutlineOptions = field(default_factory=OutlineOptions)
+    concave: ConcaveOptions = field(default_factory=ConcaveOptions)
+    repair: RepairOptions = field(default_factory=RepairOptions)
+    wrap: WrapOptions = field(default_factory=WrapOptions)
+    check: CheckOptions = field(default_factory=CheckOptions)
+    max_fill_area: float = 0.25
+    extent: float | None = None
+    strict: bool = False
+    undrawn: bool = False
+
+    def outline_options(self) -> OutlineOptions:
+        """``outline`` with :attr:`extent` in place of its own, where one is given."""
+        if self.extent is None:
+            return self.outline
+        return dataclasses.replace(self.outline, extent=float(self.extent))
+
 
 @dataclass
 class MeshOutline:
     """How mesh ``index`` of the scene got its outline.
 
-    ``rung`` is ``None`` for a mesh no node draws or without faces (nothing to
-    outline); ``outline`` is ``None`` then and for the ``none`` rung (a mesh
-    without size). ``report`` is the outline's report (the keys bake records:
-    ``kind``, ``extent``, ``min_clearance``, ``faces_out``, ...), ``check`` the
-    mesh's check report (its findings decided the rung).
+    ``rung`` is ``None`` for a mesh that was not outlined (no node draws it);
+    ``outline`` is ``None`` then and for the ``none`` rung (a mesh without size or
+    valid faces, or one ``strict`` refuses as :data:`NOT_CLOSED`). ``report`` is
+    the outline's report (``kind``, ``extent``, ``min_clearance``, ``closed``,
+    ``inside_all``, ...), ``check`` the mesh's check report (its findings decided
+    the rung), ``nodes`` how many nodes draw the mesh, ``seconds`` the time its
+    outline took.
     """
 
     index: int
@@ -48,6 +89,15 @@ class MeshOutline:
     report: dict[str, Any] = field(default_factory=dict)
     check: MeshReport | None = None
     warnings: list[str] = field(default_factory=list)
+    nodes: int = 0
+    seconds: float = 0.0
+
+    @property
+    def proven(self) -> bool:
+        """Whether the outline is closed and encloses its mesh (every ladder rung but
+        ``none`` is; a ``strict`` outline may not be)."""
+        return self.outline is not None and bool(self.report.get("closed")
+                                                 and self.report.get("inside_all"))
 
     def to_dict(self) -> dict[str, Any]:
         r = self.report
@@ -84,63 +134,92 @@ class SceneOutline:
                 "meshes": [m.to_dict() for m in self.meshes]}
 
 
-def outline_scene(scene: Scene, outline_options: OutlineOptions | None = None,
-                  concave_options: ConcaveOptions | None = None,
-                  repair_options: RepairOptions | None = None,
-                  wrap_options: WrapOptions | None = None,
-                  check_options: CheckOptions | None = None, *,
-                  extent: float | None = None, max_fill_area: float = 0.25,
-                  progress=None) -> SceneOutline:
-    """An outline for every placed mesh of ``scene`` by the outline ladder.
+def outline_mesh(mesh: Mesh, check: MeshReport, options: SceneOutlineOptions, *,
+                 index: int = 0, nodes: int = 0) -> MeshOutline:
+    """The outline of one mesh (its check report ``check``) as ``options`` ask:
+    the ladder's first proven rung, or with ``strict`` its shell or slabs (proven
+    or not) when it is closed. Never raises for a bad mesh."""
+    outline = options.outline_options()
+    concave = options.concave
+    t0 = time.perf_counter()
+    if options.strict:
+        if concave.concave != "split" and not is_closed(mesh.vertices, mesh.faces,
+                                                        outline.weld_tolerance):
+            return MeshOutline(index, mesh.name, Rung.NONE, NOT_CLOSED, None, {}, check,
+                               nodes=nodes, seconds=_since(t0))
+        shell, rep = mesh_outline(mesh, outline, concave)
+        rung = Rung.SLABS if rep["kind"] == "slabs" else Rung.SHELL
+        return MeshOutline(index, mesh.name, rung, "closed", shell, rep, check,
+                           nodes=nodes, seconds=_since(t0))
+    out = outline_ladder(mesh, check, outline, concave, options.repair, options.wrap,
+                         max_fill_area=options.max_fill_area,
+                         mesh_class=options.check.mesh_class)
+    warnings = list(out.warnings)
+    if out.outline is None:
+        warnings.append(f"mesh '{mesh.name}': {out.reason}")
+    return MeshOutline(index, mesh.name, out.rung, out.reason, out.outline, out.report, check,
+                       warnings, nodes=nodes, seconds=_since(t0))
 
-    ``extent`` (scene units) overrides ``outline_options.extent`` for every mesh: a
-    scene (a level of many files) needs one AO radius, and so one extent; without
-    either, each mesh gets ``extent_rel`` of its own diagonal. ``check_options``
-    decide which meshes are closed (its ``mesh_class`` is the ladder's class:
-    ``open`` allows slabs without repair; ``auto`` takes closed inward parts as
-    rooms). ``max_fill_area``: as ``bake --max-fill-area``. ``progress(i, n, name)``
-    is called after each mesh. Never raises for a bad mesh: the wrap serves anything
-    the other rungs cannot prove.
-    """
-    outline_options = outline_options or OutlineOptions()
-    if extent is not None:
-        outline_options = dataclasses.replace(outline_options, extent=float(extent))
-    concave_options = concave_options or ConcaveOptions()
-    repair_options = repair_options or RepairOptions()
-    check_options = check_options or CheckOptions()
-    results: list[MeshOutline] = []
-    shells: list[Mesh] = []
-    n = len(scene.meshes)
+
+def iter_outlines(scene: Scene, options: SceneOutlineOptions | None = None, *,
+                  reports: Sequence[MeshReport] | None = None) -> Iterator[MeshOutline]:
+    """:func:`outline_mesh` of every mesh of ``scene`` in order, one at a time (a caller
+    may stop at the first it cannot use). ``reports``: the meshes' check reports, if the
+    caller has them (else each outlined mesh is checked here, located in the world
+    space of its first node). A mesh no node draws is not outlined (rung ``None``,
+    reason ``not drawn``) unless ``options.undrawn``."""
+    options = options or SceneOutlineOptions()
     for i, mesh in enumerate(scene.meshes):
         nodes = scene.nodes_of(i)
-        if not nodes or not mesh.n_faces:
-            results.append(MeshOutline(i, mesh.name, None, "not drawn" if not nodes
-                                       else "no faces", None))
-            shells.append(_empty(mesh))
+        if not nodes and not options.undrawn:
+            yield MeshOutline(i, mesh.name, None, "not drawn", None,
+                              check=None if reports is None else reports[i])
+            continue
+        if reports is not None:
+            rep = reports[i]
         else:
-            rep = check_mesh(mesh, check_options, transform=nodes[0].transform,
-                             file=scene.source, node=nodes[0].path,
+            rep = check_mesh(mesh, options.check,
+                             transform=nodes[0].transform if nodes else None,
+                             file=scene.source, node=nodes[0].path if nodes else "",
                              nodes=tuple(nd.path for nd in nodes))
-            out = outline_ladder(mesh, rep, outline_options, concave_options, repair_options,
-                                 wrap_options, max_fill_area=max_fill_area,
-                                 mesh_class=check_options.mesh_class)
-            warnings = list(out.warnings)
-            if out.outline is None:
-                warnings.append(f"mesh '{mesh.name}': {out.reason}")
-                shells.append(_empty(mesh))
-            else:
-                meta = {"source_mesh": mesh.name, "rung": str(out.rung), "reason": out.reason,
-                        "kind": out.report.get("kind"), "extent": out.report.get("extent")}
-                shells.append(out.outline.replace(name=f"{mesh.name}{OUTLINE_SUFFIX}",
-                                                  metadata={"extras": {"outlinebake": meta}}))
-            results.append(MeshOutline(i, mesh.name, out.rung, out.reason, out.outline,
-                                       out.report, rep, warnings))
+        yield outline_mesh(mesh, rep, options, index=i, nodes=len(nodes))
+
+
+def outline_scene(scene: Scene, options: SceneOutlineOptions | None = None, *,
+                  reports: Sequence[MeshReport] | None = None,
+                  progress: Callable[[int, int, str], Any] | None = None) -> SceneOutline:
+    """An outline for every placed mesh of ``scene`` (:func:`iter_outlines`).
+
+    ``progress(i, n, name)`` is called after each mesh. Never raises for a bad
+    mesh: the wrap serves anything the other rungs cannot prove.
+    """
+    options = options or SceneOutlineOptions()
+    results: list[MeshOutline] = []
+    n = len(scene.meshes)
+    for res in iter_outlines(scene, options, reports=reports):
+        results.append(res)
         if progress:
-            progress(i + 1, n, mesh.name)
-    ext = outline_options.extent
-    return SceneOutline(results, scene.replace_meshes(shells),
+            progress(res.index + 1, n, res.name)
+    ext = options.outline_options().extent
+    return SceneOutline(results, outlines_scene(scene, results),
                         float(ext) if ext is not None else float("nan"))
 
 
-def _empty(mesh: Mesh) -> Mesh:
-    return Mesh(f"{mesh.name}{OUTLINE_SUFFIX}", mesh.vertices[:0], mesh.faces[:0])
+def outlines_scene(scene: Scene, results: Sequence[MeshOutline]) -> Scene:
+    """``scene`` with each mesh replaced by its outline, named ``<mesh>_outline`` and
+    carrying its rung in ``extras.outlinebake`` (an empty mesh where there is none)."""
+    shells: list[Mesh] = []
+    for mesh, res in zip(scene.meshes, results):
+        if res.outline is None:
+            shells.append(Mesh(f"{mesh.name}{OUTLINE_SUFFIX}", mesh.vertices[:0],
+                               mesh.faces[:0]))
+            continue
+        meta = {"source_mesh": mesh.name, "rung": str(res.rung), "reason": res.reason,
+                "kind": res.report.get("kind"), "extent": res.report.get("extent")}
+        shells.append(res.outline.replace(name=f"{mesh.name}{OUTLINE_SUFFIX}",
+                                          metadata={"extras": {"outlinebake": meta}}))
+    return scene.replace_meshes(shells)
+
+
+def _since(t0: float) -> float:
+    return round(time.perf_counter() - t0, 4)

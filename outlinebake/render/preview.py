@@ -5,7 +5,6 @@ from __future__ import annotations
 import numpy as np
 
 from ..core.mesh import Scene
-from ..core.outline import OutlineOptions
 from ..errors import InputError, MissingDependencyError
 from .camera import Camera, auto_views
 from .renderer import Frame, RenderOptions, Renderer
@@ -32,6 +31,12 @@ def panel_outputs(panels) -> tuple[str, ...]:
             raise InputError(f"unknown panel {p!r}; known: {', '.join(PANELS)}")
         out += [o for o in PANELS[p][1] if o not in out]
     return tuple(out)
+
+
+def needs_outlines(panels) -> bool:
+    """Whether a list of panels draws anything the outlines decide (the mask, masked AO)."""
+    return any(o not in ("phong", "full_ao", "full_ao_raw", "visible")
+               for o in panel_outputs(panels))
 
 
 def _grey(a: np.ndarray) -> np.ndarray:
@@ -161,13 +166,12 @@ def compose_sheet(rows: list[list[tuple[str, np.ndarray]]], *, columns: int | No
 
 def preview(scene: Scene, outlines: Scene | None = None, *, render: RenderOptions | None = None,
             cameras: list[Camera] | None = None, views: int = 1, panels=DEFAULT_PANELS,
-            outline_options: OutlineOptions | None = None, concave=None, ctx=None,
-            columns: int = COLUMNS, max_width: int | None = SHEET_WIDTH, chart: bool = True,
-            repeat: int = 3):
+            ctx=None, columns: int = COLUMNS, max_width: int | None = SHEET_WIDTH,
+            chart: bool = True, repeat: int = 3):
     """Render the panels of every view; returns ``(PIL image, frames)``.
 
-    Without ``outlines`` they are baked in memory with the AO radius as extent.
-    Each view's panels make a grid of ``columns`` columns (3: the six default panels
+    ``outlines`` may be None only when no panel needs them (:func:`needs_outlines`;
+    :func:`outlinebake.outlines.preview` bakes them in memory). Each view's panels make a grid of ``columns`` columns (3: the six default panels
     as 3 x 2), scaled so that the sheet is at most ``max_width`` pixels wide (None:
     panels at their rendered size); with ``chart``, the median time of each pass
     over ``repeat`` frames (after an untimed one: llvmpipe compiles shaders on first
@@ -175,15 +179,12 @@ def preview(scene: Scene, outlines: Scene | None = None, *, render: RenderOption
     each view, its ``passes`` replaced by those medians.
     """
     from .renderer import PassTime
-    from .verify import ao_radius, bake_outlines
 
     render = render or RenderOptions()
     panels = tuple(panels)
     outputs = panel_outputs(panels)
-    needs_outlines = any(o not in ("phong", "full_ao", "full_ao_raw", "visible")
-                         for o in outputs)
-    if outlines is None and needs_outlines:
-        outlines = bake_outlines(scene, ao_radius(scene, render), outline_options, concave)
+    if outlines is None and needs_outlines(panels):
+        raise InputError(f"the panels {', '.join(panels)} need outlines")
     cameras = cameras or auto_views(scene, views)
     frames: list[Frame] = []
     rows, charts = [], []

@@ -14,8 +14,6 @@ import numpy as np
 
 from ..core.mesh import Scene
 from ..core.options import option
-from ..core.outline import OutlineOptions
-from ..core.regions import ConcaveOptions
 from ..errors import InputError
 from .camera import Camera, auto_views, scene_bounds
 from .renderer import Frame, RenderOptions, Renderer
@@ -62,67 +60,6 @@ def ao_radius(scene: Scene, options: RenderOptions) -> float:
         return float(options.radius)
     lo, hi = scene_bounds(scene)
     return options.radius_rel * float(np.linalg.norm(hi - lo))
-
-
-def bake_outlines(scene: Scene, extent: float, options: OutlineOptions | None = None,
-                  concave: ConcaveOptions | None = None, *, check=None, repair=None,
-                  wrap=None) -> Scene:
-    """The outline of every placed mesh, in memory, with ``extent`` in scene units.
-
-    Every mesh takes the first rung of the outline ladder that proves its outline
-    (:func:`~outlinebake.core.scene_outline.outline_scene`: closed shell, crease
-    slabs, repaired shell, wrap), so open and non-manifold meshes (real levels) get
-    one too; one ``extent`` serves all meshes. ``concave`` picks how a mesh's own
-    concave creases are outlined (default ``split``: slabs; see
-    :mod:`outlinebake.core.regions`). ``check`` (default: class ``auto``, so closed
-    inward parts are rooms), ``repair`` and ``wrap`` are the ladder's options.
-    Returns a scene with the same nodes whose meshes are the outlines (a mesh no
-    node draws, or without size, gets an empty one); never raises for a bad mesh.
-    """
-    from ..core.check import CheckOptions
-    from ..core.scene_outline import outline_scene
-
-    result = outline_scene(scene, options, concave, repair, wrap,
-                           check or CheckOptions(mesh_class="auto"), extent=float(extent))
-    return result.outlines
-
-
-def load_outlines(path, source=None) -> Scene:
-    """An outline side-car as a scene of outline meshes only.
-
-    A file whose meshes are named ``*_outline`` (what bake writes, also a USD
-    stage that composes the source and its side-car) keeps just those nodes.
-    The USD side-car of a USD source holds only overrides of the source's prims;
-    given ``source``, it is composed over it (both as sublayers of a temporary
-    layer) and read from there.
-    """
-    import tempfile
-    from pathlib import Path
-
-    from ..errors import ReadError
-    from ..io.registry import format_for, read_scene
-
-    try:
-        sc = read_scene(path)
-    except ReadError:
-        usd = source is not None and format_for(Path(path)).name == "usd" and \
-            format_for(Path(source)).name == "usd"
-        if not usd:
-            raise
-        with tempfile.TemporaryDirectory(prefix="outlinebake-compose-") as tmp:
-            layer = Path(tmp) / "composed.usda"
-            layer.write_text('#usda 1.0\n(\n    subLayers = [\n        @'
-                             f'{Path(path).resolve().as_posix()}@,\n        @'
-                             f'{Path(source).resolve().as_posix()}@\n    ]\n)\n',
-                             encoding="utf-8")
-            sc = read_scene(layer)
-    keep = {i for i, m in enumerate(sc.meshes) if m.name.endswith("_outline")}
-    if keep and len(keep) < len(sc.meshes):
-        sc = Scene(sc.meshes, tuple(n for n in sc.nodes if n.mesh is None or n.mesh in keep),
-                   source=str(path), up_axis=sc.up_axis, meters_per_unit=sc.meters_per_unit)
-    if not any(n.mesh is not None and sc.meshes[n.mesh].n_faces for n in sc.nodes):
-        raise InputError(f"{path}: holds no outline mesh")
-    return sc
 
 
 def _median_passes(frames: list[Frame]) -> dict[str, dict]:
@@ -232,14 +169,15 @@ VERIFY_OUTPUTS = ("visible", "mask", "count", "position", "masked_ao_raw", "full
                   "masked_ao", "full_ao", "standalone")
 
 
-def verify(scene: Scene, outlines: Scene | None = None, *,
-           render: RenderOptions | None = None, options: VerifyOptions | None = None,
-           cameras: list[Camera] | None = None, outline_options: OutlineOptions | None = None,
-           concave: ConcaveOptions | None = None, ctx=None, progress=None,
-           reference_cache: dict | None = None) -> VerifyReport:
+def verify(scene: Scene, outlines: Scene, *, render: RenderOptions | None = None,
+           options: VerifyOptions | None = None, cameras: list[Camera] | None = None,
+           ctx=None, progress=None, reference_cache: dict | None = None,
+           baked: bool = False) -> VerifyReport:
     """Render ``scene`` with its outlines from each camera and measure the mask.
 
-    Without ``outlines`` they are baked in memory with the AO radius as extent.
+    ``baked``: the outlines were baked in memory and proven to enclose their meshes
+    (:func:`outlinebake.outlines.verify` bakes them when no side-car is given); given
+    outlines are all drawn, isolated or not, for the "inside no outline" gate.
     ``progress(i, n, camera)`` is called after each view. ``reference_cache``
     (a dict) keeps ray-traced reference images between calls on the same scene:
     they depend on the camera, radius and size only, not on the outlines.
@@ -249,10 +187,7 @@ def verify(scene: Scene, outlines: Scene | None = None, *,
     render = render or RenderOptions()
     options = options or VerifyOptions()
     radius = ao_radius(scene, render)
-    baked = outlines is None
-    if baked:
-        outlines = bake_outlines(scene, radius, outline_options, concave)
-    elif render.skip_isolated:
+    if not baked and render.skip_isolated:
         # a skipped outline's surface counts 1 whether or not the outline encloses it:
         # the "inside no outline" gate needs a given side-car's outlines all drawn
         # (those baked here were proven to enclose their meshes)
