@@ -798,6 +798,7 @@ def run_jobs(jobs: Sequence[AssetJob], *, workers: int = 1, scheduler: str | Non
                                      mp_context=mp.get_context(_POOL_START),
                                      initializer=_pool_worker_start,
                                      initargs=(os.getpid(),)) as pool:
+                _share_cold_compile(pool, workers)
                 futures = {pool.submit(bake_asset, job): i for i, job in enumerate(jobs)}
                 try:
                     for fut in as_completed(futures):
@@ -811,6 +812,19 @@ def run_jobs(jobs: Sequence[AssetJob], *, workers: int = 1, scheduler: str | Non
             signal.signal(sig, old)
     return BakeRun([r for r in results if r is not None], time.perf_counter() - t0,
                    1 if scheduler else max(1, workers))
+
+
+def _share_cold_compile(pool: ProcessPoolExecutor, workers: int) -> None:
+    """On a cold start (kernels missing from numba's cache), have the pool's workers
+    compile the recorded kernels between them first, each a share, and wait: without
+    it every worker compiles every kernel its first asset needs, at the same time."""
+    from concurrent.futures import wait
+
+    from .core import _jit
+
+    shares = _jit.cold_shares(workers)
+    if shares:
+        wait([pool.submit(_jit.precompile, share) for share in shares])
 
 
 def _run_dask(jobs: Sequence[AssetJob], address: str, done) -> None:

@@ -274,3 +274,60 @@ def test_beside_the_package_when_writable_else_the_user_folder_else_uncached(
     assert mod.twice(4) == 8
     assert not [w for w in recwarn if "numba" in str(w.message).lower()
                 or "cache" in str(w.message).lower()]
+
+
+# --------------------------------------------------------------------------
+# a cold start shared out over the pool's workers
+
+def test_a_cold_pool_bake_shares_the_record_and_then_nothing_compiles(tmp_path):
+    """On an empty numba cache, every recorded kernel resolves and its types parse;
+    a bake with two workers first has them compile the record between them (every
+    recorded kernel is on disk afterwards, though the three small assets baked need
+    only some of them); then a default bake of all the bundled examples compiles
+    nothing more (the record covers it: when this fails, run
+    ``python tools/record_kernels.py``), and gives the pool's side-car bytes."""
+    import json
+    import os
+    import subprocess
+
+    entries = json.loads((ROOT / "outlinebake" / "core" / "kernel_signatures.json")
+                         .read_text(encoding="utf-8"))["kernels"]
+    assert entries
+    script = f"""
+import sys
+from pathlib import Path
+from numba.core import event
+from outlinebake import bake as B
+from outlinebake.core import _jit
+n = len(_jit.recorded())
+assert n == {len(entries)}, ("resolved", n)
+assert _jit.cold_shares(2), "a cold cache has shares"
+shared = []
+real = B._share_cold_compile
+B._share_cold_compile = lambda pool, w: (shared.append(_jit.cold_shares(w)), real(pool, w))
+out = Path({str(tmp_path)!r})
+run = B.bake([{str(ROOT / 'examples' / 'assets')!r}], out_dir=out / "pool", workers=2)
+assert not run.failed and shared and shared[0], shared
+assert _jit.cold_shares(2) == [], "every recorded kernel is on disk"
+B._pool_worker_start()
+late = []
+class Late(event.Listener):
+    def on_start(self, ev):
+        late.append(ev.data["dispatcher"].py_func.__qualname__)
+    def on_end(self, ev):
+        pass
+event.register("numba:compile", Late())
+run = B.bake([{str(ROOT / 'examples')!r}], out_dir=out / "one", workers=1)
+assert not run.failed
+print("late:", sorted(set(late)))
+"""
+    env = dict(os.environ, NUMBA_CACHE_DIR=str(tmp_path / "numba"))
+    res = subprocess.run([sys.executable, "-c", script], cwd=ROOT, env=env,
+                         capture_output=True, text=True, timeout=900)
+    assert res.returncode == 0, res.stderr[-3000:]
+    assert "late: []" in res.stdout, res.stdout + res.stderr[-2000:]
+    pool = sorted(p.relative_to(tmp_path / "pool") for p in (tmp_path / "pool").rglob("*.outline.*"))
+    assert pool
+    for rel in pool:
+        one = tmp_path / "one" / "assets" / rel
+        assert one.read_bytes() == (tmp_path / "pool" / rel).read_bytes(), rel

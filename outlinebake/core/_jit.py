@@ -18,11 +18,19 @@
   library user's logging configuration decides. A bake's pool workers share one
   notice (see :func:`_first_notice`). :func:`compile_seconds` is the time spent
   compiling in this process.
+* A cold start shared out (:func:`cold_shares`, :func:`precompile`): the kernels a
+  default bake compiles, with their signatures, are recorded in
+  ``kernel_signatures.json`` (``tools/record_kernels.py`` writes it). When the cache
+  holds none of some of them, a bake with several pool workers first has each worker
+  compile a share of that list, so the compile is spread over the cores instead of
+  every worker compiling every kernel; later calls load them from the cache.
 """
 
 from __future__ import annotations
 
 import functools
+import importlib
+import json
 import logging
 import multiprocessing
 import os
@@ -217,3 +225,85 @@ class _Notice(event.Listener):
 
 
 event.register("numba:compile", _Notice())
+
+
+# --------------------------------------------------------------------------- cold start
+
+#: the kernels a default bake compiles and their signatures (``tools/record_kernels.py``)
+SIGNATURES = os.path.join(os.path.dirname(__file__), "kernel_signatures.json")
+
+
+def dispatchers(module) -> dict[str, object]:
+    """The numba dispatchers of kernel ``module`` by qualified name, including the
+    serial and parallel variants behind ``_dispatch`` and the kernels behind
+    :func:`inputs`."""
+    found: dict[str, object] = {}
+    for obj in list(vars(module).values()):
+        for d in (obj, getattr(obj, "kernel", None), getattr(obj, "serial", None),
+                  getattr(obj, "parallel", None)):
+            py = getattr(d, "py_func", None)
+            if py is not None and hasattr(d, "compile") and py.__module__ == module.__name__:
+                found.setdefault(py.__qualname__, d)
+    return found
+
+
+def recorded() -> list[tuple[object, tuple]]:
+    """The recorded (dispatcher, argument types) pairs that resolve here, in recorded
+    order; an entry whose module, kernel or types no longer parse is left out (it is
+    compiled lazily, as without the record)."""
+    from numba.core import types
+
+    try:
+        with open(SIGNATURES, encoding="utf-8") as fh:
+            entries = json.load(fh)["kernels"]
+    except (OSError, ValueError, KeyError):
+        return []
+    names = vars(types)
+    out, modules = [], {}
+    for e in entries:
+        try:
+            if e["module"] not in modules:
+                modules[e["module"]] = dispatchers(importlib.import_module(e["module"]))
+            d = modules[e["module"]].get(e["kernel"])
+            sig = tuple(eval(a, {"__builtins__": {}}, names) for a in e["args"])
+        except Exception:  # noqa: BLE001 - a stale record only costs a lazy compile
+            log.debug("kernel record %s.%s does not resolve", e.get("module"), e.get("kernel"))
+            continue
+        if d is not None:
+            out.append((d, sig))
+    return out
+
+
+def _on_disk(dispatcher) -> bool:
+    cache = getattr(dispatcher, "_cache", None)
+    index = getattr(getattr(cache, "_cache_file", None), "_index_path", None)
+    return index is None or os.path.exists(index)
+
+
+def cold_shares(workers: int, per_worker: int = 4) -> list[list[int]]:
+    """Indices into :func:`recorded` of the kernels not yet in the on-disk cache, cut
+    into about ``per_worker`` shares per worker (small shares, so that a worker that
+    finishes early takes the next); ``[]`` for one worker, when every recorded kernel
+    is there (a warm start), or when there is no writable cache (each process would
+    compile again anyway)."""
+    if workers < 2 or _uncached:
+        return []
+    todo = [i for i, (d, _) in enumerate(recorded()) if not _on_disk(d)]
+    size = max(1, -(-len(todo) // (workers * per_worker)))
+    return [todo[k:k + size] for k in range(0, len(todo), size)]
+
+
+def precompile(indices) -> int:
+    """Compile (and cache) the recorded kernels ``indices`` of :func:`recorded` in
+    this process; returns how many compiled. A signature that no longer types is
+    skipped."""
+    entries = recorded()
+    done = 0
+    for i in indices:
+        d, sig = entries[i]
+        try:
+            d.compile(sig)
+            done += 1
+        except Exception:  # noqa: BLE001 - compiled lazily later, as without the record
+            log.debug("precompile of %s%s failed", d.py_func.__qualname__, sig)
+    return done
