@@ -44,7 +44,8 @@ from typing import Any, Callable, Iterable, Sequence
 from ._version import __version__
 from .batch import discover_inputs
 from .config import Config
-from .core.bakeao import AO_SUFFIX, BakeAOOptions, BakedAO, bake_mesh_ao
+from .core.bakeao import (AO_SUFFIX, BakeAOOptions, BakedAO, bake_mesh_ao, self_occluded,
+                          wants_self_ao)
 from .core.check import Severity, check_scene
 from .core.mesh import Mesh, Node, Scene
 from .core.options import option
@@ -391,7 +392,7 @@ def _options_dict(job: AssetJob, check_options) -> dict:
                     if isinstance(v, dict) else v) for k, v in d.items()}
     out = {"bake": plain(job.bake), "outline": plain(job.outline),
            "concave": plain(job.concave), "check": plain(check_options)}
-    if job.concave.concave == "bake":     # only where it matters: other modes keep their key
+    if job.concave.concave == "bake" or job.bakeao.self_ao != "off":  # only where it matters
         out["bakeao"] = plain(job.bakeao)
     if not job.bake.strict:               # the ladder repairs and wraps
         out["repair"] = plain(job.config.options("repair"))
@@ -479,7 +480,7 @@ def _bake_asset(job: AssetJob, result: AssetResult) -> None:
 
     scene = read_scene(src)
     reports = check_scene(scene, check_options, file=str(src))
-    tracer = _ao_tracer() if job.concave.concave == "bake" else None
+    tracer = _ao_tracer() if job.concave.concave == "bake" else _self_ao_tracer(job, result)
     if job.bake.strict:
         built = _outlines_strict(job, scene, reports, check_options.mesh_class, result, tracer)
     else:
@@ -565,11 +566,14 @@ def _record(job: AssetJob, scene: Scene, i: int, mesh: Mesh, shell: Mesh, orep: 
                                   metadata={"extras": {"outlinebake": meta}}))
     mesh_meta.append(meta)
     entry = {"name": mesh.name, "nodes": len(scene.nodes_of(i)), **meta}
-    if tracer is not None:
+    every = job.concave.concave == "bake"
+    if tracer is not None and (every or wants_self_ao(orep["kind"], job.bakeao)):
         ao: BakedAO = bake_mesh_ao(mesh, orep["extent"], tracer, job.bakeao,
                                    weld_tolerance=job.outline.weld_tolerance)
-        baked.append(ao.mesh(f"{mesh.name}{AO_SUFFIX}"))
-        entry["baked_ao"] = ao.stats()
+        keep = every or self_occluded(ao, job.bakeao)
+        baked.append(ao.mesh(f"{mesh.name}{AO_SUFFIX}") if keep else None)
+        # self-ao auto: a wrap that darkens no vertex below self-ao-below ships no AO
+        entry["baked_ao"] = {**ao.stats(), "kept": keep}
     else:
         baked.append(None)
     result.meshes.append(entry)
@@ -654,6 +658,20 @@ def _not_proven(mesh: str, orep: dict, outline: OutlineOptions) -> str:
 def _needs_closed(mesh: str, mode: str) -> str:
     return (f"mesh '{mesh}' is open and --concave {mode} needs closed meshes: use --concave "
             "split (slabs), or close it (outlinebake repair)")
+
+
+def _self_ao_tracer(job: AssetJob, result: AssetResult) -> Callable[..., Any] | None:
+    """The ray tracer of ``self-ao = auto`` (Embree), or None when it is off or Embree is
+    missing (then a warning says so: the side-car has no self-occlusion)."""
+    if job.bakeao.self_ao == "off":
+        return None
+    from .render.reference import has_embree, raytraced_ao
+
+    if not has_embree():
+        result.warnings.append("self-ao auto: no baked self-occlusion without Embree "
+                               '(pip install "outlinebake[raytrace]")')
+        return None
+    return raytraced_ao
 
 
 def _ao_tracer() -> Callable[..., Any]:
@@ -853,7 +871,8 @@ def bake(inputs: Iterable[str | os.PathLike], config: Config | None = None, *,
          on_done: Callable[[AssetResult], None] | None = None) -> BakeRun:
     """Bake every asset under ``inputs``; the library call behind ``outlinebake bake``.
 
-    ``bakeao_options`` (rays per vertex, seed) apply with ``--concave bake`` only.
+    ``bakeao_options`` (rays per vertex, seed, ``self-ao``) apply with ``--concave bake``
+    and to the wraps ``self-ao = auto`` traces.
     The process's allocator is tuned to reuse freed memory (:func:`keep_freed_memory`).
     """
     config = config or Config()

@@ -12,6 +12,7 @@ one extent of every mesh, and then calls the renderer's
 
 from __future__ import annotations
 
+from .core.bakeao import BakeAOOptions, scene_self_ao, with_baked_ao
 from .core.check import CheckOptions
 from .core.mesh import Scene
 from .core.outline import OutlineOptions
@@ -28,7 +29,8 @@ from .render.verify import VerifyReport, ao_radius
 def bake_outlines(scene: Scene, extent: float, options: OutlineOptions | None = None,
                   concave: ConcaveOptions | None = None, *, check: CheckOptions | None = None,
                   repair: RepairOptions | None = None,
-                  wrap: WrapOptions | None = None) -> Scene:
+                  wrap: WrapOptions | None = None, bakeao: BakeAOOptions | None = None
+                  ) -> Scene:
     """The outline of every placed mesh, in memory, with ``extent`` in scene units.
 
     Every mesh takes the first rung of the outline ladder that proves its outline
@@ -40,13 +42,23 @@ def bake_outlines(scene: Scene, extent: float, options: OutlineOptions | None = 
     inward parts are rooms), ``repair`` and ``wrap`` are the ladder's options.
     Returns a scene with the same nodes whose meshes are the outlines (a mesh no
     node draws, or without size, gets an empty one); never raises for a bad mesh.
+    As ``bake`` does, wraps that occlude themselves carry their own baked AO as
+    ``<mesh>_ao`` meshes (``bakeao``: ``self-ao``; with Embree, see
+    :func:`~outlinebake.core.bakeao.scene_self_ao`), which the renderer masks.
     """
     opts = SceneOutlineOptions(outline=options or OutlineOptions(),
                                concave=concave or ConcaveOptions(),
                                repair=repair or RepairOptions(), wrap=wrap or WrapOptions(),
                                check=check or CheckOptions(mesh_class="auto"),
                                extent=float(extent))
-    return outline_scene(scene, opts).outlines
+    result = outline_scene(scene, opts)
+    from .render.reference import has_embree, raytraced_ao
+
+    if not has_embree():
+        return result.outlines
+    baked = scene_self_ao(scene, result.meshes, raytraced_ao, bakeao,
+                          weld_tolerance=opts.outline.weld_tolerance)
+    return with_baked_ao(scene, result.outlines, baked)
 
 
 def render_outlines(scene: Scene, render: RenderOptions | None = None,

@@ -35,14 +35,18 @@ from typing import Any, Callable, Protocol
 import numpy as np
 
 from ..errors import ConfigError, InputError
-from .mesh import Mesh, face_cross, require_valid, weld
+from .mesh import Mesh, Node, Scene, edge_topology, face_cross, require_valid, weld
 from .options import option
 
-__all__ = ["AO_ATTRIBUTE", "AO_SUFFIX", "BakeAOOptions", "BakedAO", "Tracer", "ao_samples",
-           "bake_mesh_ao"]
+__all__ = ["AO_ATTRIBUTE", "AO_SUFFIX", "SELF_AO_KINDS", "BakeAOOptions", "BakedAO", "Tracer",
+           "ao_samples", "bake_mesh_ao", "is_baked_ao", "self_occluded", "split_baked_ao",
+           "scene_self_ao", "wants_self_ao", "with_baked_ao"]
 
 AO_SUFFIX = "_ao"            #: appended to the source mesh's name to name the AO mesh
 AO_ATTRIBUTE = "COLOR_0"     #: the AO mesh's attribute holding the grey AO (RGB)
+#: outline kinds whose single volume cannot show the mesh's own folds: ``self-ao = auto``
+#: traces these (slabs show the creases, a closed shell is a clean solid)
+SELF_AO_KINDS = ("wrap",)
 
 
 @dataclass(frozen=True)
@@ -52,6 +56,16 @@ class BakeAOOptions:
     samples: int = option(64, "Cosine-weighted rays per vertex.", "rays")
     seed: int = option(0, "Seed of the per-vertex rotation of the ray pattern (same seed, "
                        "same bytes).")
+    self_ao: str = option(
+        "auto", "Which meshes get their own AO baked into the side-car (the <mesh>_ao mesh) "
+        "without --concave bake: auto those whose outline is a wrap (one volume around all "
+        "their folds, which the count cannot see) and that darken at least one vertex below "
+        "self-ao-below; off none. --concave bake bakes every mesh.",
+        choices=("auto", "off"))
+    self_ao_below: float = option(
+        0.9, "Accessibility below which a vertex is self-occluded (the renderer's "
+        "self-ao-below, verify's dark-threshold): auto keeps a mesh's bake only when a "
+        "vertex is below it.", "AO")
 
     def __post_init__(self) -> None:
         if isinstance(self.samples, bool) or not isinstance(self.samples, int) \
@@ -59,6 +73,11 @@ class BakeAOOptions:
             raise ConfigError(f"samples must be a positive integer; got {self.samples!r}")
         if isinstance(self.seed, bool) or not isinstance(self.seed, int) or self.seed < 0:
             raise ConfigError(f"seed must be a non-negative integer; got {self.seed!r}")
+        if self.self_ao not in ("auto", "off"):
+            raise ConfigError(f"self-ao must be auto or off; got {self.self_ao!r}")
+        if not (isinstance(self.self_ao_below, (int, float)) and
+                math.isfinite(self.self_ao_below) and 0.0 <= self.self_ao_below <= 1.0):
+            raise ConfigError(f"self-ao-below must be in [0, 1]; got {self.self_ao_below!r}")
 
 
 class Tracer(Protocol):
@@ -91,6 +110,9 @@ class BakedAO:
         Accessibility in [0, 1] (1 = unoccluded).
     radius, samples, seed
         How it was traced.
+    back : (k,) float32 or None
+        For an open mesh (drawn two-sided), the accessibility on the other side
+        (rays about ``-normal``); None for a closed one.
     """
 
     source: str
@@ -101,31 +123,50 @@ class BakedAO:
     radius: float
     samples: int
     seed: int
+    back: np.ndarray | None = None
 
     def provenance(self) -> dict[str, Any]:
         """What the AO mesh's ``extras`` / ``customData`` record."""
-        return {"source_mesh": self.source,
-                "baked_ao": {"samples": self.samples, "seed": self.seed,
-                             "radius": self.radius}}
+        baked: dict[str, Any] = {"samples": self.samples, "seed": self.seed,
+                                 "radius": self.radius}
+        if self.back is not None:
+            baked["two_sided"] = True
+        return {"source_mesh": self.source, "baked_ao": baked}
+
+    @property
+    def values(self) -> np.ndarray:
+        """Every baked accessibility (both sides of an open mesh)."""
+        return self.ao if self.back is None else np.concatenate([self.ao, self.back])
 
     def stats(self) -> dict[str, Any]:
         """``{"min", "mean", "vertices"}`` for the bake report."""
-        if len(self.ao) == 0:
+        values = self.values
+        if len(values) == 0:
             return {"min": None, "mean": None, "vertices": 0}
-        return {"min": round(float(self.ao.min()), 6),
-                "mean": round(float(self.ao.astype(np.float64).mean()), 6),
-                "vertices": int(len(self.ao))}
+        return {"min": round(float(values.min()), 6),
+                "mean": round(float(values.astype(np.float64).mean()), 6),
+                "vertices": int(len(values))}
 
     def mesh(self, name: str | None = None) -> Mesh:
         """The AO as a mesh: ``COLOR_0`` grey RGB and ``NORMAL`` on the welded geometry.
 
         A vertex without a normal gets ``(0, 0, 1)`` there (glTF wants unit
-        normals); its accessibility is 1.
+        normals); its accessibility is 1. An open mesh's AO mesh holds both sides:
+        the welded surface as it is, then a copy with every face reversed, its
+        normals negated and its back accessibility, so that with back faces culled
+        each side of the sheet shows its own.
         """
         n = self.normals.copy()
         n[~np.any(n != 0.0, axis=1)] = (0.0, 0.0, 1.0)
-        grey = np.repeat(self.ao.astype(np.float32)[:, None], 3, axis=1)
-        return Mesh(name or f"{self.source}{AO_SUFFIX}", self.vertices, self.faces,
+        v, f, ao = self.vertices, self.faces, self.ao
+        if self.back is not None:
+            k = len(v)
+            v = np.concatenate([v, v])
+            f = np.concatenate([f, f[:, ::-1] + k])
+            n = np.concatenate([n, -n])
+            ao = np.concatenate([ao, self.back])
+        grey = np.repeat(ao.astype(np.float32)[:, None], 3, axis=1)
+        return Mesh(name or f"{self.source}{AO_SUFFIX}", v, f,
                     metadata={"extras": {"outlinebake": self.provenance()}},
                     attributes={AO_ATTRIBUTE: grey, "NORMAL": n})
 
@@ -192,15 +233,98 @@ def bake_mesh_ao(mesh: Mesh, radius: float, trace: Tracer | Callable[..., np.nda
     if not (math.isfinite(radius) and radius > 0):
         raise InputError(f"the AO radius must be positive and finite, got {radius!r}")
     vertices, faces, normals = ao_samples(mesh, weld_tolerance)
-    if len(vertices):
-        ao = np.asarray(trace(vertices, faces, vertices, normals, radius=radius,
-                              samples=options.samples, seed=options.seed), np.float64)
-    else:
-        ao = np.ones(0)
-    ao = ao.reshape(-1)
-    if len(ao) != len(vertices):
-        raise InputError(f"the AO tracer returned {len(ao)} values for {len(vertices)} vertices")
-    if len(ao) and not (np.all(np.isfinite(ao)) and ao.min() >= 0.0 and ao.max() <= 1.0):
-        raise InputError("the AO tracer returned values outside [0, 1]")
-    return BakedAO(mesh.name, vertices, faces, normals, ao.astype(np.float32), radius,
-                   options.samples, options.seed)
+
+    def side(normals: np.ndarray) -> np.ndarray:
+        if len(vertices):
+            ao = np.asarray(trace(vertices, faces, vertices, normals, radius=radius,
+                                  samples=options.samples, seed=options.seed), np.float64)
+        else:
+            ao = np.ones(0)
+        ao = ao.reshape(-1)
+        if len(ao) != len(vertices):
+            raise InputError(f"the AO tracer returned {len(ao)} values for {len(vertices)} "
+                             "vertices")
+        if len(ao) and not (np.all(np.isfinite(ao)) and ao.min() >= 0.0 and ao.max() <= 1.0):
+            raise InputError("the AO tracer returned values outside [0, 1]")
+        return ao.astype(np.float32)
+
+    ao = side(normals)
+    # an open surface is seen from both sides (the renderer draws it two-sided)
+    back = side(-normals) if len(faces) and not _closed(faces, len(vertices)) else None
+    return BakedAO(mesh.name, vertices, faces, normals, ao, radius, options.samples,
+                   options.seed, back)
+
+
+def _closed(faces: np.ndarray, n_vertices: int) -> bool:
+    """Every edge of the welded faces shared by exactly two faces."""
+    topo = edge_topology(faces, n_vertices)
+    return bool(len(topo) and (np.asarray(topo.face_count) == 2).all())
+
+
+def wants_self_ao(kind: str, options: BakeAOOptions | None = None) -> bool:
+    """Whether ``self-ao = auto`` traces a mesh whose outline is of ``kind``."""
+    options = options or BakeAOOptions()
+    return options.self_ao == "auto" and kind in SELF_AO_KINDS
+
+
+def self_occluded(ao: BakedAO, options: BakeAOOptions | None = None) -> bool:
+    """Whether the bake darkens a vertex below ``self-ao-below`` (else there is nothing
+    for the renderer to mask, and ``auto`` ships no AO mesh)."""
+    options = options or BakeAOOptions()
+    values = ao.values
+    return bool(len(values) and float(values.min()) < options.self_ao_below)
+
+
+def is_baked_ao(mesh: Mesh) -> bool:
+    """A ``<source>_ao`` mesh with its grey accessibility (not an outline)."""
+    return mesh.name.endswith(AO_SUFFIX) and AO_ATTRIBUTE in mesh.attributes
+
+
+def split_baked_ao(outlines: Scene) -> tuple[Scene, Scene | None]:
+    """``outlines`` without its baked AO meshes, and those as a scene of their own (None
+    when it holds none). Nodes keep their world transforms; meshes keep their indices."""
+    ao_nodes = [n for n in outlines.nodes if n.mesh is not None and
+                is_baked_ao(outlines.meshes[n.mesh])]
+    if not ao_nodes:
+        return outlines, None
+    keep = tuple(n for n in outlines.nodes if n not in ao_nodes)
+    meta = dict(source=outlines.source, up_axis=outlines.up_axis,
+                meters_per_unit=outlines.meters_per_unit)
+    return (Scene(outlines.meshes, keep, metadata=outlines.metadata, **meta),
+            Scene(outlines.meshes, tuple(ao_nodes), **meta))
+
+
+def with_baked_ao(scene: Scene, outlines: Scene, baked: dict[int, BakedAO]) -> Scene:
+    """``outlines`` (one outline mesh per mesh of ``scene``, same nodes) with the AO of
+    the meshes in ``baked`` (scene mesh index -> bake) added: one ``<source>_ao`` mesh
+    each, drawn by a node at every node of ``scene`` that draws the source."""
+    if not baked:
+        return outlines
+    meshes = list(outlines.meshes)
+    nodes = list(outlines.nodes)
+    for i in sorted(baked):
+        k = len(meshes)
+        meshes.append(baked[i].mesh())
+        nodes += [Node(f"{n.path}/{scene.meshes[i].name}{AO_SUFFIX}", n.transform, k)
+                  for n in scene.nodes_of(i)]
+    return Scene(tuple(meshes), tuple(nodes), source=outlines.source,
+                 up_axis=outlines.up_axis, meters_per_unit=outlines.meters_per_unit,
+                 metadata=outlines.metadata)
+
+
+def scene_self_ao(scene: Scene, meshes, trace: Tracer | Callable[..., np.ndarray],
+                  options: BakeAOOptions | None = None, *, weld_tolerance: float = 1e-6
+                  ) -> dict[int, BakedAO]:
+    """``self-ao = auto`` over a scene outlined in memory: the bake of every mesh whose
+    outline kind wants it and that is self-occluded. ``meshes`` are the
+    :class:`~outlinebake.core.scene_outline.MeshOutline` records (index, report)."""
+    options = options or BakeAOOptions()
+    out: dict[int, BakedAO] = {}
+    for m in meshes:
+        if m.outline is None or not wants_self_ao(str(m.report.get("kind")), options):
+            continue
+        ao = bake_mesh_ao(scene.meshes[m.index], float(m.report["extent"]), trace, options,
+                          weld_tolerance=weld_tolerance)
+        if self_occluded(ao, options):
+            out[m.index] = ao
+    return out

@@ -12,8 +12,10 @@ import os
 import tempfile
 from pathlib import Path
 
+from ..core.bakeao import is_baked_ao
 from ..core.mesh import Scene
 from ..errors import InputError, ReadError
+from .gltf_baked_ao import attach_baked_ao
 from .registry import format_for, read_scene
 
 #: the suffix of an outline mesh's name (what ``bake`` writes)
@@ -24,7 +26,9 @@ def load_outlines(path: str | os.PathLike, source: str | os.PathLike | None = No
     """An outline side-car as a scene of outline meshes only.
 
     A file whose meshes are named ``*_outline`` (what bake writes, also a USD
-    stage that composes the source and its side-car) keeps just those nodes.
+    stage that composes the source and its side-car) keeps just those nodes, and
+    the baked self-occlusion meshes (``<mesh>_ao``) of a GLB side-car with their
+    float accessibility (:mod:`outlinebake.io.gltf_baked_ao`).
     The USD side-car of a USD source holds only overrides of the source's prims;
     given ``source``, it is composed over it (both as sublayers of a temporary
     layer) and read from there.
@@ -35,11 +39,14 @@ def load_outlines(path: str | os.PathLike, source: str | os.PathLike | None = No
         if not (source is not None and _is_usd(path) and _is_usd(source)):
             raise
         sc = _read_composed(Path(path), Path(source))
-    keep = {i for i, m in enumerate(sc.meshes) if m.name.endswith(OUTLINE_SUFFIX)}
+    sc = attach_baked_ao(sc, path)       # a glTF side-car's <mesh>_ao meshes, exactly
+    keep = {i for i, m in enumerate(sc.meshes) if m.name.endswith(OUTLINE_SUFFIX)
+            or is_baked_ao(m)}
     if keep and len(keep) < len(sc.meshes):
         sc = Scene(sc.meshes, tuple(n for n in sc.nodes if n.mesh is None or n.mesh in keep),
                    source=str(path), up_axis=sc.up_axis, meters_per_unit=sc.meters_per_unit)
-    if not any(n.mesh is not None and sc.meshes[n.mesh].n_faces for n in sc.nodes):
+    if not any(n.mesh is not None and sc.meshes[n.mesh].n_faces and
+               not is_baked_ao(sc.meshes[n.mesh]) for n in sc.nodes):
         raise InputError(f"{path}: holds no outline mesh")
     return sc
 

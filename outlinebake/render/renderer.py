@@ -4,7 +4,10 @@ Passes (in order; each needs the ones before it that its outputs name):
 
 ``gbuffer``      view-space position and normal of the source meshes, and depth
 ``count``        outline faces counted per pixel against the scene depth (zfail or
-                 zpass), one two-sided draw of the merged outlines
+                 zpass), one two-sided draw of the merged outlines; first, where the
+                 outlines carry a mesh's baked self-occlusion (``<mesh>_ao``, see
+                 :mod:`outlinebake.core.bakeao`), that surface drawn over the depth
+                 adds 2 where its own accessibility is below ``self-ao-below``
 ``classify``     which tiles hold a masked pixel (``strategy="compute"``: a flag per
                  tile, then one work group compacts them, in tile order, into the
                  tile list and the blur's tile list (dilated by the blur radius)
@@ -33,6 +36,7 @@ from importlib import resources
 
 import numpy as np
 
+from ..core.bakeao import AO_ATTRIBUTE, split_baked_ao
 from ..core.mesh import (Scene, connected_components, edge_topology, face_normals,
                          signed_volumes, weld)
 from ..core.options import option
@@ -63,6 +67,7 @@ OUTPUTS: dict[str, tuple[str, str]] = {
     "phong": ("phong", "shaded image without AO (H, W, 3) uint8"),
     "count": ("count", "outline count per pixel (H, W) float32"),
     "mask": ("count", "the corner mask: visible and count >= 2 (H, W) bool"),
+    "self_count": ("count", "what baked self-occlusion added to the count (H, W) float32"),
     "tiles": ("classify", "tiles that hold a masked pixel (TH, TW) bool"),
     "masked_ao_raw": ("masked_ao", "AO on masked pixels, 1 elsewhere, before the blur"),
     "masked_ao": ("blur_masked", "masked AO after the bilateral blur (H, W) float32"),
@@ -114,6 +119,12 @@ class RenderOptions:
         True, "Draw an outline that is an axis-aligned box however finely it is "
         "tessellated (one closed outward part, every vertex on its bounding box's faces, "
         "the box's volume) as the box's 12 triangles: the same solid, so the same counts.")
+    self_ao: bool = option(
+        True, "Use the baked self-occlusion the outlines carry (a side-car's <mesh>_ao "
+        "meshes): a surface whose own ray-traced accessibility is below self-ao-below "
+        "counts 2 before the outlines are drawn, so it is masked.")
+    self_ao_below: float = option(
+        0.9, "Baked accessibility below which a surface is masked as self-occluded.", "AO")
     blur_radius: int = option(4, "Half-width of the bilateral blur; 0 turns it off.", "pixels")
     masked_blur: bool = option(
         True, "Blur masked AO only on the masked tiles and those within the blur radius of "
@@ -132,6 +143,8 @@ class RenderOptions:
             raise InputError(f"radius-rel must be positive; got {self.radius_rel!r}")
         if not 1 <= self.samples <= 64:
             raise InputError(f"samples must be in 1..64; got {self.samples}")
+        if not (math.isfinite(self.self_ao_below) and 0.0 <= self.self_ao_below <= 1.0):
+            raise InputError(f"self-ao-below must be in [0, 1]; got {self.self_ao_below!r}")
         if self.blur_radius < 0 or self.blur_radius > 32:
             raise InputError(f"blur-radius must be in 0..32; got {self.blur_radius}")
 
@@ -322,6 +335,11 @@ class Renderer:
 
         self.mgl = moderngl
         self.options = options or RenderOptions()
+        self_ao = None
+        if outlines is not None:
+            outlines, self_ao = split_baked_ao(outlines)
+            if not self.options.self_ao:
+                self_ao = None
         self.scene, self.outlines = scene, outlines
         self.ctx = ctx or create_context()
         self._own_ctx = ctx is None
@@ -360,6 +378,8 @@ class Renderer:
                 outlines = outlines.replace_meshes(tuple(meshes))
         self._scene_draws = self._upload_scene(scene, based)
         self._outline_draws = self._upload_outlines(outlines) if outlines is not None else []
+        #: the baked self-occlusion surfaces (``<mesh>_ao``), drawn before the outlines
+        self._self_draws = self._upload_self_ao(self_ao) if self_ao is not None else []
         self._build_targets()
 
     # ------------------------------------------------------------------ setup
@@ -371,6 +391,8 @@ class Renderer:
                                      fragment_shader=_shader("gbuffer.frag"))
         self.p_count = ctx.program(vertex_shader=_shader("count.vert"),
                                    fragment_shader=_shader("count.frag"))
+        self.p_self = ctx.program(vertex_shader=_shader("self_ao.vert"),
+                                  fragment_shader=_shader("self_ao.frag"))
         self.p_classify = ctx.compute_shader(_shader("classify.comp", t))
         self.p_compact = ctx.compute_shader(_shader("compact.comp", t))
         self.p_ao = ctx.compute_shader(_shader("ao.comp", t))
@@ -439,6 +461,21 @@ class Renderer:
 
         return self._upload(outlines, build)
 
+    def _upload_self_ao(self, baked: Scene) -> list[_Draw]:
+        def build(m, v):
+            ao = np.asarray(m.attributes[AO_ATTRIBUTE], np.float32)[:, 0]
+            data = np.empty((m.n_vertices, 4), np.float32)
+            data[:, :3] = v
+            data[:, 3] = ao
+            vbo = self.ctx.buffer(data.tobytes())
+            ibo = self.ctx.buffer(m.faces.astype(np.int32).tobytes())
+            self._buffers += [vbo, ibo]
+            vao = self.ctx.vertex_array(self.p_self, [(vbo, "3f 1f", "in_position", "in_ao")],
+                                        index_buffer=ibo, index_element_size=4)
+            return vao, {}
+
+        return self._upload(baked, build)
+
     def _merged_outlines(self, outlines: Scene) -> Scene | None:
         """Every placed outline in world space as one mesh (faces of mirrored nodes
         reversed), drawn in one call: the outlines of a static scene never move apart.
@@ -480,6 +517,9 @@ class Renderer:
             [self.t_position, self.t_normal] + ([self.t_count] if self.skipped else []),
             self.t_depth)
         self.f_count = ctx.framebuffer([self.t_count], self.t_depth)
+        self.t_self = ctx.texture(size, 1, dtype="f4")
+        self.f_self = ctx.framebuffer([self.t_count, self.t_self], self.t_depth)
+        self.f_self_clear = ctx.framebuffer([self.t_self])
         self.f_count_clear = ctx.framebuffer([self.t_count])
         self.t_ao = {k: ctx.texture(size, 1, dtype="f4") for k in ("masked", "full", "standalone")}
         self.t_blurred = {k: ctx.texture(size, 1, dtype="f4") for k in self.t_ao}
@@ -491,7 +531,7 @@ class Renderer:
         self.f_ao_masked_depth = ctx.framebuffer([self.t_ao["masked"]], self.t_mask_depth)
         self.t_color = {k: ctx.texture(size, 4) for k in ("phong", "composed")}
         self.f_color = {k: ctx.framebuffer([t]) for k, t in self.t_color.items()}
-        for t in (self.t_position, self.t_normal, self.t_count, self.t_blur_tmp, *self.t_color.values(),
+        for t in (self.t_position, self.t_normal, self.t_count, self.t_self, self.t_blur_tmp, *self.t_color.values(),
                   *self.t_ao.values(), *self.t_blurred.values()):
             t.filter = (self.mgl.NEAREST, self.mgl.NEAREST)
             t.repeat_x = t.repeat_y = False
@@ -660,9 +700,11 @@ class Renderer:
             self.f_count_clear.clear(self._count_start(), 0.0, 0.0, 0.0)
         ctx.enable(mgl.DEPTH_TEST | mgl.BLEND)
         ctx.disable(mgl.CULL_FACE)
-        ctx.depth_func = ">" if zfail else "<"
         ctx.blend_func = mgl.ONE, mgl.ONE
         ctx.blend_equation = mgl.FUNC_ADD
+        self._draw_self_ao()
+        self.f_count.use()
+        ctx.depth_func = ">" if zfail else "<"
         if zfail:
             ctx.enable_direct(GL_DEPTH_CLAMP)
         p = self.p_count
@@ -680,6 +722,33 @@ class Renderer:
             ctx.disable_direct(GL_DEPTH_CLAMP)
         ctx.disable(mgl.DEPTH_TEST | mgl.BLEND)
         self.f_count.depth_mask = True
+
+    def _draw_self_ao(self) -> None:
+        """The baked self-occlusion surfaces over the G-buffer's depth (a decal: the
+        same triangles as the source, depth test <= pulled a little towards the
+        camera, no depth writes): +2 to the count where the accessibility is low."""
+        ctx = self.ctx
+        if not self._self_draws:     # no work at all (the self_count output reads zeros)
+            return
+        self.f_self_clear.clear(0.0, 0.0, 0.0, 0.0)
+        self.f_self.use()
+        self.f_self.depth_mask = False
+        ctx.depth_func = "<="
+        ctx.polygon_offset = (-1.0, -4.0)
+        p = self.p_self
+        p["u_proj"].write(self._mat(self.proj))
+        p["u_below"].value = self.options.self_ao_below
+        # back faces culled: an open mesh's AO mesh holds each side as its own faces
+        ctx.enable(self.mgl.CULL_FACE)
+        ctx.cull_face = "back"
+        for d in self._self_draws:
+            p["u_modelview"].write(self._mat(self._modelview(d)))
+            ctx.front_face = "cw" if d.mirrored else "ccw"
+            d.vao.render(self.mgl.TRIANGLES)
+        ctx.front_face = "ccw"
+        ctx.disable(self.mgl.CULL_FACE)
+        ctx.polygon_offset = (0.0, 0.0)
+        self.f_self.depth_mask = True
 
     def _count_start(self) -> float:
         """The count before any outline face: the inward parts under zfail (each bounds
@@ -883,6 +952,9 @@ class Renderer:
                     img["mask"] = mask
                 if "tiles" in need:
                     img["tiles"] = self._tiles(mask)
+        if "self_count" in need:
+            img["self_count"] = (self._read(self.t_self, 1)[..., 0] if self._self_draws else
+                                 np.zeros((self.options.height, self.options.width), np.float32))
         for name, tex in (("masked_ao_raw", self.t_ao["masked"]),
                           ("full_ao_raw", self.t_ao["full"]),
                           ("masked_ao", self.t_blurred["masked"]),

@@ -165,7 +165,7 @@ class VerifyReport:
                 "views": [v.to_dict() for v in self.views]}
 
 
-VERIFY_OUTPUTS = ("visible", "mask", "count", "position", "masked_ao_raw", "full_ao_raw",
+VERIFY_OUTPUTS = ("visible", "mask", "count", "self_count", "position", "masked_ao_raw", "full_ao_raw",
                   "masked_ao", "full_ao", "standalone")
 
 
@@ -249,7 +249,7 @@ def verify(scene: Scene, outlines: Scene, *, render: RenderOptions | None = None
                     "masked_ao": ao_error(img["masked_ao"], ref, vis).to_dict(),
                     "standalone": ao_error(img["standalone"], ref, vis).to_dict()}
             if options.geometric_samples:
-                view.geometric = _geometric_agreement(outlines, renderer, img,
+                view.geometric = _geometric_agreement(renderer.outlines, renderer, img,
                                                       options.geometric_samples)
             report.views.append(view)
             if progress:
@@ -262,7 +262,7 @@ def verify(scene: Scene, outlines: Scene, *, render: RenderOptions | None = None
 def _geometric_agreement(outlines: Scene, renderer: Renderer, img: dict, n: int) -> dict:
     """The rendered mask against the count of outline volumes holding each sampled
     surface point (:func:`~outlinebake.core.regions.coverage`), on evenly spaced
-    visible pixels."""
+    visible pixels; what baked self-occlusion added to the count is taken out."""
     from ..core.regions import coverage
 
     vis = np.flatnonzero(img["visible"].reshape(-1))
@@ -272,9 +272,11 @@ def _geometric_agreement(outlines: Scene, renderer: Renderer, img: dict, n: int)
     world = renderer.to_world(img["position"].reshape(-1, 3)[pick])
     count = coverage(renderer.scene, outlines, world)
     mask = img["mask"].reshape(-1)[pick]
-    rendered = img["count"].reshape(-1)[pick]
+    # baked self-occlusion adds to the rendered count: the outlines' share is the rest
+    own = img["self_count"].reshape(-1)[pick]
+    rendered = img["count"].reshape(-1)[pick] - own
     return {"samples": int(len(pick)),
-            "agreement": round(float(np.mean((count >= 2) == mask)), 6),
+            "agreement": round(float(np.mean(((count >= 2) | (own > 0)) == mask)), 6),
             "count_agreement": round(float(np.mean(np.rint(rendered) == count)), 6)}
 
 
