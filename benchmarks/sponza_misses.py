@@ -26,6 +26,7 @@ from pathlib import Path
 import numpy as np
 
 from outlinebake.cli._level import load_inputs_outlines, read_inputs
+from outlinebake.core.bakeao import scene_self_ao, with_baked_ao
 from outlinebake.core.check import CheckOptions
 from outlinebake.core.mesh import transform_points
 from outlinebake.core.scene_outline import SceneOutlineOptions, outline_scene
@@ -57,7 +58,9 @@ def main() -> None:
         t0 = time.perf_counter()
         res = outline_scene(scene, SceneOutlineOptions(check=CheckOptions(mesh_class="auto"),
                                                        extent=radius))
-        outlines = res.outlines
+        # the wraps' own baked AO, as bake writes it (self-ao = auto)
+        outlines = with_baked_ao(scene, res.outlines,
+                                 scene_self_ao(scene, res.meshes, raytraced_ao))
         print(json.dumps({"rungs": res.rungs(), "outline_faces": outlines.n_faces,
                           "seconds": round(time.perf_counter() - t0, 1)}), flush=True)
     parts, verts, faces, owner, offset = [], [], [], [], 0

@@ -133,7 +133,7 @@ def test_bake_writes_the_self_ao_into_the_gltf_side_car(baked_curtain):
     assert r.status == "built", r.error
     entry = r.meshes[0]
     assert entry["rung"] == "wrap" and entry["baked_ao"]["kept"] is True
-    doc, binary = parse_glb((root / "out0" / "curtain.outline.glb").read_bytes())
+    doc, _ = parse_glb((root / "out0" / "curtain.outline.glb").read_bytes())
     assert {m["name"] for m in doc["meshes"]} == {"curtain_outline", "curtain_ao"}
     assert doc["asset"]["extras"]["outlinebake"]["options"]["bakeao"]["self_ao"] == "auto"
     # the loader reads the float accessibility exactly, and it is what memory bakes
@@ -157,7 +157,7 @@ def test_usd_side_car_carries_both_sides(baked_curtain):
     prim = stage.GetPrimAtPath("/curtain/curtain_ao")
     assert prim and prim.IsA(UsdGeom.Mesh)
     values = np.asarray(UsdGeom.PrimvarsAPI(prim).GetPrimvar("ambientOcclusion").Get())
-    doc, binary = parse_glb((root / "out0" / "curtain.outline.glb").read_bytes())
+    doc, _ = parse_glb((root / "out0" / "curtain.outline.glb").read_bytes())
     (mesh,) = [m for m in doc["meshes"] if m["name"] == "curtain_ao"]
     count = doc["accessors"][mesh["primitives"][0]["attributes"]["COLOR_0"]]["count"]
     assert len(values) == count == runs[0].results[0].meshes[0]["baked_ao"]["vertices"]
