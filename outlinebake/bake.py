@@ -42,15 +42,18 @@ from pathlib import Path
 from typing import Any, Callable, Iterable, Sequence
 
 from ._version import __version__
+from .bake_options import BakeOptions
 from .batch import discover_inputs
 from .config import Config
 from .core.bakeao import (AO_SUFFIX, BakeAOOptions, BakedAO, bake_mesh_ao, self_occluded,
                           wants_self_ao)
-from .core.check import Severity, check_scene
+from .core.check import CheckOptions, Severity, check_scene
+from .core.ladder import Rung
 from .core.mesh import Mesh, Node, Scene
-from .core.options import option
 from .core.outline import OutlineOptions
-from .core.regions import ConcaveOptions, is_closed, mesh_outline
+from .core.regions import ConcaveOptions
+from .core.repair import RepairOptions
+from .core.scene_outline import OUTLINE_SUFFIX, MeshOutline, SceneOutlineOptions, iter_outlines
 from .core.wrap import WrapOptions
 from .errors import OutlinebakeError, ReadError, WriteError
 from .io.registry import (atomic_path, check_regular_file, format_for, open_regular, os_reason,
@@ -174,35 +177,17 @@ def keep_freed_memory() -> bool:
 
 
 @dataclass(frozen=True)
-class BakeOptions:
-    """Options of `bake` (what to write; the outline itself is [outline])."""
-
-    strict: bool = option(
-        False, "Gate like check: a mesh that is not closed fails its asset with the check's "
-        "findings, and so does an outline that cannot be proven. Without it every mesh gets "
-        "an outline: closed shell, repaired shell, crease slabs or a wrap (docs/bake.md).")
-    repair: bool = option(False, "With --strict: repair meshes that are not closed before "
-                          "baking instead of failing the asset (without --strict repair is "
-                          "always tried).")
-    max_fill_area: float = option(
-        0.25, "Without --strict: repair may cap holes only when the fillings add at most this "
-        "much to the mesh's area; a larger border (a curtain, a terrain tile, a decal) stays "
-        "open and the mesh is wrapped.", "fraction of the area")
-    gltf: bool = option(True, "Write NAME.outline.glb.")
-    usd: bool = option(True, "Write NAME.outline.usda (or .usdc).")
-    usd_format: str = option("usda", "USD side-car encoding.", choices=("usda", "usdc"))
-
-
-@dataclass(frozen=True)
 class AssetJob:
-    """Everything one worker needs to bake one asset (picklable)."""
+    """Everything one worker needs to bake one asset (picklable): its options resolved
+    for this file (``check``: the config's overrides and ``--class`` applied), so a
+    worker never reads the configuration."""
 
     source: str
     outputs: tuple[str, ...]
-    config: Config
     bake: BakeOptions
     outline: OutlineOptions
-    mesh_class: str | None = None
+    check: CheckOptions = field(default_factory=CheckOptions)
+    repair: RepairOptions = field(default_factory=RepairOptions)
     force: bool = False
     cache_dir: str | None = None
     concave: ConcaveOptions = field(default_factory=ConcaveOptions)
@@ -395,7 +380,7 @@ def _options_dict(job: AssetJob, check_options) -> dict:
     if job.concave.concave == "bake" or job.bakeao.self_ao != "off":  # only where it matters
         out["bakeao"] = plain(job.bakeao)
     if not job.bake.strict:               # the ladder repairs and wraps
-        out["repair"] = plain(job.config.options("repair"))
+        out["repair"] = plain(job.repair)
         out["wrap"] = plain(job.wrap)
     return out
 
@@ -469,9 +454,7 @@ def bake_asset(job: AssetJob) -> AssetResult:
 def _bake_asset(job: AssetJob, result: AssetResult) -> None:
     src = Path(job.source)
     own_hash, full_hash = content_hash(src)
-    check_options = job.config.check_options_for(src)
-    if job.mesh_class:
-        check_options = dataclasses.replace(check_options, mesh_class=job.mesh_class)
+    check_options = job.check
     options = _options_dict(job, check_options)
     key = _cache_key(full_hash, options)
     if not job.force and _cache_hit(job, key):
@@ -481,10 +464,8 @@ def _bake_asset(job: AssetJob, result: AssetResult) -> None:
     scene = read_scene(src)
     reports = check_scene(scene, check_options, file=str(src))
     tracer = _ao_tracer() if job.concave.concave == "bake" else _self_ao_tracer(job, result)
-    if job.bake.strict:
-        built = _outlines_strict(job, scene, reports, check_options.mesh_class, result, tracer)
-    else:
-        built = _outlines_ladder(job, scene, reports, check_options.mesh_class, result, tracer)
+    outlines_of = _outlines_strict if job.bake.strict else _outlines_ladder
+    built = outlines_of(job, scene, reports, check_options, result, tracer)
     if built is None:
         return
     outlines, mesh_meta, baked = built
@@ -502,52 +483,53 @@ def _bake_asset(job: AssetJob, result: AssetResult) -> None:
     result.status = "built"
 
 
-def _outlines_ladder(job: AssetJob, scene: Scene, reports, cls: str | None,
+def _scene_outline_options(job: AssetJob, check_options) -> SceneOutlineOptions:
+    """The options of :func:`~outlinebake.core.scene_outline.iter_outlines` for ``job``."""
+    return SceneOutlineOptions(outline=job.outline, concave=job.concave,
+                               repair=job.repair, wrap=job.wrap,
+                               check=check_options, max_fill_area=job.bake.max_fill_area,
+                               strict=job.bake.strict)
+
+
+def _outlines_ladder(job: AssetJob, scene: Scene, reports, check_options,
                      result: AssetResult, tracer) -> tuple[list, list, list]:
     """The default: every drawn mesh gets an outline by the first rung of the ladder
-    that proves it (:func:`~outlinebake.core.ladder.outline_ladder`); the check's
+    that proves it (:func:`~outlinebake.core.scene_outline.iter_outlines`); the check's
     findings become warnings, and one mesh never fails the asset."""
-    from .core.ladder import Rung, outline_ladder
-
-    repair_options = job.config.options("repair")
-    outlines: list[Mesh | None] = []
-    mesh_meta: list[dict | None] = []
-    baked: list[Mesh | None] = []
-    for i, (mesh, rep) in enumerate(zip(scene.meshes, reports)):
-        if not scene.nodes_of(i):
-            outlines.append(None)
-            mesh_meta.append(None)
-            baked.append(None)
+    into: tuple[list, list, list] = ([], [], [])
+    for m in iter_outlines(scene, _scene_outline_options(job, check_options), reports=reports):
+        if m.rung is None:  # no node draws it
+            _record_none(into)
             continue
+        rep = reports[m.index]
         result.warnings += [f"mesh '{rep.name}': {f.code} {f.message}" for f in rep.findings
                             if f.severity in (Severity.ERROR, Severity.WARNING)]
-        t0 = time.perf_counter()
-        out = outline_ladder(mesh, rep, job.outline, job.concave, repair_options, job.wrap,
-                             max_fill_area=job.bake.max_fill_area, mesh_class=cls)
-        seconds = round(time.perf_counter() - t0, 4)
-        result.warnings += out.warnings
-        if out.outline is None:
-            outlines.append(None)
-            mesh_meta.append(None)
-            baked.append(None)
-            result.meshes.append({"name": mesh.name, "nodes": len(scene.nodes_of(i)),
-                                  "rung": str(out.rung), "reason": out.reason,
-                                  "faces_in": mesh.n_faces, "faces_out": 0,
-                                  "seconds": seconds})
-            result.warnings.append(f"mesh '{mesh.name}': {out.reason}")
+        result.warnings += m.warnings
+        if m.outline is None:
+            _record_none(into)
+            result.meshes.append({"name": m.name, "nodes": m.nodes, "rung": str(m.rung),
+                                  "reason": m.reason, "faces_in": scene.meshes[m.index].n_faces,
+                                  "faces_out": 0, "seconds": m.seconds})
             continue
-        _record(job, scene, i, mesh, out.outline, out.report, cls, tracer, result,
-                (outlines, mesh_meta, baked), rung=out.rung, reason=out.reason)
-        result.meshes[-1]["seconds"] = seconds  # the report's, not the side-car's
-    return outlines, mesh_meta, baked
+        _record(job, scene, scene.meshes[m.index], m, check_options.mesh_class, tracer,
+                result, into, ladder=True)
+        result.meshes[-1]["seconds"] = m.seconds  # the report's, not the side-car's
+    return into
 
 
-def _record(job: AssetJob, scene: Scene, i: int, mesh: Mesh, shell: Mesh, orep: dict,
-            cls: str | None, tracer, result: AssetResult, into: tuple[list, list, list],
-            rung=None, reason: str | None = None) -> None:
-    """Append mesh ``i``'s outline, its side-car metadata, its baked AO (``--concave
-    bake``) and its report entry; warn about self-intersections and thinned slabs."""
+def _record_none(into: tuple[list, list, list]) -> None:
+    for column in into:
+        column.append(None)
+
+
+def _record(job: AssetJob, scene: Scene, mesh: Mesh, m: MeshOutline, cls: str | None, tracer,
+            result: AssetResult, into: tuple[list, list, list], *, ladder: bool) -> None:
+    """Append the outline of ``mesh`` (``m``), its side-car metadata, its baked AO
+    (``--concave bake``) and its report entry; warn about self-intersections and thinned
+    slabs. ``ladder``: the metadata records the rung and its reason."""
     outlines, mesh_meta, baked = into
+    shell, orep = m.outline, m.report
+    assert shell is not None
     meta = {"source_mesh": mesh.name,
             "class": orep["mesh_class"] if cls in (None, "auto") else cls,
             "kind": orep["kind"], "concave": job.concave.concave,
@@ -555,17 +537,17 @@ def _record(job: AssetJob, scene: Scene, i: int, mesh: Mesh, shell: Mesh, orep: 
             "faces_in": mesh.n_faces, "faces_out": shell.n_faces,
             "simplify_achieved": orep.get("simplify_achieved", 0.0),
             "self_intersections": orep.get("self_intersections")}
-    if rung is not None:
-        meta.update(rung=str(rung), reason=reason)
+    if ladder:
+        meta.update(rung=str(m.rung), reason=m.reason)
     if orep["kind"] == "slabs":
         meta.update(patches=orep["patches"], slabs=orep["slabs"],
                     crease_edges=orep["crease_edges"])
     if orep["kind"] == "wrap":
         meta.update(method=orep["method"], alpha=orep["alpha"])
-    outlines.append(shell.replace(name=f"{mesh.name}_outline",
+    outlines.append(shell.replace(name=f"{mesh.name}{OUTLINE_SUFFIX}",
                                   metadata={"extras": {"outlinebake": meta}}))
     mesh_meta.append(meta)
-    entry = {"name": mesh.name, "nodes": len(scene.nodes_of(i)), **meta}
+    entry = {"name": mesh.name, "nodes": m.nodes, **meta}
     every = job.concave.concave == "bake"
     if tracer is not None and (every or wants_self_ao(orep["kind"], job.bakeao)):
         ao: BakedAO = bake_mesh_ao(mesh, orep["extent"], tracer, job.bakeao,
@@ -587,10 +569,10 @@ def _record(job: AssetJob, scene: Scene, i: int, mesh: Mesh, shell: Mesh, orep: 
                                "the extent)")
 
 
-def _outlines_strict(job: AssetJob, scene: Scene, reports, cls: str | None,
-                     result: AssetResult, tracer) -> tuple[list, list, list] | None:
-    """``--strict``: a mesh that is not closed fails the asset with the check's findings
-    (or is repaired first with ``--repair``); an outline that is not proven fails it."""
+def _strict_gate(job: AssetJob, scene: Scene, reports, cls: str | None,
+                 result: AssetResult) -> list[Mesh] | None:
+    """``--strict``: the meshes to outline, or None when a mesh that is not closed fails
+    the asset with the check's findings (with ``--repair`` it is repaired instead)."""
     from .core.repair import repair_mesh
 
     meshes = list(scene.meshes)
@@ -606,7 +588,7 @@ def _outlines_strict(job: AssetJob, scene: Scene, reports, cls: str | None,
             result.error = _needs_closed(rep.name, job.concave.concave)
             return None
         if job.bake.repair:
-            repair_opts = dataclasses.replace(job.config.options("repair"), mesh_class=cls)
+            repair_opts = dataclasses.replace(job.repair, mesh_class=cls)
             fixed, rrep = repair_mesh(meshes[i], repair_opts)
             meshes[i] = fixed
             result.warnings.append(f"mesh '{rep.name}' repaired: {rrep.summary()}")
@@ -621,26 +603,30 @@ def _outlines_strict(job: AssetJob, scene: Scene, reports, cls: str | None,
     for rep in reports:
         result.warnings += [f"mesh '{rep.name}': {f.code} {f.message}" for f in rep.findings
                             if f.severity is Severity.WARNING]
+    return meshes
 
-    outlines: list[Mesh | None] = []
-    mesh_meta: list[dict | None] = []
-    baked: list[Mesh | None] = []
-    for i, mesh in enumerate(meshes):
-        if not scene.nodes_of(i):
-            outlines.append(None)
-            mesh_meta.append(None)
-            baked.append(None)
+
+def _outlines_strict(job: AssetJob, scene: Scene, reports, check_options,
+                     result: AssetResult, tracer) -> tuple[list, list, list] | None:
+    """``--strict``: a mesh that is not closed fails the asset (:func:`_strict_gate`);
+    an outline that is not proven fails it."""
+    meshes = _strict_gate(job, scene, reports, check_options.mesh_class, result)
+    if meshes is None:
+        return None
+    into: tuple[list, list, list] = ([], [], [])
+    for m in iter_outlines(scene.replace_meshes(meshes),
+                           _scene_outline_options(job, check_options), reports=reports):
+        if m.rung is None:  # no node draws it
+            _record_none(into)
             continue
-        if job.concave.concave != "split" and not is_closed(mesh.vertices, mesh.faces,
-                                                            job.outline.weld_tolerance):
-            result.error = _needs_closed(mesh.name, job.concave.concave)
+        if m.rung is Rung.NONE:  # not closed, and only --concave split outlines that
+            result.error = _needs_closed(m.name, job.concave.concave)
             return None
-        shell, orep = mesh_outline(mesh, job.outline, job.concave)
-        if not (orep["closed"] and orep["inside_all"]):
-            raise OutlinebakeError(_not_proven(mesh.name, orep, job.outline))
-        _record(job, scene, i, mesh, shell, orep, cls, tracer, result,
-                (outlines, mesh_meta, baked))
-    return outlines, mesh_meta, baked
+        if not m.proven:
+            raise OutlinebakeError(_not_proven(m.name, m.report, job.outline))
+        _record(job, scene, meshes[m.index], m, check_options.mesh_class, tracer, result,
+                into, ladder=False)
+    return into
 
 
 def _not_proven(mesh: str, orep: dict, outline: OutlineOptions) -> str:
@@ -769,12 +755,21 @@ def plan_jobs(pairs: Sequence[tuple[Path, Path]], config: Config, bake: BakeOpti
               concave: ConcaveOptions | None = None,
               bakeao: BakeAOOptions | None = None,
               wrap: WrapOptions | None = None) -> list[AssetJob]:
+    """One job per ``(file, base)`` pair, with the options ``config`` gives that file
+    (``mesh_class``: ``--class``, over the config's overrides)."""
     cache = cache_dir or (out_dir or Path.cwd()) / ".outlinebake-cache"
     concave = concave or config.options("concave")
     bakeao = bakeao or config.options("bakeao", BakeAOOptions)
     wrap = wrap or config.options("wrap", WrapOptions)
-    return [AssetJob(str(f), sidecar_paths(f, base, out_dir, bake), config, bake, outline,
-                     mesh_class, force, str(cache), concave, bakeao, wrap) for f, base in pairs]
+    repair = config.options("repair")
+    jobs = []
+    for f, base in pairs:
+        check = config.check_options_for(f)
+        if mesh_class:
+            check = dataclasses.replace(check, mesh_class=mesh_class)
+        jobs.append(AssetJob(str(f), sidecar_paths(f, base, out_dir, bake), bake, outline,
+                             check, repair, force, str(cache), concave, bakeao, wrap))
+    return jobs
 
 
 def run_jobs(jobs: Sequence[AssetJob], *, workers: int = 1, scheduler: str | None = None,

@@ -44,7 +44,6 @@ from typing import Any, Mapping
 from .core.check import RULES, CheckOptions, Severity, rule_for, with_severities
 from .core.mesh import MESH_CLASSES
 from .core.options import from_mapping
-from .core.repair import RepairOptions
 from .errors import ConfigError
 
 if sys.version_info >= (3, 11):
@@ -52,27 +51,14 @@ if sys.version_info >= (3, 11):
 else:  # pragma: no cover
     import tomli as tomllib
 
-SECTIONS: dict[str, type] = {"check": CheckOptions, "repair": RepairOptions}
-
-
 def _load_sections() -> dict[str, type]:
-    """All option sections; those of higher layers are imported on first use."""
-    if "bake" not in SECTIONS:
-        from .bake import BakeOptions
-        from .core.outline import OutlineOptions
-        from .core.bakeao import BakeAOOptions
-        from .core.regions import ConcaveOptions
-        from .core.wrap import WrapOptions
-        from .render.renderer import RenderOptions
-        from .render.verify import VerifyOptions
-        SECTIONS["outline"] = OutlineOptions
-        SECTIONS["concave"] = ConcaveOptions
-        SECTIONS["bakeao"] = BakeAOOptions
-        SECTIONS["wrap"] = WrapOptions
-        SECTIONS["bake"] = BakeOptions
-        SECTIONS["render"] = RenderOptions
-        SECTIONS["verify"] = VerifyOptions
+    """All option sections (:data:`outlinebake.sections.SECTIONS`), imported on first use:
+    ``check`` needs no renderer."""
+    from .sections import SECTIONS
+
     return SECTIONS
+
+
 TOP_KEYS = {"fail-on", "baseline", "rules", "overrides"}  # plus one table per options section
 OVERRIDE_KEYS = {"paths", "class", "rules", "check"}
 
@@ -142,7 +128,12 @@ class Config:
         return f"{self.path or 'options'} [{section}]"
 
     def relative(self, file: str | os.PathLike) -> str:
-        p = Path(file).resolve()
+        """``file`` relative to the config's folder (as override globs match it), or
+        absolute when it lies elsewhere; a symlink loop is taken as it is."""
+        try:
+            p = Path(file).resolve()
+        except (OSError, RuntimeError):  # a symlink loop (RuntimeError before Python 3.13)
+            p = Path(os.path.abspath(file))
         try:
             return p.relative_to(self.root.resolve()).as_posix()
         except ValueError:

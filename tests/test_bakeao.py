@@ -97,13 +97,13 @@ def test_bake_mesh_ao_calls_the_tracer_once_and_checks_what_it_returns():
 
 def test_cache_key_has_the_ao_options_where_they_bake_anything():
     off = BakeAOOptions(self_ao="off")
-    job = bake_mod.AssetJob("x.glb", (), bake_mod.Config(), bake_mod.BakeOptions(),
-                            bake_mod.OutlineOptions(), bakeao=off)
-    check = job.config.options("check")
+    job = bake_mod.AssetJob("x.glb", (), bake_mod.BakeOptions(), bake_mod.OutlineOptions(),
+                            bakeao=off)
+    check = job.check
     assert "bakeao" not in bake_mod._options_dict(job, check)
-    auto = bake_mod.AssetJob("x.glb", (), job.config, job.bake, job.outline)
+    auto = bake_mod.AssetJob("x.glb", (), job.bake, job.outline)
     assert bake_mod._options_dict(auto, check)["bakeao"]["self_ao"] == "auto"
-    baked = bake_mod.AssetJob("x.glb", (), job.config, job.bake, job.outline, concave=BAKE,
+    baked = bake_mod.AssetJob("x.glb", (), job.bake, job.outline, concave=BAKE,
                               bakeao=BakeAOOptions(samples=16, self_ao="off"))
     opts = bake_mod._options_dict(baked, check)
     assert opts["bakeao"] == {"samples": 16, "seed": 0, "self_ao": "off",

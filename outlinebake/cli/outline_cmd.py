@@ -10,7 +10,7 @@ from pathlib import Path
 
 from ..core.mesh import MESH_CLASSES
 from ..core.outline import OutlineOptions
-from ..core.regions import ConcaveOptions, mesh_outline
+from ..core.regions import ConcaveOptions
 from ..io.registry import write_scene
 from ._common import (EXIT_FINDINGS, EXIT_OK, add_common, add_option_flags, emit,
                       mesh_command_inputs)
@@ -61,8 +61,7 @@ def register(sub) -> None:
 
 
 def run(args: argparse.Namespace) -> int:
-    from ..core.check import check_mesh
-    from ..core.ladder import outline_ladder
+    from ..core.scene_outline import SceneOutlineOptions, iter_outlines
     from ..core.wrap import WrapOptions
     from ._common import apply_flags
 
@@ -72,21 +71,20 @@ def run(args: argparse.Namespace) -> int:
     if args.mesh_class:
         check_options = dataclasses.replace(check_options, mesh_class=args.mesh_class)
     cls = check_options.mesh_class
+    opts = SceneOutlineOptions(outline=options, concave=concave,
+                               repair=config.options("repair"),
+                               wrap=config.options("wrap", WrapOptions), check=check_options,
+                               strict=args.strict, undrawn=True)
     shells, reports = [], []
-    for mesh in scene.meshes:
-        if args.strict:
-            shell, rep = mesh_outline(mesh, options, concave)
-            rep = {**rep, "rung": rep["kind"]}
+    for mesh, out in zip(scene.meshes, iter_outlines(scene, opts)):
+        if args.strict and out.outline is not None:
+            rep = {**out.report, "rung": str(out.rung)}
         else:
-            out = outline_ladder(mesh, check_mesh(mesh, check_options), options, concave,
-                                 config.options("repair"), config.options("wrap", WrapOptions),
-                                 mesh_class=cls)
-            shell = out.outline if out.outline is not None else mesh.replace(
-                faces=mesh.faces[:0])
             rep = {"kind": "none", "inside_all": False, "closed": False, "extent": 0.0,
                    "faces_in": mesh.n_faces, "faces_out": 0, "mesh_class": cls,
                    **out.report, "rung": str(out.rung), "reason": out.reason}
-        shells.append(shell)
+        shells.append(out.outline if out.outline is not None
+                      else mesh.replace(faces=mesh.faces[:0]))
         reports.append({"mesh": mesh.name, **rep})
     ok = all(r["inside_all"] and r["closed"] for r in reports if r["rung"] != "none")
     written = ok or not args.strict
