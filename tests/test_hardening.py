@@ -252,7 +252,7 @@ def test_stale_temp_cleanup_leaves_a_live_runs_file_alone(tmp_path):
     try:
         dead = subprocess.Popen([sys.executable, "-c", "pass"])
         dead.wait()
-        from outlinebake.io.registry import _HOST, remove_stale_temps
+        from outlinebake.io.files import _HOST, remove_stale_temps
         theirs = tmp_path / f"{temp_prefix(target)}{_HOST}-{live.pid}-abc.outline.glb"
         stale = tmp_path / f"{temp_prefix(target)}{_HOST}-{dead.pid}-abc.outline.glb"
         other = tmp_path / f"{temp_prefix(target)}otherhost-{dead.pid}-abc.outline.glb"

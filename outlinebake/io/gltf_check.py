@@ -29,7 +29,7 @@ from urllib.parse import unquote
 import numpy as np
 
 from ..errors import ReadError
-from .registry import check_regular_file
+from .files import check_regular_file
 
 #: deepest node hierarchy read (a chain deeper than this is refused, not walked)
 MAX_NODE_DEPTH = 1000
@@ -391,7 +391,7 @@ def _buffer_bytes(path: Path, doc: dict, binary: bytes | None) -> list[bytes]:
         elif uri.startswith("data:"):
             out.append(_data_uri(uri, f"buffers[{i}].uri"))
         else:
-            from .registry import read_bytes
+            from .files import read_bytes
             out.append(read_bytes(_external(path, uri, f"buffers[{i}].uri")))
     return out
 

@@ -20,7 +20,8 @@ from ..core.mesh import Mesh, Node, Scene
 from ..errors import ReadError
 from .gltf_check import _parse_json, check_uris, prepare_gltf, split_glb
 from .gltf_write import write_gltf
-from .registry import Format, read_bytes, register_format
+from .files import read_bytes
+from .format import Format
 
 log = logging.getLogger(__name__)
 
@@ -274,12 +275,13 @@ def write_single(path: Path, scene: Scene) -> None:
     path.write_bytes(data.encode("utf-8") if isinstance(data, str) else data)
 
 
-for _name, _suffixes, _desc, _writer in [
+#: the formats this backend reads and writes (:mod:`outlinebake.io.registry` registers them)
+FORMATS = tuple(Format(name, suffixes, desc, reader=read_trimesh, writer=writer)
+                for name, suffixes, desc, writer in [
     ("gltf", (".gltf", ".glb"), "glTF 2.0, JSON + buffers or binary (trimesh reads, "
      "outlinebake writes)", write_gltf),
     ("obj", (".obj",), "Wavefront OBJ (trimesh)", write_single),
     ("ply", (".ply",), "Stanford PLY, ASCII or binary (trimesh)", write_single),
     ("stl", (".stl",), "STL, ASCII or binary (trimesh)", write_single),
     ("off", (".off",), "Object File Format (trimesh)", write_single),
-]:
-    register_format(Format(_name, _suffixes, _desc, reader=read_trimesh, writer=_writer))
+])

@@ -37,7 +37,7 @@ import numpy as np
 
 from ..core.mesh import Mesh, Node, Scene
 from ..errors import ReadError, WriteError
-from .registry import Format, register_format
+from .format import Format
 
 log = logging.getLogger(__name__)
 
@@ -819,6 +819,6 @@ def _export_usdz(layer: Any, path: Path) -> None:
             raise WriteError(path, "USD could not create the .usdz package")
 
 
-register_format(Format("usd", (".usd", ".usda", ".usdc", ".usdz"),
-                       "Universal Scene Description (usd-core)",
-                       reader=read_usd, writer=write_usd))
+#: the formats this backend reads and writes (:mod:`outlinebake.io.registry` registers them)
+FORMATS = (Format("usd", (".usd", ".usda", ".usdc", ".usdz"),
+                  "Universal Scene Description (usd-core)", reader=read_usd, writer=write_usd),)
