@@ -32,7 +32,7 @@ from ..core.check import FileReport, MeshReport, Severity
 from ..core.mesh import (Mesh, connected_components, edge_topology, face_cross,
                          transform_points, volumes_from_cross, weld)
 from .html_page import b64, page
-from .report_formats import _counts, _findings, display_path
+from ._report_common import _counts, _findings, display_path
 
 __all__ = ["MeshGeometry", "ReportGeometry", "report_geometry", "mesh_geometry",
            "render_html"]

@@ -30,7 +30,6 @@ from __future__ import annotations
 import hashlib
 import json
 import math
-import os
 import re
 import xml.etree.ElementTree as ET
 from pathlib import Path, PurePath
@@ -39,6 +38,7 @@ from urllib.parse import quote
 
 from .._version import __version__
 from ..core.check import RULES, FileReport, Finding, Location, MeshReport, Rule, Severity
+from ._report_common import _counts, _findings, display_path
 
 __all__ = ["FORMATS", "JSON_SCHEMA_VERSION", "render", "render_text", "render_json",
            "render_sarif", "render_junit", "render_github", "reports_from_json",
@@ -75,42 +75,6 @@ _ANSI_OK, _ANSI_BOLD, _ANSI_RESET = "\x1b[32m", "\x1b[1m", "\x1b[0m"
 
 
 # ----------------------------------------------------------------------------- helpers
-
-def display_path(path: str, root: Path | None = None) -> str:
-    """``path`` relative to ``root`` (default cwd) when inside it, with ``/`` separators.
-
-    Relative paths are taken as relative to the current directory. Paths
-    outside ``root`` are shown absolute.
-    """
-    root = Path.cwd() if root is None else Path(root)
-    p = Path(path)
-    if not p.is_absolute():
-        p = Path.cwd() / p
-    p = Path(os.path.normpath(p))
-    base = Path(os.path.normpath(root if root.is_absolute() else Path.cwd() / root))
-    for a, b in ((p, base), (_resolve(p), _resolve(base))):
-        try:
-            rel = a.relative_to(b)
-        except ValueError:
-            continue
-        return rel.as_posix() if rel.parts else "."
-    return PurePath(p).as_posix()
-
-
-def _resolve(p: Path) -> Path:
-    try:
-        return p.resolve()
-    except (OSError, RuntimeError):  # a symlink loop (RuntimeError before Python 3.13)
-        return p
-
-
-def _shown(f: Finding) -> bool:
-    return f.severity is not Severity.OFF
-
-
-def _findings(mesh: MeshReport) -> list[Finding]:
-    return [f for f in mesh.findings if _shown(f)]
-
 
 def _num(x: float) -> float:
     """A JSON-safe float (non-finite values become 0.0, as :mod:`check` does)."""
@@ -151,17 +115,6 @@ def _mesh_label(mesh: MeshReport) -> str:
 
 def _plural(n: int, word: str, plural: str | None = None) -> str:
     return f"{n} " + (word if n == 1 else plural or word + "s")
-
-
-def _counts(reports: Sequence[FileReport]) -> dict[str, int]:
-    c = {"files": len(reports), "unreadable": sum(1 for r in reports if r.error is not None),
-         "meshes": sum(len(r.meshes) for r in reports),
-         "error": 0, "warning": 0, "info": 0}
-    for r in reports:
-        for m in r.meshes:
-            for f in _findings(m):
-                c[f.severity.value] += 1
-    return c
 
 
 # ----------------------------------------------------------------------------- text
