@@ -26,6 +26,7 @@ nav:
   - CI guide: ci.md
   - Formats: formats.md
   - Troubleshooting: troubleshooting.md
+  - Architecture: architecture.md
 
 markdown_extensions:
   - toc:
