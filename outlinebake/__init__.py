@@ -24,7 +24,7 @@ from .core.repair import RepairOptions, RepairReport, repair_mesh
 from .errors import (ConfigError, InputError, MissingDependencyError, OutlinebakeError,
                      ReadError, RepairError, UnknownFormatError, WriteError)
 from .io import formats, read_scene, write_scene
-from .bake import AssetResult, BakeOptions, BakeRun
+from .bake import AssetResult, AssetStatus, BakeOptions, BakeRun
 from .bake import bake as bake_assets  # the module outlinebake.bake keeps its name
 
 __all__ = [
@@ -35,5 +35,5 @@ __all__ = [
     "UnknownFormatError", "WriteError", "formats", "read_scene", "write_scene",
     "IntegratedNormals", "NormalsOptions", "Offsets", "OffsetOptions", "integrated_normals",
     "vertex_offsets", "OutlineOptions", "OutlineReport", "measure_clearance", "outline_shell",
-    "AssetResult", "BakeOptions", "BakeRun", "bake_assets",
+    "AssetResult", "AssetStatus", "BakeOptions", "BakeRun", "bake_assets",
 ]

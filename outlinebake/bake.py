@@ -31,6 +31,7 @@ Jobs run in-process (``jobs=1``), in a process pool, or on a Dask cluster.
 from __future__ import annotations
 
 import dataclasses
+import enum
 import hashlib
 import json
 import logging
@@ -195,12 +196,26 @@ class AssetJob:
     wrap: WrapOptions = field(default_factory=WrapOptions)
 
 
+class AssetStatus(str, enum.Enum):
+    """What happened to an asset; the report writes the value (``"built"``, ...)."""
+
+    BUILT = "built"        #: its side-cars were written
+    CACHED = "cached"      #: the cache says its side-cars are up to date
+    FAILED = "failed"      #: nothing was written; ``error`` says why
+    PLANNED = "planned"    #: ``--dry-run``: it would be baked
+
+    def __str__(self) -> str:
+        return self.value
+
+    __format__ = str.__format__
+
+
 @dataclass
 class AssetResult:
-    """What happened to one asset. ``status``: built, cached, failed or planned."""
+    """What happened to one asset (``status``) and what it wrote and found."""
 
     source: str
-    status: str
+    status: AssetStatus
     outputs: list[str] = field(default_factory=list)
     error: str | None = None
     findings: list[dict] = field(default_factory=list)
@@ -230,11 +245,10 @@ class BakeRun:
 
     @property
     def failed(self) -> list[AssetResult]:
-        return [r for r in self.results if r.status == "failed"]
+        return [r for r in self.results if r.status is AssetStatus.FAILED]
 
     def summary(self) -> dict:
-        by = {s: sum(r.status == s for r in self.results)
-              for s in ("built", "cached", "failed", "planned")}
+        by = {s.value: sum(r.status is s for r in self.results) for s in AssetStatus}
         return {"assets": len(self.results), **by,
                 "meshes": sum(len(r.meshes) for r in self.results),
                 "faces_in": sum(r.faces_in for r in self.results),
@@ -254,7 +268,7 @@ def discover_sources(inputs: Iterable[str | os.PathLike]) -> tuple[list[tuple[Pa
                                                                      list[AssetResult]]:
     """Sources to bake as ``(file, base)`` pairs (see :func:`~outlinebake.batch.discover_inputs`)."""
     pairs, problems = discover_inputs(inputs, sidecars_ok=False)
-    return pairs, [AssetResult(s, "failed", error=reason) for s, reason in problems]
+    return pairs, [AssetResult(s, AssetStatus.FAILED, error=reason) for s, reason in problems]
 
 
 def sidecar_stem(source: Path) -> str:
@@ -434,18 +448,18 @@ def _cache_store(job: AssetJob, key: str) -> None:
 def bake_asset(job: AssetJob) -> AssetResult:
     """Bake one asset. Never raises for a bad asset: failures come back as data."""
     t0 = time.perf_counter()
-    result = AssetResult(job.source, "failed", outputs=list(job.outputs))
+    result = AssetResult(job.source, AssetStatus.FAILED, outputs=list(job.outputs))
     try:
         _bake_asset(job, result)
     except OutlinebakeError as exc:
-        result.status = "failed"
+        result.status = AssetStatus.FAILED
         result.error = exc.reason if isinstance(exc, ReadError) else str(exc)
     except KeyboardInterrupt:
         raise
     except Exception as exc:  # noqa: BLE001 - one broken asset must not stop the run
         log.debug("unexpected error baking %s", job.source, exc_info=True)
-        result.status, result.error = "failed", f"unexpected {type(exc).__name__}: {exc}"
-    if result.status == "failed":
+        result.status, result.error = AssetStatus.FAILED, f"unexpected {type(exc).__name__}: {exc}"
+    if result.status is AssetStatus.FAILED:
         result.outputs = []  # nothing was written for it
     result.seconds = round(time.perf_counter() - t0, 4)
     return result
@@ -458,7 +472,7 @@ def _bake_asset(job: AssetJob, result: AssetResult) -> None:
     options = _options_dict(job, check_options)
     key = _cache_key(full_hash, options)
     if not job.force and _cache_hit(job, key):
-        result.status = "cached"
+        result.status = AssetStatus.CACHED
         return
 
     scene = read_scene(src)
@@ -480,7 +494,7 @@ def _bake_asset(job: AssetJob, result: AssetResult) -> None:
     _write_outputs(job, scene, outlines, mesh_meta, provenance, src,
                    baked if tracer is not None else None)
     _cache_store(job, key)
-    result.status = "built"
+    result.status = AssetStatus.BUILT
 
 
 def _scene_outline_options(job: AssetJob, check_options) -> SceneOutlineOptions:
@@ -883,7 +897,7 @@ def bake(inputs: Iterable[str | os.PathLike], config: Config | None = None, *,
     if on_start:
         on_start(len(jobs))
     if dry_run:
-        return BakeRun(problems + [AssetResult(j.source, "planned", list(j.outputs))
+        return BakeRun(problems + [AssetResult(j.source, AssetStatus.PLANNED, list(j.outputs))
                                    for j in jobs], 0.0, workers)
     run = run_jobs(jobs, workers=workers, scheduler=scheduler, on_done=on_done)
     run.results = problems + run.results

@@ -203,6 +203,18 @@ def test_byte_identical_with_one_and_two_workers_and_cached_rerun(tmp_path):
     assert _tree_bytes(tmp_path / "o1") == a
 
 
+def test_status_is_an_enum_and_the_report_writes_its_string(tmp_path):
+    src = tmp_path / "c.glb"
+    write_scene(src, Scene.single(cube_mesh("c")))
+    run = bake([src])
+    assert run.results[0].status is bake_mod.AssetStatus.BUILT
+    doc = json.loads(json.dumps(run.to_dict()))
+    assert doc["assets"][0]["status"] == "built" and doc["summary"]["built"] == 1
+    assert [k for k in doc["summary"] if k in {s.value for s in bake_mod.AssetStatus}] == \
+        ["built", "cached", "failed", "planned"]
+    assert f"{bake([src]).results[0].status}" == "cached"
+
+
 def test_changed_source_or_options_rebuild(tmp_path):
     src = tmp_path / "c.glb"
     write_scene(src, Scene.single(cube_mesh("c")))
