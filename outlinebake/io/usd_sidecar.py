@@ -1,106 +1,11 @@
-"""USD outline side-cars (``NAME.outline.usda`` / ``NAME.outline.usdc``), DESIGN.md point 6.
+"""USD outline side-cars (``NAME.outline.usda`` / ``NAME.outline.usdc``).
 
-:func:`write_usd_sidecar` writes the closed outline shells of a scene's meshes
-as ``UsdGeom.Mesh`` prims (float32 points, triangles, ``subdivisionScheme =
-"none"``, ``orientation = "rightHanded"``, ``doubleSided = false``, an
-``extent``), with the tool's provenance in the layer's
-``customLayerData["outlinebake"]`` and each mesh's provenance in its outline
-prim's ``customData["outlinebake"]``. ``upAxis`` and ``metersPerUnit`` are
-copied from the scene. The same inputs give the same bytes (no timestamps,
-no temporary file names: the target may be an ``.outlinebake-tmp-...`` name).
-
-Two layouts, chosen by ``source_layer``:
-
-**Non-USD source** (glTF, OBJ, ...; ``source_layer=None``): a stand-alone
-stage. Every node path component is an ``Xform`` (names made USD-safe by
-:func:`~outlinebake.io.usd.usd_safe_path`); a node carries its transform
-relative to its nearest ancestor node as one ``xformOp:transform``, so the
-world transforms are the source's. Under each node that draws a mesh sits
-``<mesh name>_outline``, a Mesh with no transform of its own (the outline's
-points are in the node's space). A mesh drawn by one node is written in
-place. A mesh drawn by several nodes is written once, as
-``/_outline_prototypes/<mesh name>_outline`` under a ``class`` prim (abstract:
-not drawn, not traversed), and every node's outline prim is an
-``instanceable`` Mesh that references it. USD composes each instance from
-the one stored spec, and :func:`~outlinebake.io.read_scene` reads the
-instances back as one mesh placed by N nodes. (The instance prim is the
-gprim itself, so Hydra draws N gprims sharing one set of arrays rather than
-a hardware-instanced prototype; that keeps every outline prim a Mesh named
-``*_outline`` directly under its node, and the file stores it once.)
-
-**USD source** (``source_layer`` is the source file as the caller names it):
-an *override* layer over the source's own prim paths. It does not sublayer
-the source; the user composes the two::
-
-    #usda 1.0
-    (
-        subLayers = [@Teapot.outline.usda@, @Teapot.usd@]
-    )
-
-(or adds ``@Teapot.outline.usda@`` to the source's own ``subLayers``). For
-every source Mesh prim ``/A/B/Geo`` the side-car holds ``over "A"``,
-``over "B"`` and a ``def Mesh "Geo_outline"`` as a *sibling* of the source
-mesh (USD advises against children of gprims, and renderers may ignore
-them), carrying a copy of the source mesh's own local transform as one
-``xformOp:transform`` (``!resetXformStack!`` kept when the source resets
-it). The sibling's world transform is therefore the source mesh's, and it
-moves with ``/A/B`` when the scene around it is edited. Also copied from
-the mesh prim, when authored there: ``purpose`` and ``visibility`` (default
-time), so that an outline is drawn exactly when its mesh is.
-
-Where the source mesh only exists through a variant selection on an
-ancestor (the Teapot's ``modelVariant = "Utah"`` picks the geometry inside
-its payload), the outline is authored inside the *same variant* of that
-ancestor (``over "Teapot" { variantSet "modelVariant" = { "Utah" { def Mesh
-"Geometry_outline" } } }``): switching the variant hides the outline that
-no longer fits instead of leaving a wrong one. Only variants whose
-opinions define the mesh prim or author its points, topology or transform
-count; a shading variant that only binds materials does not.
-
-Sibling names avoid every child the composed source already has
-(``Geo_outline_1`` if ``Geo_outline`` is taken). The source is opened (all
-payloads loaded, default variants, like the reader) to find the mesh
-prims' parents, transforms, variants and free names; it must still exist.
-
-Instancing in a USD source: a node inside a native instance or a
-``PointInstancer`` (its path is an instance proxy or a synthetic
-``.../instance_<i>/...`` path) cannot be reached by an ``over``. Its outline
-is put next to the *prototype* mesh (``mesh.metadata["prim_path"]``) when
-that is an ordinary prim, once, e.g. beside a point instancer's prototype
-geometry, so every instance draws it. A native instance's prototype is
-``/__Prototype_N/...``, which no layer can address; but when the instance
-is composed from a prim of the source's own layer stack (an internal
-reference or an inherited ``class``, e.g. ``references = </Protos/Tree>``)
-the outline is put beside *that* prim's mesh, and since the side-car joins
-the same layer stack, every instance composes it (as an instance proxy).
-Nodes that none of this reaches (instances of another file's prim; a mesh
-that is itself the root prim a point instancer targets, whose sibling would
-not be instanced) are skipped with a warning and listed in
-``customLayerData["outlinebake"]["skipped"]``. Instanceable Mesh prims
-(the instance *is* the gprim) are ordinary prims: each gets its sibling,
-all referencing one stored prototype as above.
-
-Baked AO (``--concave bake``): ``ao[i]``, when given, is a mesh holding the
-welded geometry of ``scene.meshes[i]`` with its ray-traced accessibility as
-the grey ``COLOR_0`` attribute (:class:`~outlinebake.core.bakeao.BakedAO`).
-It is written as a Mesh prim ``<mesh name>_ao`` beside each
-``<mesh name>_outline`` (same parent, same transform, same instancing: a
-shared mesh's AO is stored once under the prototypes ``class`` and
-referenced), holding that geometry and ``float[] primvars:ambientOcclusion``
-with ``vertex`` interpolation (one value per point, 1 = unoccluded), with the
-AO mesh's ``extras["outlinebake"]`` (source mesh, samples, seed, radius) as
-its ``customData["outlinebake"]``. The prim has ``purpose = "guide"``: it
-carries data keyed to the source surface and would z-fight with the source if
-drawn (its ``visibility`` is copied from the source mesh like the outline's).
-
-Limits: transforms, visibility and variant selections are those of the
-default time code and of the bake; an animated source transform is copied
-as its default-time matrix. A variant set on the mesh prim itself (one
-that swaps its points) cannot hold a sibling, so that outline stays when
-the variant is switched. Provenance values are converted to USD
-dictionary values: ``None`` is dropped, lists of numbers/strings/bools
-become typed arrays, other lists (of dicts, nested, mixed) are stored as a
-JSON string.
+:func:`write_usd_sidecar` writes the closed outline shells (and baked AO) of a
+scene's meshes: for a non-USD source a stand-alone stage mirroring its node
+hierarchy (:func:`_author_hierarchy`), for a USD source an override layer that
+composes over the source's own prim paths (:func:`_author_overrides`). The
+layout, the instancing and variant rules and the limits are described in
+``docs/sidecars.md`` (section "USD").
 """
 
 from __future__ import annotations
@@ -142,7 +47,7 @@ _GEOMETRY_PROPS = ("points", "faceVertexCounts", "faceVertexIndices", "holeIndic
 
 
 def usd_dict_value(value: Any) -> Any:
-    """A JSON-like value as something a ``VtDictionary`` holds (see the module notes).
+    """A JSON-like value as something a ``VtDictionary`` holds (see docs/sidecars.md).
 
     Returns ``None`` for ``None`` (the caller drops it).
     """
@@ -347,7 +252,7 @@ def write_usd_sidecar(path: Path, scene: Scene, outlines: Sequence[Mesh | None],
                       provenance: dict, mesh_provenance: Sequence[dict | None],
                       source_layer: str | None = None,
                       ao: Sequence[Mesh | None] | None = None) -> None:
-    """Write the outline side-car of ``scene`` at exactly ``path`` (see the module notes).
+    """Write the outline side-car of ``scene`` at exactly ``path`` (see docs/sidecars.md).
 
     Parameters
     ----------
@@ -774,7 +679,7 @@ def _author_overrides(layer: Any, scene: Scene, stage: Any, outlines: Sequence[M
             ao_spec.typeName = "Mesh"
             if pl.reset or not np.array_equal(pl.transform, np.eye(4)):
                 _author_transform(ao_spec, pl.transform, pl.reset)
-            if "visibility" in pl.copied:       # purpose stays "guide" (see the module notes)
+            if "visibility" in pl.copied:       # purpose stays "guide" (see docs/sidecars.md)
                 _schema_attr(ao_spec, "visibility", pl.copied["visibility"])
             _author_outline(ao_spec, pl.mesh, ao[pl.mesh], _ao_info(ao[pl.mesh]),
                             drawn[pl.mesh] > 1, prototypes, kind="ao")
