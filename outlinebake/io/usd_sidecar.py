@@ -289,9 +289,27 @@ def write_usd_sidecar(path: Path, scene: Scene, outlines: Sequence[Mesh | None],
         When the suffix is not a USD layer suffix, the scene's up axis is not
         Y or Z, the USD source cannot be opened, or the file cannot be written.
     """
-    from pxr import Sdf, Tf, Usd, UsdGeom
+    from pxr import Tf
 
     path = Path(path)
+    ao, suffix, up = _checked_inputs(path, scene, outlines, mesh_provenance, ao)
+    with _diagnostics():
+        try:
+            layer = _sidecar_layer(path, scene, outlines, provenance, mesh_provenance,
+                                   source_layer, ao)
+            _export(layer, path, scene, suffix, up)
+        except Tf.ErrorException as exc:
+            raise WriteError(path, f"USD could not write the side-car: {_pxr_reason(exc)}") \
+                from None
+        except ValueError as exc:
+            raise WriteError(path, f"USD could not write the side-car: {exc}") from None
+
+
+def _checked_inputs(path: Path, scene: Scene, outlines: Sequence[Mesh | None],
+                    mesh_provenance: Sequence[dict | None],
+                    ao: Sequence[Mesh | None] | None) -> tuple[list[Mesh | None], str, str]:
+    """Validate :func:`write_usd_sidecar`'s inputs: the AO list (one per mesh), the
+    lower-case suffix and the up axis."""
     n = len(scene.meshes)
     if len(outlines) != n or len(mesh_provenance) != n:
         raise ValueError(f"write_usd_sidecar: {len(outlines)} outlines and "
@@ -314,35 +332,42 @@ def write_usd_sidecar(path: Path, scene: Scene, outlines: Sequence[Mesh | None],
             col = a.attributes.get(AO_ATTRIBUTE)
             if col is None or len(col) != a.n_vertices:
                 raise ValueError(f"write_usd_sidecar: AO mesh {a.name!r} has no {AO_ATTRIBUTE}")
+    return ao, suffix, up
 
-    with _diagnostics():
-        try:
-            layer = Sdf.Layer.CreateAnonymous(".usda")
-            infos = [usd_dict_value(p) if p else None for p in mesh_provenance]
-            if source_layer is None:
-                default, skipped = _author_hierarchy(layer, scene, outlines, infos, path, ao)
-            else:
-                source = _open_source(scene, source_layer, path)
-                default, skipped = _author_overrides(layer, scene, source, outlines, infos, path,
-                                                     ao)
-            data = usd_dict_value(dict(provenance or {})) or {}
-            if skipped:
-                data["skipped"] = usd_dict_value(sorted(set(skipped)))
-            layer.customLayerData = {CUSTOM_KEY: data}
-            layer.documentation = _documentation(source_layer)
-            if default:
-                layer.defaultPrim = default
-            stage = Usd.Stage.Open(layer)
-            UsdGeom.SetStageUpAxis(stage, UsdGeom.Tokens.y if up == "Y" else UsdGeom.Tokens.z)
-            UsdGeom.SetStageMetersPerUnit(stage, float(scene.meters_per_unit))
-            args = {"format": "usdc"} if suffix == ".usd" else {}
-            if not layer.Export(str(path), args=args):
-                raise WriteError(path, "USD could not write the layer")
-        except Tf.ErrorException as exc:
-            raise WriteError(path, f"USD could not write the side-car: {_pxr_reason(exc)}") \
-                from None
-        except ValueError as exc:
-            raise WriteError(path, f"USD could not write the side-car: {exc}") from None
+
+def _sidecar_layer(path: Path, scene: Scene, outlines: Sequence[Mesh | None],
+                   provenance: dict, mesh_provenance: Sequence[dict | None],
+                   source_layer: str | None, ao: Sequence[Mesh | None]) -> Any:
+    """The side-car as an anonymous layer: the prims, the provenance, the default prim."""
+    from pxr import Sdf
+
+    layer = Sdf.Layer.CreateAnonymous(".usda")
+    infos = [usd_dict_value(p) if p else None for p in mesh_provenance]
+    if source_layer is None:
+        default, skipped = _author_hierarchy(layer, scene, outlines, infos, path, ao)
+    else:
+        source = _open_source(scene, source_layer, path)
+        default, skipped = _author_overrides(layer, scene, source, outlines, infos, path, ao)
+    data = usd_dict_value(dict(provenance or {})) or {}
+    if skipped:
+        data["skipped"] = usd_dict_value(sorted(set(skipped)))
+    layer.customLayerData = {CUSTOM_KEY: data}
+    layer.documentation = _documentation(source_layer)
+    if default:
+        layer.defaultPrim = default
+    return layer
+
+
+def _export(layer: Any, path: Path, scene: Scene, suffix: str, up: str) -> None:
+    """Stage metrics (up axis, metres per unit) on ``layer``, then write it at ``path``."""
+    from pxr import Usd, UsdGeom
+
+    stage = Usd.Stage.Open(layer)
+    UsdGeom.SetStageUpAxis(stage, UsdGeom.Tokens.y if up == "Y" else UsdGeom.Tokens.z)
+    UsdGeom.SetStageMetersPerUnit(stage, float(scene.meters_per_unit))
+    args = {"format": "usdc"} if suffix == ".usd" else {}
+    if not layer.Export(str(path), args=args):
+        raise WriteError(path, "USD could not write the layer")
 
 
 def _documentation(source_layer: str | None) -> str:
@@ -597,45 +622,79 @@ def _author_overrides(layer: Any, scene: Scene, stage: Any, outlines: Sequence[M
                       infos: Sequence[Any], where: Path,
                       ao: Sequence[Mesh | None] | None = None) -> tuple[str | None, list[str]]:
     """Over prims along each source mesh's path (``stage``: the source), outlines beside."""
-    from pxr import Sdf, UsdGeom
+    placements, skipped = _place_overrides(scene, stage, outlines, ao)
+    if skipped:
+        log.warning("%s: no outline override for %d instanced node(s): no ordinary prim of "
+                    "the source's layer stack composes them (an instance of another file's "
+                    "prim, or a mesh that is itself a point-instancer prototype); skipped: "
+                    "%s", where, len(skipped), ", ".join(sorted(skipped)[:5])
+                    + (" ..." if len(skipped) > 5 else ""))
+    drawn = Counter(p.mesh for p in placements)
+    roots = {p.GetName() for p in stage.GetPseudoRoot().GetAllChildren()}
+    prototypes = _Prototypes(layer, roots)
+    for pl in sorted(placements, key=lambda p: (str(p.parent), p.name)):
+        _author_placement(layer, pl, outlines, infos, ao, drawn[pl.mesh] > 1, prototypes)
+    return _override_default_prim(layer, stage, prototypes), skipped
 
-    cache = UsdGeom.XformCache()
-    placements: list[_Placement] = []
-    skipped: list[str] = []
-    via_prototype: set[str] = set()
-    names: dict[str, set[str]] = {}               # source parent path -> names taken
-    placed: set[str] = set()                      # source mesh prims that have their outline
 
-    def place(prim: Any, world: np.ndarray, mesh: int) -> None:
-        if str(prim.GetPath()) in placed:
+class _Placer:
+    """Where each outline of an override side-car goes: one :class:`_Placement` per source
+    mesh prim, its sibling names free among the composed parent's children."""
+
+    def __init__(self, ao: Sequence[Mesh | None] | None) -> None:
+        from pxr import UsdGeom
+
+        self.ao = ao
+        self.cache = UsdGeom.XformCache()
+        self.placements: list[_Placement] = []
+        self.names: dict[str, set[str]] = {}      # source parent path -> names taken
+        self.placed: set[str] = set()             # source mesh prims that have their outline
+
+    def world(self, prim: Any) -> np.ndarray:
+        return _col(self.cache.GetLocalToWorldTransform(prim))
+
+    def place(self, prim: Any, world: np.ndarray, mesh: int) -> None:
+        from pxr import UsdGeom
+
+        if str(prim.GetPath()) in self.placed:
             return
-        placed.add(str(prim.GetPath()))
+        self.placed.add(str(prim.GetPath()))
         parent = prim.GetParent()
         reset = bool(UsdGeom.Xformable(prim).GetResetXformStack())
         if reset or parent.IsPseudoRoot():
             local = world
         else:
-            pw = _col(cache.GetLocalToWorldTransform(parent))
             try:
-                local = np.linalg.solve(pw, world)
+                local = np.linalg.solve(self.world(parent), world)
             except np.linalg.LinAlgError:
                 local, reset = world, True        # a singular parent: place in world space
         key = str(parent.GetPath())
-        if key not in names:
-            names[key] = set(parent.GetAllChildrenNames())
-        name = _outline_name(_safe_name(prim.GetName()) + OUTLINE_SUFFIX, names[key])
-        ao_name = (_outline_name(_safe_name(prim.GetName()) + AO_SUFFIX, names[key])
-                   if ao is not None and ao[mesh] is not None else None)
-        placements.append(_Placement(str(prim.GetPath()), _variant_parent(prim), name,
-                                     local, reset, mesh, _copied_opinions(prim), ao_name))
+        if key not in self.names:
+            self.names[key] = set(parent.GetAllChildrenNames())
+        name = _outline_name(_safe_name(prim.GetName()) + OUTLINE_SUFFIX, self.names[key])
+        ao_name = (_outline_name(_safe_name(prim.GetName()) + AO_SUFFIX, self.names[key])
+                   if self.ao is not None and self.ao[mesh] is not None else None)
+        self.placements.append(_Placement(str(prim.GetPath()), _variant_parent(prim), name,
+                                          local, reset, mesh, _copied_opinions(prim), ao_name))
 
+
+def _place_overrides(scene: Scene, stage: Any, outlines: Sequence[Mesh | None],
+                     ao: Sequence[Mesh | None] | None) -> tuple[list[_Placement], list[str]]:
+    """The placements of every drawn outline, and the node paths none of the rules reach:
+    the node's own mesh prim, else its prototype's, else the prim its instance is composed
+    from (see docs/sidecars.md)."""
+    from pxr import Sdf
+
+    placer = _Placer(ao)
+    skipped: list[str] = []
+    via_prototype: set[str] = set()
     for node in sorted(scene.nodes, key=lambda nd: nd.path):
         if node.mesh is None or outlines[node.mesh] is None:
             continue
         prim = stage.GetPrimAtPath(node.path) if Sdf.Path.IsValidPathString(node.path) \
             else None
         if _reachable(prim):
-            place(prim, np.asarray(node.transform), node.mesh)
+            placer.place(prim, np.asarray(node.transform), node.mesh)
             continue
         proto_path = str(scene.meshes[node.mesh].metadata.get("prim_path") or "")
         if proto_path in via_prototype:
@@ -644,52 +703,54 @@ def _author_overrides(layer: Any, scene: Scene, stage: Any, outlines: Sequence[M
             else None
         if _reachable(proto) and not _point_instancer_root(proto):
             via_prototype.add(proto_path)
-            place(proto, _col(cache.GetLocalToWorldTransform(proto)), node.mesh)
+            placer.place(proto, placer.world(proto), node.mesh)
             continue
         origin = _instance_origin(stage, node.path)
         if origin is not None:
             if str(origin.GetPath()) not in via_prototype:
                 via_prototype.add(str(origin.GetPath()))
-                place(origin, _col(cache.GetLocalToWorldTransform(origin)), node.mesh)
+                placer.place(origin, placer.world(origin), node.mesh)
             continue
         skipped.append(node.path)
-    if skipped:
-        log.warning("%s: no outline override for %d instanced node(s): no ordinary prim of "
-                    "the source's layer stack composes them (an instance of another file's "
-                    "prim, or a mesh that is itself a point-instancer prototype); skipped: "
-                    "%s", where, len(skipped), ", ".join(sorted(skipped)[:5])
-                    + (" ..." if len(skipped) > 5 else ""))
+    return placer.placements, skipped
 
-    drawn = Counter(p.mesh for p in placements)
-    roots = {p.GetName() for p in stage.GetPseudoRoot().GetAllChildren()}
-    prototypes = _Prototypes(layer, roots)
-    for pl in sorted(placements, key=lambda p: (str(p.parent), p.name)):
-        spec = Sdf.CreatePrimInLayer(layer, pl.parent.AppendChild(pl.name))
-        spec.specifier = Sdf.SpecifierDef
-        spec.typeName = "Mesh"
+
+def _author_placement(layer: Any, pl: _Placement, outlines: Sequence[Mesh | None],
+                      infos: Sequence[Any], ao: Sequence[Mesh | None] | None, shared: bool,
+                      prototypes: _Prototypes) -> None:
+    """The outline Mesh of one placement (and its baked-AO sibling, when it has one)."""
+    from pxr import Sdf
+
+    spec = Sdf.CreatePrimInLayer(layer, pl.parent.AppendChild(pl.name))
+    spec.specifier = Sdf.SpecifierDef
+    spec.typeName = "Mesh"
+    if pl.reset or not np.array_equal(pl.transform, np.eye(4)):
+        _author_transform(spec, pl.transform, pl.reset)
+    for name, value in sorted(pl.copied.items()):
+        _schema_attr(spec, name, value)
+    _author_outline(spec, pl.mesh, outlines[pl.mesh], infos[pl.mesh], shared, prototypes)
+    if pl.ao_name is not None and ao is not None:
+        ao_spec = Sdf.CreatePrimInLayer(layer, pl.parent.AppendChild(pl.ao_name))
+        ao_spec.specifier = Sdf.SpecifierDef
+        ao_spec.typeName = "Mesh"
         if pl.reset or not np.array_equal(pl.transform, np.eye(4)):
-            _author_transform(spec, pl.transform, pl.reset)
-        for name, value in sorted(pl.copied.items()):
-            _schema_attr(spec, name, value)
-        _author_outline(spec, pl.mesh, outlines[pl.mesh], infos[pl.mesh], drawn[pl.mesh] > 1,
-                        prototypes)
-        if pl.ao_name is not None and ao is not None:
-            ao_spec = Sdf.CreatePrimInLayer(layer, pl.parent.AppendChild(pl.ao_name))
-            ao_spec.specifier = Sdf.SpecifierDef
-            ao_spec.typeName = "Mesh"
-            if pl.reset or not np.array_equal(pl.transform, np.eye(4)):
-                _author_transform(ao_spec, pl.transform, pl.reset)
-            if "visibility" in pl.copied:       # purpose stays "guide" (see docs/sidecars.md)
-                _schema_attr(ao_spec, "visibility", pl.copied["visibility"])
-            _author_outline(ao_spec, pl.mesh, ao[pl.mesh], _ao_info(ao[pl.mesh]),
-                            drawn[pl.mesh] > 1, prototypes, kind="ao")
+            _author_transform(ao_spec, pl.transform, pl.reset)
+        if "visibility" in pl.copied:       # purpose stays "guide" (see docs/sidecars.md)
+            _schema_attr(ao_spec, "visibility", pl.copied["visibility"])
+        _author_outline(ao_spec, pl.mesh, ao[pl.mesh], _ao_info(ao[pl.mesh]), shared,
+                        prototypes, kind="ao")
+
+
+def _override_default_prim(layer: Any, stage: Any, prototypes: _Prototypes) -> str | None:
+    """The source's default prim (an empty ``over`` when no outline sits under it), else the
+    side-car's first root prim that is not the prototypes' ``class``."""
+    from pxr import Sdf
 
     default_prim = stage.GetDefaultPrim()
     if default_prim:
         default = default_prim.GetName()
         if not layer.GetPrimAtPath("/" + default):
             Sdf.CreatePrimInLayer(layer, Sdf.Path("/" + default))     # an empty over
-    else:
-        tops = [p.name for p in layer.rootPrims if p.name != prototypes.root_name]
-        default = tops[0] if tops else None
-    return default, skipped
+        return default
+    tops = [p.name for p in layer.rootPrims if p.name != prototypes.root_name]
+    return tops[0] if tops else None
