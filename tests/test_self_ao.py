@@ -86,7 +86,7 @@ def _recall(outlines: Scene, scene: Scene, *, self_ao: bool) -> list[dict]:
                  render=RenderOptions(width=200, height=136, radius=RADIUS, self_ao=self_ao),
                  options=VerifyOptions(reference=True, repeat=1, reference_samples=32,
                                        min_recall=0.0))
-    return [{**v.reference["mask"], **v.geometric} for v in rep.views]
+    return [{**v.reference["mask"], **v.geometric.to_dict()} for v in rep.views]
 
 
 def test_the_mask_covers_the_sheets_own_occlusion_from_both_sides():

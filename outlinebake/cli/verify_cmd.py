@@ -4,7 +4,6 @@ from __future__ import annotations
 
 import argparse
 import json
-import sys
 
 from ..render.verify import VerifyOptions
 from ._common import (EXIT_FINDINGS, EXIT_OK, add_common, add_option_flags, apply_flags,
@@ -87,13 +86,13 @@ def format_text(report) -> str:
             f"{m['precision']:.3f}, missed occlusion {_pct(m['missed_occlusion'])}, inside no "
             f"outline {_pct(m['outside_outlines'])}; masked vs "
             f"full AO max {e['max_abs']:.3g} rmse {e['rmse']:.3g}; masked/full AO time "
-            f"{t['masked_over_full']}, OdSSAO frame/full AO {t['odssao_frame_over_full']}; "
-            f"with the blur: masked/full blur {t['blur_masked_over_full']}, OdSSAO frame/full "
-            f"AO {t['odssao_blurred_over_full_blurred']}")
-        if v.geometric and v.geometric["samples"]:
+            f"{t.masked_over_full}, OdSSAO frame/full AO {t.odssao_frame_over_full}; "
+            f"with the blur: masked/full blur {t.blur_masked_over_full}, OdSSAO frame/full "
+            f"AO {t.odssao_blurred_over_full_blurred}")
+        if v.geometric and v.geometric.samples:
             g = v.geometric
-            lines.append(f"    geometric check on {g['samples']} pixels: mask agrees "
-                         f"{_pct(g['agreement'])}, count agrees {_pct(g['count_agreement'])}")
+            lines.append(f"    geometric check on {g.samples} pixels: mask agrees "
+                         f"{_pct(g.agreement)}, count agrees {_pct(g.count_agreement)}")
         passes = ", ".join(f"{k} {p['ms']:.2f}" for k, p in v.passes.items())
         lines.append(f"    passes (median ms): {passes}")
         if v.reference:

@@ -161,35 +161,13 @@ def raytraced_ao(vertices: np.ndarray, faces: np.ndarray, points: np.ndarray,
         and ``allow_slow`` is false, or the slow fallback's ``rtree`` is
         missing too.
     """
-    v = _array(vertices, "vertices", 3)
-    f = _array(faces, "faces", 3, integer=True)
-    p = _array(points, "points", 3)
-    n = _array(normals, "normals", 3)
-    if n.shape != p.shape:
-        raise InputError(f"normals has shape {n.shape}, points has {p.shape}")
-    if not np.isfinite(v).all():
-        raise InputError("vertices hold NaN or infinite coordinates")
-    if not np.isfinite(p).all():
-        raise InputError("points hold NaN or infinite coordinates")
-    if f.size and (f.min() < 0 or f.max() >= len(v)):
-        raise InputError(f"faces index outside 0..{len(v) - 1}")
-    try:
-        radius = float(radius)
-    except (TypeError, ValueError) as exc:
-        raise InputError(f"radius must be a number, got {radius!r}") from exc
-    if not (np.isfinite(radius) and radius > 0):
-        raise InputError(f"radius must be positive and finite, got {radius!r}")
+    v, f, p, n = _checked_arrays(vertices, faces, points, normals)
+    radius = _checked_radius(radius)
     samples = _positive_int(samples, "samples")
     chunk = _positive_int(chunk, "chunk")
     if isinstance(seed, bool) or not isinstance(seed, (int, np.integer)) or seed < 0:
         raise InputError(f"seed must be a non-negative integer, got {seed!r}")
-    if bias is not None:
-        try:
-            bias = float(bias)
-        except (TypeError, ValueError) as exc:
-            raise InputError(f"bias must be a number, got {bias!r}") from exc
-        if not (np.isfinite(bias) and bias >= 0):
-            raise InputError(f"bias must be finite and >= 0, got {bias!r}")
+    bias = _checked_bias(bias)
 
     intersector_cls = _intersector_class(allow_slow)
 
@@ -214,29 +192,15 @@ def raytraced_ao(vertices: np.ndarray, faces: np.ndarray, points: np.ndarray,
 
     vc = v - centre
     pc = p - centre
-
-    # Normalise without overflow: divide by the largest component first.
-    finite = np.isfinite(n).all(axis=1)
-    peak = np.zeros(count)
-    peak[finite] = np.abs(n[finite]).max(axis=1)
-    idx = np.flatnonzero(peak > 0)
+    idx, unit = _unit_normals(n)
     if idx.size == 0:
         return out.astype(np.float32)
-    unit = n[idx] / peak[idx, None]
-    unit /= np.sqrt(np.einsum("ij,ij->i", unit, unit))[:, None]  # length in [1, sqrt 3]
 
     import trimesh
 
     mesh = trimesh.Trimesh(vertices=vc, faces=f, process=False, validate=False)
     intersector = intersector_cls(mesh)
-
-    tri = vc[f]  # (F, 3, 3)
-    v0 = tri[:, 0]
-    e1 = tri[:, 1] - v0
-    e2 = tri[:, 2] - v0
-    plane_n = np.cross(e1, e2)  # unnormalised
-    plane_len = np.sqrt(np.einsum("ij,ij->i", plane_n, plane_n))
-    centroid = tri.mean(axis=1)
+    planes = _Planes(vc[f])
 
     k = np.arange(samples, dtype=np.float64)
     base = np.stack([(k + 0.5) / samples, np.mod(k * _GOLDEN, 1.0)], axis=1)  # (S, 2)
@@ -246,14 +210,7 @@ def raytraced_ao(vertices: np.ndarray, faces: np.ndarray, points: np.ndarray,
         sel = idx[start:start + per_chunk]
         nrm = unit[start:start + per_chunk]  # (M, 3)
         m = len(sel)
-        u = np.mod(base[None, :, :] + shifts[sel][:, None, :], 1.0)  # (M, S, 2)
-        r = np.sqrt(u[..., 0])
-        phi = 2.0 * np.pi * u[..., 1]
-        lx, ly = r * np.cos(phi), r * np.sin(phi)
-        lz = np.sqrt(np.maximum(1.0 - u[..., 0], 0.0))
-        t_axis, b_axis = _onb(nrm)
-        dirs = (lx[..., None] * t_axis[:, None, :] + ly[..., None] * b_axis[:, None, :]
-                + lz[..., None] * nrm[:, None, :]).reshape(m * samples, 3)
+        dirs = _hemisphere_directions(base, shifts[sel], nrm)
         origins = np.repeat(pc[sel] + bias * nrm, samples, axis=0)
 
         with np.errstate(all="ignore"):  # third-party internals; our own math is guarded
@@ -261,18 +218,100 @@ def raytraced_ao(vertices: np.ndarray, faces: np.ndarray, points: np.ndarray,
         hit = hit_tri >= 0
         occluded = np.zeros(m * samples, dtype=bool)
         if hit.any():
-            ht = hit_tri[hit]
-            o, d = origins[hit], dirs[hit]
-            pn = plane_n[ht]
-            denom = np.einsum("ij,ij->i", d, pn)
-            num = np.einsum("ij,ij->i", v0[ht] - o, pn)
-            flat = np.abs(denom) > 1e-12 * plane_len[ht]
-            dist = np.empty(len(ht))
-            dist[flat] = num[flat] / denom[flat]
-            # Edge-on or degenerate triangle: distance to its centroid along the ray.
-            dist[~flat] = np.einsum("ij,ij->i", centroid[ht[~flat]] - o[~flat], d[~flat])
-            occluded[hit] = dist <= radius
+            occluded[hit] = planes.distance(hit_tri[hit], origins[hit], dirs[hit]) <= radius
         blocked = occluded.reshape(m, samples).sum(axis=1)
         out[sel] = 1.0 - blocked / samples
 
     return out.astype(np.float32)
+
+
+def _checked_arrays(vertices: object, faces: object, points: object,
+                    normals: object) -> tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray]:
+    """:func:`raytraced_ao`'s arrays as float64 / int64, their shapes, finiteness and
+    indices checked."""
+    v = _array(vertices, "vertices", 3)
+    f = _array(faces, "faces", 3, integer=True)
+    p = _array(points, "points", 3)
+    n = _array(normals, "normals", 3)
+    if n.shape != p.shape:
+        raise InputError(f"normals has shape {n.shape}, points has {p.shape}")
+    if not np.isfinite(v).all():
+        raise InputError("vertices hold NaN or infinite coordinates")
+    if not np.isfinite(p).all():
+        raise InputError("points hold NaN or infinite coordinates")
+    if f.size and (f.min() < 0 or f.max() >= len(v)):
+        raise InputError(f"faces index outside 0..{len(v) - 1}")
+    return v, f, p, n
+
+
+def _checked_radius(radius: object) -> float:
+    try:
+        r = float(radius)  # type: ignore[arg-type]
+    except (TypeError, ValueError) as exc:
+        raise InputError(f"radius must be a number, got {radius!r}") from exc
+    if not (np.isfinite(r) and r > 0):
+        raise InputError(f"radius must be positive and finite, got {r!r}")
+    return r
+
+
+def _checked_bias(bias: object) -> float | None:
+    if bias is None:
+        return None
+    try:
+        b = float(bias)  # type: ignore[arg-type]
+    except (TypeError, ValueError) as exc:
+        raise InputError(f"bias must be a number, got {bias!r}") from exc
+    if not (np.isfinite(b) and b >= 0):
+        raise InputError(f"bias must be finite and >= 0, got {b!r}")
+    return b
+
+
+def _unit_normals(n: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+    """The indices of the usable normals (finite, not zero) and those normals made unit,
+    without overflow: divided by their largest component first."""
+    finite = np.isfinite(n).all(axis=1)
+    peak = np.zeros(len(n))
+    peak[finite] = np.abs(n[finite]).max(axis=1)
+    idx = np.flatnonzero(peak > 0)
+    unit = n[idx] / peak[idx, None]
+    unit /= np.sqrt(np.einsum("ij,ij->i", unit, unit))[:, None]  # length in [1, sqrt 3]
+    return idx, unit
+
+
+def _hemisphere_directions(base: np.ndarray, shifts: np.ndarray,
+                           nrm: np.ndarray) -> np.ndarray:
+    """The (M * S, 3) cosine-weighted ray directions of M points: the lattice ``base``
+    (S, 2) rotated by each point's ``shifts`` (M, 2), around its unit normal ``nrm``."""
+    m, samples = len(nrm), len(base)
+    u = np.mod(base[None, :, :] + shifts[:, None, :], 1.0)  # (M, S, 2)
+    r = np.sqrt(u[..., 0])
+    phi = 2.0 * np.pi * u[..., 1]
+    lx, ly = r * np.cos(phi), r * np.sin(phi)
+    lz = np.sqrt(np.maximum(1.0 - u[..., 0], 0.0))
+    t_axis, b_axis = _onb(nrm)
+    return (lx[..., None] * t_axis[:, None, :] + ly[..., None] * b_axis[:, None, :]
+            + lz[..., None] * nrm[:, None, :]).reshape(m * samples, 3)
+
+
+class _Planes:
+    """The triangles' planes, for hit distances in float64 (Embree's are float32)."""
+
+    def __init__(self, tri: np.ndarray) -> None:
+        self.v0 = tri[:, 0]                                  # tri: (F, 3, 3)
+        e1 = tri[:, 1] - self.v0
+        e2 = tri[:, 2] - self.v0
+        self.normal = np.cross(e1, e2)  # unnormalised
+        self.length = np.sqrt(np.einsum("ij,ij->i", self.normal, self.normal))
+        self.centroid = tri.mean(axis=1)
+
+    def distance(self, ht: np.ndarray, o: np.ndarray, d: np.ndarray) -> np.ndarray:
+        """Distance along each ray (origin ``o``, direction ``d``) to its hit triangle ``ht``."""
+        pn = self.normal[ht]
+        denom = np.einsum("ij,ij->i", d, pn)
+        num = np.einsum("ij,ij->i", self.v0[ht] - o, pn)
+        flat = np.abs(denom) > 1e-12 * self.length[ht]
+        dist = np.empty(len(ht))
+        dist[flat] = num[flat] / denom[flat]
+        # Edge-on or degenerate triangle: distance to its centroid along the ray.
+        dist[~flat] = np.einsum("ij,ij->i", self.centroid[ht[~flat]] - o[~flat], d[~flat])
+        return dist

@@ -7,7 +7,7 @@ run, so masked / full AO is a ratio measured on one machine at one moment.
 
 from __future__ import annotations
 
-import math
+import dataclasses
 from dataclasses import dataclass, field
 
 import numpy as np
@@ -98,6 +98,39 @@ def _ratio(a: float, b: float) -> float | None:
     return round(a / b, 4) if b > 0 else None
 
 
+@dataclass(frozen=True)
+class Timing:
+    """The ratios of one view's median pass times (``None`` where the denominator did not
+    run): masked / full AO, the OdSSAO AO work / full AO (count + classify + masked AO),
+    the blurs, both with their blur, and stand-alone (count + its blur) / full AO + blur."""
+
+    masked_over_full: float | None
+    odssao_frame_over_full: float | None
+    blur_masked_over_full: float | None
+    odssao_blurred_over_full_blurred: float | None
+    standalone_over_full: float | None
+
+    def to_dict(self) -> dict[str, float | None]:
+        return dataclasses.asdict(self)
+
+
+#: the ratios of :class:`Timing`, in report order
+TIMING_RATIOS = tuple(f.name for f in dataclasses.fields(Timing))
+
+
+@dataclass(frozen=True)
+class GeometricAgreement:
+    """The rendered mask and count against the geometric count of outline volumes at
+    ``samples`` surface points (shares in [0, 1])."""
+
+    samples: int
+    agreement: float          #: the mask agrees with "count >= 2 or self-occluded"
+    count_agreement: float    #: the rendered count (less baked self-occlusion) is the count
+
+    def to_dict(self) -> dict[str, int | float]:
+        return dataclasses.asdict(self)
+
+
 @dataclass
 class ViewReport:
     camera: Camera
@@ -108,33 +141,34 @@ class ViewReport:
     masked_tiles: int | None
     total_tiles: int
     reference: dict | None = None
-    geometric: dict | None = None
+    geometric: GeometricAgreement | None = None
     frame_ms: dict | None = None  #: per frame: full AO, OdSSAO, stand-alone (ms)
 
-    def timing(self) -> dict:
+    def timing(self) -> Timing:
         p = self.passes
-        full = p.get("full_ao", {}).get("ms", 0.0)
-        masked = p.get("masked_ao", {}).get("ms", 0.0)
-        frame = sum(p.get(k, {}).get("ms", 0.0) for k in ("count", "classify", "masked_ao"))
-        blur_m = p.get("blur_masked", {}).get("ms", 0.0)
-        blur_f = p.get("blur_full", {}).get("ms", 0.0)
-        return {"masked_over_full": _ratio(masked, full),
-                "odssao_frame_over_full": _ratio(frame, full),
-                "blur_masked_over_full": _ratio(blur_m, blur_f),
-                "odssao_blurred_over_full_blurred": _ratio(frame + blur_m, full + blur_f),
-                "standalone_over_full": _ratio(p.get("count", {}).get("ms", 0.0)
-                                               + p.get("standalone", {}).get("ms", 0.0),
-                                               full + p.get("blur_full", {}).get("ms", 0.0))}
+
+        def ms(name: str) -> float:
+            return p.get(name, {}).get("ms", 0.0)
+
+        full, masked = ms("full_ao"), ms("masked_ao")
+        frame = sum(ms(k) for k in ("count", "classify", "masked_ao"))
+        blur_m, blur_f = ms("blur_masked"), ms("blur_full")
+        return Timing(masked_over_full=_ratio(masked, full),
+                      odssao_frame_over_full=_ratio(frame, full),
+                      blur_masked_over_full=_ratio(blur_m, blur_f),
+                      odssao_blurred_over_full_blurred=_ratio(frame + blur_m, full + blur_f),
+                      standalone_over_full=_ratio(ms("count") + ms("standalone"),
+                                                  full + blur_f))
 
     def to_dict(self) -> dict:
         d = {"camera": self.camera.to_dict(), "mask": self.metrics,
              "masked_vs_full": self.error, "standalone_vs_full": self.standalone_error,
              "tiles": {"masked": self.masked_tiles, "total": self.total_tiles},
-             "passes": self.passes, "timing": self.timing()}
+             "passes": self.passes, "timing": self.timing().to_dict()}
         if self.reference is not None:
             d["reference"] = self.reference
         if self.geometric is not None:
-            d["geometric"] = self.geometric
+            d["geometric"] = self.geometric.to_dict()
         if self.frame_ms is not None:
             d["frame_ms"] = self.frame_ms
         return d
@@ -182,8 +216,6 @@ def verify(scene: Scene, outlines: Scene, *, render: RenderOptions | None = None
     (a dict) keeps ray-traced reference images between calls on the same scene:
     they depend on the camera, radius and size only, not on the outlines.
     """
-    from .metrics import ao_error, mask_metrics
-
     render = render or RenderOptions()
     options = options or VerifyOptions()
     radius = ao_radius(scene, render)
@@ -191,67 +223,20 @@ def verify(scene: Scene, outlines: Scene, *, render: RenderOptions | None = None
         # a skipped outline's surface counts 1 whether or not the outline encloses it:
         # the "inside no outline" gate needs a given side-car's outlines all drawn
         # (those baked here were proven to enclose their meshes)
-        import dataclasses
-
         render = dataclasses.replace(render, skip_isolated=False)
     cameras = cameras or auto_views(scene, options.views)
     report = VerifyReport(scene.source, "", render.width, render.height, radius,
                           render.counting, render.strategy,
                           outlines="baked in memory" if baked else (outlines.source or "given"))
-    stacks: dict[str, list[np.ndarray]] = {k: [] for k in
-                                           ("mask", "visible", "full", "masked", "ref", "outside")}
+    stacks = _Stacks()
     with Renderer(scene, outlines, render, ctx=ctx) as renderer:
         report.renderer = renderer.renderer
         # one untimed frame first: llvmpipe compiles shaders on first use
         renderer.render(cameras[0], outputs=VERIFY_OUTPUTS, read=False)
-        flat = None
+        reference = _References(scene, radius, render, options, reference_cache)
         for i, cam in enumerate(cameras):
-            want = VERIFY_OUTPUTS + (("normal",) if options.reference else ())
-            # the last frame is read back; the others only time the same passes
-            frames = [renderer.render(cam, outputs=want, read=False)
-                      for _ in range(options.repeat - 1)]
-            frames.append(renderer.render(cam, outputs=want))
-            img = frames[-1].images
-            full = img["full_ao_raw"]
-            m = mask_metrics(img["mask"], img["visible"], full, tile=render.tile,
-                             dark_threshold=options.dark_threshold)
-            vis = img["visible"]
-            outside_px = (img["count"] < 0.5) & vis
-            n_vis = int(vis.sum())
-            outside = round(float(outside_px.sum()) / n_vis, 6) if n_vis else 0.0
-            err = ao_error(img["masked_ao_raw"], full, img["visible"])
-            serr = ao_error(img["standalone"], img["full_ao"], img["visible"])
-            view = ViewReport(cam, {**m.to_dict(), "outside_outlines": outside},
-                              err.to_dict(), serr.to_dict(),
-                              _median_passes(frames), frames[-1].masked_tiles,
-                              frames[-1].total_tiles)
-            view.frame_ms = _frame_totals(frames)
-            stacks["outside"].append(outside_px)
-            stacks["mask"].append(img["mask"])
-            stacks["visible"].append(img["visible"])
-            stacks["full"].append(full)
-            stacks["masked"].append(img["masked_ao_raw"])
-            if options.reference:
-                key = (cam, radius, render.width, render.height, options.reference_samples,
-                       options.seed)
-                if reference_cache is not None and key in reference_cache:
-                    ref = reference_cache[key]
-                else:
-                    flat = flat or scene.flattened()
-                    ref = _reference_image(flat, renderer, img, radius, options)
-                    if reference_cache is not None:
-                        reference_cache[key] = ref
-                stacks["ref"].append(ref)
-                view.reference = {
-                    "mask": mask_metrics(img["mask"], vis, ref, tile=render.tile,
-                                         dark_threshold=options.dark_threshold).to_dict(),
-                    "full_ao": ao_error(img["full_ao"], ref, vis).to_dict(),
-                    "masked_ao": ao_error(img["masked_ao"], ref, vis).to_dict(),
-                    "standalone": ao_error(img["standalone"], ref, vis).to_dict()}
-            if options.geometric_samples:
-                view.geometric = _geometric_agreement(renderer.outlines, renderer, img,
-                                                      options.geometric_samples)
-            report.views.append(view)
+            report.views.append(_measure_view(renderer, cam, render, options, stacks,
+                                              reference))
             if progress:
                 progress(i + 1, len(cameras), cam)
     report.overall = _overall(report, stacks, render, options)
@@ -259,7 +244,87 @@ def verify(scene: Scene, outlines: Scene, *, render: RenderOptions | None = None
     return report
 
 
-def _geometric_agreement(outlines: Scene, renderer: Renderer, img: dict, n: int) -> dict:
+@dataclass
+class _Stacks:
+    """The images of every view, concatenated for the overall figures."""
+
+    mask: list[np.ndarray] = field(default_factory=list)
+    visible: list[np.ndarray] = field(default_factory=list)
+    full: list[np.ndarray] = field(default_factory=list)      #: full AO (raw)
+    masked: list[np.ndarray] = field(default_factory=list)    #: masked AO (raw)
+    ref: list[np.ndarray] = field(default_factory=list)       #: ray-traced AO
+    outside: list[np.ndarray] = field(default_factory=list)   #: visible, count 0
+
+
+class _References:
+    """Ray-traced AO images per camera, from ``cache`` when it holds one (they depend on
+    the camera, radius, size and sampling only, not on the outlines)."""
+
+    def __init__(self, scene: Scene, radius: float, render: RenderOptions,
+                 options: VerifyOptions, cache: dict | None) -> None:
+        self.scene, self.radius, self.render, self.options = scene, radius, render, options
+        self.cache = cache
+        self.flat: Scene | None = None
+
+    def image(self, cam: Camera, renderer: Renderer, img: dict) -> np.ndarray:
+        key = (cam, self.radius, self.render.width, self.render.height,
+               self.options.reference_samples, self.options.seed)
+        if self.cache is not None and key in self.cache:
+            return self.cache[key]
+        self.flat = self.flat or self.scene.flattened()
+        ref = _reference_image(self.flat, renderer, img, self.radius, self.options)
+        if self.cache is not None:
+            self.cache[key] = ref
+        return ref
+
+
+def _measure_view(renderer: Renderer, cam: Camera, render: RenderOptions,
+                  options: VerifyOptions, stacks: _Stacks,
+                  reference: _References) -> ViewReport:
+    """Render one view ``options.repeat`` times (the last frame read back), measure its
+    mask, AO error and pass times, and add its images to ``stacks``."""
+    from .metrics import ao_error, mask_metrics
+
+    want = VERIFY_OUTPUTS + (("normal",) if options.reference else ())
+    frames = [renderer.render(cam, outputs=want, read=False)
+              for _ in range(options.repeat - 1)]
+    frames.append(renderer.render(cam, outputs=want))
+    img = frames[-1].images
+    full, vis = img["full_ao_raw"], img["visible"]
+    m = mask_metrics(img["mask"], vis, full, tile=render.tile,
+                     dark_threshold=options.dark_threshold)
+    outside_px = (img["count"] < 0.5) & vis
+    n_vis = int(vis.sum())
+    outside = round(float(outside_px.sum()) / n_vis, 6) if n_vis else 0.0
+    err = ao_error(img["masked_ao_raw"], full, vis)
+    serr = ao_error(img["standalone"], img["full_ao"], vis)
+    view = ViewReport(cam, {**m.to_dict(), "outside_outlines": outside},
+                      err.to_dict(), serr.to_dict(),
+                      _median_passes(frames), frames[-1].masked_tiles,
+                      frames[-1].total_tiles)
+    view.frame_ms = _frame_totals(frames)
+    stacks.outside.append(outside_px)
+    stacks.mask.append(img["mask"])
+    stacks.visible.append(vis)
+    stacks.full.append(full)
+    stacks.masked.append(img["masked_ao_raw"])
+    if options.reference:
+        ref = reference.image(cam, renderer, img)
+        stacks.ref.append(ref)
+        view.reference = {
+            "mask": mask_metrics(img["mask"], vis, ref, tile=render.tile,
+                                 dark_threshold=options.dark_threshold).to_dict(),
+            "full_ao": ao_error(img["full_ao"], ref, vis).to_dict(),
+            "masked_ao": ao_error(img["masked_ao"], ref, vis).to_dict(),
+            "standalone": ao_error(img["standalone"], ref, vis).to_dict()}
+    if options.geometric_samples:
+        view.geometric = _geometric_agreement(renderer.outlines, renderer, img,
+                                              options.geometric_samples)
+    return view
+
+
+def _geometric_agreement(outlines: Scene, renderer: Renderer, img: dict,
+                         n: int) -> GeometricAgreement:
     """The rendered mask against the count of outline volumes holding each sampled
     surface point (:func:`~outlinebake.core.regions.coverage`), on evenly spaced
     visible pixels; what baked self-occlusion added to the count is taken out."""
@@ -267,7 +332,7 @@ def _geometric_agreement(outlines: Scene, renderer: Renderer, img: dict, n: int)
 
     vis = np.flatnonzero(img["visible"].reshape(-1))
     if not len(vis):
-        return {"samples": 0, "agreement": 1.0, "count_agreement": 1.0}
+        return GeometricAgreement(0, 1.0, 1.0)
     pick = vis[np.linspace(0, len(vis) - 1, min(n, len(vis))).astype(np.int64)]
     world = renderer.to_world(img["position"].reshape(-1, 3)[pick])
     count = coverage(renderer.scene, outlines, world)
@@ -275,9 +340,10 @@ def _geometric_agreement(outlines: Scene, renderer: Renderer, img: dict, n: int)
     # baked self-occlusion adds to the rendered count: the outlines' share is the rest
     own = img["self_count"].reshape(-1)[pick]
     rendered = img["count"].reshape(-1)[pick] - own
-    return {"samples": int(len(pick)),
-            "agreement": round(float(np.mean(((count >= 2) | (own > 0)) == mask)), 6),
-            "count_agreement": round(float(np.mean(np.rint(rendered) == count)), 6)}
+    return GeometricAgreement(
+        samples=int(len(pick)),
+        agreement=round(float(np.mean(((count >= 2) | (own > 0)) == mask)), 6),
+        count_agreement=round(float(np.mean(np.rint(rendered) == count)), 6))
 
 
 def _reference_image(flat, renderer: Renderer, img: dict, radius: float,
@@ -296,33 +362,32 @@ def _reference_image(flat, renderer: Renderer, img: dict, radius: float,
     return ref
 
 
-def _overall(report: VerifyReport, stacks: dict, render: RenderOptions,
+def _overall(report: VerifyReport, stacks: _Stacks, render: RenderOptions,
              options: VerifyOptions) -> dict:
     from .metrics import ao_error, mask_metrics
 
-    mask, vis = np.concatenate(stacks["mask"]), np.concatenate(stacks["visible"])
-    full, masked = np.concatenate(stacks["full"]), np.concatenate(stacks["masked"])
+    mask, vis = np.concatenate(stacks.mask), np.concatenate(stacks.visible)
+    full, masked = np.concatenate(stacks.full), np.concatenate(stacks.masked)
     m = mask_metrics(mask, vis, full, tile=render.tile,
                      dark_threshold=options.dark_threshold).to_dict()
     n_vis = int(vis.sum())
-    m["outside_outlines"] = round(float(np.concatenate(stacks["outside"]).sum()) / n_vis, 6) \
+    m["outside_outlines"] = round(float(np.concatenate(stacks.outside).sum()) / n_vis, 6) \
         if n_vis else 0.0
     m["coverage_tiles"] = round(float(np.mean([v.metrics["coverage_tiles"]
                                                for v in report.views])), 6)
     out = {"mask": m, "masked_vs_full": ao_error(masked, full, vis).to_dict()}
-    geo = [v.geometric for v in report.views if v.geometric and v.geometric["samples"]]
+    geo = [v.geometric for v in report.views if v.geometric and v.geometric.samples]
     if geo:
-        total = sum(g["samples"] for g in geo)
-        out["geometric"] = {"samples": total, **{k: round(sum(g[k] * g["samples"] for g in geo)
-                                                         / total, 6)
+        total = sum(g.samples for g in geo)
+        out["geometric"] = {"samples": total, **{k: round(sum(getattr(g, k) * g.samples
+                                                             for g in geo) / total, 6)
                                                  for k in ("agreement", "count_agreement")}}
     timings = [v.timing() for v in report.views]
-    for key in ("masked_over_full", "odssao_frame_over_full", "blur_masked_over_full",
-                "odssao_blurred_over_full_blurred", "standalone_over_full"):
-        vals = [t[key] for t in timings if t[key] is not None]
+    for key in TIMING_RATIOS:
+        vals = [getattr(t, key) for t in timings if getattr(t, key) is not None]
         out[key] = round(float(np.median(vals)), 4) if vals else None
-    if stacks["ref"]:
-        ref = np.concatenate(stacks["ref"])
+    if stacks.ref:
+        ref = np.concatenate(stacks.ref)
         out["reference"] = {"mask": mask_metrics(mask, vis, ref, tile=render.tile,
                                                  dark_threshold=options.dark_threshold).to_dict(),
                             "full_ao": ao_error(full, ref, vis).to_dict()}
