@@ -9,7 +9,7 @@ than -j 1; the cached rerun under 5 % of the first run; the 1 M-face asset
 (check, normals, shell, 50 % simplification, both side-cars) under 4x the time
 of loading it and running fast-simplification alone. The 1 M-face asset is baked
 in-process (-j 1), where the outline kernels use numba's threads
-(core/_geom_kernels.parallel_ok), and once more with them forced serial, as in a
+(core/kernels/parallel.parallel_ok), and once more with them forced serial, as in a
 pool worker (-j 2 and more); the baseline and the two bakes run in turn,
 --big-repeat times, and the medians are compared.
 """
@@ -91,7 +91,7 @@ def main() -> None:
             return fast_simplification.simplify(m.vertices.astype(np.float32),
                                                 m.faces.astype(np.int32), target_reduction=0.5)
 
-        from outlinebake.core import _geom_kernels as gk
+        from outlinebake.core.kernels import parallel as gk
 
         def bake_big(out: str, serial: bool):
             gk._FORCE = False if serial else None

@@ -18,7 +18,7 @@ NumPy arrays, only their small scratch is numba's) and, in a fresh process, the
 growth of the resident set (everything). Goal: ratio <= 0.25, peak <= 1.5 GiB.
 
 The kernels are compiled on first use and cached on disk beside outlinebake/core/
-_kernels.py; the first call below is timed on its own and says whether it compiled or
+kernels/normals.py; the first call below is timed on its own and says whether it compiled or
 loaded them from the cache. --cold compiles from scratch (into a temporary cache).
 
 --outline instead times outline_shell(mesh, OutlineOptions(simplify=0.5)) on the
@@ -27,7 +27,8 @@ two in turn, --repeat times, after one warm-up outline of a small sphere; median
 The outline is also timed with its kernels forced serial (what bake's pool workers
 run), in the same turns; the two must give the same shell and report (asserted). Goal:
 ratio <= 3. --stages adds the time of the main steps inside one outline_shell
-call (wall clock around the functions of core/outline.py; nested steps count in their
+call (wall clock around the functions of core/outline.py, clearance.py, spatial.py and
+topology.py; nested steps count in their
 callers too).
 """
 
@@ -90,11 +91,11 @@ def largest_asset(root: Path) -> tuple[Path, Mesh, int]:
 
 def kernel_stats() -> tuple[int, int]:
     """How many kernel signatures were compiled and how many loaded from the disk cache."""
-    from outlinebake.core import _kernels
+    from outlinebake.core.kernels import normals as kernels
 
     hits = misses = 0
-    for name in dir(_kernels):
-        stats = getattr(getattr(_kernels, name), "stats", None)
+    for name in dir(kernels):
+        stats = getattr(getattr(kernels, name), "stats", None)
         if stats is not None and hasattr(stats, "cache_hits"):
             hits += sum(stats.cache_hits.values())
             misses += sum(stats.cache_misses.values())
@@ -181,16 +182,19 @@ def bench(name: str, v: np.ndarray, f: np.ndarray, repeat: int) -> None:
           f"degenerate faces {len(n.degenerate_faces):,}; clamped {len(off.clamped):,}")
 
 
-#: steps of core/outline.py timed by --stages (nested ones are inside their callers)
-STAGES = ("vertex_offsets", "_Source", "_simplify", "_prove", "_assess", "_closed",
-          "_Triangles", "_self_intersections", "_winding", "_closest", "_ray_winding",
-          "_boundary_faces", "_measure_min")
+#: steps of an outline timed by --stages (nested ones are inside their callers), wrapped
+#: in every module of STAGE_MODULES that holds them
+STAGES = ("vertex_offsets", "Source", "simplify_shell", "prove", "assess", "check_verdict",
+          "Triangles", "self_intersections", "winding", "closest", "ray_winding",
+          "boundary_faces", "measure_min")
+STAGE_MODULES = ("outline", "clearance", "spatial", "topology")
 
 
 def bench_outline(subdivisions: int, repeat: int, stages: bool) -> None:
     import fast_simplification
 
-    from outlinebake.core import outline
+    import importlib
+
     from outlinebake.core.outline import OutlineOptions, outline_shell
 
     sphere = trimesh.creation.icosphere(subdivisions=subdivisions)
@@ -207,7 +211,7 @@ def bench_outline(subdivisions: int, repeat: int, stages: bool) -> None:
         return fast_simplification.simplify(np.array(mesh.vertices), np.array(mesh.faces),
                                             target_reduction=0.5)
 
-    from outlinebake.core import _geom_kernels as gk
+    from outlinebake.core.kernels import parallel as gk
 
     def ours():
         return outline_shell(mesh, options)
@@ -236,7 +240,9 @@ def bench_outline(subdivisions: int, repeat: int, stages: bool) -> None:
     if not stages:
         return
     spent: dict[str, list[float]] = {}
-    saved = {name: getattr(outline, name) for name in STAGES}
+    modules = [importlib.import_module(f"outlinebake.core.{m}") for m in STAGE_MODULES]
+    saved = [(mod, name, getattr(mod, name)) for mod in modules for name in STAGES
+             if hasattr(mod, name)]
 
     def wrap(name, fn):
         def timed_fn(*args, **kwargs):
@@ -247,15 +253,15 @@ def bench_outline(subdivisions: int, repeat: int, stages: bool) -> None:
                 spent.setdefault(name, []).append(time.perf_counter() - t0)
         return timed_fn
 
-    for name, fn in saved.items():
-        setattr(outline, name, wrap(name, fn))
+    for mod, name, fn in saved:
+        setattr(mod, name, wrap(name, fn))
     try:
         t = time.perf_counter()
         outline_shell(mesh, options)
         total = time.perf_counter() - t
     finally:
-        for name, fn in saved.items():
-            setattr(outline, name, fn)
+        for mod, name, fn in saved:
+            setattr(mod, name, fn)
     print(f"  stages of one more call ({total:.3f} s in all):")
     for name in STAGES:
         if name in spent:

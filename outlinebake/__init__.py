@@ -16,10 +16,11 @@ from ._version import __version__
 from .config import Config, load_config
 from .core.check import (RULES, CheckOptions, FileReport, Finding, Location, MeshReport, Rule,
                          Severity, check_mesh, check_scene)
+from .core.clearance import measure_clearance
 from .core.mesh import Mesh, Node, Scene, weld
 from .core.normals import (IntegratedNormals, NormalsOptions, Offsets, OffsetOptions,
                            integrated_normals, vertex_offsets)
-from .core.outline import OutlineOptions, OutlineReport, measure_clearance, outline_shell
+from .core.outline import OutlineOptions, OutlineReport, outline_shell
 from .core.repair import RepairOptions, RepairReport, repair_mesh
 from .errors import (ConfigError, InputError, MissingDependencyError, OutlinebakeError,
                      ReadError, RepairError, UnknownFormatError, WriteError)

@@ -80,12 +80,12 @@ def _pool_worker_start(parent_pid: int | None = None) -> None:
     numba's thread pool must not be used in a forked child (the parent's pool
     threads are not there, and its workqueue would hang), and the workers
     already use the cores; the outline kernels also check this themselves
-    (``core._geom_kernels.parallel_ok``).
+    (``core.kernels.parallel.parallel_ok``).
     """
-    from .core import _geom_kernels
+    from .core.kernels import parallel
 
     _die_with_parent(parent_pid)
-    _geom_kernels.serial_only()
+    parallel.serial_only()
     keep_freed_memory()
 
 

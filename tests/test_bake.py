@@ -15,8 +15,8 @@ from conftest import EXAMPLES, asset, cube_mesh, tetra_mesh
 from outlinebake import bake as bake_mod
 from outlinebake.bake import bake, sidecar_stem
 from outlinebake.cli import main
+from outlinebake.core.clearance import measure_clearance
 from outlinebake.core.mesh import Node, Scene
-from outlinebake.core.outline import measure_clearance
 from outlinebake.io import read_scene, write_scene
 
 CLOSED_ASSETS = [

@@ -75,7 +75,7 @@ def assert_same_solid(new, old, mesh_class: str) -> None:
 
     import outlinebake as ob
     from outlinebake.core.check import CheckOptions
-    from outlinebake.core.outline import measure_clearance
+    from outlinebake.core.clearance import measure_clearance
 
     for m in (new, old):
         rep = ob.check_mesh(m, CheckOptions(mesh_class=mesh_class))

@@ -316,18 +316,18 @@ def test_every_real_asset_builds_by_default_and_every_outline_encloses(tmp_path)
 def test_nearest_triangle_search_with_repeated_points():
     """Repeated query points (a face centre on a vertex, unwelded copies) once lost a
     point in the nearest-triangle search; every copy now gets the exact distance."""
-    from outlinebake.core.outline import _closest
+    from outlinebake.core.spatial import closest
 
     s = trimesh.creation.icosphere(subdivisions=2)
     v, f = np.asarray(s.vertices, float), np.asarray(s.faces, np.int64)
     rng = np.random.default_rng(5)
     p = rng.normal(size=(60, 3)) * 0.7
     p = np.concatenate([p, p[:25], p[:10], v[:8], v[:8]])
-    d = _closest(v, f, p)[0]
+    d = closest(v, f, p)[0]
     assert np.allclose(d, point_triangle_distance(p, v, f), rtol=1e-9, atol=1e-12)
     bound = np.full(len(p), 0.3)
     bound[60:85] = 0.01  # copies with a smaller bound than their first
-    db = _closest(v, f, p, bound=bound)[0]
+    db = closest(v, f, p, bound=bound)[0]
     exact = point_triangle_distance(p, v, f)
     assert np.all((db == exact) | (~np.isfinite(db) & (exact > bound)))
     assert np.allclose(db[np.isfinite(db)], exact[np.isfinite(db)])
@@ -423,12 +423,12 @@ def test_nearest_triangle_search_keeps_points_of_coplanar_blocks():
     planes: the pruned search once lost points there ("lost a point"); every
     distance now equals brute force."""
     from conftest import ROOT
-    from outlinebake.core.outline import _closest
+    from outlinebake.core.spatial import closest
 
     data = np.load(ROOT / "tests" / "data" / "closest_lost_point.npz")
     v, f, p = data["v"], data["f"].astype(np.int64), data["p"]
-    assert np.array_equal(_closest(v, f, p)[0], point_triangle_distance(p, v, f)) or \
-        np.allclose(_closest(v, f, p)[0], point_triangle_distance(p, v, f), rtol=1e-12)
+    assert np.array_equal(closest(v, f, p)[0], point_triangle_distance(p, v, f)) or \
+        np.allclose(closest(v, f, p)[0], point_triangle_distance(p, v, f), rtol=1e-12)
 
 
 def dented_box() -> Mesh:

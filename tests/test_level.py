@@ -92,8 +92,8 @@ def test_a_box_without_its_lid_is_wrapped_not_filled_by_its_hull():
     shell, rep = wrap_outline(walls, 0.2)
     assert rep.method != "hull"
     inside = np.array([[0.0, 0.0, 0.0]])
-    from outlinebake.core.outline import _winding
-    assert _winding(shell.vertices, shell.faces, inside) < 0.5
+    from outlinebake.core.spatial import winding
+    assert winding(shell.vertices, shell.faces, inside) < 0.5
 
 
 def test_no_slab_of_a_sponza_planter_is_inside_out():

@@ -1,7 +1,7 @@
 """The numba kernels of integrated normals against the NumPy reference they replace.
 
 ``integrated_normals`` and ``vertex_offsets`` run compiled kernels by default
-(``outlinebake/core/_kernels.py``) and the original vectorised NumPy code with
+(``outlinebake/core/kernels/normals.py``) and the original vectorised NumPy code with
 ``backend="numpy"``. The two must agree: integer results (counts, validity, the
 lists of vertices and faces) exactly, floats to 1e-12 (they do the same
 floating-point operations in the same order, so in practice they are bitwise
@@ -259,7 +259,7 @@ def test_importing_outlinebake_compiles_nothing():
     the package, and every module that uses the normals, does not even import numba."""
     code = ("import sys, outlinebake, outlinebake.core.normals, outlinebake.core.outline, "
             "outlinebake.bake, outlinebake.cli, outlinebake.cli.normals_cmd; "
-            "print('numba' in sys.modules, 'outlinebake.core._kernels' in sys.modules)")
+            "print('numba' in sys.modules, 'outlinebake.core.kernels.normals' in sys.modules)")
     out = subprocess.run([sys.executable, "-c", code], cwd=ROOT, capture_output=True,
                          text=True, check=True)
     assert out.stdout.split() == ["False", "False"], out.stdout + out.stderr
@@ -289,7 +289,7 @@ def test_inputs_are_not_modified():
 def test_corner_sort_is_the_reference_lexsort(n):
     """Corners sort by descending dot, then ascending key, then position: what
     ``np.lexsort((key, -dots))`` gives (insertion sort up to 24, merge sort above)."""
-    from outlinebake.core import _kernels
+    from outlinebake.core.kernels import normals as _kernels
 
     rng = np.random.default_rng(n)
     d = rng.integers(0, 4, n) / 4.0            # many ties

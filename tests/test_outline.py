@@ -18,12 +18,13 @@ import pytest
 import trimesh
 from conftest import asset, cube_mesh, tetra_mesh
 
+from outlinebake.core import spatial, topology
 from outlinebake.core.check import check_mesh
 from outlinebake.core.mesh import Mesh, bbox_diagonal
 from outlinebake.core.normals import NormalsOptions, OffsetOptions
 from outlinebake.core.options import describe, from_mapping
-from outlinebake.core.outline import (OutlineOptions, OutlineReport, measure_clearance,
-                                      outline_shell)
+from outlinebake.core.clearance import measure_clearance
+from outlinebake.core.outline import OutlineOptions, OutlineReport, outline_shell
 from outlinebake.errors import ConfigError, InputError
 
 SQRT3 = math.sqrt(3.0)
@@ -328,7 +329,7 @@ def test_growth_when_simplification_cuts_into_the_surface():
     assert rep.min_clearance_abs == pytest.approx(c.min(), rel=1e-9)
     # without growth the same simplification does not enclose by 0.5 extent
     plain, _ = outline_shell(sphere, OutlineOptions(extent=e))
-    from outlinebake.core.outline import _simplify
+    from outlinebake.core.outline import simplify_shell as _simplify
 
     v, f, _ = _simplify(plain.vertices, plain.faces, 0.9)
     assert measure_clearance(v, f, source_points(sphere)).min() < 0.5 * e
@@ -430,11 +431,10 @@ def pymeshlab_hits(v: np.ndarray, f: np.ndarray) -> np.ndarray:
 
 
 def our_hits(v: np.ndarray, f: np.ndarray) -> np.ndarray:
-    from outlinebake.core import outline as ol
 
     v = np.asarray(v, float)
     f = np.asarray(f, np.int64)
-    return ol._self_intersections(ol._Triangles(v - v.mean(axis=0), f), f)
+    return spatial.self_intersections(spatial.Triangles(v - v.mean(axis=0), f), f)
 
 
 def attempt_shells(monkeypatch, mesh: Mesh, options: OutlineOptions) -> list:
@@ -442,15 +442,15 @@ def attempt_shells(monkeypatch, mesh: Mesh, options: OutlineOptions) -> list:
     from outlinebake.core import outline as ol
 
     shells = []
-    assess = ol._assess
+    assess = ol.assess
 
     def recording(v, f, *args, **kwargs):
         shells.append((v.copy(), f.copy()))
         return assess(v, f, *args, **kwargs)
 
-    monkeypatch.setattr(ol, "_assess", recording)
+    monkeypatch.setattr(ol, "assess", recording)
     outline_shell(mesh, options)
-    monkeypatch.setattr(ol, "_assess", assess)
+    monkeypatch.setattr(ol, "assess", assess)
     return shells
 
 
@@ -549,7 +549,7 @@ def _axes(T, U):
 
 
 def exact_cross(T, U, shared: int) -> bool:
-    """The face-face test of ``_geom_kernels._faces_cross`` in exact arithmetic on
+    """The face-face test of ``kernels.intersect.faces_cross`` in exact arithmetic on
     triangles ``T``, ``U`` (tuples of three exact points) with ``shared`` common
     vertices (for one: ``T[0] == U[0]`` is the common one)."""
     if shared >= 2:
@@ -654,7 +654,7 @@ def test_borderline_shell_pair_crosses_in_exact_arithmetic():
     faces cross (B and C strictly on opposite sides of face 14's plane, the segment
     between the midpoints strictly inside face 14), and so does the compiled test;
     the crossing is 1e-16 deep, below pymeshlab's epsilon."""
-    from outlinebake.core import _geom_kernels as gk
+    from outlinebake.core.kernels import intersect as gk
 
     v = np.array(BORDERLINE_PAIR)
     f = np.array([[0, 1, 2], [3, 4, 0]])  # face 9 (A C B = its winding), face 14 (D E A)
@@ -665,7 +665,7 @@ def test_borderline_shell_pair_crosses_in_exact_arithmetic():
     assert exact_cross(T, U, shared)
     assert 0 < -exact_margin(T, U) < 1e-15  # borderline: 1e-16 deep
     c = np.ascontiguousarray(v[f].transpose(1, 2, 0))  # (3 corners, 3 coords, 2 faces)
-    hit = gk._faces_cross(f, 0, 1, c[0], c[1], c[2], np.empty((6, 3)), np.empty((6, 3)))
+    hit = gk.faces_cross(f, 0, 1, c[0], c[1], c[2], np.empty((6, 3)), np.empty((6, 3)))
     assert hit
     np.testing.assert_array_equal(exact_hits(v, f), [0, 1])
 
@@ -741,15 +741,14 @@ def _closed_cases() -> dict:
 
 @pytest.mark.parametrize("name", list(_closed_cases()))
 def test_closedness_proof_agrees_with_check_mesh(name):
-    from outlinebake.core import outline as ol
     from outlinebake.core.check import CheckOptions
 
     v, f, inward = _closed_cases()[name]
     rep = check_mesh(Mesh("s", v, f), CheckOptions(mesh_class="room" if inward else "object"))
     expected = (rep.is_closed, tuple(x.code for x in rep.findings))
-    clean = ol._clean_closed(v, f, 1e-6, inward)
+    clean = topology.proved_clean(v, f, 1e-6, inward)
     assert clean == (expected == (True, ())), (name, expected)
-    assert ol._closed(v, f, 1e-6, inward) == expected
+    assert topology.check_verdict(v, f, 1e-6, inward) == expected
     if name in ("cube", "room"):
         assert clean
     if name == "open":
@@ -757,7 +756,6 @@ def test_closedness_proof_agrees_with_check_mesh(name):
 
 
 def test_closedness_proof_agrees_with_check_mesh_on_every_shell(monkeypatch):
-    from outlinebake.core import outline as ol
     from outlinebake.core.check import CheckOptions
 
     for make, options in ((icosphere, OutlineOptions(simplify=0.5)),
@@ -765,29 +763,29 @@ def test_closedness_proof_agrees_with_check_mesh_on_every_shell(monkeypatch):
                           (cube_mesh, OutlineOptions(simplify=0.5))):
         for v, f in attempt_shells(monkeypatch, make(), options):
             rep = check_mesh(Mesh("s", v, f), CheckOptions())
-            assert ol._closed(v, f, 1e-6) == (rep.is_closed,
+            assert topology.check_verdict(v, f, 1e-6) == (rep.is_closed,
                                                tuple(x.code for x in rep.findings))
 
 
 def test_a_simplified_shell_that_opens_up_is_reported_open_and_not_used(monkeypatch):
     from outlinebake.core import outline as ol
 
-    simplify = ol._simplify
+    simplify = ol.simplify_shell
 
     def tearing(v, f, ratio):  # fast-simplification that leaves a hole
         vs, fs, _ = simplify(v, f, ratio)
         return vs, fs[1:], False
 
-    monkeypatch.setattr(ol, "_simplify", tearing)
+    monkeypatch.setattr(ol, "simplify_shell", tearing)
     shells = []
-    assess = ol._assess
+    assess = ol.assess
 
     def recording(v, f, *args, **kwargs):
         att = assess(v, f, *args, **kwargs)
         shells.append(att)
         return att
 
-    monkeypatch.setattr(ol, "_assess", recording)
+    monkeypatch.setattr(ol, "assess", recording)
     shell, rep = outline_shell(icosphere(3), OutlineOptions(simplify=0.5, max_attempts=2))
     assert len(shells) == 3 and shells[0].closed
     for att in shells[1:]:
@@ -809,7 +807,7 @@ def test_an_open_result_is_reported_open():
 def test_block_normals_are_the_smallest_eigenvectors():
     # the point tree's blocks (of more than four points): the normal is the
     # smallest eigenvector of the points' covariance about their centroid
-    from outlinebake.core import _geom_kernels as gk
+    from outlinebake.core.kernels import trees as gk
 
     rng = np.random.default_rng(5)
     x = rng.normal(size=(200, 6, 3)) * [1.0, 0.5, 0.01]
@@ -841,7 +839,7 @@ def test_same_input_gives_identical_arrays_and_report():
 @pytest.fixture
 def kernels(monkeypatch):
     """The outline kernels, with the parallel variants used for any size of work."""
-    from outlinebake.core import _geom_kernels as gk
+    from outlinebake.core.kernels import parallel as gk
 
     monkeypatch.setattr(gk, "_MIN_ITEMS", 0)
     monkeypatch.setattr(gk, "_MIN_PAIRS", 0)
@@ -888,7 +886,6 @@ def test_parallel_and_serial_kernels_give_identical_results(kernels, make, optio
 
 
 def test_parallel_and_serial_kernels_agree_on_random_triangles(kernels):
-    from outlinebake.core import outline as ol
 
     rng = np.random.default_rng(11)
     v = rng.uniform(-1, 1, (3000, 3))
@@ -898,12 +895,12 @@ def test_parallel_and_serial_kernels_agree_on_random_triangles(kernels):
     out = {}
     for mode in (False, True):
         kernels._FORCE = mode
-        tris = ol._Triangles(v, f)
-        d, t, r, q = ol._closest(v, f, p, tris=tris)
-        dm = ol._closest(v, f, p, bound="min", tris=tris)[0]
-        db = ol._closest(v, f, p, bound=np.full(len(p), 0.05), tris=tris)[0]
-        out[mode] = (d, t, r, q, dm, db, ol._winding(v, f, p, tris=tris),
-                     ol._self_intersections(tris, f), tris.own, tris.levels[0], tris.levels[-1])
+        tris = spatial.Triangles(v, f)
+        d, t, r, q = spatial.closest(v, f, p, tris=tris)
+        dm = spatial.closest(v, f, p, bound="min", tris=tris)[0]
+        db = spatial.closest(v, f, p, bound=np.full(len(p), 0.05), tris=tris)[0]
+        out[mode] = (d, t, r, q, dm, db, spatial.winding(v, f, p, tris=tris),
+                     spatial.self_intersections(tris, f), tris.own, tris.levels[0], tris.levels[-1])
     kernels._FORCE = None
     assert len(out[True][7]) > 0  # random triangles cross
     for a, b in zip(out[False], out[True]):
@@ -911,7 +908,7 @@ def test_parallel_and_serial_kernels_agree_on_random_triangles(kernels):
 
 
 def _parallel_ok_in_child(queue):
-    from outlinebake.core import _geom_kernels as gk
+    from outlinebake.core.kernels import parallel as gk
 
     queue.put(gk.parallel_ok())
 
@@ -920,7 +917,7 @@ def test_parallel_kernels_stay_out_of_threads_and_child_processes():
     import multiprocessing as mp
     import threading
 
-    from outlinebake.core import _geom_kernels as gk
+    from outlinebake.core.kernels import parallel as gk
 
     seen = []
     t = threading.Thread(target=lambda: seen.append(gk.parallel_ok()))

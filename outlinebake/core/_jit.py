@@ -1,4 +1,4 @@
-"""The numba set-up of the kernel modules (``_kernels.py``, ``_geom_kernels.py``).
+"""The numba set-up of the kernel modules (:mod:`outlinebake.core.kernels`).
 
 * :func:`njit`: ``numba.njit`` with the kernels' options, compiled lazily (on the
   first call, for the types of that call) and cached on disk.
@@ -95,12 +95,12 @@ def _enable_cache(dispatcher) -> None:
 
 
 def cache_dir(kernel=None) -> str | None:
-    """Where ``kernel`` (by default those of ``_kernels.py``) is cached in this
+    """Where ``kernel`` (by default those of ``kernels/normals.py``) is cached in this
     process (None: nowhere writable)."""
     if kernel is None:
-        from . import _kernels
+        from .kernels import normals
 
-        kernel = _kernels._dot
+        kernel = normals._dot
     return getattr(getattr(kernel, "_cache", None), "_cache_path", None)
 
 

@@ -446,18 +446,19 @@ def clean_welded_stats(v: np.ndarray, f: np.ndarray, lo: np.ndarray, hi: np.ndar
                        ) -> dict[str, float] | None:
     """:func:`_clean_stats` of a mesh already welded (``lo``, ``hi``: its bounding
     box); ``topology``: what ``closed_clean_topology`` said of ``f``, if known."""
-    from . import _geom_kernels as gk
+    from .kernels.faces import face_area_volume
+    from .kernels.topology import closed_clean_topology
 
     v = np.ascontiguousarray(v, np.float64)
     f = np.ascontiguousarray(f, np.int64)
     m = len(f)
     if options.self_intersections or m < 4:
         return None
-    if not (gk.closed_clean_topology(f, len(v)) if topology is None else topology):
+    if not (closed_clean_topology(f, len(v)) if topology is None else topology):
         return None
     diag = float(np.linalg.norm(hi - lo))
     area2 = np.empty(m)
-    vol, mag = gk.face_area_volume(v, f, (lo + hi) * 0.5, area2)
+    vol, mag = face_area_volume(v, f, (lo + hi) * 0.5, area2)
     if not area2.min() > (2.0 * options.area_tolerance * diag * diag) ** 2 * (1.0 + 1e-6):
         return None
     margin = options.volume_tolerance * diag ** 3 + 4.0 * (m + 3) * np.finfo(np.float64).eps * mag

@@ -18,7 +18,7 @@ Offsets move each vertex by ``extent``:
 
 All arithmetic is float64 relative to the bounding-box centre; no output is
 ever NaN. No Python loop per vertex or face: the work is done by compiled
-numba kernels (``_kernels.py``, compiled on first use and cached on disk), or
+numba kernels (``kernels/normals.py``, compiled on first use and cached on disk), or
 with ``backend="numpy"`` by the vectorised NumPy reference, which gives the
 same results to rounding.
 """
@@ -36,7 +36,7 @@ from .options import option
 
 log = logging.getLogger(__name__)
 
-#: implementations of the heavy lifting: compiled kernels (``outlinebake.core._kernels``,
+#: implementations of the heavy lifting: compiled kernels (``outlinebake.core.kernels.normals``,
 #: the default where numba is installed) or the vectorised NumPy reference
 BACKENDS = ("numba", "numpy")
 _KERNELS = None
@@ -47,7 +47,7 @@ def _kernels():
     """The numba kernels, imported on first use (importing outlinebake compiles nothing)."""
     global _KERNELS
     if _KERNELS is None:
-        from . import _kernels as kernels
+        from .kernels import normals as kernels
         _KERNELS = kernels
     return _KERNELS
 
@@ -333,9 +333,9 @@ def _bbox_or_zeros(v: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
 
 def _integrated_normals_numba(vertices: np.ndarray, faces: np.ndarray,
                               options: NormalsOptions) -> IntegratedNormals:
-    """:func:`integrated_normals` by the kernels of ``_kernels.py``: the same steps.
+    """:func:`integrated_normals` by the kernels of ``kernels/normals.py``: the same steps.
 
-    The arrays are allocated here, by NumPy (see the ``_kernels`` docstring).
+    The arrays are allocated here, by NumPy (see the ``kernels.normals`` docstring).
     """
     k = _kernels()
     w, lo, hi = _weld_numba(vertices, faces, options.weld_tolerance)

@@ -121,12 +121,12 @@ def is_closed(vertices: np.ndarray, faces: np.ndarray, weld_tolerance: float = 1
     """Every edge, after welding, shared by exactly two consistently wound faces (no part
     of the mesh is open). One clean closed piece is proved in one compiled pass
     (``closed_clean_topology``); anything else is judged on the edge table."""
-    from . import _geom_kernels as gk
+    from .kernels.topology import closed_clean_topology
     from .normals import _weld_numba
 
     w = _weld_numba(vertices, faces, weld_tolerance)[0]  # = weld
     f = np.ascontiguousarray(w.faces, np.int64)
-    if len(f) and gk.closed_clean_topology(f, len(w.vertices)):
+    if len(f) and closed_clean_topology(f, len(w.vertices)):
         return True
     return _closed_topology(edge_topology(w.faces, len(w.vertices)))
 
@@ -647,7 +647,8 @@ def _closed_class(v: np.ndarray, f: np.ndarray, options: ConcaveOptions) -> str 
     other mesh (the caller takes the general path). Compiled, in one pass each:
     the general path's edge table and per-edge arrays cost seconds on a 1 M-face
     mesh."""
-    from . import _geom_kernels as gk
+    from .kernels.faces import face_area_volume
+    from .kernels.topology import clean_scan
 
     f = np.ascontiguousarray(f, np.int64)
     v = np.ascontiguousarray(v, np.float64)
@@ -658,10 +659,10 @@ def _closed_class(v: np.ndarray, f: np.ndarray, options: ConcaveOptions) -> str 
     lo, hi = _bbox(v)
     centre = (lo + hi) * 0.5
     split = options.concave == "split"
-    if gk.clean_scan(v, f, len(v), centre, math.cos(math.radians(options.crease_angle)),
-                     split) != 2:
+    if clean_scan(v, f, len(v), centre, math.cos(math.radians(options.crease_angle)),
+                  split) != 2:
         return None
-    vol = gk.face_area_volume(v, f, centre, np.empty(len(f)))[0]
+    vol = face_area_volume(v, f, centre, np.empty(len(f)))[0]
     return "room" if vol < 0 else "object"
 
 
@@ -670,14 +671,14 @@ def _closed_class(v: np.ndarray, f: np.ndarray, options: ConcaveOptions) -> str 
 def winding_numbers(vertices: np.ndarray, faces: np.ndarray, points: np.ndarray) -> np.ndarray:
     """Winding number of a closed triangle mesh around each point (int64, exact sign
     tests in float64 relative to the mesh's centre)."""
-    from .outline import _winding
+    from .spatial import winding
 
     v = np.asarray(vertices, np.float64)
     p = np.asarray(points, np.float64).reshape(-1, 3)
     if len(p) == 0 or len(faces) == 0:
         return np.zeros(len(p), np.int64)
     centre = (v.min(axis=0) + v.max(axis=0)) / 2
-    return np.asarray(_winding(v - centre, np.asarray(faces, np.int64), p - centre), np.int64)
+    return np.asarray(winding(v - centre, np.asarray(faces, np.int64), p - centre), np.int64)
 
 
 def coverage(scene: Scene, outlines: Scene, points: np.ndarray) -> np.ndarray:

@@ -14,7 +14,7 @@ lie on the offset surface only at their corners and may pass close to a sharp
 edge between them), simplified with fast-simplification (as far as
 ``WrapOptions.simplify`` asks, backed off by halving) and *proven*: every source
 vertex and face centre must lie inside the simplified shell by at least
-``min_clearance`` x extent (:func:`~outlinebake.core.outline.measure_clearance`,
+``min_clearance`` x extent (:func:`~outlinebake.core.clearance.measure_clearance`,
 exact float64 distances and winding numbers), and the shell must pass
 ``check`` as a closed object. When even the unsimplified wrap cannot be
 proven (or CGAL is not installed), the convex hull of the points grown by a
@@ -154,7 +154,9 @@ def wrap_outline(mesh: Mesh, extent: float, options: WrapOptions | None = None,
     by twice ``grow``; else the convex fallback (:func:`hull_wrap`). A convex
     piece takes its grown hull first.
     """
-    from .outline import _closed, _simplify, measure_clearance
+    from .clearance import measure_clearance
+    from .outline import simplify_shell as _simplify
+    from .topology import check_verdict as _closed
 
     options = options or WrapOptions()
     if not (math.isfinite(extent) and extent > 0):
@@ -259,7 +261,9 @@ def certify_clearance(v: np.ndarray, f: np.ndarray, src_v: np.ndarray, src_f: np
     """
     from scipy.spatial import cKDTree
 
-    from .outline import _centred, _Triangles, _winding
+    from .spatial import Triangles as _Triangles
+    from .spatial import centred as _centred
+    from .spatial import winding as _winding
 
     sv = np.asarray(src_v, np.float64)
     sf = np.asarray(src_f, np.int64).reshape(-1, 3)
@@ -312,7 +316,7 @@ def certify_clearance(v: np.ndarray, f: np.ndarray, src_v: np.ndarray, src_f: np
 def _triangle_distances(t1: np.ndarray, t2: np.ndarray) -> np.ndarray:
     """Exact distance between triangle pairs (k, 3, 3) and (k, 3, 3): 0 where they
     cross, else the least vertex-face and edge-edge distance."""
-    from . import _geom_kernels as gk
+    from .kernels import nearest as gk
 
     k = len(t1)
     best = np.full(k, np.inf)
@@ -380,7 +384,10 @@ def proven_clearance(v: np.ndarray, f: np.ndarray, points: np.ndarray) -> float:
     exactly), else the distance of the point nearest to any shell face (float64
     point-triangle distances; sheets inside the shell count too, so this is a lower
     bound where the shell crosses itself)."""
-    from .outline import _centred, _closest, _Triangles, _winding
+    from .spatial import Triangles as _Triangles
+    from .spatial import centred as _centred
+    from .spatial import closest as _closest
+    from .spatial import winding as _winding
 
     vc, pc, _ = _centred(np.asarray(v, np.float64), np.asarray(points, np.float64))
     f = np.ascontiguousarray(f, np.int64)

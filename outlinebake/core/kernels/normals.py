@@ -27,7 +27,7 @@ from __future__ import annotations
 
 import numpy as np
 
-from ._jit import inputs, njit
+from .._jit import inputs, njit
 
 _EMPTY = -1
 #: floats of larger magnitude do not convert to int64 exactly (the weld falls back)
