@@ -91,11 +91,12 @@ def largest_asset(root: Path) -> tuple[Path, Mesh, int]:
 
 def kernel_stats() -> tuple[int, int]:
     """How many kernel signatures were compiled and how many loaded from the disk cache."""
-    from outlinebake.core.kernels import normals as kernels
+    from outlinebake.core.kernels import normals, weld
 
     hits = misses = 0
-    for name in dir(kernels):
-        stats = getattr(getattr(kernels, name), "stats", None)
+    kernels = {id(k): k for mod in (weld, normals) for k in vars(mod).values()}
+    for kernel in kernels.values():
+        stats = getattr(kernel, "stats", None)
         if stats is not None and hasattr(stats, "cache_hits"):
             hits += sum(stats.cache_hits.values())
             misses += sum(stats.cache_misses.values())

@@ -425,9 +425,9 @@ def test_self_intersection_check_can_be_switched_off():
 
 
 def pymeshlab_hits(v: np.ndarray, f: np.ndarray) -> np.ndarray:
-    from outlinebake.core.check import _self_intersecting_faces
+    from outlinebake.core.check import self_intersecting_faces
 
-    return _self_intersecting_faces(np.asarray(v, float), np.asarray(f, np.int64))
+    return self_intersecting_faces(np.asarray(v, float), np.asarray(f, np.int64))
 
 
 def our_hits(v: np.ndarray, f: np.ndarray) -> np.ndarray:

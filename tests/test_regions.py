@@ -373,7 +373,7 @@ def _welded(mesh: Mesh):
 
 def test_is_closed_agrees_with_the_edge_table():
     from outlinebake.core.mesh import weld
-    from outlinebake.core.regions import _closed_topology, is_closed
+    from outlinebake.core.topology import edges_closed, is_closed
 
     cube = cube_mesh()
     two = Mesh("two", np.concatenate([cube.vertices, cube.vertices + 3.0]),
@@ -384,5 +384,5 @@ def test_is_closed_agrees_with_the_edge_table():
     want = []
     for m in cases:
         w = weld(m.vertices, m.faces, 1e-6)
-        want.append(_closed_topology(edge_topology(w.faces, len(w.vertices))))
+        want.append(edges_closed(edge_topology(w.faces, len(w.vertices))))
     assert got == want == [True, True, True, True, False, False]

@@ -196,9 +196,9 @@ def mesh_geometry(mesh: Mesh, report: MeshReport, transform: np.ndarray, *,
         bad_part[labels[edge_face[flipped]]] = True
         shapes["OB004"] = Shape(lines=segs(flipped), faces=face_ids[wrong & bad_part[labels]])
     if "OB003" in wanted:
-        from ..core.check import _bowtie_vertices
+        from ..core.check import bowtie_vertices
 
-        shapes["OB003"] = Shape(points=wv[_bowtie_vertices(fk, topo, len(w.vertices))])
+        shapes["OB003"] = Shape(points=wv[bowtie_vertices(fk, topo, len(w.vertices))])
     if wanted & {"OB005", "OB011", "OB012", "OB007"}:
         n_comp, labels = connected_components(fk, len(w.vertices))
         if "OB012" in wanted:
@@ -225,9 +225,9 @@ def mesh_geometry(mesh: Mesh, report: MeshReport, transform: np.ndarray, *,
             dup = first[inv] != np.arange(len(fk))
             shapes["OB007"] = Shape(faces=face_ids[dup])
     if "OB010" in wanted:
-        from ..core.check import _self_intersecting_faces
+        from ..core.check import self_intersecting_faces
 
-        shapes["OB010"] = Shape(faces=face_ids[_self_intersecting_faces(w.vertices, fk)])
+        shapes["OB010"] = Shape(faces=face_ids[self_intersecting_faces(w.vertices, fk)])
     return MeshGeometry(world, drawn, shapes)
 
 

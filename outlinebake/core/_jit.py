@@ -37,11 +37,22 @@ import os
 import tempfile
 import threading
 import time
+from typing import Any, Protocol, cast
 
 import numba
 from numba.core import caching, event
 
 log = logging.getLogger("outlinebake.compile")
+
+
+class EntryKernel(Protocol):
+    """A kernel as :func:`inputs` returns it: callable, with its dispatcher and the
+    Python function it compiles."""
+
+    kernel: Any
+    py_func: Any
+
+    def __call__(self, *args: Any) -> Any: ...
 
 #: the options of every kernel (``cache`` is set up here, not through numba's option)
 OPTIONS = dict(nogil=True, error_model="numpy", boundscheck=False)
@@ -134,15 +145,16 @@ def inputs(*names):
 
         @functools.wraps(kernel.py_func)
         def call(*args):
-            args = list(args)
+            given = list(args)
             for i in idx:
-                if i < len(args):
-                    args[i] = readonly(args[i])
-            return kernel(*args)
+                if i < len(given):
+                    given[i] = readonly(given[i])
+            return kernel(*given)
 
-        call.kernel = kernel
-        call.py_func = kernel.py_func
-        return call
+        entry = cast(EntryKernel, call)
+        entry.kernel = kernel
+        entry.py_func = kernel.py_func
+        return entry
     return wrap
 
 

@@ -19,9 +19,9 @@ from typing import Mapping
 
 import numpy as np
 
-from .mesh import (MESH_CLASSES, EdgeTopology, Mesh, connected_components,
+from .mesh import (MESH_CLASSES, EdgeTopology, Mesh, Welded, connected_components,
                    edge_topology, face_cross, invalid_data, repeated_index, transform_points,
-                   unique_rows, volumes_from_cross, weld)
+                   unique_rows, volumes_from_cross, weld, weld_with_bounds)
 from .options import option
 
 log = logging.getLogger(__name__)
@@ -287,6 +287,35 @@ def check_mesh(mesh: Mesh, options: CheckOptions | None = None, *,
                                 options.mesh_class, mesh.n_vertices, mesh.n_faces,
                                 tuple(sorted(col.findings, key=lambda f: f.code)), stats)
 
+    if not _data_rules(mesh, col):
+        if mesh.n_faces == 0:
+            stats["faces"] = 0
+        return report()
+    clean = _clean_stats(mesh, options)
+    if clean is not None:  # proved: no rule finds anything
+        stats.update(clean)
+        return report()
+    w = weld(mesh.vertices, mesh.faces, options.weld_tolerance)
+    stats["welded_vertices"] = float(len(w.vertices))
+    diag = float(np.linalg.norm(w.vertices.max(axis=0) - w.vertices.min(axis=0)))
+    faces = _degenerate_rule(w, diag, options, col)
+    if len(faces.fk) == 0:
+        return report()
+    topo = _edge_rules(w, faces.fk, col, stats)
+    n_comp, labels = _part_rules(w, faces, topo, col, stats)
+    _volume_rules(faces, topo, n_comp, labels, diag, options, col, stats)
+    if options.self_intersections and col.enabled("OB010"):
+        hits = self_intersecting_faces(w.vertices, faces.fk)
+        col.add("OB010", len(hits), f"{_plural(len(hits), 'face')} crossing other faces",
+                faces=faces.ids[hits])
+    log.debug("checked %s: %d faces, %d welded vertices, %d findings", mesh.name,
+              mesh.n_faces, len(w.vertices), len(col.findings))
+    return report()
+
+
+def _data_rules(mesh: Mesh, col: "_Collector") -> bool:
+    """OB008 (non-finite or huge coordinates) and OB009 (indices out of range);
+    whether the geometric rules can run (valid data and at least one face)."""
     bad_v, bad_f = invalid_data(mesh)
     huge = _huge_vertices(mesh.vertices)
     what = "NaN or infinite"
@@ -298,23 +327,27 @@ def check_mesh(mesh: Mesh, options: CheckOptions | None = None, *,
             "coordinates", vertices=bad_v)
     col.add("OB009", len(bad_f), f"{_plural(len(bad_f), 'face')} index past the "
             f"{mesh.n_vertices:,} vertices", faces=bad_f)
-    if len(bad_v) or len(bad_f) or mesh.n_faces == 0:
-        if mesh.n_faces == 0:
-            stats["faces"] = 0
-        return report()
+    return not (len(bad_v) or len(bad_f) or mesh.n_faces == 0)
 
-    clean = _clean_stats(mesh, options)
-    if clean is not None:  # proved: no rule finds anything
-        stats.update(clean)
-        return report()
 
-    w = weld(mesh.vertices, mesh.faces, options.weld_tolerance)
-    stats["welded_vertices"] = float(len(w.vertices))
-    diag = float(np.linalg.norm(w.vertices.max(axis=0) - w.vertices.min(axis=0)))
+@dataclass(frozen=True)
+class _KeptFaces:
+    """The welded faces that keep three distinct vertices (``fk``), their indices into
+    the welded faces (``ids``), and the cross products of all welded faces."""
+
+    fk: np.ndarray
+    ids: np.ndarray
+    keep: np.ndarray
+    all_kept: bool
+    cross: np.ndarray
+    v0: np.ndarray
+
+
+def _degenerate_rule(w: Welded, diag: float, options: CheckOptions, col: "_Collector"
+                     ) -> _KeptFaces:
+    """OB006: faces with a repeated index after welding, or no area; and the faces left
+    (those that collapsed to an edge or a point have no edges of their own)."""
     f = w.faces
-    source_vertex = w.first  # welded index -> a source vertex index, for locations
-
-    # --- degenerate faces: repeated index after welding, or no area
     repeated = repeated_index(f)
     cross, v0 = face_cross(w.vertices, f)
     twice_area_sq = np.einsum("ij,ij->i", cross, cross)
@@ -323,23 +356,24 @@ def check_mesh(mesh: Mesh, options: CheckOptions | None = None, *,
     n_deg = int(degenerate.sum())
     col.add("OB006", n_deg, f"{_plural(n_deg, 'face')} with zero area or a repeated vertex",
             faces=np.flatnonzero(degenerate))
-
-    # faces that collapsed to an edge or a point have no edges of their own
     keep = ~repeated
     all_kept = bool(keep.all())
-    face_ids = np.arange(len(f)) if all_kept else np.flatnonzero(keep)
-    fk = f if all_kept else f[keep]
-    if len(fk) == 0:
-        return report()
+    return _KeptFaces(f if all_kept else f[keep],
+                      np.arange(len(f)) if all_kept else np.flatnonzero(keep),
+                      keep, all_kept, cross, v0)
 
+
+def _edge_rules(w: Welded, fk: np.ndarray, col: "_Collector", stats: dict[str, float]
+                ) -> EdgeTopology:
+    """OB001 (open edges), OB002 (non-manifold edges), OB004 (inconsistent winding)
+    and OB003 (bow-ties) on the edge table of the kept faces."""
+    source_vertex = w.first  # welded index -> a source vertex index, for locations
     topo = edge_topology(fk, len(w.vertices))
     boundary = topo.face_count == 1
     nonmanifold = topo.face_count > 2
-    manifold = topo.face_count == 2
-    flipped = manifold & (topo.winding != 0)
+    flipped = (topo.face_count == 2) & (topo.winding != 0)
     stats["edges"] = float(len(topo))
     stats["boundary_edges"] = float(boundary.sum())
-
     n_b = int(boundary.sum())
     col.add("OB001", n_b, f"{_plural(n_b, 'open boundary edge')} (holes or open borders)",
             vertices=source_vertex[topo.edges[boundary, 0]])
@@ -349,21 +383,25 @@ def check_mesh(mesh: Mesh, options: CheckOptions | None = None, *,
     n_fl = int(flipped.sum())
     col.add("OB004", n_fl, f"{_plural(n_fl, 'edge')} between faces wound in opposite directions",
             vertices=source_vertex[topo.edges[flipped, 0]])
-
     if col.enabled("OB003"):
-        bowties = _bowtie_vertices(fk, topo, len(w.vertices))
+        bowties = bowtie_vertices(fk, topo, len(w.vertices))
         col.add("OB003", len(bowties), f"{_plural(len(bowties), 'vertex', 'vertices')} where "
                 "separate fans of faces touch (bow-tie)",
                 vertices=source_vertex[bowties])
+    return topo
 
-    # --- components, orientation and volume of the closed ones
+
+def _part_rules(w: Welded, faces: _KeptFaces, topo: EdgeTopology, col: "_Collector",
+                stats: dict[str, float]) -> tuple[int, np.ndarray]:
+    """OB012 (separate parts) and OB007 (duplicate faces); the parts."""
+    fk, face_ids = faces.fk, faces.ids
     n_comp, labels = connected_components(fk, len(w.vertices))
     stats["components"] = float(n_comp)
     if n_comp > 1:
         col.add("OB012", n_comp, f"{n_comp:,} separate parts", faces=face_ids[
             np.unique(labels, return_index=True)[1]])
-    # --- duplicate faces (same vertex set, either winding). Two such faces share
-    # all three edges, so each of those edges has a third face, or the pair is a
+    # duplicate faces (same vertex set, either winding). Two such faces share all
+    # three edges, so each of those edges has a third face, or the pair is a
     # component of its own: only those faces need the (costly) row comparison.
     edge_of_face = topo.halfedge_edge.reshape(-1, 3)
     candidate = np.any(topo.face_count[edge_of_face] > 2, axis=1)
@@ -376,14 +414,22 @@ def check_mesh(mesh: Mesh, options: CheckOptions | None = None, *,
     n_dup = int(is_dup.sum())
     col.add("OB007", n_dup, f"{_plural(n_dup, 'face')} repeating another face's vertices",
             faces=face_ids[is_dup])
+    return n_comp, labels
 
+
+def _volume_rules(faces: _KeptFaces, topo: EdgeTopology, n_comp: int, labels: np.ndarray,
+                  diag: float, options: CheckOptions, col: "_Collector",
+                  stats: dict[str, float]) -> None:
+    """OB011 (closed parts without volume) and OB005 (closed parts facing the wrong
+    way for the mesh class), from the volumes of the parts."""
+    face_ids, keep, all_kept = faces.ids, faces.keep, faces.all_kept
     edge_face = np.empty(len(topo), np.int64)
-    edge_face[topo.halfedge_edge] = np.repeat(np.arange(len(fk)), 3)
-    bad_edge = ~manifold | flipped
+    edge_face[topo.halfedge_edge] = np.repeat(np.arange(len(faces.fk)), 3)
+    bad_edge = ~(topo.face_count == 2) | ((topo.face_count == 2) & (topo.winding != 0))
     open_comp = np.zeros(n_comp, bool)
     open_comp[labels[edge_face[bad_edge]]] = True
-    volumes = volumes_from_cross(cross if all_kept else cross[keep],
-                                 v0 if all_kept else v0[keep], labels, n_comp)
+    volumes = volumes_from_cross(faces.cross if all_kept else faces.cross[keep],
+                                 faces.v0 if all_kept else faces.v0[keep], labels, n_comp)
     stats["volume"] = float(volumes.sum())
     closed = ~open_comp
     vol_tol = options.volume_tolerance * diag ** 3
@@ -402,14 +448,6 @@ def check_mesh(mesh: Mesh, options: CheckOptions | None = None, *,
                 else "faces inward (negative volume); flip its normals, or mark the mesh as a room")
         col.add("OB005", n_wrong, f"{_plural(n_wrong, 'closed part')} {what}",
                 faces=face_ids[first_face[wrong]])
-
-    if options.self_intersections and col.enabled("OB010"):
-        hits = _self_intersecting_faces(w.vertices, fk)
-        col.add("OB010", len(hits), f"{_plural(len(hits), 'face')} crossing other faces",
-                faces=face_ids[hits])
-    log.debug("checked %s: %d faces, %d welded vertices, %d findings", mesh.name,
-              mesh.n_faces, len(w.vertices), len(col.findings))
-    return report()
 
 
 #: meshes with fewer faces are checked by the rule set alone: it takes milliseconds
@@ -433,11 +471,10 @@ def _clean_stats(mesh: Mesh, options: CheckOptions) -> dict[str, float] | None:
     0.2 s. The stats are the rule set's (the volume summed in face order, the
     same value up to rounding).
     """
-    from .normals import _weld_numba
-
     if options.self_intersections or mesh.n_faces < max(4, COMPILED_PROOF_FACES):
         return None
-    w, lo, hi = _weld_numba(mesh.vertices, mesh.faces, options.weld_tolerance)
+    w, lo, hi = weld_with_bounds(mesh.vertices, mesh.faces, options.weld_tolerance,
+                                 compiled=True)
     return clean_welded_stats(w.vertices, w.faces, lo, hi, options)
 
 
@@ -471,7 +508,7 @@ def clean_welded_stats(v: np.ndarray, f: np.ndarray, lo: np.ndarray, hi: np.ndar
             "boundary_edges": 0.0, "components": 1.0, "volume": float(vol)}
 
 
-def _bowtie_vertices(faces: np.ndarray, topo: EdgeTopology, n_vertices: int) -> np.ndarray:
+def bowtie_vertices(faces: np.ndarray, topo: EdgeTopology, n_vertices: int) -> np.ndarray:
     """Welded vertices whose faces form more than one fan (edge-connected group).
 
     Corners (face, vertex) are joined across every manifold edge; the number
@@ -516,7 +553,7 @@ def _bowtie_vertices(faces: np.ndarray, topo: EdgeTopology, n_vertices: int) -> 
     return np.flatnonzero((fans > 1) & ~on_nm)
 
 
-def _self_intersecting_faces(vertices: np.ndarray, faces: np.ndarray) -> np.ndarray:
+def self_intersecting_faces(vertices: np.ndarray, faces: np.ndarray) -> np.ndarray:
     """Indices of faces that intersect other faces (pymeshlab's face-face test)."""
     import pymeshlab
 

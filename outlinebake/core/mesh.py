@@ -98,8 +98,8 @@ class Mesh:
 
         Per-vertex attributes are kept only while the vertex count stays the same.
         """
-        kw = {"name": self.name, "vertices": self.vertices, "faces": self.faces,
-              "metadata": self.metadata, "attributes": self.attributes}
+        kw: dict[str, Any] = {"name": self.name, "vertices": self.vertices, "faces": self.faces,
+                              "metadata": self.metadata, "attributes": self.attributes}
         kw.update(changes)
         if "attributes" not in changes and len(kw["vertices"]) != self.n_vertices:
             kw["attributes"] = {}
@@ -286,8 +286,9 @@ class Welded:
     first: np.ndarray
 
 
-def weld(vertices: np.ndarray, faces: np.ndarray, tolerance: float = 1e-6) -> Welded:
-    """Merge coincident positions.
+def weld(vertices: np.ndarray, faces: np.ndarray, tolerance: float = 1e-6, *,
+         compiled: bool = False) -> Welded:
+    """Merge coincident positions: the one weld of outlinebake.
 
     Positions are snapped to a grid of cell ``tolerance * diagonal`` around the
     bounding-box centre and vertices in the same cell are merged (``tolerance
@@ -304,7 +305,77 @@ def weld(vertices: np.ndarray, faces: np.ndarray, tolerance: float = 1e-6) -> We
         Must index ``vertices``.
     tolerance : float
         Relative to the bounding-box diagonal.
+    compiled : bool
+        Group the cells with a compiled hash table (one pass; compiled on first
+        use) instead of NumPy's sort: the same result, faster on large meshes.
+        Where nothing merges, the result's vertices and faces are then read-only
+        views of the inputs (no copies); the NumPy path always copies.
     """
+    return weld_with_bounds(vertices, faces, tolerance, compiled=compiled)[0]
+
+
+def weld_with_bounds(vertices: np.ndarray, faces: np.ndarray, tolerance: float = 1e-6, *,
+                     compiled: bool = False) -> tuple[Welded, np.ndarray, np.ndarray]:
+    """:func:`weld`, and the bounding box of the welded vertices (zeros where there
+    are none)."""
+    if compiled and 0 < len(vertices) < 2**31:
+        done = _weld_compiled(vertices, faces, tolerance)
+        if done is not None:
+            return done
+    w = _weld_sorted(vertices, faces, tolerance)
+    lo, hi = column_bounds(w.vertices) if len(w.vertices) else (np.zeros(3), np.zeros(3))
+    return w, lo, hi
+
+
+def column_bounds(v: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+    """``v.min(axis=0), v.max(axis=0)`` of a non-empty (n, c) array, column by column (the
+    same values; NumPy reduces one column ~20 times faster than (n, 3) along axis 0)."""
+    cols = range(v.shape[1])
+    return np.array([v[:, j].min() for j in cols]), np.array([v[:, j].max() for j in cols])
+
+
+def _input_view(a: np.ndarray, dtype: Any = None) -> np.ndarray:
+    """A read-only, C-contiguous view (so every kernel is compiled for one signature)."""
+    a = np.ascontiguousarray(a, dtype=dtype).view()
+    a.flags.writeable = False
+    return a
+
+
+def _weld_compiled(v: np.ndarray, f: np.ndarray, tolerance: float
+                   ) -> tuple[Welded, np.ndarray, np.ndarray] | None:
+    """The weld by the kernels of :mod:`.kernels.weld`: the grid exactly as
+    :func:`_weld_sorted` computes it (min and max are exact: the same box), the cells
+    grouped by a hash table in order of first appearance. None where a cell index
+    does not fit an int64 (the sorted weld copes)."""
+    from .kernels.weld import bbox, take_faces, take_rows, weld_groups, weld_keys
+
+    n = len(v)
+    v = _input_view(v, np.float64)
+    lo, hi = np.empty(3), np.empty(3)
+    bbox(v, lo, hi)
+    centre = (lo + hi) * 0.5
+    cell = tolerance * float(np.linalg.norm(hi - lo))
+    keys = np.empty((n, 3), np.int64)
+    if not weld_keys(v, _input_view(centre), float(cell), keys):
+        return None
+    size = 1 << max(int(2 * n - 1).bit_length(), 1)         # >= 2 n slots
+    inverse, first = np.empty(n, np.int64), np.empty(n, np.int64)
+    groups = weld_groups(_input_view(keys), np.full(size, -1, np.int32), np.empty(n, np.int64),
+                         inverse, first)
+    del keys
+    f = _input_view(f, np.int64).reshape(-1, 3)
+    if groups == n:                    # nothing merged
+        return Welded(v, f, inverse, first), lo, hi
+    first = first[:groups].copy()
+    wv, wf = np.empty((groups, 3)), np.empty(f.shape, np.int64)
+    take_rows(v, _input_view(first), wv)
+    take_faces(f, _input_view(inverse), wf)
+    bbox(wv, lo, hi)
+    return Welded(wv, wf, inverse, first), lo, hi
+
+
+def _weld_sorted(vertices: np.ndarray, faces: np.ndarray, tolerance: float) -> Welded:
+    """The weld by NumPy's sort (``np.unique`` of the grid cells)."""
     v = np.asarray(vertices, dtype=np.float64)
     f = np.asarray(faces, dtype=np.int64)
     n = len(v)
@@ -372,6 +443,39 @@ def repeated_index(faces: np.ndarray) -> np.ndarray:
     """Mask of the faces that name one vertex twice (a point or a line, no triangle)."""
     f = faces
     return (f[:, 0] == f[:, 1]) | (f[:, 1] == f[:, 2]) | (f[:, 2] == f[:, 0])
+
+
+def remove_duplicate_faces(f: np.ndarray, n: int, *, cancel_opposite: bool
+                           ) -> tuple[np.ndarray, int, np.ndarray]:
+    """Keep one face per vertex set, in the winding most copies have.
+
+    Copies of a face are counted +1 (same winding as the first) or -1; with
+    ``cancel_opposite`` a set whose count is 0 (an opposite pair: an internal
+    wall) is removed entirely. Returns the faces kept (in order), the number
+    removed and the indices (into ``f``) of the faces that cancelled.
+    """
+    if len(f) == 0:
+        return f, 0, np.zeros(0, np.int64)
+    first, inv, counts = unique_rows(np.sort(f, axis=1), n)
+    if np.all(counts == 1):
+        return f, 0, np.zeros(0, np.int64)
+    sign = np.where(_is_even_rotation(f), 1, -1)
+    net = np.bincount(inv, weights=sign, minlength=len(first)).astype(np.int64)
+    ref_sign = sign[first]  # winding of the first copy
+    want = np.where(net != 0, np.sign(net), ref_sign if not cancel_opposite else 0)
+    candidate = sign == want[inv]
+    idx = np.flatnonzero(candidate)
+    _, pick = np.unique(inv[idx], return_index=True)
+    keep = np.zeros(len(f), bool)
+    keep[idx[pick]] = True
+    cancelled = np.flatnonzero((want[inv] == 0))
+    return f[keep], int(len(f) - keep.sum()), cancelled
+
+
+def _is_even_rotation(f: np.ndarray) -> np.ndarray:
+    """True where face ``(a, b, c)`` is a rotation of its sorted vertices."""
+    a, b, c = f[:, 0], f[:, 1], f[:, 2]
+    return ((a < b) & (b < c)) | ((b < c) & (c < a)) | ((c < a) & (a < b))
 
 
 def surface_area(vertices: np.ndarray, faces: np.ndarray) -> float:

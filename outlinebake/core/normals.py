@@ -31,7 +31,8 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from .mesh import Mesh, Welded, face_cross, repeated_index, require_valid, weld
+from .mesh import (Mesh, Welded, column_bounds, face_cross, repeated_index, require_valid, weld,
+                   weld_with_bounds)
 from .options import option
 
 log = logging.getLogger(__name__)
@@ -69,13 +70,6 @@ def _backend(backend: str | None) -> str:
         from ..errors import InputError
         raise InputError(f"backend must be one of {', '.join(BACKENDS)}; got {backend!r}")
     return backend
-
-
-def _bbox(v: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
-    """``v.min(axis=0), v.max(axis=0)`` of a non-empty (n, c) array, column by column (the
-    same values; NumPy reduces one column ~20 times faster than (n, 3) along axis 0)."""
-    cols = range(v.shape[1])
-    return np.array([v[:, j].min() for j in cols]), np.array([v[:, j].max() for j in cols])
 
 
 def _ro(a: np.ndarray, dtype=None) -> np.ndarray:
@@ -204,66 +198,37 @@ def integrated_normals(vertices: np.ndarray, faces: np.ndarray,
     require_valid(mesh, what="mesh")
     if _backend(backend) == "numba":
         return _integrated_normals_numba(mesh.vertices, mesh.faces, options)
+    return _integrated_normals_numpy(vertices, faces, options)
+
+
+def _integrated_normals_numpy(vertices: np.ndarray, faces: np.ndarray,
+                              options: NormalsOptions) -> IntegratedNormals:
+    """:func:`integrated_normals` with NumPy array operations (the reference)."""
     w = weld(vertices, faces, options.weld_tolerance)
     nw = len(w.vertices)
     f = w.faces
-    diag = float(np.linalg.norm(w.vertices.max(axis=0) - w.vertices.min(axis=0))) if nw else 0.0
-
-    cross, _ = face_cross(w.vertices, f)
-    fn, length = _normalise(cross)
-    repeated = repeated_index(f)
-    v = w.vertices
-    longest = np.sqrt(np.max(np.stack([np.einsum("ij,ij->i", d, d) for d in (
-        v[f[:, 1]] - v[f[:, 0]], v[f[:, 2]] - v[f[:, 1]], v[f[:, 0]] - v[f[:, 2]])]), axis=0)) \
-        if len(f) else np.zeros(0)
-    bad = repeated | (0.5 * length <= options.area_tolerance * diag * diag) \
-        | (length <= options.weld_tolerance * diag * longest)  # thinner than the weld: a sliver
-    good = np.flatnonzero(~bad)
-    degenerate = np.flatnonzero(bad)
-
+    fn, good, degenerate = _reliable_faces(w, options)
     cv = f[good].reshape(-1)                     # vertex of each corner
     cn = np.repeat(fn[good], 3, axis=0)          # normal of each corner
     cos_dedup = math.cos(math.radians(options.dedup_angle))
     cos_half = math.cos(math.radians(options.dedup_angle) * 0.5)
 
-    # --- one cluster where every normal is within half the angle of the mean
+    # one cluster where every normal is within half the angle of the mean
     mean, _ = _normalise(_scatter_sum(cv, cn, nw))
     dots = np.einsum("ij,ij->i", cn, mean[cv])
     worst = np.full(nw, np.inf)
     np.minimum.at(worst, cv, dots)
     corner_count = np.bincount(cv, minlength=nw)
     single = (corner_count > 0) & (worst >= cos_half)
-
     total = np.where(single[:, None], mean, 0.0)
     count = single.astype(np.int64)
     gram_vertices = np.zeros(0, np.int64)
     gram = np.zeros((0, 3, 3))
 
-    # --- leader clustering for the rest (corners of hard edges)
+    # leader clustering for the rest (corners of hard edges)
     multi = (corner_count > 0) & ~single
     if multi.any():
-        sel = np.flatnonzero(multi[cv])
-        v_sel, n_sel = cv[sel], cn[sel]
-        order = np.lexsort((n_sel @ _KEY, -dots[sel], v_sel))
-        v_sel, n_sel = v_sel[order], n_sel[order]
-        cluster = np.full(len(v_sel), -1, np.int64)
-        n_clusters = 0
-        todo = np.arange(len(v_sel))
-        while len(todo):
-            tv = v_sel[todo]
-            first = np.ones(len(todo), bool)
-            first[1:] = tv[1:] != tv[:-1]
-            leaders = todo[first]                         # first unassigned per vertex
-            group = np.cumsum(first) - 1                  # leader of each todo corner
-            lead_n = n_sel[leaders][group]
-            join = np.einsum("ij,ij->i", n_sel[todo], lead_n) >= cos_dedup
-            join[first] = True
-            cluster[todo[join]] = n_clusters + group[join]
-            n_clusters += len(leaders)
-            todo = todo[~join]
-        reps, _ = _normalise(_scatter_sum(cluster, n_sel, n_clusters))
-        rep_vertex = np.zeros(n_clusters, np.int64)
-        rep_vertex[cluster] = v_sel
+        reps, rep_vertex = _leader_clusters(cv, cn, dots, multi, cos_dedup)
         total += _scatter_sum(rep_vertex, reps, nw)
         count += np.bincount(rep_vertex, minlength=nw)
         gram_vertices = np.flatnonzero(count >= 3)
@@ -288,47 +253,53 @@ def integrated_normals(vertices: np.ndarray, faces: np.ndarray,
                              gram, gram_vertices, total, degenerate, fallback)
 
 
-def _weld_numba(v: np.ndarray, f: np.ndarray, tolerance: float
-                ) -> tuple[Welded, np.ndarray, np.ndarray]:
-    """:func:`~outlinebake.core.mesh.weld` by a hash table on the same grid: the same result.
-
-    ``v`` and ``f`` are the read-only arrays of a :class:`Mesh` (finite, in range). Where
-    nothing merges, the welded vertices and faces are ``v`` and ``f`` themselves (no
-    copies). Also returns the bounding box of the welded vertices.
-    """
-    n = len(v)
-    if n == 0 or n >= 2**31:
-        w = weld(v, f, tolerance)
-        return w, *_bbox_or_zeros(w.vertices)
-    k = _kernels()
-    v = _ro(v, np.float64)
-    # the grid exactly as mesh.weld computes it (min and max are exact: the same box)
-    lo, hi = np.empty(3), np.empty(3)
-    k.bbox(v, lo, hi)
-    centre = (lo + hi) * 0.5
-    cell = tolerance * float(np.linalg.norm(hi - lo))
-    keys = np.empty((n, 3), np.int64)
-    if not k.weld_keys(v, _ro(centre), float(cell), keys):
-        w = weld(v, f, tolerance)      # cell indices past int64: mesh.weld copes
-        return w, *_bbox_or_zeros(w.vertices)
-    size = 1 << max(int(2 * n - 1).bit_length(), 1)         # >= 2 n slots
-    inverse, first = np.empty(n, np.int64), np.empty(n, np.int64)
-    groups = k.weld_groups(_ro(keys), np.full(size, -1, np.int32), np.empty(n, np.int64),
-                           inverse, first)
-    del keys
-    f = _ro(f, np.int64).reshape(-1, 3)
-    if groups == n:                    # nothing merged
-        return Welded(v, f, inverse, first), lo, hi
-    first = first[:groups].copy()
-    wv, wf = np.empty((groups, 3)), np.empty(f.shape, np.int64)
-    k.take_rows(v, _ro(first), wv)
-    k.take_faces(f, _ro(inverse), wf)
-    k.bbox(wv, lo, hi)
-    return Welded(wv, wf, inverse, first), lo, hi
+def _reliable_faces(w: Welded, options: NormalsOptions
+                    ) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+    """Unit normals of the welded faces, the faces whose normal counts (``good``) and
+    the others (``degenerate``: a repeated vertex, no area, or thinner than the weld)."""
+    nw = len(w.vertices)
+    f = w.faces
+    diag = float(np.linalg.norm(w.vertices.max(axis=0) - w.vertices.min(axis=0))) if nw else 0.0
+    cross, _ = face_cross(w.vertices, f)
+    fn, length = _normalise(cross)
+    repeated = repeated_index(f)
+    v = w.vertices
+    longest = np.sqrt(np.max(np.stack([np.einsum("ij,ij->i", d, d) for d in (
+        v[f[:, 1]] - v[f[:, 0]], v[f[:, 2]] - v[f[:, 1]], v[f[:, 0]] - v[f[:, 2]])]), axis=0)) \
+        if len(f) else np.zeros(0)
+    bad = repeated | (0.5 * length <= options.area_tolerance * diag * diag) \
+        | (length <= options.weld_tolerance * diag * longest)  # thinner than the weld: a sliver
+    return fn, np.flatnonzero(~bad), np.flatnonzero(bad)
 
 
-def _bbox_or_zeros(v: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
-    return _bbox(v) if len(v) else (np.zeros(3), np.zeros(3))
+def _leader_clusters(cv: np.ndarray, cn: np.ndarray, dots: np.ndarray, multi: np.ndarray,
+                     cos_dedup: float) -> tuple[np.ndarray, np.ndarray]:
+    """Leader clustering of the corners (vertex ``cv``, normal ``cn``, ``dots`` with the
+    vertex's mean) at the vertices ``multi``: the unique normal of each cluster and its
+    vertex (see :func:`integrated_normals`)."""
+    sel = np.flatnonzero(multi[cv])
+    v_sel, n_sel = cv[sel], cn[sel]
+    order = np.lexsort((n_sel @ _KEY, -dots[sel], v_sel))
+    v_sel, n_sel = v_sel[order], n_sel[order]
+    cluster = np.full(len(v_sel), -1, np.int64)
+    n_clusters = 0
+    todo = np.arange(len(v_sel))
+    while len(todo):
+        tv = v_sel[todo]
+        first = np.ones(len(todo), bool)
+        first[1:] = tv[1:] != tv[:-1]
+        leaders = todo[first]                         # first unassigned per vertex
+        group = np.cumsum(first) - 1                  # leader of each todo corner
+        lead_n = n_sel[leaders][group]
+        join = np.einsum("ij,ij->i", n_sel[todo], lead_n) >= cos_dedup
+        join[first] = True
+        cluster[todo[join]] = n_clusters + group[join]
+        n_clusters += len(leaders)
+        todo = todo[~join]
+    reps, _ = _normalise(_scatter_sum(cluster, n_sel, n_clusters))
+    rep_vertex = np.zeros(n_clusters, np.int64)
+    rep_vertex[cluster] = v_sel
+    return reps, rep_vertex
 
 
 def _integrated_normals_numba(vertices: np.ndarray, faces: np.ndarray,
@@ -338,7 +309,7 @@ def _integrated_normals_numba(vertices: np.ndarray, faces: np.ndarray,
     The arrays are allocated here, by NumPy (see the ``kernels.normals`` docstring).
     """
     k = _kernels()
-    w, lo, hi = _weld_numba(vertices, faces, options.weld_tolerance)
+    w, lo, hi = weld_with_bounds(vertices, faces, options.weld_tolerance, compiled=True)
     wv, wf, inv = _ro(w.vertices, np.float64), _ro(w.faces, np.int64), _ro(w.inverse)
     nw, m, n = len(wv), len(wf), len(inv)
     diag, centre = float(np.linalg.norm(hi - lo)), (lo + hi) * 0.5
@@ -443,7 +414,7 @@ def resolve_extent(vertices: np.ndarray, options: OffsetOptions) -> float:
     else:
         v = np.asarray(vertices, np.float64)
         if len(v):
-            lo, hi = _bbox(v)
+            lo, hi = column_bounds(v)
             diag = float(np.linalg.norm(hi - lo))
         else:
             diag = 0.0

@@ -41,7 +41,12 @@ def describe(cls: type) -> Iterator[OptionInfo]:
     for f in dataclasses.fields(cls):
         if "help" not in f.metadata:
             continue
-        default = f.default if f.default is not dataclasses.MISSING else f.default_factory()  # type: ignore[misc]
+        if f.default is not dataclasses.MISSING:
+            default = f.default
+        elif f.default_factory is not dataclasses.MISSING:
+            default = f.default_factory()
+        else:
+            raise TypeError(f"option {cls.__name__}.{f.name} has no default")
         yield OptionInfo(f.name, f.name.replace("_", "-"), hints[f.name], default,
                          f.metadata["help"], f.metadata["unit"], f.metadata["choices"])
 

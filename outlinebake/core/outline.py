@@ -27,8 +27,9 @@ import numpy as np
 
 from ..errors import ConfigError, InputError
 from .clearance import Attempt, Pieces, Source, assess, measure_min, prove
-from .mesh import Mesh, bbox_diagonal, require_valid
-from .normals import NormalsOptions, OffsetOptions, _bbox, resolve_extent, vertex_offsets
+from .mesh import (Mesh, bbox_diagonal, column_bounds, remove_duplicate_faces, repeated_index,
+                   require_valid)
+from .normals import NormalsOptions, OffsetOptions, resolve_extent, vertex_offsets
 from .options import option
 from .spatial import centred, closest
 
@@ -226,246 +227,304 @@ def outline_shell(mesh: Mesh, options: OutlineOptions | None = None) -> tuple[Me
     The unsimplified shell is measured only when needed: a simplified shell
     that is closed exactly, crosses itself nowhere and keeps every point
     inside by ``min_clearance x extent`` (the most ``required`` can be) is
-    proved so directly (:func:`prove`: the smallest distance from a source
+    proved so directly (:func:`~.clearance.prove`: the smallest distance from a source
     point to it, and one winding number per connected piece of the source).
     The tree of the source points is built in a thread of its own while
-    fast-simplification runs (see :class:`Source`).
+    fast-simplification runs (see :class:`~.clearance.Source`).
 
     Deterministic: fast-simplification is (same input, same output), and so
     is everything here. fast-simplification keeps its state in its module,
     so shells must not be simplified from several threads at once
     (processes are fine).
     """
-    options = options or OutlineOptions()
-    require_valid(mesh, what="mesh")
-    if mesh.n_faces == 0 or mesh.n_vertices == 0:
-        raise InputError(f"mesh {mesh.name!r} has no faces; an outline needs a surface")
-    from .kernels.faces import face_area_volume, face_centroids, folded_faces
     from .kernels.parallel import release_scratch
 
-    v_src = np.ascontiguousarray(mesh.vertices, np.float64)
-    f_src = np.ascontiguousarray(mesh.faces, np.int64)
-    e_req = resolve_extent(v_src, options.offset_options())
-    if not e_req > 0:
-        raise InputError(f"mesh {mesh.name!r}: the outline extent is 0 (a point-sized mesh, "
-                         "or extent 0); give a positive extent")
-    messages: list[str] = []
+    search = _ShellSearch(mesh, options or OutlineOptions())
+    result = search.simplified() or search.reference()
+    out = search.finish(result)
+    release_scratch()
+    return out
 
-    # source points: every vertex a face uses, and every face centre
-    used = np.zeros(len(v_src), bool)
-    used[f_src.reshape(-1)] = True
-    used_idx = np.flatnonzero(used)
-    centres = np.empty((len(f_src), 3))
-    face_centroids(v_src, f_src, centres)  # v_src[f_src].mean(axis=1), bitwise
-    points = np.concatenate([v_src[used_idx], centres])
-    del centres
 
-    # the tree of the source points is built while the offsets are computed and the
-    # shell is simplified (see Source)
-    lo, hi = _bbox(v_src)
-    simplifying = options.simplify > 0 or options.max_error is not None
-    src = Source(points, (lo + hi) * 0.5, background=simplifying)
+class _ShellSearch:
+    """The state of one :func:`outline_shell` call: the source points, the welded
+    shell faces and offsets, the reference (unsimplified) shell once measured, and
+    the shells built and measured so far (``attempts``)."""
 
-    first = vertex_offsets(v_src, f_src, options.offset_options(e_req),
-                           options.normals_options())
-    normals = first.normals
-    w = normals.welded
-    wf = w.faces
-    src.set_pieces(lambda: Pieces(v_src, f_src, wf, len(w.vertices), w.inverse, used_idx,
-                                  options.weld_tolerance * bbox_diagonal(v_src)))
-    repeated = (wf[:, 0] == wf[:, 1]) | (wf[:, 1] == wf[:, 2]) | (wf[:, 2] == wf[:, 0])
-    keep = np.flatnonzero(~repeated)
-    if len(keep) == 0:
-        raise InputError(f"mesh {mesh.name!r}: every face collapses to a point or a line "
-                         "when welded; there is no surface to outline")
-    kept = wf if len(keep) == len(wf) else wf[keep]
-    ref = np.zeros(len(w.vertices), bool)
-    ref[kept.reshape(-1)] = True
-    if ref.all():  # the common case: nothing to renumber
-        ref_idx = np.arange(len(w.vertices))
-        shell_faces, base = np.ascontiguousarray(kept, np.int64), w.vertices
-    else:
-        ref_idx = np.flatnonzero(ref)
-        remap = np.full(len(w.vertices), -1, np.int64)
-        remap[ref_idx] = np.arange(len(ref_idx))
-        shell_faces = remap[kept]
-        base = w.vertices[ref_idx]
+    def __init__(self, mesh: Mesh, options: OutlineOptions) -> None:
+        require_valid(mesh, what="mesh")
+        if mesh.n_faces == 0 or mesh.n_vertices == 0:
+            raise InputError(f"mesh {mesh.name!r} has no faces; an outline needs a surface")
+        self.mesh, self.options = mesh, options
+        self.v_src = np.ascontiguousarray(mesh.vertices, np.float64)
+        self.f_src = np.ascontiguousarray(mesh.faces, np.int64)
+        self.e_req = resolve_extent(self.v_src, options.offset_options())
+        if not self.e_req > 0:
+            raise InputError(f"mesh {mesh.name!r}: the outline extent is 0 (a point-sized "
+                             "mesh, or extent 0); give a positive extent")
+        self.messages: list[str] = []
+        self.attempts = 0
+        self.simplify_requested = float(options.simplify)
+        self._source_points()
+        self._shell_faces()
+        self._reference_offsets()
+        self._reference: Attempt | None = None
+        self.required: np.ndarray = np.zeros(0)
+        self.slope: np.ndarray = np.zeros(0)
 
-    base_centre = sum(_bbox(base)) * 0.5
-    # a room (negative enclosed volume) gets an inward shell, judged as one
-    # (mesh.signed_volumes, summed in face order in one compiled pass)
-    inward = bool(face_area_volume(base, shell_faces, base_centre,
-                                   np.empty(len(shell_faces)))[0] < 0)
-    offsets_cache: dict[float, Any] = {e_req: first}
+    def _source_points(self) -> None:
+        """Every vertex a face uses, and every face centre, in a :class:`Source` whose
+        tree is built while the offsets are computed and the shell is simplified."""
+        from .kernels.faces import face_centroids
 
-    def offsets_at(e: float):
-        if e not in offsets_cache:
-            offsets_cache[e] = vertex_offsets(v_src, f_src, options.offset_options(e),
-                                              normals=normals)
-        return offsets_cache[e]
+        v_src, f_src, options = self.v_src, self.f_src, self.options
+        used = np.zeros(len(v_src), bool)
+        used[f_src.reshape(-1)] = True
+        self.used_idx = np.flatnonzero(used)
+        centres = np.empty((len(f_src), 3))
+        face_centroids(v_src, f_src, centres)  # v_src[f_src].mean(axis=1), bitwise
+        self.points = np.concatenate([v_src[self.used_idx], centres])
+        del centres
+        lo, hi = column_bounds(v_src)
+        simplifying = options.simplify > 0 or options.max_error is not None
+        self.src = Source(self.points, (lo + hi) * 0.5, background=simplifying)
 
-    def build(e: float) -> np.ndarray:
-        off = offsets_at(e).welded_offsets
-        return base + (off if len(ref_idx) == len(off) else off[ref_idx])
+    def _shell_faces(self) -> None:
+        """The offsets at the requested extent, and the shell's faces: the welded faces
+        without those that collapsed to a point or a line (renumbered onto the welded
+        vertices they use, ``base``)."""
+        from .kernels.faces import face_area_volume
 
-    attempts = 0
+        mesh, options, v_src, f_src = self.mesh, self.options, self.v_src, self.f_src
+        first = vertex_offsets(v_src, f_src, options.offset_options(self.e_req),
+                               options.normals_options())
+        self.offsets_cache: dict[float, Any] = {self.e_req: first}
+        self.normals = normals = first.normals
+        w = normals.welded
+        wf = w.faces
+        used_idx = self.used_idx
+        self.src.set_pieces(lambda: Pieces(v_src, f_src, wf, len(w.vertices), w.inverse,
+                                           used_idx,
+                                           options.weld_tolerance * bbox_diagonal(v_src)))
+        self.repeated = repeated = repeated_index(wf)
+        keep = np.flatnonzero(~repeated)
+        if len(keep) == 0:
+            raise InputError(f"mesh {mesh.name!r}: every face collapses to a point or a line "
+                             "when welded; there is no surface to outline")
+        kept = wf if len(keep) == len(wf) else wf[keep]
+        in_shell = np.zeros(len(w.vertices), bool)
+        in_shell[kept.reshape(-1)] = True
+        if in_shell.all():  # the common case: nothing to renumber
+            self.shell_vertices = np.arange(len(w.vertices))
+            self.shell_faces, self.base = np.ascontiguousarray(kept, np.int64), w.vertices
+        else:
+            self.shell_vertices = np.flatnonzero(in_shell)
+            remap = np.full(len(w.vertices), -1, np.int64)
+            remap[self.shell_vertices] = np.arange(len(self.shell_vertices))
+            self.shell_faces = remap[kept]
+            self.base = w.vertices[self.shell_vertices]
+        self.faces_before = len(self.shell_faces)
+        self.base_centre = sum(column_bounds(self.base)) * 0.5
+        # a room (negative enclosed volume) gets an inward shell, judged as one
+        # (mesh.signed_volumes, summed in face order in one compiled pass)
+        self.inward = bool(face_area_volume(self.base, self.shell_faces, self.base_centre,
+                                            np.empty(len(self.shell_faces)))[0] < 0)
 
-    folds = False
+    def _reference_offsets(self) -> None:
+        """The unsimplified shell's vertices, and its faces that turned over (the offsets
+        of a slot narrower than twice the extent cross): the shell overlaps itself there
+        even where no faces cross."""
+        from .kernels.faces import folded_faces
 
-    def measure(vs: np.ndarray, fs: np.ndarray, e: float, ratio: float,
+        self.full_v = self.build(self.e_req)
+        turned = np.empty(len(self.shell_faces), bool)
+        folded_faces(self.base, self.base_centre, self.full_v,
+                     sum(column_bounds(self.full_v)) * 0.5, self.shell_faces, turned)
+        self.folded = np.flatnonzero(turned)
+        self.folds = len(self.folded) > 0
+
+    def offsets_at(self, e: float) -> Any:
+        if e not in self.offsets_cache:
+            self.offsets_cache[e] = vertex_offsets(self.v_src, self.f_src,
+                                                   self.options.offset_options(e),
+                                                   normals=self.normals)
+        return self.offsets_cache[e]
+
+    def build(self, e: float) -> np.ndarray:
+        """The shell's vertices at extent ``e``."""
+        off = self.offsets_at(e).welded_offsets
+        idx = self.shell_vertices
+        return self.base + (off if len(idx) == len(off) else off[idx])
+
+    def measure(self, vs: np.ndarray, fs: np.ndarray, e: float, ratio: float,
                 bound: np.ndarray | float, folded: np.ndarray | None = None,
                 pre: tuple | None = None) -> Attempt:
-        nonlocal attempts
-        attempts += 1
-        att = assess(vs, fs, src, bound, options, folded, folds, inward, pre)
+        """One shell built and measured in full (:func:`~.clearance.assess`)."""
+        self.attempts += 1
+        att = assess(vs, fs, self.src, bound, self.options, folded, self.folds, self.inward,
+                     pre)
         att.extent, att.ratio = e, ratio
         log.debug("outline %s: attempt %d, extent %.6g, ratio %.3f: %d faces, closed %s, "
-                  "min clearance %.6g (bound-limited where inf)", mesh.name, attempts, e, ratio,
-                  len(fs), att.closed, att.min)
+                  "min clearance %.6g (bound-limited where inf)", self.mesh.name,
+                  self.attempts, e, ratio, len(fs), att.closed, att.min)
         return att
 
-    # (1) the unsimplified shell: the reference every simplification is held to
-    full_v = build(e_req)
-    # faces that turned over (the offsets of a slot narrower than twice the extent
-    # cross): the shell overlaps itself there even where no faces cross
-    turned = np.empty(len(shell_faces), bool)
-    folded_faces(base, base_centre, full_v, sum(_bbox(full_v)) * 0.5,
-                 shell_faces, turned)
-    folded = np.flatnonzero(turned)
-    folds = len(folded) > 0
-    # it is measured only when needed: a simplified shell that clears every point by
-    # min_clearance x extent meets every requirement the reference could set
-    ref: dict[str, Any] = {}
-
-    def reference() -> Attempt:
-        if "full" not in ref:
-            full = ref["full"] = measure(full_v, shell_faces, e_req, 0.0,
-                                         _FULL_CLEARANCE * e_req, folded)
+    def reference(self) -> Attempt:
+        """The unsimplified shell, measured on first use (to 0.8 extent), and what it
+        requires of a simplified one (``required``, ``slope``)."""
+        if self._reference is None:
+            e_req = self.e_req
+            full = self._reference = self.measure(self.full_v, self.shell_faces, e_req, 0.0,
+                                                  _FULL_CLEARANCE * e_req, self.folded)
             c0 = full.clearance  # exact below 0.8 extent, inf above
-            ref["required"] = options.min_clearance * np.minimum(
+            self.required = self.options.min_clearance * np.minimum(
                 e_req, np.maximum(c0, 0.0) / _FULL_CLEARANCE)
-            ref["slope"] = np.clip(c0 / e_req, 0.1, 1.0)
-        return ref["full"]
+            self.slope = np.clip(c0 / e_req, 0.1, 1.0)
+        return self._reference
 
-    # (2) simplification, growing the extent or backing off the ratio
-    result = None
-    ratio = float(options.simplify)
-    faces_before = len(shell_faces)
-    if options.max_error is not None:
-        src.wait_running()
-        ratio = _ratio_for_error(full_v, shell_faces, ratio or _MAX_REDUCTION,
-                                 options.max_error * bbox_diagonal(v_src))
-        messages.append(f"max-error {options.max_error:g} allows removing {ratio:.3f} of the "
-                        "faces")
-    simplify_requested = ratio
-    if ratio > 0 and _target_faces(faces_before, ratio) < faces_before:
+    def simplified(self) -> Attempt | None:
+        """The first simplified shell that meets the requirements, growing the extent or
+        halving the ratio; None where none does (or no simplification is asked for)."""
+        options, e_req = self.options, self.e_req
+        ratio = float(options.simplify)
+        faces_before = self.faces_before
+        if options.max_error is not None:
+            self.src.wait_running()
+            ratio = _ratio_for_error(self.full_v, self.shell_faces, ratio or _MAX_REDUCTION,
+                                     options.max_error * bbox_diagonal(self.v_src))
+            self.messages.append(f"max-error {options.max_error:g} allows removing "
+                                 f"{ratio:.3f} of the faces")
+        self.simplify_requested = ratio
+        if not (ratio > 0 and _target_faces(faces_before, ratio) < faces_before):
+            return None
+        found = self._search(ratio)
+        if found is None:
+            self.messages.append("no simplified shell enclosed the surface within "
+                                 "max-attempts; returning the unsimplified shell")
+        elif found.extent > e_req:
+            self.messages.append(f"extent grown from {e_req:.6g} to {found.extent:.6g} so "
+                                 "that the simplified shell encloses the surface")
+        return found
+
+    def _search(self, ratio: float) -> Attempt | None:
+        """Up to ``max_attempts`` simplified shells from ``ratio`` on (see
+        :func:`outline_shell`)."""
+        options, e_req = self.options, self.e_req
         done = 0
-        found = None
         e = e_req
         last = None
         while done < options.max_attempts and ratio >= _MIN_RATIO:
-            src.wait_running()
-            vs, fs, clean = simplify_shell(full_v if e == e_req else build(e), shell_faces, ratio)
             done += 1
-            att = None
-            if len(fs):
-                attempts += 1
-                att, pre = prove(vs, fs, src, src.pieces, options, folds, inward,
-                                 options.min_clearance * e_req, clean,
-                                 options.clearance_tolerance * e_req)
-                if att is not None:
-                    att.extent, att.ratio = e, ratio
-                    log.debug("outline %s: attempt %d, extent %.6g, ratio %.3f: %d faces, "
-                              "proved, min clearance %.6g", mesh.name, attempts, e, ratio,
-                              len(fs), att.min)
-                    found = att
-                    break
-                reference()
-                attempts -= 1  # the same shell, measured in full
-                att = measure(vs, fs, e, ratio, ref["required"], pre=pre)
-            if att is None or (not att.closed and reference().closed):
+            att = self._attempt(e, ratio)
+            if att is not None and att.measured_min:  # proved
+                return att
+            if att is None or (not att.closed and self.reference().closed):
                 why = f"is not closed ({', '.join(att.codes)})" if att else "is empty"
-                messages.append(f"simplified shell (ratio {ratio:.3g}, extent {e:.4g}) {why}; "
-                                "halving the ratio")
+                self.messages.append(f"simplified shell (ratio {ratio:.3g}, extent {e:.4g}) "
+                                     f"{why}; halving the ratio")
                 ratio, e, last = ratio / 2, e_req, None
                 continue
-            required, slope = ref["required"], ref["slope"]
-            short = required - att.clearance
+            short = self.required - att.clearance
             worst = int(np.argmax(short))
             if short[worst] <= 0:
-                found = att
-                break
-            grown = e + short[worst] / slope[worst] * _GROWTH_MARGIN
-            log.debug("outline %s: point %d short by %.3g (needs %.3g, has %.3g)", mesh.name,
-                      worst, short[worst], required[worst], att.clearance[worst])
+                return att
+            grown = e + short[worst] / self.slope[worst] * _GROWTH_MARGIN
+            log.debug("outline %s: point %d short by %.3g (needs %.3g, has %.3g)",
+                      self.mesh.name, worst, short[worst], self.required[worst],
+                      att.clearance[worst])
             if (last is not None and short[worst] >= last) or \
                     grown > options.max_growth * e_req:
-                messages.append(f"simplified shell (ratio {ratio:.3g}, extent {e:.4g}) clears "
-                                f"a point by {att.clearance[worst] / e_req:.3g} x extent, "
-                                f"{required[worst] / e_req:.3g} needed; halving the ratio")
+                self.messages.append(
+                    f"simplified shell (ratio {ratio:.3g}, extent {e:.4g}) clears a point by "
+                    f"{att.clearance[worst] / e_req:.3g} x extent, "
+                    f"{self.required[worst] / e_req:.3g} needed; halving the ratio")
                 ratio, e, last = ratio / 2, e_req, None
                 continue
             last = short[worst]
             e = grown
-        if found is not None:
-            result = found
-            if result.extent > e_req:
-                messages.append(f"extent grown from {e_req:.6g} to {result.extent:.6g} so that "
-                                "the simplified shell encloses the surface")
-        else:
-            messages.append("no simplified shell enclosed the surface within max-attempts; "
-                            "returning the unsimplified shell")
-    if result is None:
-        result = reference()
+        return None
 
-    # the smallest clearance of the result (branch and bound: only the points that
-    # can be within the tolerance of the minimum are measured to the end)
-    tol = options.clearance_tolerance * e_req
-    c = result.clearance if result.measured_min else measure_min(result, src, tol)
-    i = int(np.argmin(c))
-    c_min = float(c[i])
-    if c_min <= 0:
-        messages.append(f"the shell does not enclose the surface (clearance {c_min / e_req:.3g} "
-                        "x extent): paper offsets at sharp corners, thin parts, knife edges or "
-                        "open borders?")
-    elif c_min < options.min_clearance * e_req:
-        messages.append(f"the shell clears the surface by only {c_min / e_req:.3g} x extent "
-                        "(sharp tips or concavities that vertex offsets round off)")
-    where: dict = {"position": [float(x) for x in points[i]]}
-    if i < len(used_idx):
-        where["vertex"] = int(used_idx[i])
-    else:
-        where["face"] = int(i - len(used_idx))
-    hits = result.self_hits
-    locs: tuple = ()
-    if hits is not None and len(hits):
+    def _attempt(self, e: float, ratio: float) -> Attempt | None:
+        """The shell at extent ``e`` simplified by ``ratio``: proved (``measured_min``)
+        or measured in full against the reference's requirements; None if empty."""
+        options, e_req = self.options, self.e_req
+        self.src.wait_running()
+        vs, fs, clean = simplify_shell(self.full_v if e == e_req else self.build(e),
+                                       self.shell_faces, ratio)
+        if not len(fs):
+            return None
+        att, pre = prove(vs, fs, self.src, self.src.pieces, options, self.folds, self.inward,
+                         options.min_clearance * e_req, clean,
+                         options.clearance_tolerance * e_req)
+        if att is not None:
+            self.attempts += 1
+            att.extent, att.ratio = e, ratio
+            log.debug("outline %s: attempt %d, extent %.6g, ratio %.3f: %d faces, proved, "
+                      "min clearance %.6g", self.mesh.name, self.attempts, e, ratio, len(fs),
+                      att.min)
+            return att
+        self.reference()
+        return self.measure(vs, fs, e, ratio, self.required, pre=pre)
+
+    def finish(self, result: Attempt) -> tuple[Mesh, OutlineReport]:
+        """The shell ``result`` as a mesh, with its smallest clearance measured (branch
+        and bound: only the points that can be within the tolerance of the minimum are
+        measured to the end) and the report."""
+        options, e_req, mesh = self.options, self.e_req, self.mesh
+        tol = options.clearance_tolerance * e_req
+        c = result.clearance if result.measured_min else measure_min(result, self.src, tol)
+        i = int(np.argmin(c))
+        c_min = float(c[i])
+        if c_min <= 0:
+            self.messages.append(f"the shell does not enclose the surface (clearance "
+                                 f"{c_min / e_req:.3g} x extent): paper offsets at sharp "
+                                 "corners, thin parts, knife edges or open borders?")
+        elif c_min < options.min_clearance * e_req:
+            self.messages.append(f"the shell clears the surface by only {c_min / e_req:.3g} "
+                                 "x extent (sharp tips or concavities that vertex offsets "
+                                 "round off)")
+        locs = self._self_hit_locations(result)
+        faces_out = len(result.faces)
+        report = OutlineReport(
+            name=mesh.name, extent=float(result.extent), extent_requested=float(e_req),
+            offset=options.offset, faces_in=mesh.n_faces, faces_before_simplify=self.faces_before,
+            faces_out=faces_out, vertices_out=len(result.vertices),
+            simplify_requested=float(self.simplify_requested),
+            simplify_achieved=(float(1.0 - faces_out / self.faces_before) if result.ratio > 0
+                               else 0.0),
+            attempts=self.attempts, min_clearance=c_min / e_req, min_clearance_abs=c_min,
+            min_clearance_point=self._point(i), inside_all=bool(c_min > 0),
+            closed=result.closed, check_codes=result.codes,
+            self_intersections=None if result.self_hits is None else int(len(result.self_hits)),
+            self_intersection_locations=locs,
+            clamped_vertices=int(len(self.offsets_at(result.extent).clamped)),
+            fallback_vertices=int(len(self.normals.fallback)),
+            degenerate_faces=int(len(self.normals.degenerate_faces)),
+            dropped_faces=int(self.repeated.sum()), messages=tuple(self.messages))
+        out = Mesh(mesh.name, np.ascontiguousarray(result.vertices, np.float64),
+                   np.ascontiguousarray(result.faces, np.int64),
+                   metadata={"outline": {"extent": report.extent, "offset": options.offset}})
+        return out, report
+
+    def _point(self, i: int) -> dict:
+        """Source point ``i`` for the report: its position and vertex or face index."""
+        where: dict = {"position": [float(x) for x in self.points[i]]}
+        if i < len(self.used_idx):
+            where["vertex"] = int(self.used_idx[i])
+        else:
+            where["face"] = int(i - len(self.used_idx))
+        return where
+
+    def _self_hit_locations(self, result: Attempt) -> tuple:
+        """The centres of the first few self-overlapping faces (and the message)."""
+        hits = result.self_hits
+        if hits is None or not len(hits):
+            return ()
         centres = result.vertices[result.faces[hits[:_MAX_LOCATIONS]]].mean(axis=1)
-        locs = tuple(tuple(float(x) for x in p) for p in centres)
-        messages.append(f"{len(hits)} shell faces cross other shell faces or lie folded inside "
-                        "the shell (concavities or slots deeper than the extent?); points "
-                        "inside both sheets count twice in the outline")
-    used_offsets = offsets_at(result.extent)
-    faces_out = len(result.faces)
-    report = OutlineReport(
-        name=mesh.name, extent=float(result.extent), extent_requested=float(e_req),
-        offset=options.offset, faces_in=mesh.n_faces, faces_before_simplify=faces_before,
-        faces_out=faces_out, vertices_out=len(result.vertices),
-        simplify_requested=float(simplify_requested),
-        simplify_achieved=float(1.0 - faces_out / faces_before) if result.ratio > 0 else 0.0,
-        attempts=attempts, min_clearance=c_min / e_req, min_clearance_abs=c_min,
-        min_clearance_point=where, inside_all=bool(c_min > 0), closed=result.closed,
-        check_codes=result.codes,
-        self_intersections=None if hits is None else int(len(hits)),
-        self_intersection_locations=locs,
-        clamped_vertices=int(len(used_offsets.clamped)),
-        fallback_vertices=int(len(normals.fallback)),
-        degenerate_faces=int(len(normals.degenerate_faces)),
-        dropped_faces=int(repeated.sum()), messages=tuple(messages))
-    out = Mesh(mesh.name, np.ascontiguousarray(result.vertices, np.float64),
-               np.ascontiguousarray(result.faces, np.int64),
-               metadata={"outline": {"extent": report.extent, "offset": options.offset}})
-    release_scratch()
-    return out, report
+        self.messages.append(f"{len(hits)} shell faces cross other shell faces or lie folded "
+                             "inside the shell (concavities or slots deeper than the extent?); "
+                             "points inside both sheets count twice in the outline")
+        return tuple(tuple(float(x) for x in p) for p in centres)
 
 
 def _target_faces(n_faces: int, ratio: float) -> int:
@@ -482,9 +541,8 @@ def simplify_shell(v: np.ndarray, f: np.ndarray, ratio: float
     """
     import fast_simplification
 
-    from .repair import _remove_duplicates, _repeated
 
-    lo, hi = _bbox(v)
+    lo, hi = column_bounds(v)
     centre = (lo + hi) * 0.5
     # fresh, writable, C-ordered copies: its bindings refuse read-only arrays
     pts, tris = fast_simplification.simplify(np.ascontiguousarray(v - centre, np.float64),
@@ -492,7 +550,7 @@ def simplify_shell(v: np.ndarray, f: np.ndarray, ratio: float
                                              target_reduction=float(ratio))
     tris = np.asarray(tris, np.int64).reshape(-1, 3)
     pts = np.asarray(pts, np.float64)
-    tris = np.ascontiguousarray(tris[~_repeated(tris)])
+    tris = np.ascontiguousarray(tris[~repeated_index(tris)])
     # a collapse can leave a fin: two faces on the same three vertices, opposite
     # windings (a non-manifold edge); the pair is no surface, so both go. (A closed,
     # connected manifold of more than two faces has no such pair: skip the search.)
@@ -500,7 +558,7 @@ def simplify_shell(v: np.ndarray, f: np.ndarray, ratio: float
 
     clean = len(tris) > 2 and closed_clean_topology(tris, len(pts))
     if not clean:
-        tris = _remove_duplicates(tris, len(pts), cancel_opposite=True)[0]
+        tris = remove_duplicate_faces(tris, len(pts), cancel_opposite=True)[0]
         clean = len(tris) > 2 and closed_clean_topology(tris, len(pts))
     used = np.zeros(len(pts), bool)
     used[tris.reshape(-1)] = True

@@ -26,13 +26,15 @@ from __future__ import annotations
 import dataclasses
 import math
 from dataclasses import dataclass, field
+from typing import Any
 
 import numpy as np
 
 from .mesh import (Mesh, Scene, connected_components, edge_topology, face_normals,
-                   repeated_index, signed_volumes, transform_points, weld)
+                   column_bounds, repeated_index, signed_volumes, transform_points, weld)
 from .normals import NormalsOptions, OffsetOptions, resolve_extent, vertex_offsets
 from .options import option
+from .topology import edges_closed
 from ..errors import ConfigError, InputError
 
 CLASSES = ("object", "room", "open")
@@ -115,24 +117,6 @@ def _classify_welded(v: np.ndarray, f: np.ndarray, topo=None
         cls = "open" if open_comp[c] else ("room" if vols[c] < 0 else "object")
         comps.append(Component(c, int(counts[c]), not bool(open_comp[c]), float(vols[c]), cls))
     return labels, comps
-
-
-def is_closed(vertices: np.ndarray, faces: np.ndarray, weld_tolerance: float = 1e-6) -> bool:
-    """Every edge, after welding, shared by exactly two consistently wound faces (no part
-    of the mesh is open). One clean closed piece is proved in one compiled pass
-    (``closed_clean_topology``); anything else is judged on the edge table."""
-    from .kernels.topology import closed_clean_topology
-    from .normals import _weld_numba
-
-    w = _weld_numba(vertices, faces, weld_tolerance)[0]  # = weld
-    f = np.ascontiguousarray(w.faces, np.int64)
-    if len(f) and closed_clean_topology(f, len(w.vertices)):
-        return True
-    return _closed_topology(edge_topology(w.faces, len(w.vertices)))
-
-
-def _closed_topology(topo) -> bool:
-    return bool(len(topo) and (topo.face_count == 2).all() and (topo.winding == 0).all())
 
 
 def mesh_class(components: list[Component]) -> str:
@@ -304,15 +288,15 @@ def _split_fans(faces: np.ndarray, n_vertices: int) -> tuple[np.ndarray, np.ndar
     topo = edge_topology(f, n_vertices)
     _, h1, h2 = topo.manifold_pairs()
     # corners of one vertex are connected when their faces share an edge at that vertex
-    rows, cols = [], []
+    row_parts, col_parts = [], []
     for ha, hb in ((h1, h2), (h2, h1)):
         fa, ka = ha // 3, ha % 3
         fb, kb = hb // 3, hb % 3
         # half-edge k runs corner k -> k+1; the shared vertices are corner ka of fa
         # and corner (kb + 1) % 3 of fb (opposite direction), and vice versa
-        rows.append(3 * fa + ka)
-        cols.append(3 * fb + (kb + 1) % 3)
-    rows, cols = np.concatenate(rows), np.concatenate(cols)
+        row_parts.append(3 * fa + ka)
+        col_parts.append(3 * fb + (kb + 1) % 3)
+    rows, cols = np.concatenate(row_parts), np.concatenate(col_parts)
     g = sp.coo_matrix((np.ones(len(rows), np.int8), (rows, cols)), shape=(3 * m, 3 * m))
     _, fan = cc(g.tocsr(), directed=False)
     # one new vertex per (vertex, fan)
@@ -443,85 +427,109 @@ def concave_outline(mesh: Mesh, outline_options=None, options: ConcaveOptions | 
     if w is None:
         w = weld(mesh.vertices, mesh.faces, outline_options.weld_tolerance)
     v, f = w.vertices, w.faces
-    keep = ~repeated_index(f)
-    _, area = face_normals(v, f)
-    keep &= area > 0
-    # a face repeated with the same orientation would give two identical slabs (count 2
-    # everywhere on it); the same face both ways round (a two-sided wall) keeps both
-    rot = np.argmin(f, axis=1)
-    canon = np.stack([f[np.arange(len(f)), (rot + i) % 3] for i in range(3)], axis=1)
-    _, first = np.unique(canon, axis=0, return_index=True)
-    dup = np.ones(len(f), bool)
-    dup[first] = False
-    keep &= ~dup
+    keep = _slab_faces(v, f)
     extent = resolve_extent(mesh.vertices, outline_options.offset_options())
-    eps = options.slab_epsilon * extent
     _, comps = _classify_welded(v, f, topo)
     n_patches, labels, n_crease = crease_patches(v, f[keep], options.crease_angle,
                                                  options.min_patch_faces)
     fk = f[keep]
-    across = boundary_directions(v, fk, labels, options.crease_angle)
-    order = np.argsort(labels, kind="stable")
-    bounds = np.searchsorted(labels[order], np.arange(n_patches + 1))
-    scale = np.ones(n_patches)
-
-    def build(p: int):
-        rows = order[bounds[p]:bounds[p + 1]]
-        e = extent * scale[p]
-        return patch_slab(v, fk[rows], e, min(eps, 0.5 * e), outline_options.offset_options(e),
-                          outline_options.normals_options(), across=across[rows])
-
-    built = [build(p) for p in range(n_patches)]
+    slabs = _PatchSlabs(v, fk, labels, n_patches, extent, options, outline_options)
     used = np.unique(fk)
     pts = np.concatenate([v[used], v[fk].mean(axis=1)]) if len(fk) else np.zeros((0, 3))
     owner_of_vertex = np.zeros(len(v), np.int64)
     owner_of_vertex[fk.reshape(-1)] = np.repeat(labels, 3)
     owner = np.concatenate([owner_of_vertex[used], labels])
-    # A slab narrower than its extent can fold over (winding -1 inside the fold) and
-    # cancel another slab there: find the folded slabs at uncovered points and thin them.
-    shrunk: set[int] = set()
-    for _ in range(6):
-        ov, of = _concat(built)
-        count = winding_numbers(ov, of, pts)
-        bad_idx = np.flatnonzero(count < 1)
-        bad = pts[bad_idx]
-        if not len(bad):
-            break
-        changed = False
-        owners = set(owner[bad_idx].tolist())
-        for p, (sv, sf, _) in enumerate(built):
-            lo, hi = sv.min(axis=0), sv.max(axis=0)
-            near = bad[np.all((bad >= lo) & (bad <= hi), axis=1)]
-            # a slab folded over cancels others (winding -1), or no longer holds its own
-            # narrow patch (a strip narrower than the extent at a sharp convex edge)
-            if p in owners or (len(near) and (winding_numbers(sv, sf, near) < 0).any()):
-                scale[p] *= 0.5
-                shrunk.add(p)
-                built[p] = build(p)
-                changed = True
-        if not changed:
-            break
-    # A slab is a solid of its own, outward. One that folded over so far that it holds
-    # a negative volume would read as a room's inward shell, which bounds the unbounded
-    # solid outside it: it would add one to the count everywhere (renderer and
-    # coverage). Turn such a slab the right way out; the proof below measures it.
-    for p, (sv, sf, n) in enumerate(built):
-        if len(sf) and signed_volumes(sv, sf, np.zeros(len(sf), np.int64), 1)[0] < 0:
-            built[p] = (sv, np.ascontiguousarray(sf[:, ::-1]), n)
-    ov, of = _concat(built)
-    slabs = sum(b[2] for b in built)
+    shrunk = slabs.thin_folded(pts, owner)
+    slabs.turn_right_way_out()
+    ov, of = _concat(slabs.built)
+    n_slabs = sum(b[2] for b in slabs.built)
     report = ConcaveReport(mesh.name, "split", mesh_class(comps), float(extent),
-                           [c.to_dict() for c in comps], n_patches, n_crease, slabs,
-                           n_patches - slabs, mesh.n_faces, len(of))
+                           [c.to_dict() for c in comps], n_patches, n_crease, n_slabs,
+                           n_patches - n_slabs, mesh.n_faces, len(of))
     report.thinned_patches = len(shrunk)
     if len(of):
         count = winding_numbers(ov, of, pts)
         report.min_count = int(count.min()) if len(count) else 0
         report.uncovered = int((count < 1).sum())
         report.inside_all = bool(report.min_count >= 1)
-        report.closed = _closed_topology(edge_topology(of, len(ov)))
-    out = Mesh(mesh.name, ov, of)
-    return out, report
+        report.closed = edges_closed(edge_topology(of, len(ov)))
+    return Mesh(mesh.name, ov, of), report
+
+
+def _slab_faces(v: np.ndarray, f: np.ndarray) -> np.ndarray:
+    """The welded faces that get a slab: three distinct vertices, some area, and each
+    face once. A face repeated with the same orientation would give two identical
+    slabs (count 2 everywhere on it); the same face both ways round (a two-sided
+    wall) keeps both."""
+    keep = ~repeated_index(f)
+    _, area = face_normals(v, f)
+    keep &= area > 0
+    rot = np.argmin(f, axis=1)
+    canon = np.stack([f[np.arange(len(f)), (rot + i) % 3] for i in range(3)], axis=1)
+    _, first = np.unique(canon, axis=0, return_index=True)
+    dup = np.ones(len(f), bool)
+    dup[first] = False
+    return keep & ~dup
+
+
+class _PatchSlabs:
+    """The slab of every crease patch (:func:`patch_slab`), each at its own share of
+    the extent (``scale``, halved where a slab folds)."""
+
+    def __init__(self, v: np.ndarray, fk: np.ndarray, labels: np.ndarray, n_patches: int,
+                 extent: float, options: ConcaveOptions, outline_options: Any) -> None:
+        self.v, self.fk, self.extent = v, fk, extent
+        self.outline_options = outline_options
+        self.eps = options.slab_epsilon * extent
+        self.across = boundary_directions(v, fk, labels, options.crease_angle)
+        self.order = np.argsort(labels, kind="stable")
+        self.bounds = np.searchsorted(labels[self.order], np.arange(n_patches + 1))
+        self.scale = np.ones(n_patches)
+        self.built = [self.build(p) for p in range(n_patches)]
+
+    def build(self, p: int) -> tuple[np.ndarray, np.ndarray, bool]:
+        rows = self.order[self.bounds[p]:self.bounds[p + 1]]
+        e = self.extent * self.scale[p]
+        oo = self.outline_options
+        return patch_slab(self.v, self.fk[rows], e, min(self.eps, 0.5 * e),
+                          oo.offset_options(e), oo.normals_options(), across=self.across[rows])
+
+    def thin_folded(self, pts: np.ndarray, owner: np.ndarray) -> set[int]:
+        """A slab narrower than its extent can fold over (winding -1 inside the fold)
+        and cancel another slab there: the folded slabs at uncovered points are
+        thinned, up to six rounds. Returns the patches thinned."""
+        shrunk: set[int] = set()
+        for _ in range(6):
+            ov, of = _concat(self.built)
+            count = winding_numbers(ov, of, pts)
+            bad_idx = np.flatnonzero(count < 1)
+            bad = pts[bad_idx]
+            if not len(bad):
+                break
+            changed = False
+            owners = set(owner[bad_idx].tolist())
+            for p, (sv, sf, _) in enumerate(self.built):
+                lo, hi = sv.min(axis=0), sv.max(axis=0)
+                near = bad[np.all((bad >= lo) & (bad <= hi), axis=1)]
+                # a slab folded over cancels others (winding -1), or no longer holds its
+                # own narrow patch (a strip narrower than the extent at a sharp convex edge)
+                if p in owners or (len(near) and (winding_numbers(sv, sf, near) < 0).any()):
+                    self.scale[p] *= 0.5
+                    shrunk.add(p)
+                    self.built[p] = self.build(p)
+                    changed = True
+            if not changed:
+                break
+        return shrunk
+
+    def turn_right_way_out(self) -> None:
+        """A slab is a solid of its own, outward. One that folded over so far that it
+        holds a negative volume would read as a room's inward shell, which bounds the
+        unbounded solid outside it: it would add one to the count everywhere (renderer
+        and coverage). Such a slab is turned the right way out; the proof measures it."""
+        for p, (sv, sf, n) in enumerate(self.built):
+            if len(sf) and signed_volumes(sv, sf, np.zeros(len(sf), np.int64), 1)[0] < 0:
+                self.built[p] = (sv, np.ascontiguousarray(sf[:, ::-1]), n)
 
 
 def _concat(built) -> tuple[np.ndarray, np.ndarray]:
@@ -613,9 +621,8 @@ def mesh_outline(mesh: Mesh, outline_options=None, options: ConcaveOptions | Non
 
     outline_options = outline_options or OutlineOptions()
     options = options or ConcaveOptions()
-    from .normals import _weld_numba
 
-    w = _weld_numba(mesh.vertices, mesh.faces, outline_options.weld_tolerance)[0]  # = weld
+    w = weld(mesh.vertices, mesh.faces, outline_options.weld_tolerance, compiled=True)
     cls = _closed_class(w.vertices, w.faces, options)
     if cls is not None:  # one closed, clean piece without a concave crease: a shell
         shell, rep = outline_shell(mesh, outline_options)
@@ -625,9 +632,9 @@ def mesh_outline(mesh: Mesh, outline_options=None, options: ConcaveOptions | Non
     topo = edge_topology(w.faces, len(w.vertices))
     if options.concave == "split":
         crease = concave_edges(w.vertices, w.faces, options.crease_angle, topo=topo)[2]
-        if crease.any() or not _closed_topology(topo):
-            out, rep = concave_outline(mesh, outline_options, options, welded=(w, topo))
-            d = rep.to_dict()
+        if crease.any() or not edges_closed(topo):
+            out, crep = concave_outline(mesh, outline_options, options, welded=(w, topo))
+            d = crep.to_dict()
             d.update(kind="slabs", min_clearance=None, simplify_achieved=0.0,
                      self_intersections=None)
             return out, d
@@ -654,9 +661,7 @@ def _closed_class(v: np.ndarray, f: np.ndarray, options: ConcaveOptions) -> str 
     v = np.ascontiguousarray(v, np.float64)
     if len(f) == 0:
         return None
-    from .normals import _bbox
-
-    lo, hi = _bbox(v)
+    lo, hi = column_bounds(v)
     centre = (lo + hi) * 0.5
     split = options.concave == "split"
     if clean_scan(v, f, len(v), centre, math.cos(math.radians(options.crease_angle)),

@@ -58,8 +58,8 @@ import numpy as np
 from ..errors import MissingDependencyError, RepairError
 from .check import CheckOptions, Severity, check_mesh
 from .mesh import (MESH_CLASSES, Mesh, bbox_diagonal, connected_components, edge_topology,
-                   face_normals, repeated_index, require_valid, signed_volumes, unique_rows,
-                   weld)
+                   face_normals, remove_duplicate_faces, repeated_index, require_valid,
+                   signed_volumes, weld)
 from .options import option
 
 log = logging.getLogger(__name__)
@@ -207,177 +207,203 @@ def repair_mesh(mesh: Mesh, options: RepairOptions | None = None) -> tuple[Mesh,
         raise RepairError(f"mesh {mesh.name!r}: unknown mesh class {options.mesh_class!r}; "
                           f"use one of {', '.join(MESH_CLASSES)}")
     require_valid(mesh, what="mesh")
-    name = mesh.name
     cls = options.mesh_class
     if cls == "auto":
         cls = _auto_class(mesh, options.weld_tolerance)
-    closed_class = cls != "open"
-    messages: list[str] = []
-    counts: dict[str, int] = {}
     if mesh.n_faces == 0:
-        report = RepairReport(name, cls, mesh.n_vertices, mesh.n_vertices, 0, 0,
+        report = RepairReport(mesh.name, cls, mesh.n_vertices, mesh.n_vertices, 0, 0,
                               messages=("the mesh has no faces: nothing to repair",))
         return mesh, report
+    r = _Repair(mesh, options, cls)          # 2. weld
+    r.remove_bad_faces()                     # 3-5. repeated indices, duplicates, empty parts
+    r.fix_winding_and_slivers()              # 6-7. consistent winding, needles and caps
+    r.fill_holes()                           # 8. holes
+    r.orient_parts()                         # 9. orientation of closed parts
+    r.compact()                              # unreferenced vertices; 10. manifold3d
+    r.measure_deviation()                    # 11. deviation
+    out = r.keep_parts()                     # 12. parts
+    return out, r.checked_report(out)        # 13. the result must pass check
 
-    diag = bbox_diagonal(mesh.vertices)
-    area_limit = _CHECK_DEFAULTS.area_tolerance * diag * diag
 
-    # --- 2. weld
-    w = weld(mesh.vertices, mesh.faces, options.weld_tolerance)
-    v, f = w.vertices, w.faces
-    n = len(v)
-    counts["vertices_welded"] = mesh.n_vertices - n
+class _Repair:
+    """The state of one :func:`repair_mesh` run, step by step (the numbers are the
+    module docstring's)."""
 
-    # bookkeeping for parts and for the deviation measure, per source face
-    _, areas0 = face_normals(v, f)
-    repeated = _repeated(f)
-    n_comp_before, comp0 = connected_components(f, n)
+    def __init__(self, mesh: Mesh, options: RepairOptions, cls: str) -> None:
+        self.mesh, self.options, self.cls = mesh, options, cls
+        self.name = mesh.name
+        self.closed_class = cls != "open"
+        self.messages: list[str] = []
+        self.counts: dict[str, int] = {}
+        self.diag = bbox_diagonal(mesh.vertices)
+        self.area_limit = _CHECK_DEFAULTS.area_tolerance * self.diag * self.diag
+        w = weld(mesh.vertices, mesh.faces, options.weld_tolerance)
+        self.v, self.f = w.vertices, w.faces
+        self.n = len(self.v)
+        self.counts["vertices_welded"] = mesh.n_vertices - self.n
+        # bookkeeping for parts and for the deviation measure, per source face
+        _, self.areas0 = face_normals(self.v, self.f)
+        self.repeated = repeated_index(self.f)
+        self.n_comp_before, self.comp0 = connected_components(self.f, self.n)
+        self.manifold_accepted: bool | None = None
+        self.genus: int | None = None
 
-    # --- 3. faces with a repeated index
-    f_kept = f[~repeated]
-    counts["degenerate_faces_removed"] = int(repeated.sum())
+    def remove_bad_faces(self) -> None:
+        """Faces with a repeated index, duplicates (and opposite pairs in a closed
+        class), parts left without area; then refuse non-manifold edges."""
+        f, n, repeated = self.f, self.n, self.repeated
+        f_kept = f[~repeated]
+        self.counts["degenerate_faces_removed"] = int(repeated.sum())
+        f_kept, n_dup, cancelled_kept = remove_duplicate_faces(
+            f_kept, n, cancel_opposite=self.closed_class)
+        self.counts["duplicate_faces_removed"] = n_dup
+        cancelled = np.zeros(len(f), bool)
+        cancelled[np.flatnonzero(~repeated)[cancelled_kept]] = True
+        if cancelled.any():
+            self.messages.append(f"removed {_plural(int(cancelled.sum()) // 2, 'pair')} of "
+                                 "opposite faces (internal walls between touching parts)")
+        # parts that have no area at all are removed on purpose (and reported)
+        self.nothing = nothing = repeated | cancelled | (self.areas0 <= self.area_limit)
+        has_area = np.bincount(self.comp0, weights=(~nothing).astype(np.float64),
+                               minlength=self.n_comp_before)
+        self.comp_removed = int(np.count_nonzero(has_area == 0))
+        if self.comp_removed:
+            self.messages.append(f"removed {_plural(self.comp_removed, 'part')} that had no "
+                                 "area (all faces degenerate or cancelled)")
+        # non-manifold edges cannot be repaired here
+        _refuse_non_manifold(self.name, self.v, f_kept, n)
+        self.f_kept = f_kept
 
-    # --- 4. duplicates
-    f_kept, n_dup, cancelled_kept = _remove_duplicates(f_kept, n, cancel_opposite=closed_class)
-    counts["duplicate_faces_removed"] = n_dup
-    cancelled = np.zeros(len(f), bool)
-    cancelled[np.flatnonzero(~repeated)[cancelled_kept]] = True
-    if cancelled.any():
-        messages.append(f"removed {_plural(int(cancelled.sum()) // 2, 'pair')} of opposite "
-                        "faces (internal walls between touching parts)")
+    def fix_winding_and_slivers(self) -> None:
+        """One winding for all faces, then needles and caps (the edge flip needs
+        consistent winding)."""
+        self.f_kept, n_flip, self.n_bad = _consistent_winding(self.f_kept, self.n)
+        self.counts["faces_flipped"] = n_flip
+        collapse_len = 2.0 * self.options.weld_tolerance * self.diag
+        self.f_kept, n_deg_removed, n_deg_flipped, n_deg_left = _fix_degenerate(
+            self.v, self.f_kept, self.area_limit, collapse_len)
+        self.counts["degenerate_faces_removed"] += n_deg_removed
+        self.counts["degenerate_faces_flipped"] = n_deg_flipped
+        if n_deg_left:
+            self.messages.append(f"{_plural(n_deg_left, 'degenerate face')} could not be "
+                                 "flipped or collapsed")
+        if len(self.f_kept) == 0:
+            raise RepairError(f"mesh {self.name!r}: nothing is left after removing degenerate "
+                              "and duplicate faces (every face has zero area)")
 
-    # parts that have no area at all are removed on purpose (and reported)
-    nothing = repeated | cancelled | (areas0 <= area_limit)
-    has_area = np.bincount(comp0, weights=(~nothing).astype(np.float64), minlength=n_comp_before)
-    comp_removed = int(np.count_nonzero(has_area == 0))
-    if comp_removed:
-        messages.append(f"removed {_plural(comp_removed, 'part')} that had no area "
-                        "(all faces degenerate or cancelled)")
+    def fill_holes(self) -> None:
+        """Holes filled (closed classes); any left, or a non-orientable surface, fail."""
+        options, n, name = self.options, self.n, self.name
+        self.faces_before_fill = len(self.f_kept)
+        loops_before = _boundary_loops(self.f_kept, n)
+        self.counts["holes_filled"] = 0
+        if self.closed_class and options.fill_holes and loops_before:
+            self.f_kept = _fill_holes(self.v, self.f_kept, loops_before, options.max_hole_edges)
+            # hole fillings are appended; later steps keep the order of the faces
+            loops_after = _boundary_loops(self.f_kept, n)
+            self.counts["holes_filled"] = len(loops_before) - len(loops_after)
+        else:
+            loops_after = loops_before
+        self.counts["faces_added"] = len(self.f_kept) - self.faces_before_fill
+        if self.closed_class and loops_after:
+            sizes = np.sort(np.array([len(lp) for lp in loops_after]))[::-1]
+            raise RepairError(_open_message(name, self.f_kept, n, sizes, options))
+        if self.n_bad:
+            raise RepairError(f"mesh {name!r}: {self.n_bad:,} edges join faces whose winding "
+                              "cannot be made consistent: the surface is non-orientable (a "
+                              "Moebius strip or Klein bottle); fix it in the modelling tool")
 
-    # --- 5. non-manifold edges cannot be repaired here
-    _refuse_non_manifold(name, v, f_kept, n)
+    def orient_parts(self) -> None:
+        """Closed parts turned to face out (in, for a room)."""
+        self.counts["parts_reoriented"] = 0
+        if self.closed_class:
+            self.f_kept, self.counts["parts_reoriented"] = _orient_parts(
+                self.name, self.v, self.f_kept, self.n, room=(self.cls == "room"),
+                diag=self.diag)
 
-    # --- 6. consistent winding
-    f_kept, n_flip, n_bad = _consistent_winding(f_kept, n)
-    counts["faces_flipped"] = n_flip
+    def compact(self) -> None:
+        """Unreferenced vertices dropped (order kept); then manifold3d's guarantee that
+        a closed class is an oriented 2-manifold. Its own output is not used: its
+        cleanup collapses edges it deems unnecessary, which can move the surface and
+        pinch it (seen on Crytek Sponza pieces)."""
+        n = self.n
+        used = np.zeros(n, bool)
+        used[self.f_kept.reshape(-1)] = True
+        remap = np.cumsum(used) - 1
+        self.v_out, self.f_out = self.v[used], remap[self.f_kept]
+        self.counts["unreferenced_vertices_removed"] = int(n - used.sum())
+        self.is_fill = np.arange(len(self.f_out)) >= self.faces_before_fill
+        if self.closed_class:
+            _manifold_guarantee(self.name, self.v_out, self.f_out, room=(self.cls == "room"))
+            self.manifold_accepted = True
 
-    # --- 7. needles and caps (the edge flip needs consistent winding)
-    collapse_len = 2.0 * options.weld_tolerance * diag
-    f_kept, n_deg_removed, n_deg_flipped, n_deg_left = _fix_degenerate(
-        v, f_kept, area_limit, collapse_len)
-    counts["degenerate_faces_removed"] += n_deg_removed
-    counts["degenerate_faces_flipped"] = n_deg_flipped
-    if n_deg_left:
-        messages.append(f"{_plural(n_deg_left, 'degenerate face')} could not be flipped or "
-                        "collapsed")
-    if len(f_kept) == 0:
-        raise RepairError(f"mesh {name!r}: nothing is left after removing degenerate and "
-                          "duplicate faces (every face has zero area)")
+    def measure_deviation(self) -> None:
+        """The input surface (faces with area; cancelled walls aside) against the
+        result; hole fillings are new surface, measured on their own. Sampling at half
+        the limit decides within ~30 % of it (1-Lipschitz distance)."""
+        mesh, options, diag = self.mesh, self.options, self.diag
+        dev, fill_dev = surface_deviation(mesh.vertices, mesh.faces[~self.nothing], self.v_out,
+                                          self.f_out,
+                                          step=max(options.max_deviation / 2, 1e-3) * diag,
+                                          new_b=self.is_fill)
+        self.dev, self.fill_dev = dev, fill_dev
+        self.rel = dev / diag if diag > 0 else 0.0
+        self.fill_rel = fill_dev / diag if diag > 0 else 0.0
+        if self.rel > options.max_deviation:
+            raise RepairError(
+                f"mesh {self.name!r}: the repair would move the surface by {dev:.4g} "
+                f"({self.rel:.4g} of the bounding-box diagonal), more than --max-deviation "
+                f"{options.max_deviation:g}; lower --weld-tolerance (now "
+                f"{options.weld_tolerance:g}) if welding merged vertices that should stay "
+                "apart, or raise --max-deviation to accept it")
 
-    # --- 8. holes
-    faces_before_fill = len(f_kept)
-    loops_before = _boundary_loops(f_kept, n)
-    counts["holes_filled"] = 0
-    if closed_class and options.fill_holes and loops_before:
-        f_kept = _fill_holes(v, f_kept, loops_before, options.max_hole_edges)
-        # hole fillings are appended; later steps keep the order of the faces
-        loops_after = _boundary_loops(f_kept, n)
-        counts["holes_filled"] = len(loops_before) - len(loops_after)
-    else:
-        loops_after = loops_before
-    counts["faces_added"] = len(f_kept) - faces_before_fill
+    def keep_parts(self) -> Mesh:
+        """The repaired mesh, refused if it lost a part that had area."""
+        self.n_comp_after, _ = connected_components(self.f_out, len(self.v_out))
+        kept = self.n_comp_before - self.comp_removed
+        if self.n_comp_after < kept:
+            lost = kept - self.n_comp_after
+            raise RepairError(f"mesh {self.name!r}: the repair lost {lost:,} of "
+                              f"{self.n_comp_before:,} parts; refusing to drop parts silently")
+        return self.mesh.replace(vertices=self.v_out, faces=self.f_out)
 
-    if closed_class and loops_after:
-        sizes = np.sort(np.array([len(lp) for lp in loops_after]))[::-1]
-        raise RepairError(_open_message(name, f_kept, n, sizes, options))
-    if n_bad:
-        raise RepairError(f"mesh {name!r}: {n_bad:,} edges join faces whose winding cannot be "
-                          "made consistent: the surface is non-orientable (a Moebius strip or "
-                          "Klein bottle); fix it in the modelling tool")
-
-    # --- 9. orientation of closed parts
-    counts["parts_reoriented"] = 0
-    if closed_class:
-        f_kept, counts["parts_reoriented"] = _orient_parts(
-            name, v, f_kept, n, room=(cls == "room"), diag=diag)
-
-    # --- drop unreferenced vertices (order kept)
-    used = np.zeros(n, bool)
-    used[f_kept.reshape(-1)] = True
-    remap = np.cumsum(used) - 1
-    v_out, f_out = v[used], remap[f_kept]
-    counts["unreferenced_vertices_removed"] = int(n - used.sum())
-
-    is_fill = np.arange(len(f_out)) >= faces_before_fill
-
-    # --- 10. manifold3d: the guarantee that this is an oriented 2-manifold. Its own
-    # output is not used: its cleanup collapses edges it deems unnecessary, which
-    # can move the surface and pinch it (seen on Crytek Sponza pieces)
-    manifold_accepted: bool | None = None
-    genus: int | None = None
-    if closed_class:
-        _manifold_guarantee(name, v_out, f_out, room=(cls == "room"))
-        manifold_accepted = True
-
-    # --- 11. deviation: the input surface (faces with area; cancelled walls aside)
-    # against the result; hole fillings are new surface, measured on their own.
-    # Sampling at half the limit decides within ~30 % of it (1-Lipschitz distance).
-    dev, fill_dev = surface_deviation(mesh.vertices, mesh.faces[~nothing], v_out, f_out,
-                                      step=max(options.max_deviation / 2, 1e-3) * diag,
-                                      new_b=is_fill)
-    rel = dev / diag if diag > 0 else 0.0
-    fill_rel = fill_dev / diag if diag > 0 else 0.0
-    if rel > options.max_deviation:
-        raise RepairError(
-            f"mesh {name!r}: the repair would move the surface by {dev:.4g} "
-            f"({rel:.4g} of the bounding-box diagonal), more than --max-deviation "
-            f"{options.max_deviation:g}; lower --weld-tolerance (now "
-            f"{options.weld_tolerance:g}) if welding merged vertices that should stay apart, "
-            "or raise --max-deviation to accept it")
-
-    # --- 12. parts
-    n_comp_after, _ = connected_components(f_out, len(v_out))
-    if n_comp_after < n_comp_before - comp_removed:
-        lost = n_comp_before - comp_removed - n_comp_after
-        raise RepairError(f"mesh {name!r}: the repair lost {lost:,} of {n_comp_before:,} parts; "
-                          "refusing to drop parts silently")
-
-    out = mesh.replace(vertices=v_out, faces=f_out)
-
-    # --- 13. the result must pass check
-    rep = check_mesh(out, CheckOptions(mesh_class=cls, weld_tolerance=options.weld_tolerance))
-    errors = [fd for fd in rep.findings if fd.severity is Severity.ERROR]
-    if errors:
-        hints = {"OB003": "repair does not pull apart parts that touch at a single vertex: "
-                          "move them apart or join them in the modelling tool"}
-        raise RepairError(f"mesh {name!r}: the repaired mesh still fails check: "
-                          + "; ".join(f"{fd.code} {fd.message}" + (f" ({hints[fd.code]})"
-                                      if fd.code in hints else "") for fd in errors))
-    volume = float(signed_volumes(v_out, f_out, np.zeros(len(f_out), np.int64), 1)[0])
-    if closed_class:
-        euler = len(v_out) - len(edge_topology(f_out, len(v_out)).edges) + len(f_out)
-        genus = (2 * n_comp_after - euler) // 2
-
-    report = RepairReport(
-        name=name, mesh_class=cls,
-        vertices_before=mesh.n_vertices, vertices_after=len(v_out),
-        faces_before=mesh.n_faces, faces_after=len(f_out),
-        vertices_welded=counts["vertices_welded"],
-        unreferenced_vertices_removed=counts["unreferenced_vertices_removed"],
-        degenerate_faces_removed=counts["degenerate_faces_removed"],
-        degenerate_faces_flipped=counts["degenerate_faces_flipped"],
-        duplicate_faces_removed=counts["duplicate_faces_removed"],
-        faces_flipped=counts["faces_flipped"], parts_reoriented=counts["parts_reoriented"],
-        holes_filled=counts["holes_filled"], faces_added=counts["faces_added"],
-        components_before=n_comp_before, components_after=n_comp_after,
-        components_removed=comp_removed,
-        hausdorff=float(dev), hausdorff_relative=float(rel),
-        fill_distance=float(fill_dev), fill_distance_relative=float(fill_rel),
-        volume=volume, genus=genus,
-        manifold_accepted=manifold_accepted,
-        remaining=tuple(fd.code for fd in rep.findings), messages=tuple(messages))
-    log.debug("repaired %s: %s", name, counts)
-    return out, report
+    def checked_report(self, out: Mesh) -> RepairReport:
+        """``check_mesh`` of the result (an error fails the repair), and the report."""
+        options, cls, counts = self.options, self.cls, self.counts
+        rep = check_mesh(out, CheckOptions(mesh_class=cls, weld_tolerance=options.weld_tolerance))
+        errors = [fd for fd in rep.findings if fd.severity is Severity.ERROR]
+        if errors:
+            hints = {"OB003": "repair does not pull apart parts that touch at a single "
+                              "vertex: move them apart or join them in the modelling tool"}
+            raise RepairError(f"mesh {self.name!r}: the repaired mesh still fails check: "
+                              + "; ".join(f"{fd.code} {fd.message}" + (f" ({hints[fd.code]})"
+                                          if fd.code in hints else "") for fd in errors))
+        v_out, f_out = self.v_out, self.f_out
+        volume = float(signed_volumes(v_out, f_out, np.zeros(len(f_out), np.int64), 1)[0])
+        if self.closed_class:
+            euler = len(v_out) - len(edge_topology(f_out, len(v_out)).edges) + len(f_out)
+            self.genus = (2 * self.n_comp_after - euler) // 2
+        mesh = self.mesh
+        report = RepairReport(
+            name=self.name, mesh_class=cls,
+            vertices_before=mesh.n_vertices, vertices_after=len(v_out),
+            faces_before=mesh.n_faces, faces_after=len(f_out),
+            vertices_welded=counts["vertices_welded"],
+            unreferenced_vertices_removed=counts["unreferenced_vertices_removed"],
+            degenerate_faces_removed=counts["degenerate_faces_removed"],
+            degenerate_faces_flipped=counts["degenerate_faces_flipped"],
+            duplicate_faces_removed=counts["duplicate_faces_removed"],
+            faces_flipped=counts["faces_flipped"], parts_reoriented=counts["parts_reoriented"],
+            holes_filled=counts["holes_filled"], faces_added=counts["faces_added"],
+            components_before=self.n_comp_before, components_after=self.n_comp_after,
+            components_removed=self.comp_removed,
+            hausdorff=float(self.dev), hausdorff_relative=float(self.rel),
+            fill_distance=float(self.fill_dev), fill_distance_relative=float(self.fill_rel),
+            volume=volume, genus=self.genus,
+            manifold_accepted=self.manifold_accepted,
+            remaining=tuple(fd.code for fd in rep.findings), messages=tuple(self.messages))
+        log.debug("repaired %s: %s", self.name, counts)
+        return report
 
 
 # --------------------------------------------------------------------------
@@ -386,43 +412,6 @@ def repair_mesh(mesh: Mesh, options: RepairOptions | None = None) -> tuple[Mesh,
 
 def _plural(n: int, word: str) -> str:
     return f"{n:,} {word}" + ("" if n == 1 else "s")
-
-
-def _repeated(f: np.ndarray) -> np.ndarray:
-    return repeated_index(f)
-
-
-def _remove_duplicates(f: np.ndarray, n: int, *, cancel_opposite: bool
-                       ) -> tuple[np.ndarray, int, np.ndarray]:
-    """Keep one face per vertex set, in the winding most copies have.
-
-    Copies of a face are counted +1 (same winding as the first) or -1; with
-    ``cancel_opposite`` a set whose count is 0 (an opposite pair: an internal
-    wall) is removed entirely. Returns the faces kept (in order), the number
-    removed and the indices (into ``f``) of the faces that cancelled.
-    """
-    if len(f) == 0:
-        return f, 0, np.zeros(0, np.int64)
-    first, inv, counts = unique_rows(np.sort(f, axis=1), n)
-    if np.all(counts == 1):
-        return f, 0, np.zeros(0, np.int64)
-    sign = np.where(_is_even(f), 1, -1)
-    net = np.bincount(inv, weights=sign, minlength=len(first)).astype(np.int64)
-    ref_sign = sign[first]  # winding of the first copy
-    want = np.where(net != 0, np.sign(net), ref_sign if not cancel_opposite else 0)
-    candidate = sign == want[inv]
-    idx = np.flatnonzero(candidate)
-    _, pick = np.unique(inv[idx], return_index=True)
-    keep = np.zeros(len(f), bool)
-    keep[idx[pick]] = True
-    cancelled = np.flatnonzero((want[inv] == 0))
-    return f[keep], int(len(f) - keep.sum()), cancelled
-
-
-def _is_even(f: np.ndarray) -> np.ndarray:
-    """True where face ``(a, b, c)`` is a rotation of its sorted vertices."""
-    a, b, c = f[:, 0], f[:, 1], f[:, 2]
-    return ((a < b) & (b < c)) | ((b < c) & (c < a)) | ((c < a) & (a < b))
 
 
 def _refuse_non_manifold(name: str, v: np.ndarray, f: np.ndarray, n: int) -> None:
@@ -533,7 +522,7 @@ def _fix_degenerate(v: np.ndarray, f: np.ndarray, area_limit: float, collapse_le
                     target[s] = t
                     busy[s] = busy[t] = True
             f = target[f]
-            rep = _repeated(f)
+            rep = repeated_index(f)
             removed += int(rep.sum())
             f = f[~rep]
             continue

@@ -29,7 +29,7 @@ from typing import Any
 
 import numpy as np
 
-from .normals import _bbox
+from .mesh import column_bounds
 
 log = logging.getLogger(__name__)
 
@@ -37,7 +37,7 @@ log = logging.getLogger(__name__)
 def centred(v: np.ndarray, p: np.ndarray) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
     """``v`` and ``p`` moved by minus the centre of ``v``'s bounding box, and that centre
     (the queries are computed around it: smaller coordinates, smaller rounding)."""
-    lo, hi = _bbox(v)
+    lo, hi = column_bounds(v)
     centre = (lo + hi) * 0.5
     return v - centre, p - centre, centre
 
@@ -122,7 +122,7 @@ def curve_order(x: np.ndarray) -> tuple[np.ndarray, np.ndarray, tuple]:
 def _curve_grid(x: np.ndarray) -> tuple[np.ndarray, np.ndarray, int, int]:
     """The grid of :func:`curve_order` for the rows of ``x``: its corner and
     size, the bits the row index takes, and the bits per axis of the code."""
-    lo, hi = _bbox(x)
+    lo, hi = column_bounds(x)
     low = max(1, (len(x) - 1).bit_length())
     return lo, np.where(hi > lo, hi - lo, 1.0), low, min(21, (64 - low) // 3)
 
@@ -211,7 +211,7 @@ class Points:
         self.ub = np.zeros(len(p))
         self.n = len(p)
         self.spans = _spans(self.n, _BLOCK, _PBRANCH)
-        self.levels = []
+        self.levels: list[np.ndarray] = []
         if started is not None:
             self._one_call(np.ascontiguousarray(p, np.float64), started)
             return
@@ -220,7 +220,7 @@ class Points:
         self.p = np.ascontiguousarray(p[order].T)  # (3, n)
         # the two finest levels from their points, the coarser ones from their
         # children (looser bounds, a fraction of the work)
-        mom = None
+        mom: np.ndarray | None = None
         for level, s in enumerate(self.spans[::-1]):
             count = -(-self.n // s)
             rows = np.empty((15, count))
@@ -354,14 +354,12 @@ def closest(v: np.ndarray, f: np.ndarray, p: np.ndarray, bound: Any = None, *,
     (at most ``U``) is returned, so the smallest value returned is exact at its
     point and at most ``tolerance`` above the true minimum.
     """
-    from scipy.spatial import cKDTree
-
     k = len(p)
     if k == 0 or len(f) == 0:
         return (np.full(k, np.inf), np.full(k, -1, np.int64), np.zeros(k, np.int64),
                 np.zeros((k, 3)))
-    from .kernels.nearest import closest_leaves, point_triangle_many
-    from .kernels.trees import MODE_BOUND, hilbert_codes
+    from .kernels.nearest import closest_leaves
+    from .kernels.trees import MODE_BOUND
 
     tris = tris or Triangles(v, f)
     if pts is None and k > 1:
@@ -372,34 +370,9 @@ def closest(v: np.ndarray, f: np.ndarray, p: np.ndarray, bound: Any = None, *,
             return _closest_unique(v, f, p, pu, inv.reshape(-1), bound, tris,
                                    distance_only, tolerance)
     pts = pts or Points(p)
+    witness, top = -1, 0.0
     if bound is None or isinstance(bound, str):
-        # upper bound: the exact distance to the triangle with the nearest centroid;
-        # for "min" any point's will do, so only an even sample of the points (in
-        # curve order) is measured, to the triangles next to it along the curve
-        if bound is None:
-            q = p
-            near = cKDTree(tris.centroid.T).query(q, k=1, workers=-1)[1]
-        else:
-            step = max(1, k // _MIN_SAMPLE)
-            q = np.ascontiguousarray(pts.p[:, ::step].T)
-            lo, span, bits = tris.grid
-            code = np.empty(len(q), np.uint64)
-            hilbert_codes(q, lo, span, bits, code)
-            at = np.searchsorted(tris.codes, code)
-            near = np.clip(at[:, None] + np.arange(-2, 2), 0, tris.m - 1).reshape(-1)
-            q = np.repeat(q, 4, axis=0)
-        pt = np.ascontiguousarray(q.T)
-        d2 = np.empty(len(q))
-        point_triangle_many(pt, np.ascontiguousarray(tris.a[:, near]),
-                            np.ascontiguousarray(tris.b[:, near]),
-                            np.ascontiguousarray(tris.c[:, near]), d2,
-                            np.empty(len(q), np.int64), np.empty((3, len(q))))
-        ub = np.sqrt(d2)
-        if bound == "min":
-            witness = int(np.argmin(ub))
-            top = float(ub[witness])
-            witness = witness // 4 * step  # its index in curve order
-            ub = max(top - tolerance, 0.0) if tolerance > 0 else top  # one for all
+        ub, witness, top = _upper_bound(tris, pts, p, bound, tolerance)
     else:
         ub = np.asarray(bound, np.float64).reshape(-1)
     scale = float(abs_max(v) + abs_max(p)) + 1.0
@@ -447,6 +420,47 @@ def closest(v: np.ndarray, f: np.ndarray, p: np.ndarray, bound: Any = None, *,
         return pts.unsort(d), None, None, None
     tri = np.where(found, tris.order[best_t], -1)
     return pts.unsort(d), pts.unsort(tri), pts.unsort(best_r), pts.unsort(best_q.T)
+
+
+def _upper_bound(tris: Triangles, pts: Points, p: np.ndarray, bound: str | None,
+                 tolerance: float) -> tuple[np.ndarray | float, int, float]:
+    """The upper bounds :func:`closest` measures to, where its caller gave none: the
+    exact distance of each point to the triangle with the nearest centroid; for
+    ``"min"`` any point's will do, so only an even sample of the points (in curve
+    order) is measured, to the triangles next to it along the curve, and the smallest
+    less ``tolerance`` is the bound of all. Also returns, for ``"min"``, the sample
+    point that gave it (its index in curve order) and its distance."""
+    from scipy.spatial import cKDTree
+
+    from .kernels.nearest import point_triangle_many
+    from .kernels.trees import hilbert_codes
+
+    k = len(p)
+    if bound is None:
+        q = p
+        near = cKDTree(tris.centroid.T).query(q, k=1, workers=-1)[1]
+    else:
+        step = max(1, k // _MIN_SAMPLE)
+        q = np.ascontiguousarray(pts.p[:, ::step].T)
+        lo, span, bits = tris.grid
+        code = np.empty(len(q), np.uint64)
+        hilbert_codes(q, lo, span, bits, code)
+        at = np.searchsorted(tris.codes, code)
+        near = np.clip(at[:, None] + np.arange(-2, 2), 0, tris.m - 1).reshape(-1)
+        q = np.repeat(q, 4, axis=0)
+    pt = np.ascontiguousarray(q.T)
+    d2 = np.empty(len(q))
+    point_triangle_many(pt, np.ascontiguousarray(tris.a[:, near]),
+                        np.ascontiguousarray(tris.b[:, near]),
+                        np.ascontiguousarray(tris.c[:, near]), d2,
+                        np.empty(len(q), np.int64), np.empty((3, len(q))))
+    near_d = np.sqrt(d2)
+    if bound != "min":
+        return near_d, -1, 0.0
+    witness = int(np.argmin(near_d))
+    top = float(near_d[witness])
+    witness = witness // 4 * step  # its index in curve order
+    return (max(top - tolerance, 0.0) if tolerance > 0 else top), witness, top  # one for all
 
 
 def _brute_closest(tris: Triangles, p: np.ndarray, rows: np.ndarray, best_d2: np.ndarray,

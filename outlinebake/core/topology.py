@@ -1,5 +1,11 @@
 """Closedness of triangle meshes: one predicate per question.
 
+- :func:`edges_closed`: on an edge table, every edge has two faces (wound: running
+  opposite ways). Every "is it closed" of outlinebake comes down to this, or to
+  the compiled proof below that implies it.
+- :func:`is_closed`: :func:`edges_closed` of a mesh after the weld, with one clean
+  closed piece proved in one compiled pass
+  (:func:`.kernels.topology.closed_clean_topology`).
 - :func:`proved_clean`: a sufficient O(faces) test that ``check_mesh`` finds
   nothing in a mesh and the weld merges none of its vertices.
 - :func:`check_verdict`: ``check_mesh``'s verdict (closed, and every code it
@@ -10,8 +16,28 @@ from __future__ import annotations
 
 import numpy as np
 
-from .mesh import Mesh
-from .normals import _bbox
+from .mesh import EdgeTopology, Mesh, column_bounds, edge_topology, weld, weld_with_bounds
+
+
+def edges_closed(topo: EdgeTopology, *, wound: bool = True) -> bool:
+    """Every edge of the table shared by exactly two faces (no part is open), and with
+    ``wound`` by two that run it opposite ways (consistently wound)."""
+    if not (len(topo) and (np.asarray(topo.face_count) == 2).all()):
+        return False
+    return bool(not wound or (topo.winding == 0).all())
+
+
+def is_closed(vertices: np.ndarray, faces: np.ndarray, weld_tolerance: float = 1e-6) -> bool:
+    """Every edge, after welding, shared by exactly two consistently wound faces (no part
+    of the mesh is open). One clean closed piece is proved in one compiled pass
+    (``closed_clean_topology``); anything else is judged on the edge table."""
+    from .kernels.topology import closed_clean_topology
+
+    w = weld(vertices, faces, weld_tolerance, compiled=True)
+    f = np.ascontiguousarray(w.faces, np.int64)
+    if len(f) and closed_clean_topology(f, len(w.vertices)):
+        return True
+    return edges_closed(edge_topology(w.faces, len(w.vertices)))
 
 
 def check_verdict(v: np.ndarray, f: np.ndarray, weld_tolerance: float,
@@ -45,16 +71,15 @@ def proved_clean(v: np.ndarray, f: np.ndarray, weld_tolerance: float,
     caller has it.
     """
     from .check import CheckOptions, clean_welded_stats
-    from .normals import _weld_numba
 
     v = np.asarray(v, np.float64)
     f = np.ascontiguousarray(f, np.int64)
     if len(f) < 4 or f.ndim != 2 or f.shape[1] != 3 or not np.all(np.isfinite(v)):
         return False
-    lo, hi = _bbox(v)
+    lo, hi = column_bounds(v)
     if not weld_tolerance * float(np.linalg.norm(hi - lo)) > 0:
         return False  # no weld grid
-    w, lo, hi = _weld_numba(v, f, weld_tolerance)
+    w, lo, hi = weld_with_bounds(v, f, weld_tolerance, compiled=True)
     if len(w.vertices) != len(v):
         return False  # the weld merges vertices: topology changes
     opts = CheckOptions(weld_tolerance=weld_tolerance, mesh_class="room" if inward else "object")

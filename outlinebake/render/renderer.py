@@ -237,9 +237,10 @@ def _set_uniforms(prog, values: dict) -> None:
 
 def _closed(mesh) -> bool:
     """Every (welded) edge shared by exactly two faces: back faces are never seen."""
+    from ..core.topology import edges_closed
+
     w = weld(mesh.vertices, mesh.faces)
-    topo = edge_topology(w.faces, len(w.vertices))
-    return bool(len(topo) and (np.asarray(topo.face_count) == 2).all())
+    return edges_closed(edge_topology(w.faces, len(w.vertices)), wound=False)
 
 
 def _world_box(mesh, transform: np.ndarray) -> tuple[np.ndarray, np.ndarray]:

@@ -21,6 +21,7 @@ import multiprocessing
 import os
 import threading
 import types
+from typing import Any, Protocol, cast
 
 import numba
 import numpy as np
@@ -37,6 +38,15 @@ _PID = os.getpid()
 
 #: tests force one variant: None (decide), True (parallel where safe), False (serial)
 _FORCE: bool | None = None
+
+
+class Dispatched(Protocol):
+    """A kernel as :func:`dispatch` returns it: callable, with both variants."""
+
+    serial: Any
+    parallel: Any
+
+    def __call__(self, *args: Any) -> Any: ...
 
 
 def serial_only() -> None:
@@ -133,9 +143,10 @@ def dispatch(serial, parallel, name, doc, size, threads=False, extra=None, ro=()
 
     run.__name__ = run.__qualname__ = name
     run.__doc__ = doc
-    run.serial = serial
-    run.parallel = parallel
-    return run
+    kernel = cast(Dispatched, run)
+    kernel.serial = serial
+    kernel.parallel = parallel
+    return kernel
 
 
 def both(size, inputs=()):
