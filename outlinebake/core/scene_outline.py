@@ -26,8 +26,9 @@ from .check import CheckOptions, MeshReport, check_mesh
 from .ladder import Rung, outline_ladder
 from .mesh import Mesh, Scene
 from .outline import OutlineOptions
-from .regions import ConcaveOptions, is_closed, mesh_outline
+from .regions import ConcaveOptions, mesh_outline
 from .repair import RepairOptions
+from .topology import is_closed
 from .wrap import WrapOptions
 
 #: the suffix of an outline mesh's name (what ``bake`` writes and ``load_outlines`` keeps)
