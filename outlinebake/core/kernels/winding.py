@@ -122,9 +122,10 @@ def _ray_pair(block, leaf, leaf_rows, lo, hi, ta, tb, tc, torder, pp, porder, ex
 
 @njit
 def winding_reps(k, spans, hit, offsets, need, inverse):
-    """The ray of each of ``k`` points (:func:`~outlinebake.core.spatial.winding`): the first point of its coarsest
-    block that touches no triangle (``hit[offsets[L] + block]`` False at level ``L``,
-    block size ``spans[L]``, coarsest first), else the point itself. The rays are in
+    """The ray of each of ``k`` points (:func:`~outlinebake.core.spatial.winding`): the
+    first point of its coarsest block that touches no triangle (``hit[offsets[L] +
+    block]`` False at level ``L``, block size ``spans[L]``, coarsest first), else the
+    point itself. The rays are in
     ascending order (nested blocks), so ``need`` gets each once, as ``np.unique``
     would, and ``inverse`` the ray of each point. Returns how many rays."""
     count = 0
