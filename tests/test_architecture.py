@@ -20,10 +20,7 @@ import pytest
 ROOT = Path(__file__).resolve().parents[1]
 
 #: cycles known and owned elsewhere: each must still exist (else delete it here)
-KNOWN_CYCLES: dict[frozenset[str], str] = {
-    frozenset({"outlinebake.core._jit", "outlinebake.core._kernels"}):
-        "_jit.cache_dir imports the normals kernels lazily for its default kernel",
-}
+KNOWN_CYCLES: dict[frozenset[str], str] = {}
 
 
 def _need(module: str):

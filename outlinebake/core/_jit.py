@@ -105,13 +105,9 @@ def _enable_cache(dispatcher) -> None:
         _uncached.append(dispatcher.py_func.__qualname__)
 
 
-def cache_dir(kernel=None) -> str | None:
-    """Where ``kernel`` (by default those of ``kernels/normals.py``) is cached in this
-    process (None: nowhere writable)."""
-    if kernel is None:
-        from .kernels import normals
-
-        kernel = normals._dot
+def cache_dir(kernel: Any) -> str | None:
+    """Where ``kernel`` (a dispatcher of :func:`njit`) is cached in this process (None:
+    nowhere writable)."""
     return getattr(getattr(kernel, "_cache", None), "_cache_path", None)
 
 

@@ -288,8 +288,8 @@ def split_baked_ao(outlines: Scene) -> tuple[Scene, Scene | None]:
     if not ao_nodes:
         return outlines, None
     keep = tuple(n for n in outlines.nodes if n not in ao_nodes)
-    meta = {"source": outlines.source, "up_axis": outlines.up_axis,
-            "meters_per_unit": outlines.meters_per_unit}
+    meta: dict[str, Any] = {"source": outlines.source, "up_axis": outlines.up_axis,
+                            "meters_per_unit": outlines.meters_per_unit}
     return (Scene(outlines.meshes, keep, metadata=outlines.metadata, **meta),
             Scene(outlines.meshes, tuple(ao_nodes), **meta))
 

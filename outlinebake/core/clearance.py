@@ -38,7 +38,7 @@ import logging
 import math
 import threading
 from dataclasses import dataclass
-from typing import TYPE_CHECKING, Any
+from typing import Any, Protocol
 
 import numpy as np
 
@@ -48,10 +48,18 @@ from .spatial import (Points, Triangles, abs_max, centred, closest, ray_winding,
                       self_intersections, unit_rows, winding)
 from .topology import check_verdict, proved_clean
 
-if TYPE_CHECKING:
-    from .outline import OutlineOptions
-
 log = logging.getLogger(__name__)
+
+
+class ShellOptions(Protocol):
+    """What :func:`prove` and :func:`assess` read of their options (an
+    :class:`~outlinebake.core.outline.OutlineOptions`)."""
+
+    @property
+    def weld_tolerance(self) -> float: ...
+
+    @property
+    def check_self_intersections(self) -> bool: ...
 
 
 @dataclass
@@ -196,7 +204,7 @@ class Pieces:
 
 
 def prove(v: np.ndarray, f: np.ndarray, src: Source, pieces: Pieces,
-          options: OutlineOptions, folds: bool, inward: bool, clearance: float,
+          options: ShellOptions, folds: bool, inward: bool, clearance: float,
           topology: bool | None = None, tolerance: float = 0.0
           ) -> tuple[Attempt | None, tuple]:
     """A simplified shell proved to clear every source point by ``min_clearance x
@@ -240,7 +248,7 @@ def prove(v: np.ndarray, f: np.ndarray, src: Source, pieces: Pieces,
 
 
 def assess(v: np.ndarray, f: np.ndarray, src: Source, bound: np.ndarray | float,
-           options: OutlineOptions, folded: np.ndarray | None = None,
+           options: ShellOptions, folded: np.ndarray | None = None,
            folds: bool = False, inward: bool = False, pre: tuple | None = None) -> Attempt:
     """Closedness, self-overlaps and clearance (exact up to ``bound``) of one shell.
 
