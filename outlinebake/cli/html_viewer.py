@@ -40,9 +40,10 @@ PANELS = {
 
 
 def _closed(mesh) -> bool:
+    from ..core.topology import edges_closed
+
     w = weld(mesh.vertices, mesh.faces)
-    topo = edge_topology(w.faces, len(w.vertices))
-    return bool(len(topo) and (np.asarray(topo.face_count) == 2).all())
+    return edges_closed(edge_topology(w.faces, len(w.vertices)), wound=False)
 
 
 def _placed(scene: Scene, origin: np.ndarray, facts=None):

@@ -37,6 +37,7 @@ import numpy as np
 from ..errors import ConfigError, InputError
 from .mesh import Mesh, Node, Scene, edge_topology, face_cross, require_valid, weld
 from .options import option
+from .topology import edges_closed
 
 __all__ = ["AO_ATTRIBUTE", "AO_SUFFIX", "SELF_AO_KINDS", "BakeAOOptions", "BakedAO", "Tracer",
            "ao_samples", "bake_mesh_ao", "is_baked_ao", "self_occluded", "split_baked_ao",
@@ -250,15 +251,10 @@ def bake_mesh_ao(mesh: Mesh, radius: float, trace: Tracer | Callable[..., np.nda
 
     ao = side(normals)
     # an open surface is seen from both sides (the renderer draws it two-sided)
-    back = side(-normals) if len(faces) and not _closed(faces, len(vertices)) else None
+    closed = bool(len(faces)) and edges_closed(edge_topology(faces, len(vertices)), wound=False)
+    back = side(-normals) if len(faces) and not closed else None
     return BakedAO(mesh.name, vertices, faces, normals, ao, radius, options.samples,
                    options.seed, back)
-
-
-def _closed(faces: np.ndarray, n_vertices: int) -> bool:
-    """Every edge of the welded faces shared by exactly two faces."""
-    topo = edge_topology(faces, n_vertices)
-    return bool(len(topo) and (np.asarray(topo.face_count) == 2).all())
 
 
 def wants_self_ao(kind: str, options: BakeAOOptions | None = None) -> bool:

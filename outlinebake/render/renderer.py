@@ -40,6 +40,7 @@ from ..core.bakeao import AO_ATTRIBUTE, split_baked_ao
 from ..core.mesh import (Scene, connected_components, edge_topology, face_normals,
                          signed_volumes, weld)
 from ..core.options import option
+from ..core.topology import edges_closed
 from ..errors import InputError
 from .camera import Camera, box_corners, scene_bounds
 from .context import create_context, is_software, renderer_name
@@ -237,8 +238,6 @@ def _set_uniforms(prog, values: dict) -> None:
 
 def _closed(mesh) -> bool:
     """Every (welded) edge shared by exactly two faces: back faces are never seen."""
-    from ..core.topology import edges_closed
-
     w = weld(mesh.vertices, mesh.faces)
     return edges_closed(edge_topology(w.faces, len(w.vertices)), wound=False)
 
@@ -270,8 +269,7 @@ def box_outline(mesh):
     k, labels = connected_components(mesh.faces, mesh.n_vertices)
     if k != 1:
         return None
-    topo = edge_topology(mesh.faces, mesh.n_vertices)
-    if not len(topo) or not (np.asarray(topo.face_count) == 2).all():
+    if not edges_closed(edge_topology(mesh.faces, mesh.n_vertices), wound=False):
         return None
     vol = float(signed_volumes(v - (lo + hi) / 2, mesh.faces, labels, 1)[0])
     box = float(np.prod(size))
