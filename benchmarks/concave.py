@@ -82,7 +82,7 @@ def main(argv=None) -> int:
             out = tmp / f"out_{mode}"
             t0 = time.perf_counter()
             run = bake([src], out_dir=out, cache_dir=tmp / f"cache_{mode}", force=True,
-                       mesh_class="auto", concave_options=ConcaveOptions(concave=mode),
+                       mesh_class="auto", concave_options=ConcaveOptions(mode=mode),
                        outline_options=OutlineOptions(extent=radius))
             prep = time.perf_counter() - t0
             r = run.results[0]

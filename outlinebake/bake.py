@@ -51,6 +51,7 @@ from .core.bakeao import (AO_SUFFIX, BakeAOOptions, BakedAO, bake_mesh_ao, self_
 from .core.check import CheckOptions, Severity, check_scene
 from .core.ladder import Rung
 from .core.mesh import Mesh, Node, Scene
+from .core.options import option_values
 from .core.outline import OutlineOptions
 from .core.regions import ConcaveOptions
 from .core.repair import RepairOptions
@@ -385,13 +386,13 @@ def content_hash(source: Path) -> tuple[str, str]:
 
 def _options_dict(job: AssetJob, check_options) -> dict:
     def plain(obj):
-        d = dataclasses.asdict(obj)
+        d = option_values(obj)
         return {k: (v.value if isinstance(v, Severity) else
                     {kk: getattr(vv, "value", vv) for kk, vv in v.items()}
                     if isinstance(v, dict) else v) for k, v in d.items()}
     out = {"bake": plain(job.bake), "outline": plain(job.outline),
            "concave": plain(job.concave), "check": plain(check_options)}
-    if job.concave.concave == "bake" or job.bakeao.self_ao != "off":  # only where it matters
+    if job.concave.mode == "bake" or job.bakeao.self_ao != "off":  # only where it matters
         out["bakeao"] = plain(job.bakeao)
     if not job.bake.strict:               # the ladder repairs and wraps
         out["repair"] = plain(job.repair)
@@ -477,7 +478,7 @@ def _bake_asset(job: AssetJob, result: AssetResult) -> None:
 
     scene = read_scene(src)
     reports = check_scene(scene, check_options, file=str(src))
-    tracer = _ao_tracer() if job.concave.concave == "bake" else _self_ao_tracer(job, result)
+    tracer = _ao_tracer() if job.concave.mode == "bake" else _self_ao_tracer(job, result)
     outlines_of = _outlines_strict if job.bake.strict else _outlines_ladder
     built = outlines_of(job, scene, reports, check_options, result, tracer)
     if built is None:
@@ -546,7 +547,7 @@ def _record(job: AssetJob, scene: Scene, mesh: Mesh, m: MeshOutline, cls: str | 
     assert shell is not None
     meta = {"source_mesh": mesh.name,
             "class": orep["mesh_class"] if cls in (None, "auto") else cls,
-            "kind": orep["kind"], "concave": job.concave.concave,
+            "kind": orep["kind"], "concave": job.concave.mode,
             "extent": orep["extent"], "clearance": orep.get("min_clearance"),
             "faces_in": mesh.n_faces, "faces_out": shell.n_faces,
             "simplify_achieved": orep.get("simplify_achieved", 0.0),
@@ -562,7 +563,7 @@ def _record(job: AssetJob, scene: Scene, mesh: Mesh, m: MeshOutline, cls: str | 
                                   metadata={"extras": {"outlinebake": meta}}))
     mesh_meta.append(meta)
     entry = {"name": mesh.name, "nodes": m.nodes, **meta}
-    every = job.concave.concave == "bake"
+    every = job.concave.mode == "bake"
     if tracer is not None and (every or wants_self_ao(orep["kind"], job.bakeao)):
         ao: BakedAO = bake_mesh_ao(mesh, orep["extent"], tracer, job.bakeao,
                                    weld_tolerance=job.outline.weld_tolerance)
@@ -594,12 +595,12 @@ def _strict_gate(job: AssetJob, scene: Scene, reports, cls: str | None,
         errors = [f for f in rep.findings if f.severity is Severity.ERROR]
         if not errors:
             continue
-        if cls == "open" and job.concave.concave == "split":
+        if cls == "open" and job.concave.mode == "split":
             continue  # open surfaces get slabs
         if cls == "open":
             result.findings += [{"mesh": rep.name, "code": f.code, "message": f.message}
                                 for f in errors]
-            result.error = _needs_closed(rep.name, job.concave.concave)
+            result.error = _needs_closed(rep.name, job.concave.mode)
             return None
         if job.bake.repair:
             repair_opts = dataclasses.replace(job.repair, mesh_class=cls)
@@ -634,7 +635,7 @@ def _outlines_strict(job: AssetJob, scene: Scene, reports, check_options,
             _record_none(into)
             continue
         if m.rung is Rung.NONE:  # not closed, and only --concave split outlines that
-            result.error = _needs_closed(m.name, job.concave.concave)
+            result.error = _needs_closed(m.name, job.concave.mode)
             return None
         if not m.proven:
             raise OutlinebakeError(_not_proven(m.name, m.report, job.outline))

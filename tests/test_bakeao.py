@@ -18,7 +18,7 @@ from outlinebake.errors import ConfigError, InputError
 from outlinebake.io import write_scene
 from outlinebake.render.scenes import box_room, l_block, translation
 
-BAKE = ConcaveOptions(concave="bake")
+BAKE = ConcaveOptions(mode="bake")
 
 
 @pytest.fixture(autouse=True)

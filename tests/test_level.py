@@ -65,7 +65,7 @@ def test_read_level_prefixes_node_paths_and_keeps_mesh_names_unique(level):
 def test_bake_outlines_of_an_open_mesh_does_not_raise():
     scene = Scene.single(floor_quad())
     for concave in ("split", "ignore"):
-        outlines = bake_outlines(scene, 0.1, concave=ConcaveOptions(concave=concave))
+        outlines = bake_outlines(scene, 0.1, concave=ConcaveOptions(mode=concave))
         shell = outlines.meshes[0]
         assert shell.name == "floor_outline" and shell.n_faces
         assert check_mesh(shell, CheckOptions()).is_closed

@@ -112,7 +112,7 @@ def test_l_block_crease_counts_two_and_convex_edges_once():
 
 def test_ignore_keeps_the_papers_single_outline():
     L = l_block()
-    out, rep = mesh_outline(L, OutlineOptions(extent=R), ConcaveOptions(concave="ignore"))
+    out, rep = mesh_outline(L, OutlineOptions(extent=R), ConcaveOptions(mode="ignore"))
     assert rep["kind"] == "shell"
     sc, ol = single(L, out)
     assert coverage(sc, ol, np.array([[1.03, 0.5, 1.0]]))[0] == 1  # the crease is lost
@@ -133,7 +133,7 @@ def test_a_room_splits_into_its_walls_and_counts_its_corners():
     assert coverage(sc, ol, np.array([[0.0, 1.5, 0.0]]))[0] == 0
     # the paper's single inward shell: one everywhere on the walls (its corners lost),
     # and the room's interior is outside its solid
-    shell, srep = mesh_outline(room, OutlineOptions(extent=R), ConcaveOptions(concave="ignore"))
+    shell, srep = mesh_outline(room, OutlineOptions(extent=R), ConcaveOptions(mode="ignore"))
     sc, ol = single(room, shell)
     np.testing.assert_array_equal(coverage(sc, ol, pts), [1] * len(pts))
     assert coverage(sc, ol, np.array([[0.0, 1.5, 0.0]]))[0] == 0
@@ -239,7 +239,7 @@ def test_split_masks_creases_and_contacts_against_ray_traced_ao(name):
     render = RenderOptions(width=200, height=136, radius=0.3)
     split = verify(scene, render=render, options=opts).overall
     ignore = verify(scene, render=render, options=opts,
-                    concave=ConcaveOptions(concave="ignore")).overall
+                    concave=ConcaveOptions(mode="ignore")).overall
     assert split["reference"]["mask"]["recall"] >= 0.95
     assert split["mask"]["coverage_pixels"] < 0.4
     assert split["geometric"]["agreement"] >= 0.995
@@ -289,7 +289,7 @@ def test_open_meshes_marked_open_bake_to_slabs_and_load_back(tmp_path):
     assert run.results[0].status == "built" and run.results[0].meshes[0]["rung"] == "wrap"
     # the paper's single outline refuses open meshes with a clear reason
     run = bake([src], out_dir=tmp_path / "out3", cache_dir=tmp_path / "c3", mesh_class="open",
-               concave_options=ConcaveOptions(concave="ignore"), bake_options=strict)
+               concave_options=ConcaveOptions(mode="ignore"), bake_options=strict)
     assert run.results[0].status == "failed" and "--concave split" in run.results[0].error
 
 
@@ -337,7 +337,7 @@ def test_the_compiled_closed_mesh_path_agrees_with_the_general_one(mode):
     from outlinebake.core.mesh import weld
     from outlinebake.core.regions import _classify_welded, _closed_class, concave_edges, mesh_class
 
-    opts = ConcaveOptions(concave=mode)
+    opts = ConcaveOptions(mode=mode)
     ico = trimesh.creation.icosphere(3)
     star = trimesh.creation.annulus(0.5, 1.0, 1.0)  # inner wall: concave, no crease
     cases = [cube_mesh(), _inverted(cube_mesh()), l_block(), box_room().flattened(),
@@ -357,7 +357,7 @@ def test_the_compiled_closed_mesh_path_agrees_with_the_general_one(mode):
         if closed and mode == "ignore" and mesh.name in ("cube", "ico", "L"):
             assert cls == "object", mesh.name
     # and the fast path is taken where it should be
-    assert _closed_class(*_welded(l_block()), ConcaveOptions(concave="split")) is None
+    assert _closed_class(*_welded(l_block()), ConcaveOptions(mode="split")) is None
     # a room's edges are all concave creases: split mode slabs them
     assert _closed_class(*_welded(_inverted(cube_mesh())), opts) == (
         None if mode == "split" else "room")

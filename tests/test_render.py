@@ -195,7 +195,7 @@ def test_a_room_counts_one_on_its_walls_in_both_countings(ctx):
 
     scene = read_scene(EXAMPLES / "assets" / "rooms" / "hall.obj")
     r = 0.2
-    outlines = bake_outlines(scene, r, concave=ConcaveOptions(concave="ignore"))
+    outlines = bake_outlines(scene, r, concave=ConcaveOptions(mode="ignore"))
     cams = auto_views(scene, 2)
     assert cams[0].name.startswith("interior")
     for counting in ("zfail", "zpass"):
@@ -266,7 +266,7 @@ def test_inward_parts_count_per_part_not_per_mesh(ctx):
     one = box_room((4.0, 3.0, 4.0))
     room = one.meshes[0]
     scene = Scene((room,), (Node("/a", np.eye(4), 0), Node("/b", translation((5, 0, 0)), 0)))
-    shells = bake_outlines(scene, 0.2, concave=ConcaveOptions(concave="ignore"))
+    shells = bake_outlines(scene, 0.2, concave=ConcaveOptions(mode="ignore"))
     verts, faces, offset = [], [], 0
     for node in shells.nodes:
         m = shells.meshes[node.mesh]
@@ -350,7 +350,7 @@ def test_merged_outlines_count_as_one_draw_per_node(ctx, boxes):
     room = box_room((9.0, 3.0, 9.0))
     cases = [(scene, outlines, auto_views(scene, 1)[0]),
              (mirrored, bake_outlines(mirrored, R), auto_views(mirrored, 1)[0]),
-             (room, bake_outlines(room, 0.2, concave=ConcaveOptions(concave="ignore")),
+             (room, bake_outlines(room, 0.2, concave=ConcaveOptions(mode="ignore")),
               auto_views(room, 1)[0])]
     for sc, ol, cam in cases:
         counts = {}

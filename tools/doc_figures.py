@@ -75,7 +75,7 @@ def _concave_rows(scene, camera):
     short = {"corners": "corners", "masked_ao": "masked AO", "full_ao": "full AO"}
     rows = []
     for mode, label in (("ignore", "concave=ignore (paper)"), ("split", "concave=split")):
-        img, renderer = _panels(scene, camera, panels, concave=ConcaveOptions(concave=mode))
+        img, renderer = _panels(scene, camera, panels, concave=ConcaveOptions(mode=mode))
         rows.append([(f"{label}: {short[p]}" if p != "full_ao" else "full AO (baseline)", img[p])
                      for p in panels])
     return compose_sheet(rows), renderer

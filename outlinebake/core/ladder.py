@@ -179,7 +179,7 @@ def outline_ladder(mesh: Mesh, check: MeshReport, outline_options, concave_optio
         return MeshOutcome(mesh.name, Rung.NONE, "no face with valid indices and finite "
                            "vertices: no outline", None, {}, warnings=warnings)
     errors = _errors(check)
-    split = concave_options.concave == "split"
+    split = concave_options.mode == "split"
     if not errors:
         shell, orep = mesh_outline(mesh, outline_options, concave_options)
         if _proven(orep):
@@ -221,7 +221,7 @@ def outline_ladder(mesh: Mesh, check: MeshReport, outline_options, concave_optio
                     # collapsed or dropped), every point of them; slabs, whose bottoms
                     # lie just under the surface, could not be
                     shell, orep = mesh_outline(fixed, outline_options, dataclasses.replace(
-                        concave_options, concave="ignore"))
+                        concave_options, mode="ignore"))
                     low = (_source_clearance(shell, mesh, orep["extent"],
                                              wrap_options.min_clearance)
                            if _proven(orep) and orep["extent"] > 0 else float("nan"))

@@ -16,9 +16,14 @@ from typing import Any, Iterator
 from ..errors import ConfigError
 
 
-def option(default: Any, help: str, unit: str = "", choices: tuple[Any, ...] = ()) -> Any:
-    """A dataclass field carrying its documentation."""
-    meta = {"help": help, "unit": unit, "choices": tuple(choices)}
+def option(default: Any, help: str, unit: str = "", choices: tuple[Any, ...] = (),
+           key: str = "") -> Any:
+    """A dataclass field carrying its documentation.
+
+    ``key``: the config key / CLI spelling when it is not the field's name with dashes
+    (``ConcaveOptions.mode`` is ``concave``, as users write it).
+    """
+    meta = {"help": help, "unit": unit, "choices": tuple(choices), "key": key}
     if isinstance(default, (list, dict, set)):
         return field(default_factory=lambda: type(default)(default), metadata=meta)
     return field(default=default, metadata=meta)
@@ -47,8 +52,17 @@ def describe(cls: type) -> Iterator[OptionInfo]:
             default = f.default_factory()
         else:
             raise TypeError(f"option {cls.__name__}.{f.name} has no default")
-        yield OptionInfo(f.name, f.name.replace("_", "-"), hints[f.name], default,
-                         f.metadata["help"], f.metadata["unit"], f.metadata["choices"])
+        yield OptionInfo(f.name, f.metadata.get("key") or f.name.replace("_", "-"),
+                         hints[f.name], default, f.metadata["help"], f.metadata["unit"],
+                         f.metadata["choices"])
+
+
+def option_values(options: Any) -> dict[str, Any]:
+    """``dataclasses.asdict(options)`` keyed by each field's config key, written with
+    underscores (``weld_tolerance``; ``concave`` for ``ConcaveOptions.mode``)."""
+    keys = {f.name: (f.metadata.get("key") or f.name).replace("-", "_")
+            for f in dataclasses.fields(options)}
+    return {keys[k]: v for k, v in dataclasses.asdict(options).items()}
 
 
 def _coerce(info: OptionInfo, value: Any, where: str) -> Any:

@@ -44,11 +44,11 @@ CLASSES = ("object", "room", "open")
 class ConcaveOptions:
     """How a mesh's own concave creases get outlines (``[tool.outlinebake.concave]``)."""
 
-    concave: str = option(
+    mode: str = option(
         "split", "split: a slab per patch between concave creases, so a mesh's own creases and "
         "a room's corners count 2; ignore: the paper's single outline per mesh; bake: a "
         "single outline and the mesh's own AO ray-traced into the side-car.",
-        choices=("split", "ignore", "bake"))
+        choices=("split", "ignore", "bake"), key="concave")
     crease_angle: float = option(
         30.0, "A concave edge whose faces' normals differ by more than this is a crease "
         "between patches.", "degrees")
@@ -627,10 +627,10 @@ def mesh_outline(mesh: Mesh, outline_options=None, options: ConcaveOptions | Non
     if cls is not None:  # one closed, clean piece without a concave crease: a shell
         shell, rep = outline_shell(mesh, outline_options)
         d = rep.to_dict()
-        d.update(kind="shell", mode=options.concave, mesh_class=cls)
+        d.update(kind="shell", mode=options.mode, mesh_class=cls)
         return shell, d
     topo = edge_topology(w.faces, len(w.vertices))
-    if options.concave == "split":
+    if options.mode == "split":
         crease = concave_edges(w.vertices, w.faces, options.crease_angle, topo=topo)[2]
         if crease.any() or not edges_closed(topo):
             out, crep = concave_outline(mesh, outline_options, options, welded=(w, topo))
@@ -642,7 +642,7 @@ def mesh_outline(mesh: Mesh, outline_options=None, options: ConcaveOptions | Non
     cls = mesh_class(comps)
     shell, rep = outline_shell(mesh, outline_options)
     d = rep.to_dict()
-    d.update(kind="shell", mode=options.concave, mesh_class=cls)
+    d.update(kind="shell", mode=options.mode, mesh_class=cls)
     return shell, d
 
 
@@ -663,7 +663,7 @@ def _closed_class(v: np.ndarray, f: np.ndarray, options: ConcaveOptions) -> str 
         return None
     lo, hi = column_bounds(v)
     centre = (lo + hi) * 0.5
-    split = options.concave == "split"
+    split = options.mode == "split"
     if clean_scan(v, f, len(v), centre, math.cos(math.radians(options.crease_angle)),
                   split) != 2:
         return None

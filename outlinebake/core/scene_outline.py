@@ -144,7 +144,7 @@ def outline_mesh(mesh: Mesh, check: MeshReport, options: SceneOutlineOptions, *,
     concave = options.concave
     t0 = time.perf_counter()
     if options.strict:
-        if concave.concave != "split" and not is_closed(mesh.vertices, mesh.faces,
+        if concave.mode != "split" and not is_closed(mesh.vertices, mesh.faces,
                                                         outline.weld_tolerance):
             return MeshOutline(index, mesh.name, Rung.NONE, NOT_CLOSED, None, {}, check,
                                nodes=nodes, seconds=_since(t0))
