@@ -244,9 +244,9 @@ def _checked_arrays(vertices: object, faces: object, points: object,
     return v, f, p, n
 
 
-def _checked_radius(radius: object) -> float:
+def _checked_radius(radius: Any) -> float:
     try:
-        r = float(radius)  # type: ignore[arg-type]
+        r = float(radius)
     except (TypeError, ValueError) as exc:
         raise InputError(f"radius must be a number, got {radius!r}") from exc
     if not (np.isfinite(r) and r > 0):
@@ -254,11 +254,11 @@ def _checked_radius(radius: object) -> float:
     return r
 
 
-def _checked_bias(bias: object) -> float | None:
+def _checked_bias(bias: Any) -> float | None:
     if bias is None:
         return None
     try:
-        b = float(bias)  # type: ignore[arg-type]
+        b = float(bias)
     except (TypeError, ValueError) as exc:
         raise InputError(f"bias must be a number, got {bias!r}") from exc
     if not (np.isfinite(b) and b >= 0):
