@@ -14,7 +14,7 @@ lie on the offset surface only at their corners and may pass close to a sharp
 edge between them), simplified with fast-simplification (as far as
 ``WrapOptions.simplify`` asks, backed off by halving) and *proven*: every source
 vertex and face centre must lie inside the simplified shell by at least
-``min_clearance`` x extent (:func:`~outlinebake.core.clearance.measure_clearance`,
+``min_clearance`` x extent (:func:`~outlinebake.core.outline.measure_clearance`,
 exact float64 distances and winding numbers), and the shell must pass
 ``check`` as a closed object. When even the unsimplified wrap cannot be
 proven (or CGAL is not installed), the convex hull of the points grown by a
@@ -52,6 +52,8 @@ log = logging.getLogger(__name__)
 _MIN_RATIO = 0.1
 #: the wrap of a mesh whose box diagonal is under this x extent uses this x extent as scale
 _TINY = 1e-9
+#: points per block of the plane tests of convex hulls
+_BLOCK = 4096
 
 
 @dataclass(frozen=True)
@@ -154,7 +156,6 @@ def wrap_outline(mesh: Mesh, extent: float, options: WrapOptions | None = None,
     by twice ``grow``; else the convex fallback (:func:`hull_wrap`). A convex
     piece takes its grown hull first.
     """
-    from .clearance import measure_clearance
     from .outline import simplify_shell as _simplify
     from .topology import check_verdict as _closed
 
@@ -177,7 +178,7 @@ def wrap_outline(mesh: Mesh, extent: float, options: WrapOptions | None = None,
         # count of everything inside; its hull must hold no more than a shell one
         # extent thick around its surface would
         hv, hf = hull_wrap(pts, extent)
-        low = float(measure_clearance(hv, hf, pts, inward=False).min())
+        low = _hull_clearance(hv, hf, pts)
         if low >= need and _closed(hv, hf, weld_tolerance)[0]:  # convex: exact
             return Mesh(mesh.name, hv, hf), WrapReport(
                 mesh.name, "hull", float(extent), float(options.alpha), mesh.n_faces, 0,
@@ -195,6 +196,7 @@ def wrap_outline(mesh: Mesh, extent: float, options: WrapOptions | None = None,
                         "convex hull used")
     low = float("nan")
     if wrap is not None:
+        surface = source_surface(v, f) if len(f) else None
         ratios = [options.simplify] if options.simplify > 0 else []
         while ratios and ratios[-1] / 2 >= _MIN_RATIO:
             ratios.append(ratios[-1] / 2)
@@ -210,7 +212,7 @@ def wrap_outline(mesh: Mesh, extent: float, options: WrapOptions | None = None,
                 if not clean or len(sf) < 4:
                     continue
                 if len(f):
-                    ok, low = certify_clearance(sv, sf, v, f, need)
+                    ok, low = certify_clearance(sv, sf, v, f, need, source=surface)
                 else:  # points only: the points are the surface
                     low = proven_clearance(sv, sf, pts)
                     ok = low >= need
@@ -223,11 +225,23 @@ def wrap_outline(mesh: Mesh, extent: float, options: WrapOptions | None = None,
                         f"clearance {low / extent:.3f} x extent); convex hull used")
     hv, hf = hull_wrap(pts, extent)
     attempts += 1
-    low = float(measure_clearance(hv, hf, pts, inward=False).min())
+    low = _hull_clearance(hv, hf, pts)
     closed = _closed(hv, hf, weld_tolerance)[0]
     return Mesh(mesh.name, hv, hf), WrapReport(
         mesh.name, "hull", float(extent), float(options.alpha), mesh.n_faces, faces_wrap,
         len(hf), 0.0, low / extent, bool(low > 0), bool(closed), attempts, tuple(messages))
+
+
+def _hull_clearance(hv: np.ndarray, hf: np.ndarray, pts: np.ndarray) -> float:
+    """The smallest clearance of ``pts`` inside the grown hull: exact by its planes
+    (:func:`_convex_clearance`); by :func:`~outlinebake.core.outline.measure_clearance`
+    should the hull not be convex within rounding."""
+    from .clearance import measure_clearance
+
+    low = _convex_clearance(hv, hf, pts)
+    if math.isnan(low):
+        low = float(measure_clearance(hv, hf, pts, inward=False).min())
+    return low
 
 
 def _extrude(wrap: Mesh, distance: float, weld_tolerance: float
@@ -245,19 +259,76 @@ def _extrude(wrap: Mesh, distance: float, weld_tolerance: float
     return np.asarray(w.vertices, np.float64) + off.welded_offsets, np.ascontiguousarray(f)
 
 
+@dataclass(frozen=True)
+class SourceSurface:
+    """The source faces a certification measures, prepared once per source
+    (:func:`source_surface`): each distinct finite triangle (``tri``, (m, 3, 3)
+    float64), its centroid and radius (largest vertex distance from the centroid),
+    ``reps``: one triangle per group of triangles connected through shared
+    vertices; ``points``: the distinct vertices and the centroids."""
+
+    tri: np.ndarray
+    centroid: np.ndarray
+    radius: np.ndarray
+    reps: np.ndarray
+    points: np.ndarray
+
+
+def source_surface(src_v: np.ndarray, src_f: np.ndarray) -> SourceSurface:
+    """The :class:`SourceSurface` of faces ``src_f`` on vertices ``src_v``: faces that
+    use a non-finite vertex are left out, a face repeated (stacked copies, in any
+    vertex order) is judged once."""
+    from scipy.sparse import coo_matrix
+    from scipy.sparse.csgraph import connected_components
+
+    sv = np.asarray(src_v, np.float64)
+    sf = np.asarray(src_f, np.int64).reshape(-1, 3)
+    if len(sf):
+        sf = sf[np.all(np.isfinite(sv)[sf].all(axis=2), axis=1)]
+        sf = sf[np.unique(np.sort(sf, axis=1), axis=0, return_index=True)[1]]
+    tri = sv[sf]                                                     # (m, 3, 3)
+    c = tri.mean(axis=1)
+    r = np.linalg.norm(tri - c[:, None], axis=2).max(axis=1) if len(sf) else np.zeros(0)
+    reps = np.zeros(0, np.int64)
+    if len(sf):
+        n = int(sf.max()) + 1
+        graph = coo_matrix((np.ones(2 * len(sf)), (np.concatenate([sf[:, 0], sf[:, 0]]),
+                                                   np.concatenate([sf[:, 1], sf[:, 2]]))),
+                           shape=(n, n))
+        label = connected_components(graph, directed=False)[1][sf[:, 0]]
+        reps = np.unique(label, return_index=True)[1]
+        points = np.concatenate([np.unique(tri.reshape(-1, 3), axis=0), c])
+    else:
+        points = np.zeros((0, 3))
+    return SourceSurface(tri, c, r, reps, points)
+
+
+#: shell faces are grouped by radius, each group bounded by a power of two below the
+#: largest radius (so the ball test's reach is within 2x of each face's own), in at
+#: most this many groups
+_RADIUS_GROUPS = 8
+
+
 def certify_clearance(v: np.ndarray, f: np.ndarray, src_v: np.ndarray, src_f: np.ndarray,
-                      need: float) -> tuple[bool, float]:
+                      need: float, *, source: SourceSurface | None = None
+                      ) -> tuple[bool, float]:
     """Whether every point of the source *surface* lies at least ``need`` inside the
-    closed shell ``v[f]``, and the smallest clearance of the source surface.
+    closed shell ``v[f]``, and the smallest exact distance between a source triangle
+    and a shell triangle among the pairs that could come within ``need`` (the
+    smallest clearance of the surface where that is below ``need``; ``need`` where no
+    pair comes that near; ``-inf`` where a part of the source is outside).
 
     Vertices and face centres are not enough where a shell was simplified: a shell
     face may dip through the middle of a large source face between them. This is
     exact instead: the distance between every source triangle and every shell
     triangle that could come within ``need`` of it (a conservative ball test on
-    their centroids) is the exact triangle-triangle distance in float64 (0 where
-    they cross; else the least of the six vertex-face and nine edge-edge
-    distances). A source triangle that keeps ``need`` from the whole shell surface
-    lies on one side of it, and its centroid's exact winding number says which.
+    their centroids, shell triangles grouped by radius) is the exact
+    triangle-triangle distance in float64 (0 where they cross; else the least of
+    the six vertex-face and nine edge-edge distances). Triangles that keep ``need``
+    from the whole shell surface lie on one side of it, and so does a group of them
+    connected through shared vertices: one exact winding number per group says
+    which. ``source``: the prepared source faces (:func:`source_surface`), where the
+    caller certifies several shells against one source.
     """
     from scipy.spatial import cKDTree
 
@@ -265,117 +336,60 @@ def certify_clearance(v: np.ndarray, f: np.ndarray, src_v: np.ndarray, src_f: np
     from .spatial import centred as _centred
     from .spatial import winding as _winding
 
-    sv = np.asarray(src_v, np.float64)
-    sf = np.asarray(src_f, np.int64).reshape(-1, 3)
-    if len(sf):
-        sf = sf[np.all(np.isfinite(sv)[sf].all(axis=2), axis=1)]
-        # a face repeated (stacked copies) is judged once
-        sf = sf[np.unique(np.sort(sf, axis=1), axis=0, return_index=True)[1]]
-    if not len(sf):
+    src = source if source is not None else source_surface(src_v, src_f)
+    if not len(src.tri):
         return False, float("-inf")
-    tri = sv[sf]                                                     # (m, 3, 3)
-    vc, _, centre = _centred(np.asarray(v, np.float64), tri.reshape(-1, 3))
+    vc, _, centre = _centred(np.asarray(v, np.float64), src.tri.reshape(-1, 3))
     f = np.ascontiguousarray(f, np.int64)
-    tri = tri - centre
-    shell = vc[f]                                                    # (n, 3, 3)
-    c_src, c_sh = tri.mean(axis=1), shell.mean(axis=1)
-    r_src = np.linalg.norm(tri - c_src[:, None], axis=2).max(axis=1)
-    r_sh = np.linalg.norm(shell - c_sh[:, None], axis=2).max(axis=1)
-    inside = _winding(vc, f, c_src, tris=_Triangles(vc, f)) >= 1
-    if not inside.all():
+    reps = np.ascontiguousarray(src.centroid[src.reps] - centre)
+    tris = _Triangles(vc, f)
+    if not (_winding(vc, f, reps, tris=tris) >= 1).all():
         return False, float("-inf")
+    tri = src.tri - centre                                           # (m, 3, 3)
+    c_src, r_src = src.centroid - centre, src.radius
+    shell = vc[f]                                                    # (n, 3, 3)
+    c_sh = shell.mean(axis=1)
+    r_sh = np.linalg.norm(shell - c_sh[:, None], axis=2).max(axis=1)
     # every shell triangle within need of a source triangle has its centroid within
-    # r_src + r_sh + need of the source triangle's centroid
-    reach = r_src + float(r_sh.max()) + need
-    lists = cKDTree(c_sh).query_ball_point(c_src, reach * (1 + 1e-9) + 1e-12)
-    counts = np.fromiter((len(x) for x in lists), np.int64, len(lists))
-    if not counts.sum():  # no shell face within reach of any source face
-        return True, float(reach.min())
-    i = np.repeat(np.arange(len(tri)), counts)
-    j = np.fromiter(itertools.chain.from_iterable(lists), np.int64, int(counts.sum()))
-    keep = np.linalg.norm(c_src[i] - c_sh[j], axis=1) <= (r_src[i] + r_sh[j] + need) * (
-        1 + 1e-9) + 1e-12
-    i, j = i[keep], j[keep]
-    # a triangle wholly on one side of the other's plane, farther than need, is farther
-    # than need from all of it (a point's distance to a plane is at most its distance
-    # to any part of the plane)
-    for a, b in ((tri, shell), (shell, tri)):
-        ia, ib = (i, j) if a is tri else (j, i)
-        ta, tb = a[ia], b[ib]
-        n = np.cross(ta[:, 1] - ta[:, 0], ta[:, 2] - ta[:, 0])
-        ln = np.linalg.norm(n, axis=1)
-        ok = ln > 0
-        h = np.einsum("ikj,ij->ik", tb - ta[:, :1], n) / np.where(ok, ln, 1.0)[:, None]
-        far = ok & ((h.min(axis=1) > need) | (h.max(axis=1) < -need))
-        i, j = i[~far], j[~far]
-    low = float(reach.min()) if not len(i) else float(_triangle_distances(tri[i],
-                                                                           shell[j]).min())
+    # r_src + r_sh + need of the source triangle's centroid; r_sh bounded per group
+    top = float(r_sh.max())
+    group = np.zeros(len(r_sh), np.int64)
+    if top > 0:
+        with np.errstate(divide="ignore"):
+            group = np.clip(np.floor(np.log2(top / r_sh)), 0, _RADIUS_GROUPS - 1
+                            ).astype(np.int64)
+    slack = 1 + 1e-9
+    ii, jj = [], []
+    for g in np.unique(group):
+        rows = np.flatnonzero(group == g)
+        lists = cKDTree(c_sh[rows]).query_ball_point(
+            c_src, (r_src + top / 2.0 ** g + need) * slack + 1e-12)
+        counts = np.fromiter((len(x) for x in lists), np.int64, len(lists))
+        ii.append(np.repeat(np.arange(len(tri)), counts))
+        jj.append(rows[np.fromiter(itertools.chain.from_iterable(lists), np.int64,
+                                   int(counts.sum()))])
+    i, j = np.concatenate(ii), np.concatenate(jj)
+    # the exact distances of the pairs that may come within need (compiled: a ball
+    # test on the centroids and a plane test each way first, then the exact distance)
+    from .kernels import pairs as wk
+
+    low = float(wk.near_pairs_min(np.ascontiguousarray(tri), np.ascontiguousarray(shell), i, j,
+                                  np.ascontiguousarray(c_src), r_src,
+                                  np.ascontiguousarray(c_sh), r_sh, float(need)))
+    if not np.isfinite(low):  # no pair comes within need
+        low = float(need)
     return low >= need, low
 
 
 def _triangle_distances(t1: np.ndarray, t2: np.ndarray) -> np.ndarray:
     """Exact distance between triangle pairs (k, 3, 3) and (k, 3, 3): 0 where they
     cross, else the least vertex-face and edge-edge distance."""
-    from .kernels import nearest as gk
+    from .kernels import pairs as wk
 
-    k = len(t1)
-    best = np.full(k, np.inf)
-    d2 = np.empty(k)
-    region = np.empty(k, np.int64)
-    q = np.empty((3, k))
-    for a, b in ((t1, t2), (t2, t1)):
-        ta, tb, tc = (np.ascontiguousarray(b[:, n].T) for n in range(3))
-        for n in range(3):
-            gk.point_triangle_many(np.ascontiguousarray(a[:, n].T), ta, tb, tc, d2, region, q)
-            best = np.minimum(best, np.sqrt(d2))
-    for m in range(3):
-        p1, q1 = t1[:, m], t1[:, (m + 1) % 3]
-        for n in range(3):
-            best = np.minimum(best, _segment_distances(p1, q1, t2[:, n], t2[:, (n + 1) % 3]))
-    crossing = np.zeros(k, bool)
-    for a, b in ((t1, t2), (t2, t1)):
-        for m in range(3):
-            crossing |= _segment_crosses(a[:, m], a[:, (m + 1) % 3], b)
-    return np.where(crossing, 0.0, best)
-
-
-def _segment_distances(p1, q1, p2, q2) -> np.ndarray:
-    """Distance between segments p1q1 and p2q2, row by row (Ericson 5.1.9)."""
-    d1, d2, r = q1 - p1, q2 - p2, p1 - p2
-    a = np.einsum("ij,ij->i", d1, d1)
-    e = np.einsum("ij,ij->i", d2, d2)
-    ff = np.einsum("ij,ij->i", d2, r)
-    c = np.einsum("ij,ij->i", d1, r)
-    b = np.einsum("ij,ij->i", d1, d2)
-    tiny = 1e-300
-    denom = a * e - b * b
-    with np.errstate(divide="ignore", invalid="ignore"):
-        s = np.where(denom > tiny, np.clip((b * ff - c * e) / denom, 0, 1), 0.0)
-        t = np.where(e > tiny, (b * s + ff) / e, 0.0)
-        s = np.where(t < 0, np.where(a > tiny, np.clip(-c / a, 0, 1), 0.0), s)
-        s = np.where(t > 1, np.where(a > tiny, np.clip((b - c) / a, 0, 1), 0.0), s)
-        t = np.clip(t, 0, 1)
-    s = np.nan_to_num(s)
-    t = np.nan_to_num(t)
-    return np.linalg.norm(p1 + d1 * s[:, None] - (p2 + d2 * t[:, None]), axis=1)
-
-
-def _segment_crosses(p, q, tri) -> np.ndarray:
-    """Whether segment pq passes through triangle ``tri`` (k, 3, 3) off its plane's
-    edge cases (touching within the plane is a distance 0 the other tests find)."""
-    a, b, c = tri[:, 0], tri[:, 1], tri[:, 2]
-    n = np.cross(b - a, c - a)
-    dp = np.einsum("ij,ij->i", n, p - a)
-    dq = np.einsum("ij,ij->i", n, q - a)
-    straddle = (dp * dq <= 0) & (dp != dq)
-    with np.errstate(divide="ignore", invalid="ignore"):
-        t = np.where(straddle, dp / (dp - dq), 0.0)
-    x = p + (q - p) * t[:, None]
-    s1 = np.einsum("ij,ij->i", np.cross(b - a, x - a), n)
-    s2 = np.einsum("ij,ij->i", np.cross(c - b, x - b), n)
-    s3 = np.einsum("ij,ij->i", np.cross(a - c, x - c), n)
-    inside = ((s1 >= 0) & (s2 >= 0) & (s3 >= 0)) | ((s1 <= 0) & (s2 <= 0) & (s3 <= 0))
-    return straddle & inside
+    out = np.empty(len(t1))
+    wk.triangle_distances(np.ascontiguousarray(t1, np.float64),
+                          np.ascontiguousarray(t2, np.float64), out)
+    return out
 
 
 def proven_clearance(v: np.ndarray, f: np.ndarray, points: np.ndarray) -> float:
@@ -412,10 +426,41 @@ def _convex(points: np.ndarray, tol: float, max_volume: float | None = None) -> 
         hull = ConvexHull(p - centre, qhull_options="QJ")
     except (QhullError, ValueError):
         return False
-    signed = (p - centre) @ hull.equations[:, :3].T + hull.equations[:, 3]
     if max_volume is not None and hull.volume > max_volume:
         return False
-    return bool(np.all(signed.max(axis=1) >= -tol))
+    # the hull's vertices are on it; the other points in blocks, stopping at the first
+    # point inside (most non-convex meshes have one among the first)
+    rest = np.ones(len(p), bool)
+    rest[hull.vertices] = False
+    q = p[rest] - centre
+    normal, offset = hull.equations[:, :3].T, hull.equations[:, 3]
+    for start in range(0, len(q), _BLOCK):
+        signed = q[start:start + _BLOCK] @ normal + offset
+        if not np.all(signed.max(axis=1) >= -tol):
+            return False
+    return True
+
+
+def _convex_clearance(v: np.ndarray, f: np.ndarray, points: np.ndarray) -> float:
+    """The smallest clearance of ``points`` inside the closed shell ``v[f]`` where that
+    shell is convex: the least distance of a point to the faces' planes (inside a
+    convex polytope, the distance to its boundary is exactly that; outside, some
+    plane's is negative). Convexity is checked first (every vertex on the inner side
+    of every face's plane, within 1e-12 of its size, which the result is lowered by); ``nan``
+    where it does not hold."""
+    v = np.asarray(v, np.float64)
+    centre = (v.min(axis=0) + v.max(axis=0)) * 0.5
+    t = v[np.asarray(f, np.int64)] - centre
+    n = np.cross(t[:, 1] - t[:, 0], t[:, 2] - t[:, 0])
+    ln = np.linalg.norm(n, axis=1)
+    n, t = n[ln > 0] / ln[ln > 0, None], t[ln > 0]
+    offset = np.einsum("ij,ij->i", n, t[:, 0])
+    tol = 1e-12 * float(np.abs(v - centre).max())
+    if not len(n) or float(((v - centre) @ n.T - offset).max()) > tol:
+        return float("nan")
+    q = np.asarray(points, np.float64) - centre
+    low = min(float((offset - q[s:s + _BLOCK] @ n.T).min()) for s in range(0, len(q), _BLOCK))
+    return low - tol
 
 
 def hull_wrap(points: np.ndarray, extent: float) -> tuple[np.ndarray, np.ndarray]:
@@ -450,7 +495,12 @@ def _alpha_wrap(v: np.ndarray, f: np.ndarray, alpha: float, offset: float
                 ) -> tuple[np.ndarray, np.ndarray]:
     """CGAL's alpha wrap of the faces with area (or of the points, if none has area),
     computed around the box centre and scaled to a unit diagonal; outward faces."""
-    from CGAL.CGAL_Alpha_wrap_3 import Int_Vector, Point_3_Vector, Polygon_Vector, alpha_wrap_3
+    from CGAL.CGAL_Alpha_wrap_3 import (
+        Int_Vector,
+        Point_3_Vector,
+        Polygon_Vector,
+        alpha_wrap_3,
+    )
     from CGAL.CGAL_Kernel import Point_3
     from CGAL.CGAL_Polyhedron_3 import Polyhedron_3
 

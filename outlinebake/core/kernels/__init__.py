@@ -7,6 +7,7 @@
 - :mod:`.nearest`: the exact point-triangle distance and nearest-triangle search.
 - :mod:`.winding`: the ray crossings of the exact winding number.
 - :mod:`.intersect`: the face-face test of the self-intersections.
+- :mod:`.pairs`: exact triangle-triangle distances (the wrap's certification).
 - :mod:`.topology`: whether faces form one closed, wound, manifold surface; the
   connected pieces of a surface.
 - :mod:`.faces`: per-face centroids, areas, enclosed volume, folds.
