@@ -33,7 +33,6 @@ input's face count hardly matters.
 
 from __future__ import annotations
 
-import itertools
 import logging
 import math
 import os
@@ -303,12 +302,6 @@ def source_surface(src_v: np.ndarray, src_f: np.ndarray) -> SourceSurface:
     return SourceSurface(tri, c, r, reps, points)
 
 
-#: shell faces are grouped by radius, each group bounded by a power of two below the
-#: largest radius (so the ball test's reach is within 2x of each face's own), in at
-#: most this many groups
-_RADIUS_GROUPS = 8
-
-
 def certify_clearance(v: np.ndarray, f: np.ndarray, src_v: np.ndarray, src_f: np.ndarray,
                       need: float, *, source: SourceSurface | None = None
                       ) -> tuple[bool, float]:
@@ -322,7 +315,7 @@ def certify_clearance(v: np.ndarray, f: np.ndarray, src_v: np.ndarray, src_f: np
     face may dip through the middle of a large source face between them. This is
     exact instead: the distance between every source triangle and every shell
     triangle that could come within ``need`` of it (a conservative ball test on
-    their centroids, shell triangles grouped by radius) is the exact
+    their centroids, then a plane test each way) is the exact
     triangle-triangle distance in float64 (0 where they cross; else the least of
     the six vertex-face and nine edge-edge distances). Triangles that keep ``need``
     from the whole shell surface lie on one side of it, and so does a group of them
@@ -330,7 +323,6 @@ def certify_clearance(v: np.ndarray, f: np.ndarray, src_v: np.ndarray, src_f: np
     which. ``source``: the prepared source faces (:func:`source_surface`), where the
     caller certifies several shells against one source.
     """
-    from scipy.spatial import cKDTree
 
     from .spatial import Triangles as _Triangles
     from .spatial import centred as _centred
@@ -351,31 +343,17 @@ def certify_clearance(v: np.ndarray, f: np.ndarray, src_v: np.ndarray, src_f: np
     c_sh = shell.mean(axis=1)
     r_sh = np.linalg.norm(shell - c_sh[:, None], axis=2).max(axis=1)
     # every shell triangle within need of a source triangle has its centroid within
-    # r_src + r_sh + need of the source triangle's centroid; r_sh bounded per group
-    top = float(r_sh.max())
-    group = np.zeros(len(r_sh), np.int64)
-    if top > 0:
-        with np.errstate(divide="ignore"):
-            group = np.clip(np.floor(np.log2(top / r_sh)), 0, _RADIUS_GROUPS - 1
-                            ).astype(np.int64)
-    slack = 1 + 1e-9
-    ii, jj = [], []
-    for g in np.unique(group):
-        rows = np.flatnonzero(group == g)
-        lists = cKDTree(c_sh[rows]).query_ball_point(
-            c_src, (r_src + top / 2.0 ** g + need) * slack + 1e-12)
-        counts = np.fromiter((len(x) for x in lists), np.int64, len(lists))
-        ii.append(np.repeat(np.arange(len(tri)), counts))
-        jj.append(rows[np.fromiter(itertools.chain.from_iterable(lists), np.int64,
-                                   int(counts.sum()))])
-    i, j = np.concatenate(ii), np.concatenate(jj)
-    # the exact distances of the pairs that may come within need (compiled: a ball
-    # test on the centroids and a plane test each way first, then the exact distance)
+    # r_src + r_sh + need of the source triangle's centroid (the pairs are found along
+    # the shell's longest axis; compiled: the ball test, a plane test each way, then
+    # the exact distance)
     from .kernels import pairs as wk
 
-    low = float(wk.near_pairs_min(np.ascontiguousarray(tri), np.ascontiguousarray(shell), i, j,
-                                  np.ascontiguousarray(c_src), r_src,
-                                  np.ascontiguousarray(c_sh), r_sh, float(need)))
+    axis = int(np.argmax(c_sh.max(axis=0) - c_sh.min(axis=0)))
+    order = np.argsort(c_sh[:, axis], kind="stable")
+    low = float(wk.near_min(np.ascontiguousarray(tri), np.ascontiguousarray(shell),
+                            np.ascontiguousarray(c_src), r_src, np.ascontiguousarray(c_sh),
+                            r_sh, order, np.ascontiguousarray(c_sh[order, axis]), axis,
+                            float(need)))
     if not np.isfinite(low):  # no pair comes within need
         low = float(need)
     return low >= need, low
@@ -496,7 +474,6 @@ def _alpha_wrap(v: np.ndarray, f: np.ndarray, alpha: float, offset: float
     """CGAL's alpha wrap of the faces with area (or of the points, if none has area),
     computed around the box centre and scaled to a unit diagonal; outward faces."""
     from CGAL.CGAL_Alpha_wrap_3 import (
-        Int_Vector,
         Point_3_Vector,
         Polygon_Vector,
         alpha_wrap_3,
@@ -523,14 +500,7 @@ def _alpha_wrap(v: np.ndarray, f: np.ndarray, alpha: float, offset: float
     if len(f):
         remap = np.full(len(v), -1, np.int64)
         remap[used] = np.arange(len(used))
-        polygons = Polygon_Vector()
-        polygons.reserve(len(f))
-        for i, j, k in remap[f].tolist():
-            tri = Int_Vector()
-            tri.append(i)
-            tri.append(j)
-            tri.append(k)
-            polygons.append(tri)
+        polygons = Polygon_Vector(remap[f].tolist())  # the bindings convert the lists
         alpha_wrap_3(points, polygons, alpha / scale, offset / scale, out)
     else:
         alpha_wrap_3(points, alpha / scale, offset / scale, out)
@@ -547,11 +517,14 @@ def _polyhedron_faces(poly, n_vertices: int) -> np.ndarray:
     The bindings give no vertex indices; its OFF writer numbers vertices in the
     same order as ``points()``, so the faces are read back from that file.
     """
-    with tempfile.TemporaryDirectory(prefix="outlinebake-wrap-") as d:
-        path = os.path.join(d, "wrap.off")
+    fd, path = tempfile.mkstemp(prefix="outlinebake-wrap-", suffix=".off")
+    os.close(fd)
+    try:
         poly.write_to_file(path)
         with open(path, encoding="ascii") as fh:
             tokens = fh.read().split()
+    finally:
+        os.unlink(path)
     if not tokens or tokens[0] != "OFF":
         raise RuntimeError("CGAL wrote no OFF file")
     nv, nf = int(tokens[1]), int(tokens[2])

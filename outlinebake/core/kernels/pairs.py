@@ -131,24 +131,35 @@ def triangle_distances(t1, t2, out):
         out[k] = triangle_distance(t1[k], t2[k], q)
 
 
-@inputs("t1", "t2", "i", "j", "c1", "r1", "c2", "r2")
+@inputs("t1", "t2", "c1", "r1", "c2", "r2", "order", "xs")
 @njit
-def near_pairs_min(t1, t2, i, j, c1, r1, c2, r2, need):
-    """The least exact distance between triangles ``t1[i[k]]`` and ``t2[j[k]]`` over the
+def near_min(t1, t2, c1, r1, c2, r2, order, xs, axis, need):
+    """The least exact distance between a triangle of ``t1`` and one of ``t2`` over the
     pairs that may come within ``need``: a pair whose centroids ``c`` lie farther apart
     than their radii ``r`` and ``need`` (relative slack 1e-9), or one triangle wholly
-    on one side of the other's plane farther than ``need``, cannot, and is skipped.
-    ``inf`` where every pair is skipped."""
+    on one side of the other's plane farther than ``need``, cannot, and is skipped
+    (``inf`` where every pair is). 
+    ``order`` sorts ``t2`` by its centroids' coordinate ``axis`` (``xs``, ascending), so
+    each triangle of ``t1`` tests only those whose centroid lies within its radius,
+    the largest of ``r2`` and ``need`` of its own centroid along that axis (every
+    pair the ball test keeps)."""
     q = np.empty(3)
     best = np.inf
-    for k in range(i.shape[0]):
-        a = i[k]
-        b = j[k]
-        x0, x1, x2 = c1[a, 0] - c2[b, 0], c1[a, 1] - c2[b, 1], c1[a, 2] - c2[b, 2]
-        reach = (r1[a] + r2[b] + need) * (1 + 1e-9) + 1e-12
-        if math.sqrt(x0 * x0 + x1 * x1 + x2 * x2) > reach:
-            continue
-        if _plane_far(t1[a], t2[b], need) or _plane_far(t2[b], t1[a], need):
-            continue
-        best = min(best, triangle_distance(t1[a], t2[b], q))
+    top = 0.0
+    for b in range(r2.shape[0]):
+        top = max(top, r2[b])
+    for a in range(t1.shape[0]):
+        x = c1[a, axis]
+        span = (r1[a] + top + need) * (1 + 1e-9) + 1e-12
+        lo = np.searchsorted(xs, x - span)
+        hi = np.searchsorted(xs, x + span, side="right")
+        for k in range(lo, hi):
+            b = order[k]
+            x0, x1, x2 = c1[a, 0] - c2[b, 0], c1[a, 1] - c2[b, 1], c1[a, 2] - c2[b, 2]
+            reach = (r1[a] + r2[b] + need) * (1 + 1e-9) + 1e-12
+            if math.sqrt(x0 * x0 + x1 * x1 + x2 * x2) > reach:
+                continue
+            if _plane_far(t1[a], t2[b], need) or _plane_far(t2[b], t1[a], need):
+                continue
+            best = min(best, triangle_distance(t1[a], t2[b], q))
     return best
