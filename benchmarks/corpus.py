@@ -9,6 +9,13 @@ Prints per setting the time and the ratio to the baseline (goal: <= 4), the
 meshes by rung of the outline ladder (shell, repaired, slabs, wrap, none),
 the outline faces over the source faces (goal: <= 3), the smallest clearance
 and the assets over 1 s per 10k faces (goal: none; from the -j 1 run).
+
+The -j 1 run also times the steps of the bake (reading, the check, the rungs'
+steps: shell or slabs, the border bound, repair, the repaired shell's
+certification, and the wrap's convex test, alpha wrap, extrusion,
+simplification, certification and closed check; writing), each step's own
+time without the steps it calls, with timers put around those functions for
+the run (``--no-steps``: without them).
 """
 
 from __future__ import annotations
@@ -25,6 +32,64 @@ import numpy as np
 
 from outlinebake.bake import bake, discover_sources
 from outlinebake.io import read_scene
+
+#: (module, function, step name): the functions the -j 1 run times
+STEPS = (("outlinebake.bake", "read_scene", "read"),
+         ("outlinebake.bake", "check_scene", "check"),
+         ("outlinebake.core.regions", "mesh_outline", "shell or slabs"),
+         ("outlinebake.core.ladder", "fill_area_bound", "border bound"),
+         ("outlinebake.core.repair", "repair_mesh", "repair"),
+         ("outlinebake.core.ladder", "_source_clearance", "repaired: certify"),
+         ("outlinebake.core.wrap", "_convex", "wrap: convex test"),
+         ("outlinebake.core.wrap", "hull_wrap", "wrap: hull"),
+         ("outlinebake.core.wrap", "_hull_clearance", "wrap: hull"),
+         ("outlinebake.core.wrap", "_alpha_wrap", "wrap: alpha wrap (CGAL)"),
+         ("outlinebake.core.wrap", "_extrude", "wrap: extrude"),
+         ("outlinebake.core.wrap", "source_surface", "wrap: certify"),
+         ("outlinebake.core.wrap", "certify_clearance", "wrap: certify"),
+         ("outlinebake.core.outline", "simplify_shell", "simplify (any rung)"),
+         ("outlinebake.core.topology", "check_verdict", "closed check (any rung)"),
+         ("outlinebake.bake", "bake_mesh_ao", "self-ao bake"),
+         ("outlinebake.bake", "_write_outputs", "write"))
+
+
+class StepTimer:
+    """Timers around the functions of :data:`STEPS` (in this process), each step's
+    own time: a step called inside another is taken off the caller's."""
+
+    def __init__(self) -> None:
+        self.seconds: dict[str, float] = collections.defaultdict(float)
+        self.calls: collections.Counter = collections.Counter()
+        self._stack: list[list[float]] = []
+        self._undo: list[tuple[object, str, object]] = []
+
+    def start(self) -> None:
+        import importlib
+
+        for mod_name, fn_name, step in STEPS:
+            mod = importlib.import_module(mod_name)
+            fn = getattr(mod, fn_name)
+            self._undo.append((mod, fn_name, fn))
+            setattr(mod, fn_name, self._timed(fn, step))
+
+    def stop(self) -> None:
+        for mod, fn_name, fn in reversed(self._undo):
+            setattr(mod, fn_name, fn)
+
+    def _timed(self, fn, step: str):
+        def timed(*args, **kwargs):
+            self._stack.append([0.0])
+            t = time.perf_counter()
+            try:
+                return fn(*args, **kwargs)
+            finally:
+                s = time.perf_counter() - t
+                inner = self._stack.pop()[0]
+                self.seconds[step] += s - inner
+                self.calls[step] += 1
+                if self._stack:
+                    self._stack[-1][0] += s
+        return timed
 
 
 def baseline(files: list[Path]) -> tuple[float, int]:
@@ -49,6 +114,7 @@ def main() -> int:
     ap.add_argument("--assets", type=Path, default=here.parent.parent / "shared" / "assets")
     ap.add_argument("--jobs", default="1,2", help="comma-separated worker counts")
     ap.add_argument("--json", type=Path, help="write every figure here")
+    ap.add_argument("--no-steps", action="store_true", help="no step timers in the -j 1 run")
     args = ap.parse_args()
     if not args.assets.is_dir():
         print(f"no assets at {args.assets}", file=sys.stderr)
@@ -68,11 +134,17 @@ def main() -> int:
     print(f"baseline (read + fast-simplification): {base_s:.2f} s for {faces:,} faces")
     figures: dict = {"files": len(files), "faces": faces, "baseline_s": base_s, "runs": {}}
     for jobs in [int(j) for j in args.jobs.split(",")]:
+        timer = StepTimer()
         with tempfile.TemporaryDirectory(prefix="outlinebake-corpus-") as out:
-            t = time.perf_counter()
-            run = bake([args.assets], out_dir=out, workers=jobs, force=True,
-                       cache_dir=Path(out) / "cache")
-            s = time.perf_counter() - t
+            if jobs == 1 and not args.no_steps:
+                timer.start()
+            try:
+                t = time.perf_counter()
+                run = bake([args.assets], out_dir=out, workers=jobs, force=True,
+                           cache_dir=Path(out) / "cache")
+                s = time.perf_counter() - t
+            finally:
+                timer.stop()
         rungs = collections.Counter(m.get("rung", m.get("kind")) for r in run.results
                                     for m in r.meshes)
         faces_in = sum(r.faces_in for r in run.results)
@@ -100,7 +172,13 @@ def main() -> int:
         if jobs == 1:
             print("  outline time by rung (s, meshes, faces): " + ", ".join(
                 f"{k} {v[1]:.1f} s / {v[0]} / {v[2]:,}" for k, v in sorted(by_rung.items())))
-            print(f"  assets over 1 s per 10k faces (and 0.2 s): {len(over)}")
+            if timer.seconds:
+                total = sum(timer.seconds.values())
+                print(f"  steps (own time, s; {total:.1f} s of {s:.1f} s timed):")
+                for step, sec in sorted(timer.seconds.items(), key=lambda x: -x[1]):
+                    print(f"    {sec:7.2f} s  {timer.calls[step]:6,} calls  {step}")
+            print(f"  assets over 1 s per 10k faces: {sum(x[0] > 1.0 for x in slow)}; "
+                  f"of them over 0.2 s: {len(over)}")
             for per, src, sec, n in slow[:5]:
                 print(f"    {per:6.2f} s/10k  {sec:6.2f} s  {n:7,} faces  {Path(src).name}")
             print("  slowest assets:")
@@ -115,7 +193,9 @@ def main() -> int:
             "min_clearance": min(clear) if clear else None,
             "by_rung": {k: {"meshes": v[0], "seconds": v[1], "faces": v[2]}
                         for k, v in by_rung.items()},
-            "assets": [{"s_per_10k": a, "source": b, "seconds": c, "faces": d}
+            "steps": {k: {"seconds": v, "calls": timer.calls[k]}
+                      for k, v in timer.seconds.items()},
+            "per_asset": [{"s_per_10k": a, "source": b, "seconds": c, "faces": d}
                        for a, b, c, d in slow]}
     if args.json:
         args.json.write_text(json.dumps(figures, indent=1))
