@@ -60,7 +60,7 @@ class WrapOptions:
     """Options of :func:`wrap_outline`."""
 
     alpha: float = option(
-        6.0, "Size of the wrap's probe as a multiple of the extent: gaps and cavities "
+        2.0, "Size of the wrap's probe as a multiple of the extent: gaps and cavities "
         "narrower than this are bridged; larger gives fewer faces and a looser wrap.",
         "extent")
     offset: float = option(
