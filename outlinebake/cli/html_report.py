@@ -23,7 +23,7 @@ from __future__ import annotations
 
 from dataclasses import dataclass, field
 from pathlib import Path
-from typing import Sequence
+from typing import Any, Sequence
 
 import numpy as np
 
@@ -268,6 +268,86 @@ def _bounds(points: np.ndarray) -> list[float] | None:
     return [float(x) for x in np.concatenate([p.min(axis=0), p.max(axis=0)])]
 
 
+class _Buffers:
+    """The page's float32 / uint32 arrays, filled mesh by mesh and finding by finding
+    (positions relative to ``origin``), with the ranges each entry points at."""
+
+    def __init__(self, origin: np.ndarray, keep: float) -> None:
+        self.origin, self.keep = origin, keep   # keep < 1: also a simplified proxy copy
+        self.positions: list[np.ndarray] = []
+        self.triangles: list[np.ndarray] = []
+        self.lines: list[np.ndarray] = []
+        self.points: list[np.ndarray] = []
+        self.tints: list[np.ndarray] = []
+        self.proxy_pos: list[np.ndarray] = []
+        self.proxy_tri: list[np.ndarray] = []
+        self.n_vert = self.n_tri = self.n_line = self.n_point = self.n_tint = 0
+        self.n_pvert = self.n_ptri = 0
+
+    def add_mesh(self, g: MeshGeometry, me: dict) -> None:
+        """The triangles of one mesh (and their proxy); its range and bounds into ``me``."""
+        self.positions.append(g.positions - self.origin)
+        self.triangles.append(g.faces + self.n_vert)
+        me["tris"] = [self.n_tri, len(g.faces)]
+        me["bounds"] = _bounds(g.positions - self.origin)
+        if self.keep < 1.0:
+            pp, pt = _proxy(g.positions - self.origin, g.faces, self.keep)
+            self.proxy_pos.append(pp)
+            self.proxy_tri.append(pt + self.n_pvert)
+            self.n_pvert += len(pp)
+            self.n_ptri += len(pt)
+        self.n_vert += len(g.positions)
+        self.n_tri += len(g.faces)
+
+    def finding_entry(self, fnd: Any, g: MeshGeometry | None,
+                      mesh_bounds: list[float] | None) -> dict:
+        """The page entry of one finding, its drawn shape added to the buffers (``g``: the
+        mesh last added with :meth:`add_mesh`, or ``None`` when it has no geometry)."""
+        origin = self.origin
+        fe: dict = {"code": fnd.code, "rule": fnd.rule.name,
+                    "severity": fnd.severity.value, "message": fnd.message,
+                    "count": fnd.count,
+                    "locations": [[float(x) for x in (np.asarray(loc.position) - origin)]
+                                  for loc in fnd.locations],
+                    "drawn": DRAWN_AS.get(fnd.code)}
+        s = g.shapes.get(fnd.code) if g is not None else None
+        pts_for_bounds = [np.asarray(fe["locations"]).reshape(-1, 3)]
+        if s is not None and g is not None:
+            if len(s.lines):
+                seg = s.lines.reshape(-1, 3) - origin
+                self.lines.append(seg)
+                fe["lines"] = [self.n_line, len(seg)]
+                self.n_line += len(seg)
+                pts_for_bounds.append(seg)
+            if len(s.points):
+                p = s.points.reshape(-1, 3) - origin
+                self.points.append(p)
+                fe["points"] = [self.n_point, len(p)]
+                self.n_point += len(p)
+                pts_for_bounds.append(p)
+            if len(s.faces):
+                tf = g.faces[s.faces] + (self.n_vert - len(g.positions))
+                self.tints.append(tf)
+                fe["tints"] = [self.n_tint, len(tf)]
+                self.n_tint += len(tf)
+                pts_for_bounds.append(g.positions[g.faces[s.faces]].reshape(-1, 3) - origin)
+        fe["bounds"] = _bounds(np.concatenate(pts_for_bounds)) or mesh_bounds
+        return fe
+
+    def encoded(self) -> dict[str, str]:
+        def cat(parts: list[np.ndarray], dtype: Any) -> np.ndarray:
+            return np.concatenate(parts).astype(dtype) if parts else np.zeros((0, 3), dtype)
+
+        f32, u32 = np.float32, np.uint32
+        return {"positions": b64(cat(self.positions, f32), f32),
+                "triangles": b64(cat(self.triangles, u32), u32),
+                "lines": b64(cat(self.lines, f32), f32),
+                "points": b64(cat(self.points, f32), f32),
+                "tints": b64(cat(self.tints, u32), u32),
+                "proxy_positions": b64(cat(self.proxy_pos, f32), f32),
+                "proxy_triangles": b64(cat(self.proxy_tri, u32), u32)}
+
+
 def render_html(reports: Sequence[FileReport], geometry: ReportGeometry | None = None, *,
                 root: Path | None = None, fail_on: Severity = Severity.ERROR,
                 title: str = "outlinebake check", notes: dict[str, str] | None = None) -> str:
@@ -285,73 +365,26 @@ def render_html(reports: Sequence[FileReport], geometry: ReportGeometry | None =
         len(p) for p in all_pos) else np.zeros(3)
     origin = (lo + hi) / 2  # float32 arrays are relative to it: precision far from 0
 
-    positions, triangles, lines, points, tints = [], [], [], [], []
-    n_vert = n_tri = n_line = n_point = n_tint = 0
     total = sum(len(g.faces) for gs in geometry.meshes.values() for g in gs if g is not None)
-    keep = PROXY_TRIANGLES / total if total > PROXY_ABOVE else 1.0
-    proxy_pos, proxy_tri = [], []
-    n_pvert = n_ptri = 0
+    buf = _Buffers(origin, PROXY_TRIANGLES / total if total > PROXY_ABOVE else 1.0)
     files = []
     for rep in reports:
         entry: dict = {"path": display_path(rep.path, root), "error": rep.error, "meshes": [],
                        "note": notes.get(rep.path)}
         geoms = geometry.meshes.get(rep.path, [])
-        tri0, ptri0 = n_tri, n_ptri
+        tri0, ptri0 = buf.n_tri, buf.n_ptri
         for i, m in enumerate(rep.meshes):
             g = geoms[i] if i < len(geoms) else None
             me: dict = {"name": m.name, "nodes": list(m.nodes), "class": m.mesh_class,
                         "vertices": m.n_vertices, "faces": m.n_faces, "findings": []}
             if g is not None:
-                positions.append(g.positions - origin)
-                triangles.append(g.faces + n_vert)
-                me["tris"] = [n_tri, len(g.faces)]
-                me["bounds"] = _bounds(g.positions - origin)
-                if keep < 1.0:
-                    pp, pt = _proxy(g.positions - origin, g.faces, keep)
-                    proxy_pos.append(pp)
-                    proxy_tri.append(pt + n_pvert)
-                    n_pvert += len(pp)
-                    n_ptri += len(pt)
-                n_vert += len(g.positions)
-                n_tri += len(g.faces)
+                buf.add_mesh(g, me)
             for fnd in _findings(m):
-                fe: dict = {"code": fnd.code, "rule": fnd.rule.name,
-                            "severity": fnd.severity.value, "message": fnd.message,
-                            "count": fnd.count,
-                            "locations": [[float(x) for x in (np.asarray(loc.position) - origin)]
-                                          for loc in fnd.locations],
-                            "drawn": DRAWN_AS.get(fnd.code)}
-                s = g.shapes.get(fnd.code) if g is not None else None
-                pts_for_bounds = [np.asarray(fe["locations"]).reshape(-1, 3)]
-                if s is not None:
-                    if len(s.lines):
-                        seg = s.lines.reshape(-1, 3) - origin
-                        lines.append(seg)
-                        fe["lines"] = [n_line, len(seg)]
-                        n_line += len(seg)
-                        pts_for_bounds.append(seg)
-                    if len(s.points):
-                        p = s.points.reshape(-1, 3) - origin
-                        points.append(p)
-                        fe["points"] = [n_point, len(p)]
-                        n_point += len(p)
-                        pts_for_bounds.append(p)
-                    if len(s.faces):
-                        tf = g.faces[s.faces] + (n_vert - len(g.positions))
-                        tints.append(tf)
-                        fe["tints"] = [n_tint, len(tf)]
-                        n_tint += len(tf)
-                        pts_for_bounds.append(g.positions[g.faces[s.faces]].reshape(-1, 3)
-                                              - origin)
-                fe["bounds"] = _bounds(np.concatenate(pts_for_bounds)) or me.get("bounds")
-                me["findings"].append(fe)
+                me["findings"].append(buf.finding_entry(fnd, g, me.get("bounds")))
             entry["meshes"].append(me)
-        entry["tris"] = [tri0, n_tri - tri0]
-        entry["proxy"] = [ptri0, n_ptri - ptri0]
+        entry["tris"] = [tri0, buf.n_tri - tri0]
+        entry["proxy"] = [ptri0, buf.n_ptri - ptri0]
         files.append(entry)
-
-    def cat(parts, shape, dtype):
-        return np.concatenate(parts).astype(dtype) if parts else np.zeros(shape, dtype)
 
     c = _counts(reports)
     data = {
@@ -362,15 +395,7 @@ def render_html(reports: Sequence[FileReport], geometry: ReportGeometry | None =
         # only the rules shown: a rule that is off appears nowhere in the page
         "colors": {code: list(COLORS[code]) for code in sorted(
             {x["code"] for f in files for m in f["meshes"] for x in m["findings"]}) if code in COLORS},
-        "buffers": {
-            "positions": b64(cat(positions, (0, 3), np.float32), np.float32),
-            "triangles": b64(cat(triangles, (0, 3), np.uint32), np.uint32),
-            "lines": b64(cat(lines, (0, 3), np.float32), np.float32),
-            "points": b64(cat(points, (0, 3), np.float32), np.float32),
-            "tints": b64(cat(tints, (0, 3), np.uint32), np.uint32),
-            "proxy_positions": b64(cat(proxy_pos, (0, 3), np.float32), np.float32),
-            "proxy_triangles": b64(cat(proxy_tri, (0, 3), np.uint32), np.uint32),
-        },
+        "buffers": buf.encoded(),
     }
     return page("report.html", title=title, data=data,
                 scripts=["glmath.js", "orbit.js", "report.js"], styles=["style.css"])
