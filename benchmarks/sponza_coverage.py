@@ -46,9 +46,9 @@ from outlinebake.cli._level import load_inputs_outlines, read_inputs
 from outlinebake.core.bakeao import is_baked_ao, scene_self_ao, with_baked_ao
 from outlinebake.core.check import CheckOptions
 from outlinebake.core.mesh import connected_components, signed_volumes, transform_points
-from outlinebake.core.outline import _closest
 from outlinebake.core.regions import winding_numbers
 from outlinebake.core.scene_outline import SceneOutlineOptions, outline_scene
+from outlinebake.core.spatial import closest
 from outlinebake.render.camera import parse_camera
 from outlinebake.render.reference import raytraced_ao
 from outlinebake.render.renderer import Renderer, RenderOptions
@@ -130,7 +130,7 @@ def _part_distances(parts, p: np.ndarray, reach: float) -> dict[int, tuple[np.nd
         sel = np.flatnonzero(np.all((p >= lo) & (p <= hi), axis=1))
         if not len(sel):
             continue
-        d = _closest(v, f, p[sel], np.full(len(sel), reach), distance_only=True)[0]
+        d = closest(v, f, p[sel], np.full(len(sel), reach), distance_only=True)[0]
         out[q] = (sel, d)
     return out
 
