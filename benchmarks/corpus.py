@@ -11,9 +11,9 @@ the outline faces over the source faces (goal: <= 3), the smallest clearance
 and the assets over 1 s per 10k faces (goal: none; from the -j 1 run).
 
 The -j 1 run also times the steps of the bake (reading, the check, the rungs'
-steps: shell or slabs, the border bound, repair, the repaired shell's
-certification, and the wrap's convex test, alpha wrap, extrusion,
-simplification, certification and closed check; writing), each step's own
+steps: shell or slabs, the border bound, repair, the certification of
+repaired shells and wraps, the wrap's convex test, alpha wrap, extrusion,
+simplification and closed check; the self-AO bake; writing), each step's own
 time without the steps it calls, with timers put around those functions for
 the run (``--no-steps``: without them).
 """
@@ -39,14 +39,13 @@ STEPS = (("outlinebake.bake", "read_scene", "read"),
          ("outlinebake.core.regions", "mesh_outline", "shell or slabs"),
          ("outlinebake.core.ladder", "fill_area_bound", "border bound"),
          ("outlinebake.core.repair", "repair_mesh", "repair"),
-         ("outlinebake.core.ladder", "_source_clearance", "repaired: certify"),
          ("outlinebake.core.wrap", "_convex", "wrap: convex test"),
          ("outlinebake.core.wrap", "hull_wrap", "wrap: hull"),
          ("outlinebake.core.wrap", "_hull_clearance", "wrap: hull"),
          ("outlinebake.core.wrap", "_alpha_wrap", "wrap: alpha wrap (CGAL)"),
          ("outlinebake.core.wrap", "_extrude", "wrap: extrude"),
-         ("outlinebake.core.wrap", "source_surface", "wrap: certify"),
-         ("outlinebake.core.wrap", "certify_clearance", "wrap: certify"),
+         ("outlinebake.core.wrap", "source_surface", "certify (wrap, repaired)"),
+         ("outlinebake.core.wrap", "certify_clearance", "certify (wrap, repaired)"),
          ("outlinebake.core.outline", "simplify_shell", "simplify (any rung)"),
          ("outlinebake.core.topology", "check_verdict", "closed check (any rung)"),
          ("outlinebake.bake", "bake_mesh_ao", "self-ao bake"),

@@ -12,10 +12,10 @@ of it, on both sides of a sheet.
 The wrap is then extruded by ``grow`` x extent with miter offsets (its faces
 lie on the offset surface only at their corners and may pass close to a sharp
 edge between them), simplified with fast-simplification (as far as
-``WrapOptions.simplify`` asks, backed off by halving) and *proven*: every source
-vertex and face centre must lie inside the simplified shell by at least
-``min_clearance`` x extent (:func:`~outlinebake.core.outline.measure_clearance`,
-exact float64 distances and winding numbers), and the shell must pass
+``WrapOptions.simplify`` asks, backed off by halving) and *proven*: every point
+of every source face must lie inside the simplified shell by at least
+``min_clearance`` x extent (:func:`certify_clearance`: exact float64
+triangle-triangle distances and winding numbers), and the shell must pass
 ``check`` as a closed object. When even the unsimplified wrap cannot be
 proven (or CGAL is not installed), the convex hull of the points grown by a
 cube of half-side ``extent`` is returned: closed, convex and enclosing every
@@ -94,8 +94,10 @@ class WrapReport:
     """What :func:`wrap_outline` built and proved. Data only.
 
     ``method``: ``"alpha-wrap"`` (CGAL) or ``"hull"`` (the convex fallback).
-    ``min_clearance``: the smallest clearance of a source vertex or face centre,
-    divided by ``extent``. ``faces_wrap``: faces of the unsimplified wrap.
+    ``min_clearance``: divided by ``extent``, what :func:`certify_clearance` gives
+    for the wrap (the smallest exact distance of a source triangle to a shell
+    triangle that could come within the limit; at least the limit), or for a hull
+    the smallest clearance of a source vertex or face centre. ``faces_wrap``: faces of the unsimplified wrap.
     """
 
     name: str
@@ -233,7 +235,7 @@ def wrap_outline(mesh: Mesh, extent: float, options: WrapOptions | None = None,
 
 def _hull_clearance(hv: np.ndarray, hf: np.ndarray, pts: np.ndarray) -> float:
     """The smallest clearance of ``pts`` inside the grown hull: exact by its planes
-    (:func:`_convex_clearance`); by :func:`~outlinebake.core.outline.measure_clearance`
+    (:func:`_convex_clearance`); by :func:`~outlinebake.core.clearance.measure_clearance`
     should the hull not be convex within rounding."""
     from .clearance import measure_clearance
 
