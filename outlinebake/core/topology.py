@@ -14,6 +14,8 @@
 
 from __future__ import annotations
 
+from typing import NamedTuple
+
 import numpy as np
 
 from .mesh import EdgeTopology, Mesh, column_bounds, edge_topology, weld, weld_with_bounds
@@ -40,21 +42,29 @@ def is_closed(vertices: np.ndarray, faces: np.ndarray, weld_tolerance: float = 1
     return edges_closed(edge_topology(w.faces, len(w.vertices)))
 
 
+class Verdict(NamedTuple):
+    """``check_mesh``'s verdict on a mesh: ``closed`` (no error) and every code it
+    reports."""
+
+    closed: bool
+    codes: tuple[str, ...]
+
+
 def check_verdict(v: np.ndarray, f: np.ndarray, weld_tolerance: float,
-                  inward: bool = False) -> tuple[bool, tuple[str, ...]]:
+                  inward: bool = False) -> Verdict:
     """``check_mesh``'s verdict on a shell: closed (no error), and every code it reports.
 
     A shell that :func:`proved_clean` proves clean gets ``(True, ())`` without
     running the rule set; any other shell is checked in full.
     """
     if proved_clean(v, f, weld_tolerance, inward):
-        return True, ()
+        return Verdict(True, ())
     from .check import CheckOptions, check_mesh
 
     rep = check_mesh(Mesh("shell", v, f), CheckOptions(weld_tolerance=weld_tolerance,
                                                        mesh_class="room" if inward
                                                        else "object"))
-    return rep.is_closed, tuple(fd.code for fd in rep.findings)
+    return Verdict(rep.is_closed, tuple(fd.code for fd in rep.findings))
 
 
 def proved_clean(v: np.ndarray, f: np.ndarray, weld_tolerance: float,
