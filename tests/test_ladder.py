@@ -284,11 +284,15 @@ def _corpus_files():
 def test_every_real_asset_builds_by_default_and_every_outline_encloses(tmp_path):
     """The whole corpus (Sponza's 381 parts, the city, rooms, broken meshes), default
     settings: every readable file builds, every drawn mesh has an outline, and
-    sampled points of every mesh lie inside it."""
+    sampled points of every mesh lie inside it; the outlines, drawn every frame, hold at
+    most 3x the source's faces (issue 13)."""
     root = asset("")
     run = bake([root], out_dir=tmp_path / "out", workers=2)
     failed = [(r.source, r.error) for r in run.results if r.status != "built"]
     assert not failed, failed[:5]
+    faces_in = sum(r.faces_in for r in run.results)
+    faces_out = sum(r.faces_out for r in run.results)
+    assert faces_out <= 3 * faces_in, (faces_out, faces_in)
     checked = 0
     for r in run.results:
         src = read_scene(r.source)
