@@ -53,6 +53,7 @@ from .core.ladder import Rung
 from .core.mesh import Mesh, Node, Scene
 from .core.options import option_values
 from .core.outline import OutlineOptions
+from .core.outline_result import OutlineResult
 from .core.regions import ConcaveOptions
 from .core.repair import RepairOptions
 from .core.scene_outline import OUTLINE_SUFFIX, MeshOutline, SceneOutlineOptions, iter_outlines
@@ -544,28 +545,28 @@ def _record(job: AssetJob, scene: Scene, mesh: Mesh, m: MeshOutline, cls: str | 
     slabs. ``ladder``: the metadata records the rung and its reason."""
     outlines, mesh_meta, baked = into
     shell, orep = m.outline, m.report
-    assert shell is not None
+    assert shell is not None and orep is not None
     meta = {"source_mesh": mesh.name,
-            "class": orep["mesh_class"] if cls in (None, "auto") else cls,
-            "kind": orep["kind"], "concave": job.concave.mode,
-            "extent": orep["extent"], "clearance": orep.get("min_clearance"),
+            "class": orep.mesh_class if cls in (None, "auto") else cls,
+            "kind": orep.kind, "concave": job.concave.mode,
+            "extent": orep.extent, "clearance": orep.min_clearance,
             "faces_in": mesh.n_faces, "faces_out": shell.n_faces,
-            "simplify_achieved": orep.get("simplify_achieved", 0.0),
-            "self_intersections": orep.get("self_intersections")}
+            "simplify_achieved": orep.simplify_achieved,
+            "self_intersections": orep.self_intersections}
     if ladder:
         meta.update(rung=str(m.rung), reason=m.reason)
-    if orep["kind"] == "slabs":
-        meta.update(patches=orep["patches"], slabs=orep["slabs"],
-                    crease_edges=orep["crease_edges"])
-    if orep["kind"] == "wrap":
-        meta.update(method=orep["method"], alpha=orep["alpha"])
+    if orep.slabs is not None:
+        meta.update(patches=orep.slabs.patches, slabs=orep.slabs.slabs,
+                    crease_edges=orep.slabs.crease_edges)
+    if orep.wrap is not None:
+        meta.update(method=orep.wrap.method, alpha=orep.wrap.alpha)
     outlines.append(shell.replace(name=f"{mesh.name}{OUTLINE_SUFFIX}",
                                   metadata={"extras": {"outlinebake": meta}}))
     mesh_meta.append(meta)
     entry = {"name": mesh.name, "nodes": m.nodes, **meta}
     every = job.concave.mode == "bake"
-    if tracer is not None and (every or wants_self_ao(orep["kind"], job.bakeao)):
-        ao: BakedAO = bake_mesh_ao(mesh, orep["extent"], tracer, job.bakeao,
+    if tracer is not None and (every or wants_self_ao(orep.kind, job.bakeao)):
+        ao: BakedAO = bake_mesh_ao(mesh, orep.extent, tracer, job.bakeao,
                                    weld_tolerance=job.outline.weld_tolerance)
         keep = every or self_occluded(ao, job.bakeao)
         baked.append(ao.mesh(f"{mesh.name}{AO_SUFFIX}") if keep else None)
@@ -574,12 +575,12 @@ def _record(job: AssetJob, scene: Scene, mesh: Mesh, m: MeshOutline, cls: str | 
     else:
         baked.append(None)
     result.meshes.append(entry)
-    if orep.get("self_intersections"):
+    if orep.self_intersections:
         result.warnings.append(f"mesh '{mesh.name}': outline has "
-                               f"{orep['self_intersections']} self-intersecting faces "
+                               f"{orep.self_intersections} self-intersecting faces "
                                "(deep concavity; lower the extent)")
-    if orep.get("thinned_patches"):
-        result.warnings.append(f"mesh '{mesh.name}': {orep['thinned_patches']} slabs were "
+    if orep.thinned_patches:
+        result.warnings.append(f"mesh '{mesh.name}': {orep.thinned_patches} slabs were "
                                "thinned where they folded over (patches narrower than "
                                "the extent)")
 
@@ -638,19 +639,20 @@ def _outlines_strict(job: AssetJob, scene: Scene, reports, check_options,
             result.error = _needs_closed(m.name, job.concave.mode)
             return None
         if not m.proven:
+            assert m.report is not None  # every rung but none has an outline and its result
             raise OutlinebakeError(_not_proven(m.name, m.report, job.outline))
         _record(job, scene, meshes[m.index], m, check_options.mesh_class, tracer, result,
                 into, ladder=False)
     return into
 
 
-def _not_proven(mesh: str, orep: dict, outline: OutlineOptions) -> str:
+def _not_proven(mesh: str, orep: OutlineResult, outline: OutlineOptions) -> str:
     """Why a mesh's outline failed its proof, and what to change (``--strict``)."""
     from .core.ladder import why_not_proven
 
     advice = ("lower --simplify or --extent" if outline.simplify > 0 or outline.max_error
               else "lower --extent")
-    if not orep.get("closed"):
+    if not orep.closed:
         advice = "bake without --strict to wrap the mesh instead"
     return (f"the outline of mesh '{mesh}' does not enclose it ({why_not_proven(orep)}): "
             f"{advice}")

@@ -412,12 +412,18 @@ def test_strict_messages_say_what_is_wrong_and_advise_what_helps():
     from outlinebake.bake import _not_proven
     from outlinebake.core.ladder import why_not_proven
 
-    open_slabs = {"closed": False, "inside_all": True, "uncovered": 0}
+    from outlinebake.core.outline_result import OutlineResult
+
+    def result(kind, closed, inside_all, min_clearance, uncovered=0):
+        return OutlineResult(kind, "m", "object", 1.0, 12, 12, closed, inside_all,
+                             min_clearance, 0.0, None, uncovered=uncovered)
+
+    open_slabs = result("slabs", False, True, None)
     msg = _not_proven("spider", open_slabs, OutlineOptions())
     assert "not closed" in msg and "simplify" not in msg and "0 points" not in msg
-    one = {"closed": True, "inside_all": False, "uncovered": 1, "min_clearance": None}
+    one = result("slabs", True, False, None, uncovered=1)
     assert why_not_proven(one) == "1 point inside no slab"
-    shell = {"closed": True, "inside_all": False, "min_clearance": -0.01}
+    shell = result("shell", True, False, -0.01)
     assert "lower --extent" in _not_proven("m", shell, OutlineOptions())
     assert "--simplify" in _not_proven("m", shell, OutlineOptions(simplify=0.5))
 

@@ -80,7 +80,7 @@ def test_outline_scene_says_which_rung_each_mesh_took():
     assert [m.rung for m in res.meshes] == [Rung.SHELL, Rung.WRAP, None]
     assert res.rungs() == {"shell": 1, "wrap": 1}
     assert res.meshes[1].check is not None and "OB001" in res.to_dict()["meshes"][1]["findings"]
-    assert res.meshes[0].report["extent"] == pytest.approx(0.1)
+    assert res.meshes[0].report.extent == pytest.approx(0.1)
     assert res.outlines.meshes[2].n_faces == 0 and res.outlines.nodes == scene.nodes
 
 
@@ -107,7 +107,7 @@ def test_no_slab_of_a_sponza_planter_is_inside_out():
 
     mesh = read_scene(asset("a_sponza_crytek_split/models/sponza_134.obj")).meshes[0]
     shell, rep = mesh_outline(mesh, OutlineOptions(extent=5.0), ConcaveOptions())
-    assert rep["kind"] == "slabs" and rep["inside_all"] and rep["closed"]
+    assert rep.kind == "slabs" and rep.inside_all and rep.closed
     k, labels = connected_components(shell.faces, shell.n_vertices)
     assert (signed_volumes(shell.vertices, shell.faces, labels, k) > 0).all()
 

@@ -84,7 +84,7 @@ def test_options_are_validated():
 
 def test_a_convex_mesh_keeps_its_ordinary_shell():
     out, rep = mesh_outline(cube_mesh(), OutlineOptions(extent=R))
-    assert rep["kind"] == "shell" and rep["inside_all"] and rep["mesh_class"] == "object"
+    assert rep.kind == "shell" and rep.inside_all and rep.mesh_class == "object"
     assert out.n_faces == 12
 
 
@@ -113,7 +113,7 @@ def test_l_block_crease_counts_two_and_convex_edges_once():
 def test_ignore_keeps_the_papers_single_outline():
     L = l_block()
     out, rep = mesh_outline(L, OutlineOptions(extent=R), ConcaveOptions(mode="ignore"))
-    assert rep["kind"] == "shell"
+    assert rep.kind == "shell"
     sc, ol = single(L, out)
     assert coverage(sc, ol, np.array([[1.03, 0.5, 1.0]]))[0] == 1  # the crease is lost
 
@@ -122,8 +122,9 @@ def test_a_room_splits_into_its_walls_and_counts_its_corners():
     scene = box_room((6.0, 3.0, 4.0))
     room = scene.meshes[0]
     out, rep = mesh_outline(room, OutlineOptions(extent=R))
-    assert rep["kind"] == "slabs" and rep["patches"] == 6 and rep["mesh_class"] == "room"
-    assert rep["inside_all"] and rep["closed"]
+    assert rep.kind == "slabs" and rep.mesh_class == "room"
+    assert rep.slabs is not None and rep.slabs.patches == 6
+    assert rep.inside_all and rep.closed
     sc, ol = single(room, out)
     pts = np.array([[0.0, 0.0, 0.0], [0.0, 1.5, -2.0], [3.0, 1.5, 0.0],  # floor, wall centres
                     [2.95, 0.0, 0.0], [3.0, 0.05, 0.0], [2.97, 1.5, -1.97],  # near creases
@@ -165,8 +166,8 @@ def test_hard_patches_give_closed_non_degenerate_slabs(case):
     n, _ = face_normals(mesh.vertices, mesh.faces)
     assert (n[:, 1] > 0.99).all()
     out, rep = mesh_outline(mesh, OutlineOptions(extent=R))
-    assert rep["kind"] == "slabs" and rep["mesh_class"] == "open"
-    assert rep["inside_all"] and rep["closed"]
+    assert rep.kind == "slabs" and rep.mesh_class == "open"
+    assert rep.inside_all and rep.closed
     # every slab component closed, outward, without zero-area faces
     from outlinebake.core.mesh import connected_components
     k, labels = connected_components(out.faces, out.n_vertices)
@@ -216,7 +217,7 @@ def test_real_meshes_are_enclosed_by_their_slabs(rel):
     scene = read_scene(asset(rel))
     for mesh in scene.meshes[:2]:
         out, rep = mesh_outline(mesh, OutlineOptions(extent_rel=0.02))
-        assert rep["inside_all"] and rep["closed"], rep
+        assert rep.inside_all and rep.closed, rep
 
 
 # ------------------------------------------------------------------ the renderer agrees

@@ -77,12 +77,13 @@ def run(args: argparse.Namespace) -> int:
                                strict=args.strict, undrawn=True)
     shells, reports = [], []
     for mesh, out in zip(scene.meshes, iter_outlines(scene, opts)):
+        found = {} if out.report is None else out.report.to_dict()
         if args.strict and out.outline is not None:
-            rep = {**out.report, "rung": str(out.rung)}
+            rep = {**found, "rung": str(out.rung)}
         else:
             rep = {"kind": "none", "inside_all": False, "closed": False, "extent": 0.0,
                    "faces_in": mesh.n_faces, "faces_out": 0, "mesh_class": cls,
-                   **out.report, "rung": str(out.rung), "reason": out.reason}
+                   **found, "rung": str(out.rung), "reason": out.reason}
         shells.append(out.outline if out.outline is not None
                       else mesh.replace(faces=mesh.faces[:0]))
         reports.append({"mesh": mesh.name, **rep})

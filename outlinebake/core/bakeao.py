@@ -317,9 +317,9 @@ def scene_self_ao(scene: Scene, meshes, trace: Tracer | Callable[..., np.ndarray
     options = options or BakeAOOptions()
     out: dict[int, BakedAO] = {}
     for m in meshes:
-        if m.outline is None or not wants_self_ao(str(m.report.get("kind")), options):
+        if m.outline is None or m.report is None or not wants_self_ao(m.report.kind, options):
             continue
-        ao = bake_mesh_ao(scene.meshes[m.index], float(m.report["extent"]), trace, options,
+        ao = bake_mesh_ao(scene.meshes[m.index], float(m.report.extent), trace, options,
                           weld_tolerance=weld_tolerance)
         if self_occluded(ao, options):
             out[m.index] = ao

@@ -27,15 +27,14 @@ from __future__ import annotations
 import dataclasses
 import enum
 from dataclasses import dataclass, field
-from typing import Any
-
 import numpy as np
 
 from ..errors import OutlinebakeError
 from .check import MeshReport, Severity
 from .mesh import Mesh, invalid_data, surface_area
 from .normals import resolve_extent
-from .wrap import WrapOptions, WrapReport, wrap_outline
+from .outline_result import OutlineResult
+from .wrap import WrapOptions, wrap_outline
 
 
 class Rung(str, enum.Enum):
@@ -54,13 +53,13 @@ class Rung(str, enum.Enum):
 @dataclass
 class MeshOutcome:
     """The outline of one mesh and how it was made. ``outline`` is ``None`` only for
-    a mesh without size (every vertex in one point)."""
+    a mesh without size (every vertex in one point), and then ``report`` too."""
 
     name: str
     rung: Rung
     reason: str
     outline: Mesh | None
-    report: dict[str, Any]
+    report: OutlineResult | None
     warnings: list[str] = field(default_factory=list)
 
 
@@ -138,18 +137,14 @@ def _valid_part(mesh: Mesh) -> tuple[Mesh, int]:
         int((~ok).sum())
 
 
-def _proven(orep: dict) -> bool:
-    return bool(orep.get("closed") and orep.get("inside_all"))
-
-
-def why_not_proven(orep: dict) -> str:
-    """Why an outline report is not a proof of enclosure, in a few words."""
-    if not orep.get("closed"):
-        codes = orep.get("check_codes")
+def why_not_proven(orep: OutlineResult) -> str:
+    """Why an outline result is not a proof of enclosure, in a few words."""
+    if not orep.closed:
+        codes = orep.check_codes
         return "the outline is not closed" + (f" ({', '.join(codes)})" if codes else "")
-    if orep.get("min_clearance") is not None:
-        return f"smallest clearance {orep['min_clearance']:.3f} x extent"
-    n = orep.get("uncovered", 0)
+    if orep.min_clearance is not None:
+        return f"smallest clearance {orep.min_clearance:.3f} x extent"
+    n = orep.uncovered
     return f"{n} {'point' if n == 1 else 'points'} inside no slab"
 
 
@@ -177,20 +172,20 @@ def outline_ladder(mesh: Mesh, check: MeshReport, outline_options, concave_optio
                         "outline")
     if mesh.n_faces == 0:
         return MeshOutcome(mesh.name, Rung.NONE, "no face with valid indices and finite "
-                           "vertices: no outline", None, {}, warnings=warnings)
+                           "vertices: no outline", None, None, warnings=warnings)
     errors = _errors(check)
     split = concave_options.mode == "split"
     if not errors:
         shell, orep = mesh_outline(mesh, outline_options, concave_options)
-        if _proven(orep):
-            rung = Rung.SLABS if orep["kind"] == "slabs" else Rung.SHELL
+        if orep.proven:
+            rung = Rung.SLABS if orep.kind == "slabs" else Rung.SHELL
             return MeshOutcome(mesh.name, rung, "closed", shell, orep)
-        tried.append(f"its {orep['kind']} could not be proven ({why_not_proven(orep)})")
+        tried.append(f"its {orep.kind} could not be proven ({why_not_proven(orep)})")
     else:
         codes = ", ".join(sorted({f.code for f in errors}))
         if mesh_class == "open" and split:
             shell, orep = mesh_outline(mesh, outline_options, concave_options)
-            if _proven(orep):
+            if orep.proven:
                 return MeshOutcome(mesh.name, Rung.SLABS, f"open ({codes})", shell, orep)
             tried.append(f"its slabs could not be proven ({why_not_proven(orep)})")
         else:
@@ -222,33 +217,27 @@ def outline_ladder(mesh: Mesh, check: MeshReport, outline_options, concave_optio
                     # lie just under the surface, could not be
                     shell, orep = mesh_outline(fixed, outline_options, dataclasses.replace(
                         concave_options, mode="ignore"))
-                    low = (_source_clearance(shell, mesh, orep["extent"],
+                    low = (_source_clearance(shell, mesh, orep.extent,
                                              wrap_options.min_clearance)
-                           if _proven(orep) and orep["extent"] > 0 else float("nan"))
-                    if _proven(orep) and low >= wrap_options.min_clearance:
-                        orep = {**orep, "repair": rrep.to_dict(),
-                                "min_clearance": min(low, orep["min_clearance"])}
+                           if orep.proven and orep.extent > 0 else float("nan"))
+                    if orep.proven and low >= wrap_options.min_clearance:
+                        assert orep.min_clearance is not None  # a shell's
+                        orep = orep.repaired(rrep, min(low, orep.min_clearance))
                         return MeshOutcome(mesh.name, Rung.REPAIRED,
                                            f"not closed ({codes}); {rrep.summary()}",
                                            shell, orep)
-                    if _proven(orep):
+                    if orep.proven:
                         tried.append(f"repaired ({codes}), but the source's own faces are "
                                      "not certified inside its shell")
                     else:
-                        tried.append(f"repaired ({codes}), but its {orep['kind']} could not "
+                        tried.append(f"repaired ({codes}), but its {orep.kind} could not "
                                      f"be proven ({why_not_proven(orep)})")
     extent = resolve_extent(mesh.vertices, outline_options.offset_options())
     if not extent > 0:
         return MeshOutcome(mesh.name, Rung.NONE, "the mesh has no size (all its vertices "
-                           "in one point): no outline", None, {}, warnings=warnings)
+                           "in one point): no outline", None, None, warnings=warnings)
     shell, wrep = wrap_outline(mesh, extent, wrap_options,
                                weld_tolerance=outline_options.weld_tolerance)
     warnings += [f"mesh '{mesh.name}': {m}" for m in wrep.messages]
     return MeshOutcome(mesh.name, Rung.WRAP, "; ".join(tried), shell,
-                       _wrap_report(wrep), warnings)
-
-
-def _wrap_report(wrep: WrapReport) -> dict[str, Any]:
-    """The wrap's report in the keys the other rungs' reports have."""
-    return {**wrep.to_dict(), "kind": "wrap", "self_intersections": None,
-            "mesh_class": "open"}
+                       OutlineResult.from_wrap(wrep), warnings)

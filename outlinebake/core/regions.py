@@ -25,7 +25,7 @@ from __future__ import annotations
 
 import dataclasses
 import math
-from dataclasses import dataclass, field
+from dataclasses import dataclass
 from typing import Any
 
 import numpy as np
@@ -34,6 +34,7 @@ from .mesh import (Mesh, Scene, connected_components, edge_topology, face_normal
                    column_bounds, repeated_index, signed_volumes, transform_points, weld)
 from .normals import NormalsOptions, OffsetOptions, resolve_extent, vertex_offsets
 from .options import option
+from .outline_result import ConcaveReport, OutlineResult
 from .topology import edges_closed
 from ..errors import ConfigError, InputError
 
@@ -383,31 +384,6 @@ def patch_slab(vertices: np.ndarray, faces: np.ndarray, extent: float, epsilon: 
     return v_out, f_out, True
 
 
-@dataclass
-class ConcaveReport:
-    """What :func:`concave_outline` built. Data only."""
-
-    name: str
-    mode: str
-    mesh_class: str
-    extent: float
-    components: list[dict] = field(default_factory=list)
-    patches: int = 0
-    crease_edges: int = 0
-    slabs: int = 0
-    shells: int = 0
-    faces_in: int = 0
-    faces_out: int = 0
-    inside_all: bool = False
-    min_count: int = 0
-    uncovered: int = 0  #: source vertices and face centres inside no slab
-    thinned_patches: int = 0  #: slabs rebuilt thinner because they folded over
-    closed: bool = False
-
-    def to_dict(self) -> dict:
-        return dataclasses.asdict(self)
-
-
 def concave_outline(mesh: Mesh, outline_options=None, options: ConcaveOptions | None = None,
                     *, welded=None) -> tuple[Mesh, ConcaveReport]:
     """Slab outlines for ``mesh`` split at its concave creases (``concave="split"``).
@@ -608,14 +584,15 @@ def boundary_directions(v: np.ndarray, f: np.ndarray, labels: np.ndarray,
     return out
 
 
-def mesh_outline(mesh: Mesh, outline_options=None, options: ConcaveOptions | None = None):
-    """The outline of one mesh as the concave mode asks: ``(outline, report dict)``.
+def mesh_outline(mesh: Mesh, outline_options=None,
+                 options: ConcaveOptions | None = None) -> tuple[Mesh, OutlineResult]:
+    """The outline of one mesh as the concave mode asks: ``(outline, result)``.
 
     ``ignore`` and ``bake``: :func:`~outlinebake.core.outline.outline_shell`.
     ``split``: the same when the mesh is closed and has no concave crease;
-    else :func:`concave_outline`. The report always has ``kind`` ("shell" or
-    "slabs"), ``inside_all``, ``closed``, ``extent``, ``faces_in``, ``faces_out``
-    and ``mesh_class``.
+    else :func:`concave_outline`. The
+    :class:`~outlinebake.core.outline_result.OutlineResult` has ``kind``
+    ``"shell"`` or ``"slabs"``.
     """
     from .outline import OutlineOptions, outline_shell
 
@@ -626,24 +603,16 @@ def mesh_outline(mesh: Mesh, outline_options=None, options: ConcaveOptions | Non
     cls = _closed_class(w.vertices, w.faces, options)
     if cls is not None:  # one closed, clean piece without a concave crease: a shell
         shell, rep = outline_shell(mesh, outline_options)
-        d = rep.to_dict()
-        d.update(kind="shell", mode=options.mode, mesh_class=cls)
-        return shell, d
+        return shell, OutlineResult.from_shell(rep, mode=options.mode, mesh_class=cls)
     topo = edge_topology(w.faces, len(w.vertices))
     if options.mode == "split":
         crease = concave_edges(w.vertices, w.faces, options.crease_angle, topo=topo)[2]
         if crease.any() or not edges_closed(topo):
             out, crep = concave_outline(mesh, outline_options, options, welded=(w, topo))
-            d = crep.to_dict()
-            d.update(kind="slabs", min_clearance=None, simplify_achieved=0.0,
-                     self_intersections=None)
-            return out, d
+            return out, OutlineResult.from_slabs(crep)
     _, comps = _classify_welded(w.vertices, w.faces, topo)
-    cls = mesh_class(comps)
     shell, rep = outline_shell(mesh, outline_options)
-    d = rep.to_dict()
-    d.update(kind="shell", mode=options.mode, mesh_class=cls)
-    return shell, d
+    return shell, OutlineResult.from_shell(rep, mode=options.mode, mesh_class=mesh_class(comps))
 
 
 def _closed_class(v: np.ndarray, f: np.ndarray, options: ConcaveOptions) -> str | None:

@@ -26,6 +26,7 @@ from .check import CheckOptions, MeshReport, check_mesh
 from .ladder import Rung, outline_ladder
 from .mesh import Mesh, Scene
 from .outline import OutlineOptions
+from .outline_result import OutlineResult
 from .regions import ConcaveOptions, mesh_outline
 from .repair import RepairOptions
 from .topology import is_closed
@@ -76,8 +77,8 @@ class MeshOutline:
     ``rung`` is ``None`` for a mesh that was not outlined (no node draws it);
     ``outline`` is ``None`` then and for the ``none`` rung (a mesh without size or
     valid faces, or one ``strict`` refuses as :data:`NOT_CLOSED`). ``report`` is
-    the outline's report (``kind``, ``extent``, ``min_clearance``, ``closed``,
-    ``inside_all``, ...), ``check`` the mesh's check report (its findings decided
+    the outline's :class:`~outlinebake.core.outline_result.OutlineResult` (``None``
+    where there is no outline), ``check`` the mesh's check report (its findings decided
     the rung), ``nodes`` how many nodes draw the mesh, ``seconds`` the time its
     outline took.
     """
@@ -87,7 +88,7 @@ class MeshOutline:
     rung: Rung | None
     reason: str
     outline: Mesh | None
-    report: dict[str, Any] = field(default_factory=dict)
+    report: OutlineResult | None = None
     check: MeshReport | None = None
     warnings: list[str] = field(default_factory=list)
     nodes: int = 0
@@ -97,15 +98,14 @@ class MeshOutline:
     def proven(self) -> bool:
         """Whether the outline is closed and encloses its mesh (every ladder rung but
         ``none`` is; a ``strict`` outline may not be)."""
-        return self.outline is not None and bool(self.report.get("closed")
-                                                 and self.report.get("inside_all"))
+        return self.outline is not None and self.report is not None and self.report.proven
 
     def to_dict(self) -> dict[str, Any]:
         r = self.report
         return {"index": self.index, "name": self.name,
                 "rung": None if self.rung is None else str(self.rung), "reason": self.reason,
-                "kind": r.get("kind"), "extent": r.get("extent"),
-                "clearance": r.get("min_clearance"),
+                "kind": None if r is None else r.kind, "extent": None if r is None else r.extent,
+                "clearance": None if r is None else r.min_clearance,
                 "faces_in": None if self.check is None else self.check.n_faces,
                 "faces_out": 0 if self.outline is None else self.outline.n_faces,
                 "findings": [] if self.check is None else sorted({f.code for f in
@@ -146,10 +146,10 @@ def outline_mesh(mesh: Mesh, check: MeshReport, options: SceneOutlineOptions, *,
     if options.strict:
         if concave.mode != "split" and not is_closed(mesh.vertices, mesh.faces,
                                                         outline.weld_tolerance):
-            return MeshOutline(index, mesh.name, Rung.NONE, NOT_CLOSED, None, {}, check,
+            return MeshOutline(index, mesh.name, Rung.NONE, NOT_CLOSED, None, None, check,
                                nodes=nodes, seconds=_since(t0))
         shell, rep = mesh_outline(mesh, outline, concave)
-        rung = Rung.SLABS if rep["kind"] == "slabs" else Rung.SHELL
+        rung = Rung.SLABS if rep.kind == "slabs" else Rung.SHELL
         return MeshOutline(index, mesh.name, rung, "closed", shell, rep, check,
                            nodes=nodes, seconds=_since(t0))
     out = outline_ladder(mesh, check, outline, concave, options.repair, options.wrap,
@@ -211,12 +211,12 @@ def outlines_scene(scene: Scene, results: Sequence[MeshOutline]) -> Scene:
     carrying its rung in ``extras.outlinebake`` (an empty mesh where there is none)."""
     shells: list[Mesh] = []
     for mesh, res in zip(scene.meshes, results):
-        if res.outline is None:
+        if res.outline is None or res.report is None:
             shells.append(Mesh(f"{mesh.name}{OUTLINE_SUFFIX}", mesh.vertices[:0],
                                mesh.faces[:0]))
             continue
         meta = {"source_mesh": mesh.name, "rung": str(res.rung), "reason": res.reason,
-                "kind": res.report.get("kind"), "extent": res.report.get("extent")}
+                "kind": res.report.kind, "extent": res.report.extent}
         shells.append(res.outline.replace(name=f"{mesh.name}{OUTLINE_SUFFIX}",
                                           metadata={"extras": {"outlinebake": meta}}))
     return scene.replace_meshes(shells)
