@@ -157,8 +157,8 @@ def wrap_outline(mesh: Mesh, extent: float, options: WrapOptions | None = None,
     by twice ``grow``; else the convex fallback (:func:`hull_wrap`). A convex
     piece takes its grown hull first.
     """
-    from .outline import simplify_shell as _simplify
-    from .topology import check_verdict as _closed
+    from .outline import simplify_shell
+    from .topology import check_verdict
 
     options = options or WrapOptions()
     if not (math.isfinite(extent) and extent > 0):
@@ -180,7 +180,7 @@ def wrap_outline(mesh: Mesh, extent: float, options: WrapOptions | None = None,
         # extent thick around its surface would
         hv, hf = hull_wrap(pts, extent)
         low = _hull_clearance(hv, hf, pts)
-        if low >= need and _closed(hv, hf, weld_tolerance)[0]:  # convex: exact
+        if low >= need and check_verdict(hv, hf, weld_tolerance)[0]:  # convex: exact
             return Mesh(mesh.name, hv, hf), WrapReport(
                 mesh.name, "hull", float(extent), float(options.alpha), mesh.n_faces, 0,
                 len(hf), 0.0, low / extent, True, True, 1, ("convex: its grown hull",))
@@ -207,7 +207,7 @@ def wrap_outline(mesh: Mesh, extent: float, options: WrapOptions | None = None,
             for ratio in ratios + [0.0]:
                 attempts += 1
                 if ratio > 0:
-                    sv, sf, clean = _simplify(base_v, base_f, ratio)
+                    sv, sf, clean = simplify_shell(base_v, base_f, ratio)
                 else:
                     sv, sf, clean = base_v, base_f, True
                 if not clean or len(sf) < 4:
@@ -217,7 +217,7 @@ def wrap_outline(mesh: Mesh, extent: float, options: WrapOptions | None = None,
                 else:  # points only: the points are the surface
                     low = proven_clearance(sv, sf, pts)
                     ok = low >= need
-                if ok and _closed(sv, sf, weld_tolerance)[0]:
+                if ok and check_verdict(sv, sf, weld_tolerance)[0]:
                     return Mesh(mesh.name, sv, sf), WrapReport(
                         mesh.name, "alpha-wrap", float(extent), float(options.alpha),
                         mesh.n_faces, faces_wrap, len(sf), float(1 - len(sf) / len(base_f)),
@@ -227,7 +227,7 @@ def wrap_outline(mesh: Mesh, extent: float, options: WrapOptions | None = None,
     hv, hf = hull_wrap(pts, extent)
     attempts += 1
     low = _hull_clearance(hv, hf, pts)
-    closed = _closed(hv, hf, weld_tolerance)[0]
+    closed = check_verdict(hv, hf, weld_tolerance)[0]
     return Mesh(mesh.name, hv, hf), WrapReport(
         mesh.name, "hull", float(extent), float(options.alpha), mesh.n_faces, faces_wrap,
         len(hf), 0.0, low / extent, bool(low > 0), bool(closed), attempts, tuple(messages))
@@ -326,18 +326,16 @@ def certify_clearance(v: np.ndarray, f: np.ndarray, src_v: np.ndarray, src_f: np
     caller certifies several shells against one source.
     """
 
-    from .spatial import Triangles as _Triangles
-    from .spatial import centred as _centred
-    from .spatial import winding as _winding
+    from .spatial import Triangles, centred, winding
 
     src = source if source is not None else source_surface(src_v, src_f)
     if not len(src.tri):
         return False, float("-inf")
-    vc, _, centre = _centred(np.asarray(v, np.float64), src.tri.reshape(-1, 3))
+    vc, _, centre = centred(np.asarray(v, np.float64), src.tri.reshape(-1, 3))
     f = np.ascontiguousarray(f, np.int64)
     reps = np.ascontiguousarray(src.centroid[src.reps] - centre)
-    tris = _Triangles(vc, f)
-    if not (_winding(vc, f, reps, tris=tris) >= 1).all():
+    tris = Triangles(vc, f)
+    if not (winding(vc, f, reps, tris=tris) >= 1).all():
         return False, float("-inf")
     tri = src.tri - centre                                           # (m, 3, 3)
     c_src, r_src = src.centroid - centre, src.radius
@@ -378,16 +376,13 @@ def proven_clearance(v: np.ndarray, f: np.ndarray, points: np.ndarray) -> float:
     exactly), else the distance of the point nearest to any shell face (float64
     point-triangle distances; sheets inside the shell count too, so this is a lower
     bound where the shell crosses itself)."""
-    from .spatial import Triangles as _Triangles
-    from .spatial import centred as _centred
-    from .spatial import closest as _closest
-    from .spatial import winding as _winding
+    from .spatial import Triangles, centred, closest, winding
 
-    vc, pc, _ = _centred(np.asarray(v, np.float64), np.asarray(points, np.float64))
+    vc, pc, _ = centred(np.asarray(v, np.float64), np.asarray(points, np.float64))
     f = np.ascontiguousarray(f, np.int64)
-    tris = _Triangles(vc, f)
-    inside = _winding(vc, f, pc, tris=tris) >= 1
-    d = _closest(vc, f, pc, tris=tris, distance_only=True)[0]
+    tris = Triangles(vc, f)
+    inside = winding(vc, f, pc, tris=tris) >= 1
+    d = closest(vc, f, pc, tris=tris, distance_only=True)[0]
     low = float(d.min())
     return low if inside.all() else -low
 
