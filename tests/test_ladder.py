@@ -476,6 +476,38 @@ def test_certification_finds_a_dip_between_vertices_and_centres():
     assert ok and low >= 0.5
 
 
+def test_certified_clearance_is_a_lower_bound_of_every_pair():
+    """What certify_clearance reports is never more than the true smallest
+    triangle-triangle distance between the source and the shell (all pairs, brute
+    force), and is the limit itself when the shell certifies: on a bumpy shell the
+    pairs it skips (a triangle wholly beyond the other's plane) may come nearer than
+    the nearest pair it examined (a Sponza wrap reported 1.27 extents where its
+    source came within 0.47)."""
+    import trimesh
+
+    from outlinebake.core.wrap import _triangle_distances, certify_clearance
+
+    rng = np.random.default_rng(5)
+    sphere = trimesh.creation.icosphere(subdivisions=1, radius=1.0)
+    for trial in range(12):
+        # a closed star-shaped shell of radius 1.95-4.05 around chords of radius 1.2
+        sv = sphere.vertices * (3.0 * (1 + 0.35 * rng.uniform(-1, 1, len(sphere.vertices))))[:, None]
+        src_v = rng.normal(size=(8, 3))
+        src_v *= 1.2 / np.linalg.norm(src_v, axis=1, keepdims=True)
+        src_f = np.array([[0, 1, 2], [3, 4, 5], [5, 6, 7], [1, 3, 6]])
+        a = np.repeat(src_v[src_f], len(sphere.faces), axis=0)
+        b = np.tile(sv[sphere.faces], (len(src_f), 1, 1))
+        true_min = float(_triangle_distances(a, b).min())
+        for need in (0.3 * true_min, 0.9 * true_min, 1.1 * true_min):
+            ok, low = certify_clearance(sv, sphere.faces, src_v, src_f, need)
+            assert ok == (true_min >= need), (trial, need, true_min)
+            assert low <= true_min + 1e-12, (trial, need, low, true_min)
+            if ok:
+                assert low == need
+            else:
+                assert low == pytest.approx(true_min, abs=1e-12)
+
+
 def test_triangle_distances_match_dense_sampling():
     """The exact triangle-triangle distance of the certification against dense
     point sampling (which can only be larger) on random pairs, crossing ones too."""

@@ -308,10 +308,10 @@ def certify_clearance(v: np.ndarray, f: np.ndarray, src_v: np.ndarray, src_f: np
                       need: float, *, source: SourceSurface | None = None
                       ) -> tuple[bool, float]:
     """Whether every point of the source *surface* lies at least ``need`` inside the
-    closed shell ``v[f]``, and the smallest exact distance between a source triangle
-    and a shell triangle among the pairs that could come within ``need`` (the
-    smallest clearance of the surface where that is below ``need``; ``need`` where no
-    pair comes that near; ``-inf`` where a part of the source is outside).
+    closed shell ``v[f]``, and a lower bound on the clearance of every point of that
+    surface: the exact smallest clearance where it is below ``need`` (the shell
+    fails); ``need`` where the shell certifies (no point comes nearer; how much
+    farther it stays is not measured); ``-inf`` where a part of the source is outside.
 
     Vertices and face centres are not enough where a shell was simplified: a shell
     face may dip through the middle of a large source face between them. This is
@@ -354,7 +354,10 @@ def certify_clearance(v: np.ndarray, f: np.ndarray, src_v: np.ndarray, src_f: np
                             np.ascontiguousarray(c_src), r_src, np.ascontiguousarray(c_sh),
                             r_sh, order, np.ascontiguousarray(c_sh[order, axis]), axis,
                             float(need)))
-    if not np.isfinite(low):  # no pair comes within need
+    # the pairs examined are those that could come within need: below need, their
+    # least distance is the surface's; at or above it, pairs left out may lie nearer
+    # than the least examined one, and what is certain is need itself
+    if not np.isfinite(low) or low > need:
         low = float(need)
     return low >= need, low
 
