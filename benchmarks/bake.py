@@ -40,8 +40,9 @@ def make_assets(folder: Path, n: int) -> int:
         if i % 2:
             m = trimesh.creation.icosphere(subdivisions=int(rng.integers(3, 5)))
         else:
-            m = trimesh.creation.capsule(height=float(rng.uniform(0.5, 2)), radius=0.4,
-                                         count=[int(rng.integers(24, 48))] * 2)
+            m = trimesh.creation.capsule(
+                height=float(rng.uniform(0.5, 2)), radius=0.4, count=[int(rng.integers(24, 48))] * 2
+            )
         v = np.asarray(m.vertices) * rng.uniform(0.5, 3) + rng.uniform(-50, 50, 3)
         mesh = Mesh(f"asset_{i:03d}", v, np.asarray(m.faces))
         faces += mesh.n_faces
@@ -59,8 +60,9 @@ def main() -> None:
     ap = argparse.ArgumentParser(description=__doc__, formatter_class=argparse.RawTextHelpFormatter)
     ap.add_argument("--assets", type=int, default=200)
     ap.add_argument("--big-subdivisions", type=int, default=8)
-    ap.add_argument("--big-repeat", type=int, default=3,
-                    help="runs of the 1 M-face comparison (medians)")
+    ap.add_argument(
+        "--big-repeat", type=int, default=3, help="runs of the 1 M-face comparison (medians)"
+    )
     args = ap.parse_args()
     print(f"machine: {os.cpu_count()} CPUs")
     with tempfile.TemporaryDirectory() as tmp:
@@ -77,8 +79,10 @@ def main() -> None:
             assert {r.status for r in rc.results} == {"cached"}
             print(f"bake -j 1:          {t1:8.2f} s")
             print(f"bake -j 2:          {t2:8.2f} s   speed-up {t1 / t2:.2f}x  (goal >= 1.7)")
-            print(f"cached rerun -j 1:  {tc:8.2f} s   {100 * tc / t1:.1f} % of the first run "
-                  "(goal < 5 %)")
+            print(
+                f"cached rerun -j 1:  {tc:8.2f} s   {100 * tc / t1:.1f} % of the first run "
+                "(goal < 5 %)"
+            )
 
         big = trimesh.creation.icosphere(subdivisions=args.big_subdivisions)
         big_path = tmp / "big" / "big.glb"
@@ -88,16 +92,22 @@ def main() -> None:
 
         def load_and_simplify():
             m = read_scene(big_path).meshes[0]
-            return fast_simplification.simplify(m.vertices.astype(np.float32),
-                                                m.faces.astype(np.int32), target_reduction=0.5)
+            return fast_simplification.simplify(
+                m.vertices.astype(np.float32), m.faces.astype(np.int32), target_reduction=0.5
+            )
 
         from outlinebake.core.kernels import parallel as gk
 
         def bake_big(out: str, serial: bool):
             gk._FORCE = False if serial else None
             try:
-                return bake([big_path], out_dir=tmp / out, workers=1, force=True,
-                            outline_options=OutlineOptions(simplify=0.5))
+                return bake(
+                    [big_path],
+                    out_dir=tmp / out,
+                    workers=1,
+                    force=True,
+                    outline_options=OutlineOptions(simplify=0.5),
+                )
             finally:
                 gk._FORCE = None
 
@@ -113,16 +123,22 @@ def main() -> None:
             assert not rs.failed, rs.failed[0].error
             times["serial"].append(t)
         tb_base, tb, ts = (statistics.median(times[k]) for k in ("base", "bake", "serial"))
-        print("  runs: " + "; ".join(f"{k} " + " ".join(f"{t:.2f}" for t in v)
-                                     for k, v in times.items()))
+        print(
+            "  runs: "
+            + "; ".join(f"{k} " + " ".join(f"{t:.2f}" for t in v) for k, v in times.items())
+        )
         m = rb.results[0].meshes[0]
         print(f"1 M-face asset ({m['faces_in']:,} -> {m['faces_out']:,} faces):")
         print(f"  load + fast-simplification alone: {tb_base:8.2f} s")
         threads = numba.get_num_threads() if gk.parallel_ok() else 1
-        print(f"  bake (check, normals, shell, 50 % simplify, glb + usda): {tb:8.2f} s   "
-              f"ratio {tb / tb_base:.2f}  (goal < 4; outline kernels on {threads} threads)")
-        print(f"  the same, outline kernels serial:                       {ts:8.2f} s   "
-              f"ratio {ts / tb_base:.2f}")
+        print(
+            f"  bake (check, normals, shell, 50 % simplify, glb + usda): {tb:8.2f} s   "
+            f"ratio {tb / tb_base:.2f}  (goal < 4; outline kernels on {threads} threads)"
+        )
+        print(
+            f"  the same, outline kernels serial:                       {ts:8.2f} s   "
+            f"ratio {ts / tb_base:.2f}"
+        )
 
 
 if __name__ == "__main__":

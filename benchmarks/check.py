@@ -63,8 +63,10 @@ def main() -> None:
     print(f"outlinebake check (default rules):            {check_t:8.3f} s")
     print(f"ratio check / trimesh:                        {check_t / base_t:8.2f}  (goal <= 1.5)")
     print(f"peak memory of check (tracemalloc):           {peak / 2**30:8.2f} GiB  (goal < 2)")
-    print(f"check with --self-intersections:              {si_t:8.3f} s "
-          f"(ratio {si_t / base_t:.2f}; findings: {[x.code for x in si_report.findings]})")
+    print(
+        f"check with --self-intersections:              {si_t:8.3f} s "
+        f"(ratio {si_t / base_t:.2f}; findings: {[x.code for x in si_report.findings]})"
+    )
 
 
 if __name__ == "__main__":

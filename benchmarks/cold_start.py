@@ -35,8 +35,13 @@ ROOT = Path(__file__).resolve().parents[1]
 def run(cmd: list[str], cache: Path, cwd: Path) -> tuple[float, str]:
     env = dict(os.environ, NUMBA_CACHE_DIR=str(cache))
     t = time.perf_counter()
-    res = subprocess.run([sys.executable, "-m", "outlinebake", *cmd], cwd=cwd, env=env,
-                         capture_output=True, text=True)
+    res = subprocess.run(
+        [sys.executable, "-m", "outlinebake", *cmd],
+        cwd=cwd,
+        env=env,
+        capture_output=True,
+        text=True,
+    )
     dt = time.perf_counter() - t
     if res.returncode not in (0, 1):
         raise SystemExit(f"{' '.join(cmd)} failed ({res.returncode}):\n{res.stderr}")
@@ -44,8 +49,7 @@ def run(cmd: list[str], cache: Path, cwd: Path) -> tuple[float, str]:
 
 
 def main() -> None:
-    ap = argparse.ArgumentParser(description=__doc__,
-                                 formatter_class=argparse.RawTextHelpFormatter)
+    ap = argparse.ArgumentParser(description=__doc__, formatter_class=argparse.RawTextHelpFormatter)
     ap.add_argument("--repeat", type=int, default=1, help="cold/warm pairs per command")
     ap.add_argument("--jobs", type=int, default=None, help="bake's -j (default: its own)")
     args = ap.parse_args()
@@ -75,8 +79,10 @@ def main() -> None:
                 warm, err2 = run(cmd, cache, work)
                 said = "compiling numba kernels" in err
                 again = "compiling numba kernels" in err2
-                print(f"{name:30s} {cold:8.2f} {warm:8.2f} {cold / warm:9.2f}  "
-                      f"{'yes' if said else 'no'}{' (warm too!)' if again else ''}")
+                print(
+                    f"{name:30s} {cold:8.2f} {warm:8.2f} {cold / warm:9.2f}  "
+                    f"{'yes' if said else 'no'}{' (warm too!)' if again else ''}"
+                )
         print(f"load average after: {os.getloadavg()[0]:.2f}")
     finally:
         shutil.rmtree(work, ignore_errors=True)

@@ -55,22 +55,33 @@ def main(argv=None) -> int:
     w, h = (int(x) for x in args.size.lower().split("x"))
     tmp = Path(tempfile.mkdtemp(prefix="concave-bench-"))
     sources = []
-    for name, make in (("corridor (procedural)", corridor),
-                       ("room with a crate", lambda: box_room(crate=True))):
+    for name, make in (
+        ("corridor (procedural)", corridor),
+        ("room with a crate", lambda: box_room(crate=True)),
+    ):
         p = tmp / (name.split(" ")[0] + ("_crate" if "crate" in name else "") + ".glb")
         write_scene(p, make())
         sources.append((name, p))
-    extra = args.scenes if args.scenes is not None else [
-        str(ROOT / "examples" / "scenes" / "temple.glb"),
-        str(ROOT / "examples" / "scenes" / "corridor.glb"),
-        str(ROOT.parent / "shared" / "assets" / "a_recast_nav_test" / "nav_test.obj")]
+    extra = (
+        args.scenes
+        if args.scenes is not None
+        else [
+            str(ROOT / "examples" / "scenes" / "temple.glb"),
+            str(ROOT / "examples" / "scenes" / "corridor.glb"),
+            str(ROOT.parent / "shared" / "assets" / "a_recast_nav_test" / "nav_test.obj"),
+        ]
+    )
     sources += [(Path(s).name, Path(s)) for s in extra if Path(s).exists()]
     render = RenderOptions(width=w, height=h)
     modes = ["ignore", "split", "bake"] if has_embree() else ["ignore", "split"]
-    print(f"{w}x{h}, median of {args.repeat} frames; recall against ray-traced AO "
-          f"{'(embreex)' if has_embree() else '(not installed: against full AO only)'}")
-    print(f"| scene | mode | preprocessing s | triangles | outline triangles | x source | "
-          f"count ms | masked AO ms | full AO ms | recall RT | recall full AO | coverage |")
+    print(
+        f"{w}x{h}, median of {args.repeat} frames; recall against ray-traced AO "
+        f"{'(embreex)' if has_embree() else '(not installed: against full AO only)'}"
+    )
+    print(
+        "| scene | mode | preprocessing s | triangles | outline triangles | x source | "
+        "count ms | masked AO ms | full AO ms | recall RT | recall full AO | coverage |"
+    )
     print("|---|---|---|---|---|---|---|---|---|---|---|---|")
     results = {}
     for name, src in sources:
@@ -81,36 +92,58 @@ def main(argv=None) -> int:
         for mode in modes:
             out = tmp / f"out_{mode}"
             t0 = time.perf_counter()
-            run = bake([src], out_dir=out, cache_dir=tmp / f"cache_{mode}", force=True,
-                       mesh_class="auto", concave_options=ConcaveOptions(mode=mode),
-                       outline_options=OutlineOptions(extent=radius))
+            run = bake(
+                [src],
+                out_dir=out,
+                cache_dir=tmp / f"cache_{mode}",
+                force=True,
+                mesh_class="auto",
+                concave_options=ConcaveOptions(mode=mode),
+                outline_options=OutlineOptions(extent=radius),
+            )
             prep = time.perf_counter() - t0
             r = run.results[0]
             if r.status != "built":
                 print(f"| {name} | {mode} | failed: {r.error} |")
                 continue
             outlines = load_outlines(out / f"{sidecar_stem(src)}.outline.glb")
-            rep = verify(scene, outlines, render=render, cameras=cams,
-                         options=VerifyOptions(views=args.views, repeat=args.repeat,
-                                               reference=has_embree(), reference_samples=32,
-                                               geometric_samples=0),
-                         reference_cache=ref_cache)
+            rep = verify(
+                scene,
+                outlines,
+                render=render,
+                cameras=cams,
+                options=VerifyOptions(
+                    views=args.views,
+                    repeat=args.repeat,
+                    reference=has_embree(),
+                    reference_samples=32,
+                    geometric_samples=0,
+                ),
+                reference_cache=ref_cache,
+            )
             o = rep.overall
-            p = {k: np.median([v.passes[k]["ms"] for v in rep.views])
-                 for k in ("count", "masked_ao", "full_ao")}
+            p = {
+                k: np.median([v.passes[k]["ms"] for v in rep.views])
+                for k in ("count", "masked_ao", "full_ao")
+            }
             rt = o.get("reference", {}).get("mask", {}).get("recall", float("nan"))
             tri, otri = placed(scene), placed(outlines)
             results[(name, mode)] = (rt, o["mask"]["recall"], tri, otri)
-            print(f"| {name} | {mode} | {prep:.2f} | {tri:,} | {otri:,} | {otri / tri:.2f} | "
-                  f"{p['count']:.2f} | {p['masked_ao']:.2f} | {p['full_ao']:.2f} | {rt:.3f} | "
-                  f"{o['mask']['recall']:.3f} | {o['mask']['coverage_pixels']:.1%} |", flush=True)
+            print(
+                f"| {name} | {mode} | {prep:.2f} | {tri:,} | {otri:,} | {otri / tri:.2f} | "
+                f"{p['count']:.2f} | {p['masked_ao']:.2f} | {p['full_ao']:.2f} | {rt:.3f} | "
+                f"{o['mask']['recall']:.3f} | {o['mask']['coverage_pixels']:.1%} |",
+                flush=True,
+            )
     for name, _ in sources:
         if (name, "ignore") in results and (name, "split") in results:
             ri, rs = results[(name, "ignore")][0], results[(name, "split")][0]
             tri, otri = results[(name, "split")][2:]
-            print(f"{name}: split/ignore recall {rs:.3f}/{ri:.3f} = "
-                  f"{rs / ri if ri > 0 else float('inf'):.2f}x; outline triangles "
-                  f"{otri / tri:.2f}x the source's")
+            print(
+                f"{name}: split/ignore recall {rs:.3f}/{ri:.3f} = "
+                f"{rs / ri if ri > 0 else float('inf'):.2f}x; outline triangles "
+                f"{otri / tri:.2f}x the source's"
+            )
     return 0
 
 

@@ -111,9 +111,9 @@ def _rss_kib(field: str) -> int:
 
 
 def _rss_child(v: np.ndarray, f: np.ndarray, extent: float, queue) -> None:
-    small = trimesh.creation.icosphere(subdivisions=1)      # load the kernels first
+    small = trimesh.creation.icosphere(subdivisions=1)  # load the kernels first
     vertex_offsets(np.array(small.vertices), np.array(small.faces), OffsetOptions(extent=0.1))
-    Path("/proc/self/clear_refs").write_text("5")          # reset the high-water mark
+    Path("/proc/self/clear_refs").write_text("5")  # reset the high-water mark
     before = _rss_kib("VmRSS")
     vertex_offsets(v, f, OffsetOptions(extent=extent))
     queue.put((_rss_kib("VmHWM") - before) * 1024)
@@ -154,8 +154,7 @@ def bench(name: str, v: np.ndarray, f: np.ndarray, repeat: int) -> None:
     first = time.perf_counter() - t
     compiled, loaded = kernel_stats()
     reference()
-    (base_t, normals), (ours_t, off), (ref_t, ref) = timed([baseline, ours, reference],
-                                                           repeat)
+    (base_t, normals), (ours_t, off), (ref_t, ref) = timed([baseline, ours, reference], repeat)
     assert np.all(np.isfinite(off.offsets)) and len(normals) == len(v)
     diff = float(np.abs(off.offsets - ref.offsets).max(initial=0.0)) / extent
 
@@ -166,35 +165,52 @@ def bench(name: str, v: np.ndarray, f: np.ndarray, repeat: int) -> None:
     rss = rss_growth(v, f, extent)
 
     n = off.normals
-    print(f"  first call (so far {compiled} kernels compiled, {loaded} loaded from the cache): "
-          f"{first:.3f} s")
+    print(
+        f"  first call (so far {compiled} kernels compiled, {loaded} loaded from the cache): "
+        f"{first:.3f} s"
+    )
     print(f"  trimesh vertex_normals:                 {base_t:8.3f} s")
-    print(f"  NumPy reference (backend='numpy'):      {ref_t:8.3f} s  "
-          f"(ratio {ref_t / base_t:.2f})")
+    print(f"  NumPy reference (backend='numpy'):      {ref_t:8.3f} s  (ratio {ref_t / base_t:.2f})")
     print(f"  outlinebake normals + miter offsets:    {ours_t:8.3f} s")
     print(f"  ratio ours / trimesh:                   {ours_t / base_t:8.2f}  (goal <= 0.25)")
-    print(f"  speed-up over the NumPy reference:      {ref_t / ours_t:8.2f}x  "
-          f"(max offset difference {diff:.1e} extent)")
+    print(
+        f"  speed-up over the NumPy reference:      {ref_t / ours_t:8.2f}x  "
+        f"(max offset difference {diff:.1e} extent)"
+    )
     print(f"  peak memory of ours (tracemalloc):      {peak / 2**30:8.3f} GiB  (goal <= 1.5)")
     if rss is not None:
         print(f"  peak RSS growth of ours (fresh process):{rss / 2**30:8.3f} GiB")
-    print(f"  welded vertices {len(n.welded.vertices):,}; several unique normals at "
-          f"{int((n.welded_count > 1).sum()):,}; fallbacks {len(n.fallback):,}; "
-          f"degenerate faces {len(n.degenerate_faces):,}; clamped {len(off.clamped):,}")
+    print(
+        f"  welded vertices {len(n.welded.vertices):,}; several unique normals at "
+        f"{int((n.welded_count > 1).sum()):,}; fallbacks {len(n.fallback):,}; "
+        f"degenerate faces {len(n.degenerate_faces):,}; clamped {len(off.clamped):,}"
+    )
 
 
 #: steps of an outline timed by --stages (nested ones are inside their callers), wrapped
 #: in every module of STAGE_MODULES that holds them
-STAGES = ("vertex_offsets", "Source", "simplify_shell", "prove", "assess", "check_verdict",
-          "Triangles", "self_intersections", "winding", "closest", "ray_winding",
-          "boundary_faces", "measure_min")
+STAGES = (
+    "vertex_offsets",
+    "Source",
+    "simplify_shell",
+    "prove",
+    "assess",
+    "check_verdict",
+    "Triangles",
+    "self_intersections",
+    "winding",
+    "closest",
+    "ray_winding",
+    "boundary_faces",
+    "measure_min",
+)
 STAGE_MODULES = ("outline", "clearance", "spatial", "topology")
 
 
 def bench_outline(subdivisions: int, repeat: int, stages: bool) -> None:
-    import fast_simplification
-
     import importlib
+
+    import fast_simplification
 
     from outlinebake.core.outline import OutlineOptions, outline_shell
 
@@ -205,12 +221,15 @@ def bench_outline(subdivisions: int, repeat: int, stages: bool) -> None:
     t = time.perf_counter()
     outline_shell(Mesh("warm-up", np.array(small.vertices), np.array(small.faces)), options)
     first = time.perf_counter() - t
-    print(f"mesh: {mesh.name}, {mesh.n_faces:,} faces; warm-up outline of icosphere(3) "
-          f"(kernels compiled or loaded): {first:.3f} s")
+    print(
+        f"mesh: {mesh.name}, {mesh.n_faces:,} faces; warm-up outline of icosphere(3) "
+        f"(kernels compiled or loaded): {first:.3f} s"
+    )
 
     def baseline():
-        return fast_simplification.simplify(np.array(mesh.vertices), np.array(mesh.faces),
-                                            target_reduction=0.5)
+        return fast_simplification.simplify(
+            np.array(mesh.vertices), np.array(mesh.faces), target_reduction=0.5
+        )
 
     from outlinebake.core.kernels import parallel as gk
 
@@ -226,24 +245,33 @@ def bench_outline(subdivisions: int, repeat: int, stages: bool) -> None:
 
     serial()  # the serial variants' first use (cache load) out of the timings
     (base_t, _), (ours_t, (shell, rep)), (ser_t, (shell1, rep1)) = timed(
-        [baseline, ours, serial], repeat)
-    assert rep1 == rep and np.array_equal(shell1.vertices, shell.vertices) \
-        and np.array_equal(shell1.faces, shell.faces), "serial and parallel kernels differ"
+        [baseline, ours, serial], repeat
+    )
+    assert (
+        rep1 == rep
+        and np.array_equal(shell1.vertices, shell.vertices)
+        and np.array_equal(shell1.faces, shell.faces)
+    ), "serial and parallel kernels differ"
     threads = numba.get_num_threads() if gk.parallel_ok() else 1
     print(f"  fast-simplification alone (0.5):        {base_t:8.3f} s")
-    print(f"  outline_shell(simplify=0.5):            {ours_t:8.3f} s  "
-          f"({threads} threads; {rep.faces_out:,} faces, {rep.attempts} shells measured, min "
-          f"clearance {rep.min_clearance:.6f} x extent, closed {rep.closed}, "
-          f"self-intersections {rep.self_intersections})")
+    print(
+        f"  outline_shell(simplify=0.5):            {ours_t:8.3f} s  "
+        f"({threads} threads; {rep.faces_out:,} faces, {rep.attempts} shells measured, min "
+        f"clearance {rep.min_clearance:.6f} x extent, closed {rep.closed}, "
+        f"self-intersections {rep.self_intersections})"
+    )
     print(f"  the same, kernels serial:               {ser_t:8.3f} s  (same shell and report)")
-    print(f"  ratio ours / fast-simplification:       {ours_t / base_t:8.2f}  (goal <= 3; "
-          f"serial {ser_t / base_t:.2f})")
+    print(
+        f"  ratio ours / fast-simplification:       {ours_t / base_t:8.2f}  (goal <= 3; "
+        f"serial {ser_t / base_t:.2f})"
+    )
     if not stages:
         return
     spent: dict[str, list[float]] = {}
     modules = [importlib.import_module(f"outlinebake.core.{m}") for m in STAGE_MODULES]
-    saved = [(mod, name, getattr(mod, name)) for mod in modules for name in STAGES
-             if hasattr(mod, name)]
+    saved = [
+        (mod, name, getattr(mod, name)) for mod in modules for name in STAGES if hasattr(mod, name)
+    ]
 
     def wrap(name, fn):
         def timed_fn(*args, **kwargs):
@@ -252,6 +280,7 @@ def bench_outline(subdivisions: int, repeat: int, stages: bool) -> None:
                 return fn(*args, **kwargs)
             finally:
                 spent.setdefault(name, []).append(time.perf_counter() - t0)
+
         return timed_fn
 
     for mod, name, fn in saved:
@@ -267,32 +296,51 @@ def bench_outline(subdivisions: int, repeat: int, stages: bool) -> None:
     for name in STAGES:
         if name in spent:
             calls = spent[name]
-            print(f"    {name:22s} {sum(calls):7.3f} s  ({len(calls)} calls: "
-                  + ", ".join(f"{x:.3f}" for x in calls) + ")")
+            print(
+                f"    {name:22s} {sum(calls):7.3f} s  ({len(calls)} calls: "
+                + ", ".join(f"{x:.3f}" for x in calls)
+                + ")"
+            )
 
 
 def main() -> None:
     ap = argparse.ArgumentParser(description=__doc__, formatter_class=argparse.RawTextHelpFormatter)
     ap.add_argument("--subdivisions", type=int, default=8)
     ap.add_argument("--repeat", type=int, default=3)
-    ap.add_argument("--asset", type=Path, default=None,
-                    help="a mesh file instead of the largest one under ../shared/assets")
-    ap.add_argument("--cold", action="store_true",
-                    help="compile the kernels from scratch (into a temporary numba cache) "
-                         "instead of loading them from the cache")
-    ap.add_argument("--outline", action="store_true",
-                    help="time outline_shell (50 %% simplification) against "
-                         "fast-simplification alone instead")
-    ap.add_argument("--stages", action="store_true",
-                    help="with --outline: also time the steps inside one outline_shell call")
+    ap.add_argument(
+        "--asset",
+        type=Path,
+        default=None,
+        help="a mesh file instead of the largest one under ../shared/assets",
+    )
+    ap.add_argument(
+        "--cold",
+        action="store_true",
+        help="compile the kernels from scratch (into a temporary numba cache) "
+        "instead of loading them from the cache",
+    )
+    ap.add_argument(
+        "--outline",
+        action="store_true",
+        help="time outline_shell (50 %% simplification) against fast-simplification alone instead",
+    )
+    ap.add_argument(
+        "--stages",
+        action="store_true",
+        help="with --outline: also time the steps inside one outline_shell call",
+    )
     args = ap.parse_args()
 
     if args.outline:
         bench_outline(args.subdivisions, args.repeat, args.stages)
         return
     sphere = trimesh.creation.icosphere(subdivisions=args.subdivisions)
-    bench(f"icosphere({args.subdivisions})", np.array(sphere.vertices),
-          np.array(sphere.faces), args.repeat)
+    bench(
+        f"icosphere({args.subdivisions})",
+        np.array(sphere.vertices),
+        np.array(sphere.faces),
+        args.repeat,
+    )
 
     if args.asset is not None:
         path, mesh, scanned = args.asset, read_scene(args.asset).flattened(), 1

@@ -38,14 +38,18 @@ import numpy as np
 
 from outlinebake.core.mesh import Node, Scene
 from outlinebake.outlines import bake_outlines
-from outlinebake.render import Camera, RenderOptions, Renderer, auto_views
+from outlinebake.render import Camera, Renderer, RenderOptions, auto_views
 from outlinebake.render.context import create_context
 from outlinebake.render.scenes import box_mesh, boxes_on_floor
 from outlinebake.render.verify import ao_radius
 
 ROOT = Path(__file__).resolve().parents[1]
-REAL = ["a_recast_nav_test/nav_test.obj", "c_spot_cow/spot.obj", "c_khronos_duck/Duck.gltf",
-        "e_usdwg_chess_knight_usdc/Knight_geom.usd"]
+REAL = [
+    "a_recast_nav_test/nav_test.obj",
+    "c_spot_cow/spot.obj",
+    "c_khronos_duck/Duck.gltf",
+    "e_usdwg_chess_knight_usdc/Knight_geom.usd",
+]
 EXAMPLES = sorted((ROOT / "examples" / "scenes").glob("*.glb"))
 PASSES = ("count", "classify", "masked_ao", "full_ao", "blur_masked", "blur_full")
 
@@ -55,8 +59,12 @@ def median_passes(renderer, cam, repeat: int) -> dict[str, float]:
     renderer.render(cam, outputs=outputs, read=False)  # warm-up: llvmpipe compiles first
     frames = [renderer.render(cam, outputs=outputs, read=False) for _ in range(repeat)]
     out = {p: float(np.median([f.pass_seconds(p) for f in frames])) for p in PASSES}
-    gpu = [q.gpu_seconds for f in frames for q in f.passes if q.name == "full_ao"
-           and q.gpu_seconds is not None]
+    gpu = [
+        q.gpu_seconds
+        for f in frames
+        for q in f.passes
+        if q.name == "full_ao" and q.gpu_seconds is not None
+    ]
     out["gpu_full_ao"] = float(np.median(gpu)) if gpu else None
     out["masked_tiles"] = frames[-1].masked_tiles
     out["total_tiles"] = frames[-1].total_tiles
@@ -72,8 +80,9 @@ def coverage_scene(fraction: float, width: int, height: int, fov: float = 50.0):
     x_edge = -half_w + 2 * half_w * fraction if fraction < 1 else 60.0
     outlines = bake_outlines(scene, 0.5)
     cover = box_mesh("cover", (-60, -2, -60), (x_edge, 2, 60))
-    both = Scene((outlines.meshes[0], cover), (Node("/floor", np.eye(4), 0),
-                                                Node("/cover", np.eye(4), 1)))
+    both = Scene(
+        (outlines.meshes[0], cover), (Node("/floor", np.eye(4), 0), Node("/cover", np.eye(4), 1))
+    )
     cam = Camera((0.0, h, 0.0), (0.0, 0.0, 0.0), up=(0.0, 0.0, -1.0), fov=fov, name="top")
     return scene, both, cam
 
@@ -87,8 +96,7 @@ def run_sweep(ctx, size, repeat, strategies) -> list[dict]:
             with Renderer(scene, outlines, opts, ctx=ctx) as r:
                 t = median_passes(r, cam, repeat)
                 tiles = r.render(cam, outputs=("tiles",)).images["tiles"].mean()
-            rows.append({"strategy": strategy, "target": frac, "tile_coverage": float(tiles),
-                         **t})
+            rows.append({"strategy": strategy, "target": frac, "tile_coverage": float(tiles), **t})
             report_row(rows[-1])
     return rows
 
@@ -105,8 +113,9 @@ def run_scenes(ctx, size, repeat, strategies, paths) -> list[dict]:
             scenes.append((Path(p).name, read_scene(p)))
         except Exception as exc:  # noqa: BLE001 - a benchmark reports and goes on
             print(f"  skipped {p}: {exc}", file=sys.stderr)
-    scenes.insert(sum(1 for p in paths if Path(p) in EXAMPLES), ("boxes_on_floor",
-                                                                 boxes_on_floor()))
+    scenes.insert(
+        sum(1 for p in paths if Path(p) in EXAMPLES), ("boxes_on_floor", boxes_on_floor())
+    )
     reference = has_embree()
     for name, scene in scenes:
         opts0 = RenderOptions(width=size[0], height=size[1])
@@ -119,21 +128,43 @@ def run_scenes(ctx, size, repeat, strategies, paths) -> list[dict]:
         ref_cache: dict = {}
         for strategy in strategies:
             opts = RenderOptions(width=size[0], height=size[1], strategy=strategy)
-            vopts = VerifyOptions(views=1, repeat=repeat, reference=reference,
-                                  reference_samples=32, geometric_samples=0)
-            rep = verify(scene, outlines, render=opts, options=vopts, cameras=[cam], ctx=ctx,
-                         reference_cache=ref_cache)
+            vopts = VerifyOptions(
+                views=1,
+                repeat=repeat,
+                reference=reference,
+                reference_samples=32,
+                geometric_samples=0,
+            )
+            rep = verify(
+                scene,
+                outlines,
+                render=opts,
+                options=vopts,
+                cameras=[cam],
+                ctx=ctx,
+                reference_cache=ref_cache,
+            )
             v = rep.views[0]
             t = {p: v.passes[p]["ms"] * 1e-3 for p in PASSES if p in v.passes}
             gpu = v.passes.get("full_ao", {}).get("gpu_ms")
             t["gpu_full_ao"] = gpu * 1e-3 if gpu is not None else None
             m = v.metrics
-            rows.append({"scene": name, "strategy": strategy, "example": name in
-                         {e.name for e in EXAMPLES}, "coverage": m["coverage_pixels"],
-                         "tile_coverage": m["coverage_tiles"], "triangles": scene.n_faces,
-                         "outline_triangles": outlines.n_faces, "recall": m["recall"],
-                         "recall_rt": v.reference["mask"]["recall"] if v.reference else None,
-                         "masked_tiles": v.masked_tiles, "total_tiles": v.total_tiles, **t})
+            rows.append(
+                {
+                    "scene": name,
+                    "strategy": strategy,
+                    "example": name in {e.name for e in EXAMPLES},
+                    "coverage": m["coverage_pixels"],
+                    "tile_coverage": m["coverage_tiles"],
+                    "triangles": scene.n_faces,
+                    "outline_triangles": outlines.n_faces,
+                    "recall": m["recall"],
+                    "recall_rt": v.reference["mask"]["recall"] if v.reference else None,
+                    "masked_tiles": v.masked_tiles,
+                    "total_tiles": v.total_tiles,
+                    **t,
+                }
+            )
             report_row(rows[-1])
     return rows
 
@@ -167,15 +198,16 @@ def report_row(t: dict) -> None:
     elif t.get("example"):
         limit, ok = scene_goal(t)
         recall = t["recall_rt"] if t.get("recall_rt") is not None else t["recall"]
-        goal = (f"  recall {recall:.3f}; goal with blur <= {limit:.2f}: "
-                f"{'met' if ok else 'NOT met'}")
+        goal = f"  recall {recall:.3f}; goal with blur <= {limit:.2f}: {'met' if ok else 'NOT met'}"
     elif t.get("recall") is not None:
         goal = f"  recall {t['recall']:.3f}"
-    print(f"  {label:<22} {t['strategy']:<8} tiles {t['tile_coverage']:6.1%}  full AO "
-          f"{t['full_ao'] * 1e3:6.2f} ms  masked {t['masked_ao'] * 1e3:6.2f} ms  blur full "
-          f"{t['blur_full'] * 1e3:6.2f} masked {t['blur_masked'] * 1e3:6.2f} ms  "
-          f"masked/full {masked:4.2f}  work/full {frame:4.2f}  with blur {blurred:4.2f}{goal}",
-          flush=True)
+    print(
+        f"  {label:<22} {t['strategy']:<8} tiles {t['tile_coverage']:6.1%}  full AO "
+        f"{t['full_ao'] * 1e3:6.2f} ms  masked {t['masked_ao'] * 1e3:6.2f} ms  blur full "
+        f"{t['blur_full'] * 1e3:6.2f} masked {t['blur_masked'] * 1e3:6.2f} ms  "
+        f"masked/full {masked:4.2f}  work/full {frame:4.2f}  with blur {blurred:4.2f}{goal}",
+        flush=True,
+    )
 
 
 def main(argv=None) -> int:
@@ -183,36 +215,53 @@ def main(argv=None) -> int:
     ap.add_argument("--size", default="1080x720")
     ap.add_argument("--repeat", type=int, default=15)
     ap.add_argument("--strategy", choices=("compute", "depth", "both"), default="both")
-    ap.add_argument("--scenes", nargs="*", default=None,
-                    help="scenes of part 2 (default: examples/scenes/*.glb and the closed "
-                         "real assets in ../shared/assets)")
+    ap.add_argument(
+        "--scenes",
+        nargs="*",
+        default=None,
+        help="scenes of part 2 (default: examples/scenes/*.glb and the closed "
+        "real assets in ../shared/assets)",
+    )
     ap.add_argument("--no-sweep", action="store_true", help="skip part 1")
     ap.add_argument("--json", type=Path, default=None, help="also write the rows as JSON")
     args = ap.parse_args(argv)
     size = tuple(int(x) for x in args.size.lower().split("x"))
     strategies = ("compute", "depth") if args.strategy == "both" else (args.strategy,)
     ctx = create_context()
-    print(f"GL_RENDERER: {ctx.info['GL_RENDERER']}; {size[0]}x{size[1]}; median of "
-          f"{args.repeat} frames")
+    print(
+        f"GL_RENDERER: {ctx.info['GL_RENDERER']}; {size[0]}x{size[1]}; median of "
+        f"{args.repeat} frames"
+    )
     sweep = []
     if not args.no_sweep:
         print("coverage sweep (a floor from above; an outline box over part of it):")
         sweep = run_sweep(ctx, size, args.repeat, strategies)
     if args.scenes is None:
         base = ROOT.parent / "shared" / "assets"
-        args.scenes = [str(p) for p in EXAMPLES] + [str(base / r) for r in REAL
-                                                    if (base / r).exists()]
+        args.scenes = [str(p) for p in EXAMPLES] + [
+            str(base / r) for r in REAL if (base / r).exists()
+        ]
     print("scenes (outlines baked in memory, extent = AO radius, one auto view):")
     scenes = run_scenes(ctx, size, args.repeat, strategies, args.scenes)
     examples = [r for r in scenes if r.get("example") and r["strategy"] == "compute"]
     failed = [r["scene"] for r in examples if not scene_goal(r)[1]]
     if examples:
-        print("issue 16 goals (compute strategy, the default): "
-              + ("met on every example scene" if not failed else
-                 "NOT met on " + ", ".join(failed)))
+        print(
+            "issue 16 goals (compute strategy, the default): "
+            + ("met on every example scene" if not failed else "NOT met on " + ", ".join(failed))
+        )
     if args.json:
-        args.json.write_text(json.dumps({"renderer": ctx.info["GL_RENDERER"], "size": size,
-                                         "sweep": sweep, "scenes": scenes}, indent=2))
+        args.json.write_text(
+            json.dumps(
+                {
+                    "renderer": ctx.info["GL_RENDERER"],
+                    "size": size,
+                    "sweep": sweep,
+                    "scenes": scenes,
+                },
+                indent=2,
+            )
+        )
     return 0
 
 

@@ -28,8 +28,7 @@ from outlinebake.io import read_scene
 
 def main() -> int:
     here = Path(__file__).resolve().parent
-    ap = argparse.ArgumentParser(description=__doc__,
-                                 formatter_class=argparse.RawTextHelpFormatter)
+    ap = argparse.ArgumentParser(description=__doc__, formatter_class=argparse.RawTextHelpFormatter)
     ap.add_argument("--assets", type=Path, default=here.parent.parent / "shared" / "assets")
     args = ap.parse_args()
     if not args.assets.is_dir():
@@ -58,18 +57,25 @@ def main() -> int:
                 refused[" ".join(text.split()[:6])] += 1
                 continue
             dropped = max(0, rep.faces_before - (rep.faces_after - rep.faces_added))
-            ok = (check_mesh(fixed, CheckOptions()).is_closed
-                  and rep.manifold_accepted is not False
-                  and rep.hausdorff_relative <= 0.01 and dropped <= 0.01 * rep.faces_before)
+            ok = (
+                check_mesh(fixed, CheckOptions()).is_closed
+                and rep.manifold_accepted is not False
+                and rep.hausdorff_relative <= 0.01
+                and dropped <= 0.01 * rep.faces_before
+            )
             usable += ok
             if not ok:
                 refused["repaired but outside the usable limits"] += 1
     repair_s = time.perf_counter() - t
     print(f"{total} meshes in {len(files)} files; {clean} already clean")
-    print(f"usable after repair: {usable} of {total} ({100 * usable / max(total, 1):.1f} %); "
-          f"of those that needed it: {usable - clean} of {total - clean}")
-    print(f"time: repair + checks {repair_s:.1f} s, reading {read_s:.1f} s "
-          f"({repair_s / max(read_s, 1e-9):.1f}x)")
+    print(
+        f"usable after repair: {usable} of {total} ({100 * usable / max(total, 1):.1f} %); "
+        f"of those that needed it: {usable - clean} of {total - clean}"
+    )
+    print(
+        f"time: repair + checks {repair_s:.1f} s, reading {read_s:.1f} s "
+        f"({repair_s / max(read_s, 1e-9):.1f}x)"
+    )
     print("not usable, by reason:")
     for reason, n in refused.most_common(12):
         print(f"  {n:4d}  {reason}")

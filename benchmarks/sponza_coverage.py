@@ -56,7 +56,7 @@ from outlinebake.render.renderer import Renderer, RenderOptions
 ROOT = Path(__file__).resolve().parents[1]
 SPONZA = ROOT.parent / "shared" / "assets" / "a_sponza_crytek_split" / "models"
 CAMERAS = ["-120,18,-4:100,12,4:60", "95,22,0:-100,8,-4:60"]
-DIST_BINS = (1.0, 1.25, 1.5, 2.0, 3.0)     #: distance bins of ``far`` pixels, in extents
+DIST_BINS = (1.0, 1.25, 1.5, 2.0, 3.0)  #: distance bins of ``far`` pixels, in extents
 
 
 def _rungs_from_report(path: str | None) -> dict[str, str]:
@@ -64,8 +64,9 @@ def _rungs_from_report(path: str | None) -> dict[str, str]:
     if not path:
         return {}
     rep = json.loads(Path(path).read_text(encoding="utf-8"))
-    return {m["name"]: str(m.get("rung")) for a in rep.get("assets", [])
-            for m in a.get("meshes", [])}
+    return {
+        m["name"]: str(m.get("rung")) for a in rep.get("assets", []) for m in a.get("meshes", [])
+    }
 
 
 def _parts(scene):
@@ -75,8 +76,14 @@ def _parts(scene):
         if node.mesh is None or not scene.meshes[node.mesh].n_faces:
             continue
         m = scene.meshes[node.mesh]
-        out.append((node.path, transform_points(m.vertices, node.transform),
-                    np.asarray(m.faces, np.int64), m.name))
+        out.append(
+            (
+                node.path,
+                transform_points(m.vertices, node.transform),
+                np.asarray(m.faces, np.int64),
+                m.name,
+            )
+        )
     return out
 
 
@@ -144,8 +151,12 @@ def main() -> None:
     ap.add_argument("--radius", type=float, default=5.0)
     ap.add_argument("--size", default="1080x720")
     ap.add_argument("--samples", type=int, default=64, help="AO rays per pixel")
-    ap.add_argument("--samples-per-view", type=int, default=40_000,
-                    help="visible pixels examined per view (evenly spaced)")
+    ap.add_argument(
+        "--samples-per-view",
+        type=int,
+        default=40_000,
+        help="visible pixels examined per view (evenly spaced)",
+    )
     args = ap.parse_args()
     w, h = (int(x) for x in args.size.split("x"))
     radius, dark_at = args.radius, 0.9
@@ -155,12 +166,22 @@ def main() -> None:
         outlines = load_inputs_outlines(Path(args.outlines), inputs, pairs)
     else:
         t0 = time.perf_counter()
-        res = outline_scene(scene, SceneOutlineOptions(check=CheckOptions(mesh_class="auto"),
-                                                       extent=radius))
-        outlines = with_baked_ao(scene, res.outlines,
-                                 scene_self_ao(scene, res.meshes, raytraced_ao))
-        print(json.dumps({"rungs": res.rungs(), "outline_faces": outlines.n_faces,
-                          "seconds": round(time.perf_counter() - t0, 1)}), flush=True)
+        res = outline_scene(
+            scene, SceneOutlineOptions(check=CheckOptions(mesh_class="auto"), extent=radius)
+        )
+        outlines = with_baked_ao(
+            scene, res.outlines, scene_self_ao(scene, res.meshes, raytraced_ao)
+        )
+        print(
+            json.dumps(
+                {
+                    "rungs": res.rungs(),
+                    "outline_faces": outlines.n_faces,
+                    "seconds": round(time.perf_counter() - t0, 1),
+                }
+            ),
+            flush=True,
+        )
     parts = _parts(scene)
     part_of_path = {path: q for q, (path, *_rest) in enumerate(parts)}
     volumes = _outline_volumes(outlines, _rungs_from_report(args.report))
@@ -177,11 +198,13 @@ def main() -> None:
         for text in args.cameras:
             t0 = time.perf_counter()
             cam = parse_camera(text, scene.up_axis)
-            img = r.render(cam, outputs=("visible", "mask", "position", "normal", "count",
-                                         "self_count")).images
+            img = r.render(
+                cam, outputs=("visible", "mask", "position", "normal", "count", "self_count")
+            ).images
             vis = np.flatnonzero(img["visible"].reshape(-1))
-            pick = vis[np.linspace(0, len(vis) - 1, min(args.samples_per_view, len(vis)))
-                       .astype(np.int64)]
+            pick = vis[
+                np.linspace(0, len(vis) - 1, min(args.samples_per_view, len(vis))).astype(np.int64)
+            ]
             p = r.to_world(img["position"].reshape(-1, 3)[pick])
             n = r.to_world(img["normal"].reshape(-1, 3)[pick], directions=True)
             mask = img["mask"].reshape(-1)[pick]
@@ -236,39 +259,63 @@ def main() -> None:
                 elif np.isfinite(resp_dist[i]) or resp_part[i] >= 0:
                     cat[i] = "far"
                 else:
-                    cat[i] = "unexplained"   # the rendered mask and the geometry disagree
+                    cat[i] = "unexplained"  # the rendered mask and the geometry disagree
             n_vis, n_dark = len(p), max(int(dark.sum()), 1)
             far = f_idx[cat[f_idx] == "far"]
             bins = np.digitize(resp_dist[far], DIST_BINS)
-            labels = [f"{a}-{b}" for a, b in zip((0,) + DIST_BINS, DIST_BINS)] + [f">{DIST_BINS[-1]}"]
+            labels = [f"{a}-{b}" for a, b in zip((0,) + DIST_BINS, DIST_BINS)] + [
+                f">{DIST_BINS[-1]}"
+            ]
             ideal = (near_other <= 1.0) | selfc
-            pairs_c = Counter((parts[own[i]][3] if own[i] >= 0 else "-",
-                               parts[resp_part[i]][3] if resp_part[i] >= 0 else "-")
-                              for i in f_idx.tolist() if cat[i] in ("near", "far"))
+            pairs_c = Counter(
+                (
+                    parts[own[i]][3] if own[i] >= 0 else "-",
+                    parts[resp_part[i]][3] if resp_part[i] >= 0 else "-",
+                )
+                for i in f_idx.tolist()
+                if cat[i] in ("near", "far")
+            )
 
             def share(x, n=n_vis) -> float:  # of the view's examined visible pixels
                 return round(float(x) / n, 4)
 
-            print(json.dumps({
-                "camera": text, "pixels": n_vis,
-                "occluded_share": share(dark.sum()), "coverage": share(mask.sum()),
-                "limit": round(2 * float(dark.mean()) + 0.05, 4),
-                "recall": round(float((dark & mask).sum()) / n_dark, 4),
-                "false": share(false.sum()),
-                "false_by_cause": {c: share((cat[f_idx] == c).sum())
-                                   for c in ("near", "far", "self_ao", "own", "unexplained")},
-                "far_by_rung": {k: share(v) for k, v in
-                                Counter(resp_rung[far].tolist()).most_common()},
-                "far_by_distance": {labels[b]: share(c) for b, c in
-                                    sorted(Counter(bins.tolist()).items())},
-                "geometry_agrees": round(float(np.mean(geo_mask == mask)), 4),
-                "exact_offset_outlines": {"coverage": share(ideal.sum()),
-                                          "recall": round(float((dark & ideal).sum()) / n_dark, 4)},
-                "false_pairs_most": [[a, b, share(c)] for (a, b), c in pairs_c.most_common(8)],
-                "far_outlines_most": [[parts[q][3], share(c)] for q, c in
-                                      Counter(resp_part[far].tolist()).most_common(8)],
-                "seconds": round(time.perf_counter() - t0, 1),
-            }), flush=True)
+            print(
+                json.dumps(
+                    {
+                        "camera": text,
+                        "pixels": n_vis,
+                        "occluded_share": share(dark.sum()),
+                        "coverage": share(mask.sum()),
+                        "limit": round(2 * float(dark.mean()) + 0.05, 4),
+                        "recall": round(float((dark & mask).sum()) / n_dark, 4),
+                        "false": share(false.sum()),
+                        "false_by_cause": {
+                            c: share((cat[f_idx] == c).sum())
+                            for c in ("near", "far", "self_ao", "own", "unexplained")
+                        },
+                        "far_by_rung": {
+                            k: share(v) for k, v in Counter(resp_rung[far].tolist()).most_common()
+                        },
+                        "far_by_distance": {
+                            labels[b]: share(c) for b, c in sorted(Counter(bins.tolist()).items())
+                        },
+                        "geometry_agrees": round(float(np.mean(geo_mask == mask)), 4),
+                        "exact_offset_outlines": {
+                            "coverage": share(ideal.sum()),
+                            "recall": round(float((dark & ideal).sum()) / n_dark, 4),
+                        },
+                        "false_pairs_most": [
+                            [a, b, share(c)] for (a, b), c in pairs_c.most_common(8)
+                        ],
+                        "far_outlines_most": [
+                            [parts[q][3], share(c)]
+                            for q, c in Counter(resp_part[far].tolist()).most_common(8)
+                        ],
+                        "seconds": round(time.perf_counter() - t0, 1),
+                    }
+                ),
+                flush=True,
+            )
 
 
 if __name__ == "__main__":

@@ -32,7 +32,7 @@ from outlinebake.core.mesh import transform_points
 from outlinebake.core.scene_outline import SceneOutlineOptions, outline_scene
 from outlinebake.render.camera import parse_camera
 from outlinebake.render.reference import raytraced_ao
-from outlinebake.render.renderer import RenderOptions, Renderer
+from outlinebake.render.renderer import Renderer, RenderOptions
 
 ROOT = Path(__file__).resolve().parents[1]
 SPONZA = ROOT.parent / "shared" / "assets" / "a_sponza_crytek_split" / "models"
@@ -56,13 +56,23 @@ def main() -> None:
         outlines = load_inputs_outlines(Path(args.outlines), inputs, pairs)
     else:
         t0 = time.perf_counter()
-        res = outline_scene(scene, SceneOutlineOptions(check=CheckOptions(mesh_class="auto"),
-                                                       extent=radius))
+        res = outline_scene(
+            scene, SceneOutlineOptions(check=CheckOptions(mesh_class="auto"), extent=radius)
+        )
         # the wraps' own baked AO, as bake writes it (self-ao = auto)
-        outlines = with_baked_ao(scene, res.outlines,
-                                 scene_self_ao(scene, res.meshes, raytraced_ao))
-        print(json.dumps({"rungs": res.rungs(), "outline_faces": outlines.n_faces,
-                          "seconds": round(time.perf_counter() - t0, 1)}), flush=True)
+        outlines = with_baked_ao(
+            scene, res.outlines, scene_self_ao(scene, res.meshes, raytraced_ao)
+        )
+        print(
+            json.dumps(
+                {
+                    "rungs": res.rungs(),
+                    "outline_faces": outlines.n_faces,
+                    "seconds": round(time.perf_counter() - t0, 1),
+                }
+            ),
+            flush=True,
+        )
     parts, verts, faces, owner, offset = [], [], [], [], 0
     for node in scene.nodes:
         if node.mesh is None or not scene.meshes[node.mesh].n_faces:
@@ -101,20 +111,29 @@ def main() -> None:
             for q in np.unique(part[idx]):
                 sel = idx[part[idx] == q]
                 _, pv, pf = parts[q]
-                own[sel] = raytraced_ao(pv, pf, p[sel], n[sel], radius=radius,
-                                        samples=args.samples, seed=0)
+                own[sel] = raytraced_ao(
+                    pv, pf, p[sel], n[sel], radius=radius, samples=args.samples, seed=0
+                )
             self_miss = miss & (own < dark_at)
             n_dark = max(int(dark.sum()), 1)
-            print(json.dumps({
-                "camera": text, "occluded_share": round(float(dark.mean()), 4),
-                "coverage": round(float(mask.mean()), 4),
-                "recall": round(float((dark & mask).sum()) / n_dark, 4),
-                "missed": int(miss.sum()), "missed_self": int(self_miss.sum()),
-                "missed_contact": int(miss.sum() - self_miss.sum()),
-                "recall_if_self_masked": round(float((dark & (mask | (own < dark_at))).sum())
-                                               / n_dark, 4),
-                "parts_most_missed": Counter(parts[q][0] for q in part[idx]).most_common(6),
-            }), flush=True)
+            print(
+                json.dumps(
+                    {
+                        "camera": text,
+                        "occluded_share": round(float(dark.mean()), 4),
+                        "coverage": round(float(mask.mean()), 4),
+                        "recall": round(float((dark & mask).sum()) / n_dark, 4),
+                        "missed": int(miss.sum()),
+                        "missed_self": int(self_miss.sum()),
+                        "missed_contact": int(miss.sum() - self_miss.sum()),
+                        "recall_if_self_masked": round(
+                            float((dark & (mask | (own < dark_at))).sum()) / n_dark, 4
+                        ),
+                        "parts_most_missed": Counter(parts[q][0] for q in part[idx]).most_common(6),
+                    }
+                ),
+                flush=True,
+            )
 
 
 if __name__ == "__main__":

@@ -23,15 +23,28 @@ def hall(width: float = 6.0, height: float = 3.0, depth: float = 4.0) -> ob.Mesh
     """A box room: 8 corners, 12 triangles wound so that they face the inside."""
     x, y, z = width / 2, height, depth / 2
     v = np.array([[sx * x, sy * y, sz * z] for sx in (-1, 1) for sy in (0, 1) for sz in (-1, 1)])
-    outward = np.array([[0, 1, 3], [0, 3, 2], [4, 6, 7], [4, 7, 5], [0, 4, 5], [0, 5, 1],
-                        [2, 3, 7], [2, 7, 6], [0, 2, 6], [0, 6, 4], [1, 5, 7], [1, 7, 3]])
+    outward = np.array(
+        [
+            [0, 1, 3],
+            [0, 3, 2],
+            [4, 6, 7],
+            [4, 7, 5],
+            [0, 4, 5],
+            [0, 5, 1],
+            [2, 3, 7],
+            [2, 7, 6],
+            [0, 2, 6],
+            [0, 6, 4],
+            [1, 5, 7],
+            [1, 7, 3],
+        ]
+    )
     return ob.Mesh("hall", v, outward[:, ::-1])
 
 
 def main() -> None:
     mesh = hall()
-    (report,) = ob.check_scene(ob.Scene.single(mesh),
-                               ob.CheckOptions(mesh_class="room"))
+    (report,) = ob.check_scene(ob.Scene.single(mesh), ob.CheckOptions(mesh_class="room"))
     assert report.findings == (), report.findings  # a clean room
     (as_object,) = ob.check_scene(ob.Scene.single(mesh))
     assert [f.code for f in as_object.findings] == ["OB005"]  # inward, if it were an object

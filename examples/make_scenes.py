@@ -68,22 +68,27 @@ def desert_city(seed: int = 7) -> ob.Scene:
             else:
                 house = box_mesh(f"house_{i}_{j}", (-sx, 0.0, -sz), (sx, h, sz))
             meshes.append(_tessellate(house, 3))
-            nodes.append(ob.Node(f"/block_{i}_{j}/house", translation((x, 0.0, z)),
-                                 len(meshes) - 1))
+            nodes.append(
+                ob.Node(f"/block_{i}_{j}/house", translation((x, 0.0, z)), len(meshes) - 1)
+            )
             if h >= 4.0:  # a smaller storey on the roof (one shared mesh)
-                nodes.append(ob.Node(f"/block_{i}_{j}/roof",
-                                     translation((x + 0.3, h, z - 0.2)), 1))
+                nodes.append(ob.Node(f"/block_{i}_{j}/roof", translation((x + 0.3, h, z - 0.2)), 1))
             if (i + j) % 3 == 0:  # a low wall along the alley, touching the house
-                nodes.append(ob.Node(f"/block_{i}_{j}/wall",
-                                     translation((x, 0.0, z + sz + 0.15)), 2))
+                nodes.append(
+                    ob.Node(f"/block_{i}_{j}/wall", translation((x, 0.0, z + sz + 0.15)), 2)
+                )
     return ob.Scene(tuple(meshes), tuple(nodes), source="desert_city")
 
 
 def temple() -> ob.Scene:
     hall = _tessellate(_room("hall", (-10.0, 0.0, -7.0), (10.0, 8.0, 7.0)), 5)
     pillar = _tessellate(box_mesh("pillar", (-0.5, 0.0, -0.5), (0.5, 8.0, 0.5)), 3)
-    steps = [box_mesh(f"step{k}", (-4.0 + 0.8 * k, 0.0, -3.0 + 0.6 * k),
-                      (4.0 - 0.8 * k, 0.4, 3.0 - 0.6 * k)) for k in range(3)]
+    steps = [
+        box_mesh(
+            f"step{k}", (-4.0 + 0.8 * k, 0.0, -3.0 + 0.6 * k), (4.0 - 0.8 * k, 0.4, 3.0 - 0.6 * k)
+        )
+        for k in range(3)
+    ]
     altar = box_mesh("altar", (-1.2, 0.0, -0.8), (1.2, 1.1, 0.8))
     block = box_mesh("block", (-0.5, 0.0, -0.5), (0.5, 1.0, 0.5))
     meshes = (hall, pillar, *steps, altar, block)
@@ -96,8 +101,16 @@ def temple() -> ob.Scene:
         nodes.append(ob.Node(f"/platform/step{k}", translation((0.0, 0.4 * k, 0.0)), 2 + k))
     nodes.append(ob.Node("/platform/altar", translation((0.0, 1.2, 0.0)), 5))
     # blocks stacked against the back wall and in a corner
-    spots = [(-9.5, 0.0, -2.0), (-9.5, 0.0, -1.0), (-9.5, 1.0, -1.5), (8.5, 0.0, 6.5),
-             (9.5, 0.0, 6.5), (9.5, 1.0, 6.5), (-4.0, 0.0, 6.5), (4.0, 0.0, -6.5)]
+    spots = [
+        (-9.5, 0.0, -2.0),
+        (-9.5, 0.0, -1.0),
+        (-9.5, 1.0, -1.5),
+        (8.5, 0.0, 6.5),
+        (9.5, 0.0, 6.5),
+        (9.5, 1.0, 6.5),
+        (-4.0, 0.0, 6.5),
+        (4.0, 0.0, -6.5),
+    ]
     for k, p in enumerate(spots):
         nodes.append(ob.Node(f"/blocks/b{k}", translation(p), 6))
     return ob.Scene(meshes, tuple(nodes), source="temple")
@@ -105,8 +118,9 @@ def temple() -> ob.Scene:
 
 def _manifold_mesh(name: str, solid) -> ob.Mesh:
     m = solid.to_mesh()
-    return ob.Mesh(name, np.asarray(m.vert_properties, np.float64)[:, :3],
-                   np.asarray(m.tri_verts, np.int64))
+    return ob.Mesh(
+        name, np.asarray(m.vert_properties, np.float64)[:, :3], np.asarray(m.tri_verts, np.int64)
+    )
 
 
 def corridor() -> ob.Scene:
@@ -120,13 +134,18 @@ def corridor() -> ob.Scene:
     ribs = []
     for x in np.arange(-length / 2 + 2.0, length / 2 - 1.0, 3.0):
         for z0 in (-width / 2 - 0.1, width / 2 - 0.35):  # wall ribs, 0.25 into the corridor
-            ribs.append(m3.Manifold.cube([0.4, height + 0.2, 0.45]).translate(
-                [x - 0.2, -0.1, z0]))
-        ribs.append(m3.Manifold.cube([0.4, 0.45, width + 0.2]).translate(  # ceiling beam
-            [x - 0.2, height - 0.3, -width / 2 - 0.1]))
+            ribs.append(m3.Manifold.cube([0.4, height + 0.2, 0.45]).translate([x - 0.2, -0.1, z0]))
+        ribs.append(
+            m3.Manifold.cube([0.4, 0.45, width + 0.2]).translate(  # ceiling beam
+                [x - 0.2, height - 0.3, -width / 2 - 0.1]
+            )
+        )
     # a raised walkway edge along one wall
-    ribs.append(m3.Manifold.cube([length + 0.2, 0.25, 0.6]).translate(
-        [-length / 2 - 0.1, -0.1, width / 2 - 0.5]))
+    ribs.append(
+        m3.Manifold.cube([length + 0.2, 0.25, 0.6]).translate(
+            [-length / 2 - 0.1, -0.1, width / 2 - 0.5]
+        )
+    )
     interior = space - m3.Manifold.batch_boolean(ribs, m3.OpType.Add)
     room = _manifold_mesh("corridor", interior)
     room = _tessellate(room.replace(faces=room.faces[:, ::-1]), 2)  # inward: a room
@@ -155,9 +174,11 @@ def main(out: Path | None = None) -> list[Path]:
         scene = make()
         ob.write_scene(path, scene)
         written.append(path)
-        print(f"wrote {path}: {len(scene.nodes)} nodes, {len(scene.meshes)} meshes, "
-              f"{sum(scene.meshes[n.mesh].n_faces for n in scene.nodes if n.mesh is not None)} "
-              "triangles placed")
+        print(
+            f"wrote {path}: {len(scene.nodes)} nodes, {len(scene.meshes)} meshes, "
+            f"{sum(scene.meshes[n.mesh].n_faces for n in scene.nodes if n.mesh is not None)} "
+            "triangles placed"
+        )
     return written
 
 

@@ -12,11 +12,21 @@ import functools
 from importlib import metadata
 
 #: distributions whose version can change a side-car's bytes
-OUTPUT_LIBRARIES = ("numpy", "scipy", "numba", "trimesh", "manifold3d", "fast-simplification",
-                    "pymeshlab", "usd-core", "embreex", "cgal")
+OUTPUT_LIBRARIES = (
+    "numpy",
+    "scipy",
+    "numba",
+    "trimesh",
+    "manifold3d",
+    "fast-simplification",
+    "pymeshlab",
+    "usd-core",
+    "embreex",
+    "cgal",
+)
 
 
-@functools.lru_cache(maxsize=None)
+@functools.cache
 def _installed() -> tuple[tuple[str, str | None], ...]:
     out = []
     for name in OUTPUT_LIBRARIES:

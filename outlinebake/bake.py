@@ -37,17 +37,24 @@ import json
 import logging
 import os
 import time
+from collections.abc import Callable, Iterable, Sequence
 from concurrent.futures import ProcessPoolExecutor, as_completed
 from dataclasses import dataclass, field
 from pathlib import Path
-from typing import Any, Callable, Iterable, Sequence
+from typing import Any
 
 from ._version import __version__
 from .bake_options import BakeOptions
 from .batch import discover_inputs
 from .config import Config
-from .core.bakeao import (AO_SUFFIX, BakeAOOptions, BakedAO, bake_mesh_ao, self_occluded,
-                          wants_self_ao)
+from .core.bakeao import (
+    AO_SUFFIX,
+    BakeAOOptions,
+    BakedAO,
+    bake_mesh_ao,
+    self_occluded,
+    wants_self_ao,
+)
 from .core.check import CheckOptions, Severity, check_scene
 from .core.ladder import Rung
 from .core.mesh import Mesh, Node, Scene
@@ -59,8 +66,16 @@ from .core.repair import RepairOptions
 from .core.scene_outline import OUTLINE_SUFFIX, MeshOutline, SceneOutlineOptions, iter_outlines
 from .core.wrap import WrapOptions
 from .errors import OutlinebakeError, ReadError, WriteError
-from .io.registry import (atomic_path, check_regular_file, format_for, open_regular, os_reason,
-                          read_bytes, read_scene, remove_stale_temps)
+from .io.registry import (
+    atomic_path,
+    check_regular_file,
+    format_for,
+    open_regular,
+    os_reason,
+    read_bytes,
+    read_scene,
+    remove_stale_temps,
+)
 
 log = logging.getLogger(__name__)
 
@@ -110,7 +125,7 @@ def _die_with_parent(parent_pid: int | None) -> str:
         except (OSError, AttributeError):  # pragma: no cover - no prctl after all
             how = ""
     if parent_pid is not None and os.getppid() != parent_pid:
-        os._exit(1)          # the parent died before the death signal was armed
+        os._exit(1)  # the parent died before the death signal was armed
     if not how and parent_pid is not None:
         import threading
 
@@ -119,6 +134,7 @@ def _die_with_parent(parent_pid: int | None) -> str:
                 time.sleep(0.5)
                 if os.getppid() != parent_pid:
                     os._exit(1)
+
         threading.Thread(target=watch, name="outlinebake-parent-watch", daemon=True).start()
         how = "thread"
     return how
@@ -201,10 +217,10 @@ class AssetJob:
 class AssetStatus(str, enum.Enum):
     """What happened to an asset; the report writes the value (``"built"``, ...)."""
 
-    BUILT = "built"        #: its side-cars were written
-    CACHED = "cached"      #: the cache says its side-cars are up to date
-    FAILED = "failed"      #: nothing was written; ``error`` says why
-    PLANNED = "planned"    #: ``--dry-run``: it would be baked
+    BUILT = "built"  #: its side-cars were written
+    CACHED = "cached"  #: the cache says its side-cars are up to date
+    FAILED = "failed"  #: nothing was written; ``error`` says why
+    PLANNED = "planned"  #: ``--dry-run``: it would be baked
 
     def __str__(self) -> str:
         return self.value
@@ -251,24 +267,34 @@ class BakeRun:
 
     def summary(self) -> dict:
         by = {s.value: sum(r.status is s for r in self.results) for s in AssetStatus}
-        return {"assets": len(self.results), **by,
-                "meshes": sum(len(r.meshes) for r in self.results),
-                "faces_in": sum(r.faces_in for r in self.results),
-                "faces_out": sum(r.faces_out for r in self.results),
-                "warnings": sum(len(r.warnings) for r in self.results),
-                "seconds": round(self.seconds, 3), "jobs": self.jobs}
+        return {
+            "assets": len(self.results),
+            **by,
+            "meshes": sum(len(r.meshes) for r in self.results),
+            "faces_in": sum(r.faces_in for r in self.results),
+            "faces_out": sum(r.faces_out for r in self.results),
+            "warnings": sum(len(r.warnings) for r in self.results),
+            "seconds": round(self.seconds, 3),
+            "jobs": self.jobs,
+        }
 
     def to_dict(self) -> dict:
-        return {"version": 1, "tool": {"name": "outlinebake", "version": __version__},
-                "summary": self.summary(), "assets": [r.to_dict() for r in self.results]}
+        return {
+            "version": 1,
+            "tool": {"name": "outlinebake", "version": __version__},
+            "summary": self.summary(),
+            "assets": [r.to_dict() for r in self.results],
+        }
 
 
 # --------------------------------------------------------------------------- inputs
 
 
-def discover_sources(inputs: Iterable[str | os.PathLike]) -> tuple[list[tuple[Path, Path]],
-                                                                     list[AssetResult]]:
-    """Sources to bake as ``(file, base)`` pairs (see :func:`~outlinebake.batch.discover_inputs`)."""
+def discover_sources(
+    inputs: Iterable[str | os.PathLike],
+) -> tuple[list[tuple[Path, Path]], list[AssetResult]]:
+    """Sources to bake as ``(file, base)`` pairs (see
+    :func:`~outlinebake.batch.discover_inputs`)."""
     pairs, problems = discover_inputs(inputs, sidecars_ok=False)
     return pairs, [AssetResult(s, AssetStatus.FAILED, error=reason) for s, reason in problems]
 
@@ -281,8 +307,9 @@ def sidecar_stem(source: Path) -> str:
     return name[: len(name) - len(suffix)]
 
 
-def sidecar_paths(source: Path, base: Path, out_dir: Path | None,
-                  options: BakeOptions) -> tuple[str, ...]:
+def sidecar_paths(
+    source: Path, base: Path, out_dir: Path | None, options: BakeOptions
+) -> tuple[str, ...]:
     """Where the side-cars of ``source`` go (next to it, or mirrored under ``out_dir``)."""
     folder = source.parent
     if out_dir is not None:
@@ -310,7 +337,7 @@ def shard(items: Sequence[Any], spec: str | None) -> list[Any]:
         raise ValueError(f"--shard expects I/N with 1 <= I <= N, got {spec!r}") from None
     if not 1 <= i <= n:
         raise ValueError(f"--shard expects I/N with 1 <= I <= N, got {spec!r}")
-    return list(items)[i - 1::n]
+    return list(items)[i - 1 :: n]
 
 
 # --------------------------------------------------------------------------- hashing / cache
@@ -352,6 +379,7 @@ def source_files(source: Path) -> list[Path]:
                     uri = item.get("uri") if isinstance(item, dict) else None
                     if uri and not uri.startswith("data:"):
                         from urllib.parse import unquote
+
                         p = source.parent / unquote(uri)
                         if p.is_file():
                             files.append(p)
@@ -359,7 +387,8 @@ def source_files(source: Path) -> list[Path]:
             from pxr import UsdUtils
 
             from .io.usd import _diagnostics
-            with _diagnostics():          # pxr's warnings go to the debug log, not stderr
+
+            with _diagnostics():  # pxr's warnings go to the debug log, not stderr
                 layers, assets, _ = UsdUtils.ComputeAllDependencies(str(source))
             for layer in layers:
                 real = layer.realPath
@@ -380,7 +409,7 @@ def content_hash(source: Path) -> tuple[str, str]:
     own = _sha256_file(files[0])
     h = hashlib.sha256(own.encode())
     for p in files[1:]:
-        h.update(os.fsencode(p.name))      # a file name need not be UTF-8
+        h.update(os.fsencode(p.name))  # a file name need not be UTF-8
         h.update(_sha256_file(p).encode())
     return own, h.hexdigest()
 
@@ -388,14 +417,26 @@ def content_hash(source: Path) -> tuple[str, str]:
 def _options_dict(job: AssetJob, check_options) -> dict:
     def plain(obj):
         d = option_values(obj)
-        return {k: (v.value if isinstance(v, Severity) else
-                    {kk: getattr(vv, "value", vv) for kk, vv in v.items()}
-                    if isinstance(v, dict) else v) for k, v in d.items()}
-    out = {"bake": plain(job.bake), "outline": plain(job.outline),
-           "concave": plain(job.concave), "check": plain(check_options)}
+        return {
+            k: (
+                v.value
+                if isinstance(v, Severity)
+                else {kk: getattr(vv, "value", vv) for kk, vv in v.items()}
+                if isinstance(v, dict)
+                else v
+            )
+            for k, v in d.items()
+        }
+
+    out = {
+        "bake": plain(job.bake),
+        "outline": plain(job.outline),
+        "concave": plain(job.concave),
+        "check": plain(check_options),
+    }
     if job.concave.mode == "bake" or job.bakeao.self_ao != "off":  # only where it matters
         out["bakeao"] = plain(job.bakeao)
-    if not job.bake.strict:               # the ladder repairs and wraps
+    if not job.bake.strict:  # the ladder repairs and wraps
         out["repair"] = plain(job.repair)
         out["wrap"] = plain(job.wrap)
     return out
@@ -411,8 +452,16 @@ def _cache_file(job: AssetJob) -> Path | None:
 def _cache_key(full_hash: str, options: dict) -> str:
     from ._deps import output_versions  # a new manifold3d (numba, ...) may change outlines
 
-    blob = json.dumps({"v": CACHE_VERSION, "tool": __version__, "source": full_hash,
-                       "options": options, "libraries": output_versions()}, sort_keys=True)
+    blob = json.dumps(
+        {
+            "v": CACHE_VERSION,
+            "tool": __version__,
+            "source": full_hash,
+            "options": options,
+            "libraries": output_versions(),
+        },
+        sort_keys=True,
+    )
     return hashlib.sha256(blob.encode()).hexdigest()
 
 
@@ -426,8 +475,10 @@ def _cache_hit(job: AssetJob, key: str) -> bool:
         return False
     if entry.get("key") != key or sorted(entry.get("outputs", {})) != sorted(job.outputs):
         return False
-    return all(Path(p).is_file() and _sha256_file(Path(p)) == digest
-               for p, digest in entry["outputs"].items())
+    return all(
+        Path(p).is_file() and _sha256_file(Path(p)) == digest
+        for p, digest in entry["outputs"].items()
+    )
 
 
 def _cache_store(job: AssetJob, key: str) -> None:
@@ -438,8 +489,11 @@ def _cache_store(job: AssetJob, key: str) -> None:
         cf.parent.mkdir(parents=True, exist_ok=True)
     except OSError as exc:
         raise WriteError(cf, f"cannot make the cache folder: {os_reason(exc)}") from None
-    entry = {"key": key, "source": str(_real(Path(job.source))),
-             "outputs": {p: _sha256_file(Path(p)) for p in job.outputs}}
+    entry = {
+        "key": key,
+        "source": str(_real(Path(job.source))),
+        "outputs": {p: _sha256_file(Path(p)) for p in job.outputs},
+    }
     with atomic_path(cf) as tmp:
         tmp.write_text(json.dumps(entry, indent=1, sort_keys=True), encoding="utf-8")
 
@@ -486,29 +540,40 @@ def _bake_asset(job: AssetJob, result: AssetResult) -> None:
         return
     outlines, mesh_meta, baked = built
 
-    provenance = {"tool": "outlinebake", "version": __version__, "options": options,
-                  "source": {"name": src.name, "sha256": own_hash, "content_sha256": full_hash}}
+    provenance = {
+        "tool": "outlinebake",
+        "version": __version__,
+        "options": options,
+        "source": {"name": src.name, "sha256": own_hash, "content_sha256": full_hash},
+    }
 
     # the source must not have changed while we worked: else nothing is written
     if content_hash(src)[1] != full_hash:
         result.error = "the source changed during the run; nothing written (rerun to bake it)"
         return
-    _write_outputs(job, scene, outlines, mesh_meta, provenance, src,
-                   baked if tracer is not None else None)
+    _write_outputs(
+        job, scene, outlines, mesh_meta, provenance, src, baked if tracer is not None else None
+    )
     _cache_store(job, key)
     result.status = AssetStatus.BUILT
 
 
 def _scene_outline_options(job: AssetJob, check_options) -> SceneOutlineOptions:
     """The options of :func:`~outlinebake.core.scene_outline.iter_outlines` for ``job``."""
-    return SceneOutlineOptions(outline=job.outline, concave=job.concave,
-                               repair=job.repair, wrap=job.wrap,
-                               check=check_options, max_fill_area=job.bake.max_fill_area,
-                               strict=job.bake.strict)
+    return SceneOutlineOptions(
+        outline=job.outline,
+        concave=job.concave,
+        repair=job.repair,
+        wrap=job.wrap,
+        check=check_options,
+        max_fill_area=job.bake.max_fill_area,
+        strict=job.bake.strict,
+    )
 
 
-def _outlines_ladder(job: AssetJob, scene: Scene, reports, check_options,
-                     result: AssetResult, tracer) -> tuple[list, list, list]:
+def _outlines_ladder(
+    job: AssetJob, scene: Scene, reports, check_options, result: AssetResult, tracer
+) -> tuple[list, list, list]:
     """The default: every drawn mesh gets an outline by the first rung of the ladder
     that proves it (:func:`~outlinebake.core.scene_outline.iter_outlines`); the check's
     findings become warnings, and one mesh never fails the asset."""
@@ -518,17 +583,37 @@ def _outlines_ladder(job: AssetJob, scene: Scene, reports, check_options,
             _record_none(into)
             continue
         rep = reports[m.index]
-        result.warnings += [f"mesh '{rep.name}': {f.code} {f.message}" for f in rep.findings
-                            if f.severity in (Severity.ERROR, Severity.WARNING)]
+        result.warnings += [
+            f"mesh '{rep.name}': {f.code} {f.message}"
+            for f in rep.findings
+            if f.severity in (Severity.ERROR, Severity.WARNING)
+        ]
         result.warnings += m.warnings
         if m.outline is None:
             _record_none(into)
-            result.meshes.append({"name": m.name, "nodes": m.nodes, "rung": str(m.rung),
-                                  "reason": m.reason, "faces_in": scene.meshes[m.index].n_faces,
-                                  "faces_out": 0, "seconds": m.seconds})
+            result.meshes.append(
+                {
+                    "name": m.name,
+                    "nodes": m.nodes,
+                    "rung": str(m.rung),
+                    "reason": m.reason,
+                    "faces_in": scene.meshes[m.index].n_faces,
+                    "faces_out": 0,
+                    "seconds": m.seconds,
+                }
+            )
             continue
-        _record(job, scene, scene.meshes[m.index], m, check_options.mesh_class, tracer,
-                result, into, ladder=True)
+        _record(
+            job,
+            scene,
+            scene.meshes[m.index],
+            m,
+            check_options.mesh_class,
+            tracer,
+            result,
+            into,
+            ladder=True,
+        )
         result.meshes[-1]["seconds"] = m.seconds  # the report's, not the side-car's
     return into
 
@@ -538,36 +623,56 @@ def _record_none(into: tuple[list, list, list]) -> None:
         column.append(None)
 
 
-def _record(job: AssetJob, scene: Scene, mesh: Mesh, m: MeshOutline, cls: str | None, tracer,
-            result: AssetResult, into: tuple[list, list, list], *, ladder: bool) -> None:
+def _record(
+    job: AssetJob,
+    scene: Scene,
+    mesh: Mesh,
+    m: MeshOutline,
+    cls: str | None,
+    tracer,
+    result: AssetResult,
+    into: tuple[list, list, list],
+    *,
+    ladder: bool,
+) -> None:
     """Append the outline of ``mesh`` (``m``), its side-car metadata, its baked AO
     (``--concave bake``) and its report entry; warn about self-intersections and thinned
     slabs. ``ladder``: the metadata records the rung and its reason."""
     outlines, mesh_meta, baked = into
     shell, orep = m.outline, m.report
     assert shell is not None and orep is not None
-    meta = {"source_mesh": mesh.name,
-            "class": orep.mesh_class if cls in (None, "auto") else cls,
-            "kind": orep.kind, "concave": job.concave.mode,
-            "extent": orep.extent, "clearance": orep.min_clearance,
-            "faces_in": mesh.n_faces, "faces_out": shell.n_faces,
-            "simplify_achieved": orep.simplify_achieved,
-            "self_intersections": orep.self_intersections}
+    meta = {
+        "source_mesh": mesh.name,
+        "class": orep.mesh_class if cls in (None, "auto") else cls,
+        "kind": orep.kind,
+        "concave": job.concave.mode,
+        "extent": orep.extent,
+        "clearance": orep.min_clearance,
+        "faces_in": mesh.n_faces,
+        "faces_out": shell.n_faces,
+        "simplify_achieved": orep.simplify_achieved,
+        "self_intersections": orep.self_intersections,
+    }
     if ladder:
         meta.update(rung=str(m.rung), reason=m.reason)
     if orep.slabs is not None:
-        meta.update(patches=orep.slabs.patches, slabs=orep.slabs.slabs,
-                    crease_edges=orep.slabs.crease_edges)
+        meta.update(
+            patches=orep.slabs.patches, slabs=orep.slabs.slabs, crease_edges=orep.slabs.crease_edges
+        )
     if orep.wrap is not None:
         meta.update(method=orep.wrap.method, alpha=orep.wrap.alpha)
-    outlines.append(shell.replace(name=f"{mesh.name}{OUTLINE_SUFFIX}",
-                                  metadata={"extras": {"outlinebake": meta}}))
+    outlines.append(
+        shell.replace(
+            name=f"{mesh.name}{OUTLINE_SUFFIX}", metadata={"extras": {"outlinebake": meta}}
+        )
+    )
     mesh_meta.append(meta)
     entry = {"name": mesh.name, "nodes": m.nodes, **meta}
     every = job.concave.mode == "bake"
     if tracer is not None and (every or wants_self_ao(orep.kind, job.bakeao)):
-        ao: BakedAO = bake_mesh_ao(mesh, orep.extent, tracer, job.bakeao,
-                                   weld_tolerance=job.outline.weld_tolerance)
+        ao: BakedAO = bake_mesh_ao(
+            mesh, orep.extent, tracer, job.bakeao, weld_tolerance=job.outline.weld_tolerance
+        )
         keep = every or self_occluded(ao, job.bakeao)
         baked.append(ao.mesh(f"{mesh.name}{AO_SUFFIX}") if keep else None)
         # self-ao auto: a wrap that darkens no vertex below self-ao-below ships no AO
@@ -576,17 +681,22 @@ def _record(job: AssetJob, scene: Scene, mesh: Mesh, m: MeshOutline, cls: str | 
         baked.append(None)
     result.meshes.append(entry)
     if orep.self_intersections:
-        result.warnings.append(f"mesh '{mesh.name}': outline has "
-                               f"{orep.self_intersections} self-intersecting faces "
-                               "(deep concavity; lower the extent)")
+        result.warnings.append(
+            f"mesh '{mesh.name}': outline has "
+            f"{orep.self_intersections} self-intersecting faces "
+            "(deep concavity; lower the extent)"
+        )
     if orep.thinned_patches:
-        result.warnings.append(f"mesh '{mesh.name}': {orep.thinned_patches} slabs were "
-                               "thinned where they folded over (patches narrower than "
-                               "the extent)")
+        result.warnings.append(
+            f"mesh '{mesh.name}': {orep.thinned_patches} slabs were "
+            "thinned where they folded over (patches narrower than "
+            "the extent)"
+        )
 
 
-def _strict_gate(job: AssetJob, scene: Scene, reports, cls: str | None,
-                 result: AssetResult) -> list[Mesh] | None:
+def _strict_gate(
+    job: AssetJob, scene: Scene, reports, cls: str | None, result: AssetResult
+) -> list[Mesh] | None:
     """``--strict``: the meshes to outline, or None when a mesh that is not closed fails
     the asset with the check's findings (with ``--repair`` it is repaired instead)."""
     from .core.repair import repair_mesh
@@ -599,8 +709,9 @@ def _strict_gate(job: AssetJob, scene: Scene, reports, cls: str | None,
         if cls == "open" and job.concave.mode == "split":
             continue  # open surfaces get slabs
         if cls == "open":
-            result.findings += [{"mesh": rep.name, "code": f.code, "message": f.message}
-                                for f in errors]
+            result.findings += [
+                {"mesh": rep.name, "code": f.code, "message": f.message} for f in errors
+            ]
             result.error = _needs_closed(rep.name, job.concave.mode)
             return None
         if job.bake.repair:
@@ -609,29 +720,38 @@ def _strict_gate(job: AssetJob, scene: Scene, reports, cls: str | None,
             meshes[i] = fixed
             result.warnings.append(f"mesh '{rep.name}' repaired: {rrep.summary()}")
         else:
-            result.findings += [{"mesh": rep.name, "code": f.code, "message": f.message,
-                                 "count": f.count} for f in errors]
+            result.findings += [
+                {"mesh": rep.name, "code": f.code, "message": f.message, "count": f.count}
+                for f in errors
+            ]
     if result.findings:
         codes = sorted({f["code"] for f in result.findings})
-        result.error = (f"not closed ({', '.join(codes)}); fix the source, run with --repair, "
-                        "or mark the mesh open in the config")
+        result.error = (
+            f"not closed ({', '.join(codes)}); fix the source, run with --repair, "
+            "or mark the mesh open in the config"
+        )
         return None
     for rep in reports:
-        result.warnings += [f"mesh '{rep.name}': {f.code} {f.message}" for f in rep.findings
-                            if f.severity is Severity.WARNING]
+        result.warnings += [
+            f"mesh '{rep.name}': {f.code} {f.message}"
+            for f in rep.findings
+            if f.severity is Severity.WARNING
+        ]
     return meshes
 
 
-def _outlines_strict(job: AssetJob, scene: Scene, reports, check_options,
-                     result: AssetResult, tracer) -> tuple[list, list, list] | None:
+def _outlines_strict(
+    job: AssetJob, scene: Scene, reports, check_options, result: AssetResult, tracer
+) -> tuple[list, list, list] | None:
     """``--strict``: a mesh that is not closed fails the asset (:func:`_strict_gate`);
     an outline that is not proven fails it."""
     meshes = _strict_gate(job, scene, reports, check_options.mesh_class, result)
     if meshes is None:
         return None
     into: tuple[list, list, list] = ([], [], [])
-    for m in iter_outlines(scene.replace_meshes(meshes),
-                           _scene_outline_options(job, check_options), reports=reports):
+    for m in iter_outlines(
+        scene.replace_meshes(meshes), _scene_outline_options(job, check_options), reports=reports
+    ):
         if m.rung is None:  # no node draws it
             _record_none(into)
             continue
@@ -641,8 +761,17 @@ def _outlines_strict(job: AssetJob, scene: Scene, reports, check_options,
         if not m.proven:
             assert m.report is not None  # every rung but none has an outline and its result
             raise OutlinebakeError(_not_proven(m.name, m.report, job.outline))
-        _record(job, scene, meshes[m.index], m, check_options.mesh_class, tracer, result,
-                into, ladder=False)
+        _record(
+            job,
+            scene,
+            meshes[m.index],
+            m,
+            check_options.mesh_class,
+            tracer,
+            result,
+            into,
+            ladder=False,
+        )
     return into
 
 
@@ -650,17 +779,21 @@ def _not_proven(mesh: str, orep: OutlineResult, outline: OutlineOptions) -> str:
     """Why a mesh's outline failed its proof, and what to change (``--strict``)."""
     from .core.ladder import why_not_proven
 
-    advice = ("lower --simplify or --extent" if outline.simplify > 0 or outline.max_error
-              else "lower --extent")
+    advice = (
+        "lower --simplify or --extent"
+        if outline.simplify > 0 or outline.max_error
+        else "lower --extent"
+    )
     if not orep.closed:
         advice = "bake without --strict to wrap the mesh instead"
-    return (f"the outline of mesh '{mesh}' does not enclose it ({why_not_proven(orep)}): "
-            f"{advice}")
+    return f"the outline of mesh '{mesh}' does not enclose it ({why_not_proven(orep)}): {advice}"
 
 
 def _needs_closed(mesh: str, mode: str) -> str:
-    return (f"mesh '{mesh}' is open and --concave {mode} needs closed meshes: use --concave "
-            "split (slabs), or close it (outlinebake repair)")
+    return (
+        f"mesh '{mesh}' is open and --concave {mode} needs closed meshes: use --concave "
+        "split (slabs), or close it (outlinebake repair)"
+    )
 
 
 def _self_ao_tracer(job: AssetJob, result: AssetResult) -> Callable[..., Any] | None:
@@ -671,8 +804,10 @@ def _self_ao_tracer(job: AssetJob, result: AssetResult) -> Callable[..., Any] | 
     from .render.reference import has_embree, raytraced_ao
 
     if not has_embree():
-        result.warnings.append("self-ao auto: no baked self-occlusion without Embree "
-                               '(pip install "outlinebake[raytrace]")')
+        result.warnings.append(
+            "self-ao auto: no baked self-occlusion without Embree "
+            '(pip install "outlinebake[raytrace]")'
+        )
         return None
     return raytraced_ao
 
@@ -692,10 +827,12 @@ def _ao_tracer() -> Callable[..., Any]:
             import rtree  # noqa: F401  (trimesh's ray casting needs it)
         except (ImportError, OSError):
             from .errors import MissingDependencyError
+
             raise MissingDependencyError(
                 "--concave bake ray-traces AO and needs Embree: "
                 'pip install "outlinebake[raytrace]" (or rtree, for trimesh\'s much slower '
-                "ray casting)") from None
+                "ray casting)"
+            ) from None
     return functools.partial(raytraced_ao, allow_slow=True)
 
 
@@ -726,13 +863,25 @@ def _gltf_scene(scene: Scene, shells: list[Mesh], baked: list[Mesh | None] | Non
             path, n = f"{base}_{n}", n + 1
         taken.add(path)
         nodes.append(Node(path, node.transform, index[node.mesh]))
-    return Scene(tuple(meshes), tuple(nodes), source=scene.source, up_axis=scene.up_axis,
-                 meters_per_unit=scene.meters_per_unit, metadata=scene.metadata)
+    return Scene(
+        tuple(meshes),
+        tuple(nodes),
+        source=scene.source,
+        up_axis=scene.up_axis,
+        meters_per_unit=scene.meters_per_unit,
+        metadata=scene.metadata,
+    )
 
 
-def _write_outputs(job: AssetJob, scene: Scene, outlines: list[Mesh | None],
-                   mesh_meta: list[dict | None], provenance: dict, src: Path,
-                   baked: list[Mesh | None] | None = None) -> None:
+def _write_outputs(
+    job: AssetJob,
+    scene: Scene,
+    outlines: list[Mesh | None],
+    mesh_meta: list[dict | None],
+    provenance: dict,
+    src: Path,
+    baked: list[Mesh | None] | None = None,
+) -> None:
     from .io.gltf_write import write_gltf
     from .io.usd_sidecar import write_usd_sidecar
 
@@ -741,23 +890,32 @@ def _write_outputs(job: AssetJob, scene: Scene, outlines: list[Mesh | None],
         try:
             out_path.parent.mkdir(parents=True, exist_ok=True)
         except OSError as exc:
-            raise WriteError(out_path, f"cannot make the folder {out_path.parent}: "
-                             f"{os_reason(exc)}") from None
+            raise WriteError(
+                out_path, f"cannot make the folder {out_path.parent}: {os_reason(exc)}"
+            ) from None
         # temporary files of this side-car left by a killed run; never those of a
         # run still going (the owner's pid is in the name)
         remove_stale_temps(out_path)
         with atomic_path(out_path) as tmp:
             if out_path.suffix.lower() == ".glb":
                 # a mesh no node draws has no outline: an empty mesh, which the writer skips
-                shells = [o if o is not None else scene.meshes[i].replace(
-                    faces=scene.meshes[i].faces[:0]) for i, o in enumerate(outlines)]
-                write_gltf(tmp, _gltf_scene(scene, shells, baked),
-                           extras={"outlinebake": provenance})
+                shells = [
+                    o if o is not None else scene.meshes[i].replace(faces=scene.meshes[i].faces[:0])
+                    for i, o in enumerate(outlines)
+                ]
+                write_gltf(
+                    tmp, _gltf_scene(scene, shells, baked), extras={"outlinebake": provenance}
+                )
             else:
-                write_usd_sidecar(tmp, scene, outlines, provenance=provenance,
-                                  mesh_provenance=mesh_meta,
-                                  source_layer=str(src) if format_for(src).name == "usd"
-                                  else None, ao=baked)
+                write_usd_sidecar(
+                    tmp,
+                    scene,
+                    outlines,
+                    provenance=provenance,
+                    mesh_provenance=mesh_meta,
+                    source_layer=str(src) if format_for(src).name == "usd" else None,
+                    ao=baked,
+                )
             # a Ctrl-C that a library swallowed while writing: the temporary file
             # is removed and the run stops, instead of going on as if built
             raise_if_interrupted()
@@ -766,12 +924,20 @@ def _write_outputs(job: AssetJob, scene: Scene, outlines: list[Mesh | None],
 # --------------------------------------------------------------------------- the run
 
 
-def plan_jobs(pairs: Sequence[tuple[Path, Path]], config: Config, bake: BakeOptions,
-              outline: OutlineOptions, *, out_dir: Path | None, mesh_class: str | None = None,
-              force: bool = False, cache_dir: Path | None = None,
-              concave: ConcaveOptions | None = None,
-              bakeao: BakeAOOptions | None = None,
-              wrap: WrapOptions | None = None) -> list[AssetJob]:
+def plan_jobs(
+    pairs: Sequence[tuple[Path, Path]],
+    config: Config,
+    bake: BakeOptions,
+    outline: OutlineOptions,
+    *,
+    out_dir: Path | None,
+    mesh_class: str | None = None,
+    force: bool = False,
+    cache_dir: Path | None = None,
+    concave: ConcaveOptions | None = None,
+    bakeao: BakeAOOptions | None = None,
+    wrap: WrapOptions | None = None,
+) -> list[AssetJob]:
     """One job per ``(file, base)`` pair, with the options ``config`` gives that file
     (``mesh_class``: ``--class``, over the config's overrides)."""
     cache = cache_dir or (out_dir or Path.cwd()) / ".outlinebake-cache"
@@ -784,13 +950,31 @@ def plan_jobs(pairs: Sequence[tuple[Path, Path]], config: Config, bake: BakeOpti
         check = config.check_options_for(f)
         if mesh_class:
             check = dataclasses.replace(check, mesh_class=mesh_class)
-        jobs.append(AssetJob(str(f), sidecar_paths(f, base, out_dir, bake), bake, outline,
-                             check, repair, force, str(cache), concave, bakeao, wrap))
+        jobs.append(
+            AssetJob(
+                str(f),
+                sidecar_paths(f, base, out_dir, bake),
+                bake,
+                outline,
+                check,
+                repair,
+                force,
+                str(cache),
+                concave,
+                bakeao,
+                wrap,
+            )
+        )
     return jobs
 
 
-def run_jobs(jobs: Sequence[AssetJob], *, workers: int = 1, scheduler: str | None = None,
-             on_done: Callable[[AssetResult], None] | None = None) -> BakeRun:
+def run_jobs(
+    jobs: Sequence[AssetJob],
+    *,
+    workers: int = 1,
+    scheduler: str | None = None,
+    on_done: Callable[[AssetResult], None] | None = None,
+) -> BakeRun:
     """Run jobs in-process, in a process pool, or on a Dask cluster; results in job order."""
     t0 = time.perf_counter()
     results: list[AssetResult | None] = [None] * len(jobs)
@@ -808,10 +992,14 @@ def run_jobs(jobs: Sequence[AssetJob], *, workers: int = 1, scheduler: str | Non
     main = threading.current_thread() is threading.main_thread()
     # Ctrl-C, and SIGTERM (a CI job cancelled) the same way: the asset in hand is
     # abandoned (its temporary files removed), finished ones stay cached
-    hooked = {sig: old for sig, old, default in (
-        (signal.SIGINT, signal.getsignal(signal.SIGINT), signal.default_int_handler),
-        (signal.SIGTERM, signal.getsignal(signal.SIGTERM), signal.SIG_DFL))
-        if main and old is default}
+    hooked = {
+        sig: old
+        for sig, old, default in (
+            (signal.SIGINT, signal.getsignal(signal.SIGINT), signal.default_int_handler),
+            (signal.SIGTERM, signal.getsignal(signal.SIGTERM), signal.SIG_DFL),
+        )
+        if main and old is default
+    }
     for sig in hooked:
         signal.signal(sig, _on_sigint)
     try:
@@ -824,10 +1012,13 @@ def run_jobs(jobs: Sequence[AssetJob], *, workers: int = 1, scheduler: str | Non
                 done(i, r)
         else:
             import multiprocessing as mp
-            with ProcessPoolExecutor(max_workers=min(workers, len(jobs)),
-                                     mp_context=mp.get_context(_POOL_START),
-                                     initializer=_pool_worker_start,
-                                     initargs=(os.getpid(),)) as pool:
+
+            with ProcessPoolExecutor(
+                max_workers=min(workers, len(jobs)),
+                mp_context=mp.get_context(_POOL_START),
+                initializer=_pool_worker_start,
+                initargs=(os.getpid(),),
+            ) as pool:
                 _share_cold_compile(pool, workers)
                 futures = {pool.submit(bake_asset, job): i for i, job in enumerate(jobs)}
                 try:
@@ -840,8 +1031,11 @@ def run_jobs(jobs: Sequence[AssetJob], *, workers: int = 1, scheduler: str | Non
     finally:
         for sig, old in hooked.items():
             signal.signal(sig, old)
-    return BakeRun([r for r in results if r is not None], time.perf_counter() - t0,
-                   1 if scheduler else max(1, workers))
+    return BakeRun(
+        [r for r in results if r is not None],
+        time.perf_counter() - t0,
+        1 if scheduler else max(1, workers),
+    )
 
 
 def _share_cold_compile(pool: ProcessPoolExecutor, workers: int) -> None:
@@ -859,11 +1053,14 @@ def _share_cold_compile(pool: ProcessPoolExecutor, workers: int) -> None:
 
 def _run_dask(jobs: Sequence[AssetJob], address: str, done) -> None:
     try:
-        from distributed import Client, as_completed as dask_completed
+        from distributed import Client
+        from distributed import as_completed as dask_completed
     except ImportError:
         from .errors import MissingDependencyError
-        raise MissingDependencyError("--scheduler needs Dask: pip install 'outlinebake[dask]'") \
-            from None
+
+        raise MissingDependencyError(
+            "--scheduler needs Dask: pip install 'outlinebake[dask]'"
+        ) from None
     with Client(address) as client:
         futures = client.map(bake_asset, list(jobs), pure=False)
         index = {f.key: i for i, f in enumerate(futures)}
@@ -871,16 +1068,26 @@ def _run_dask(jobs: Sequence[AssetJob], address: str, done) -> None:
             done(index[fut.key], fut.result())
 
 
-def bake(inputs: Iterable[str | os.PathLike], config: Config | None = None, *,
-         bake_options: BakeOptions | None = None, outline_options: OutlineOptions | None = None,
-         concave_options: ConcaveOptions | None = None,
-         bakeao_options: BakeAOOptions | None = None,
-         wrap_options: WrapOptions | None = None,
-         out_dir: str | os.PathLike | None = None, workers: int = 1, force: bool = False,
-         dry_run: bool = False, shard_spec: str | None = None, scheduler: str | None = None,
-         mesh_class: str | None = None, cache_dir: str | os.PathLike | None = None,
-         on_start: Callable[[int], None] | None = None,
-         on_done: Callable[[AssetResult], None] | None = None) -> BakeRun:
+def bake(
+    inputs: Iterable[str | os.PathLike],
+    config: Config | None = None,
+    *,
+    bake_options: BakeOptions | None = None,
+    outline_options: OutlineOptions | None = None,
+    concave_options: ConcaveOptions | None = None,
+    bakeao_options: BakeAOOptions | None = None,
+    wrap_options: WrapOptions | None = None,
+    out_dir: str | os.PathLike | None = None,
+    workers: int = 1,
+    force: bool = False,
+    dry_run: bool = False,
+    shard_spec: str | None = None,
+    scheduler: str | None = None,
+    mesh_class: str | None = None,
+    cache_dir: str | os.PathLike | None = None,
+    on_start: Callable[[int], None] | None = None,
+    on_done: Callable[[AssetResult], None] | None = None,
+) -> BakeRun:
     """Bake every asset under ``inputs``; the library call behind ``outlinebake bake``.
 
     ``bakeao_options`` (rays per vertex, seed, ``self-ao``) apply with ``--concave bake``
@@ -893,15 +1100,27 @@ def bake(inputs: Iterable[str | os.PathLike], config: Config | None = None, *,
     keep_freed_memory()
     pairs, problems = discover_sources(inputs)
     pairs = shard(pairs, shard_spec)
-    jobs = plan_jobs(pairs, config, bake_options, outline_options,
-                     out_dir=Path(out_dir) if out_dir else None, mesh_class=mesh_class,
-                     force=force, cache_dir=Path(cache_dir) if cache_dir else None,
-                     concave=concave_options, bakeao=bakeao_options, wrap=wrap_options)
+    jobs = plan_jobs(
+        pairs,
+        config,
+        bake_options,
+        outline_options,
+        out_dir=Path(out_dir) if out_dir else None,
+        mesh_class=mesh_class,
+        force=force,
+        cache_dir=Path(cache_dir) if cache_dir else None,
+        concave=concave_options,
+        bakeao=bakeao_options,
+        wrap=wrap_options,
+    )
     if on_start:
         on_start(len(jobs))
     if dry_run:
-        return BakeRun(problems + [AssetResult(j.source, AssetStatus.PLANNED, list(j.outputs))
-                                   for j in jobs], 0.0, workers)
+        return BakeRun(
+            problems + [AssetResult(j.source, AssetStatus.PLANNED, list(j.outputs)) for j in jobs],
+            0.0,
+            workers,
+        )
     run = run_jobs(jobs, workers=workers, scheduler=scheduler, on_done=on_done)
     run.results = problems + run.results
     return run

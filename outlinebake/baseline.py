@@ -10,8 +10,8 @@ from __future__ import annotations
 import dataclasses
 import json
 import os
+from collections.abc import Iterable, Sequence
 from pathlib import Path
-from typing import Iterable, Sequence
 
 from .core.check import FileReport, Severity
 from .errors import ConfigError
@@ -34,15 +34,20 @@ def baseline_entries(reports: Iterable[FileReport], relative) -> list[dict]:
                     continue
                 k = _key(relative(rep.path), mesh.name, f.code)
                 counts[k] = max(counts.get(k, 0), f.count)
-    return [{"path": p, "mesh": m, "code": c, "count": n}
-            for (p, m, c), n in sorted(counts.items())]
+    return [
+        {"path": p, "mesh": m, "code": c, "count": n} for (p, m, c), n in sorted(counts.items())
+    ]
 
 
 def write_baseline(path: str | os.PathLike, reports: Sequence[FileReport], relative) -> int:
     """Write a baseline file atomically; returns the number of entries."""
     entries = baseline_entries(reports, relative)
-    text = json.dumps({"version": BASELINE_VERSION, "tool": "outlinebake",
-                       "entries": entries}, indent=2) + "\n"
+    text = (
+        json.dumps(
+            {"version": BASELINE_VERSION, "tool": "outlinebake", "entries": entries}, indent=2
+        )
+        + "\n"
+    )
     with atomic_path(path) as tmp:
         tmp.write_text(text, encoding="utf-8")
     return len(entries)
@@ -52,8 +57,9 @@ def read_baseline(path: str | os.PathLike) -> dict[tuple[str, str, str], int]:
     try:
         data = json.loads(Path(path).read_text(encoding="utf-8"))
     except FileNotFoundError:
-        raise ConfigError(f"{path}: no such baseline file (create it with --write-baseline)") \
-            from None
+        raise ConfigError(
+            f"{path}: no such baseline file (create it with --write-baseline)"
+        ) from None
     except (json.JSONDecodeError, UnicodeDecodeError) as exc:
         raise ConfigError(f"{path}: not a baseline file: {exc}") from exc
     if not isinstance(data, dict) or data.get("version") != BASELINE_VERSION:
@@ -64,8 +70,9 @@ def read_baseline(path: str | os.PathLike) -> dict[tuple[str, str, str], int]:
         raise ConfigError(f"{path}: malformed baseline entry: {exc}") from exc
 
 
-def apply_baseline(reports: Sequence[FileReport], baseline: dict, relative
-                   ) -> tuple[list[FileReport], int]:
+def apply_baseline(
+    reports: Sequence[FileReport], baseline: dict, relative
+) -> tuple[list[FileReport], int]:
     """Drop findings the baseline knows; returns the new reports and how many were dropped."""
     out, dropped = [], 0
     for rep in reports:

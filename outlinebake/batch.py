@@ -10,8 +10,8 @@ from __future__ import annotations
 import glob
 import logging
 import os
+from collections.abc import Callable, Iterable, Sequence
 from pathlib import Path
-from typing import Callable, Iterable, Sequence
 
 from .config import Config
 from .core.check import FileReport, check_scene
@@ -28,8 +28,9 @@ def _is_source(path: Path) -> bool:
     return is_mesh_file(path) and SIDECAR_MARK not in path.name
 
 
-def discover_inputs(inputs: Iterable[str | os.PathLike], *, sidecars_ok: bool = True
-                    ) -> tuple[list[tuple[Path, Path]], list[tuple[str, str]]]:
+def discover_inputs(
+    inputs: Iterable[str | os.PathLike], *, sidecars_ok: bool = True
+) -> tuple[list[tuple[Path, Path]], list[tuple[str, str]]]:
     """Expand files, folders (recursive) and globs into mesh files.
 
     Returns ``(file, base)`` pairs, sorted and each file once (``base`` is the
@@ -46,12 +47,12 @@ def discover_inputs(inputs: Iterable[str | os.PathLike], *, sidecars_ok: bool = 
         s = str(raw)
         p = Path(s)
         if p.is_dir():
+
             def unreadable(exc: OSError, top: str = s) -> None:
                 # a folder that cannot be listed is an input that cannot be read,
                 # not an empty one: report it rather than pass with "0 files"
                 where = exc.filename if exc.filename is not None else top
-                problems.append((os.fsdecode(where), "cannot list the folder: "
-                                 + os_reason(exc)))
+                problems.append((os.fsdecode(where), "cannot list the folder: " + os_reason(exc)))
 
             for root, dirs, files in os.walk(p, onerror=unreadable):
                 dirs[:] = sorted(d for d in dirs if not d.startswith("."))
@@ -100,8 +101,9 @@ def check_file(path: Path, config: Config) -> FileReport:
     return FileReport(str(path), tuple(check_scene(scene, options, file=str(path))))
 
 
-def check_files(files: Sequence[Path], config: Config,
-                on_done: Callable[[FileReport], None] | None = None) -> list[FileReport]:
+def check_files(
+    files: Sequence[Path], config: Config, on_done: Callable[[FileReport], None] | None = None
+) -> list[FileReport]:
     """Check files in order; ``on_done`` is called after each (for progress)."""
     reports = []
     for f in files:

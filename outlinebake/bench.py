@@ -21,9 +21,10 @@ import itertools
 import json
 import time
 import typing
+from collections.abc import Callable
 from dataclasses import dataclass, field
 from pathlib import Path
-from typing import Any, Callable
+from typing import Any
 
 import numpy as np
 
@@ -35,10 +36,12 @@ from .errors import InputError
 from .render.renderer import RenderOptions
 
 #: sweepable keys: key -> (section, options class, field name)
-SECTIONS: dict[str, type] = {"render": RenderOptions, "outline": OutlineOptions,
-                             "concave": ConcaveOptions}
-SKIP = {("outline", "extent"), ("outline", "extent_rel"), ("render", "width"),
-        ("render", "height")}
+SECTIONS: dict[str, type] = {
+    "render": RenderOptions,
+    "outline": OutlineOptions,
+    "concave": ConcaveOptions,
+}
+SKIP = {("outline", "extent"), ("outline", "extent_rel"), ("render", "width"), ("render", "height")}
 EXTRA_KEYS = {"extent": "Outline extent in scene units (default: the AO radius)."}
 
 
@@ -74,8 +77,9 @@ def _coerce(key: str, text: str) -> Any:
     except ValueError:
         raise InputError(f"--sweep {key}: {text!r} is not a {t.__name__}") from None
     if info.choices and value not in info.choices:
-        raise InputError(f"--sweep {key}: {value!r} is not one of "
-                         f"{', '.join(map(str, info.choices))}")
+        raise InputError(
+            f"--sweep {key}: {value!r} is not one of {', '.join(map(str, info.choices))}"
+        )
     return value
 
 
@@ -86,8 +90,9 @@ def parse_sweep(text: str) -> tuple[str, list[Any]]:
     key, values = text.split("=", 1)
     key = key.strip().replace("_", "-")
     if key not in sweepable():
-        raise InputError(f"--sweep: unknown key {key!r}; sweepable: "
-                         f"{', '.join(sorted(sweepable()))}")
+        raise InputError(
+            f"--sweep: unknown key {key!r}; sweepable: {', '.join(sorted(sweepable()))}"
+        )
     vals = [_coerce(key, v.strip()) for v in values.split(",") if v.strip()]
     if not vals:
         raise InputError(f"--sweep {key}: no values")
@@ -134,8 +139,7 @@ def _label(point: dict) -> str:
     return ", ".join(f"{k}={v}" for k, v in point.items()) or "defaults"
 
 
-def _split(point: dict, render: RenderOptions, outline: OutlineOptions,
-           concave: ConcaveOptions):
+def _split(point: dict, render: RenderOptions, outline: OutlineOptions, concave: ConcaveOptions):
     changes: dict[str, dict] = {"render": {}, "outline": {}, "concave": {}}
     extent = None
     for key, value in point.items():
@@ -144,19 +148,28 @@ def _split(point: dict, render: RenderOptions, outline: OutlineOptions,
             extent = float(value)
         else:
             changes[section][info.name] = value
-    return (dataclasses.replace(render, **changes["render"]),
-            dataclasses.replace(outline, **changes["outline"]),
-            dataclasses.replace(concave, **changes["concave"]), extent)
+    return (
+        dataclasses.replace(render, **changes["render"]),
+        dataclasses.replace(outline, **changes["outline"]),
+        dataclasses.replace(concave, **changes["concave"]),
+        extent,
+    )
 
 
-def run_bench(scenes: list[tuple[str, Scene]], sweeps: list[tuple[str, list[Any]]], *,
-              render: RenderOptions | None = None, outline: OutlineOptions | None = None,
-              concave: ConcaveOptions | None = None, options: BenchOptions | None = None,
-              progress: Callable[[int, int, str], None] | None = None) -> BenchRun:
+def run_bench(
+    scenes: list[tuple[str, Scene]],
+    sweeps: list[tuple[str, list[Any]]],
+    *,
+    render: RenderOptions | None = None,
+    outline: OutlineOptions | None = None,
+    concave: ConcaveOptions | None = None,
+    options: BenchOptions | None = None,
+    progress: Callable[[int, int, str], None] | None = None,
+) -> BenchRun:
     """Measure every point of the sweep on every scene (see the module docstring)."""
+    from .outlines import bake_outlines
     from .render.camera import auto_views
     from .render.context import create_context
-    from .outlines import bake_outlines
     from .render.reference import has_embree
     from .render.verify import VerifyOptions, ao_radius, verify
 
@@ -195,14 +208,26 @@ def run_bench(scenes: list[tuple[str, Scene]], sweeps: list[tuple[str, list[Any]
                     outlines = bake_outlines(scene, extent, o_opts, c_opts)
                     bake_cache[key] = (outlines, time.perf_counter() - t0)
                 outlines, prep = bake_cache[key]
-                vopts = VerifyOptions(views=options.views, repeat=options.repeat,
-                                      reference=reference,
-                                      reference_samples=options.reference_samples,
-                                      geometric_samples=0, min_recall=options.min_recall)
-                rep = verify(scene, outlines, render=r_opts, options=vopts, cameras=cameras,
-                             ctx=ctx, reference_cache=ref_cache)
-                run.rows.append(_row(name, scene, outlines, point, prep, cached, rep,
-                                     radius, extent))
+                vopts = VerifyOptions(
+                    views=options.views,
+                    repeat=options.repeat,
+                    reference=reference,
+                    reference_samples=options.reference_samples,
+                    geometric_samples=0,
+                    min_recall=options.min_recall,
+                )
+                rep = verify(
+                    scene,
+                    outlines,
+                    render=r_opts,
+                    options=vopts,
+                    cameras=cameras,
+                    ctx=ctx,
+                    reference_cache=ref_cache,
+                )
+                run.rows.append(
+                    _row(name, scene, outlines, point, prep, cached, rep, radius, extent)
+                )
                 done += 1
                 if progress:
                     progress(done, total, f"{name}: {_label(point)}")
@@ -214,35 +239,51 @@ def run_bench(scenes: list[tuple[str, Scene]], sweeps: list[tuple[str, list[Any]
 
 def _row(name, scene, outlines, point, prep, cached, rep, radius, extent) -> dict:
     o = rep.overall
-    frames = {k: [x for v in rep.views for x in v.frame_ms[k]] for k in
-              ("full", "odssao", "standalone", "full_blurred", "odssao_blurred")}
+    frames = {
+        k: [x for v in rep.views for x in v.frame_ms[k]]
+        for k in ("full", "odssao", "standalone", "full_blurred", "odssao_blurred")
+    }
     passes: dict[str, list[float]] = {}
     for v in rep.views:
         for k, p in v.passes.items():
             passes.setdefault(k, []).append(p["ms"])
-    row = {"scene": name, "point": _label(point), **{f"sweep.{k}": v for k, v in point.items()},
-           "renderer": rep.renderer, "width": rep.width, "height": rep.height,
-           "views": len(rep.views), "radius": radius, "extent": extent,
-           "counting": rep.counting, "strategy": rep.strategy,
-           "triangles": _placed(scene), "outline_triangles": _placed(outlines),
-           "preprocess_s": round(prep, 4), "preprocess_cached": cached,
-           "full_avg_ms": _mean(frames["full"]), "full_worst_ms": _max(frames["full"]),
-           "odssao_avg_ms": _mean(frames["odssao"]), "odssao_worst_ms": _max(frames["odssao"]),
-           "standalone_avg_ms": _mean(frames["standalone"]),
-           "full_blurred_avg_ms": _mean(frames["full_blurred"]),
-           "full_blurred_worst_ms": _max(frames["full_blurred"]),
-           "odssao_blurred_avg_ms": _mean(frames["odssao_blurred"]),
-           "odssao_blurred_worst_ms": _max(frames["odssao_blurred"]),
-           "masked_over_full": o["masked_over_full"],
-           "odssao_over_full": o["odssao_frame_over_full"],
-           "blur_masked_over_full": o["blur_masked_over_full"],
-           "odssao_blurred_over_full_blurred": o["odssao_blurred_over_full_blurred"],
-           "coverage_pixels": o["mask"]["coverage_pixels"],
-           "coverage_tiles": o["mask"]["coverage_tiles"],
-           "recall": o["mask"]["recall"], "precision": o["mask"]["precision"],
-           "missed_occlusion": o["mask"]["missed_occlusion"],
-           "rmse_vs_full": o["masked_vs_full"]["rmse"],
-           "ssim_vs_full": o["masked_vs_full"]["ssim"]}
+    row = {
+        "scene": name,
+        "point": _label(point),
+        **{f"sweep.{k}": v for k, v in point.items()},
+        "renderer": rep.renderer,
+        "width": rep.width,
+        "height": rep.height,
+        "views": len(rep.views),
+        "radius": radius,
+        "extent": extent,
+        "counting": rep.counting,
+        "strategy": rep.strategy,
+        "triangles": _placed(scene),
+        "outline_triangles": _placed(outlines),
+        "preprocess_s": round(prep, 4),
+        "preprocess_cached": cached,
+        "full_avg_ms": _mean(frames["full"]),
+        "full_worst_ms": _max(frames["full"]),
+        "odssao_avg_ms": _mean(frames["odssao"]),
+        "odssao_worst_ms": _max(frames["odssao"]),
+        "standalone_avg_ms": _mean(frames["standalone"]),
+        "full_blurred_avg_ms": _mean(frames["full_blurred"]),
+        "full_blurred_worst_ms": _max(frames["full_blurred"]),
+        "odssao_blurred_avg_ms": _mean(frames["odssao_blurred"]),
+        "odssao_blurred_worst_ms": _max(frames["odssao_blurred"]),
+        "masked_over_full": o["masked_over_full"],
+        "odssao_over_full": o["odssao_frame_over_full"],
+        "blur_masked_over_full": o["blur_masked_over_full"],
+        "odssao_blurred_over_full_blurred": o["odssao_blurred_over_full_blurred"],
+        "coverage_pixels": o["mask"]["coverage_pixels"],
+        "coverage_tiles": o["mask"]["coverage_tiles"],
+        "recall": o["mask"]["recall"],
+        "precision": o["mask"]["precision"],
+        "missed_occlusion": o["mask"]["missed_occlusion"],
+        "rmse_vs_full": o["masked_vs_full"]["rmse"],
+        "ssim_vs_full": o["masked_vs_full"]["ssim"],
+    }
     for k, vals in passes.items():
         row[f"pass.{k}_ms"] = round(float(np.median(vals)), 4)
     if "reference" in o:
@@ -251,14 +292,18 @@ def _row(name, scene, outlines, point, prep, cached, rep, radius, extent) -> dic
         def pooled(kind: str, metric: str) -> float:
             return round(float(np.mean([r[kind][metric] for r in rv])), 6)
 
-        row.update({"recall_rt": o["reference"]["mask"]["recall"],
-                    "missed_rt": o["reference"]["mask"]["missed_occlusion"],
-                    "rmse_full_vs_rt": pooled("full_ao", "rmse"),
-                    "rmse_masked_vs_rt": pooled("masked_ao", "rmse"),
-                    "rmse_standalone_vs_rt": pooled("standalone", "rmse"),
-                    "ssim_full_vs_rt": pooled("full_ao", "ssim"),
-                    "ssim_masked_vs_rt": pooled("masked_ao", "ssim"),
-                    "ssim_standalone_vs_rt": pooled("standalone", "ssim")})
+        row.update(
+            {
+                "recall_rt": o["reference"]["mask"]["recall"],
+                "missed_rt": o["reference"]["mask"]["missed_occlusion"],
+                "rmse_full_vs_rt": pooled("full_ao", "rmse"),
+                "rmse_masked_vs_rt": pooled("masked_ao", "rmse"),
+                "rmse_standalone_vs_rt": pooled("standalone", "rmse"),
+                "ssim_full_vs_rt": pooled("full_ao", "ssim"),
+                "ssim_masked_vs_rt": pooled("masked_ao", "ssim"),
+                "ssim_standalone_vs_rt": pooled("standalone", "ssim"),
+            }
+        )
     return row
 
 
@@ -276,6 +321,7 @@ def _max(x) -> float:
 
 
 # ---------------------------------------------------------------------------- results
+
 
 def pareto_front(times: np.ndarray, accuracy: np.ndarray) -> np.ndarray:
     """Indices of the points no other point beats in both time (lower) and accuracy
@@ -305,50 +351,95 @@ def results_markdown(run: BenchRun, min_recall: float = 0.95) -> str:
     the blur left out as in the paper), beside it the same with each path's blur
     (what a frame pays), and the accuracy columns it lacks, per scene and point."""
     rt = any("recall_rt" in r for r in run.rows)
-    head = ["scene", "point", "triangles", "with outlines", "full AO avg ms", "full AO worst ms",
-            "OdSSAO avg ms", "OdSSAO worst ms", "full AO + blur avg ms",
-            "full AO + blur worst ms", "OdSSAO + blur avg ms", "OdSSAO + blur worst ms",
-            "masked/full", "frame/full", "frame/full with blur", "coverage", "tiles",
-            "recall (full AO)", "missed", "RMSE vs full"]
+    head = [
+        "scene",
+        "point",
+        "triangles",
+        "with outlines",
+        "full AO avg ms",
+        "full AO worst ms",
+        "OdSSAO avg ms",
+        "OdSSAO worst ms",
+        "full AO + blur avg ms",
+        "full AO + blur worst ms",
+        "OdSSAO + blur avg ms",
+        "OdSSAO + blur worst ms",
+        "masked/full",
+        "frame/full",
+        "frame/full with blur",
+        "coverage",
+        "tiles",
+        "recall (full AO)",
+        "missed",
+        "RMSE vs full",
+    ]
     if rt:
-        head += ["recall (ray-traced)", "RMSE masked vs RT", "RMSE full vs RT",
-                 "RMSE stand-alone vs RT", "SSIM masked vs RT"]
-    lines = [f"GL_RENDERER: {run.renderer}; {run.rows[0]['width']}x{run.rows[0]['height']}"
-             if run.rows else "no results", "",
-             "| " + " | ".join(head) + " |", "|" + "---|" * len(head)]
+        head += [
+            "recall (ray-traced)",
+            "RMSE masked vs RT",
+            "RMSE full vs RT",
+            "RMSE stand-alone vs RT",
+            "SSIM masked vs RT",
+        ]
+    lines = [
+        f"GL_RENDERER: {run.renderer}; {run.rows[0]['width']}x{run.rows[0]['height']}"
+        if run.rows
+        else "no results",
+        "",
+        "| " + " | ".join(head) + " |",
+        "|" + "---|" * len(head),
+    ]
     for r in run.rows:
-        cells = [r["scene"], r["point"], f"{r['triangles']:,}",
-                 f"{r['triangles'] + r['outline_triangles']:,}", f"{r['full_avg_ms']:.2f}",
-                 f"{r['full_worst_ms']:.2f}", f"{r['odssao_avg_ms']:.2f}",
-                 f"{r['odssao_worst_ms']:.2f}", f"{r['full_blurred_avg_ms']:.2f}",
-                 f"{r['full_blurred_worst_ms']:.2f}", f"{r['odssao_blurred_avg_ms']:.2f}",
-                 f"{r['odssao_blurred_worst_ms']:.2f}", _fmt(r["masked_over_full"]),
-                 _fmt(r["odssao_over_full"]), _fmt(r["odssao_blurred_over_full_blurred"]),
-                 f"{r['coverage_pixels']:.1%}", f"{r['coverage_tiles']:.1%}",
-                 f"{r['recall']:.3f}",
-                 f"{r['missed_occlusion']:.1%}", f"{r['rmse_vs_full']:.4f}"]
+        cells = [
+            r["scene"],
+            r["point"],
+            f"{r['triangles']:,}",
+            f"{r['triangles'] + r['outline_triangles']:,}",
+            f"{r['full_avg_ms']:.2f}",
+            f"{r['full_worst_ms']:.2f}",
+            f"{r['odssao_avg_ms']:.2f}",
+            f"{r['odssao_worst_ms']:.2f}",
+            f"{r['full_blurred_avg_ms']:.2f}",
+            f"{r['full_blurred_worst_ms']:.2f}",
+            f"{r['odssao_blurred_avg_ms']:.2f}",
+            f"{r['odssao_blurred_worst_ms']:.2f}",
+            _fmt(r["masked_over_full"]),
+            _fmt(r["odssao_over_full"]),
+            _fmt(r["odssao_blurred_over_full_blurred"]),
+            f"{r['coverage_pixels']:.1%}",
+            f"{r['coverage_tiles']:.1%}",
+            f"{r['recall']:.3f}",
+            f"{r['missed_occlusion']:.1%}",
+            f"{r['rmse_vs_full']:.4f}",
+        ]
         if rt:
-            cells += [f"{r.get('recall_rt', float('nan')):.3f}",
-                      f"{r.get('rmse_masked_vs_rt', float('nan')):.4f}",
-                      f"{r.get('rmse_full_vs_rt', float('nan')):.4f}",
-                      f"{r.get('rmse_standalone_vs_rt', float('nan')):.4f}",
-                      f"{r.get('ssim_masked_vs_rt', float('nan')):.3f}"]
+            cells += [
+                f"{r.get('recall_rt', float('nan')):.3f}",
+                f"{r.get('rmse_masked_vs_rt', float('nan')):.4f}",
+                f"{r.get('rmse_full_vs_rt', float('nan')):.4f}",
+                f"{r.get('rmse_standalone_vs_rt', float('nan')):.4f}",
+                f"{r.get('ssim_masked_vs_rt', float('nan')):.3f}",
+            ]
         lines.append("| " + " | ".join(cells) + " |")
     lines.append("")
     for scene, best in best_settings(run, min_recall).items():
         if best is None:
             lines.append(f"- {scene}: no point reaches recall {min_recall:g}")
         else:
-            lines.append(f"- {scene}: least OdSSAO time at recall >= {min_recall:g}: "
-                         f"{best['point']} ({best['odssao_avg_ms']:.2f} ms against "
-                         f"{best['full_avg_ms']:.2f} ms of full AO)")
-    lines.append(f"\nTimes: ctx.finish() and a wall clock around each pass, mean and worst "
-                 f"of the frames. OdSSAO = count + classify + masked AO, full AO its pass: "
-                 f"G-buffer, blur and lighting left out, as in the paper's Table 1; the "
-                 f"'+ blur' columns add each path's blur (masked blur: the masked tiles and "
-                 f"those within the blur radius; full blur: every tile); frame/full are the "
-                 f"medians of the per-view ratios; tiles: masked share of the tiles that "
-                 f"show a surface. Total run: {run.seconds:.1f} s.")
+            lines.append(
+                f"- {scene}: least OdSSAO time at recall >= {min_recall:g}: "
+                f"{best['point']} ({best['odssao_avg_ms']:.2f} ms against "
+                f"{best['full_avg_ms']:.2f} ms of full AO)"
+            )
+    lines.append(
+        f"\nTimes: ctx.finish() and a wall clock around each pass, mean and worst "
+        f"of the frames. OdSSAO = count + classify + masked AO, full AO its pass: "
+        f"G-buffer, blur and lighting left out, as in the paper's Table 1; the "
+        f"'+ blur' columns add each path's blur (masked blur: the masked tiles and "
+        f"those within the blur radius; full blur: every tile); frame/full are the "
+        f"medians of the per-view ratios; tiles: masked share of the tiles that "
+        f"show a surface. Total run: {run.seconds:.1f} s."
+    )
     return "\n".join(lines) + "\n"
 
 
@@ -372,12 +463,13 @@ def plot_pareto(run: BenchRun, path: Path) -> None:
     """Accuracy against time per scene, the Pareto front marked, the baselines labelled."""
     try:
         import matplotlib
+
         matplotlib.use("Agg")
         import matplotlib.pyplot as plt
     except ImportError as exc:  # pragma: no cover - a declared dependency
         from .errors import MissingDependencyError
-        raise MissingDependencyError("matplotlib draws pareto.png: pip install matplotlib") \
-            from exc
+
+        raise MissingDependencyError("matplotlib draws pareto.png: pip install matplotlib") from exc
 
     scenes = list(dict.fromkeys(r["scene"] for r in run.rows))
     rt = all("recall_rt" in r for r in run.rows)
@@ -388,17 +480,29 @@ def plot_pareto(run: BenchRun, path: Path) -> None:
         acc = np.array([r["recall_rt"] if rt else r["recall"] for r in rows])
         ax.scatter(t, acc, color="tab:blue", label="OdSSAO points", zorder=3)
         for r, x, y in zip(rows, t, acc):
-            ax.annotate(r["point"], (x, y), fontsize=7, xytext=(3, 3),
-                        textcoords="offset points")
+            ax.annotate(r["point"], (x, y), fontsize=7, xytext=(3, 3), textcoords="offset points")
         front = pareto_front(t, acc)
-        ax.plot(t[front], acc[front], color="tab:orange", lw=1.5, marker="o", mfc="none",
-                ms=11, label="Pareto front", zorder=2)
+        ax.plot(
+            t[front],
+            acc[front],
+            color="tab:orange",
+            lw=1.5,
+            marker="o",
+            mfc="none",
+            ms=11,
+            label="Pareto front",
+            zorder=2,
+        )
         full = float(np.mean([r["full_avg_ms"] for r in rows]))
         ax.axvline(full, color="tab:red", ls="--", label=f"full AO ({full:.1f} ms)")
         sa = float(np.mean([r["standalone_avg_ms"] for r in rows]))
         fb = float(np.mean([r["full_blurred_avg_ms"] for r in rows]))
-        ax.axvline(sa, color="tab:green", ls=":",
-                   label=f"stand-alone incl. blur ({sa:.1f} ms; full AO + blur {fb:.1f} ms)")
+        ax.axvline(
+            sa,
+            color="tab:green",
+            ls=":",
+            label=f"stand-alone incl. blur ({sa:.1f} ms; full AO + blur {fb:.1f} ms)",
+        )
         ax.axhline(0.95, color="grey", lw=0.8)
         ax.set_title(scene)
         ax.set_xlabel("OdSSAO AO time per frame (ms): count + classify + masked AO")
@@ -417,11 +521,20 @@ def write_results(run: BenchRun, out_dir: Path, min_recall: float = 0.95) -> lis
 
     out_dir = Path(out_dir)
     out_dir.mkdir(parents=True, exist_ok=True)
-    files = {"results.csv": results_csv(run),
-             "results.json": json.dumps({"renderer": run.renderer, "seconds": run.seconds,
-                                         "keys": run.keys, "rows": run.rows,
-                                         "best": best_settings(run, min_recall)}, indent=2),
-             "results.md": results_markdown(run, min_recall)}
+    files = {
+        "results.csv": results_csv(run),
+        "results.json": json.dumps(
+            {
+                "renderer": run.renderer,
+                "seconds": run.seconds,
+                "keys": run.keys,
+                "rows": run.rows,
+                "best": best_settings(run, min_recall),
+            },
+            indent=2,
+        ),
+        "results.md": results_markdown(run, min_recall),
+    }
     written = []
     for name, text in files.items():
         with atomic_path(out_dir / name) as tmp:

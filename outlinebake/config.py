@@ -37,9 +37,10 @@ import dataclasses
 import os
 import re
 import sys
+from collections.abc import Mapping
 from dataclasses import dataclass, field
 from pathlib import Path
-from typing import Any, Mapping
+from typing import Any
 
 from .core.check import RULES, CheckOptions, Severity, rule_for, with_severities
 from .core.mesh import MESH_CLASSES
@@ -50,6 +51,7 @@ if sys.version_info >= (3, 11):
     import tomllib
 else:  # pragma: no cover
     import tomli as tomllib
+
 
 def _load_sections() -> dict[str, type]:
     """All option sections (:data:`outlinebake.sections.SECTIONS`), imported on first use:
@@ -77,7 +79,7 @@ class Override:
         return bool(self._regex.match(rel_path))
 
 
-def glob_to_regex(patterns: tuple[str, ...]) -> "re.Pattern[str]":
+def glob_to_regex(patterns: tuple[str, ...]) -> re.Pattern[str]:
     """One regex for several path globs: ``**`` any folders, ``*`` within a name, ``?`` one char."""
     parts = []
     for pat in patterns:
@@ -121,8 +123,11 @@ class Config:
         """The options dataclass of ``section`` with this config's values."""
         cls = cls or _load_sections()[section]
         base = self.sections.get(section)
-        return base if isinstance(base, cls) else from_mapping(cls, dict(base or {}),
-                                                               self._where(section))
+        return (
+            base
+            if isinstance(base, cls)
+            else from_mapping(cls, dict(base or {}), self._where(section))
+        )
 
     def _where(self, section: str) -> str:
         return f"{self.path or 'options'} [{section}]"
@@ -139,8 +144,9 @@ class Config:
         except ValueError:
             return p.as_posix()
 
-    def check_options_for(self, file: str | os.PathLike,
-                          base: CheckOptions | None = None) -> CheckOptions:
+    def check_options_for(
+        self, file: str | os.PathLike, base: CheckOptions | None = None
+    ) -> CheckOptions:
         """Check options for one file: the config's, then every matching override."""
         opts = base or self.options("check")
         opts = with_severities(opts, self.rules)
@@ -170,8 +176,9 @@ def _severity(value: Any, where: str) -> Severity:
     try:
         return Severity(value)
     except ValueError:
-        raise ConfigError(f"{where}: severity must be one of off, info, warning, error; "
-                          f"got {value!r}") from None
+        raise ConfigError(
+            f"{where}: severity must be one of off, info, warning, error; got {value!r}"
+        ) from None
 
 
 def _rules(table: Any, where: str) -> dict[str, Severity]:
@@ -182,8 +189,10 @@ def _rules(table: Any, where: str) -> dict[str, Severity]:
         try:
             code = rule_for(key).code
         except KeyError:
-            raise ConfigError(f"{where}: unknown rule '{key}'; rules: "
-                              + ", ".join(f"{r.code} ({r.name})" for r in RULES.values())) from None
+            raise ConfigError(
+                f"{where}: unknown rule '{key}'; rules: "
+                + ", ".join(f"{r.code} ({r.name})" for r in RULES.values())
+            ) from None
         out[code] = _severity(value, f"{where} rules.{key}")
     return out
 
@@ -194,8 +203,10 @@ def parse_config(data: Mapping[str, Any], path: Path | None = None) -> Config:
     sections_ = _load_sections()
     for key in data:
         if key not in TOP_KEYS and key not in sections_:
-            raise ConfigError(f"{where}: unknown key '{key}'; known keys: "
-                              + ", ".join(sorted(TOP_KEYS | set(sections_))))
+            raise ConfigError(
+                f"{where}: unknown key '{key}'; known keys: "
+                + ", ".join(sorted(TOP_KEYS | set(sections_)))
+            )
     root = path.parent if path else Path.cwd()
     sections: dict[str, Any] = {}
     for name, cls in sections_.items():
@@ -204,8 +215,10 @@ def parse_config(data: Mapping[str, Any], path: Path | None = None) -> Config:
             raise ConfigError(f"{where}: [{name}] must be a table")
         for k in ("mesh-class", "severities"):
             if k in table or k.replace("-", "_") in table:
-                raise ConfigError(f"{where} [{name}]: unknown key '{k}'; use 'rules' and "
-                                  "'overrides' with 'class' instead")
+                raise ConfigError(
+                    f"{where} [{name}]: unknown key '{k}'; use 'rules' and "
+                    "'overrides' with 'class' instead"
+                )
         sections[name] = from_mapping(cls, table, f"{where} [{name}]")
     overrides = []
     for i, ov in enumerate(data.get("overrides", [])):
@@ -214,8 +227,9 @@ def parse_config(data: Mapping[str, Any], path: Path | None = None) -> Config:
             raise ConfigError(f"{w}: each override must be a table")
         for key in ov:
             if key not in OVERRIDE_KEYS:
-                raise ConfigError(f"{w}: unknown key '{key}'; known keys: "
-                                  + ", ".join(sorted(OVERRIDE_KEYS)))
+                raise ConfigError(
+                    f"{w}: unknown key '{key}'; known keys: " + ", ".join(sorted(OVERRIDE_KEYS))
+                )
         pats = ov.get("paths")
         if isinstance(pats, str):
             pats = [pats]
@@ -226,16 +240,23 @@ def parse_config(data: Mapping[str, Any], path: Path | None = None) -> Config:
             raise ConfigError(f"{w}: 'class' must be one of {', '.join(MESH_CLASSES)}; got {cls!r}")
         check = ov.get("check", {})
         from_mapping(CheckOptions, dict(check), w)  # validate now, apply per file later
-        overrides.append(Override(tuple(pats), cls, _rules(ov.get("rules", {}), w), check,
-                                  glob_to_regex(tuple(pats))))
+        overrides.append(
+            Override(
+                tuple(pats), cls, _rules(ov.get("rules", {}), w), check, glob_to_regex(tuple(pats))
+            )
+        )
     baseline = data.get("baseline")
     if baseline is not None and not isinstance(baseline, str):
         raise ConfigError(f"{where}: 'baseline' must be a file path")
-    return Config(path=path, root=root,
-                  fail_on=_severity(data.get("fail-on", "error"), f"{where} fail-on"),
-                  baseline=(root / baseline) if baseline else None,
-                  rules=_rules(data.get("rules", {}), where), sections=sections,
-                  overrides=tuple(overrides))
+    return Config(
+        path=path,
+        root=root,
+        fail_on=_severity(data.get("fail-on", "error"), f"{where} fail-on"),
+        baseline=(root / baseline) if baseline else None,
+        rules=_rules(data.get("rules", {}), where),
+        sections=sections,
+        overrides=tuple(overrides),
+    )
 
 
 def find_config(start: str | os.PathLike | None = None) -> Path | None:

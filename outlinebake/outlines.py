@@ -26,11 +26,17 @@ from .render.renderer import RenderOptions
 from .render.verify import VerifyReport, ao_radius
 
 
-def bake_outlines(scene: Scene, extent: float, options: OutlineOptions | None = None,
-                  concave: ConcaveOptions | None = None, *, check: CheckOptions | None = None,
-                  repair: RepairOptions | None = None,
-                  wrap: WrapOptions | None = None, bakeao: BakeAOOptions | None = None
-                  ) -> Scene:
+def bake_outlines(
+    scene: Scene,
+    extent: float,
+    options: OutlineOptions | None = None,
+    concave: ConcaveOptions | None = None,
+    *,
+    check: CheckOptions | None = None,
+    repair: RepairOptions | None = None,
+    wrap: WrapOptions | None = None,
+    bakeao: BakeAOOptions | None = None,
+) -> Scene:
     """The outline of every placed mesh, in memory, with ``extent`` in scene units.
 
     Every mesh takes the first rung of the outline ladder that proves its outline
@@ -46,31 +52,44 @@ def bake_outlines(scene: Scene, extent: float, options: OutlineOptions | None = 
     ``<mesh>_ao`` meshes (``bakeao``: ``self-ao``; with Embree, see
     :func:`~outlinebake.core.bakeao.scene_self_ao`), which the renderer masks.
     """
-    opts = SceneOutlineOptions(outline=options or OutlineOptions(),
-                               concave=concave or ConcaveOptions(),
-                               repair=repair or RepairOptions(), wrap=wrap or WrapOptions(),
-                               check=check or CheckOptions(mesh_class="auto"),
-                               extent=float(extent))
+    opts = SceneOutlineOptions(
+        outline=options or OutlineOptions(),
+        concave=concave or ConcaveOptions(),
+        repair=repair or RepairOptions(),
+        wrap=wrap or WrapOptions(),
+        check=check or CheckOptions(mesh_class="auto"),
+        extent=float(extent),
+    )
     result = outline_scene(scene, opts)
     from .render.reference import has_embree, raytraced_ao
 
     if not has_embree():
         return result.outlines
-    baked = scene_self_ao(scene, result.meshes, raytraced_ao, bakeao,
-                          weld_tolerance=opts.outline.weld_tolerance)
+    baked = scene_self_ao(
+        scene, result.meshes, raytraced_ao, bakeao, weld_tolerance=opts.outline.weld_tolerance
+    )
     return with_baked_ao(scene, result.outlines, baked)
 
 
-def render_outlines(scene: Scene, render: RenderOptions | None = None,
-                    options: OutlineOptions | None = None,
-                    concave: ConcaveOptions | None = None) -> Scene:
+def render_outlines(
+    scene: Scene,
+    render: RenderOptions | None = None,
+    options: OutlineOptions | None = None,
+    concave: ConcaveOptions | None = None,
+) -> Scene:
     """:func:`bake_outlines` with the AO radius ``render`` gives ``scene`` as extent."""
     return bake_outlines(scene, ao_radius(scene, render or RenderOptions()), options, concave)
 
 
-def verify(scene: Scene, outlines: Scene | None = None, *,
-           render: RenderOptions | None = None, outline_options: OutlineOptions | None = None,
-           concave: ConcaveOptions | None = None, **kwargs) -> VerifyReport:
+def verify(
+    scene: Scene,
+    outlines: Scene | None = None,
+    *,
+    render: RenderOptions | None = None,
+    outline_options: OutlineOptions | None = None,
+    concave: ConcaveOptions | None = None,
+    **kwargs,
+) -> VerifyReport:
     """:func:`outlinebake.render.verify.verify`, the outlines baked in memory with the
     AO radius as extent when ``outlines`` is None (the report says so)."""
     render = render or RenderOptions()
@@ -80,10 +99,16 @@ def verify(scene: Scene, outlines: Scene | None = None, *,
     return _verify.verify(scene, outlines, render=render, **kwargs)
 
 
-def preview(scene: Scene, outlines: Scene | None = None, *,
-            render: RenderOptions | None = None, panels=_preview.DEFAULT_PANELS,
-            outline_options: OutlineOptions | None = None,
-            concave: ConcaveOptions | None = None, **kwargs):
+def preview(
+    scene: Scene,
+    outlines: Scene | None = None,
+    *,
+    render: RenderOptions | None = None,
+    panels=_preview.DEFAULT_PANELS,
+    outline_options: OutlineOptions | None = None,
+    concave: ConcaveOptions | None = None,
+    **kwargs,
+):
     """:func:`outlinebake.render.preview.preview`, the outlines baked in memory with the
     AO radius as extent when ``outlines`` is None and a panel needs them."""
     render = render or RenderOptions()

@@ -30,17 +30,29 @@ def _need(module: str):
         return __import__(module)
     except ImportError:
         if os.environ.get("CI", "").lower() == "true":
-            pytest.fail(f"{module} is not installed (pip install -e '.[test]'): the "
-                        "architecture is not checked")
+            pytest.fail(
+                f"{module} is not installed (pip install -e '.[test]'): the "
+                "architecture is not checked"
+            )
         pytest.skip(f"{module} is not installed")
 
 
 def test_import_contracts_are_kept():
     _need("importlinter")
     env = {**os.environ, "PYTHONPATH": str(ROOT) + os.pathsep + os.environ.get("PYTHONPATH", "")}
-    out = subprocess.run([sys.executable, "-c", "from importlinter.cli import "
-                          "lint_imports_command; lint_imports_command()", "--no-cache"],
-                         cwd=ROOT, env=env, capture_output=True, text=True, timeout=600)
+    out = subprocess.run(
+        [
+            sys.executable,
+            "-c",
+            "from importlinter.cli import lint_imports_command; lint_imports_command()",
+            "--no-cache",
+        ],
+        cwd=ROOT,
+        env=env,
+        capture_output=True,
+        text=True,
+        timeout=600,
+    )
     assert out.returncode == 0, out.stdout[-6000:] + out.stderr[-2000:]
     assert "0 broken" in out.stdout
 
@@ -117,44 +129,57 @@ def test_no_import_cycle_among_outlinebake_modules():
     assert not gone, f"these known cycles are gone, delete them from KNOWN_CYCLES: {gone}"
 
 
-#: the line budget of one function, its docstring left out (issue 15: a long function is
-#: cut into named steps unless it is one straight pipeline)
+#: the line budget of one function, its docstring left out, in lines that start a
+#: statement (issue 15: a long function is cut into named steps unless it is one
+#: straight pipeline)
 FUNCTION_LINES = 80
 
 #: functions over the budget, each one straight pipeline (``path:qualname`` -> why); an
 #: entry that is no longer over the budget, or no longer exists, fails the test
 LONG_FUNCTIONS: dict[str, str] = {
-    "outlinebake/cli/html_report.py:mesh_geometry":
-        "one short block per drawn rule code (OB001..OB012), in order, over one weld",
-    "outlinebake/core/kernels/normals.py:cluster":
-        "one compiled (numba) loop nest over the vertices; its steps share the loop's state",
-    "outlinebake/core/kernels/trees.py:triangle_rows":
-        "one compiled (numba) loop over the triangles filling the tree's rows",
-    "outlinebake/core/ladder.py:outline_ladder":
-        "the ladder itself: its rungs tried in order, each a call to a named step",
+    "outlinebake/cli/html_report.py:mesh_geometry": (
+        "one short block per drawn rule code (OB001..OB012), in order, over one weld"
+    ),
+    "outlinebake/core/kernels/normals.py:cluster": (
+        "one compiled (numba) loop nest over the vertices; its steps share the loop's state"
+    ),
+    "outlinebake/core/kernels/trees.py:triangle_rows": (
+        "one compiled (numba) loop over the triangles filling the tree's rows"
+    ),
 }
 
 
 def _function_lengths(base: Path = ROOT, package: str = "outlinebake") -> dict[str, int]:
-    """``path:qualname`` -> lines of every function in ``base/package``, docstring left
-    out."""
+    """``path:qualname`` -> lines of every function in ``base/package``: the lines on
+    which one of its statements starts (its ``def`` line included, its docstring left
+    out), so a call or a literal the formatter spreads over several lines counts once
+    and the budget does not move with the formatting."""
     import ast
+
+    def length(fn: ast.FunctionDef | ast.AsyncFunctionDef) -> int:
+        body = fn.body
+        if (
+            body
+            and isinstance(body[0], ast.Expr)
+            and isinstance(body[0].value, ast.Constant)
+            and isinstance(body[0].value.value, str)
+        ):
+            body = body[1:]
+        starts = {fn.lineno}
+        for stmt in body:
+            starts.update(n.lineno for n in ast.walk(stmt) if isinstance(n, ast.stmt))
+        return len(starts)
 
     out: dict[str, int] = {}
     for path in sorted((base / package).rglob("*.py")):
         rel = path.relative_to(base).as_posix()
 
-        def visit(node: ast.AST, prefix: str) -> None:
+        def visit(node: ast.AST, prefix: str, rel: str = rel) -> None:
             for child in ast.iter_child_nodes(node):
                 if isinstance(child, (ast.FunctionDef, ast.AsyncFunctionDef, ast.ClassDef)):
                     name = prefix + child.name
                     if not isinstance(child, ast.ClassDef):
-                        lines = child.end_lineno - child.lineno + 1
-                        doc = child.body[0] if child.body else None
-                        if isinstance(doc, ast.Expr) and isinstance(doc.value, ast.Constant) \
-                                and isinstance(doc.value.value, str):
-                            lines -= doc.end_lineno - doc.lineno + 1
-                        out[f"{rel}:{name}"] = lines
+                        out[f"{rel}:{name}"] = length(child)
                     visit(child, name + ".")
 
         visit(ast.parse(path.read_text(encoding="utf-8")), "")
@@ -164,8 +189,10 @@ def _function_lengths(base: Path = ROOT, package: str = "outlinebake") -> dict[s
 def test_no_function_over_the_line_budget():
     lengths = _function_lengths()
     over = {k: n for k, n in lengths.items() if n > FUNCTION_LINES and k not in LONG_FUNCTIONS}
-    assert not over, (f"functions over {FUNCTION_LINES} lines (docstring left out): cut them "
-                      f"into named steps, or list a straight pipeline in LONG_FUNCTIONS: {over}")
+    assert not over, (
+        f"functions over {FUNCTION_LINES} lines (docstring left out): cut them "
+        f"into named steps, or list a straight pipeline in LONG_FUNCTIONS: {over}"
+    )
     stale = {k for k in LONG_FUNCTIONS if lengths.get(k, 0) <= FUNCTION_LINES}
     assert not stale, f"LONG_FUNCTIONS entries within the budget or gone; delete them: {stale}"
 
@@ -174,6 +201,11 @@ def test_the_line_budget_counts_what_it_should(tmp_path):
     (tmp_path / "pkg").mkdir()
     (tmp_path / "pkg" / "m.py").write_text(
         'def f():\n    """doc\n    doc"""\n    def g():\n        return 1\n    return g\n\n\n'
-        'class C:\n    def h(self):\n        x = 1\n        return x\n')
-    assert _function_lengths(tmp_path, "pkg") == {"pkg/m.py:f": 4, "pkg/m.py:f.g": 2,
-                                                  "pkg/m.py:C.h": 3}
+        "class C:\n    def h(self):\n        x = call(\n            1,\n            2,\n"
+        "        )\n        return x\n"
+    )
+    assert _function_lengths(tmp_path, "pkg") == {
+        "pkg/m.py:f": 4,
+        "pkg/m.py:f.g": 2,
+        "pkg/m.py:C.h": 3,
+    }

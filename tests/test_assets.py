@@ -1,4 +1,5 @@
-"""The real assets beside the project: each broken one flagged with its code, each closed one clean."""
+"""The real assets beside the project: each broken one flagged with its code, each closed
+one clean."""
 
 from __future__ import annotations
 
@@ -52,6 +53,7 @@ def test_closed_assets_are_clean(rel):
 
 def test_left_handed_mesh_is_clean_only_because_orientation_is_honoured():
     from outlinebake.io import read_scene
+
     scene = read_scene(asset("e_openusd_lefthanded_mesh/lefthandedMesh.usda"))
     assert scene.meshes[0].metadata["orientation"] == "leftHanded"
 

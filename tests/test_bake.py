@@ -37,17 +37,18 @@ def _in_tmp(tmp_path, monkeypatch):
 
 # ------------------------------------------------------------------ a glTF validity check
 
+
 def parse_glb(data: bytes) -> tuple[dict, bytes]:
     magic, version, length = struct.unpack_from("<4sII", data, 0)
     assert magic == b"glTF" and version == 2 and length == len(data)
     jlen, jtype = struct.unpack_from("<I4s", data, 12)
     assert jtype == b"JSON" and jlen % 4 == 0
-    doc = json.loads(data[20:20 + jlen])
+    doc = json.loads(data[20 : 20 + jlen])
     binary = b""
     if 20 + jlen < len(data):
         blen, btype = struct.unpack_from("<I4s", data, 20 + jlen)
         assert btype == b"BIN\0" and blen % 4 == 0
-        binary = data[28 + jlen:28 + jlen + blen]
+        binary = data[28 + jlen : 28 + jlen + blen]
     return doc, binary
 
 
@@ -101,6 +102,7 @@ def _world(scene: Scene) -> dict[str, np.ndarray]:
 
 # ------------------------------------------------------------------ real assets
 
+
 @pytest.mark.parametrize("rel", CLOSED_ASSETS, ids=[c.split("/")[0] for c in CLOSED_ASSETS])
 def test_real_assets_bake_and_load_back(tmp_path, rel):
     src_dir = asset(rel).parent
@@ -110,8 +112,10 @@ def test_real_assets_bake_and_load_back(tmp_path, rel):
     run = bake([source], out_dir=tmp_path / "out", cache_dir=tmp_path / "cache")
     (result,) = run.results
     assert result.status == "built", result.error
-    glb, usd = (tmp_path / "out" / f"{sidecar_stem(source)}.outline.glb",
-                tmp_path / "out" / f"{sidecar_stem(source)}.outline.usda")
+    glb, usd = (
+        tmp_path / "out" / f"{sidecar_stem(source)}.outline.glb",
+        tmp_path / "out" / f"{sidecar_stem(source)}.outline.usda",
+    )
     assert glb.is_file() and usd.is_file()
     validate_gltf(*parse_glb(glb.read_bytes()))
     src_scene = read_scene(source)
@@ -135,6 +139,7 @@ def test_real_assets_bake_and_load_back(tmp_path, rel):
     assert prov["source"]["name"] == source.name and len(prov["source"]["sha256"]) == 64
     assert all("outlinebake" in m["extras"] for m in doc["meshes"])
     from pxr import Usd
+
     stage = Usd.Stage.Open(str(usd))
     assert any(p.GetTypeName() == "Mesh" for p in stage.TraverseAll())  # under overs
 
@@ -145,10 +150,12 @@ def test_an_outline_that_does_not_enclose_fails_the_asset_and_writes_nothing(tmp
     written; by default the mesh takes the wrap and says why."""
     from outlinebake.bake import BakeOptions
     from outlinebake.core.outline import OutlineOptions
+
     src = tmp_path / "tetra.glb"
     write_scene(src, Scene.single(tetra_mesh("tetra")))
-    (r,) = bake([src], outline_options=OutlineOptions(offset="paper"),
-                bake_options=BakeOptions(strict=True)).results
+    (r,) = bake(
+        [src], outline_options=OutlineOptions(offset="paper"), bake_options=BakeOptions(strict=True)
+    ).results
     assert r.status == "failed" and "does not enclose" in r.error
     assert not list(tmp_path.glob("*.outline.*"))
     (r,) = bake([src], outline_options=OutlineOptions(offset="paper")).results
@@ -162,9 +169,13 @@ def test_instancing_is_kept(tmp_path):
     t = np.eye(4)
     t[:3, 3] = [3, 0, 0]
     src = tmp_path / "yard.glb"
-    write_scene(src, Scene((cube_mesh("crate"),), (Node("/yard", np.eye(4)),
-                                                   Node("/yard/a", np.eye(4), 0),
-                                                   Node("/yard/b", t, 0))))
+    write_scene(
+        src,
+        Scene(
+            (cube_mesh("crate"),),
+            (Node("/yard", np.eye(4)), Node("/yard/a", np.eye(4), 0), Node("/yard/b", t, 0)),
+        ),
+    )
     (r,) = bake([src], cache_dir=tmp_path / "c").results
     assert r.status == "built" and r.meshes[0]["nodes"] == 2
     doc, _ = parse_glb((tmp_path / "yard.outline.glb").read_bytes())
@@ -184,9 +195,11 @@ def _examples(tmp_path):
 
 
 def _tree_bytes(folder) -> dict[str, bytes]:
-    return {p.relative_to(folder).as_posix(): p.read_bytes()
-            for p in sorted(folder.rglob("*")) if p.is_file() and ".outlinebake-cache" not in
-            p.as_posix()}
+    return {
+        p.relative_to(folder).as_posix(): p.read_bytes()
+        for p in sorted(folder.rglob("*"))
+        if p.is_file() and ".outlinebake-cache" not in p.as_posix()
+    }
 
 
 def test_byte_identical_with_one_and_two_workers_and_cached_rerun(tmp_path):
@@ -210,8 +223,12 @@ def test_status_is_an_enum_and_the_report_writes_its_string(tmp_path):
     assert run.results[0].status is bake_mod.AssetStatus.BUILT
     doc = json.loads(json.dumps(run.to_dict()))
     assert doc["assets"][0]["status"] == "built" and doc["summary"]["built"] == 1
-    assert [k for k in doc["summary"] if k in {s.value for s in bake_mod.AssetStatus}] == \
-        ["built", "cached", "failed", "planned"]
+    assert [k for k in doc["summary"] if k in {s.value for s in bake_mod.AssetStatus}] == [
+        "built",
+        "cached",
+        "failed",
+        "planned",
+    ]
     assert f"{bake([src]).results[0].status}" == "cached"
 
 
@@ -223,6 +240,7 @@ def test_changed_source_or_options_rebuild(tmp_path):
     write_scene(src, Scene.single(cube_mesh("c", size=2)))
     assert bake([src]).results[0].status == "built"
     from outlinebake.core.outline import OutlineOptions
+
     assert bake([src], outline_options=OutlineOptions(extent=0.2)).results[0].status == "built"
     (tmp_path / "c.outline.glb").unlink()
     assert bake([src], outline_options=OutlineOptions(extent=0.2)).results[0].status == "built"
@@ -234,8 +252,9 @@ def test_failing_asset_does_not_stop_the_others(tmp_path, capsys):
     holed = cube_mesh("holed")
     write_scene(tmp_path / "holed.glb", Scene.single(holed.replace(faces=holed.faces[1:])))
     (tmp_path / "junk.glb").write_bytes(b"junk" * 10)
-    code = main(["bake", str(tmp_path), "-j", "1", "--strict", "--report",
-                 str(tmp_path / "r.json")])
+    code = main(
+        ["bake", str(tmp_path), "-j", "1", "--strict", "--report", str(tmp_path / "r.json")]
+    )
     assert code == 1
     report = json.loads((tmp_path / "r.json").read_text())
     by = {r["source"].rsplit("/", 1)[-1]: r for r in report["assets"]}
@@ -249,8 +268,9 @@ def test_failing_asset_does_not_stop_the_others(tmp_path, capsys):
     assert main(["bake", str(tmp_path / "holed.glb"), "--strict", "--repair", "-j", "1"]) == 0
     capsys.readouterr()
     # by default the holed mesh is repaired and only the unreadable file fails
-    code = main(["bake", str(tmp_path), "-j", "1", "--force", "--report",
-                 str(tmp_path / "r2.json")])
+    code = main(
+        ["bake", str(tmp_path), "-j", "1", "--force", "--report", str(tmp_path / "r2.json")]
+    )
     assert code == 1
     report = json.loads((tmp_path / "r2.json").read_text())
     by = {r["source"].rsplit("/", 1)[-1]: r for r in report["assets"]}
@@ -284,8 +304,7 @@ def test_unwritable_output_is_a_clear_failure(tmp_path):
     blocker.write_text("a file where the output folder should be")
     (r,) = bake([src], out_dir=blocker, cache_dir=tmp_path / "cache").results
     assert r.status == "failed" and r.error
-    assert not list((tmp_path / "cache").glob("*.json")) if (tmp_path / "cache").exists() \
-        else True
+    assert not list((tmp_path / "cache").glob("*.json")) if (tmp_path / "cache").exists() else True
 
 
 def test_disk_full_leaves_nothing_half_written(tmp_path):
@@ -330,10 +349,12 @@ def test_interrupted_run_leaves_no_partial_files_and_resumes(tmp_path):
     real = bake_mod._write_outputs
     seen = []
     with pytest.MonkeyPatch.context() as mp:
+
         def interrupt(job, *a, **k):
             seen.append(job.source)
             if len(seen) == 2:  # Ctrl-C in the middle of the second asset's first write
                 import outlinebake.io.gltf_write as gw
+
                 mp.setattr(gw, "write_gltf", _raise_interrupt)
             return real(job, *a, **k)
 
@@ -354,11 +375,13 @@ def _raise_interrupt(path, *a, **k):
 
 def test_dask_local_cluster_gives_the_same_bytes(tmp_path):
     import distributed
+
     work = _examples(tmp_path)
     local = bake([work], out_dir=tmp_path / "local", workers=1)
     assert not local.failed
-    with distributed.LocalCluster(n_workers=2, threads_per_worker=1, processes=True,
-                                  dashboard_address=None) as cluster:
+    with distributed.LocalCluster(
+        n_workers=2, threads_per_worker=1, processes=True, dashboard_address=None
+    ) as cluster:
         remote = bake([work], out_dir=tmp_path / "dask", scheduler=cluster.scheduler_address)
     assert not remote.failed, [r.error for r in remote.failed]
     assert _tree_bytes(tmp_path / "local") == _tree_bytes(tmp_path / "dask")
@@ -374,7 +397,11 @@ def test_bake_keeps_freed_memory_unless_told_not_to(setting):
     glibc = platform.system() == "Linux" and platform.libc_ver()[0] == "glibc"
     expected = setting == "1" and glibc
     code = "from outlinebake.bake import keep_freed_memory as k; print(k(), k())"
-    out = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True,
-                         env={**os.environ, "OUTLINEBAKE_KEEP_FREED_MEMORY": setting},
-                         check=True).stdout.split()
+    out = subprocess.run(
+        [sys.executable, "-c", code],
+        capture_output=True,
+        text=True,
+        env={**os.environ, "OUTLINEBAKE_KEEP_FREED_MEMORY": setting},
+        check=True,
+    ).stdout.split()
     assert out == [str(expected)] * 2

@@ -40,8 +40,9 @@ def _accessor(doc: dict, binary: bytes, index: int) -> np.ndarray:
     view = doc["bufferViews"][acc["bufferView"]]
     width = {"SCALAR": 1, "VEC2": 2, "VEC3": 3, "VEC4": 4}[acc["type"]]
     dtype = {5126: np.float32, 5125: np.uint32}[acc["componentType"]]
-    return np.frombuffer(binary, dtype, acc["count"] * width,
-                         view["byteOffset"]).reshape(acc["count"], width)
+    return np.frombuffer(binary, dtype, acc["count"] * width, view["byteOffset"]).reshape(
+        acc["count"], width
+    )
 
 
 def _gltf_mesh(doc: dict, name: str) -> dict:
@@ -56,6 +57,7 @@ def _fake_trace(calls):
     def trace(vertices, faces, points, normals, *, radius, samples, seed):
         calls.append((len(vertices), len(points), radius, samples, seed))
         return np.clip(0.5 + 0.5 * normals[:, 1], 0.0, 1.0)
+
     return trace
 
 
@@ -83,7 +85,9 @@ def test_bake_mesh_ao_calls_the_tracer_once_and_checks_what_it_returns():
     assert mesh.name == "L_ao" and mesh.attributes["COLOR_0"].shape == (12, 3)
     assert np.all(mesh.attributes["COLOR_0"][:, 0] == ao.ao)
     assert mesh.metadata["extras"]["outlinebake"] == {
-        "source_mesh": "L", "baked_ao": {"samples": 8, "seed": 3, "radius": 0.25}}
+        "source_mesh": "L",
+        "baked_ao": {"samples": 8, "seed": 3, "radius": 0.25},
+    }
     with pytest.raises(InputError, match="outside"):
         bake_mesh_ao(l_block(), 0.25, lambda *a, **k: np.full(12, 1.5))
     with pytest.raises(InputError, match="returned 3 values"):
@@ -97,23 +101,33 @@ def test_bake_mesh_ao_calls_the_tracer_once_and_checks_what_it_returns():
 
 def test_cache_key_has_the_ao_options_where_they_bake_anything():
     off = BakeAOOptions(self_ao="off")
-    job = bake_mod.AssetJob("x.glb", (), bake_mod.BakeOptions(), bake_mod.OutlineOptions(),
-                            bakeao=off)
+    job = bake_mod.AssetJob(
+        "x.glb", (), bake_mod.BakeOptions(), bake_mod.OutlineOptions(), bakeao=off
+    )
     check = job.check
     assert "bakeao" not in bake_mod._options_dict(job, check)
     auto = bake_mod.AssetJob("x.glb", (), job.bake, job.outline)
     assert bake_mod._options_dict(auto, check)["bakeao"]["self_ao"] == "auto"
-    baked = bake_mod.AssetJob("x.glb", (), job.bake, job.outline, concave=BAKE,
-                              bakeao=BakeAOOptions(samples=16, self_ao="off"))
+    baked = bake_mod.AssetJob(
+        "x.glb",
+        (),
+        job.bake,
+        job.outline,
+        concave=BAKE,
+        bakeao=BakeAOOptions(samples=16, self_ao="off"),
+    )
     opts = bake_mod._options_dict(baked, check)
-    assert opts["bakeao"] == {"samples": 16, "seed": 0, "self_ao": "off",
-                              "self_ao_below": 0.9} and opts["concave"]["concave"] == "bake"
+    assert (
+        opts["bakeao"] == {"samples": 16, "seed": 0, "self_ao": "off", "self_ao_below": 0.9}
+        and opts["concave"]["concave"] == "bake"
+    )
 
 
 def test_without_a_ray_engine_the_asset_fails_naming_the_extra(tmp_path, monkeypatch):
     import outlinebake.render.reference as reference
+
     monkeypatch.setattr(reference, "has_embree", lambda: False)
-    monkeypatch.setitem(sys.modules, "rtree", None)        # import rtree -> ImportError
+    monkeypatch.setitem(sys.modules, "rtree", None)  # import rtree -> ImportError
     src = tmp_path / "L.glb"
     write_scene(src, Scene.single(l_block()))
     (r,) = bake([src], concave_options=BAKE).results
@@ -159,12 +173,18 @@ def test_gltf_side_car_holds_the_outline_and_the_ao_mesh(baked_l):
     src = _fine_l_block()
     assert len(pos) == len(np.unique(src.vertices, axis=0))
     # lower in the concave crease (x = z = 1, between the caps) than at the convex corners
-    crease = (np.abs(pos[:, 0] - 1) < 1e-6) & (np.abs(pos[:, 2] - 1) < 1e-6) \
-        & (pos[:, 1] > 1e-6) & (pos[:, 1] < 1 - 1e-6)
-    corners = np.array([[x, y, z] for x, z in [(0, 0), (2, 0), (2, 1), (1, 2), (0, 2)]
-                        for y in (0, 1)], np.float64)
-    at_corner = np.array([np.flatnonzero(np.all(np.abs(pos - c) < 1e-6, axis=1))[0]
-                          for c in corners])
+    crease = (
+        (np.abs(pos[:, 0] - 1) < 1e-6)
+        & (np.abs(pos[:, 2] - 1) < 1e-6)
+        & (pos[:, 1] > 1e-6)
+        & (pos[:, 1] < 1 - 1e-6)
+    )
+    corners = np.array(
+        [[x, y, z] for x, z in [(0, 0), (2, 0), (2, 1), (1, 2), (0, 2)] for y in (0, 1)], np.float64
+    )
+    at_corner = np.array(
+        [np.flatnonzero(np.all(np.abs(pos - c) < 1e-6, axis=1))[0] for c in corners]
+    )
     assert crease.sum() >= 3
     assert ao[crease].max() < 0.8
     assert ao[at_corner].min() > 0.95
@@ -221,9 +241,17 @@ def test_instanced_mesh_is_baked_once(tmp_path):
     from pxr import Usd, UsdGeom
 
     src = tmp_path / "yard.glb"
-    write_scene(src, Scene((l_block("L"),), (Node("/yard", np.eye(4)),
-                                              Node("/yard/a", np.eye(4), 0),
-                                              Node("/yard/b", translation((4, 0, 0)), 0))))
+    write_scene(
+        src,
+        Scene(
+            (l_block("L"),),
+            (
+                Node("/yard", np.eye(4)),
+                Node("/yard/a", np.eye(4), 0),
+                Node("/yard/b", translation((4, 0, 0)), 0),
+            ),
+        ),
+    )
     (r,) = bake([src], concave_options=BAKE).results
     assert r.status == "built", r.error
     assert len(r.meshes) == 1 and r.meshes[0]["nodes"] == 2
@@ -239,9 +267,9 @@ def test_instanced_mesh_is_baked_once(tmp_path):
     pa, pb = (UsdGeom.PrimvarsAPI(p).GetPrimvar("ambientOcclusion") for p in (a, b))
     assert pa.GetInterpolation() == "vertex" and list(pa.Get()) == list(pb.Get())
     from test_usd_sidecar import _compliance_problems
+
     assert _compliance_problems(tmp_path / "yard.outline.usda") == []
-    world_b = np.array(UsdGeom.Xformable(b).ComputeLocalToWorldTransform(
-        Usd.TimeCode.Default())).T
+    world_b = np.array(UsdGeom.Xformable(b).ComputeLocalToWorldTransform(Usd.TimeCode.Default())).T
     np.testing.assert_allclose(world_b[:3, 3], [4, 0, 0])
 
 
@@ -261,16 +289,21 @@ def test_usd_source_gets_an_ao_sibling_override(tmp_path):
     outline = next(p for n, p in meshes.items() if n.endswith("_outline"))
     assert ao.GetParent() == outline.GetParent()
     cache = UsdGeom.XformCache()
-    np.testing.assert_allclose(np.array(cache.GetLocalToWorldTransform(ao)),
-                               np.array(cache.GetLocalToWorldTransform(outline)))
+    np.testing.assert_allclose(
+        np.array(cache.GetLocalToWorldTransform(ao)),
+        np.array(cache.GetLocalToWorldTransform(outline)),
+    )
     pv = UsdGeom.PrimvarsAPI(ao).GetPrimvar("ambientOcclusion")
     assert pv.GetInterpolation() == "vertex"
     assert len(pv.Get()) == len(UsdGeom.Mesh(ao).GetPointsAttr().Get()) == 12
 
 
 def _tree(folder) -> dict[str, bytes]:
-    return {p.relative_to(folder).as_posix(): p.read_bytes()
-            for p in sorted(folder.rglob("*")) if p.is_file()}
+    return {
+        p.relative_to(folder).as_posix(): p.read_bytes()
+        for p in sorted(folder.rglob("*"))
+        if p.is_file()
+    }
 
 
 def test_bake_mode_is_byte_identical_across_runs_and_workers(tmp_path):

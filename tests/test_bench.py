@@ -22,8 +22,13 @@ def test_sweeps_parse_and_plan():
         with pytest.raises(InputError):
             parse_sweep(bad)
     sweeps = [("offset", ["paper", "miter"]), ("samples", [4, 8])]
-    assert plan_points(sweeps) == [{}, {"offset": "paper"}, {"offset": "miter"},
-                                   {"samples": 4}, {"samples": 8}]
+    assert plan_points(sweeps) == [
+        {},
+        {"offset": "paper"},
+        {"offset": "miter"},
+        {"samples": 4},
+        {"samples": 8},
+    ]
     assert len(plan_points(sweeps, grid=True)) == 4
 
 
@@ -35,15 +40,34 @@ def test_pareto_front():
 
 def test_bench_writes_table_csv_json_and_plot(tmp_path, capsys):
     out = tmp_path / "bench"
-    args = ["bench", "builtin:boxes_on_floor", "builtin:box_room", "--sweep",
-            "concave=ignore,split", "--sweep", "counting=zpass", "--size", "160x112",
-            "--repeat", "2", "--reference-samples", "8", "-o", str(out), "--no-config"]
+    args = [
+        "bench",
+        "builtin:boxes_on_floor",
+        "builtin:box_room",
+        "--sweep",
+        "concave=ignore,split",
+        "--sweep",
+        "counting=zpass",
+        "--size",
+        "160x112",
+        "--repeat",
+        "2",
+        "--reference-samples",
+        "8",
+        "-o",
+        str(out),
+        "--no-config",
+    ]
     assert main(args) == 0
     printed = capsys.readouterr().out
     assert "| scene | point |" in printed and "least OdSSAO time" in printed
     assert "| OdSSAO + blur avg ms |" in printed and "frame/full with blur" in printed
-    assert {p.name for p in out.iterdir()} >= {"results.csv", "results.json", "results.md",
-                                                "pareto.png"}
+    assert {p.name for p in out.iterdir()} >= {
+        "results.csv",
+        "results.json",
+        "results.md",
+        "pareto.png",
+    }
     rows = list(csv.DictReader((out / "results.csv").open()))
     data = json.loads((out / "results.json").read_text())
     # concave=split is the default: measured once per scene, not twice

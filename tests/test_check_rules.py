@@ -6,8 +6,14 @@ import numpy as np
 import pytest
 from conftest import cube_mesh, tetra_mesh
 
-from outlinebake.core.check import (RULES, CheckOptions, Severity, check_mesh, check_scene,
-                                    with_severities)
+from outlinebake.core.check import (
+    RULES,
+    CheckOptions,
+    Severity,
+    check_mesh,
+    check_scene,
+    with_severities,
+)
 from outlinebake.core.mesh import Mesh, Node, Scene
 
 
@@ -28,8 +34,11 @@ def joined(*meshes: Mesh) -> Mesh:
     return Mesh("joined", np.concatenate(verts), np.concatenate(faces))
 
 
-@pytest.mark.parametrize("mesh", [cube_mesh(), tetra_mesh(), translated(cube_mesh(), [1e7, 0, 0]),
-                                  cube_mesh(size=1e-6)], ids=["cube", "tetra", "far", "tiny"])
+@pytest.mark.parametrize(
+    "mesh",
+    [cube_mesh(), tetra_mesh(), translated(cube_mesh(), [1e7, 0, 0]), cube_mesh(size=1e-6)],
+    ids=["cube", "tetra", "far", "tiny"],
+)
 def test_clean_meshes_have_no_findings(mesh):
     report = check_mesh(mesh, CheckOptions(self_intersections=True))
     assert report.findings == ()
@@ -138,8 +147,7 @@ def test_zero_volume():
 
 def test_disconnected_components(cube):
     report = check_mesh(joined(cube, translated(cube, [3, 0, 0])))
-    assert [(f.code, f.count, f.severity) for f in report.findings] == [
-        ("OB012", 2, Severity.INFO)]
+    assert [(f.code, f.count, f.severity) for f in report.findings] == [("OB012", 2, Severity.INFO)]
 
 
 def test_severity_overrides_and_off(cube):
@@ -179,6 +187,7 @@ def test_check_scene_checks_shared_meshes_once(cube):
 
 def test_every_rule_is_documented():
     from conftest import ROOT
+
     text = (ROOT / "docs" / "rules.md").read_text()
     for rule in RULES.values():
         assert f"## {rule.code} {rule.name}" in text
@@ -229,10 +238,15 @@ def test_the_compiled_clean_path_agrees_with_the_rule_set(monkeypatch):
     cap = trimesh.creation.capsule(height=1.0, radius=0.3)
     inward = cube_mesh()
     inward = Mesh("room", inward.vertices, inward.faces[:, ::-1])
-    cases = [(cube_mesh(), "object"), (Mesh("ico", ico.vertices, ico.faces), "object"),
-             (Mesh("capsule", cap.vertices, cap.faces), "auto"), (inward, "room"),
-             (inward, "auto"), (inward, "object"),  # the last: OB005, not proved clean
-             (Mesh("open", cube_mesh().vertices, cube_mesh().faces[1:]), "object")]
+    cases = [
+        (cube_mesh(), "object"),
+        (Mesh("ico", ico.vertices, ico.faces), "object"),
+        (Mesh("capsule", cap.vertices, cap.faces), "auto"),
+        (inward, "room"),
+        (inward, "auto"),
+        (inward, "object"),  # the last: OB005, not proved clean
+        (Mesh("open", cube_mesh().vertices, cube_mesh().faces[1:]), "object"),
+    ]
     for mesh, cls in cases:
         opts = CheckOptions(mesh_class=cls)
         monkeypatch.setattr(chk, "COMPILED_PROOF_FACES", 0)  # small meshes take it too

@@ -80,8 +80,9 @@ def test_findings_exit_1_and_exit_zero(work, capsys):
 def test_fail_on_and_rule_override(work, capsys):
     p = _write(work / "holed.obj", _holed())
     assert main(["check", str(p), "--rule", "OB001=warning"]) == 0
-    assert main(["check", str(p), "--rule", "open-boundary-edge=warning",
-                 "--fail-on", "warning"]) == 1
+    assert (
+        main(["check", str(p), "--rule", "open-boundary-edge=warning", "--fail-on", "warning"]) == 1
+    )
     assert main(["check", str(p), "--rule", "OB999=off"]) == 2
     capsys.readouterr()
 
@@ -125,8 +126,10 @@ def test_bad_input_is_one_line_without_traceback(work, capsys):
     v = cube_mesh().vertices.copy()
     v[0] = np.nan
     p = work / "nan.obj"
-    p.write_text("".join(f"v {x} {y} {z}\n" for x, y, z in v)
-                 + "".join(f"f {a + 1} {b + 1} {c + 1}\n" for a, b, c in cube_mesh().faces))
+    p.write_text(
+        "".join(f"v {x} {y} {z}\n" for x, y, z in v)
+        + "".join(f"f {a + 1} {b + 1} {c + 1}\n" for a, b, c in cube_mesh().faces)
+    )
     junk = work / "junk.glb"
     junk.write_bytes(b"garbage" * 20)
     good = _write(work / "good.glb", cube_mesh())
@@ -158,7 +161,8 @@ def test_config_overrides_rooms_and_unknown_keys(work, capsys):
     _write(work / "hall.glb", inward)
     (work / "pyproject.toml").write_text(
         '[project]\nname = "game"\n\n[tool.outlinebake]\n'
-        '[[tool.outlinebake.overrides]]\npaths = ["rooms/**"]\nclass = "room"\n')
+        '[[tool.outlinebake.overrides]]\npaths = ["rooms/**"]\nclass = "room"\n'
+    )
     code, doc = run_json(capsys, "check", ".")
     by = {f["path"]: f for f in doc["files"]}
     assert by["rooms/hall.glb"]["meshes"][0]["findings"] == []
@@ -177,7 +181,8 @@ def test_config_overrides_rooms_and_unknown_keys(work, capsys):
 def test_config_check_options_and_rules(work, capsys):
     _write(work / "holed.glb", _holed())
     (work / "outlinebake.toml").write_text(
-        'fail-on = "warning"\n[rules]\nopen-boundary-edge = "info"\n[check]\nmax-locations = 1\n')
+        'fail-on = "warning"\n[rules]\nopen-boundary-edge = "info"\n[check]\nmax-locations = 1\n'
+    )
     code, doc = run_json(capsys, "check", "holed.glb")
     (finding,) = doc["files"][0]["meshes"][0]["findings"]
     assert finding["severity"] == "info" and len(finding["locations"]) == 1
@@ -226,8 +231,10 @@ def test_repair_in_place_keeps_a_backup(work, capsys):
 
 def test_repair_refusal_is_exit_1_and_writes_nothing(work, capsys):
     src = _write(work / "holed.obj", _holed())
-    assert main(["repair", str(src), "-o", "out.obj", "--max-deviation", "1e-9",
-                 "--no-fill-holes"]) == 1
+    assert (
+        main(["repair", str(src), "-o", "out.obj", "--max-deviation", "1e-9", "--no-fill-holes"])
+        == 1
+    )
     assert not (work / "out.obj").exists()
     assert "not repaired" in capsys.readouterr().out
 
@@ -253,21 +260,31 @@ def test_examples_folder_is_clean(capsys, monkeypatch):
 def test_quick_start_bake_of_the_examples(tmp_path, capsys, monkeypatch):
     monkeypatch.chdir(ROOT)  # the repository's pyproject marks examples/assets/rooms as rooms
     out = tmp_path / "outlines"
-    code = main(["bake", "examples/", "-o", str(out), "-j", "1", "--cache-dir",
-                 str(tmp_path / "cache")])
+    code = main(
+        ["bake", "examples/", "-o", str(out), "-j", "1", "--cache-dir", str(tmp_path / "cache")]
+    )
     assert code == 0, capsys.readouterr().out
     names = sorted(p.relative_to(out).as_posix() for p in out.rglob("*.outline.*"))
-    assert names == ["assets/Box.outline.glb", "assets/Box.outline.usda",
-                     "assets/rooms/hall.outline.glb", "assets/rooms/hall.outline.usda",
-                     "assets/spot.outline.glb", "assets/spot.outline.usda",
-                     "scenes/corridor.outline.glb", "scenes/corridor.outline.usda",
-                     "scenes/desert_city.outline.glb", "scenes/desert_city.outline.usda",
-                     "scenes/temple.outline.glb", "scenes/temple.outline.usda"]
+    assert names == [
+        "assets/Box.outline.glb",
+        "assets/Box.outline.usda",
+        "assets/rooms/hall.outline.glb",
+        "assets/rooms/hall.outline.usda",
+        "assets/spot.outline.glb",
+        "assets/spot.outline.usda",
+        "scenes/corridor.outline.glb",
+        "scenes/corridor.outline.usda",
+        "scenes/desert_city.outline.glb",
+        "scenes/desert_city.outline.usda",
+        "scenes/temple.outline.glb",
+        "scenes/temple.outline.usda",
+    ]
 
 
 def test_real_assets_through_the_cli(work, capsys):
-    code, doc = run_json(capsys, "check", str(asset("d_trimesh_soup/soup.stl")),
-                         str(asset("c_spot_cow/spot.obj")))
+    code, doc = run_json(
+        capsys, "check", str(asset("d_trimesh_soup/soup.stl")), str(asset("c_spot_cow/spot.obj"))
+    )
     assert code == 1
     by = {f["path"].rsplit("/", 1)[-1]: f for f in doc["files"]}
     assert by["spot.obj"]["meshes"][0]["findings"] == []
@@ -278,12 +295,21 @@ def test_installed_console_script(tmp_path):
     assert shutil.which("outlinebake"), "pip install . puts the outlinebake script on PATH"
     p = _write(tmp_path / "holed.glb", _holed())
     env = {**os.environ, "NO_COLOR": "1"}
-    res = subprocess.run(["outlinebake", "check", str(p), "--format", "json"],
-                         capture_output=True, text=True, env=env, cwd=tmp_path)
+    res = subprocess.run(
+        ["outlinebake", "check", str(p), "--format", "json"],
+        capture_output=True,
+        text=True,
+        env=env,
+        cwd=tmp_path,
+    )
     assert res.returncode == 1, res.stderr
     assert json.loads(res.stdout)["files"][0]["meshes"][0]["findings"][0]["code"] == "OB001"
-    res = subprocess.run([sys.executable, "-m", "outlinebake", "--version"], capture_output=True,
-                         text=True, cwd=tmp_path)
+    res = subprocess.run(
+        [sys.executable, "-m", "outlinebake", "--version"],
+        capture_output=True,
+        text=True,
+        cwd=tmp_path,
+    )
     assert res.returncode == 0 and __version__ in res.stdout
 
 

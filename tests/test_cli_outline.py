@@ -32,8 +32,12 @@ def test_outline_command_paper_offsets(tmp_path, capsys):
     src = tmp_path / "cube.obj"
     write_scene(src, Scene.single(cube_mesh()))
     out = tmp_path / "o.glb"
-    assert main(["outline", str(src), "-o", str(out), "--extent", "0.1", "--offset", "paper",
-                 "--json"]) == 0
+    assert (
+        main(
+            ["outline", str(src), "-o", str(out), "--extent", "0.1", "--offset", "paper", "--json"]
+        )
+        == 0
+    )
     (rep,) = json.loads(capsys.readouterr().out)["meshes"]
     assert abs(rep["min_clearance"] - 1 / np.sqrt(3)) < 1e-6
 
@@ -49,6 +53,7 @@ def test_normals_command_writes_unit_normals_shared_by_split_vertices(tmp_path, 
     (row,) = json.loads(capsys.readouterr().out)["meshes"]
     assert row["vertices"] == 36 and row["welded_vertices"] == 8
     from test_bake import parse_glb
+
     doc, binary = parse_glb(out.read_bytes())
     attrs = doc["meshes"][0]["primitives"][0]["attributes"]
     assert set(attrs) == {"POSITION", "NORMAL", "_OUTLINE_OFFSET"}
@@ -56,8 +61,9 @@ def test_normals_command_writes_unit_normals_shared_by_split_vertices(tmp_path, 
     def accessor(i):
         acc = doc["accessors"][i]
         view = doc["bufferViews"][acc["bufferView"]]
-        return np.frombuffer(binary, np.float32, acc["count"] * 3,
-                             view["byteOffset"]).reshape(-1, 3)
+        return np.frombuffer(binary, np.float32, acc["count"] * 3, view["byteOffset"]).reshape(
+            -1, 3
+        )
 
     pos, n, off = (accessor(attrs[k]) for k in ("POSITION", "NORMAL", "_OUTLINE_OFFSET"))
     np.testing.assert_allclose(np.linalg.norm(n, axis=1), 1, atol=1e-6)

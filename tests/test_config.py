@@ -28,27 +28,33 @@ def test_found_upwards_and_pyproject_without_table_is_skipped(tmp_path, monkeypa
     assert load_config().fail_on is Severity.INFO
 
 
-@pytest.mark.parametrize("data,key", [
-    ({"fial-on": "error"}, "fial-on"),
-    ({"check": {"weld-tol": 1}}, "weld-tol"),
-    ({"rules": {"OB999": "off"}}, "OB999"),
-    ({"overrides": [{"paths": ["a/**"], "klass": "room"}]}, "klass"),
-    ({"overrides": [{"paths": ["a/**"], "check": {"nope": 1}}]}, "nope"),
-    ({"check": {"mesh-class": "room"}}, "mesh-class"),
-])
+@pytest.mark.parametrize(
+    "data,key",
+    [
+        ({"fial-on": "error"}, "fial-on"),
+        ({"check": {"weld-tol": 1}}, "weld-tol"),
+        ({"rules": {"OB999": "off"}}, "OB999"),
+        ({"overrides": [{"paths": ["a/**"], "klass": "room"}]}, "klass"),
+        ({"overrides": [{"paths": ["a/**"], "check": {"nope": 1}}]}, "nope"),
+        ({"check": {"mesh-class": "room"}}, "mesh-class"),
+    ],
+)
 def test_unknown_keys_are_errors_that_name_the_key(data, key):
     with pytest.raises(ConfigError, match=f"'{key}'"):
         parse_config(data)
 
 
-@pytest.mark.parametrize("data,fragment", [
-    ({"fail-on": "fatal"}, "severity must be"),
-    ({"check": {"weld-tolerance": "small"}}, "must be float"),
-    ({"check": {"self-intersections": 1}}, "must be bool"),
-    ({"overrides": [{"paths": ["a"], "class": "cave"}]}, "'class' must be one of"),
-    ({"overrides": [{"class": "room"}]}, "'paths' must be"),
-    ({"rules": {"OB001": "loud"}}, "severity must be"),
-])
+@pytest.mark.parametrize(
+    "data,fragment",
+    [
+        ({"fail-on": "fatal"}, "severity must be"),
+        ({"check": {"weld-tolerance": "small"}}, "must be float"),
+        ({"check": {"self-intersections": 1}}, "must be bool"),
+        ({"overrides": [{"paths": ["a"], "class": "cave"}]}, "'class' must be one of"),
+        ({"overrides": [{"class": "room"}]}, "'paths' must be"),
+        ({"rules": {"OB001": "loud"}}, "severity must be"),
+    ],
+)
 def test_bad_values_are_errors(data, fragment):
     with pytest.raises(ConfigError, match=fragment):
         parse_config(data)
@@ -62,14 +68,21 @@ def test_invalid_toml_is_a_config_error(tmp_path):
 
 
 def test_overrides_apply_per_glob_and_later_ones_win(tmp_path):
-    cfg = parse_config({
-        "rules": {"OB012": "off"},
-        "overrides": [
-            {"paths": ["levels/**"], "class": "room", "rules": {"OB006": "error"}},
-            {"paths": ["levels/outdoor/*.glb"], "class": "object",
-             "check": {"max-locations": 2}},
-            {"paths": "decals/**", "class": "open"},
-        ]}, tmp_path / "outlinebake.toml")
+    cfg = parse_config(
+        {
+            "rules": {"OB012": "off"},
+            "overrides": [
+                {"paths": ["levels/**"], "class": "room", "rules": {"OB006": "error"}},
+                {
+                    "paths": ["levels/outdoor/*.glb"],
+                    "class": "object",
+                    "check": {"max-locations": 2},
+                },
+                {"paths": "decals/**", "class": "open"},
+            ],
+        },
+        tmp_path / "outlinebake.toml",
+    )
     hall = cfg.check_options_for(tmp_path / "levels" / "castle" / "hall.glb")
     assert hall.mesh_class == "room" and hall.severity_of("OB006") is Severity.ERROR
     assert hall.severity_of("OB012") is Severity.OFF
@@ -79,14 +92,17 @@ def test_overrides_apply_per_glob_and_later_ones_win(tmp_path):
     assert cfg.check_options_for(tmp_path / "props" / "crate.glb").mesh_class == "object"
 
 
-@pytest.mark.parametrize("pattern,path,hit", [
-    ("rooms/**", "rooms/a/b.glb", True),
-    ("rooms/**", "rooms.glb", False),
-    ("**/*.usd", "a/b/c.usd", True),
-    ("**/*.usd", "c.usd", True),
-    ("*.glb", "a/b.glb", False),
-    ("a/?.glb", "a/b.glb", True),
-    ("a/[x].glb", "a/[x].glb", True),
-])
+@pytest.mark.parametrize(
+    "pattern,path,hit",
+    [
+        ("rooms/**", "rooms/a/b.glb", True),
+        ("rooms/**", "rooms.glb", False),
+        ("**/*.usd", "a/b/c.usd", True),
+        ("**/*.usd", "c.usd", True),
+        ("*.glb", "a/b.glb", False),
+        ("a/?.glb", "a/b.glb", True),
+        ("a/[x].glb", "a/[x].glb", True),
+    ],
+)
 def test_glob_semantics(pattern, path, hit):
     assert bool(glob_to_regex((pattern,)).match(path)) is hit

@@ -10,8 +10,11 @@ from conftest import EXAMPLES, ROOT
 
 
 def test_generated_reference_pages_are_current():
-    res = subprocess.run([sys.executable, str(ROOT / "tools" / "gen_docs.py"), "--check"],
-                         capture_output=True, text=True)
+    res = subprocess.run(
+        [sys.executable, str(ROOT / "tools" / "gen_docs.py"), "--check"],
+        capture_output=True,
+        text=True,
+    )
     assert res.returncode == 0, res.stdout + res.stderr
 
 
@@ -40,18 +43,29 @@ def test_readme_quick_start_is_what_ci_runs():
 def test_rule_links_in_sarif_have_anchors():
     text = (ROOT / "docs" / "rules.md").read_text()
     from outlinebake.core.check import RULES
+
     for code in RULES:
         assert f'<a id="{code.lower()}"></a>' in text
 
 
 def test_public_api_is_exported():
     import outlinebake as ob
+
     for name in ob.__all__:
         assert hasattr(ob, name), name
-    for name in ("integrated_normals", "vertex_offsets", "outline_shell", "check_mesh",
-                 "repair_mesh", "bake_assets", "read_scene", "write_scene"):
+    for name in (
+        "integrated_normals",
+        "vertex_offsets",
+        "outline_shell",
+        "check_mesh",
+        "repair_mesh",
+        "bake_assets",
+        "read_scene",
+        "write_scene",
+    ):
         assert callable(getattr(ob, name))
     import importlib
+
     assert importlib.import_module("outlinebake.bake").bake is ob.bake_assets
 
 
@@ -120,9 +134,12 @@ def test_make_scenes_example_reproduces_the_committed_scenes(tmp_path):
         same = True
         for a, b in zip(new.meshes, old.meshes):
             if a.name in THIRD_PARTY_MESHES or a.name.startswith(THIRD_PARTY_PREFIXES):
-                exact = (a.vertices.shape == b.vertices.shape and a.faces.shape == b.faces.shape
-                         and np.array_equal(a.vertices, b.vertices)
-                         and np.array_equal(a.faces, b.faces))
+                exact = (
+                    a.vertices.shape == b.vertices.shape
+                    and a.faces.shape == b.faces.shape
+                    and np.array_equal(a.vertices, b.vertices)
+                    and np.array_equal(a.faces, b.faces)
+                )
                 if not exact:
                     same = False
                     assert_same_solid(a, b, "room" if a.name in ROOMS else "object")
@@ -148,17 +165,22 @@ def test_examples_readme_commands_run(tmp_path, monkeypatch, capsys):
     text = (EXAMPLES / "README.md").read_text()
     block = re.search(r"```bash\n(.*?)```", text, re.S).group(1)
     commands = [shlex.split(line) for line in block.strip().splitlines()]
-    assert [c[:2] for c in commands] == [["outlinebake", "bake"], ["outlinebake", "preview"],
-                                         ["outlinebake", "bench"]]
+    assert [c[:2] for c in commands] == [
+        ["outlinebake", "bake"],
+        ["outlinebake", "preview"],
+        ["outlinebake", "bench"],
+    ]
     shutil.copytree(EXAMPLES, tmp_path / "examples")
     shutil.copy(ROOT / "pyproject.toml", tmp_path / "pyproject.toml")
     monkeypatch.chdir(tmp_path)
     bake, preview, bench = (c[1:] for c in commands)
     assert main(bake) == 0
     assert main(preview) == 0 and (tmp_path / "temple.png").is_file()
-    small = bench[:bench.index("--size")] + ["--size", "160x112", "--repeat", "1",
-                                              "--reference-samples", "4"] + \
-        bench[bench.index("-o"):]
+    small = (
+        bench[: bench.index("--size")]
+        + ["--size", "160x112", "--repeat", "1", "--reference-samples", "4"]
+        + bench[bench.index("-o") :]
+    )
     assert main(small) == 0
     assert (tmp_path / "build" / "bench" / "results.md").is_file()
     md = (tmp_path / "build" / "bench" / "results.md").read_text()

@@ -11,16 +11,15 @@ import re
 import subprocess
 import sys
 import warnings
-from pathlib import Path
 
 import pytest
-
 from conftest import ROOT
 
 DOCS = ROOT / "docs"
 HAVE_MKDOCS = importlib.util.find_spec("mkdocs") is not None
 needs_mkdocs = pytest.mark.skipif(
-    not HAVE_MKDOCS, reason='mkdocs is not installed (pip install ".[docs]" or ".[test]")')
+    not HAVE_MKDOCS, reason='mkdocs is not installed (pip install ".[docs]" or ".[test]")'
+)
 
 
 def nav_files() -> list[str]:
@@ -53,8 +52,16 @@ def test_mkdocs_build_strict(tmp_path):
     the missing pages, and the test warns which ones they are.
     """
     missing = [p for p in nav_files() if not (DOCS / p).is_file()]
-    cmd = [sys.executable, "-m", "mkdocs", "build", "-f", str(ROOT / "mkdocs.yml"),
-           "-d", str(tmp_path / "site")]
+    cmd = [
+        sys.executable,
+        "-m",
+        "mkdocs",
+        "build",
+        "-f",
+        str(ROOT / "mkdocs.yml"),
+        "-d",
+        str(tmp_path / "site"),
+    ]
     if not missing:
         cmd.append("--strict")
     res = subprocess.run(cmd, capture_output=True, text=True, timeout=120, cwd=ROOT)
@@ -62,11 +69,17 @@ def test_mkdocs_build_strict(tmp_path):
     assert res.returncode == 0, log
     assert (tmp_path / "site" / "index.html").is_file()
     if missing:
-        other = [ln for ln in log.splitlines() if ln.startswith("WARNING")
-                 and not any(m in ln for m in missing)]
+        other = [
+            ln
+            for ln in log.splitlines()
+            if ln.startswith("WARNING") and not any(m in ln for m in missing)
+        ]
         assert not other, "\n".join(other)
-        warnings.warn(f"mkdocs.yml's nav names pages that do not exist yet: {', '.join(missing)}; "
-                      "built without --strict (no other warnings)", stacklevel=1)
+        warnings.warn(
+            f"mkdocs.yml's nav names pages that do not exist yet: {', '.join(missing)}; "
+            "built without --strict (no other warnings)",
+            stacklevel=1,
+        )
 
 
 @needs_mkdocs
@@ -78,8 +91,13 @@ def test_every_page_is_in_the_nav():
 
 def test_marked_doc_examples_run():
     """tools/doc_examples.py: every ```bash block marked <!-- run --> ends as expected."""
-    res = subprocess.run([sys.executable, str(ROOT / "tools" / "doc_examples.py"), "-j", "2"],
-                         capture_output=True, text=True, timeout=300, cwd=ROOT)
+    res = subprocess.run(
+        [sys.executable, str(ROOT / "tools" / "doc_examples.py"), "-j", "2"],
+        capture_output=True,
+        text=True,
+        timeout=300,
+        cwd=ROOT,
+    )
     assert res.returncode == 0, res.stdout[-20000:] + res.stderr[-5000:]
     assert re.search(r"^(\d+) of \1 example\(s\) ran as expected", res.stdout, re.M), res.stdout
 
@@ -92,13 +110,17 @@ def test_doc_examples_parser(tmp_path):
     finally:
         sys.path.pop(0)
     page = tmp_path / "page.md"
-    page.write_text("````markdown\n<!-- run -->\n```bash\nfalse\n```\n````\n\n"
-                    "<!-- run -->\n```bash\necho one\n```\n\n"
-                    "<!-- run: exit=3 timeout=5 -->\n```bash\nexit 3\n```\n\n"
-                    "```bash\nnot marked\n```\n")
+    page.write_text(
+        "````markdown\n<!-- run -->\n```bash\nfalse\n```\n````\n\n"
+        "<!-- run -->\n```bash\necho one\n```\n\n"
+        "<!-- run: exit=3 timeout=5 -->\n```bash\nexit 3\n```\n\n"
+        "```bash\nnot marked\n```\n"
+    )
     examples = doc_examples.extract(page)
     assert [(e.code, e.exit, e.timeout) for e in examples] == [
-        ("echo one\n", 0, 60.0), ("exit 3\n", 3, 5.0)]
+        ("echo one\n", 0, 60.0),
+        ("exit 3\n", 3, 5.0),
+    ]
     bad = tmp_path / "bad.md"
     bad.write_text("<!-- run -->\n\n```bash\necho\n```\n")
     with pytest.raises(ValueError, match="followed directly"):
@@ -110,8 +132,9 @@ def _subcommands() -> dict[str, set[str]]:
 
     parser = build_parser()
     sub = next(a for a in parser._actions if a.__class__.__name__ == "_SubParsersAction")
-    return {name: {s for a in p._actions for s in a.option_strings}
-            for name, p in sub.choices.items()}
+    return {
+        name: {s for a in p._actions for s in a.option_strings} for name, p in sub.choices.items()
+    }
 
 
 def test_commands_page_covers_every_subcommand_with_real_flags():
@@ -128,8 +151,10 @@ def test_commands_page_covers_every_subcommand_with_real_flags():
 def test_getting_started_matches_the_readme_quick_start():
     readme = (ROOT / "README.md").read_text()
     page = (DOCS / "getting-started.md").read_text()
-    for cmd in ("outlinebake bake examples/ -o build/outlines",
-                "outlinebake preview examples/scenes/temple.glb -o preview.png"):
+    for cmd in (
+        "outlinebake bake examples/ -o build/outlines",
+        "outlinebake preview examples/scenes/temple.glb -o preview.png",
+    ):
         assert cmd in readme and cmd in page, cmd
 
 

@@ -196,15 +196,35 @@ CHILD = textwrap.dedent(r"""
     print(json.dumps(results))
 """)
 
-EXCEPTION_NAME = ("Traceback", "Error:", "Exception", "unexpected", "NoneType",
-                  "charset_normalizer", "Warning:", "RuntimeWarning")
+EXCEPTION_NAME = (
+    "Traceback",
+    "Error:",
+    "Exception",
+    "unexpected",
+    "NoneType",
+    "charset_normalizer",
+    "Warning:",
+    "RuntimeWarning",
+)
 
 
 def test_mutated_files_give_a_clean_result_and_the_good_file_is_still_baked(tmp_path):
     env = {**os.environ, "PYTHONPATH": str(ROOT) + os.pathsep + os.environ.get("PYTHONPATH", "")}
-    proc = subprocess.run([sys.executable, "-c", CHILD, str(ROOT), str(tmp_path), str(CASES),
-                           str(SEED), str(BOUND_S)], capture_output=True, env=env,
-                          timeout=BOUND_S * 2 * 6 * CASES + 120)
+    proc = subprocess.run(
+        [
+            sys.executable,
+            "-c",
+            CHILD,
+            str(ROOT),
+            str(tmp_path),
+            str(CASES),
+            str(SEED),
+            str(BOUND_S),
+        ],
+        capture_output=True,
+        env=env,
+        timeout=BOUND_S * 2 * 6 * CASES + 120,
+    )
     assert proc.returncode == 0, proc.stderr.decode()[-3000:]
     results = json.loads(proc.stdout.decode().strip().splitlines()[-1])
     assert len(results) == 6 * CASES
@@ -224,14 +244,19 @@ def test_mutated_files_give_a_clean_result_and_the_good_file_is_still_baked(tmp_
             lines = text.splitlines()
             for i, line in enumerate(lines):
                 # a message about the mutant is one line: the next line is not its continuation
-                if "mutant." in line and ("error" in line or "failed" in line) and \
-                        i + 1 < len(lines) and lines[i + 1].startswith((" ", "\t")) and \
-                        not lines[i + 1].lstrip().startswith(("OB0", "error", "warning", "info")):
-                    problems.append(f"{where}: message runs over one line: {lines[i:i + 2]}")
+                if (
+                    "mutant." in line
+                    and ("error" in line or "failed" in line)
+                    and i + 1 < len(lines)
+                    and lines[i + 1].startswith((" ", "\t"))
+                    and not lines[i + 1].lstrip().startswith(("OB0", "error", "warning", "info"))
+                ):
+                    problems.append(f"{where}: message runs over one line: {lines[i : i + 2]}")
         check_out = r["check"][1]
         if "good.glb  ok" not in check_out:
             problems.append(f"case {r['case']} ({r['format']}): good.glb not checked ok")
         if not r["good_baked"]:
-            problems.append(f"case {r['case']} ({r['format']}): good.glb not baked: "
-                            f"{r['bake'][1][-300:]!r}")
+            problems.append(
+                f"case {r['case']} ({r['format']}): good.glb not baked: {r['bake'][1][-300:]!r}"
+            )
     assert not problems, "\n".join(problems[:20])

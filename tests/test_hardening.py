@@ -44,20 +44,39 @@ def gltf_doc(vertices, faces, nodes=None, extra_accessors=()) -> dict:
     f = np.asarray(faces, np.uint32).tobytes()
     buf = v + f
     return {
-        "asset": {"version": "2.0"}, "scene": 0, "scenes": [{"nodes": [0]}],
+        "asset": {"version": "2.0"},
+        "scene": 0,
+        "scenes": [{"nodes": [0]}],
         "nodes": nodes or [{"mesh": 0, "name": "m"}],
-        "meshes": [{"name": "cube", "primitives": [{"attributes": {"POSITION": 0},
-                                                    "indices": 1}]}],
-        "buffers": [{"byteLength": len(buf),
-                     "uri": "data:application/octet-stream;base64,"
-                            + base64.b64encode(buf).decode()}],
-        "bufferViews": [{"buffer": 0, "byteOffset": 0, "byteLength": len(v)},
-                        {"buffer": 0, "byteOffset": len(v), "byteLength": len(f)}],
-        "accessors": [{"bufferView": 0, "componentType": 5126, "count": len(vertices),
-                       "type": "VEC3", "min": np.min(vertices, 0).tolist(),
-                       "max": np.max(vertices, 0).tolist()},
-                      {"bufferView": 1, "componentType": 5125, "count": int(np.size(faces)),
-                       "type": "SCALAR"}, *extra_accessors]}
+        "meshes": [{"name": "cube", "primitives": [{"attributes": {"POSITION": 0}, "indices": 1}]}],
+        "buffers": [
+            {
+                "byteLength": len(buf),
+                "uri": "data:application/octet-stream;base64," + base64.b64encode(buf).decode(),
+            }
+        ],
+        "bufferViews": [
+            {"buffer": 0, "byteOffset": 0, "byteLength": len(v)},
+            {"buffer": 0, "byteOffset": len(v), "byteLength": len(f)},
+        ],
+        "accessors": [
+            {
+                "bufferView": 0,
+                "componentType": 5126,
+                "count": len(vertices),
+                "type": "VEC3",
+                "min": np.min(vertices, 0).tolist(),
+                "max": np.max(vertices, 0).tolist(),
+            },
+            {
+                "bufferView": 1,
+                "componentType": 5125,
+                "count": int(np.size(faces)),
+                "type": "SCALAR",
+            },
+            *extra_accessors,
+        ],
+    }
 
 
 def write_gltf_doc(path: Path, doc: dict) -> Path:
@@ -67,23 +86,42 @@ def write_gltf_doc(path: Path, doc: dict) -> Path:
 
 def run_cli(args, timeout=120, cwd=None, env=None):
     """``python -m outlinebake ARGS`` in a child process; (rc, stdout, stderr)."""
-    full_env = {**os.environ, "PYTHONPATH": str(ROOT) + os.pathsep
-                + os.environ.get("PYTHONPATH", ""), **(env or {})}
-    p = subprocess.run([sys.executable, "-m", "outlinebake", *map(str, args)], cwd=cwd,
-                       capture_output=True, timeout=timeout, env=full_env)
+    full_env = {
+        **os.environ,
+        "PYTHONPATH": str(ROOT) + os.pathsep + os.environ.get("PYTHONPATH", ""),
+        **(env or {}),
+    }
+    p = subprocess.run(
+        [sys.executable, "-m", "outlinebake", *map(str, args)],
+        cwd=cwd,
+        capture_output=True,
+        timeout=timeout,
+        env=full_env,
+    )
     return p.returncode, p.stdout.decode("utf-8", "replace"), p.stderr.decode("utf-8", "replace")
 
 
 def run_py(code: str, timeout=120):
     env = {**os.environ, "PYTHONPATH": str(ROOT) + os.pathsep + os.environ.get("PYTHONPATH", "")}
-    p = subprocess.run([sys.executable, "-c", textwrap.dedent(code)], capture_output=True,
-                       timeout=timeout, env=env)
+    p = subprocess.run(
+        [sys.executable, "-c", textwrap.dedent(code)], capture_output=True, timeout=timeout, env=env
+    )
     return p.returncode, p.stdout.decode(), p.stderr.decode()
 
 
 def assert_one_line_messages(text: str) -> None:
-    for bad in ("Traceback", "AssertionError", "unexpected", "NoneType", "charset_normalizer",
-                "KeyError", "IndexError", "TypeError", "ValueError", "RuntimeError"):
+    for bad in (
+        "Traceback",
+        "AssertionError",
+        "unexpected",
+        "NoneType",
+        "charset_normalizer",
+        "KeyError",
+        "IndexError",
+        "TypeError",
+        "ValueError",
+        "RuntimeError",
+    ):
         assert bad not in text, text
 
 
@@ -141,14 +179,17 @@ def test_bake_names_a_dangling_symlink_and_a_loop(tmp_path, capsys):
 # --------------------------------------------------------------------------- 3. camera node
 
 #: a camera without a name, as in the Khronos Duck
-CAMERAS = [{"type": "perspective", "perspective": {"aspectRatio": 1.5, "yfov": 0.66,
-                                                   "zfar": 100.0, "znear": 0.01}}]
+CAMERAS = [
+    {
+        "type": "perspective",
+        "perspective": {"aspectRatio": 1.5, "yfov": 0.66, "zfar": 100.0, "znear": 0.01},
+    }
+]
 
 
 def test_an_unnamed_gltf_camera_gives_the_same_nodes_every_read(tmp_path):
     c = cube_mesh()
-    nodes = [{"name": "root", "children": [1, 2]}, {"camera": 0},
-             {"mesh": 0, "name": "box"}]
+    nodes = [{"name": "root", "children": [1, 2]}, {"camera": 0}, {"mesh": 0, "name": "box"}]
     doc = gltf_doc(c.vertices, c.faces, nodes)
     doc["cameras"] = CAMERAS
     p = write_gltf_doc(tmp_path / "cam.gltf", doc)
@@ -183,7 +224,8 @@ def test_a_deep_gltf_node_chain_reads_in_linear_time_or_is_refused(tmp_path):
         return write_gltf_doc(tmp_path / f"chain{n}.gltf", gltf_doc(c.vertices, c.faces, nodes))
 
     deep, deeper = chain(1000), chain(20000)
-    rc, out, err = run_py(f"""
+    rc, out, err = run_py(
+        f"""
         import time
         from outlinebake.io import read_scene
         from outlinebake.errors import ReadError
@@ -195,7 +237,9 @@ def test_a_deep_gltf_node_chain_reads_in_linear_time_or_is_refused(tmp_path):
         except ReadError as exc:
             print(exc)
         print(time.perf_counter() - t)
-    """, timeout=90)
+    """,
+        timeout=90,
+    )
     assert rc == 0, err
     lines = out.splitlines()
     assert lines[0] == "1000 1000"
@@ -215,14 +259,17 @@ def _ngon_prism_usda(path: Path, n: int) -> Path:
         '#usda 1.0\n(upAxis = "Y")\ndef Mesh "m"\n{\n'
         "  int[] faceVertexCounts = [" + ", ".join(str(len(f)) for f in faces) + "]\n"
         "  int[] faceVertexIndices = [" + ", ".join(str(i) for f in faces for i in f) + "]\n"
-        "  point3f[] points = [" + ", ".join("(%.9g, %.9g, %.9g)" % tuple(p) for p in pts)
-        + "]\n}\n")
+        "  point3f[] points = ["
+        + ", ".join("({:.9g}, {:.9g}, {:.9g})".format(*p) for p in pts)
+        + "]\n}\n"
+    )
     return path
 
 
 def test_a_usda_concave_polygon_of_40000_corners_is_triangulated_quickly(tmp_path):
     p = _ngon_prism_usda(tmp_path / "star.usda", 40000)
-    rc, out, err = run_py(f"""
+    rc, out, err = run_py(
+        f"""
         import time, numpy as np
         from outlinebake.io import read_scene
         t = time.perf_counter()
@@ -231,7 +278,9 @@ def test_a_usda_concave_polygon_of_40000_corners_is_triangulated_quickly(tmp_pat
         a = m.vertices[m.faces]
         cross = np.cross(a[:, 1] - a[:, 0], a[:, 2] - a[:, 0])
         print(m.n_faces, time.perf_counter() - t, abs(cross[:, 2]).sum() / 2)
-    """, timeout=120)
+    """,
+        timeout=120,
+    )
     assert rc == 0, err
     faces, seconds, cap_area = out.split()
     assert int(faces) == 2 * (40000 - 2) + 2 * 40000
@@ -240,7 +289,7 @@ def test_a_usda_concave_polygon_of_40000_corners_is_triangulated_quickly(tmp_pat
     r = np.where(np.arange(40000) % 2 == 0, 1.0, 0.6)
     x, y = r * np.cos(t), r * np.sin(t)
     area = 0.5 * abs(np.dot(x, np.roll(y, -1)) - np.dot(y, np.roll(x, -1)))
-    assert float(cap_area) == pytest.approx(2 * area, rel=1e-4)   # no overlapping triangles
+    assert float(cap_area) == pytest.approx(2 * area, rel=1e-4)  # no overlapping triangles
 
 
 # ------------------------------------------------------------------------ 5. two bakes, one folder
@@ -253,6 +302,7 @@ def test_stale_temp_cleanup_leaves_a_live_runs_file_alone(tmp_path):
         dead = subprocess.Popen([sys.executable, "-c", "pass"])
         dead.wait()
         from outlinebake.io.files import _HOST, remove_stale_temps
+
         theirs = tmp_path / f"{temp_prefix(target)}{_HOST}-{live.pid}-abc.outline.glb"
         stale = tmp_path / f"{temp_prefix(target)}{_HOST}-{dead.pid}-abc.outline.glb"
         other = tmp_path / f"{temp_prefix(target)}otherhost-{dead.pid}-abc.outline.glb"
@@ -260,7 +310,7 @@ def test_stale_temp_cleanup_leaves_a_live_runs_file_alone(tmp_path):
         new_style = tmp_path / f"{temp_prefix(target)}p0q_r7zz.outline.glb"
         for f in (theirs, stale, other, old_style, new_style):
             f.write_bytes(b"in flight")
-        os.utime(old_style, (time.time() - 2 * 86400,) * 2)   # an older version's, 2 days old
+        os.utime(old_style, (time.time() - 2 * 86400,) * 2)  # an older version's, 2 days old
         assert remove_stale_temps(target) == 2
         assert theirs.exists() and other.exists() and new_style.exists()
         assert not stale.exists() and not old_style.exists()
@@ -274,18 +324,37 @@ def test_two_bakes_into_one_folder_do_not_break_each_other(tmp_path):
     src.mkdir()
     for i in range(8):
         good_glb(src / f"a{i}.glb")
-    procs = [subprocess.Popen([sys.executable, "-m", "outlinebake", "bake", str(src), "-o",
-                               str(tmp_path / "out"), "-j", "1", "--force", "-q",
-                               "--cache-dir", str(tmp_path / f"cache{k}")],
-                              env={**os.environ, "PYTHONPATH": str(ROOT)},
-                              stdout=subprocess.PIPE, stderr=subprocess.PIPE)
-             for k in range(2)]
-    results = [(p.wait(timeout=240), p.stdout.read().decode(), p.stderr.read().decode())
-               for p in procs]
+    procs = [
+        subprocess.Popen(
+            [
+                sys.executable,
+                "-m",
+                "outlinebake",
+                "bake",
+                str(src),
+                "-o",
+                str(tmp_path / "out"),
+                "-j",
+                "1",
+                "--force",
+                "-q",
+                "--cache-dir",
+                str(tmp_path / f"cache{k}"),
+            ],
+            env={**os.environ, "PYTHONPATH": str(ROOT)},
+            stdout=subprocess.PIPE,
+            stderr=subprocess.PIPE,
+        )
+        for k in range(2)
+    ]
+    results = [
+        (p.wait(timeout=240), p.stdout.read().decode(), p.stderr.read().decode()) for p in procs
+    ]
     for rc, out, err in results:
         assert rc == 0, out + err
     assert sorted(f.name for f in (tmp_path / "out").iterdir() if f.is_file()) == sorted(
-        f"a{i}.outline.{s}" for i in range(8) for s in ("glb", "usda"))
+        f"a{i}.outline.{s}" for i in range(8) for s in ("glb", "usda")
+    )
 
 
 # --------------------------------------------------------------------------- 6. sparse accessors
@@ -298,15 +367,21 @@ def test_gltf_sparse_accessors_are_applied(tmp_path):
     idx = np.arange(len(v), dtype=np.uint16).tobytes()
     vals = (v * 10).astype(np.float32).tobytes()
     extra = idx + b"\0" * (-len(idx) % 4) + vals
-    doc["buffers"].append({"byteLength": len(extra),
-                           "uri": "data:application/octet-stream;base64,"
-                                  + base64.b64encode(extra).decode()})
-    doc["bufferViews"] += [{"buffer": 1, "byteOffset": 0, "byteLength": len(idx)},
-                           {"buffer": 1, "byteOffset": len(idx) + (-len(idx) % 4),
-                            "byteLength": len(vals)}]
+    doc["buffers"].append(
+        {
+            "byteLength": len(extra),
+            "uri": "data:application/octet-stream;base64," + base64.b64encode(extra).decode(),
+        }
+    )
+    doc["bufferViews"] += [
+        {"buffer": 1, "byteOffset": 0, "byteLength": len(idx)},
+        {"buffer": 1, "byteOffset": len(idx) + (-len(idx) % 4), "byteLength": len(vals)},
+    ]
     doc["accessors"][0]["sparse"] = {
-        "count": len(v), "indices": {"bufferView": 2, "componentType": 5123},
-        "values": {"bufferView": 3}}
+        "count": len(v),
+        "indices": {"bufferView": 2, "componentType": 5123},
+        "values": {"bufferView": 3},
+    }
     doc["accessors"][0]["min"], doc["accessors"][0]["max"] = [-5] * 3, [5] * 3
     p = write_gltf_doc(tmp_path / "sparse.gltf", doc)
     m = read_scene(p).meshes[0]
@@ -326,13 +401,21 @@ def test_a_sparse_index_past_the_accessor_is_refused(tmp_path):
     idx = np.array([0, 99], np.uint32).tobytes()
     vals = np.zeros((2, 3), np.float32).tobytes()
     extra = idx + vals
-    doc["buffers"].append({"byteLength": len(extra), "uri": "data:application/octet-stream;"
-                           "base64," + base64.b64encode(extra).decode()})
-    doc["bufferViews"] += [{"buffer": 1, "byteLength": 8},
-                           {"buffer": 1, "byteOffset": 8, "byteLength": 24}]
-    doc["accessors"][0]["sparse"] = {"count": 2, "indices": {"bufferView": 2,
-                                                             "componentType": 5125},
-                                     "values": {"bufferView": 3}}
+    doc["buffers"].append(
+        {
+            "byteLength": len(extra),
+            "uri": "data:application/octet-stream;base64," + base64.b64encode(extra).decode(),
+        }
+    )
+    doc["bufferViews"] += [
+        {"buffer": 1, "byteLength": 8},
+        {"buffer": 1, "byteOffset": 8, "byteLength": 24},
+    ]
+    doc["accessors"][0]["sparse"] = {
+        "count": 2,
+        "indices": {"bufferView": 2, "componentType": 5125},
+        "values": {"bufferView": 3},
+    }
     with pytest.raises(ReadError, match=r"sparse index is 99 .*\(accessors\[0\]\.sparse"):
         read_scene(write_gltf_doc(tmp_path / "bad.gltf", doc))
 
@@ -343,15 +426,14 @@ def test_a_sparse_index_past_the_accessor_is_refused(tmp_path):
 def test_written_files_follow_the_umask_and_keep_an_existing_mode(tmp_path):
     old = os.umask(0o022)
     try:
-        new = write_scene(tmp_path / "new.glb", Scene((cube_mesh(),),
-                                                      (Node("/c", np.eye(4), 0),)))
+        new = write_scene(tmp_path / "new.glb", Scene((cube_mesh(),), (Node("/c", np.eye(4), 0),)))
         assert stat.S_IMODE(new.stat().st_mode) == 0o644
         os.umask(0o002)
         with atomic_path(tmp_path / "report.json") as tmp:
             tmp.write_text("{}")
         assert stat.S_IMODE((tmp_path / "report.json").stat().st_mode) == 0o664
         os.chmod(new, 0o640)
-        write_scene(new, read_scene(new))          # an in-place rewrite keeps the mode
+        write_scene(new, read_scene(new))  # an in-place rewrite keeps the mode
         assert stat.S_IMODE(new.stat().st_mode) == 0o640
     finally:
         os.umask(old)
@@ -399,7 +481,7 @@ def test_ctrl_c_swallowed_by_a_library_while_writing_stops_the_run(tmp_path, mon
         bake_mod.bake([src], out_dir=out, workers=1)
     assert not (out / "a.outline.usda").exists()
     assert not any(f.name.startswith(TEMP_PREFIX) for f in out.iterdir())
-    assert not (out / "b.outline.glb").exists()                 # the run stopped there
+    assert not (out / "b.outline.glb").exists()  # the run stopped there
     assert signal.getsignal(signal.SIGINT) is signal.default_int_handler
 
 
@@ -446,8 +528,11 @@ def test_pool_workers_die_with_their_parent(tmp_path):
                 time.sleep(120)
     """)
     (tmp_path / "parent.py").write_text(script)
-    parent = subprocess.Popen([sys.executable, str(tmp_path / "parent.py")],
-                              stdout=subprocess.PIPE, env={**os.environ, "PYTHONPATH": str(ROOT)})
+    parent = subprocess.Popen(
+        [sys.executable, str(tmp_path / "parent.py")],
+        stdout=subprocess.PIPE,
+        env={**os.environ, "PYTHONPATH": str(ROOT)},
+    )
     line = parent.stdout.readline().decode().split()
     workers = [int(p) for p in line]
     assert workers
@@ -482,8 +567,10 @@ def test_a_file_name_that_is_not_utf8_is_baked_and_checked(tmp_path, capsys):
     except (OSError, UnicodeError):
         pytest.skip("the file system does not take non-UTF-8 names")
     out = tmp_path / "out"
-    assert main(["bake", str(src), "-o", str(out), "-j", "1", "--report",
-                 str(tmp_path / "r.json")]) == 0
+    assert (
+        main(["bake", str(src), "-o", str(out), "-j", "1", "--report", str(tmp_path / "r.json")])
+        == 0
+    )
     assert (out / os.fsdecode(b"caf\xe9.outline.glb")).is_file()
     assert (out / os.fsdecode(b"caf\xe9.outline.usda")).is_file()
     assert main(["check", str(src)]) == 0
@@ -503,27 +590,45 @@ def _faulty_gltfs():
         return doc
 
     def zeros(doc):
-        del doc["accessors"][0]["bufferView"]      # zeros: nothing in the file backs them
-        doc["accessors"][0]["count"] = 10 ** 9
+        del doc["accessors"][0]["bufferView"]  # zeros: nothing in the file backs them
+        doc["accessors"][0]["count"] = 10**9
 
     short = base64.b64encode(b"\0" * 10).decode()
     return {
-        "count_1e12": (with_(lambda d: d["accessors"][0].update(count=10 ** 12)),
-                       "(accessors[0].count)"),
-        "negative_count": (with_(lambda d: d["accessors"][1].update(count=-3)),
-                           "(accessors[1].count)"),
-        "offset_past_buffer": (with_(lambda d: d["bufferViews"][1].update(byteOffset=10 ** 6)),
-                               "(bufferViews[1].byteOffset)"),
-        "short_data_uri": (with_(lambda d: d["buffers"][0].update(
-            uri="data:application/octet-stream;base64," + short)), "(buffers[0].byteLength)"),
-        "byte_length_1e12": (with_(lambda d: d["buffers"][0].update(byteLength=10 ** 12)),
-                             "(buffers[0].byteLength)"),
-        "bad_component": (with_(lambda d: d["accessors"][0].update(componentType=7)),
-                          "(accessors[0].componentType)"),
+        "count_1e12": (
+            with_(lambda d: d["accessors"][0].update(count=10**12)),
+            "(accessors[0].count)",
+        ),
+        "negative_count": (
+            with_(lambda d: d["accessors"][1].update(count=-3)),
+            "(accessors[1].count)",
+        ),
+        "offset_past_buffer": (
+            with_(lambda d: d["bufferViews"][1].update(byteOffset=10**6)),
+            "(bufferViews[1].byteOffset)",
+        ),
+        "short_data_uri": (
+            with_(
+                lambda d: d["buffers"][0].update(
+                    uri="data:application/octet-stream;base64," + short
+                )
+            ),
+            "(buffers[0].byteLength)",
+        ),
+        "byte_length_1e12": (
+            with_(lambda d: d["buffers"][0].update(byteLength=10**12)),
+            "(buffers[0].byteLength)",
+        ),
+        "bad_component": (
+            with_(lambda d: d["accessors"][0].update(componentType=7)),
+            "(accessors[0].componentType)",
+        ),
         "missing_mesh": (with_(lambda d: d["nodes"][0].update(mesh=5)), "(nodes[0].mesh)"),
         "zeros_1e9": (with_(zeros), "(accessors[0].count)"),
-        "child_cycle_bad_index": (with_(lambda d: d["nodes"][0].update(children=[7])),
-                                  "(nodes[0].children)"),
+        "child_cycle_bad_index": (
+            with_(lambda d: d["nodes"][0].update(children=[7])),
+            "(nodes[0].children)",
+        ),
     }
 
 
@@ -540,18 +645,34 @@ def test_gltf_faults_name_the_field_and_allocate_nothing(tmp_path, case):
     assert_one_line_messages(msg)
 
 
-@pytest.mark.parametrize("name,data,expect", [
-    ("bad_count.stl", b"\0" * 80 + struct.pack("<I", 10 ** 6) + b"\1" * 50, "(header.face_count)"),
-    ("latin1.stl", b"\xff\xfe" + b"\x80" * 300, "not a readable stl file"),
-    ("bad_chunk.glb", struct.pack("<III", 0x46546C67, 2, 40) + struct.pack("<II", 999, 0x4E4F534A)
-     + b"{}" + b" " * 18, "(chunks[0].chunkLength)"),
-    ("truncated.glb", struct.pack("<III", 0x46546C67, 2, 4000) + b"\0" * 20, "(header.length)"),
-    ("huge.ply", b"ply\nformat binary_little_endian 1.0\nelement vertex 100000000\n"
-     b"property float x\nproperty float y\nproperty float z\nend_header\n" + b"\0" * 24,
-     "(header.element)"),
-    ("binary.obj", b"v 0 0 0\n\0\0\0\xff", "binary data in a text format"),
-    ("words.obj", b"v 0 0 0\nv 1 0 zz\nv 0 1 0\nf 1 2 3\n", "text where numbers are expected"),
-])
+@pytest.mark.parametrize(
+    "name,data,expect",
+    [
+        (
+            "bad_count.stl",
+            b"\0" * 80 + struct.pack("<I", 10**6) + b"\1" * 50,
+            "(header.face_count)",
+        ),
+        ("latin1.stl", b"\xff\xfe" + b"\x80" * 300, "not a readable stl file"),
+        (
+            "bad_chunk.glb",
+            struct.pack("<III", 0x46546C67, 2, 40)
+            + struct.pack("<II", 999, 0x4E4F534A)
+            + b"{}"
+            + b" " * 18,
+            "(chunks[0].chunkLength)",
+        ),
+        ("truncated.glb", struct.pack("<III", 0x46546C67, 2, 4000) + b"\0" * 20, "(header.length)"),
+        (
+            "huge.ply",
+            b"ply\nformat binary_little_endian 1.0\nelement vertex 100000000\n"
+            b"property float x\nproperty float y\nproperty float z\nend_header\n" + b"\0" * 24,
+            "(header.element)",
+        ),
+        ("binary.obj", b"v 0 0 0\n\0\0\0\xff", "binary data in a text format"),
+        ("words.obj", b"v 0 0 0\nv 1 0 zz\nv 0 1 0\nf 1 2 3\n", "text where numbers are expected"),
+    ],
+)
 def test_broken_binary_lengths_get_a_plain_message(tmp_path, name, data, expect):
     p = tmp_path / name
     p.write_bytes(data)
@@ -585,15 +706,16 @@ def test_a_glb_with_an_external_buffer_is_read(tmp_path):
 
 def test_no_third_party_warnings_on_stderr_unless_verbose(tmp_path):
     teapot = asset("e_usdwg_teapot_component/Teapot.usd")
-    rc, out, err = run_cli(["bake", teapot, "-o", tmp_path / "out", "-j", "1", "-q"],
-                           timeout=300)
+    rc, out, err = run_cli(["bake", teapot, "-o", tmp_path / "out", "-j", "1", "-q"], timeout=300)
     assert rc == 0, out + err
     assert err == "", err
     # numpy's warnings on broken numbers: none without -v
     d = tmp_path / "nan"
     d.mkdir()
-    (d / "nan.obj").write_text("v 0 0 0\nv 1e308 1e308 0\nv -1e308 1e308 0\nv 0 0 nan\n"
-                               "f 1 2 3\nf 1 3 4\nf 1 4 2\nf 2 4 3\n")
+    (d / "nan.obj").write_text(
+        "v 0 0 0\nv 1e308 1e308 0\nv -1e308 1e308 0\nv 0 0 nan\n"
+        "f 1 2 3\nf 1 3 4\nf 1 4 2\nf 2 4 3\n"
+    )
     rc, out, err = run_cli(["check", d], timeout=120)
     assert rc == 2 and "Warning" not in err and err == "", err
 
@@ -604,8 +726,9 @@ def test_no_third_party_warnings_on_stderr_unless_verbose(tmp_path):
 def test_coordinates_of_1e308_fail_check(tmp_path, capsys):
     d = tmp_path / "big"
     d.mkdir()
-    (d / "big.obj").write_text("v 0 0 0\nv 1e308 0 0\nv 0 1 0\nv 0 0 1\n"
-                               "f 1 3 2\nf 1 2 4\nf 1 4 3\nf 2 3 4\n")
+    (d / "big.obj").write_text(
+        "v 0 0 0\nv 1e308 0 0\nv 0 1 0\nv 0 0 1\nf 1 3 2\nf 1 2 4\nf 1 4 3\nf 2 3 4\n"
+    )
     assert main(["check", str(d)]) == 2
     out = capsys.readouterr().out
     assert "OB008" in out and "beyond float32" in out
@@ -623,10 +746,13 @@ def test_sigterm_stops_a_bake_like_ctrl_c_and_a_rerun_continues(tmp_path):
     for i in range(12):
         sphere.export(src / f"s{i:02d}.ply")
     out = tmp_path / "out"
-    p = subprocess.Popen([sys.executable, "-m", "outlinebake", "bake", str(src), "-o", str(out),
-                          "-j", "1"], env={**os.environ, "PYTHONPATH": str(ROOT)},
-                         stdout=subprocess.PIPE, stderr=subprocess.PIPE)
-    first = p.stderr.readline().decode()            # "[1/12] built ..." (no terminal)
+    p = subprocess.Popen(
+        [sys.executable, "-m", "outlinebake", "bake", str(src), "-o", str(out), "-j", "1"],
+        env={**os.environ, "PYTHONPATH": str(ROOT)},
+        stdout=subprocess.PIPE,
+        stderr=subprocess.PIPE,
+    )
+    first = p.stderr.readline().decode()  # "[1/12] built ..." (no terminal)
     assert "[1/12] built" in first, first
     p.send_signal(signal.SIGTERM)
     rc = p.wait(timeout=120)

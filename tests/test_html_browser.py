@@ -16,16 +16,27 @@ from pathlib import Path
 import pytest
 
 CHROMIUM = os.environ.get("OUTLINEBAKE_CHROMIUM") or shutil.which("chromium") or "/usr/bin/chromium"
-ARGS = ["--headless=new", "--no-sandbox", "--use-angle=swiftshader", "--enable-unsafe-swiftshader",
-        "--disable-background-networking", "--disable-component-update", "--disable-sync",
-        "--no-first-run", "--disable-default-apps", "--mute-audio"]
+ARGS = [
+    "--headless=new",
+    "--no-sandbox",
+    "--use-angle=swiftshader",
+    "--enable-unsafe-swiftshader",
+    "--disable-background-networking",
+    "--disable-component-update",
+    "--disable-sync",
+    "--no-first-run",
+    "--disable-default-apps",
+    "--mute-audio",
+]
 IN_CI = os.environ.get("CI", "").lower() in ("1", "true", "yes")
 
 
 def _unavailable(reason: str):
     if IN_CI:
-        pytest.fail(f"CI=true but {reason}: .ci/run installs chromium and the test extra "
-                    "installs playwright")
+        pytest.fail(
+            f"CI=true but {reason}: .ci/run installs chromium and the test extra "
+            "installs playwright"
+        )
     pytest.skip(f"{reason} (apt-get install chromium; pip install playwright)")
 
 
@@ -59,16 +70,30 @@ class Page:
     """A page opened from a file, with every JS error, console error and network
     request it made recorded (the pages must make none)."""
 
-    def __init__(self, browser, path: Path, *, width: int = 1280, height: int = 800,
-                 ready: str = "window.OBReport && window.OBReport.ready"):
+    def __init__(
+        self,
+        browser,
+        path: Path,
+        *,
+        width: int = 1280,
+        height: int = 800,
+        ready: str = "window.OBReport && window.OBReport.ready",
+    ):
         self.errors: list[str] = []
         self.requests: list[str] = []
-        self.context = browser.new_context(viewport={"width": width, "height": height},
-                                           device_scale_factor=1)
+        self.context = browser.new_context(
+            viewport={"width": width, "height": height}, device_scale_factor=1
+        )
         self.page = self.context.new_page()
         self.page.on("pageerror", lambda e: self.errors.append(f"page error: {e}"))
-        self.page.on("console", lambda m: self.errors.append(f"console {m.type}: {m.text}")
-                     if m.type in ("error", "assert") else None)
+        self.page.on(
+            "console",
+            lambda m: (
+                self.errors.append(f"console {m.type}: {m.text}")
+                if m.type in ("error", "assert")
+                else None
+            ),
+        )
 
         def route(r):
             if r.request.url.startswith("file:"):
@@ -95,10 +120,12 @@ class Page:
 def test_browser_has_webgl2(browser, tmp_path):
     """The browser the other tests use renders WebGL2 with float targets and float blending."""
     page = tmp_path / "gl.html"
-    page.write_text("<!doctype html><canvas id=c></canvas><script>"
-                    "const gl = document.getElementById('c').getContext('webgl2');"
-                    "window.OBReport = {ready: true, gl: !!gl, ext: gl ? "
-                    "gl.getSupportedExtensions() : []};</script>")
+    page.write_text(
+        "<!doctype html><canvas id=c></canvas><script>"
+        "const gl = document.getElementById('c').getContext('webgl2');"
+        "window.OBReport = {ready: true, gl: !!gl, ext: gl ? "
+        "gl.getSupportedExtensions() : []};</script>"
+    )
     p = Page(browser, page)
     try:
         info = p.eval("window.OBReport")

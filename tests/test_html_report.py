@@ -31,8 +31,22 @@ def _floats(s: str) -> np.ndarray:
 
 def _box(flip_one: bool = False, hole: bool = False) -> Mesh:
     v = np.array([[x, y, z] for x in (0, 1) for y in (0, 1) for z in (0, 1)], float)
-    f = np.array([[0, 1, 3], [0, 3, 2], [4, 6, 7], [4, 7, 5], [0, 4, 5], [0, 5, 1],
-                  [2, 3, 7], [2, 7, 6], [0, 2, 6], [0, 6, 4], [1, 5, 7], [1, 7, 3]])
+    f = np.array(
+        [
+            [0, 1, 3],
+            [0, 3, 2],
+            [4, 6, 7],
+            [4, 7, 5],
+            [0, 4, 5],
+            [0, 5, 1],
+            [2, 3, 7],
+            [2, 7, 6],
+            [0, 2, 6],
+            [0, 6, 4],
+            [1, 5, 7],
+            [1, 7, 3],
+        ]
+    )
     if flip_one:
         f[0] = f[0][::-1]
     if hole:
@@ -44,8 +58,12 @@ def _box(flip_one: bool = False, hole: bool = False) -> Mesh:
 def broken_report(tmp_path_factory):
     """The report of a few broken real assets and the bundled examples."""
     out = tmp_path_factory.mktemp("html") / "report.html"
-    inputs = [str(asset("d_assimp_sphere_with_hole")), str(asset("d_trimesh_joined_tetrahedra")),
-              str(asset("d_trimesh_soup")), str(ROOT / "examples" / "assets")]
+    inputs = [
+        str(asset("d_assimp_sphere_with_hole")),
+        str(asset("d_trimesh_joined_tetrahedra")),
+        str(asset("d_trimesh_soup")),
+        str(ROOT / "examples" / "assets"),
+    ]
     rc = main(["check", "--quiet", "--format", "html", "-o", str(out), *inputs])
     assert rc == 1
     return out
@@ -100,7 +118,7 @@ def test_page_is_self_contained(broken_report):
     sphere = next(f for f in data["files"] if f["path"].endswith("sphereWithHole.stl"))
     codes = {x["code"]: x for m in sphere["meshes"] for x in m["findings"]}
     assert codes["OB001"]["lines"][1] == 2 * 9  # all 9 open edges, two points each
-    assert codes["OB003"]["points"][1] == 2     # both bow-tie vertices
+    assert codes["OB003"]["points"][1] == 2  # both bow-tie vertices
     pos = _floats(data["buffers"]["positions"])
     assert len(pos) % 3 == 0 and np.isfinite(pos).all()
 
@@ -115,9 +133,11 @@ def test_html_without_geometry_still_lists():
 def test_report_in_browser(browser, broken_report, tmp_path):  # noqa: F811
     p = Page(browser, broken_report)
     try:
-        info = p.eval("({gl: OBReport.gl, n: OBReport.findings, "
-                      "items: document.querySelectorAll('li.finding').length, "
-                      "files: document.querySelectorAll('details.file').length})")
+        info = p.eval(
+            "({gl: OBReport.gl, n: OBReport.findings, "
+            "items: document.querySelectorAll('li.finding').length, "
+            "files: document.querySelectorAll('details.file').length})"
+        )
         assert info["gl"], "no WebGL2 in the test browser"
         assert info["n"] == info["items"] >= 6
         assert info["files"] == 6
@@ -125,8 +145,10 @@ def test_report_in_browser(browser, broken_report, tmp_path):  # noqa: F811
         before = p.eval("OBReport.orbit.target.slice()")
         p.page.click("li.finding[data-id='1']")
         p.page.wait_for_timeout(100)
-        after = p.eval("({t: OBReport.orbit.target.slice(), f: OBReport.state.finding, "
-                       "sel: document.querySelector('li.finding.selected').dataset.id})")
+        after = p.eval(
+            "({t: OBReport.orbit.target.slice(), f: OBReport.state.finding, "
+            "sel: document.querySelector('li.finding.selected').dataset.id})"
+        )
         assert after["f"] == 1 and after["sel"] == "1"
         assert after["t"] != before
         # the canvas shows something besides the background
@@ -140,6 +162,7 @@ def test_report_in_browser(browser, broken_report, tmp_path):  # noqa: F811
         from io import BytesIO
 
         from PIL import Image
+
         img = np.asarray(Image.open(BytesIO(shot)).convert("RGB")).astype(int)
         assert (np.abs(img - img[0, 0]).sum(axis=2) > 30).mean() > 0.01
         p.check_clean()
@@ -164,21 +187,34 @@ def test_sponza_report_stays_interactive(browser, tmp_path):  # noqa: F811
         p.check_clean()
     finally:
         p.close()
-    print(f"\nSponza report ({out.stat().st_size / 1e6:.1f} MB): median frame {t['median']:.1f} ms "
-          f"(min {t['min']:.1f}), moving (proxy) {m['median']:.1f} ms (min {m['min']:.1f})")
+    print(
+        f"\nSponza report ({out.stat().st_size / 1e6:.1f} MB): median frame {t['median']:.1f} ms "
+        f"(min {t['min']:.1f}), moving (proxy) {m['median']:.1f} ms (min {m['min']:.1f})"
+    )
 
 
 def test_bake_report_html(browser, tmp_path):  # noqa: F811
     """``bake --report-html``: the check's page of the sources, with what bake did."""
     out = tmp_path / "bake.html"
-    rc = main(["bake", "--quiet", str(ROOT / "examples" / "assets"), "-o", str(tmp_path / "o"),
-               "--report-html", str(out)])
+    rc = main(
+        [
+            "bake",
+            "--quiet",
+            str(ROOT / "examples" / "assets"),
+            "-o",
+            str(tmp_path / "o"),
+            "--report-html",
+            str(out),
+        ]
+    )
     assert rc == 0
     data = _data(out.read_text("utf-8"))
     assert all(f["note"].startswith("bake: built") for f in data["files"])
     p = Page(browser, out)
     try:
-        assert p.eval("document.querySelectorAll('details.file .note').length") == len(data["files"])
+        assert p.eval("document.querySelectorAll('details.file .note').length") == len(
+            data["files"]
+        )
         p.check_clean()
     finally:
         p.close()

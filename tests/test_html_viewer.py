@@ -25,10 +25,10 @@ READY = "window.OBViewer && window.OBViewer.ready"
 def _masks(scene_path: Path, tmp_path: Path, browser, **options):  # noqa: F811
     from outlinebake.cli.html_viewer import viewer_html
     from outlinebake.io.registry import read_scene
+    from outlinebake.outlines import bake_outlines
     from outlinebake.render.camera import auto_views, gltf_cameras
     from outlinebake.render.context import create_context
     from outlinebake.render.renderer import Renderer, RenderOptions
-    from outlinebake.outlines import bake_outlines
     from outlinebake.render.verify import ao_radius
 
     scene = read_scene(scene_path)
@@ -62,16 +62,19 @@ def test_browser_mask_agrees_with_renderer(scene_path, tmp_path, browser):  # no
     agree = float((ref == web).mean())
     union = (ref | web).sum()
     iou = float((ref & web).sum() / union) if union else 1.0
-    print(f"\n{scene_path.stem}: {agree * 100:.2f} % of pixels agree, mask IoU {iou:.3f}, "
-          f"masked {ref.mean() * 100:.1f} % (renderer) / {web.mean() * 100:.1f} % (browser)")
+    print(
+        f"\n{scene_path.stem}: {agree * 100:.2f} % of pixels agree, mask IoU {iou:.3f}, "
+        f"masked {ref.mean() * 100:.1f} % (renderer) / {web.mean() * 100:.1f} % (browser)"
+    )
     assert ref.any(), "the reference mask is empty: the comparison would say nothing"
     assert agree >= 0.99
 
 
 def test_browser_zpass_counting_agrees_too(tmp_path, browser):  # noqa: F811
     """The paper's z-pass counting, from a camera outside every outline."""
-    ref, web = _masks(ROOT / "examples" / "scenes" / "desert_city.glb", tmp_path, browser,
-                      counting="zpass")
+    ref, web = _masks(
+        ROOT / "examples" / "scenes" / "desert_city.glb", tmp_path, browser, counting="zpass"
+    )
     assert ref.any()
     assert float((ref == web).mean()) >= 0.99
 
@@ -79,8 +82,16 @@ def test_browser_zpass_counting_agrees_too(tmp_path, browser):  # noqa: F811
 @pytest.fixture(scope="module")
 def temple_page(tmp_path_factory):
     out = tmp_path_factory.mktemp("viewer") / "temple.html"
-    rc = main(["preview", str(ROOT / "examples" / "scenes" / "temple.glb"), "--html",
-               "-o", str(out), "--quiet"])
+    rc = main(
+        [
+            "preview",
+            str(ROOT / "examples" / "scenes" / "temple.glb"),
+            "--html",
+            "-o",
+            str(out),
+            "--quiet",
+        ]
+    )
     assert rc == 0
     return out
 
@@ -94,8 +105,10 @@ def test_viewer_page_is_self_contained(temple_page):
 def test_every_panel_renders_without_errors(temple_page, browser):  # noqa: F811
     p = Page(browser, temple_page, width=640, height=520, ready=READY)
     try:
-        panels = p.eval("Object.keys(OBViewer.state) && Array.from("
-                        "document.querySelectorAll('#ob-panels button')).map(b => b.dataset.panel)")
+        panels = p.eval(
+            "Object.keys(OBViewer.state) && Array.from("
+            "document.querySelectorAll('#ob-panels button')).map(b => b.dataset.panel)"
+        )
         assert {"phong", "corners", "masked_ao", "full_ao", "diff", "composed"} <= set(panels)
         seen = {}
         for name in panels:
@@ -121,7 +134,14 @@ def test_every_panel_renders_without_errors(temple_page, browser):  # noqa: F811
 
 
 def test_preview_html_refuses_a_png_name(tmp_path, capsys):
-    rc = main(["preview", str(ROOT / "examples" / "scenes" / "temple.glb"), "--html",
-               "-o", str(tmp_path / "x.png")])
+    rc = main(
+        [
+            "preview",
+            str(ROOT / "examples" / "scenes" / "temple.glb"),
+            "--html",
+            "-o",
+            str(tmp_path / "x.png"),
+        ]
+    )
     assert rc == 2
     assert "*.html" in capsys.readouterr().err

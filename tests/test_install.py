@@ -8,7 +8,6 @@ import shutil
 import sys
 from pathlib import Path
 
-import pytest
 from conftest import ROOT
 
 if sys.version_info >= (3, 11):
@@ -62,8 +61,9 @@ def test_constraints_pin_every_requirement_of_pyproject_within_its_bounds():
             continue
         name = canonicalize_name(r.name)
         assert name in p, f"{r.name} is required but not pinned in {CONSTRAINTS.name}"
-        assert r.specifier.contains(p[name], prereleases=True), \
+        assert r.specifier.contains(p[name], prereleases=True), (
             f"{name}=={p[name]} does not satisfy {line}"
+        )
         checked += 1
     assert checked >= 10
     assert "outlinebake" not in p  # the project itself is what gets installed
@@ -72,8 +72,16 @@ def test_constraints_pin_every_requirement_of_pyproject_within_its_bounds():
 def test_geometry_dependencies_have_upper_bounds():
     """The libraries whose output outlinebake relies on are bounded above (below the
     next untested major) and the pinned, tested version lies inside."""
-    bounded = {"manifold3d", "pymeshlab", "trimesh", "fast-simplification", "usd-core",
-               "moderngl", "numba", "cgal"}
+    bounded = {
+        "manifold3d",
+        "pymeshlab",
+        "trimesh",
+        "fast-simplification",
+        "usd-core",
+        "moderngl",
+        "numba",
+        "cgal",
+    }
     p = pins()
     for line in project()["dependencies"]:
         r = Requirement(line)
@@ -102,8 +110,11 @@ def test_constraints_file_is_what_the_freeze_script_writes_for_its_pins(tmp_path
         sys.path.pop(0)
     out = tmp_path / "c.txt"
     assert fc.main(["-o", str(out)]) == 0
-    written = {canonicalize_name(ln.split("==")[0]) for ln in out.read_text().splitlines()
-               if ln and not ln.startswith("#")}
+    written = {
+        canonicalize_name(ln.split("==")[0])
+        for ln in out.read_text().splitlines()
+        if ln and not ln.startswith("#")
+    }
     assert "numpy" in written and "manifold3d" in written and "outlinebake" not in written
     assert fc.main(["--check", "-o", str(out)]) == 0
 
@@ -123,9 +134,17 @@ def test_cache_key_records_the_output_libraries():
     from outlinebake import _deps
 
     v = _deps.output_versions()
-    assert {"manifold3d", "numba", "trimesh", "fast-simplification", "pymeshlab",
-            "usd-core", "numpy"} <= set(v)
+    assert {
+        "manifold3d",
+        "numba",
+        "trimesh",
+        "fast-simplification",
+        "pymeshlab",
+        "usd-core",
+        "numpy",
+    } <= set(v)
     from importlib import metadata
+
     assert v["manifold3d"] == metadata.version("manifold3d")
 
 
@@ -146,8 +165,7 @@ def test_a_changed_library_version_rebuilds_the_asset(tmp_path, monkeypatch):
     first = (tmp_path / "c.outline.glb").read_bytes()
     assert bake([src]).results[0].status == "cached"
     recorded = _deps.output_versions()
-    monkeypatch.setattr(_deps, "output_versions",
-                        lambda: {**recorded, "manifold3d": "3.5.5"})
+    monkeypatch.setattr(_deps, "output_versions", lambda: {**recorded, "manifold3d": "3.5.5"})
     assert bake([src]).results[0].status == "built"
     assert bake([src]).results[0].status == "cached"
     assert (tmp_path / "c.outline.glb").read_bytes() == first
@@ -192,21 +210,31 @@ def test_the_cli_runs_from_a_read_only_install_and_caches_in_the_user_folder(tmp
     from outlinebake.io import write_scene
 
     site = tmp_path / "site"
-    shutil.copytree(ROOT / "outlinebake", site / "outlinebake",
-                    ignore=shutil.ignore_patterns("__pycache__", "*.nbi", "*.nbc"))
+    shutil.copytree(
+        ROOT / "outlinebake",
+        site / "outlinebake",
+        ignore=shutil.ignore_patterns("__pycache__", "*.nbi", "*.nbc"),
+    )
     _block_writes(site / "outlinebake")
     before = _tree(site)
     src = write_scene(tmp_path / "t.glb", Scene.single(tetra_mesh()))
-    env = {k: v for k, v in os.environ.items() if not k.startswith(("NUMBA_CACHE_DIR",
-                                                                   "PYTHONPATH"))}
+    env = {
+        k: v for k, v in os.environ.items() if not k.startswith(("NUMBA_CACHE_DIR", "PYTHONPATH"))
+    }
     env.pop("PYTHONWARNINGS", None)  # what a user sees: numba's cache warnings would show
-    env.update(PYTHONPATH=str(site), XDG_CACHE_HOME=str(tmp_path / "cache"),
-               HOME=str(tmp_path / "home"))
+    env.update(
+        PYTHONPATH=str(site), XDG_CACHE_HOME=str(tmp_path / "cache"), HOME=str(tmp_path / "home")
+    )
 
     def run(out):
-        return subprocess.run([sys.executable, "-m", "outlinebake", "normals", str(src),
-                               "-o", str(tmp_path / out)], cwd=tmp_path / "site", env=env,
-                              capture_output=True, text=True, timeout=600)
+        return subprocess.run(
+            [sys.executable, "-m", "outlinebake", "normals", str(src), "-o", str(tmp_path / out)],
+            cwd=tmp_path / "site",
+            env=env,
+            capture_output=True,
+            text=True,
+            timeout=600,
+        )
 
     cold = run("n1.glb")
     assert cold.returncode == 0, cold.stderr
@@ -230,8 +258,9 @@ def _kernel_module(folder: Path, name: str):
 
     folder.mkdir(parents=True, exist_ok=True)
     path = folder / f"{name}.py"
-    path.write_text("from outlinebake.core._jit import njit\n\n\n@njit\n"
-                    "def twice(x):\n    return 2 * x\n")
+    path.write_text(
+        "from outlinebake.core._jit import njit\n\n\n@njit\ndef twice(x):\n    return 2 * x\n"
+    )
     spec = importlib.util.spec_from_file_location(name, path)
     mod = importlib.util.module_from_spec(spec)
     spec.loader.exec_module(mod)
@@ -247,11 +276,13 @@ def test_numba_cache_dir_is_honoured(tmp_path, monkeypatch):
     assert mod.twice(21) == 42
     assert list((tmp_path / "shared-cache").rglob("*.nbi"))
     assert not (tmp_path / "pkg" / "__pycache__").exists() or not list(
-        (tmp_path / "pkg" / "__pycache__").glob("*.nbi"))
+        (tmp_path / "pkg" / "__pycache__").glob("*.nbi")
+    )
 
 
 def test_beside_the_package_when_writable_else_the_user_folder_else_uncached(
-        tmp_path, monkeypatch, recwarn):
+    tmp_path, monkeypatch, recwarn
+):
     import numba
 
     from outlinebake.core import _jit
@@ -272,12 +303,14 @@ def test_beside_the_package_when_writable_else_the_user_folder_else_uncached(
     mod = _kernel_module(tmp_path / "ro", "k_none")
     assert type(mod.twice._cache).__name__ == "NullCache"
     assert mod.twice(4) == 8
-    assert not [w for w in recwarn if "numba" in str(w.message).lower()
-                or "cache" in str(w.message).lower()]
+    assert not [
+        w for w in recwarn if "numba" in str(w.message).lower() or "cache" in str(w.message).lower()
+    ]
 
 
 # --------------------------------------------------------------------------
 # a cold start shared out over the pool's workers
+
 
 def test_a_cold_pool_bake_shares_the_record_and_then_nothing_compiles(tmp_path):
     """On an empty numba cache, every recorded kernel resolves and its types parse;
@@ -290,8 +323,9 @@ def test_a_cold_pool_bake_shares_the_record_and_then_nothing_compiles(tmp_path):
     import os
     import subprocess
 
-    entries = json.loads((ROOT / "outlinebake" / "core" / "kernel_signatures.json")
-                         .read_text(encoding="utf-8"))["kernels"]
+    entries = json.loads(
+        (ROOT / "outlinebake" / "core" / "kernel_signatures.json").read_text(encoding="utf-8")
+    )["kernels"]
     assert entries
     script = f"""
 import sys
@@ -306,7 +340,7 @@ shared = []
 real = B._share_cold_compile
 B._share_cold_compile = lambda pool, w: (shared.append(_jit.cold_shares(w)), real(pool, w))
 out = Path({str(tmp_path)!r})
-run = B.bake([{str(ROOT / 'examples' / 'assets')!r}], out_dir=out / "pool", workers=2)
+run = B.bake([{str(ROOT / "examples" / "assets")!r}], out_dir=out / "pool", workers=2)
 assert not run.failed and shared and shared[0], shared
 assert _jit.cold_shares(2) == [], "every recorded kernel is on disk"
 B._pool_worker_start()
@@ -317,16 +351,24 @@ class Late(event.Listener):
     def on_end(self, ev):
         pass
 event.register("numba:compile", Late())
-run = B.bake([{str(ROOT / 'examples')!r}], out_dir=out / "one", workers=1)
+run = B.bake([{str(ROOT / "examples")!r}], out_dir=out / "one", workers=1)
 assert not run.failed
 print("late:", sorted(set(late)))
 """
     env = dict(os.environ, NUMBA_CACHE_DIR=str(tmp_path / "numba"))
-    res = subprocess.run([sys.executable, "-c", script], cwd=ROOT, env=env,
-                         capture_output=True, text=True, timeout=900)
+    res = subprocess.run(
+        [sys.executable, "-c", script],
+        cwd=ROOT,
+        env=env,
+        capture_output=True,
+        text=True,
+        timeout=900,
+    )
     assert res.returncode == 0, res.stderr[-3000:]
     assert "late: []" in res.stdout, res.stdout + res.stderr[-2000:]
-    pool = sorted(p.relative_to(tmp_path / "pool") for p in (tmp_path / "pool").rglob("*.outline.*"))
+    pool = sorted(
+        p.relative_to(tmp_path / "pool") for p in (tmp_path / "pool").rglob("*.outline.*")
+    )
     assert pool
     for rel in pool:
         one = tmp_path / "one" / "assets" / rel

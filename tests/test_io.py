@@ -11,11 +11,18 @@ from conftest import asset, cube_mesh
 
 from outlinebake.core.mesh import Mesh, Node, Scene
 from outlinebake.errors import ReadError, UnknownFormatError, WriteError
-from outlinebake.io import (atomic_path, format_for, formats, read_scene, readable_suffixes,
-                            write_scene)
+from outlinebake.io import (
+    atomic_path,
+    format_for,
+    formats,
+    read_scene,
+    readable_suffixes,
+    write_scene,
+)
 
 
-def _tri_sets(mesh: Mesh, transform=np.eye(4)) -> set:
+def _tri_sets(mesh: Mesh, transform=None) -> set:
+    transform = np.eye(4) if transform is None else transform
     v = mesh.vertices @ transform[:3, :3].T + transform[:3, 3]
     return {tuple(sorted(tuple(np.round(v[i], 5)) for i in f)) for f in mesh.faces}
 
@@ -31,8 +38,18 @@ def _world_triangles(scene: Scene) -> set:
 def test_registry_lists_every_format():
     names = {f.name for f in formats()}
     assert {"gltf", "obj", "ply", "stl", "off", "usd"} <= names
-    assert set(readable_suffixes()) >= {"glb", "gltf", "obj", "off", "ply", "stl", "usd", "usda",
-                                        "usdc", "usdz"}
+    assert set(readable_suffixes()) >= {
+        "glb",
+        "gltf",
+        "obj",
+        "off",
+        "ply",
+        "stl",
+        "usd",
+        "usda",
+        "usdc",
+        "usdz",
+    }
 
 
 def test_unknown_suffix_lists_the_readable_formats(tmp_path):
@@ -47,8 +64,9 @@ def test_suffix_is_case_insensitive(tmp_path):
     assert format_for("A.GLB").name == "gltf"
 
 
-@pytest.mark.parametrize("suffix", [".glb", ".gltf", ".obj", ".ply", ".stl", ".off", ".usda",
-                                    ".usdc", ".usdz"])
+@pytest.mark.parametrize(
+    "suffix", [".glb", ".gltf", ".obj", ".ply", ".stl", ".off", ".usda", ".usdc", ".usdz"]
+)
 def test_round_trip_single_mesh(tmp_path, suffix):
     cube = cube_mesh("crate")
     path = tmp_path / f"crate{suffix}"
@@ -67,8 +85,9 @@ def test_round_trip_keeps_hierarchy_and_instancing(tmp_path, suffix):
     t1[:3, 3] = [2, 0, 0]
     t2 = np.diag([1.0, 2.0, 1.0, 1.0])
     t2[:3, 3] = [0, 5, 0]
-    scene = Scene((cube,), (Node("/yard", np.eye(4), None), Node("/yard/a", t1, 0),
-                            Node("/yard/b", t2, 0)))
+    scene = Scene(
+        (cube,), (Node("/yard", np.eye(4), None), Node("/yard/a", t1, 0), Node("/yard/b", t2, 0))
+    )
     path = tmp_path / f"yard{suffix}"
     write_scene(path, scene)
     back = read_scene(path)
@@ -121,14 +140,24 @@ def test_gltf_box_hierarchy():
 
 def _gltf(tmp_path, uri: str):
     p = tmp_path / "evil.gltf"
-    p.write_text(json.dumps({"asset": {"version": "2.0"},
-                             "buffers": [{"uri": uri, "byteLength": 36}]}))
+    p.write_text(
+        json.dumps({"asset": {"version": "2.0"}, "buffers": [{"uri": uri, "byteLength": 36}]})
+    )
     return p
 
 
-@pytest.mark.parametrize("uri", ["../secret.bin", "/etc/passwd", "http://example.com/a.bin",
-                                 "https://example.com/a.bin", "file:///etc/passwd",
-                                 "sub/../../x.bin", "%2e%2e/x.bin"])
+@pytest.mark.parametrize(
+    "uri",
+    [
+        "../secret.bin",
+        "/etc/passwd",
+        "http://example.com/a.bin",
+        "https://example.com/a.bin",
+        "file:///etc/passwd",
+        "sub/../../x.bin",
+        "%2e%2e/x.bin",
+    ],
+)
 def test_gltf_uris_that_leave_the_folder_are_refused(tmp_path, uri):
     with pytest.raises(ReadError, match="refused"):
         read_scene(_gltf(tmp_path, uri))
@@ -139,14 +168,17 @@ def test_gltf_missing_buffer_is_named(tmp_path):
         read_scene(_gltf(tmp_path, "gone.bin"))
 
 
-@pytest.mark.parametrize("name,data,reason", [
-    ("empty.obj", b"", "file is empty"),
-    ("empty.glb", b"", "file is empty"),
-    ("junk.glb", b"this is not a glb file at all" * 10, "not a readable gltf file"),
-    ("junk.gltf", b"{ not json", "not a glTF JSON file"),
-    ("png.stl", b"\x89PNG\r\n\x1a\n" + b"\0" * 200, "not a readable stl file"),
-    ("junk.ply", b"ply\nformat ascii 1.0\nelement vertex 3\nend_header\n1 2", "not a readable"),
-])
+@pytest.mark.parametrize(
+    "name,data,reason",
+    [
+        ("empty.obj", b"", "file is empty"),
+        ("empty.glb", b"", "file is empty"),
+        ("junk.glb", b"this is not a glb file at all" * 10, "not a readable gltf file"),
+        ("junk.gltf", b"{ not json", "not a glTF JSON file"),
+        ("png.stl", b"\x89PNG\r\n\x1a\n" + b"\0" * 200, "not a readable stl file"),
+        ("junk.ply", b"ply\nformat ascii 1.0\nelement vertex 3\nend_header\n1 2", "not a readable"),
+    ],
+)
 def test_broken_files_give_one_clear_reason(tmp_path, name, data, reason):
     p = tmp_path / name
     p.write_bytes(data)

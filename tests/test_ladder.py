@@ -13,8 +13,8 @@ import json
 import numpy as np
 import pytest
 import trimesh
-
 from conftest import asset, cube_mesh
+
 from outlinebake.bake import bake
 from outlinebake.core.check import CheckOptions, check_mesh
 from outlinebake.core.ladder import Rung, outline_ladder
@@ -31,14 +31,18 @@ def solid_angle_winding(v: np.ndarray, f: np.ndarray, p: np.ndarray) -> np.ndarr
     out = np.zeros(len(p))
     tri = v[f]
     for s in range(0, len(p), 256):
-        q = p[s:s + 256, None, None, :]
-        r = tri[None] - q                       # (k, m, 3, 3)
+        q = p[s : s + 256, None, None, :]
+        r = tri[None] - q  # (k, m, 3, 3)
         a, b, c = r[..., 0, :], r[..., 1, :], r[..., 2, :]
         la, lb, lc = (np.linalg.norm(x, axis=-1) for x in (a, b, c))
         num = np.einsum("kmi,kmi->km", a, np.cross(b, c))
-        den = (la * lb * lc + np.einsum("kmi,kmi->km", a, b) * lc
-               + np.einsum("kmi,kmi->km", b, c) * la + np.einsum("kmi,kmi->km", c, a) * lb)
-        out[s:s + 256] = (2 * np.arctan2(num, den)).sum(axis=1) / (4 * np.pi)
+        den = (
+            la * lb * lc
+            + np.einsum("kmi,kmi->km", a, b) * lc
+            + np.einsum("kmi,kmi->km", b, c) * la
+            + np.einsum("kmi,kmi->km", c, a) * lb
+        )
+        out[s : s + 256] = (2 * np.arctan2(num, den)).sum(axis=1) / (4 * np.pi)
     return out
 
 
@@ -48,7 +52,7 @@ def point_triangle_distance(p: np.ndarray, v: np.ndarray, f: np.ndarray) -> np.n
     best = np.full(len(p), np.inf)
     a, b, c = v[f[:, 0]], v[f[:, 1]], v[f[:, 2]]
     for s in range(0, len(p), 128):
-        q = p[s:s + 128, None, :]
+        q = p[s : s + 128, None, :]
         ab, ac, ap = b - a, c - a, q - a
         d1, d2 = (ab * ap).sum(-1), (ac * ap).sum(-1)
         bp = q - b
@@ -62,7 +66,7 @@ def point_triangle_distance(p: np.ndarray, v: np.ndarray, f: np.ndarray) -> np.n
             denom = 1.0 / (va + vb + vc)
             v_ = vb * denom
             w_ = vc * denom
-            x = a + ab * v_[..., None] + ac * w_[..., None]           # inside the face
+            x = a + ab * v_[..., None] + ac * w_[..., None]  # inside the face
             t_ab = np.clip(d1 / (d1 - d3), 0, 1)
             t_ac = np.clip(d2 / (d2 - d6), 0, 1)
             t_bc = np.clip((d4 - d3) / ((d4 - d3) + (d5 - d6)), 0, 1)
@@ -73,7 +77,7 @@ def point_triangle_distance(p: np.ndarray, v: np.ndarray, f: np.ndarray) -> np.n
         dist = np.min([np.linalg.norm(q - y, axis=-1) for y in cands], axis=0)
         inside = (va >= 0) & (vb >= 0) & (vc >= 0) & np.isfinite(denom)
         dface = np.where(inside, np.linalg.norm(q - np.nan_to_num(x), axis=-1), np.inf)
-        best[s:s + 128] = np.minimum(dist, dface).min(axis=1)
+        best[s : s + 128] = np.minimum(dist, dface).min(axis=1)
     return best
 
 
@@ -98,8 +102,9 @@ def sample_surface(mesh: Mesh, n: int, seed: int = 0, cap: int = 2000) -> np.nda
     return np.concatenate([used, centres, pts])
 
 
-def assert_encloses(outline: Mesh, source: Mesh, *, clearance: float = 0.0,
-                    n: int = 400, cap: int = 2000) -> None:
+def assert_encloses(
+    outline: Mesh, source: Mesh, *, clearance: float = 0.0, n: int = 400, cap: int = 2000
+) -> None:
     """Every sampled source point lies inside ``outline`` (winding ~1) and at least
     ``clearance`` away from it."""
     w = Mesh("w", outline.vertices, outline.faces)
@@ -112,8 +117,11 @@ def assert_encloses(outline: Mesh, source: Mesh, *, clearance: float = 0.0,
 
 
 def quad() -> Mesh:
-    return Mesh("quad", np.array([[0, 0, 0], [1, 0, 0], [1, 1, 0], [0, 1, 0]], float),
-                np.array([[0, 1, 2], [0, 2, 3]]))
+    return Mesh(
+        "quad",
+        np.array([[0, 0, 0], [1, 0, 0], [1, 1, 0], [0, 1, 0]], float),
+        np.array([[0, 1, 2], [0, 2, 3]]),
+    )
 
 
 def soup(n: int = 30, seed: int = 3) -> Mesh:
@@ -128,24 +136,25 @@ def curtain() -> Mesh:
     v = np.stack([x.ravel(), y.ravel(), z.ravel()], 1)
     idx = np.arange(v.shape[0]).reshape(x.shape)
     a, b, c, d = idx[:-1, :-1], idx[:-1, 1:], idx[1:, 1:], idx[1:, :-1]
-    f = np.concatenate([np.stack([a, b, c], -1).reshape(-1, 3),
-                        np.stack([a, c, d], -1).reshape(-1, 3)])
+    f = np.concatenate(
+        [np.stack([a, b, c], -1).reshape(-1, 3), np.stack([a, c, d], -1).reshape(-1, 3)]
+    )
     return Mesh("curtain", v, f)
 
 
 def bowtie_and_fin() -> Mesh:
     """Two cubes sharing one vertex (a bow-tie) plus a fin on a non-manifold edge."""
     a, b = cube_mesh(), cube_mesh()
-    v = np.concatenate([a.vertices, b.vertices + 1.0,
-                        [[0.5, 0.5, 1.5]]])
+    v = np.concatenate([a.vertices, b.vertices + 1.0, [[0.5, 0.5, 1.5]]])
     f = np.concatenate([a.faces, b.faces + 8, [[7, 3, 16]]])
     return Mesh("bowtie", v, f)
 
 
 def ladder(mesh: Mesh, **kw) -> object:
     rep = check_mesh(mesh, CheckOptions())
-    return outline_ladder(mesh, rep, OutlineOptions(), ConcaveOptions(), RepairOptions(),
-                          WrapOptions(), **kw)
+    return outline_ladder(
+        mesh, rep, OutlineOptions(), ConcaveOptions(), RepairOptions(), WrapOptions(), **kw
+    )
 
 
 needs_cgal = pytest.mark.skipif(not has_cgal(), reason="CGAL (pip package cgal) not installed")
@@ -190,8 +199,7 @@ def test_hull_of_a_single_point_is_a_cube_around_it():
 
 @needs_cgal
 def test_wrap_of_points_without_area():
-    line = Mesh("line", np.array([[0, 0, 0], [1, 0, 0], [2, 0, 0]], float),
-                np.array([[0, 1, 2]]))
+    line = Mesh("line", np.array([[0, 0, 0], [1, 0, 0], [2, 0, 0]], float), np.array([[0, 1, 2]]))
     out, rep = wrap_outline(line, 0.05)
     assert rep.inside_all and rep.closed
     assert_encloses(out, Mesh("pts", line.vertices, np.zeros((0, 3), np.int64)))
@@ -235,8 +243,10 @@ def test_bake_default_builds_open_meshes_and_strict_gates(tmp_path):
     src = tmp_path / "src"
     src.mkdir()
     meshes = (cube_mesh("box"), quad(), curtain())
-    write_scene(src / "level.glb", Scene(meshes, tuple(
-        Node(f"/{m.name}", np.eye(4), i) for i, m in enumerate(meshes))))
+    write_scene(
+        src / "level.glb",
+        Scene(meshes, tuple(Node(f"/{m.name}", np.eye(4), i) for i, m in enumerate(meshes))),
+    )
     out = tmp_path / "out"
     run = bake([src], out_dir=out, workers=1)
     (r,) = run.results
@@ -249,8 +259,14 @@ def test_bake_default_builds_open_meshes_and_strict_gates(tmp_path):
     for m in (quad(), curtain()):
         assert_encloses(by_name[f"{m.name}_outline"], m)
     from outlinebake.bake import BakeOptions
-    strict = bake([src], out_dir=tmp_path / "strict", workers=1, force=True,
-                  bake_options=BakeOptions(strict=True))
+
+    strict = bake(
+        [src],
+        out_dir=tmp_path / "strict",
+        workers=1,
+        force=True,
+        bake_options=BakeOptions(strict=True),
+    )
     assert strict.results[0].status == "failed"
     assert "OB001" in strict.results[0].error
 
@@ -261,14 +277,16 @@ def test_bake_report_says_the_rung_in_json(tmp_path):
     src = tmp_path / "src"
     src.mkdir()
     write_scene(src / "box.glb", Scene.single(cube_mesh("box")))
-    rc = main(["bake", str(src), "-o", str(tmp_path / "out"), "--report",
-               str(tmp_path / "r.json"), "-q"])
+    rc = main(
+        ["bake", str(src), "-o", str(tmp_path / "out"), "--report", str(tmp_path / "r.json"), "-q"]
+    )
     assert rc == 0
     rep = json.loads((tmp_path / "r.json").read_text())
     assert rep["assets"][0]["meshes"][0]["rung"] == "shell"
 
 
 # ------------------------------------------------------------------ real content
+
 
 def _corpus_files():
     from conftest import ASSETS
@@ -309,13 +327,16 @@ def test_every_real_asset_builds_by_default_and_every_outline_encloses(tmp_path)
             try:  # slabs: the union of closed slabs, so the winding count is >= 1 inside
                 assert_encloses(o, m, n=60, cap=60)
             except AssertionError as exc:
-                raise AssertionError(f"{r.source} mesh {m.name!r} ({outs[m.name]['rung']}, "
-                                     f"{outs[m.name]['kind']}): {exc}") from None
+                raise AssertionError(
+                    f"{r.source} mesh {m.name!r} ({outs[m.name]['rung']}, "
+                    f"{outs[m.name]['kind']}): {exc}"
+                ) from None
             checked += 1
     assert checked > 300
 
 
 # ------------------------------------------------------------------ the proof's search
+
 
 def test_nearest_triangle_search_with_repeated_points():
     """Repeated query points (a face centre on a vertex, unwelded copies) once lost a
@@ -349,6 +370,7 @@ def test_wrap_of_the_sponza_part_that_lost_a_point():
 
 # ------------------------------------------------------------------ the outline command
 
+
 def test_outline_command_wraps_an_open_quad_and_says_so(tmp_path, capsys):
     from outlinebake.cli import main
 
@@ -363,6 +385,7 @@ def test_outline_command_wraps_an_open_quad_and_says_so(tmp_path, capsys):
 
 def test_outline_command_strict_writes_nothing_when_a_shell_does_not_enclose(tmp_path, capsys):
     from conftest import tetra_mesh
+
     from outlinebake.cli import main
 
     src = tmp_path / "tetra.glb"
@@ -380,8 +403,9 @@ def test_outline_command_takes_a_class(tmp_path, capsys):
 
     src = tmp_path / "quad.glb"
     write_scene(src, Scene.single(quad()))
-    assert main(["outline", str(src), "-o", str(tmp_path / "q.glb"), "--class", "open",
-                 "--json"]) == 0
+    assert (
+        main(["outline", str(src), "-o", str(tmp_path / "q.glb"), "--class", "open", "--json"]) == 0
+    )
     (m,) = json.loads(capsys.readouterr().out)["meshes"]
     assert m["rung"] == "slabs" and m["mesh_class"] == "open"
 
@@ -392,8 +416,9 @@ def test_repair_refuses_a_flat_quad_and_a_stacked_triangle_instead_of_slivers():
 
     with pytest.raises(RepairError, match="no volume"):
         repair_mesh(quad())
-    stacked = Mesh("stack", np.array([[0, 0, 0], [1, 0, 0], [0, 1, 0]], float),
-                   np.tile([[0, 1, 2]], (16, 1)))
+    stacked = Mesh(
+        "stack", np.array([[0, 0, 0], [1, 0, 0], [0, 1, 0]], float), np.tile([[0, 1, 2]], (16, 1))
+    )
     with pytest.raises(RepairError):
         repair_mesh(stacked)
     # the ladder gives both a wrap around the one triangle they are
@@ -411,12 +436,23 @@ def test_a_failed_asset_lists_no_outputs(tmp_path):
 def test_strict_messages_say_what_is_wrong_and_advise_what_helps():
     from outlinebake.bake import _not_proven
     from outlinebake.core.ladder import why_not_proven
-
     from outlinebake.core.outline_result import OutlineResult
 
     def result(kind, closed, inside_all, min_clearance, uncovered=0):
-        return OutlineResult(kind, "m", "object", 1.0, 12, 12, closed, inside_all,
-                             min_clearance, 0.0, None, uncovered=uncovered)
+        return OutlineResult(
+            kind,
+            "m",
+            "object",
+            1.0,
+            12,
+            12,
+            closed,
+            inside_all,
+            min_clearance,
+            0.0,
+            None,
+            uncovered=uncovered,
+        )
 
     open_slabs = result("slabs", False, True, None)
     msg = _not_proven("spider", open_slabs, OutlineOptions())
@@ -433,24 +469,51 @@ def test_nearest_triangle_search_keeps_points_of_coplanar_blocks():
     planes: the pruned search once lost points there ("lost a point"); every
     distance now equals brute force."""
     from conftest import ROOT
+
     from outlinebake.core.spatial import closest
 
     data = np.load(ROOT / "tests" / "data" / "closest_lost_point.npz")
     v, f, p = data["v"], data["f"].astype(np.int64), data["p"]
-    assert np.array_equal(closest(v, f, p)[0], point_triangle_distance(p, v, f)) or \
-        np.allclose(closest(v, f, p)[0], point_triangle_distance(p, v, f), rtol=1e-12)
+    assert np.array_equal(closest(v, f, p)[0], point_triangle_distance(p, v, f)) or np.allclose(
+        closest(v, f, p)[0], point_triangle_distance(p, v, f), rtol=1e-12
+    )
 
 
 def dented_box() -> Mesh:
     """The box [-1, 11] x [-1, 11] x [-1, 1] whose top is a fan around a dent at
     (7, 1.5, -0.5), below the plane z = 0."""
     lo, hi = -1.0, 11.0
-    v = np.array([[lo, lo, -1], [hi, lo, -1], [hi, hi, -1], [lo, hi, -1],
-                  [lo, lo, 1], [hi, lo, 1], [hi, hi, 1], [lo, hi, 1], [7, 1.5, -0.5]])
-    f = np.array([[0, 2, 1], [0, 3, 2],                     # bottom
-                  [0, 1, 5], [0, 5, 4], [1, 2, 6], [1, 6, 5],
-                  [2, 3, 7], [2, 7, 6], [3, 0, 4], [3, 4, 7],  # sides
-                  [4, 5, 8], [5, 6, 8], [6, 7, 8], [7, 4, 8]])  # top fan
+    v = np.array(
+        [
+            [lo, lo, -1],
+            [hi, lo, -1],
+            [hi, hi, -1],
+            [lo, hi, -1],
+            [lo, lo, 1],
+            [hi, lo, 1],
+            [hi, hi, 1],
+            [lo, hi, 1],
+            [7, 1.5, -0.5],
+        ]
+    )
+    f = np.array(
+        [
+            [0, 2, 1],
+            [0, 3, 2],  # bottom
+            [0, 1, 5],
+            [0, 5, 4],
+            [1, 2, 6],
+            [1, 6, 5],
+            [2, 3, 7],
+            [2, 7, 6],
+            [3, 0, 4],
+            [3, 4, 7],  # sides
+            [4, 5, 8],
+            [5, 6, 8],
+            [6, 7, 8],
+            [7, 4, 8],
+        ]
+    )  # top fan
     return Mesh("dented", v, f)
 
 
@@ -459,19 +522,20 @@ def test_certification_finds_a_dip_between_vertices_and_centres():
     through the face between them: vertices and centres alone would pass it."""
     from outlinebake.core.wrap import certify_clearance, proven_clearance, source_points
 
-    tri = Mesh("tri", np.array([[0, 0, 0], [10, 0, 0], [0, 10, 0]], float),
-               np.array([[0, 1, 2]]))
+    tri = Mesh("tri", np.array([[0, 0, 0], [10, 0, 0], [0, 10, 0]], float), np.array([[0, 1, 2]]))
     shell = dented_box()
     assert check_mesh(shell, CheckOptions()).is_closed
-    assert proven_clearance(shell.vertices, shell.faces,
-                            source_points(tri.vertices, tri.faces)) > 0.1
+    assert (
+        proven_clearance(shell.vertices, shell.faces, source_points(tri.vertices, tri.faces)) > 0.1
+    )
     ok, low = certify_clearance(shell.vertices, shell.faces, tri.vertices, tri.faces, 0.01)
     assert not ok and low < 0.01
     with pytest.raises(AssertionError, match="outside"):
         assert_encloses(shell, tri, n=4000)
     # the same box without the dent certifies
-    box = Mesh("box", shell.vertices[:8], np.concatenate(
-        [shell.faces[:10], [[4, 5, 6], [4, 6, 7]]]))
+    box = Mesh(
+        "box", shell.vertices[:8], np.concatenate([shell.faces[:10], [[4, 5, 6], [4, 6, 7]]])
+    )
     ok, low = certify_clearance(box.vertices, box.faces, tri.vertices, tri.faces, 0.5)
     assert ok and low >= 0.5
 
@@ -491,7 +555,9 @@ def test_certified_clearance_is_a_lower_bound_of_every_pair():
     sphere = trimesh.creation.icosphere(subdivisions=1, radius=1.0)
     for trial in range(12):
         # a closed star-shaped shell of radius 1.95-4.05 around chords of radius 1.2
-        sv = sphere.vertices * (3.0 * (1 + 0.35 * rng.uniform(-1, 1, len(sphere.vertices))))[:, None]
+        sv = (
+            sphere.vertices * (3.0 * (1 + 0.35 * rng.uniform(-1, 1, len(sphere.vertices))))[:, None]
+        )
         src_v = rng.normal(size=(8, 3))
         src_v *= 1.2 / np.linalg.norm(src_v, axis=1, keepdims=True)
         src_f = np.array([[0, 1, 2], [3, 4, 5], [5, 6, 7], [1, 3, 6]])
@@ -542,6 +608,11 @@ def test_faces_with_bad_indices_or_non_finite_vertices_are_left_out():
     assert out.outline is not None and any("2 faces" in w for w in out.warnings)
     assert_encloses(out.outline, quad())
     nothing = Mesh("none", v[:3], np.array([[0, 1, 7]]))
-    out = outline_ladder(nothing, check_mesh(nothing, CheckOptions()), OutlineOptions(),
-                         ConcaveOptions(), RepairOptions())
+    out = outline_ladder(
+        nothing,
+        check_mesh(nothing, CheckOptions()),
+        OutlineOptions(),
+        ConcaveOptions(),
+        RepairOptions(),
+    )
     assert out.rung is Rung.NONE and out.outline is None

@@ -8,8 +8,8 @@ import json
 
 import numpy as np
 import pytest
-
 from conftest import cube_mesh
+
 from outlinebake.cli import main
 from outlinebake.core.check import CheckOptions, check_mesh
 from outlinebake.core.ladder import Rung
@@ -41,8 +41,7 @@ def level(tmp_path_factory):
 
 
 def _bake(level, out, *extent) -> None:
-    assert main(["bake", str(level), "-o", str(out), "-j", "1", "-q",
-                 *extent]) == 0
+    assert main(["bake", str(level), "-o", str(out), "-j", "1", "-q", *extent]) == 0
 
 
 @pytest.fixture(scope="module")
@@ -55,8 +54,10 @@ def baked(level, tmp_path_factory):
 def test_read_level_prefixes_node_paths_and_keeps_mesh_names_unique(level):
     files = [level / "cube.glb", level / "floor" / "quad.glb"]
     scene = read_level(files, base=level)
-    assert [n.path for n in scene.nodes if n.mesh is not None] == \
-        ["/cube.glb/part", "/floor/quad.glb/part"]
+    assert [n.path for n in scene.nodes if n.mesh is not None] == [
+        "/cube.glb/part",
+        "/floor/quad.glb/part",
+    ]
     names = [m.name for m in scene.meshes]
     assert len(set(names)) == 2 and names[0] == "part" and "floor/quad.glb" in names[1]
     assert scene.n_faces == 12 + 2
@@ -74,8 +75,10 @@ def test_bake_outlines_of_an_open_mesh_does_not_raise():
 
 def test_outline_scene_says_which_rung_each_mesh_took():
     cube = cube_mesh()
-    scene = Scene((cube, floor_quad(), cube.replace(name="unplaced")),
-                  (Node("/cube", np.eye(4), 0), Node("/floor", np.eye(4), 1)))
+    scene = Scene(
+        (cube, floor_quad(), cube.replace(name="unplaced")),
+        (Node("/cube", np.eye(4), 0), Node("/floor", np.eye(4), 1)),
+    )
     res = outline_scene(scene, SceneOutlineOptions(extent=0.1))
     assert [m.rung for m in res.meshes] == [Rung.SHELL, Rung.WRAP, None]
     assert res.rungs() == {"shell": 1, "wrap": 1}
@@ -93,6 +96,7 @@ def test_a_box_without_its_lid_is_wrapped_not_filled_by_its_hull():
     assert rep.method != "hull"
     inside = np.array([[0.0, 0.0, 0.0]])
     from outlinebake.core.spatial import winding
+
     assert winding(shell.vertices, shell.faces, inside) < 0.5
 
 
@@ -100,6 +104,7 @@ def test_no_slab_of_a_sponza_planter_is_inside_out():
     # two of its slabs fold over where they are thinned; inside out, each would read
     # as a room's shell and add one to the count everywhere (every pixel masked)
     from conftest import asset
+
     from outlinebake.core.mesh import connected_components, signed_volumes
     from outlinebake.core.outline import OutlineOptions
     from outlinebake.core.regions import mesh_outline
@@ -113,8 +118,23 @@ def test_no_slab_of_a_sponza_planter_is_inside_out():
 
 
 def test_verify_a_folder_as_one_level(level, capsys):
-    assert main(["verify", str(level), *SMALL, "--radius", "0.2", "--json",
-                 "--min-recall", "0", "--geometric-samples", "200"]) == 0
+    assert (
+        main(
+            [
+                "verify",
+                str(level),
+                *SMALL,
+                "--radius",
+                "0.2",
+                "--json",
+                "--min-recall",
+                "0",
+                "--geometric-samples",
+                "200",
+            ]
+        )
+        == 0
+    )
     rep = json.loads(capsys.readouterr().out)
     assert "(2 files)" in rep["source"] and rep["outlines"] == "baked in memory"
     assert rep["overall"]["mask"]["outside_outlines"] <= 0.01
@@ -124,8 +144,25 @@ def test_verify_a_folder_as_one_level(level, capsys):
 def test_verify_a_level_with_its_bake_output_folder(level, baked, capsys):
     # the files one by one: their side-cars are found where a bake of the folder put them
     files = [str(level / "cube.glb"), str(level / "floor" / "quad.glb")]
-    assert main(["verify", *files, "--outlines", str(baked), *SMALL, "--radius", "0.2",
-                 "--json", "--min-recall", "0", "--geometric-samples", "200"]) == 0
+    assert (
+        main(
+            [
+                "verify",
+                *files,
+                "--outlines",
+                str(baked),
+                *SMALL,
+                "--radius",
+                "0.2",
+                "--json",
+                "--min-recall",
+                "0",
+                "--geometric-samples",
+                "200",
+            ]
+        )
+        == 0
+    )
     captured = capsys.readouterr()
     rep = json.loads(captured.out)
     assert rep["outlines"] == str(baked)
@@ -135,21 +172,52 @@ def test_verify_a_level_with_its_bake_output_folder(level, baked, capsys):
 
 
 def test_a_single_sidecar_still_works(level, baked, capsys):
-    assert main(["verify", str(level / "cube.glb"), "--outlines",
-                 str(baked / "cube.outline.glb"), *SMALL, "--radius", "0.2", "--json",
-                 "--min-recall", "0", "--geometric-samples", "0"]) == 0
+    assert (
+        main(
+            [
+                "verify",
+                str(level / "cube.glb"),
+                "--outlines",
+                str(baked / "cube.outline.glb"),
+                *SMALL,
+                "--radius",
+                "0.2",
+                "--json",
+                "--min-recall",
+                "0",
+                "--geometric-samples",
+                "0",
+            ]
+        )
+        == 0
+    )
     assert json.loads(capsys.readouterr().out)["outlines"].endswith("cube.outline.glb")
 
 
 def test_mixed_per_file_extents_warn_once(level, tmp_path, capsys):
     out = tmp_path / "rel"
     _bake(level, out, "--extent-rel", "0.05")  # each file its own extent
-    recs = [sidecar_extents(out / "cube.outline.glb"),
-            sidecar_extents(out / "floor" / "quad.outline.glb")]
+    recs = [
+        sidecar_extents(out / "cube.outline.glb"),
+        sidecar_extents(out / "floor" / "quad.outline.glb"),
+    ]
     assert all(r.per_file for r in recs) and recs[0].mesh_extents != recs[1].mesh_extents
     capsys.readouterr()
-    main(["verify", str(level), "--outlines", str(out), *SMALL, "--radius", "0.2",
-          "--min-recall", "0", "--geometric-samples", "0"])
+    main(
+        [
+            "verify",
+            str(level),
+            "--outlines",
+            str(out),
+            *SMALL,
+            "--radius",
+            "0.2",
+            "--min-recall",
+            "0",
+            "--geometric-samples",
+            "0",
+        ]
+    )
     err = capsys.readouterr().err
     assert err.count("different extents") == 1 and "--extent R" in err
 
@@ -166,10 +234,31 @@ def test_mixed_extents_only_for_per_file_extents():
 
 def test_preview_and_bench_take_a_folder(level, tmp_path):
     png = tmp_path / "p.png"
-    assert main(["preview", str(level), "-o", str(png), "--show", "phong,corners",
-                 "--width", "96", "--height", "64", "--repeat", "1", "--no-chart",
-                 "--radius", "0.2", "-q"]) == 0
+    assert (
+        main(
+            [
+                "preview",
+                str(level),
+                "-o",
+                str(png),
+                "--show",
+                "phong,corners",
+                "--width",
+                "96",
+                "--height",
+                "64",
+                "--repeat",
+                "1",
+                "--no-chart",
+                "--radius",
+                "0.2",
+                "-q",
+            ]
+        )
+        == 0
+    )
     assert png.stat().st_size > 0
     from outlinebake.cli.bench_cmd import load_scene
+
     name, scene = load_scene(str(level))
     assert name == level.name and len(scene.meshes) == 2

@@ -24,9 +24,15 @@ from conftest import cube_mesh, tetra_mesh
 from hypothesis import given, settings
 from hypothesis import strategies as st
 
-from outlinebake.core.normals import (IntegratedNormals, NormalsOptions, OffsetOptions,
-                                      Offsets, integrated_normals, miter_directions,
-                                      vertex_offsets)
+from outlinebake.core.normals import (
+    IntegratedNormals,
+    NormalsOptions,
+    OffsetOptions,
+    Offsets,
+    integrated_normals,
+    miter_directions,
+    vertex_offsets,
+)
 from outlinebake.errors import InputError
 
 SQRT3 = math.sqrt(3.0)
@@ -38,8 +44,9 @@ PROPERTY = settings(max_examples=40, deadline=None, derandomize=True, database=N
 # helpers
 
 
-def run(v, f, normals_options: NormalsOptions | None = None, **offset_kw
-        ) -> tuple[IntegratedNormals, Offsets]:
+def run(
+    v, f, normals_options: NormalsOptions | None = None, **offset_kw
+) -> tuple[IntegratedNormals, Offsets]:
     """Normals and offsets of one mesh, with the invariants every result must satisfy."""
     v = np.asarray(v, np.float64)
     f = np.asarray(f, np.int64).reshape(-1, 3)
@@ -53,8 +60,14 @@ def run(v, f, normals_options: NormalsOptions | None = None, **offset_kw
 def assert_well_formed(v, f, res: IntegratedNormals, off: Offsets, opts: OffsetOptions) -> None:
     n, k = len(v), len(res.welded.vertices)
     assert res.normals.shape == (n, 3) and res.welded_normals.shape == (k, 3)
-    for a in (res.normals, res.welded_normals, res.total, res.gram, off.offsets,
-              off.welded_offsets):
+    for a in (
+        res.normals,
+        res.welded_normals,
+        res.total,
+        res.gram,
+        off.offsets,
+        off.welded_offsets,
+    ):
         assert np.all(np.isfinite(a))
     length = np.linalg.norm(res.normals, axis=1)
     # unit normals, or exactly zero (unused vertices; symmetric fallbacks)
@@ -71,8 +84,9 @@ def assert_well_formed(v, f, res: IntegratedNormals, off: Offsets, opts: OffsetO
     assert np.array_equal(off.offsets, off.welded_offsets[res.welded.inverse])
     # faces with a repeated index are always degenerate
     wf = res.welded.faces
-    repeated = np.flatnonzero((wf[:, 0] == wf[:, 1]) | (wf[:, 1] == wf[:, 2])
-                              | (wf[:, 2] == wf[:, 0]))
+    repeated = np.flatnonzero(
+        (wf[:, 0] == wf[:, 1]) | (wf[:, 1] == wf[:, 2]) | (wf[:, 2] == wf[:, 0])
+    )
     assert set(repeated.tolist()) <= set(res.degenerate_faces.tolist())
     # offsets: never longer than the limit (miter) or than extent (paper)
     olen = np.linalg.norm(off.welded_offsets, axis=1)
@@ -120,8 +134,7 @@ def split_vertices(v, f, mode: str):
 
 
 #: the cube of conftest.cube_mesh as quads (counter-clockwise from outside)
-CUBE_CORNERS = np.array([[x, y, z] for x in (-0.5, 0.5) for y in (-0.5, 0.5)
-                         for z in (-0.5, 0.5)])
+CUBE_CORNERS = np.array([[x, y, z] for x in (-0.5, 0.5) for y in (-0.5, 0.5) for z in (-0.5, 0.5)])
 CUBE_QUADS = [(0, 1, 3, 2), (4, 6, 7, 5), (0, 4, 5, 1), (2, 3, 7, 6), (0, 2, 6, 4), (1, 5, 7, 3)]
 
 
@@ -149,8 +162,9 @@ def cube_variant(kinds, mode: str = "shared", extents=(1.0, 1.0, 1.0)):
                         continue
                     s, t = i / n, j / n
                     index[i, j] = len(verts)
-                    verts.append((1 - s) * (1 - t) * a + s * (1 - t) * b + s * t * c
-                                 + (1 - s) * t * d)
+                    verts.append(
+                        (1 - s) * (1 - t) * a + s * (1 - t) * b + s * t * c + (1 - s) * t * d
+                    )
             for i in range(n):
                 for j in range(n):
                     q = (index[i, j], index[i + 1, j], index[i + 1, j + 1], index[i, j + 1])
@@ -170,8 +184,7 @@ def cone(n: int, half_angle_deg: float, height: float = 1.0):
     """Closed cone: apex (vertex 0) on +z, ``n`` rim vertices, base centre last."""
     r = height * math.tan(math.radians(half_angle_deg))
     phi = np.arange(n) * 2 * np.pi / n
-    v = np.vstack([[0, 0, height], np.c_[r * np.cos(phi), r * np.sin(phi), np.zeros(n)],
-                   [0, 0, 0]])
+    v = np.vstack([[0, 0, height], np.c_[r * np.cos(phi), r * np.sin(phi), np.zeros(n)], [0, 0, 0]])
     i = np.arange(n)
     side = np.c_[np.zeros(n, int), 1 + i, 1 + (i + 1) % n]
     base = np.c_[np.full(n, n + 1), 1 + (i + 1) % n, 1 + i]
@@ -182,8 +195,9 @@ def fold(dev_rad: float):
     """Two triangles on the edge (0, 1) along x whose normals are ``180 deg - dev`` apart;
     both lie on the +y side of the edge, so outward at the edge is -y."""
     t = dev_rad / 2
-    v = np.array([[0, 0, 0], [1, 0, 0], [0.5, math.cos(t), math.sin(t)],
-                  [0.5, math.cos(t), -math.sin(t)]])
+    v = np.array(
+        [[0, 0, 0], [1, 0, 0], [0.5, math.cos(t), math.sin(t)], [0.5, math.cos(t), -math.sin(t)]]
+    )
     return v, np.array([[0, 1, 2], [1, 0, 3]])
 
 
@@ -193,15 +207,29 @@ def wedge(dev_rad: float, length: float = 1.0):
     t = dev_rad / 2
     p = np.array([[0, 0, 0], [0, math.cos(t), math.sin(t)], [0, math.cos(t), -math.sin(t)]])
     v = np.vstack([p, p + [length, 0, 0]])
-    f = np.array([[0, 1, 2], [3, 5, 4],   # caps: -x, +x
-                  [0, 4, 1], [0, 3, 4],   # upper long face
-                  [0, 2, 5], [0, 5, 3],   # lower long face
-                  [1, 5, 2], [1, 4, 5]])  # back, y = cos t
+    f = np.array(
+        [
+            [0, 1, 2],
+            [3, 5, 4],  # caps: -x, +x
+            [0, 4, 1],
+            [0, 3, 4],  # upper long face
+            [0, 2, 5],
+            [0, 5, 3],  # lower long face
+            [1, 5, 2],
+            [1, 4, 5],
+        ]
+    )  # back, y = cos t
     return v, f
 
 
-def prism(angles, radii=(1.0, 1.0), height: float = 1.0, cap: str = "fan0",
-          diagonals=None, mode: str = "shared"):
+def prism(
+    angles,
+    radii=(1.0, 1.0),
+    height: float = 1.0,
+    cap: str = "fan0",
+    diagonals=None,
+    mode: str = "shared",
+):
     """Convex prism over the polygon of ``angles`` on an ellipse; caps triangulated as a
     fan from vertex ``fan<j>`` or ``centre``; side quads split along ``diagonals``."""
     k = len(angles)
@@ -243,16 +271,22 @@ def grid_plane(n: int):
     f = []
     for j in range(n):
         for i in range(n):
-            f += [[idx(i, j), idx(i + 1, j), idx(i + 1, j + 1)],
-                  [idx(i, j), idx(i + 1, j + 1), idx(i, j + 1)]]
+            f += [
+                [idx(i, j), idx(i + 1, j), idx(i + 1, j + 1)],
+                [idx(i, j), idx(i + 1, j + 1), idx(i, j + 1)],
+            ]
     return v, np.array(f)
 
 
 def rotation(q) -> np.ndarray:
     w, x, y, z = unit(q)
-    return np.array([[1 - 2 * (y * y + z * z), 2 * (x * y - z * w), 2 * (x * z + y * w)],
-                     [2 * (x * y + z * w), 1 - 2 * (x * x + z * z), 2 * (y * z - x * w)],
-                     [2 * (x * z - y * w), 2 * (y * z + x * w), 1 - 2 * (x * x + y * y)]])
+    return np.array(
+        [
+            [1 - 2 * (y * y + z * z), 2 * (x * y - z * w), 2 * (x * z + y * w)],
+            [2 * (x * y + z * w), 1 - 2 * (x * x + z * z), 2 * (y * z - x * w)],
+            [2 * (x * z - y * w), 2 * (y * z + x * w), 1 - 2 * (x * x + y * y)],
+        ]
+    )
 
 
 def random_hull(seed: int, n: int = 24):
@@ -275,7 +309,7 @@ def test_cube_integrated_normals_are_exact_diagonals(cube):
     assert res.valid.all()
     assert len(res.fallback) == 0 and len(res.degenerate_faces) == 0
     assert res.gram_vertices.tolist() == list(range(8))
-    assert np.abs(res.gram - np.eye(3)).max() <= 1e-15       # three orthonormal normals
+    assert np.abs(res.gram - np.eye(3)).max() <= 1e-15  # three orthonormal normals
     assert np.abs(res.total - np.sign(cube.vertices)).max() <= 1e-15
 
 
@@ -302,7 +336,7 @@ def test_cube_paper_offsets_are_the_normal_times_extent(cube):
 
 def test_cube_default_extent_is_relative_to_the_diagonal():
     cube = cube_mesh(size=2.0)
-    _, off = run(cube.vertices, cube.faces)               # extent_rel = 0.01
+    _, off = run(cube.vertices, cube.faces)  # extent_rel = 0.01
     assert off.extent == pytest.approx(0.01 * 2 * SQRT3, rel=1e-15)
     assert np.abs(off.offsets - np.sign(cube.vertices) * off.extent).max() <= 1e-15
 
@@ -330,12 +364,12 @@ def test_cube_retriangulated_and_split_has_the_same_corner_normals(variant, mode
         copies = np.flatnonzero(np.all(v == p, axis=1))
         assert len(copies) >= 1
         if mode != "shared":
-            assert len(copies) >= 3                             # really split
+            assert len(copies) >= 3  # really split
         # all copies: the exact diagonal, one unique normal per square, one miter
         assert np.abs(res.normals[copies] - np.sign(p) / SQRT3).max() <= 1e-12
         assert np.all(res.count[copies] == 3)
         assert np.abs(off.offsets[copies] - np.sign(p) * 0.1).max() <= 1e-12
-        assert len(np.unique(res.normals[copies], axis=0)) == 1   # no cracks, bitwise
+        assert len(np.unique(res.normals[copies], axis=0)) == 1  # no cracks, bitwise
     # every vertex (face centres, grid points on edges, T-junctions): the normalised sum of
     # the distinct square normals around its position, exactly
     _, pos = np.unique(np.round(v, 9), axis=0, return_inverse=True)
@@ -367,7 +401,7 @@ def _exact_tip_miter(v, f, n) -> float:
 
 
 #: below this half angle the exact miter (1 / sin(half angle)) exceeds miter_limit = 4
-CLAMP_HALF_ANGLE = math.degrees(math.asin(1 / 4.0))   # 14.48 degrees
+CLAMP_HALF_ANGLE = math.degrees(math.asin(1 / 4.0))  # 14.48 degrees
 #: a dedup angle below the spacing of the side normals: all 1000 are unique
 UNIQUE = NormalsOptions(dedup_angle=0.05)
 
@@ -376,7 +410,7 @@ def test_cone_tip_valence_1000_blunt_unique_normals_is_exact():
     v, f = cone(1000, 60.0)
     res, off = run(v, f, UNIQUE, extent=0.5)
     assert res.count[0] == 1000 and res.valid[0]
-    assert np.abs(res.normals[0] - [0, 0, 1]).max() <= 1e-12        # along the axis
+    assert np.abs(res.normals[0] - [0, 0, 1]).max() <= 1e-12  # along the axis
     # the miter keeps every side face exactly extent away: u_i . x = 1
     x = off.offsets[0] / 0.5
     assert np.abs(_side_normals(v, f, 1000) @ x - 1).max() <= 1e-9
@@ -405,7 +439,8 @@ def test_cone_miter_limit_threshold():
     _, below = run(*cone(1000, CLAMP_HALF_ANGLE - 0.5), UNIQUE, extent=1.0)
     assert 0 not in above.clamped.tolist() and 0 in below.clamped.tolist()
     assert np.linalg.norm(above.offsets[0]) == pytest.approx(
-        _exact_tip_miter(*cone(1000, CLAMP_HALF_ANGLE + 0.5), 1000), rel=1e-12)
+        _exact_tip_miter(*cone(1000, CLAMP_HALF_ANGLE + 0.5), 1000), rel=1e-12
+    )
     # a higher limit lets the needle through
     v, f = cone(1000, 5.0)
     _, free = run(v, f, UNIQUE, extent=1.0, miter_limit=20.0)
@@ -436,21 +471,29 @@ def test_cone_tip_valence_1000_default_dedup(half):
     assert res.normals[-1] == pytest.approx([0, 0, -1], abs=1e-15)  # base centre
 
 
-@pytest.mark.xfail(strict=True, reason=(
-    "leader clustering of 1000 side normals spread around a circle gives uneven clusters, "
-    "and their normalised sum is off the axis: 0.6 deg for a 60 deg cone, 19 deg for a "
-    "1 deg needle (measured); only exact with a dedup angle below the normals' spacing"))
+@pytest.mark.xfail(
+    strict=True,
+    reason=(
+        "leader clustering of 1000 side normals spread around a circle gives uneven clusters, "
+        "and their normalised sum is off the axis: 0.6 deg for a 60 deg cone, 19 deg for a "
+        "1 deg needle (measured); only exact with a dedup angle below the normals' spacing"
+    ),
+)
 @pytest.mark.parametrize("half", [60.0, 1.0])
 def test_cone_tip_default_dedup_normal_is_along_the_axis(half):
     res, _ = run(*cone(1000, half))
     assert angle_deg(res.normals[0], [0, 0, 1]) < 1e-6
 
 
-@pytest.mark.xfail(strict=True, reason=(
-    "a cluster's unique normal is the normalised mean of its members, which lies on a "
-    "narrower cone than the faces, so the miter misses u_i . x = 1 by ~6e-5 (measured) "
-    "for a 60 deg cone; the paper's 'one among them' (a member as the representative) "
-    "would make it exact"))
+@pytest.mark.xfail(
+    strict=True,
+    reason=(
+        "a cluster's unique normal is the normalised mean of its members, which lies on a "
+        "narrower cone than the faces, so the miter misses u_i . x = 1 by ~6e-5 (measured) "
+        "for a 60 deg cone; the paper's 'one among them' (a member as the representative) "
+        "would make it exact"
+    ),
+)
 def test_cone_tip_default_dedup_miter_keeps_side_faces_at_extent():
     v, f = cone(1000, 60.0)
     _, off = run(v, f, extent=1.0)
@@ -461,7 +504,7 @@ def test_cone_tip_default_dedup_miter_keeps_side_faces_at_extent():
 # knife edges
 
 
-KNIFE = NormalsOptions(weld_tolerance=0.0)   # the two sides are distinct surfaces
+KNIFE = NormalsOptions(weld_tolerance=0.0)  # the two sides are distinct surfaces
 
 
 @pytest.mark.parametrize("dihedral", [179.0, 179.9, 179.99, 179.999, 179.9999, 179.99999])
@@ -473,7 +516,7 @@ def test_knife_edge_fold_two_faces(dihedral):
     res, off = run(v, f, KNIFE, extent=0.5)
     edge = [0, 1]
     assert np.all(res.count[edge] == 2) and res.valid[edge].all()
-    assert np.abs(res.normals[edge] - [0, -1, 0]).max() <= 1e-9    # outward, unit
+    assert np.abs(res.normals[edge] - [0, -1, 0]).max() <= 1e-9  # outward, unit
     assert set(edge) <= set(off.clamped.tolist())
     assert np.abs(off.offsets[edge] - [0, -4 * 0.5, 0]).max() <= 1e-9
 
@@ -495,20 +538,24 @@ def test_knife_edge_closed_wedge(dihedral):
     for i, cap in ((0, -1.0), (3, 1.0)):
         n = res.normals[i]
         assert res.count[i] == 3
-        assert n[0] * cap > 0.99 and n[1] < 0            # out of the cap and of the edge
+        assert n[0] * cap > 0.99 and n[1] < 0  # out of the cap and of the edge
         assert i in off.clamped.tolist()
         x = off.offsets[i] / 0.5
         assert np.linalg.norm(x) == pytest.approx(4.0, rel=1e-12)
-        assert x[1] < -3.99 and x[0] * cap > 0            # mostly out of the edge
+        assert x[1] < -3.99 and x[0] * cap > 0  # mostly out of the edge
     # the back of the wedge: cube-like corners, exact
     assert np.all(res.count[[1, 2, 4, 5]] == 3)
 
 
-@pytest.mark.xfail(strict=True, reason=(
-    "miter_directions drops gram eigenvalues below 1e-10 of the largest, so at a knife "
-    "sharper than ~179.998 deg the knife direction is lost: the end vertex moves along "
-    "the cap normal only (x = (+-1, 0, 0)), the long faces do not move there, and the "
-    "vertex is not reported in 'clamped'"))
+@pytest.mark.xfail(
+    strict=True,
+    reason=(
+        "miter_directions drops gram eigenvalues below 1e-10 of the largest, so at a knife "
+        "sharper than ~179.998 deg the knife direction is lost: the end vertex moves along "
+        "the cap normal only (x = (+-1, 0, 0)), the long faces do not move there, and the "
+        "vertex is not reported in 'clamped'"
+    ),
+)
 @pytest.mark.parametrize("dihedral", [179.999, 179.9999])
 def test_knife_edge_closed_wedge_sharper_than_the_gram_cutoff(dihedral):
     v, f = wedge(math.radians(180.0 - dihedral))
@@ -524,9 +571,9 @@ def test_sheet_box_1e6_thick_moves_every_vertex_outward():
     t = trimesh.creation.box(extents=(0.1, 0.1, 1e-6))
     v, f = np.array(t.vertices), np.array(t.faces)
     res, off = run(v, f, extent=0.01)
-    assert len(res.welded.vertices) == 8                # not welded through the sheet
+    assert len(res.welded.vertices) == 8  # not welded through the sheet
     assert res.valid.all() and np.all(res.count == 3) and len(res.degenerate_faces) == 0
-    assert np.all(np.sign(off.offsets) == np.sign(v))    # top up, bottom down, sides out
+    assert np.all(np.sign(off.offsets) == np.sign(v))  # top up, bottom down, sides out
     assert np.abs(off.offsets - np.sign(v) * 0.01).max() <= 1e-15
     assert np.abs(res.normals - np.sign(v) / SQRT3).max() <= 1e-15
 
@@ -539,7 +586,7 @@ def test_sheet_thinner_than_the_weld_tolerance_collapses_to_a_fallback():
     v, f = np.array(t.vertices), np.array(t.faces)
     res, off = run(v, f, extent=0.01)
     assert len(res.welded.vertices) == 4
-    assert len(res.degenerate_faces) == 8                 # the four sides
+    assert len(res.degenerate_faces) == 8  # the four sides
     assert sorted(res.fallback.tolist()) == [0, 1, 2, 3]
     assert not res.valid.any()
     out = unit(np.c_[np.sign(v[:, :2]), np.zeros(len(v))])
@@ -559,7 +606,7 @@ def test_double_sided_quad_uses_the_documented_fallback():
     res, off = run(v, f, extent=0.1)
     assert not res.valid.any()
     assert sorted(res.fallback.tolist()) == [0, 1, 2, 3]
-    assert np.all(res.count == 2)                          # +z and -z, cancelling
+    assert np.all(res.count == 2)  # +z and -z, cancelling
     # fallback: from the mean of the neighbours to the vertex, i.e. outward in the plane
     out = unit(v - [0.5, 0.5, 0.0])
     assert np.abs(res.normals - out).max() <= 1e-15
@@ -596,7 +643,7 @@ def test_needle_tetrahedron():
     res, off = run(v, f, extent=0.05)
     assert len(res.degenerate_faces) == 0 and res.valid.all()
     assert np.all(res.count == 3)
-    assert np.abs(res.normals[3] - [0, 0, 1]).max() <= 1e-9     # the tip points along it
+    assert np.abs(res.normals[3] - [0, 0, 1]).max() <= 1e-9  # the tip points along it
     assert 3 in off.clamped.tolist()
     assert np.abs(off.offsets[3] - [0, 0, 4 * 0.05]).max() <= 1e-9
     # base corners: out of the base and away from the axis
@@ -606,10 +653,14 @@ def test_needle_tetrahedron():
 
 def test_zero_area_faces_are_excluded_and_reported(tetra):
     v = np.vstack([tetra.vertices, [[0.5, 0, 0], [0.25, 0.25, 0.25]]])
-    extra = np.array([[0, 4, 1],     # three collinear points
-                      [2, 2, 3],     # a repeated index
-                      [4, 4, 4],     # a point
-                      [1, 5, 1]])    # repeated index with an otherwise unused vertex
+    extra = np.array(
+        [
+            [0, 4, 1],  # three collinear points
+            [2, 2, 3],  # a repeated index
+            [4, 4, 4],  # a point
+            [1, 5, 1],
+        ]
+    )  # repeated index with an otherwise unused vertex
     f = np.vstack([tetra.faces, extra])
     res, off = run(v, f, extent=0.1)
     assert res.degenerate_faces.tolist() == [4, 5, 6, 7]
@@ -618,7 +669,7 @@ def test_zero_area_faces_are_excluded_and_reported(tetra):
     assert np.array_equal(res.normals[:4], clean.normals)
     assert np.array_equal(off.offsets[:4], clean_off.offsets)
     assert np.array_equal(res.count[:4], clean.count)
-    for i in (4, 5):   # used only by degenerate faces
+    for i in (4, 5):  # used only by degenerate faces
         assert res.count[i] == 0 and not res.valid[i] and np.all(res.normals[i] == 0)
 
 
@@ -641,7 +692,7 @@ def test_flat_sliver_tetrahedron():
     assert len(res.degenerate_faces) == 0 and res.valid.all()
     rim = [0, 1, 2]
     centroid = v[rim].mean(axis=0)
-    assert np.all(np.abs(res.normals[rim, 2]) < 1e-6)           # in the plane
+    assert np.all(np.abs(res.normals[rim, 2]) < 1e-6)  # in the plane
     assert np.all(np.einsum("ij,ij->i", res.normals[rim], v[rim] - centroid) > 0)
     assert set(rim) <= set(off.clamped.tolist())
     assert np.all(np.einsum("ij,ij->i", off.offsets[rim], v[rim] - centroid) > 0)
@@ -655,7 +706,7 @@ def test_sliver_triangles_inside_a_face(cube):
     v = np.vstack([cube.vertices, [[0.5 - 1e-9, 0.5 - 1e-9, 0.5]]]) @ rot.T
     plus_z = [i for i, fc in enumerate(cube.faces) if np.all(cube.vertices[fc, 2] == 0.5)]
     keep = np.delete(cube.faces, plus_z, axis=0)
-    ring = [1, 5, 7, 3]                                   # the +z square, counter-clockwise
+    ring = [1, 5, 7, 3]  # the +z square, counter-clockwise
     fan = [[8, ring[i], ring[(i + 1) % 4]] for i in range(4)]
     res, off = run(v, np.vstack([keep, fan]), NormalsOptions(weld_tolerance=0.0), extent=0.1)
     assert res.valid.all() and len(res.degenerate_faces) == 0
@@ -702,13 +753,15 @@ def test_fallback_normals_are_relative_to_the_mesh_too():
     """The knife-edge fallback must not lose precision far from the origin either: a
     double-sided fan on a 2**-12 grid, translated by 2**40 (still exact input, but sums
     of a few absolute coordinates there round to 2**-10)."""
-    ring = np.array([[1, 0], [0.75, 0.5], [0, 1], [-0.5, 0.75], [-1, 0], [-0.25, -0.75],
-                     [0.5, -0.5]]) + 2.0 ** -12 * np.array([[1, 3, 5, 7, 1, 3, 5]]).T
+    ring = (
+        np.array([[1, 0], [0.75, 0.5], [0, 1], [-0.5, 0.75], [-1, 0], [-0.25, -0.75], [0.5, -0.5]])
+        + 2.0**-12 * np.array([[1, 3, 5, 7, 1, 3, 5]]).T
+    )
     v = np.vstack([[0.125, 0.0625, 0], np.c_[ring, np.zeros(len(ring))]])
     k = len(ring)
     v, f = double_sided(v, [[0, 1 + i, 1 + (i + 1) % k] for i in range(k)])
-    far_v = v + [2.0 ** 40, 0, 0]
-    assert np.array_equal(far_v - [2.0 ** 40, 0, 0], v)
+    far_v = v + [2.0**40, 0, 0]
+    assert np.array_equal(far_v - [2.0**40, 0, 0], v)
     base, _ = run(v, f)
     far, _ = run(far_v, f)
     assert not base.valid.any() and not far.valid.any()
@@ -718,16 +771,17 @@ def test_fallback_normals_are_relative_to_the_mesh_too():
 @pytest.mark.parametrize("scale", [1e-6, 1e6])
 def test_scaled_mesh_has_identical_normals_and_scaled_offsets(scale):
     v, f = cube_variant(CUBE_VARIANTS["grids"])
-    hv, hf = random_hull(3)                               # something less regular as well
+    hv, hf = random_hull(3)  # something less regular as well
     v, f = np.vstack([v, hv * 0.3 + 2.0]), np.vstack([f, hf + len(v)])
-    base, base_off = run(v, f)                           # extent from extent_rel
+    base, base_off = run(v, f)  # extent from extent_rel
     small, small_off = run(v * scale, f)
     assert np.abs(small.normals - base.normals).max() <= 1e-12
     assert np.array_equal(small.count, base.count)
     assert small_off.extent == pytest.approx(base_off.extent * scale, rel=1e-15)
     # (the miter of an ill-conditioned corner amplifies the rounding of the scaling)
-    assert np.allclose(small_off.offsets, base_off.offsets * scale, rtol=0,
-                       atol=1e-10 * base_off.extent * scale)
+    assert np.allclose(
+        small_off.offsets, base_off.offsets * scale, rtol=0, atol=1e-10 * base_off.extent * scale
+    )
     assert np.array_equal(small_off.clamped, base_off.clamped)
 
 
@@ -741,8 +795,11 @@ def test_non_finite_vertices_raise_a_clear_input_error(bad):
     v[2, 1] = bad
     f = tetra_mesh().faces
     for call in (lambda: integrated_normals(v, f), lambda: vertex_offsets(v, f)):
-        with pytest.raises(InputError, match=r"1 vertices have non-finite coordinates "
-                                             r"\(first: vertex 2\)"):
+        with pytest.raises(
+            InputError,
+            match=r"1 vertices have non-finite coordinates "
+            r"\(first: vertex 2\)",
+        ):
             call()
 
 
@@ -780,7 +837,7 @@ def test_empty_inputs():
 
 def test_miter_directions_directly(cube):
     res = integrated_normals(cube.vertices, cube.faces)
-    x, clamped = miter_directions(res, 1.5)      # sqrt(3) > 1.5: every corner clamped
+    x, clamped = miter_directions(res, 1.5)  # sqrt(3) > 1.5: every corner clamped
     assert sorted(clamped.tolist()) == list(range(8))
     assert np.abs(x - np.sign(res.welded.vertices) * 1.5 / SQRT3).max() <= 1e-15
 
@@ -802,9 +859,9 @@ def tilted_fan(tilts_deg, azimuths_deg):
             ring.append(d - (d @ n) / n[2] * np.array([0, 0, 1.0]))  # in the plane of n
     v = np.vstack([[0, 0, 0], ring, [0, 0, -1]])
     m = len(ring)
-    f = [[0, 1 + 2 * i, 2 + 2 * i] for i in range(k)]              # the tilted fan
-    f += [[0, 2 + 2 * i, 1 + (2 * i + 2) % m] for i in range(k)]   # gap fillers
-    f += [[m + 1, 1 + (j + 1) % m, 1 + j] for j in range(m)]       # closing cone
+    f = [[0, 1 + 2 * i, 2 + 2 * i] for i in range(k)]  # the tilted fan
+    f += [[0, 2 + 2 * i, 1 + (2 * i + 2) % m] for i in range(k)]  # gap fillers
+    f += [[m + 1, 1 + (j + 1) % m, 1 + j] for j in range(m)]  # closing cone
     return v, np.array(f)
 
 
@@ -812,7 +869,7 @@ NEAR_DEDUP = [
     # tilts around half and the whole dedup angle (2 deg), several azimuths
     ([0.9, 1.0, 1.1, 1.0, 0.95, 1.05], [0, 60, 120, 180, 240, 300]),
     ([0.0, 1.99, 2.0, 2.01, 3.98, 4.0, 1.0, 3.0], [0, 0, 90, 180, 0, 90, 45, 270]),
-    ([1.0] * 8, list(range(0, 360, 45))),                     # exactly the half angle
+    ([1.0] * 8, list(range(0, 360, 45))),  # exactly the half angle
     ([2.0, 2.0, 0.0, 2.0, 2.0], [0, 180, 0, 90, 270]),
 ]
 
@@ -826,7 +883,7 @@ def test_near_duplicate_normals_do_not_depend_on_face_or_vertex_order(tilts, azi
         fp = rng.permutation(len(f))
         vp = rng.permutation(len(v))
         inv = np.argsort(vp)
-        v2, f2 = v[vp], inv[f[fp]]            # vertex i of the original is inv[i] now
+        v2, f2 = v[vp], inv[f[fp]]  # vertex i of the original is inv[i] now
         r2, o2 = run(v2, f2, extent=1.0)
         assert np.array_equal(r2.count[inv], res.count)
         assert np.array_equal(r2.valid[inv], res.valid)
@@ -847,19 +904,25 @@ def test_face_order_alone_is_bitwise_invariant_where_clusters_form():
         assert np.array_equal(r2.count, res.count)
 
 
-@pytest.mark.xfail(strict=True, reason=(
-    "two flat regions within the dedup angle at a vertex form one cluster whose mean is "
-    "weighted by how many triangles each region has there: a ridge between planes 1 deg "
-    "apart gets 0.17 deg or 0.39 deg of tilt for 1:2 or 1:8 triangles (measured), so "
-    "'a flat region contributes one normal however it is triangulated' does not hold "
-    "below the dedup angle"))
+@pytest.mark.xfail(
+    strict=True,
+    reason=(
+        "two flat regions within the dedup angle at a vertex form one cluster whose mean is "
+        "weighted by how many triangles each region has there: a ridge between planes 1 deg "
+        "apart gets 0.17 deg or 0.39 deg of tilt for 1:2 or 1:8 triangles (measured), so "
+        "'a flat region contributes one normal however it is triangulated' does not hold "
+        "below the dedup angle"
+    ),
+)
 def test_near_duplicate_flat_regions_do_not_depend_on_triangulation():
     def roof(k):
         h = -math.tan(math.radians(0.5))
         v = [[-1, 0, h], [0, 0, 0], [0, 1, 0], [-1, 1, h]]
-        f = [[0, 1, 2], [0, 2, 3]]                           # region A: 1 triangle at v1
-        pts = [[2 * i / k, 1, h * 2 * i / k] if i <= k / 2 else [1, 2 - 2 * i / k, h]
-               for i in range(1, k + 1)]                      # region B: a fan of k
+        f = [[0, 1, 2], [0, 2, 3]]  # region A: 1 triangle at v1
+        pts = [
+            [2 * i / k, 1, h * 2 * i / k] if i <= k / 2 else [1, 2 - 2 * i / k, h]
+            for i in range(1, k + 1)
+        ]  # region B: a fan of k
         ids = [2] + list(range(4, 4 + k))
         return np.array(v + pts), np.array(f + [[1, b, a] for a, b in zip(ids, ids[1:])])
 
@@ -870,11 +933,21 @@ def test_near_duplicate_flat_regions_do_not_depend_on_triangulation():
 
 #: the 24 rotations of the cube group: exact in floating point, so any change under them
 #: comes from the algorithm, not from rounding
-CUBE_ROTATIONS = [np.diag(s) @ np.eye(3)[list(p)] for p in
-                  [(0, 1, 2), (1, 2, 0), (2, 0, 1), (1, 0, 2), (0, 2, 1), (2, 1, 0)]
-                  for s in [(1, 1, 1), (1, -1, -1), (-1, 1, -1), (-1, -1, 1),
-                            (-1, -1, -1), (-1, 1, 1), (1, -1, 1), (1, 1, -1)]
-                  if np.linalg.det(np.diag(s) @ np.eye(3)[list(p)]) > 0]
+CUBE_ROTATIONS = [
+    np.diag(s) @ np.eye(3)[list(p)]
+    for p in [(0, 1, 2), (1, 2, 0), (2, 0, 1), (1, 0, 2), (0, 2, 1), (2, 1, 0)]
+    for s in [
+        (1, 1, 1),
+        (1, -1, -1),
+        (-1, 1, -1),
+        (-1, -1, 1),
+        (-1, -1, -1),
+        (-1, 1, 1),
+        (1, -1, 1),
+        (1, 1, -1),
+    ]
+    if np.linalg.det(np.diag(s) @ np.eye(3)[list(p)]) > 0
+]
 
 
 # random_hull(2) vertex 2 has face normals 1.09, 1.37 and 2.04 deg apart: a chain
@@ -901,8 +974,11 @@ def boxes_and_prisms(draw):
     mode = draw(st.sampled_from(["shared", "per_face", "per_triangle"]))
     if draw(st.booleans()):
         extents = draw(st.tuples(*[st.floats(0.05, 20.0)] * 3))
-        kinds = draw(st.lists(st.sampled_from(["ac", "bd", "centre", "grid2", "grid3"]),
-                              min_size=6, max_size=6))
+        kinds = draw(
+            st.lists(
+                st.sampled_from(["ac", "bd", "centre", "grid2", "grid3"]), min_size=6, max_size=6
+            )
+        )
         v, f = cube_variant(kinds, mode, extents)
         ref, ref_f = cube_variant(["ac"] * 6, "shared", extents)
         return v, f, ref, ref_f
@@ -912,13 +988,15 @@ def boxes_and_prisms(draw):
     gaps = gaps / gaps.sum() * 2 * np.pi
     angles = np.cumsum(gaps) - gaps[0] + draw(st.floats(0, 2 * np.pi))
     radii = draw(st.tuples(st.floats(0.2, 5.0), st.floats(0.2, 5.0)))
+
     # adjacent sides at least 5 deg apart (distinct regions, see the xfail above), convex
     def min_turn(angles, radii):
         p = np.c_[radii[0] * np.cos(angles), radii[1] * np.sin(angles)]
         e = np.roll(p, -1, axis=0) - p
         e2 = np.roll(e, -1, axis=0)
-        return np.degrees(np.arctan2(e[:, 0] * e2[:, 1] - e[:, 1] * e2[:, 0],
-                                     np.einsum("ij,ij->i", e, e2))).min()
+        return np.degrees(
+            np.arctan2(e[:, 0] * e2[:, 1] - e[:, 1] * e2[:, 0], np.einsum("ij,ij->i", e, e2))
+        ).min()
 
     if min_turn(angles, radii) < 5.0:
         angles = np.arange(k) * 2 * np.pi / k
@@ -971,9 +1049,13 @@ def separated_meshes(draw):
 
 
 @PROPERTY
-@given(separated_meshes(), st.tuples(*[st.floats(-1, 1).map(
-    lambda c: c if abs(c) > 1e-6 else 0.0)] * 4).filter(
-    lambda q: sum(c * c for c in q) > 0.01), st.tuples(*[st.floats(-1e3, 1e3)] * 3))
+@given(
+    separated_meshes(),
+    st.tuples(*[st.floats(-1, 1).map(lambda c: c if abs(c) > 1e-6 else 0.0)] * 4).filter(
+        lambda q: sum(c * c for c in q) > 0.01
+    ),
+    st.tuples(*[st.floats(-1e3, 1e3)] * 3),
+)
 def test_property_rigid_motion_rotates_normals_and_offsets(mesh, q, shift):
     v, f = mesh
     rot = rotation(q)
@@ -989,7 +1071,7 @@ def test_property_rigid_motion_rotates_normals_and_offsets(mesh, q, shift):
 @given(st.integers(0, 10_000), st.floats(-6, 6), st.sampled_from(["miter", "paper"]))
 def test_property_uniform_scale(seed, log_scale, mode):
     v, f = random_hull(seed)
-    s = 10.0 ** log_scale
+    s = 10.0**log_scale
     res, off = run(v, f, offset=mode)
     scaled, scaled_off = run(v * s, f, offset=mode)
     assert np.array_equal(scaled.count, res.count)
@@ -1011,7 +1093,7 @@ def messy_meshes(draw):
             r, c = hits[draw(st.integers(0, len(hits) - 1))]
             f[r, c] = len(v) - len(dup) + j
     extra = draw(st.lists(st.tuples(*[st.integers(0, len(v) - 1)] * 3), max_size=4))
-    extra = [(a, a, b) for a, b, _ in extra]                  # repeated index: degenerate
+    extra = [(a, a, b) for a, b, _ in extra]  # repeated index: degenerate
     if extra:
         f = np.vstack([f, extra])
     return v, f
@@ -1034,23 +1116,30 @@ def test_property_face_and_vertex_permutations(mesh, seed):
 
 
 coordinate = st.one_of(
-    st.integers(-3, 3).map(float),                                  # coincident, collinear
+    st.integers(-3, 3).map(float),  # coincident, collinear
     st.floats(-1e3, 1e3, allow_nan=False, allow_subnormal=False).map(
-        lambda x: x if abs(x) > 1e-9 else 0.0))
+        lambda x: x if abs(x) > 1e-9 else 0.0
+    ),
+)
 
 
 @st.composite
 def any_mesh(draw):
     n = draw(st.integers(1, 24))
-    v = np.array(draw(st.lists(st.tuples(coordinate, coordinate, coordinate),
-                               min_size=n, max_size=n)), float)
+    v = np.array(
+        draw(st.lists(st.tuples(coordinate, coordinate, coordinate), min_size=n, max_size=n)), float
+    )
     if draw(st.booleans()):
         v = np.vstack([v, v[draw(st.lists(st.integers(0, n - 1), max_size=6))]])
     m = draw(st.integers(0, 40))
-    f = np.array(draw(st.lists(st.tuples(*[st.integers(0, len(v) - 1)] * 3),
-                               min_size=m, max_size=m)), np.int64).reshape(-1, 3)
-    opts = NormalsOptions(weld_tolerance=draw(st.sampled_from([0.0, 1e-6, 1e-3])),
-                          dedup_angle=draw(st.sampled_from([0.0, 2.0, 30.0])))
+    f = np.array(
+        draw(st.lists(st.tuples(*[st.integers(0, len(v) - 1)] * 3), min_size=m, max_size=m)),
+        np.int64,
+    ).reshape(-1, 3)
+    opts = NormalsOptions(
+        weld_tolerance=draw(st.sampled_from([0.0, 1e-6, 1e-3])),
+        dedup_angle=draw(st.sampled_from([0.0, 2.0, 30.0])),
+    )
     return v, f, opts
 
 
@@ -1059,7 +1148,7 @@ def any_mesh(draw):
 def test_property_finite_output_for_any_finite_input(mesh, mode, limit):
     v, f, opts = mesh
     for extent in (None, 0.5):
-        run(v, f, opts, extent=extent, offset=mode, miter_limit=limit)   # asserts inside
+        run(v, f, opts, extent=extent, offset=mode, miter_limit=limit)  # asserts inside
 
 
 @PROPERTY
@@ -1068,8 +1157,17 @@ def test_property_repeated_runs_are_bitwise_identical(mesh):
     v, f, opts = mesh
     a = integrated_normals(v.copy(), f.copy(), opts)
     b = integrated_normals(v.copy(), f.copy(), opts)
-    for name in ("normals", "valid", "count", "welded_normals", "gram", "gram_vertices",
-                 "total", "degenerate_faces", "fallback"):
+    for name in (
+        "normals",
+        "valid",
+        "count",
+        "welded_normals",
+        "gram",
+        "gram_vertices",
+        "total",
+        "degenerate_faces",
+        "fallback",
+    ):
         assert np.array_equal(getattr(a, name), getattr(b, name)), name
     oa, ob = vertex_offsets(v, f, normals=a), vertex_offsets(v, f, normals=b)
     assert np.array_equal(oa.offsets, ob.offsets)
@@ -1077,8 +1175,10 @@ def test_property_repeated_runs_are_bitwise_identical(mesh):
 
 
 @PROPERTY
-@given(st.lists(st.floats(0.0, 4.0).map(lambda t: t if t > 1e-6 else 0.0), min_size=3,
-                max_size=10), st.integers(0, 2**32 - 1))
+@given(
+    st.lists(st.floats(0.0, 4.0).map(lambda t: t if t > 1e-6 else 0.0), min_size=3, max_size=10),
+    st.integers(0, 2**32 - 1),
+)
 def test_property_near_dedup_fans_under_permutation(tilts, seed):
     rng = np.random.default_rng(seed)
     az = rng.uniform(0, 360, len(tilts))

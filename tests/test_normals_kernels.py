@@ -20,18 +20,42 @@ import pytest
 import trimesh
 from conftest import ROOT, asset, cube_mesh
 from hypothesis import given, settings
-from test_normals import (CUBE_VARIANTS, any_mesh, cone, cube_variant, double_sided, fold,
-                          grid_plane, messy_meshes, random_hull, tilted_fan, wedge)
+from test_normals import (
+    CUBE_VARIANTS,
+    any_mesh,
+    cone,
+    cube_variant,
+    double_sided,
+    fold,
+    grid_plane,
+    messy_meshes,
+    random_hull,
+    tilted_fan,
+    wedge,
+)
 
 from outlinebake.core.mesh import weld
-from outlinebake.core.normals import (IntegratedNormals, NormalsOptions, OffsetOptions,
-                                      integrated_normals, miter_directions, vertex_offsets)
+from outlinebake.core.normals import (
+    IntegratedNormals,
+    NormalsOptions,
+    OffsetOptions,
+    integrated_normals,
+    miter_directions,
+    vertex_offsets,
+)
 from outlinebake.errors import InputError
 
 PROPERTY = settings(max_examples=60, deadline=None, derandomize=True, database=None)
 
-INT_FIELDS = ("valid", "count", "welded_valid", "welded_count", "gram_vertices",
-              "degenerate_faces", "fallback")
+INT_FIELDS = (
+    "valid",
+    "count",
+    "welded_valid",
+    "welded_count",
+    "gram_vertices",
+    "degenerate_faces",
+    "fallback",
+)
 FLOAT_FIELDS = ("normals", "welded_normals", "total", "gram")
 WELD_FIELDS = ("vertices", "faces", "inverse", "first")
 
@@ -50,8 +74,9 @@ def assert_same_weld(a, b) -> None:
         assert np.array_equal(x, y), name
 
 
-def assert_backends_agree(v, f, options: NormalsOptions | None = None,
-                          extent: float = 0.1) -> IntegratedNormals:
+def assert_backends_agree(
+    v, f, options: NormalsOptions | None = None, extent: float = 0.1
+) -> IntegratedNormals:
     v, f = np.asarray(v, np.float64), np.asarray(f, np.int64).reshape(-1, 3)
     fast = integrated_normals(v, f, options)
     ref = integrated_normals(v, f, options, backend="numpy")
@@ -75,7 +100,7 @@ def assert_backends_agree(v, f, options: NormalsOptions | None = None,
         assert np.abs(a.welded_offsets - b.welded_offsets).max(initial=0.0) <= tol
         assert np.array_equal(a.offsets, a.welded_offsets[fast.welded.inverse])
     y, clamped_ref = miter_directions(ref, 2.0, backend="numpy")
-    for res in (fast, ref):                       # either backend's normals
+    for res in (fast, ref):  # either backend's normals
         x, clamped = miter_directions(res, 2.0)
         assert np.array_equal(clamped, clamped_ref)
         assert np.abs(x - y).max(initial=0.0) <= 1e-12 * 2.0
@@ -110,8 +135,11 @@ def fanned_pyramid(per_side: int = 10):
         faces += [[0, ids[i], ids[i + 1]] for i in range(per_side)]
     v = np.array(v)
     # close the bottom with a fan from a centre point (ring order: clockwise from below)
-    ring = [i for s in range(4) for i in range(1 + s * (per_side + 1),
-                                               1 + s * (per_side + 1) + per_side)]
+    ring = [
+        i
+        for s in range(4)
+        for i in range(1 + s * (per_side + 1), 1 + s * (per_side + 1) + per_side)
+    ]
     c = len(v)
     v = np.vstack([v, [0.0, 0.0, 0.0]])
     faces += [[c, ring[(i + 1) % len(ring)], ring[i]] for i in range(len(ring))]
@@ -153,7 +181,7 @@ def test_weld_is_identical_to_mesh_weld_on_split_icospheres():
 
 def test_weld_of_tiny_cells():
     v, f = per_triangle(*icosphere(2))
-    for tolerance in (1e-15, 1e-18):                # cell indices up to ~1e18: still exact
+    for tolerance in (1e-15, 1e-18):  # cell indices up to ~1e18: still exact
         opts = NormalsOptions(weld_tolerance=tolerance)
         assert_same_weld(integrated_normals(v, f, opts).welded, weld(v, f, tolerance))
     # past int64 the kernel hands over to mesh.weld (whose cast overflows: numpy warns)
@@ -175,8 +203,8 @@ def test_property_weld_is_identical_to_mesh_weld(mesh):
 
 @pytest.mark.parametrize("options", list(OPTIONS.values()), ids=list(OPTIONS))
 def test_backends_agree_on_icospheres(options):
-    assert_backends_agree(*icosphere(6), options)      # smooth: one cluster everywhere
-    assert_backends_agree(*icosphere(3), options)      # every vertex clustered
+    assert_backends_agree(*icosphere(6), options)  # smooth: one cluster everywhere
+    assert_backends_agree(*icosphere(3), options)  # every vertex clustered
     assert_backends_agree(*per_triangle(*icosphere(4)), options)
 
 
@@ -201,14 +229,16 @@ def test_backends_agree_on_random_hulls(options):
 @pytest.mark.parametrize("options", list(OPTIONS.values()), ids=list(OPTIONS))
 def test_backends_agree_on_the_hard_cases(options):
     for half in (60.0, 5.0):
-        assert_backends_agree(*cone(1000, half), options)        # valence 1000
+        assert_backends_agree(*cone(1000, half), options)  # valence 1000
     assert_backends_agree(*cone(1000, 60.0), NormalsOptions(dedup_angle=0.05))
     for dev in (1e-2, 1e-5):
         assert_backends_agree(*wedge(math.radians(dev)), options)  # knife edges
         assert_backends_agree(*fold(math.radians(dev)), options)
     assert_backends_agree(*double_sided(*grid_plane(3)), options)  # fallbacks
-    assert_backends_agree(*tilted_fan([0.0, 1.99, 2.0, 2.01, 3.98, 4.0, 1.0, 3.0],
-                                      [0, 0, 90, 180, 0, 90, 45, 270]), options)
+    assert_backends_agree(
+        *tilted_fan([0.0, 1.99, 2.0, 2.01, 3.98, 4.0, 1.0, 3.0], [0, 0, 90, 180, 0, 90, 45, 270]),
+        options,
+    )
     res = assert_backends_agree(*fanned_pyramid(), options)
     if options is None:
         assert res.count[0] == 4
@@ -257,11 +287,14 @@ def test_kernels_are_bitwise_deterministic():
 def test_importing_outlinebake_compiles_nothing():
     """The kernels are compiled (or loaded from the cache) on first use only: importing
     the package, and every module that uses the normals, does not even import numba."""
-    code = ("import sys, outlinebake, outlinebake.core.normals, outlinebake.core.outline, "
-            "outlinebake.bake, outlinebake.cli, outlinebake.cli.normals_cmd; "
-            "print('numba' in sys.modules, 'outlinebake.core.kernels.normals' in sys.modules)")
-    out = subprocess.run([sys.executable, "-c", code], cwd=ROOT, capture_output=True,
-                         text=True, check=True)
+    code = (
+        "import sys, outlinebake, outlinebake.core.normals, outlinebake.core.outline, "
+        "outlinebake.bake, outlinebake.cli, outlinebake.cli.normals_cmd; "
+        "print('numba' in sys.modules, 'outlinebake.core.kernels.normals' in sys.modules)"
+    )
+    out = subprocess.run(
+        [sys.executable, "-c", code], cwd=ROOT, capture_output=True, text=True, check=True
+    )
     assert out.stdout.split() == ["False", "False"], out.stdout + out.stderr
 
 
@@ -292,7 +325,7 @@ def test_corner_sort_is_the_reference_lexsort(n):
     from outlinebake.core.kernels import normals as _kernels
 
     rng = np.random.default_rng(n)
-    d = rng.integers(0, 4, n) / 4.0            # many ties
+    d = rng.integers(0, 4, n) / 4.0  # many ties
     key = rng.integers(0, 3, n) / 3.0
     order = np.arange(n, dtype=np.int64)
     _kernels._stable_sort(order, n, d, key, np.empty(n, np.int64))

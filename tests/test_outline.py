@@ -20,10 +20,10 @@ from conftest import asset, cube_mesh, tetra_mesh
 
 from outlinebake.core import spatial, topology
 from outlinebake.core.check import check_mesh
+from outlinebake.core.clearance import measure_clearance
 from outlinebake.core.mesh import Mesh, bbox_diagonal
 from outlinebake.core.normals import NormalsOptions, OffsetOptions
 from outlinebake.core.options import describe, from_mapping
-from outlinebake.core.clearance import measure_clearance
 from outlinebake.core.outline import OutlineOptions, OutlineReport, outline_shell
 from outlinebake.errors import ConfigError, InputError
 
@@ -56,8 +56,11 @@ def capsule() -> Mesh:
 
 def from_manifold(name: str, m) -> Mesh:
     mm = m.to_mesh64()
-    return Mesh(name, np.asarray(mm.vert_properties)[:, :3].astype(float),
-                np.asarray(mm.tri_verts).astype(np.int64))
+    return Mesh(
+        name,
+        np.asarray(mm.vert_properties)[:, :3].astype(float),
+        np.asarray(mm.tri_verts).astype(np.int64),
+    )
 
 
 def l_block() -> Mesh:
@@ -99,8 +102,11 @@ def assert_reported_min(c: np.ndarray, rep, mesh: Mesh, tolerance: float) -> Non
     names, and no point's clearance more than ``tolerance`` x extent below it."""
     where = rep.min_clearance_point
     used = np.unique(mesh.faces)
-    i = int(np.searchsorted(used, where["vertex"])) if "vertex" in where \
+    i = (
+        int(np.searchsorted(used, where["vertex"]))
+        if "vertex" in where
         else len(used) + where["face"]
+    )
     assert c[i] == pytest.approx(rep.min_clearance_abs, rel=1e-9)
     assert c.min() >= rep.min_clearance_abs - tolerance * rep.extent_requested * (1 + 1e-9)
     assert c.min() <= rep.min_clearance_abs * (1 + 1e-9)
@@ -120,8 +126,12 @@ def solid_angle_winding(v: np.ndarray, f: np.ndarray, q: np.ndarray) -> float:
     a, b, c = v[f[:, 0]] - q, v[f[:, 1]] - q, v[f[:, 2]] - q
     la, lb, lc = (np.linalg.norm(x, axis=1) for x in (a, b, c))
     det = np.einsum("ij,ij->i", a, np.cross(b, c))
-    den = (la * lb * lc + np.einsum("ij,ij->i", a, b) * lc + np.einsum("ij,ij->i", b, c) * la
-           + np.einsum("ij,ij->i", c, a) * lb)
+    den = (
+        la * lb * lc
+        + np.einsum("ij,ij->i", a, b) * lc
+        + np.einsum("ij,ij->i", b, c) * la
+        + np.einsum("ij,ij->i", c, a) * lb
+    )
     return float(np.sum(2.0 * np.arctan2(det, den)) / (4.0 * np.pi))
 
 
@@ -144,7 +154,11 @@ def test_option_defaults_come_from_the_normals_and_offset_options():
     o, n, off = OutlineOptions(), NormalsOptions(), OffsetOptions()
     assert (o.weld_tolerance, o.dedup_angle) == (n.weld_tolerance, n.dedup_angle)
     assert (o.extent, o.extent_rel, o.offset, o.miter_limit) == (
-        off.extent, off.extent_rel, off.offset, off.miter_limit)
+        off.extent,
+        off.extent_rel,
+        off.offset,
+        off.miter_limit,
+    )
     infos = {i.name: i for i in describe(OutlineOptions)}
     assert set(infos) == {f.name for f in dataclasses.fields(OutlineOptions)}
     for info in infos.values():
@@ -155,27 +169,39 @@ def test_option_defaults_come_from_the_normals_and_offset_options():
 
 
 def test_options_convert_to_normals_and_offset_options():
-    o = OutlineOptions(weld_tolerance=1e-5, dedup_angle=5.0, extent_rel=0.02, offset="paper",
-                       miter_limit=3.0)
+    o = OutlineOptions(
+        weld_tolerance=1e-5, dedup_angle=5.0, extent_rel=0.02, offset="paper", miter_limit=3.0
+    )
     assert o.normals_options() == NormalsOptions(weld_tolerance=1e-5, dedup_angle=5.0)
-    assert o.offset_options() == OffsetOptions(extent=None, extent_rel=0.02, offset="paper",
-                                               miter_limit=3.0)
+    assert o.offset_options() == OffsetOptions(
+        extent=None, extent_rel=0.02, offset="paper", miter_limit=3.0
+    )
     assert o.offset_options(0.25).extent == 0.25
 
 
-@pytest.mark.parametrize("bad", [{"simplify": 1.0}, {"simplify": -0.1}, {"max_error": -1.0},
-                                 {"min_clearance": 1.5}, {"max_growth": 0.5},
-                                 {"max_attempts": 0}, {"clearance_tolerance": -0.01},
-                                 {"clearance_tolerance": 0.5},
-                                 {"clearance_tolerance": float("nan")}])
+@pytest.mark.parametrize(
+    "bad",
+    [
+        {"simplify": 1.0},
+        {"simplify": -0.1},
+        {"max_error": -1.0},
+        {"min_clearance": 1.5},
+        {"max_growth": 0.5},
+        {"max_attempts": 0},
+        {"clearance_tolerance": -0.01},
+        {"clearance_tolerance": 0.5},
+        {"clearance_tolerance": float("nan")},
+    ],
+)
 def test_invalid_options_are_config_errors(bad):
     with pytest.raises(ConfigError):
         OutlineOptions(**bad)
 
 
 def test_options_load_from_a_config_mapping():
-    o = from_mapping(OutlineOptions, {"simplify": 0.5, "min-clearance": 0.25,
-                                      "offset": "paper"}, "test")
+    o = from_mapping(
+        OutlineOptions, {"simplify": 0.5, "min-clearance": 0.25, "offset": "paper"}, "test"
+    )
     assert (o.simplify, o.min_clearance, o.offset) == (0.5, 0.25, "paper")
     with pytest.raises(ConfigError):
         from_mapping(OutlineOptions, {"offset": "round"}, "test")
@@ -222,8 +248,9 @@ def test_extent_rel_is_relative_to_the_bounding_box_diagonal():
     _, rep = outline_shell(cube, OutlineOptions(extent=0.3, extent_rel=0.05))
     assert rep.extent_requested == rep.extent == 0.3
     _, rep = outline_shell(cube)
-    assert rep.extent_requested == pytest.approx(OffsetOptions().extent_rel * bbox_diagonal(
-        cube.vertices), rel=1e-12)
+    assert rep.extent_requested == pytest.approx(
+        OffsetOptions().extent_rel * bbox_diagonal(cube.vertices), rel=1e-12
+    )
 
 
 def test_min_clearance_point_names_a_source_vertex_or_face():
@@ -234,8 +261,9 @@ def test_min_clearance_point_names_a_source_vertex_or_face():
     if "vertex" in where:
         np.testing.assert_allclose(where["position"], cube.vertices[where["vertex"]])
     else:
-        np.testing.assert_allclose(where["position"],
-                                   cube.vertices[cube.faces[where["face"]]].mean(axis=0))
+        np.testing.assert_allclose(
+            where["position"], cube.vertices[cube.faces[where["face"]]].mean(axis=0)
+        )
 
 
 # --------------------------------------------------------------------------
@@ -252,9 +280,10 @@ FLAT = {"cube", "tetra", "box", "L"}
 
 
 # paper offsets cut into a sharp tetrahedron: that case has its own test below
-@pytest.mark.parametrize("name,offset", [(n, o) for n in sorted(SHAPES)
-                                         for o in ("miter", "paper")
-                                         if (n, o) != ("tetra", "paper")])
+@pytest.mark.parametrize(
+    "name,offset",
+    [(n, o) for n in sorted(SHAPES) for o in ("miter", "paper") if (n, o) != ("tetra", "paper")],
+)
 def test_every_shell_is_closed_and_encloses_its_surface(name, offset):
     mesh = SHAPES[name]()
     opts = OutlineOptions(offset=offset)
@@ -278,8 +307,9 @@ def test_every_shell_is_closed_and_encloses_its_surface(name, offset):
     c = clearance_of(shell, mesh)
     assert_reported_min(c, rep, mesh, opts.clearance_tolerance)
     # with no tolerance the smallest clearance is exact (the same shell)
-    shell0, rep0 = outline_shell(mesh, dataclasses.replace(opts, simplify=0.5,
-                                                           clearance_tolerance=0.0))
+    shell0, rep0 = outline_shell(
+        mesh, dataclasses.replace(opts, simplify=0.5, clearance_tolerance=0.0)
+    )
     assert np.array_equal(shell0.vertices, shell.vertices)
     assert c.min() == pytest.approx(rep0.min_clearance_abs, rel=1e-9)
     # the documented rule: min_clearance x min(extent, c0 / 0.8) at every point
@@ -346,8 +376,7 @@ def test_simplification_backs_off_when_growing_is_not_enough():
 
 def test_without_a_passing_simplification_the_unsimplified_shell_is_returned():
     sphere = icosphere(4)
-    shell, rep = outline_shell(sphere, OutlineOptions(extent=0.002, simplify=0.95,
-                                                      max_attempts=1))
+    shell, rep = outline_shell(sphere, OutlineOptions(extent=0.002, simplify=0.95, max_attempts=1))
     assert rep.faces_out == rep.faces_before_simplify == 5120
     assert rep.simplify_achieved == 0 and rep.simplify_requested == 0.95
     assert rep.attempts == 2
@@ -414,8 +443,9 @@ def test_narrow_slot_overlaps_itself_and_is_reported_with_a_location():
 
 
 def test_self_intersection_check_can_be_switched_off():
-    _, rep = outline_shell(slot_block(), OutlineOptions(extent=0.15,
-                                                         check_self_intersections=False))
+    _, rep = outline_shell(
+        slot_block(), OutlineOptions(extent=0.15, check_self_intersections=False)
+    )
     assert rep.self_intersections is None and rep.self_intersection_locations == ()
     assert rep.inside_all  # nearest sheet: a lower bound, still positive here
 
@@ -480,8 +510,20 @@ def test_self_intersection_of_two_triangles_matches_pymeshlab(name):
 
 
 def test_self_intersection_of_faces_sharing_vertices_matches_pymeshlab():
-    v = np.array([[0, 0, 0], [2, 0, 0], [0, 2, 0], [1, 0.5, -1], [0.5, 1, 1], [2, 1, 0],
-                  [1, 2, 0], [2, 2, 1], [-1, 2, 1]], float)
+    v = np.array(
+        [
+            [0, 0, 0],
+            [2, 0, 0],
+            [0, 2, 0],
+            [1, 0.5, -1],
+            [0.5, 1, 1],
+            [2, 1, 0],
+            [1, 2, 0],
+            [2, 2, 1],
+            [-1, 2, 1],
+        ],
+        float,
+    )
     cases = {  # faces sharing vertex 0 (or an edge, or all three)
         "fold pierces": ([[0, 1, 2], [0, 3, 4]], [0, 1]),
         "flat fan overlap": ([[0, 1, 2], [0, 5, 6]], []),
@@ -519,6 +561,7 @@ BORDERLINE = 1e-9
 
 def _exact(p):
     from fractions import Fraction
+
     return tuple(Fraction(float(x)) for x in p)
 
 
@@ -614,8 +657,9 @@ def exact_hits(v, f) -> np.ndarray:
     return np.array([s for s in range(len(f)) if exact_partners(v, f, s)], np.int64)
 
 
-def assert_hits_agree(v: np.ndarray, f: np.ndarray, scale: float = 1.0,
-                      exact: bool = False) -> np.ndarray:
+def assert_hits_agree(
+    v: np.ndarray, f: np.ndarray, scale: float = 1.0, exact: bool = False
+) -> np.ndarray:
     """Our self-intersecting faces are the exact ones (all of them with ``exact``, else
     where we and pymeshlab disagree); pymeshlab (on ``v * scale``) differs from them
     only on borderline pairs. Returns ours."""
@@ -640,13 +684,16 @@ def assert_hits_agree(v: np.ndarray, f: np.ndarray, scale: float = 1.0,
 # faces 9 and 14 of a deep-slot shell (manifold3d 4.0.0): face 9 [A, B, C] and face 14
 # [A, D, E] share corner A; B lies 1e-15 below face 14's plane and C far below, so face
 # 9 passes through face 14, at an angle of 1e-15 (pymeshlab: "parallel", no crossing)
-BORDERLINE_PAIR = [[float.fromhex(x) for x in p] for p in (
-    ("0x1.e1a6e2701ba44p+0", "0x1.edf86f8ae1f34p-1", "0x1.6e73af3ce8712p+0"),  # A
-    ("0x1.e1a6e2701ba44p+0", "0x1.6e73af3ce8711p+0", "-0x1.b9cebcf3a1c44p-2"),  # C
-    ("-0x1.b9cebcf3a1c44p-2", "0x1.6e73af3ce8711p+0", "0x1.6e73af3ce8711p+0"),  # B
-    ("0x1.b739d79e74388p+1", "-0x1.b9cebcf3a1c44p-2", "0x1.6e73af3ce8711p+0"),  # D
-    ("0x1.1e591d8fe45bcp+0", "0x1.32b7f3812cb55p+0", "0x1.6e73af3ce8710p+0"),  # E
-)]
+BORDERLINE_PAIR = [
+    [float.fromhex(x) for x in p]
+    for p in (
+        ("0x1.e1a6e2701ba44p+0", "0x1.edf86f8ae1f34p-1", "0x1.6e73af3ce8712p+0"),  # A
+        ("0x1.e1a6e2701ba44p+0", "0x1.6e73af3ce8711p+0", "-0x1.b9cebcf3a1c44p-2"),  # C
+        ("-0x1.b9cebcf3a1c44p-2", "0x1.6e73af3ce8711p+0", "0x1.6e73af3ce8711p+0"),  # B
+        ("0x1.b739d79e74388p+1", "-0x1.b9cebcf3a1c44p-2", "0x1.6e73af3ce8711p+0"),  # D
+        ("0x1.1e591d8fe45bcp+0", "0x1.32b7f3812cb55p+0", "0x1.6e73af3ce8710p+0"),  # E
+    )
+]
 
 
 def test_borderline_shell_pair_crosses_in_exact_arithmetic():
@@ -670,13 +717,17 @@ def test_borderline_shell_pair_crosses_in_exact_arithmetic():
     np.testing.assert_array_equal(exact_hits(v, f), [0, 1])
 
 
-@pytest.mark.parametrize("make,options", [
-    (icosphere, OutlineOptions(simplify=0.5)),
-    (capsule, OutlineOptions(simplify=0.5, extent_rel=0.05)),
-    (l_block, OutlineOptions(extent=1.0)),
-    (lambda: slot_block(0.2), OutlineOptions(extent=0.15, simplify=0.5)),
-    (lambda: slot_block(0.1), OutlineOptions(extent=0.3, simplify=0.3)),
-], ids=["icosphere", "capsule", "L", "slot", "deep-slot"])
+@pytest.mark.parametrize(
+    "make,options",
+    [
+        (icosphere, OutlineOptions(simplify=0.5)),
+        (capsule, OutlineOptions(simplify=0.5, extent_rel=0.05)),
+        (l_block, OutlineOptions(extent=1.0)),
+        (lambda: slot_block(0.2), OutlineOptions(extent=0.15, simplify=0.5)),
+        (lambda: slot_block(0.1), OutlineOptions(extent=0.3, simplify=0.3)),
+    ],
+    ids=["icosphere", "capsule", "L", "slot", "deep-slot"],
+)
 def test_self_intersections_of_shells_match_pymeshlab(monkeypatch, make, options):
     """The shells depend on manifold3d and fast-simplification (their versions change
     the triangles); whatever they are, ours are the exact answer and pymeshlab agrees
@@ -687,8 +738,14 @@ def test_self_intersections_of_shells_match_pymeshlab(monkeypatch, make, options
         assert_hits_agree(v, f, exact=len(f) <= 400)
 
 
-@pytest.mark.parametrize("rel", ["c_spot_cow/spot.obj", "c_khronos_duck/Duck.gltf",
-                                 "e_usdwg_chess_knight_usdc/Knight_geom.usd"])
+@pytest.mark.parametrize(
+    "rel",
+    [
+        "c_spot_cow/spot.obj",
+        "c_khronos_duck/Duck.gltf",
+        "e_usdwg_chess_knight_usdc/Knight_geom.usd",
+    ],
+)
 def test_self_intersections_of_real_shells_match_pymeshlab(monkeypatch, rel):
     shells = attempt_shells(monkeypatch, read_first_mesh(rel), OutlineOptions(simplify=0.5))
     crossing = 0
@@ -716,8 +773,9 @@ def _closed_cases() -> dict:
     two_tets = tetra_mesh()
     tv = two_tets.vertices
     bowtie_v = np.concatenate([tv, tv[1:] * -1.0 + 2 * tv[0]])
-    bowtie_f = np.concatenate([two_tets.faces, np.where(two_tets.faces == 0, 0,
-                                                         two_tets.faces + 3)])
+    bowtie_f = np.concatenate(
+        [two_tets.faces, np.where(two_tets.faces == 0, 0, two_tets.faces + 3)]
+    )
     flipped = c.faces.copy()
     flipped[3] = flipped[3, ::-1]
     near = c.vertices.copy()
@@ -730,8 +788,11 @@ def _closed_cases() -> dict:
         "room judged as an object": (c.vertices, c.faces[:, ::-1], False),
         "open": (c.vertices, c.faces[2:], False),
         "flipped face": (c.vertices, flipped, False),
-        "two cubes": (np.concatenate([c.vertices, far]), np.concatenate([c.faces, c.faces + 8]),
-                      False),
+        "two cubes": (
+            np.concatenate([c.vertices, far]),
+            np.concatenate([c.faces, c.faces + 8]),
+            False,
+        ),
         "bow-tie": (bowtie_v, bowtie_f, False),
         "weld merges": (near, c.faces, False),
         "flat": (flat, c.faces, False),
@@ -758,13 +819,17 @@ def test_closedness_proof_agrees_with_check_mesh(name):
 def test_closedness_proof_agrees_with_check_mesh_on_every_shell(monkeypatch):
     from outlinebake.core.check import CheckOptions
 
-    for make, options in ((icosphere, OutlineOptions(simplify=0.5)),
-                          (lambda: slot_block(0.1), OutlineOptions(extent=0.3, simplify=0.3)),
-                          (cube_mesh, OutlineOptions(simplify=0.5))):
+    for make, options in (
+        (icosphere, OutlineOptions(simplify=0.5)),
+        (lambda: slot_block(0.1), OutlineOptions(extent=0.3, simplify=0.3)),
+        (cube_mesh, OutlineOptions(simplify=0.5)),
+    ):
         for v, f in attempt_shells(monkeypatch, make(), options):
             rep = check_mesh(Mesh("s", v, f), CheckOptions())
-            assert topology.check_verdict(v, f, 1e-6) == (rep.is_closed,
-                                               tuple(x.code for x in rep.findings))
+            assert topology.check_verdict(v, f, 1e-6) == (
+                rep.is_closed,
+                tuple(x.code for x in rep.findings),
+            )
 
 
 def test_a_simplified_shell_that_opens_up_is_reported_open_and_not_used(monkeypatch):
@@ -863,12 +928,15 @@ def _outline_with(gk, mode, mesh, options, threads=None):
     return shell, rep, c
 
 
-@pytest.mark.parametrize("make,options", [
-    (lambda: icosphere(4), OutlineOptions(simplify=0.5)),
-    (capsule, OutlineOptions(simplify=0.7)),
-    (lambda: slot_block(0.1), OutlineOptions(extent=0.08, simplify=0.5)),
-    (lambda: read_first_mesh("c_spot_cow/spot.obj"), OutlineOptions(simplify=0.5)),
-])
+@pytest.mark.parametrize(
+    "make,options",
+    [
+        (lambda: icosphere(4), OutlineOptions(simplify=0.5)),
+        (capsule, OutlineOptions(simplify=0.7)),
+        (lambda: slot_block(0.1), OutlineOptions(extent=0.08, simplify=0.5)),
+        (lambda: read_first_mesh("c_spot_cow/spot.obj"), OutlineOptions(simplify=0.5)),
+    ],
+)
 def test_parallel_and_serial_kernels_give_identical_results(kernels, make, options):
     import numba
 
@@ -899,8 +967,19 @@ def test_parallel_and_serial_kernels_agree_on_random_triangles(kernels):
         d, t, r, q = spatial.closest(v, f, p, tris=tris)
         dm = spatial.closest(v, f, p, bound="min", tris=tris)[0]
         db = spatial.closest(v, f, p, bound=np.full(len(p), 0.05), tris=tris)[0]
-        out[mode] = (d, t, r, q, dm, db, spatial.winding(v, f, p, tris=tris),
-                     spatial.self_intersections(tris, f), tris.own, tris.levels[0], tris.levels[-1])
+        out[mode] = (
+            d,
+            t,
+            r,
+            q,
+            dm,
+            db,
+            spatial.winding(v, f, p, tris=tris),
+            spatial.self_intersections(tris, f),
+            tris.own,
+            tris.levels[0],
+            tris.levels[-1],
+        )
     kernels._FORCE = None
     assert len(out[True][7]) > 0  # random triangles cross
     for a, b in zip(out[False], out[True]):
@@ -957,12 +1036,16 @@ def test_nan_coordinates_are_an_input_error():
         outline_shell(Mesh("bad", v, cube_mesh().faces))
 
 
-@pytest.mark.parametrize("mesh", [
-    Mesh("empty", np.zeros((0, 3)), np.zeros((0, 3), np.int64)),
-    Mesh("points", np.eye(3), np.zeros((0, 3), np.int64)),
-    Mesh("collapsed", np.zeros((3, 3)), np.array([[0, 1, 2]])),
-    Mesh("line", np.array([[0, 0, 0], [1, 0, 0], [1, 0, 0.0]]), np.array([[0, 1, 2]])),
-], ids=lambda m: m.name)
+@pytest.mark.parametrize(
+    "mesh",
+    [
+        Mesh("empty", np.zeros((0, 3)), np.zeros((0, 3), np.int64)),
+        Mesh("points", np.eye(3), np.zeros((0, 3), np.int64)),
+        Mesh("collapsed", np.zeros((3, 3)), np.array([[0, 1, 2]])),
+        Mesh("line", np.array([[0, 0, 0], [1, 0, 0], [1, 0, 0.0]]), np.array([[0, 1, 2]])),
+    ],
+    ids=lambda m: m.name,
+)
 def test_meshes_without_a_surface_are_input_errors(mesh):
     with pytest.raises(InputError):
         outline_shell(mesh)
@@ -1023,12 +1106,29 @@ def test_report_is_data_and_serialises():
     d = rep.to_dict()
     json.dumps(d)
     assert d["faces_out"] == shell.n_faces and d["vertices_out"] == shell.n_vertices
-    assert set(d) >= {"extent", "extent_requested", "offset", "faces_in",
-                      "faces_before_simplify", "faces_out", "vertices_out",
-                      "simplify_requested", "simplify_achieved", "attempts", "min_clearance",
-                      "min_clearance_point", "inside_all", "closed", "check_codes",
-                      "self_intersections", "self_intersection_locations",
-                      "clamped_vertices", "fallback_vertices", "degenerate_faces", "messages"}
+    assert set(d) >= {
+        "extent",
+        "extent_requested",
+        "offset",
+        "faces_in",
+        "faces_before_simplify",
+        "faces_out",
+        "vertices_out",
+        "simplify_requested",
+        "simplify_achieved",
+        "attempts",
+        "min_clearance",
+        "min_clearance_point",
+        "inside_all",
+        "closed",
+        "check_codes",
+        "self_intersections",
+        "self_intersection_locations",
+        "clamped_vertices",
+        "fallback_vertices",
+        "degenerate_faces",
+        "messages",
+    }
     assert shell.metadata["outline"]["extent"] == rep.extent
 
 
@@ -1042,8 +1142,9 @@ def test_distances_are_exact_against_brute_force():
         lo, hi = mesh.vertices.min(axis=0), mesh.vertices.max(axis=0)
         p = lo + (hi - lo) * rng.uniform(-0.2, 1.2, size=(400, 3))
         c = measure_clearance(mesh.vertices, mesh.faces, p)
-        np.testing.assert_allclose(np.abs(c), brute_distance(mesh.vertices, mesh.faces, p),
-                                   rtol=0, atol=1e-12)
+        np.testing.assert_allclose(
+            np.abs(c), brute_distance(mesh.vertices, mesh.faces, p), rtol=0, atol=1e-12
+        )
 
 
 def test_sign_is_the_winding_number_and_agrees_with_pseudonormals_on_simple_shells():
@@ -1067,8 +1168,7 @@ def test_rays_through_edges_and_vertices_count_once():
     c = measure_clearance(cube.vertices, cube.faces, g)
     inside = np.all(np.abs(g) < 0.5, axis=1)
     np.testing.assert_array_equal((c > 0)[~on_surface], inside[~on_surface])
-    np.testing.assert_allclose(np.abs(c), brute_distance(cube.vertices, cube.faces, g),
-                               atol=1e-15)
+    np.testing.assert_allclose(np.abs(c), brute_distance(cube.vertices, cube.faces, g), atol=1e-15)
 
 
 def test_sheets_inside_a_self_overlapping_shell_do_not_count():
@@ -1106,8 +1206,14 @@ def read_first_mesh(rel: str) -> Mesh:
     return read_scene(asset(rel)).meshes[0]
 
 
-@pytest.mark.parametrize("rel", ["c_spot_cow/spot.obj", "c_khronos_duck/Duck.gltf",
-                                 "e_usdwg_chess_knight_usdc/Knight_geom.usd"])
+@pytest.mark.parametrize(
+    "rel",
+    [
+        "c_spot_cow/spot.obj",
+        "c_khronos_duck/Duck.gltf",
+        "e_usdwg_chess_knight_usdc/Knight_geom.usd",
+    ],
+)
 @pytest.mark.parametrize("simplify", [0.0, 0.5])
 def test_real_assets_get_closed_enclosing_shells(rel, simplify):
     mesh = read_first_mesh(rel)
@@ -1153,8 +1259,7 @@ def test_the_smallest_clearance_is_known_to_the_tolerance_or_exactly():
     # the tolerance is for (the search stops once the minimum is known that closely)
     sphere = icosphere(5)
     for tol in (0.01, 0.002, 0.0):
-        shell, rep = outline_shell(sphere, OutlineOptions(simplify=0.5,
-                                                          clearance_tolerance=tol))
+        shell, rep = outline_shell(sphere, OutlineOptions(simplify=0.5, clearance_tolerance=tol))
         c = clearance_of(shell, sphere)
         assert_reported_min(c, rep, sphere, tol)
         if tol == 0:

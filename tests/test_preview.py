@@ -6,9 +6,9 @@ from __future__ import annotations
 import json
 
 import numpy as np
+from conftest import EXAMPLES
 from PIL import Image
 
-from conftest import EXAMPLES
 from outlinebake.cli import main
 from outlinebake.render.preview import CAPTION, compose_sheet, pass_chart
 
@@ -18,8 +18,23 @@ SMALL = ["--width", "160", "--height", "112", "--no-config"]
 def test_preview_writes_a_grid_of_panels_and_a_chart(tmp_path, capsys):
     spot = EXAMPLES / "assets" / "spot.obj"
     out = tmp_path / "p" / "preview.png"
-    assert main(["preview", str(spot), "-o", str(out), "--views", "2", "--repeat", "1",
-                 "--json", *SMALL]) == 0
+    assert (
+        main(
+            [
+                "preview",
+                str(spot),
+                "-o",
+                str(out),
+                "--views",
+                "2",
+                "--repeat",
+                "1",
+                "--json",
+                *SMALL,
+            ]
+        )
+        == 0
+    )
     info = json.loads(capsys.readouterr().out)
     img = Image.open(out)
     # six panels as 3 x 2 per view (160 x 112 each: no scaling under --sheet-width)
@@ -28,8 +43,22 @@ def test_preview_writes_a_grid_of_panels_and_a_chart(tmp_path, capsys):
     passes = [p["pass"] for p in info["views"][0]["passes"]]
     assert {"count", "classify", "masked_ao", "blur_masked", "full_ao", "blur_full"} <= set(passes)
     # two panels, no chart: one row, only the passes they need
-    assert main(["preview", str(spot), "-o", str(out), "--panels", "phong,corners", "--json",
-                 "--no-chart", *SMALL]) == 0
+    assert (
+        main(
+            [
+                "preview",
+                str(spot),
+                "-o",
+                str(out),
+                "--panels",
+                "phong,corners",
+                "--json",
+                "--no-chart",
+                *SMALL,
+            ]
+        )
+        == 0
+    )
     info = json.loads(capsys.readouterr().out)
     assert info["passes_needed"] == ["gbuffer", "count", "phong"]
     assert [p["pass"] for p in info["views"][0]["passes"]] == ["gbuffer", "count", "phong"]
@@ -42,9 +71,19 @@ def test_preview_writes_a_grid_of_panels_and_a_chart(tmp_path, capsys):
 def test_sheet_fits_the_width_and_keeps_the_grid():
     a = np.zeros((720, 1080, 3), np.uint8)
     rows = [[(f"p{i}", a) for i in range(6)]]
-    chart = pass_chart([("gbuffer", 20.0), ("count", 12.0), ("classify", 3.0),
-                        ("masked_ao", 8.0), ("full_ao", 30.0), ("blur_masked", 20.0),
-                        ("blur_full", 60.0)], 1920, "times")
+    chart = pass_chart(
+        [
+            ("gbuffer", 20.0),
+            ("count", 12.0),
+            ("classify", 3.0),
+            ("masked_ao", 8.0),
+            ("full_ao", 30.0),
+            ("blur_masked", 20.0),
+            ("blur_full", 60.0),
+        ],
+        1920,
+        "times",
+    )
     sheet = compose_sheet(rows, columns=3, max_width=1920, charts=[chart])
     assert sheet.width == 1920 and sheet.height == 2 * (427 + CAPTION) + chart.height
     assert sheet.height <= 1200  # one view fits a 1920 x 1200 screen

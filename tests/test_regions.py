@@ -9,16 +9,23 @@ from __future__ import annotations
 
 import numpy as np
 import pytest
-
 from conftest import asset, cube_mesh
+
 from outlinebake.core.check import check_mesh
 from outlinebake.core.mesh import Mesh, Scene, edge_topology, face_normals, signed_volumes
 from outlinebake.core.outline import OutlineOptions
-from outlinebake.core.regions import (ConcaveOptions, classify_components, concave_outline,
-                                      coverage, crease_patches, mesh_class, mesh_outline,
-                                      patch_slab)
-from outlinebake.render.scenes import box_room, corridor, l_block, l_block_on_floor
+from outlinebake.core.regions import (
+    ConcaveOptions,
+    classify_components,
+    concave_outline,
+    coverage,
+    crease_patches,
+    mesh_class,
+    mesh_outline,
+    patch_slab,
+)
 from outlinebake.errors import ConfigError
+from outlinebake.render.scenes import box_room, corridor, l_block, l_block_on_floor
 
 R = 0.1
 
@@ -58,6 +65,7 @@ def min_face_distance(v, f, points) -> float:
 
 # ------------------------------------------------------------------ classification
 
+
 def test_classification_of_objects_rooms_and_open_surfaces():
     cube = cube_mesh()
     _, comps = classify_components(cube.vertices, cube.faces)
@@ -67,8 +75,11 @@ def test_classification_of_objects_rooms_and_open_surfaces():
     assert [c.mesh_class for c in comps] == ["room"] and comps[0].volume < 0
     _, comps = classify_components(cube.vertices, cube.faces[2:])
     assert comps[0].mesh_class == "open" and not comps[0].closed
-    both = Mesh("m", np.vstack([cube.vertices, cube.vertices + 3]),
-                np.vstack([cube.faces, cube.faces[2:] + 8]))
+    both = Mesh(
+        "m",
+        np.vstack([cube.vertices, cube.vertices + 3]),
+        np.vstack([cube.faces, cube.faces[2:] + 8]),
+    )
     labels, comps = classify_components(both.vertices, both.faces)
     assert [c.mesh_class for c in comps] == ["object", "open"] and mesh_class(comps) == "open"
 
@@ -81,6 +92,7 @@ def test_options_are_validated():
 
 
 # ------------------------------------------------------------------ patches and slabs
+
 
 def test_a_convex_mesh_keeps_its_ordinary_shell():
     out, rep = mesh_outline(cube_mesh(), OutlineOptions(extent=R))
@@ -95,14 +107,22 @@ def test_l_block_crease_counts_two_and_convex_edges_once():
     out, rep = concave_outline(L, OutlineOptions(extent=R))
     assert rep.inside_all and rep.closed and rep.slabs == n
     sc, ol = single(L, out)
-    pts = np.array([
-        [1.03, 0.5, 1.0], [1.0, 0.5, 1.03],      # on either wall, next to the inner crease
-        [1.0, 0.5, 1.5], [1.5, 0.5, 1.0],        # the same walls, far from it
-        [2.0, 0.5, 0.97], [1.97, 0.5, 1.0],      # either side of a convex vertical edge
-        [2.0, 0.97, 0.5], [1.97, 1.0, 0.5],      # either side of a convex top edge
-        [0.5, 1.0, 0.5], [1.5, 0.0, 0.5],        # the middle of the top and the bottom
-        [2.0, 1.0, 1.0], [1.0, 1.0, 1.0],        # a convex corner, the top of the crease
-    ])
+    pts = np.array(
+        [
+            [1.03, 0.5, 1.0],
+            [1.0, 0.5, 1.03],  # on either wall, next to the inner crease
+            [1.0, 0.5, 1.5],
+            [1.5, 0.5, 1.0],  # the same walls, far from it
+            [2.0, 0.5, 0.97],
+            [1.97, 0.5, 1.0],  # either side of a convex vertical edge
+            [2.0, 0.97, 0.5],
+            [1.97, 1.0, 0.5],  # either side of a convex top edge
+            [0.5, 1.0, 0.5],
+            [1.5, 0.0, 0.5],  # the middle of the top and the bottom
+            [2.0, 1.0, 1.0],
+            [1.0, 1.0, 1.0],  # a convex corner, the top of the crease
+        ]
+    )
     count = coverage(sc, ol, pts)
     np.testing.assert_array_equal(count, [2, 2, 1, 1, 1, 1, 1, 1, 1, 1, 1, 2])
     # no surface point lies on an outline face (no coplanar faces, no z-fighting)
@@ -126,9 +146,17 @@ def test_a_room_splits_into_its_walls_and_counts_its_corners():
     assert rep.slabs is not None and rep.slabs.patches == 6
     assert rep.inside_all and rep.closed
     sc, ol = single(room, out)
-    pts = np.array([[0.0, 0.0, 0.0], [0.0, 1.5, -2.0], [3.0, 1.5, 0.0],  # floor, wall centres
-                    [2.95, 0.0, 0.0], [3.0, 0.05, 0.0], [2.97, 1.5, -1.97],  # near creases
-                    [3.0, 0.0, 2.0]])  # a corner of three walls
+    pts = np.array(
+        [
+            [0.0, 0.0, 0.0],
+            [0.0, 1.5, -2.0],
+            [3.0, 1.5, 0.0],  # floor, wall centres
+            [2.95, 0.0, 0.0],
+            [3.0, 0.05, 0.0],
+            [2.97, 1.5, -1.97],  # near creases
+            [3.0, 0.0, 2.0],
+        ]
+    )  # a corner of three walls
     np.testing.assert_array_equal(coverage(sc, ol, pts), [1, 1, 1, 2, 2, 2, 3])
     # every slab is a bounded solid: the camera inside the room is inside none
     assert coverage(sc, ol, np.array([[0.0, 1.5, 0.0]]))[0] == 0
@@ -158,11 +186,15 @@ def test_hard_patches_give_closed_non_degenerate_slabs(case):
     if case == "hole":
         mesh = _open_plate_with_hole()
     elif case == "one_triangle":
-        mesh = Mesh("tri", np.array([[0, 0, 0], [1, 0, 0], [0, 0, -1]], float),
-                    np.array([[0, 1, 2]]))
+        mesh = Mesh(
+            "tri", np.array([[0, 0, 0], [1, 0, 0], [0, 0, -1]], float), np.array([[0, 1, 2]])
+        )
     else:  # two triangles that share only a vertex: the boundary touches itself
-        mesh = Mesh("bowtie", np.array([[0, 0, 0], [1, 0, 0], [1, 0, -1], [-1, 0, 0],
-                                        [-1, 0, 1]], float), np.array([[0, 1, 2], [0, 3, 4]]))
+        mesh = Mesh(
+            "bowtie",
+            np.array([[0, 0, 0], [1, 0, 0], [1, 0, -1], [-1, 0, 0], [-1, 0, 1]], float),
+            np.array([[0, 1, 2], [0, 3, 4]]),
+        )
     n, _ = face_normals(mesh.vertices, mesh.faces)
     assert (n[:, 1] > 0.99).all()
     out, rep = mesh_outline(mesh, OutlineOptions(extent=R))
@@ -170,13 +202,17 @@ def test_hard_patches_give_closed_non_degenerate_slabs(case):
     assert rep.inside_all and rep.closed
     # every slab component closed, outward, without zero-area faces
     from outlinebake.core.mesh import connected_components
+
     k, labels = connected_components(out.faces, out.n_vertices)
     for c in range(k):
         f = out.faces[labels == c]
         assert closed_and_outward(out.vertices, f)
     assert face_normals(out.vertices, out.faces)[1].min() > 1e-6 * R * R
-    assert not [f for f in check_mesh(out).findings if f.code in ("OB001", "OB002", "OB004",
-                                                                  "OB005", "OB006")]
+    assert not [
+        f
+        for f in check_mesh(out).findings
+        if f.code in ("OB001", "OB002", "OB004", "OB005", "OB006")
+    ]
     src = np.vstack([mesh.vertices, mesh.vertices[mesh.faces].mean(axis=1)])
     sc, ol = single(mesh, out)
     count = coverage(sc, ol, src)
@@ -205,15 +241,23 @@ def test_slabs_are_deterministic_and_do_not_depend_on_face_order():
     assert rep.inside_all
     pts = np.array([[1.03, 0.5, 1.0], [1.5, 0.5, 1.0], [2.0, 0.5, 0.97]])
     sc = Scene.single(L)
-    np.testing.assert_array_equal(coverage(sc, Scene.single(a), pts),
-                                  coverage(sc, Scene.single(c), pts))
+    np.testing.assert_array_equal(
+        coverage(sc, Scene.single(a), pts), coverage(sc, Scene.single(c), pts)
+    )
 
 
-@pytest.mark.parametrize("rel", ["a_recast_nav_test/nav_test.obj", "c_spot_cow/spot.obj",
-                                 "c_khronos_duck/Duck.gltf",
-                                 "e_usdwg_chess_knight_usdc/Knight_geom.usd"])
+@pytest.mark.parametrize(
+    "rel",
+    [
+        "a_recast_nav_test/nav_test.obj",
+        "c_spot_cow/spot.obj",
+        "c_khronos_duck/Duck.gltf",
+        "e_usdwg_chess_knight_usdc/Knight_geom.usd",
+    ],
+)
 def test_real_meshes_are_enclosed_by_their_slabs(rel):
     from outlinebake.io import read_scene
+
     scene = read_scene(asset(rel))
     for mesh in scene.meshes[:2]:
         out, rep = mesh_outline(mesh, OutlineOptions(extent_rel=0.02))
@@ -222,8 +266,12 @@ def test_real_meshes_are_enclosed_by_their_slabs(rel):
 
 # ------------------------------------------------------------------ the renderer agrees
 
-SCENES = {"l_block_on_floor": l_block_on_floor, "box_room": box_room,
-          "room_with_crate": lambda: box_room(crate=True), "corridor": corridor}
+SCENES = {
+    "l_block_on_floor": l_block_on_floor,
+    "box_room": box_room,
+    "room_with_crate": lambda: box_room(crate=True),
+    "corridor": corridor,
+}
 
 
 @pytest.mark.parametrize("name", list(SCENES))
@@ -231,16 +279,17 @@ def test_split_masks_creases_and_contacts_against_ray_traced_ao(name):
     """Acceptance: with split, recall >= 0.95 against ray-traced AO (AO < 0.9) while the
     open floor and wall centres stay out of the mask; ignore shows the paper's recall."""
     pytest.importorskip("embreex")
-    from outlinebake.render import RenderOptions
     from outlinebake.outlines import verify
+    from outlinebake.render import RenderOptions
     from outlinebake.render.verify import VerifyOptions
 
     scene = SCENES[name]()
     opts = VerifyOptions(views=2, repeat=1, reference=True, reference_samples=32)
     render = RenderOptions(width=200, height=136, radius=0.3)
     split = verify(scene, render=render, options=opts).overall
-    ignore = verify(scene, render=render, options=opts,
-                    concave=ConcaveOptions(mode="ignore")).overall
+    ignore = verify(
+        scene, render=render, options=opts, concave=ConcaveOptions(mode="ignore")
+    ).overall
     assert split["reference"]["mask"]["recall"] >= 0.95
     assert split["mask"]["coverage_pixels"] < 0.4
     assert split["geometric"]["agreement"] >= 0.995
@@ -253,19 +302,22 @@ def test_split_masks_creases_and_contacts_against_ray_traced_ao(name):
 def test_split_on_the_real_interior_scene():
     pytest.importorskip("embreex")
     from outlinebake.io import read_scene
-    from outlinebake.render import RenderOptions
     from outlinebake.outlines import verify
+    from outlinebake.render import RenderOptions
     from outlinebake.render.verify import VerifyOptions
 
     scene = read_scene(asset("a_recast_nav_test/nav_test.obj"))
-    rep = verify(scene, render=RenderOptions(width=240, height=160),
-                 options=VerifyOptions(views=2, repeat=1, reference=True,
-                                       reference_samples=32)).overall
+    rep = verify(
+        scene,
+        render=RenderOptions(width=240, height=160),
+        options=VerifyOptions(views=2, repeat=1, reference=True, reference_samples=32),
+    ).overall
     assert rep["reference"]["mask"]["recall"] >= 0.95
     assert rep["mask"]["coverage_pixels"] < 0.5 and rep["geometric"]["agreement"] >= 0.99
 
 
 # ------------------------------------------------------------------ bake
+
 
 def test_open_meshes_marked_open_bake_to_slabs_and_load_back(tmp_path):
     from outlinebake.bake import BakeOptions, bake, sidecar_stem
@@ -289,8 +341,14 @@ def test_open_meshes_marked_open_bake_to_slabs_and_load_back(tmp_path):
     run = bake([src], out_dir=tmp_path / "out4", cache_dir=tmp_path / "c4")
     assert run.results[0].status == "built" and run.results[0].meshes[0]["rung"] == "wrap"
     # the paper's single outline refuses open meshes with a clear reason
-    run = bake([src], out_dir=tmp_path / "out3", cache_dir=tmp_path / "c3", mesh_class="open",
-               concave_options=ConcaveOptions(mode="ignore"), bake_options=strict)
+    run = bake(
+        [src],
+        out_dir=tmp_path / "out3",
+        cache_dir=tmp_path / "c3",
+        mesh_class="open",
+        concave_options=ConcaveOptions(mode="ignore"),
+        bake_options=strict,
+    )
     assert run.results[0].status == "failed" and "--concave split" in run.results[0].error
 
 
@@ -317,11 +375,13 @@ def test_rooms_bake_to_slabs_that_enclose_them(tmp_path):
 
 def test_auto_class_accepts_rooms_and_objects_in_one_file():
     from outlinebake.core.check import CheckOptions, check_scene
+
     scene = box_room(crate=True)
     codes = {f.code for rep in check_scene(scene) for f in rep.findings}
     assert "OB005" in codes  # the default class: objects face outward, the room does not
-    codes = {f.code for rep in check_scene(scene, CheckOptions(mesh_class="auto"))
-             for f in rep.findings}
+    codes = {
+        f.code for rep in check_scene(scene, CheckOptions(mesh_class="auto")) for f in rep.findings
+    }
     assert "OB005" not in codes
 
 
@@ -341,9 +401,15 @@ def test_the_compiled_closed_mesh_path_agrees_with_the_general_one(mode):
     opts = ConcaveOptions(mode=mode)
     ico = trimesh.creation.icosphere(3)
     star = trimesh.creation.annulus(0.5, 1.0, 1.0)  # inner wall: concave, no crease
-    cases = [cube_mesh(), _inverted(cube_mesh()), l_block(), box_room().flattened(),
-             Mesh("ico", ico.vertices, ico.faces), Mesh("annulus", star.vertices, star.faces),
-             _inverted(l_block())]
+    cases = [
+        cube_mesh(),
+        _inverted(cube_mesh()),
+        l_block(),
+        box_room().flattened(),
+        Mesh("ico", ico.vertices, ico.faces),
+        Mesh("annulus", star.vertices, star.faces),
+        _inverted(l_block()),
+    ]
     for mesh in cases:
         w = weld(mesh.vertices, mesh.faces, 1e-6)
         topo = edge_topology(w.faces, len(w.vertices))
@@ -361,7 +427,8 @@ def test_the_compiled_closed_mesh_path_agrees_with_the_general_one(mode):
     assert _closed_class(*_welded(l_block()), ConcaveOptions(mode="split")) is None
     # a room's edges are all concave creases: split mode slabs them
     assert _closed_class(*_welded(_inverted(cube_mesh())), opts) == (
-        None if mode == "split" else "room")
+        None if mode == "split" else "room"
+    )
     assert _closed_class(*_welded(cube_mesh()), opts) == "object"
 
 
@@ -377,10 +444,19 @@ def test_is_closed_agrees_with_the_edge_table():
     from outlinebake.core.topology import edges_closed, is_closed
 
     cube = cube_mesh()
-    two = Mesh("two", np.concatenate([cube.vertices, cube.vertices + 3.0]),
-               np.concatenate([cube.faces, cube.faces + 8]))  # closed, two pieces
-    cases = [cube, _inverted(cube), two, l_block(), Mesh("open", cube.vertices, cube.faces[1:]),
-             Mesh("flip", cube.vertices, np.concatenate([cube.faces[:1, ::-1], cube.faces[1:]]))]
+    two = Mesh(
+        "two",
+        np.concatenate([cube.vertices, cube.vertices + 3.0]),
+        np.concatenate([cube.faces, cube.faces + 8]),
+    )  # closed, two pieces
+    cases = [
+        cube,
+        _inverted(cube),
+        two,
+        l_block(),
+        Mesh("open", cube.vertices, cube.faces[1:]),
+        Mesh("flip", cube.vertices, np.concatenate([cube.faces[:1, ::-1], cube.faces[1:]])),
+    ]
     got = [is_closed(m.vertices, m.faces) for m in cases]
     want = []
     for m in cases:

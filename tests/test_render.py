@@ -16,7 +16,7 @@ import numpy as np
 import pytest
 
 from outlinebake.outlines import bake_outlines
-from outlinebake.render import Camera, RenderOptions, Renderer, auto_views
+from outlinebake.render import Camera, Renderer, RenderOptions, auto_views
 from outlinebake.render.context import create_context
 from outlinebake.render.renderer import needed_passes
 from outlinebake.render.scenes import box_positions, boxes_on_floor
@@ -89,8 +89,14 @@ def test_passes_run_only_when_an_output_needs_them(ctx, boxes):
         assert r.render(cam, outputs=("full_ao",)).ran == ["gbuffer", "full_ao", "blur_full"]
         with pytest.raises(Exception, match="need the outlines"):
             r.render(cam, outputs=("mask",))
-    assert needed_passes(["composed"]) == ["gbuffer", "count", "classify", "masked_ao",
-                                           "blur_masked", "compose"]
+    assert needed_passes(["composed"]) == [
+        "gbuffer",
+        "count",
+        "classify",
+        "masked_ao",
+        "blur_masked",
+        "compose",
+    ]
 
 
 @pytest.mark.parametrize("strategy", ["compute", "depth"])
@@ -113,8 +119,12 @@ def test_compute_and_depth_strategies_agree(ctx, boxes):
     cam = auto_views(scene, 1)[0]
     out = {}
     for strategy in ("compute", "depth"):
-        with Renderer(scene, outlines, RenderOptions(width=160, height=100, radius=R,
-                                                     strategy=strategy), ctx=ctx) as r:
+        with Renderer(
+            scene,
+            outlines,
+            RenderOptions(width=160, height=100, radius=R, strategy=strategy),
+            ctx=ctx,
+        ) as r:
             f = r.render(cam, outputs=("masked_ao_raw", "tiles", "mask"))
             out[strategy] = f
     a, b = out["compute"].images, out["depth"].images
@@ -125,12 +135,12 @@ def test_compute_and_depth_strategies_agree(ctx, boxes):
 
 def test_boxes_on_a_floor_mask_the_contact_bands_not_the_open_floor(ctx, boxes):
     scene, outlines = boxes
-    with Renderer(scene, outlines, RenderOptions(width=320, height=220, radius=R),
-                  ctx=ctx) as r:
+    with Renderer(scene, outlines, RenderOptions(width=320, height=220, radius=R), ctx=ctx) as r:
         for cam in auto_views(scene, 2) + [close_camera(scene)]:
             f = r.render(cam, outputs=("position", "visible", "mask"))
-            expected, decidable = expected_mask(scene, world_positions(f, cam),
-                                                f.images["visible"], R)
+            expected, decidable = expected_mask(
+                scene, world_positions(f, cam), f.images["visible"], R
+            )
             got = f.images["mask"]
             assert expected[decidable].sum() > 100
             wrong = (got != expected) & decidable
@@ -146,13 +156,20 @@ def test_counting_with_the_camera_inside_an_outline(ctx, boxes):
     cam = close_camera(scene, eye_height=0.5 * R)
     got = {}
     for counting in ("zfail", "zpass"):
-        with Renderer(scene, outlines, RenderOptions(width=240, height=160, radius=R,
-                                                     counting=counting), ctx=ctx) as r:
+        with Renderer(
+            scene,
+            outlines,
+            RenderOptions(width=240, height=160, radius=R, counting=counting),
+            ctx=ctx,
+        ) as r:
             f = r.render(cam, outputs=("position", "visible", "mask"))
-            expected, decidable = expected_mask(scene, world_positions(f, cam),
-                                                f.images["visible"], R)
-            got[counting] = ((f.images["mask"] != expected) & decidable).sum(), \
-                expected[decidable].sum()
+            expected, decidable = expected_mask(
+                scene, world_positions(f, cam), f.images["visible"], R
+            )
+            got[counting] = (
+                ((f.images["mask"] != expected) & decidable).sum(),
+                expected[decidable].sum(),
+            )
     wrong, total = got["zfail"]
     assert total > 100 and wrong <= 0.002 * total
     wrong_zpass, _ = got["zpass"]
@@ -165,8 +182,7 @@ def test_counting_survives_a_far_translation_and_a_tiny_extent(ctx):
     masks = []
     for offset in ((0.0, 0.0, 0.0), (1e5, 1e5, -1e5)):
         scene = boxes_on_floor(offset=offset)
-        diag = float(np.linalg.norm(np.ptp(np.vstack([
-            scene.meshes[0].vertices + offset]), axis=0)))
+        diag = float(np.linalg.norm(np.ptp(np.vstack([scene.meshes[0].vertices + offset]), axis=0)))
         r = 1e-3 * diag
         outlines = bake_outlines(scene, r)
         lo, _ = box_positions(scene)[0]
@@ -174,11 +190,13 @@ def test_counting_survives_a_far_translation_and_a_tiny_extent(ctx):
         corner = np.array([hi[0], lo[1], hi[2]])
         eye = corner + np.array([0.05, 0.04, 0.07])
         cam = Camera(tuple(eye), tuple(corner), fov=50.0)
-        with Renderer(scene, outlines, RenderOptions(width=240, height=160, radius=r),
-                      ctx=ctx) as rr:
+        with Renderer(
+            scene, outlines, RenderOptions(width=240, height=160, radius=r), ctx=ctx
+        ) as rr:
             f = rr.render(cam, outputs=("position", "visible", "mask"))
-        expected, decidable = expected_mask(scene, world_positions(f, cam),
-                                            f.images["visible"], r, offset)
+        expected, decidable = expected_mask(
+            scene, world_positions(f, cam), f.images["visible"], r, offset
+        )
         got = f.images["mask"]
         assert expected[decidable].sum() > 200
         assert ((got != expected) & decidable).sum() <= 0.003 * decidable.sum()
@@ -189,9 +207,10 @@ def test_counting_survives_a_far_translation_and_a_tiny_extent(ctx):
 def test_a_room_counts_one_on_its_walls_in_both_countings(ctx):
     """The paper's single (inward) outline of a room: one everywhere, corners lost. The
     target starts at the number of inward outlines under zfail (they hold infinity)."""
+    from conftest import EXAMPLES
+
     from outlinebake.core.regions import ConcaveOptions
     from outlinebake.io import read_scene
-    from conftest import EXAMPLES
 
     scene = read_scene(EXAMPLES / "assets" / "rooms" / "hall.obj")
     r = 0.2
@@ -199,8 +218,12 @@ def test_a_room_counts_one_on_its_walls_in_both_countings(ctx):
     cams = auto_views(scene, 2)
     assert cams[0].name.startswith("interior")
     for counting in ("zfail", "zpass"):
-        with Renderer(scene, outlines, RenderOptions(width=160, height=100, radius=r,
-                                                     counting=counting), ctx=ctx) as rr:
+        with Renderer(
+            scene,
+            outlines,
+            RenderOptions(width=160, height=100, radius=r, counting=counting),
+            ctx=ctx,
+        ) as rr:
             f = rr.render(cams[0], outputs=("count", "visible"))
             c = f.images["count"][f.images["visible"]]
             assert (c == 1.0).mean() > 0.995, (counting, np.unique(c, return_counts=True))
@@ -209,8 +232,7 @@ def test_a_room_counts_one_on_its_walls_in_both_countings(ctx):
 def test_stand_alone_and_blur_stay_in_range(ctx, boxes):
     scene, outlines = boxes
     cam = auto_views(scene, 1)[0]
-    with Renderer(scene, outlines, RenderOptions(width=160, height=100, radius=R),
-                  ctx=ctx) as r:
+    with Renderer(scene, outlines, RenderOptions(width=160, height=100, radius=R), ctx=ctx) as r:
         img = r.render(cam, outputs=("standalone", "masked_ao", "full_ao", "mask")).images
     for k in ("standalone", "masked_ao", "full_ao"):
         assert np.isfinite(img[k]).all() and img[k].min() >= 0 and img[k].max() <= 1.0 + 1e-6
@@ -219,6 +241,7 @@ def test_stand_alone_and_blur_stay_in_range(ctx, boxes):
 
 
 # ------------------------------------------------------------------ golden images
+
 
 def _compare_golden(name: str, image: np.ndarray, tmp_path: Path) -> None:
     from PIL import Image
@@ -237,9 +260,11 @@ def _compare_golden(name: str, image: np.ndarray, tmp_path: Path) -> None:
         out = tmp_path / f"{name}.diff.png"
         Image.fromarray((np.clip(diff * 16, 0, 255)).astype(np.uint8)).save(out)
         Image.fromarray(image).save(tmp_path / f"{name}.actual.png")
-        pytest.fail(f"{name} differs from {path} on {bad.mean():.2%} of pixels (mean "
-                    f"{diff.mean():.2f}/255); diff image: {out}; regenerate with "
-                    "OUTLINEBAKE_REGEN_GOLDEN=1 if the change is intended")
+        pytest.fail(
+            f"{name} differs from {path} on {bad.mean():.2%} of pixels (mean "
+            f"{diff.mean():.2f}/255); diff image: {out}; regenerate with "
+            "OUTLINEBAKE_REGEN_GOLDEN=1 if the change is intended"
+        )
 
 
 def test_golden_images(ctx, boxes, tmp_path):
@@ -247,13 +272,13 @@ def test_golden_images(ctx, boxes, tmp_path):
         pytest.skip("golden images are for Mesa llvmpipe only; other renderers round differently")
     scene, outlines = boxes
     cam = auto_views(scene, 1)[0]
-    with Renderer(scene, outlines, RenderOptions(width=192, height=128, radius=R),
-                  ctx=ctx) as r:
+    with Renderer(scene, outlines, RenderOptions(width=192, height=128, radius=R), ctx=ctx) as r:
         img = r.render(cam, outputs=("composed", "mask", "full_ao")).images
     _compare_golden("boxes_composed", img["composed"], tmp_path)
     _compare_golden("boxes_mask", (img["mask"] * 255).astype(np.uint8), tmp_path)
-    _compare_golden("boxes_full_ao", (np.clip(img["full_ao"], 0, 1) * 255).astype(np.uint8),
-                    tmp_path)
+    _compare_golden(
+        "boxes_full_ao", (np.clip(img["full_ao"], 0, 1) * 255).astype(np.uint8), tmp_path
+    )
 
 
 def test_inward_parts_count_per_part_not_per_mesh(ctx):
@@ -273,12 +298,12 @@ def test_inward_parts_count_per_part_not_per_mesh(ctx):
         verts.append(m.vertices @ node.transform[:3, :3].T + node.transform[:3, 3])
         faces.append(m.faces + offset)
         offset += m.n_vertices
-    merged = Scene((Mesh("all", np.vstack(verts), np.vstack(faces)),),
-                   (Node("/all", np.eye(4), 0),))
+    merged = Scene(
+        (Mesh("all", np.vstack(verts), np.vstack(faces)),), (Node("/all", np.eye(4), 0),)
+    )
     cam = Camera((0.0, 1.2, 0.0), (1.9, 0.5, 1.0), fov=70.0)
     opts = RenderOptions(width=120, height=80, radius=0.2)
-    with Renderer(scene, shells, opts, ctx=ctx) as a, Renderer(scene, merged, opts,
-                                                               ctx=ctx) as b:
+    with Renderer(scene, shells, opts, ctx=ctx) as a, Renderer(scene, merged, opts, ctx=ctx) as b:
         fa = a.render(cam, outputs=("count", "visible"))
         fb = b.render(cam, outputs=("count",))
     vis = fa.images["visible"]
@@ -286,10 +311,12 @@ def test_inward_parts_count_per_part_not_per_mesh(ctx):
     np.testing.assert_array_equal(fa.images["count"][vis], fb.images["count"][vis])
 
 
-@pytest.mark.parametrize("size,blur_radius,tile", [((200, 136), 4, 8), ((203, 131), 9, 8),
-                                                    ((160, 100), 4, 4)])
-def test_masked_blur_equals_the_full_blur_of_masked_ao_bit_for_bit(ctx, boxes, size,
-                                                                    blur_radius, tile):
+@pytest.mark.parametrize(
+    "size,blur_radius,tile", [((200, 136), 4, 8), ((203, 131), 9, 8), ((160, 100), 4, 4)]
+)
+def test_masked_blur_equals_the_full_blur_of_masked_ao_bit_for_bit(
+    ctx, boxes, size, blur_radius, tile
+):
     """The blur of masked AO runs on the masked tiles dilated by the blur radius only;
     everywhere (on and off those tiles) it gives the bits of the same blur run over the
     whole image, since off the mask masked AO is exactly 1."""
@@ -297,15 +324,18 @@ def test_masked_blur_equals_the_full_blur_of_masked_ao_bit_for_bit(ctx, boxes, s
     common = dict(width=size[0], height=size[1], radius=R, blur_radius=blur_radius, tile=tile)
     out = {}
     for masked_blur in (True, False):
-        with Renderer(scene, outlines, RenderOptions(masked_blur=masked_blur, **common),
-                      ctx=ctx) as r:
-            out[masked_blur] = [r.render(cam, outputs=("masked_ao", "masked_ao_raw", "mask",
-                                                       "tiles"))
-                                for cam in auto_views(scene, 2) + [close_camera(scene)]]
+        with Renderer(
+            scene, outlines, RenderOptions(masked_blur=masked_blur, **common), ctx=ctx
+        ) as r:
+            out[masked_blur] = [
+                r.render(cam, outputs=("masked_ao", "masked_ao_raw", "mask", "tiles"))
+                for cam in auto_views(scene, 2) + [close_camera(scene)]
+            ]
     for a, b in zip(out[True], out[False]):
         ia, ib = a.images, b.images
-        assert np.array_equal(ia["masked_ao_raw"].view(np.uint32),
-                              ib["masked_ao_raw"].view(np.uint32))
+        assert np.array_equal(
+            ia["masked_ao_raw"].view(np.uint32), ib["masked_ao_raw"].view(np.uint32)
+        )
         assert np.array_equal(ia["masked_ao"].view(np.uint32), ib["masked_ao"].view(np.uint32))
         m = ia["mask"]
         assert m.sum() > 100 and (ia["masked_ao"] < 1.0).any()
@@ -318,7 +348,8 @@ def test_masked_blur_equals_the_full_blur_of_masked_ao_bit_for_bit(ctx, boxes, s
         for dy in range(-reach, reach + 1):
             for dx in range(-reach, reach + 1):
                 near |= np.roll(np.roll(np.pad(tiles, reach), dy, 0), dx, 1)[
-                    reach:-reach, reach:-reach]
+                    reach:-reach, reach:-reach
+                ]
         assert a.blur_tiles == int(near.sum())
 
 
@@ -345,18 +376,30 @@ def test_merged_outlines_count_as_one_draw_per_node(ctx, boxes):
 
     scene, outlines = boxes
     mirror = np.diag([-1.0, 1.0, 1.0, 1.0])
-    mirrored = Scene(scene.meshes, scene.nodes + tuple(
-        Node(n.name + "_m", mirror @ n.transform, n.mesh) for n in scene.nodes[1:]))
+    mirrored = Scene(
+        scene.meshes,
+        scene.nodes
+        + tuple(Node(n.name + "_m", mirror @ n.transform, n.mesh) for n in scene.nodes[1:]),
+    )
     room = box_room((9.0, 3.0, 9.0))
-    cases = [(scene, outlines, auto_views(scene, 1)[0]),
-             (mirrored, bake_outlines(mirrored, R), auto_views(mirrored, 1)[0]),
-             (room, bake_outlines(room, 0.2, concave=ConcaveOptions(mode="ignore")),
-              auto_views(room, 1)[0])]
+    cases = [
+        (scene, outlines, auto_views(scene, 1)[0]),
+        (mirrored, bake_outlines(mirrored, R), auto_views(mirrored, 1)[0]),
+        (
+            room,
+            bake_outlines(room, 0.2, concave=ConcaveOptions(mode="ignore")),
+            auto_views(room, 1)[0],
+        ),
+    ]
     for sc, ol, cam in cases:
         counts = {}
         for merge in (True, False):
-            with Renderer(sc, ol, RenderOptions(width=200, height=136, radius=R,
-                                                merge_outlines=merge), ctx=ctx) as r:
+            with Renderer(
+                sc,
+                ol,
+                RenderOptions(width=200, height=136, radius=R, merge_outlines=merge),
+                ctx=ctx,
+            ) as r:
                 assert len(r._outline_draws) == (1 if merge else len(ol.nodes))
                 f = r.render(cam, outputs=("count", "visible"))
                 counts[merge] = f.images["count"][f.images["visible"]]
@@ -377,8 +420,10 @@ def test_isolated_outlines_are_skipped_with_the_same_counts(ctx, boxes):
     scene, outlines = boxes
     assert isolated_outlines(scene, outlines)[0] == []
     far = box_mesh("far", (-0.5, 0.0, -0.5), (0.5, 1.0, 0.5))
-    lone = Scene(scene.meshes + (far,), scene.nodes + (
-        Node("/far", translation((0.0, 0.0, 9.0)), len(scene.meshes)),))
+    lone = Scene(
+        scene.meshes + (far,),
+        scene.nodes + (Node("/far", translation((0.0, 0.0, 9.0)), len(scene.meshes)),),
+    )
     lone_outlines = bake_outlines(lone, R)
     skipped, based = isolated_outlines(lone, lone_outlines)
     assert skipped == [len(lone.nodes) - 1] and based == {len(lone.nodes) - 1}
@@ -386,17 +431,23 @@ def test_isolated_outlines_are_skipped_with_the_same_counts(ctx, boxes):
     for counting in ("zfail", "zpass"):
         got = {}
         for skip in (True, False):
-            with Renderer(lone, lone_outlines, RenderOptions(
-                    width=240, height=160, radius=R, skip_isolated=skip, counting=counting),
-                    ctx=ctx) as r:
+            with Renderer(
+                lone,
+                lone_outlines,
+                RenderOptions(
+                    width=240, height=160, radius=R, skip_isolated=skip, counting=counting
+                ),
+                ctx=ctx,
+            ) as r:
                 assert r.skipped == (skipped if skip else [])
                 f = r.render(cam, outputs=("count", "visible", "mask", "masked_ao"))
                 got[skip] = f.images
         vis = got[True]["visible"]
         assert np.array_equal(got[True]["count"][vis], got[False]["count"][vis]), counting
         assert np.array_equal(got[True]["mask"], got[False]["mask"])
-        assert np.array_equal(got[True]["masked_ao"].view(np.uint32),
-                              got[False]["masked_ao"].view(np.uint32))
+        assert np.array_equal(
+            got[True]["masked_ao"].view(np.uint32), got[False]["masked_ao"].view(np.uint32)
+        )
         assert got[True]["mask"].sum() > 100
 
 
@@ -412,8 +463,9 @@ def _subdivided(mesh, times: int = 2):
         v = np.vstack([v, (v[uniq[:, 0]] + v[uniq[:, 1]]) / 2])
         a, b, c = f.T
         ab, bc, ca = mid.T
-        f = np.concatenate([np.stack(t, axis=1) for t in
-                            ((a, ab, ca), (ab, b, bc), (ca, bc, c), (ab, bc, ca))])
+        f = np.concatenate(
+            [np.stack(t, axis=1) for t in ((a, ab, ca), (ab, b, bc), (ca, bc, c), (ab, bc, ca))]
+        )
     return Mesh(mesh.name, v, f)
 
 
@@ -435,8 +487,9 @@ def test_box_shaped_outlines_are_drawn_as_twelve_triangles(ctx, boxes):
     cam = auto_views(scene, 1)[0]
     counts = {}
     for on in (True, False):
-        with Renderer(scene, fine, RenderOptions(width=200, height=136, radius=R,
-                                                 box_outlines=on), ctx=ctx) as r:
+        with Renderer(
+            scene, fine, RenderOptions(width=200, height=136, radius=R, box_outlines=on), ctx=ctx
+        ) as r:
             assert len(r.boxed) == (len(fine.meshes) if on else 0)
             f = r.render(cam, outputs=("count", "visible", "mask"))
             counts[on] = f.images["count"][f.images["visible"]]

@@ -7,11 +7,19 @@ import pytest
 
 from outlinebake.errors import InputError, MissingDependencyError
 from outlinebake.render import reference
-from outlinebake.render.metrics import (AOError, MaskMetrics, ao_error, mask_metrics, max_abs,
-                                        rmse, ssim, tile_mask)
+from outlinebake.render.metrics import (
+    AOError,
+    MaskMetrics,
+    ao_error,
+    mask_metrics,
+    max_abs,
+    rmse,
+    ssim,
+    tile_mask,
+)
 from outlinebake.render.reference import has_embree, raytraced_ao
 
-C1, C2 = 0.01 ** 2, 0.03 ** 2
+C1, C2 = 0.01**2, 0.03**2
 
 # --------------------------------------------------------------------------- metrics
 
@@ -113,16 +121,12 @@ def test_tile_mask_partial_last_tile():
 
 def _hand_scene():
     nan = np.nan
-    ao = np.array([[1.0, 0.5, 0.2, nan],
-                   [1.0, 0.8, 0.95, nan],
-                   [0.0, 1.0, 1.0, nan],
-                   [1.0, 1.0, 1.2, nan]])
+    ao = np.array(
+        [[1.0, 0.5, 0.2, nan], [1.0, 0.8, 0.95, nan], [0.0, 1.0, 1.0, nan], [1.0, 1.0, 1.2, nan]]
+    )
     visible = np.ones((4, 4), dtype=bool)
     visible[:, 3] = False
-    mask = np.array([[0, 1, 1, 1],
-                     [0, 1, 0, 0],
-                     [0, 0, 0, 0],
-                     [1, 0, 0, 0]], dtype=bool)
+    mask = np.array([[0, 1, 1, 1], [0, 1, 0, 0], [0, 0, 0, 0], [1, 0, 0, 0]], dtype=bool)
     return mask, visible, ao
 
 
@@ -143,9 +147,16 @@ def test_mask_metrics_by_hand():
     # 3x3 tiles (partial last row/column): the right column of tiles is background only.
     assert mask_metrics(mask, visible, ao, tile=3).coverage_tiles == 1.0
     d = mm.to_dict()
-    assert d == {"visible_pixels": 12, "mask_pixels": 4, "coverage_pixels": 0.333333,
-                 "coverage_tiles": 0.75, "dark_pixels": 4, "recall": 0.75, "precision": 0.75,
-                 "missed_occlusion": 0.411765}
+    assert d == {
+        "visible_pixels": 12,
+        "mask_pixels": 4,
+        "coverage_pixels": 0.333333,
+        "coverage_tiles": 0.75,
+        "dark_pixels": 4,
+        "recall": 0.75,
+        "precision": 0.75,
+        "missed_occlusion": 0.411765,
+    }
     assert all(type(v) in (int, float) for v in d.values())
     assert type(d["visible_pixels"]) is int and type(d["recall"]) is float
 
@@ -219,9 +230,11 @@ def _floor(half=50.0, z=0.0):
 
 def _corner(size=100.0):
     """Floor z=0 and walls x=0, y=0, all over [0, size]: the inside of a box corner."""
-    return _merge(_quad([0, 0, 0], [size, 0, 0], [0, size, 0]),
-                  _quad([0, 0, 0], [0, size, 0], [0, 0, size]),
-                  _quad([0, 0, 0], [0, 0, size], [size, 0, 0]))
+    return _merge(
+        _quad([0, 0, 0], [size, 0, 0], [0, size, 0]),
+        _quad([0, 0, 0], [0, size, 0], [0, 0, size]),
+        _quad([0, 0, 0], [0, 0, size], [size, 0, 0]),
+    )
 
 
 UP = np.array([[0.0, 0.0, 1.0]])
@@ -249,12 +262,20 @@ def test_corner_of_three_walls(embree):
     ao = raytraced_ao(v, f, np.zeros((1, 3)), DIAG, radius=50.0, samples=256)
     assert 0.38 < ao[0] < 0.49
     # Several seeds average close to the analytic value.
-    many = [raytraced_ao(v, f, np.zeros((1, 3)), DIAG, radius=50.0, samples=256, seed=s)[0]
-            for s in range(8)]
+    many = [
+        raytraced_ao(v, f, np.zeros((1, 3)), DIAG, radius=50.0, samples=256, seed=s)[0]
+        for s in range(8)
+    ]
     assert np.mean(many) == pytest.approx(np.sqrt(3) / 4, abs=0.02)
     # A floor point near the corner is partly occluded, one far out in the room is not.
-    near_far = raytraced_ao(v, f, np.array([[0.5, 0.5, 0.0], [60.0, 60.0, 0.0]]),
-                            np.repeat(UP, 2, axis=0), radius=5.0, samples=128)
+    near_far = raytraced_ao(
+        v,
+        f,
+        np.array([[0.5, 0.5, 0.0], [60.0, 60.0, 0.0]]),
+        np.repeat(UP, 2, axis=0),
+        radius=5.0,
+        samples=128,
+    )
     assert 0.3 < near_far[0] < 0.95
     assert near_far[1] == 1.0
 
@@ -273,8 +294,7 @@ def test_radius_bounds_the_occlusion(embree):
     assert raytraced_ao(v, f, pts, nrm, radius=1.99)[0] == 1.0
     # Within radius 4 a ray hits when cos(theta) >= 1/2: 3/4 of the cosine-weighted
     # hemisphere, exactly 48 of the 64 stratified samples.
-    assert raytraced_ao(v, f, pts, nrm, radius=4.0, samples=64)[0] == pytest.approx(0.25,
-                                                                                    abs=0.02)
+    assert raytraced_ao(v, f, pts, nrm, radius=4.0, samples=64)[0] == pytest.approx(0.25, abs=0.02)
     assert raytraced_ao(v, f, pts, nrm, radius=1000.0)[0] == 0.0
 
 
@@ -297,7 +317,8 @@ def test_deterministic_and_chunk_independent(embree):
     assert 0.0 <= a.min() and a.max() <= 1.0 and a.min() < 0.9
     # Each point's rays depend on its index only: a prefix gives the same values.
     np.testing.assert_array_equal(
-        raytraced_ao(v, f, pts[:50], nrm[:50], radius=3.0, samples=32, seed=4), a[:50])
+        raytraced_ao(v, f, pts[:50], nrm[:50], radius=3.0, samples=32, seed=4), a[:50]
+    )
     e = raytraced_ao(v, f, pts, nrm, radius=3.0, samples=32, seed=5)
     assert not np.array_equal(a, e)
 
@@ -319,21 +340,28 @@ def test_bad_normals_and_empty_input(embree):
     assert ao[0] == 1.0 and ao[1] == 1.0 and ao[2] < 0.6
     # Normals are normalised: a scaled normal gives the same answer.
     np.testing.assert_array_equal(
-        raytraced_ao(v, f, pts, nrm * 1e-3, radius=5.0, samples=64)[2:], ao[2:])
+        raytraced_ao(v, f, pts, nrm * 1e-3, radius=5.0, samples=64)[2:], ao[2:]
+    )
     empty = raytraced_ao(v, f, np.zeros((0, 3)), np.zeros((0, 3)), radius=1.0)
     assert empty.shape == (0,) and empty.dtype == np.float32
     # No faces: nothing occludes.
     np.testing.assert_array_equal(
-        raytraced_ao(v, np.zeros((0, 3), np.int64), pts, nrm, radius=5.0), 1.0)
+        raytraced_ao(v, np.zeros((0, 3), np.int64), pts, nrm, radius=5.0), 1.0
+    )
 
 
 def test_input_validation(embree):
     v, f = _floor()
     p = np.zeros((2, 3))
     n = np.tile(UP, (2, 1))
-    for kwargs in ({"radius": 0.0}, {"radius": np.inf}, {"radius": 1.0, "samples": 0},
-                   {"radius": 1.0, "chunk": 0}, {"radius": 1.0, "bias": -1.0},
-                   {"radius": 1.0, "seed": -1}):
+    for kwargs in (
+        {"radius": 0.0},
+        {"radius": np.inf},
+        {"radius": 1.0, "samples": 0},
+        {"radius": 1.0, "chunk": 0},
+        {"radius": 1.0, "bias": -1.0},
+        {"radius": 1.0, "seed": -1},
+    ):
         with pytest.raises(InputError):
             raytraced_ao(v, f, p, n, **kwargs)
     with pytest.raises(InputError):
@@ -363,8 +391,9 @@ def test_missing_embree_names_the_extra(monkeypatch):
             raytraced_ao(v, f, np.zeros((1, 3)), UP, radius=1.0, allow_slow=True)
     else:
         cv, cf = _corner()
-        slow = raytraced_ao(cv, cf, np.zeros((1, 3)), DIAG, radius=50.0, samples=32,
-                            allow_slow=True)
+        slow = raytraced_ao(
+            cv, cf, np.zeros((1, 3)), DIAG, radius=50.0, samples=32, allow_slow=True
+        )
         assert 0.3 < slow[0] < 0.6
 
 

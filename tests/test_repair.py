@@ -12,6 +12,7 @@ import json
 import numpy as np
 import pytest
 import trimesh
+from conftest import asset  # noqa: E402
 from hypothesis import given, settings
 from hypothesis import strategies as st
 
@@ -20,9 +21,6 @@ from outlinebake.core.mesh import Mesh, connected_components, weld
 from outlinebake.core.options import describe, from_mapping
 from outlinebake.core.repair import RepairOptions, RepairReport, repair_mesh, surface_deviation
 from outlinebake.errors import InputError, RepairError
-
-from conftest import asset  # noqa: E402
-
 
 # --------------------------------------------------------------------------
 # helpers
@@ -67,20 +65,31 @@ def assert_closed(mesh: Mesh, report: RepairReport, mesh_class: str = "object") 
 
 def changes(report: RepairReport) -> dict[str, int]:
     """The non-zero change counters of a report."""
-    keys = ("vertices_welded", "unreferenced_vertices_removed", "degenerate_faces_removed",
-            "degenerate_faces_flipped", "duplicate_faces_removed", "faces_flipped",
-            "parts_reoriented", "holes_filled", "faces_added", "components_removed")
+    keys = (
+        "vertices_welded",
+        "unreferenced_vertices_removed",
+        "degenerate_faces_removed",
+        "degenerate_faces_flipped",
+        "duplicate_faces_removed",
+        "faces_flipped",
+        "parts_reoriented",
+        "holes_filled",
+        "faces_added",
+        "components_removed",
+    )
     return {k: getattr(report, k) for k in keys if getattr(report, k)}
 
 
 def same_faces(a: Mesh, b: Mesh) -> bool:
     """Same oriented triangles by position, in any order and any rotation."""
+
     def canon(m: Mesh) -> list:
         rows = []
         for t in m.vertices[m.faces].round(12).tolist():
             k = min(range(3), key=lambda i: t[i])
             rows.append(tuple(map(tuple, t[k:] + t[:k])))
         return sorted(rows)
+
     return canon(a) == canon(b)
 
 
@@ -398,8 +407,11 @@ def test_several_defects_at_once():
 
 def test_weld_that_moves_the_surface_too_far_is_refused():
     ico = icosphere(4)
-    with pytest.raises(RepairError, match=r"moves? the surface by .*--max-deviation 0\.01.*"
-                                          r"--weld-tolerance"):
+    with pytest.raises(
+        RepairError,
+        match=r"moves? the surface by .*--max-deviation 0\.01.*"
+        r"--weld-tolerance",
+    ):
         repair_mesh(ico, RepairOptions(weld_tolerance=0.05))
     # a coarser weld that moves it less than the limit is accepted, and says so
     out, report = repair_mesh(ico, RepairOptions(weld_tolerance=0.02))
@@ -430,8 +442,11 @@ def test_hole_larger_than_max_hole_edges_is_refused():
     centre = ico.vertices[ico.faces].mean(axis=1)
     cap = centre[:, 2] > 0.7
     broken = ico.replace(faces=ico.faces[~cap])
-    with pytest.raises(RepairError, match=r"(\d+) boundary edges remain open in 1 hole; the "
-                                          r"largest has \1 edges \(--max-hole-edges 10\)"):
+    with pytest.raises(
+        RepairError,
+        match=r"(\d+) boundary edges remain open in 1 hole; the "
+        r"largest has \1 edges \(--max-hole-edges 10\)",
+    ):
         repair_mesh(broken, RepairOptions(max_hole_edges=10))
     out, report = repair_mesh(broken)
     assert report.holes_filled == 1 and report.hausdorff == 0.0
@@ -585,20 +600,29 @@ def test_report_to_dict_is_json():
 
 def test_options_are_documented_and_configurable():
     infos = list(describe(RepairOptions))
-    assert [i.key for i in infos] == ["weld-tolerance", "fill-holes", "max-hole-edges",
-                                      "max-deviation", "mesh-class"]
+    assert [i.key for i in infos] == [
+        "weld-tolerance",
+        "fill-holes",
+        "max-hole-edges",
+        "max-deviation",
+        "mesh-class",
+    ]
     assert all(i.help for i in infos)
     assert {i.key: i.unit for i in infos if i.unit} == {
-        "weld-tolerance": "bbox diagonal", "max-hole-edges": "edges",
-        "max-deviation": "bbox diagonal"}
+        "weld-tolerance": "bbox diagonal",
+        "max-hole-edges": "edges",
+        "max-deviation": "bbox diagonal",
+    }
     opts = from_mapping(RepairOptions, {"max-hole-edges": 12, "mesh_class": "room"}, "test")
     assert opts.max_hole_edges == 12 and opts.mesh_class == "room"
 
 
 def test_surface_deviation_is_symmetric_and_exact_for_shared_faces():
     b = box()
-    assert surface_deviation(b.vertices, b.faces, b.vertices, b.faces[:, ::-1],
-                             step=0.01) == (0.0, 0.0)
+    assert surface_deviation(b.vertices, b.faces, b.vertices, b.faces[:, ::-1], step=0.01) == (
+        0.0,
+        0.0,
+    )
     moved = b.vertices + [0, 0, 0.25]
     d1 = surface_deviation(b.vertices, b.faces, moved, b.faces, step=0.01)
     d2 = surface_deviation(moved, b.faces, b.vertices, b.faces, step=0.01)
@@ -606,15 +630,18 @@ def test_surface_deviation_is_symmetric_and_exact_for_shared_faces():
     # a face marked new is measured on its own, and still counts as a target
     new = np.zeros(12, bool)
     new[0] = True
-    moved, added = surface_deviation(b.vertices, b.faces[1:], b.vertices, b.faces, step=0.01,
-                                     new_b=new)
+    moved, added = surface_deviation(
+        b.vertices, b.faces[1:], b.vertices, b.faces, step=0.01, new_b=new
+    )
     assert moved == 0.0 and added == pytest.approx(1 - np.sqrt(0.5), rel=1e-6)
 
 
 @settings(max_examples=15, deadline=None)
-@given(degrees=st.tuples(*[st.integers(-180, 180)] * 3),
-       offset=st.tuples(*[st.integers(-10 ** 6, 10 ** 6)] * 3),
-       scale=st.sampled_from([1e-2, 0.3, 1.0, 7.0, 1e2]))
+@given(
+    degrees=st.tuples(*[st.integers(-180, 180)] * 3),
+    offset=st.tuples(*[st.integers(-(10**6), 10**6)] * 3),
+    scale=st.sampled_from([1e-2, 0.3, 1.0, 7.0, 1e2]),
+)
 def test_repaired_soup_keeps_volume_under_any_placement(degrees, offset, scale):
     b = box((1.0, 2.0, 3.0))
     rot = trimesh.transformations.euler_matrix(*np.radians(degrees))[:3, :3]
@@ -625,5 +652,5 @@ def test_repaired_soup_keeps_volume_under_any_placement(degrees, offset, scale):
     out, report = repair_mesh(Mesh("p", soup, f))
     assert (out.n_vertices, out.n_faces) == (8, 12)
     assert report.parts_reoriented == 1 and report.genus == 0
-    assert report.volume == pytest.approx(6.0 * scale ** 3, rel=1e-6)
+    assert report.volume == pytest.approx(6.0 * scale**3, rel=1e-6)
     assert_closed(out, report)

@@ -1,4 +1,5 @@
-"""Baked self-occlusion (``self-ao``): a wrapped mesh's own AO in the side-car, masked at render time.
+"""Baked self-occlusion (``self-ao``): a wrapped mesh's own AO in the side-car, masked at
+render time.
 
 A folded sheet with a non-manifold edge (as Sponza's curtains) takes the wrap: one
 closed volume around all its folds, so the count never reaches 2 in the folds. Its
@@ -15,8 +16,13 @@ import pytest
 from test_bake import parse_glb
 
 from outlinebake.bake import BakeOptions, bake
-from outlinebake.core.bakeao import (AO_ATTRIBUTE, BakeAOOptions, bake_mesh_ao, is_baked_ao,
-                                     split_baked_ao)
+from outlinebake.core.bakeao import (
+    AO_ATTRIBUTE,
+    BakeAOOptions,
+    bake_mesh_ao,
+    is_baked_ao,
+    split_baked_ao,
+)
 from outlinebake.core.mesh import Mesh, Node, Scene
 from outlinebake.errors import ConfigError
 from outlinebake.io import write_scene
@@ -45,6 +51,7 @@ def curtain(name: str = "curtain") -> Mesh:
 def _trace():
     pytest.importorskip("embreex")
     from outlinebake.render.reference import raytraced_ao
+
     return raytraced_ao
 
 
@@ -55,6 +62,7 @@ def test_options_are_checked():
         BakeAOOptions(self_ao_below=1.5)
     from outlinebake.errors import InputError
     from outlinebake.render import RenderOptions
+
     with pytest.raises(InputError):
         RenderOptions(self_ao_below=-0.1)
 
@@ -68,8 +76,7 @@ def test_an_open_sheet_is_baked_on_both_sides():
     assert front_low.any() and back_low.any() and (front_low != back_low).any()
     m = ao.mesh()
     assert m.n_vertices == 2 * len(ao.vertices) and m.n_faces == 2 * len(ao.faces)
-    np.testing.assert_array_equal(m.faces[len(ao.faces):] - len(ao.vertices),
-                                  ao.faces[:, ::-1])
+    np.testing.assert_array_equal(m.faces[len(ao.faces) :] - len(ao.vertices), ao.faces[:, ::-1])
     grey = m.attributes[AO_ATTRIBUTE]
     np.testing.assert_array_equal(grey[:, 0], np.concatenate([ao.ao, ao.back]))
     assert m.metadata["extras"]["outlinebake"]["baked_ao"]["two_sided"] is True
@@ -80,12 +87,17 @@ def _recall(outlines: Scene, scene: Scene, *, self_ao: bool) -> list[dict]:
     from outlinebake.render.camera import parse_camera
     from outlinebake.render.verify import VerifyOptions, verify
 
-    cams = [parse_camera("3,1.5,6:3,1.5,0:50", "Y"),    # the front (the faces' side)
-            parse_camera("3,1.5,-5:3,1.5,0:50", "Y")]   # the back
-    rep = verify(scene, outlines, cameras=cams,
-                 render=RenderOptions(width=200, height=136, radius=RADIUS, self_ao=self_ao),
-                 options=VerifyOptions(reference=True, repeat=1, reference_samples=32,
-                                       min_recall=0.0))
+    cams = [
+        parse_camera("3,1.5,6:3,1.5,0:50", "Y"),  # the front (the faces' side)
+        parse_camera("3,1.5,-5:3,1.5,0:50", "Y"),
+    ]  # the back
+    rep = verify(
+        scene,
+        outlines,
+        cameras=cams,
+        render=RenderOptions(width=200, height=136, radius=RADIUS, self_ao=self_ao),
+        options=VerifyOptions(reference=True, repeat=1, reference_samples=32, min_recall=0.0),
+    )
     return [{**v.reference["mask"], **v.geometric.to_dict()} for v in rep.views]
 
 
@@ -95,8 +107,9 @@ def test_the_mask_covers_the_sheets_own_occlusion_from_both_sides():
 
     scene = Scene.single(curtain())
     outlines = bake_outlines(scene, RADIUS)
-    kinds = [m.metadata["extras"]["outlinebake"]["kind"] for m in outlines.meshes
-             if not is_baked_ao(m)]
+    kinds = [
+        m.metadata["extras"]["outlinebake"]["kind"] for m in outlines.meshes if not is_baked_ao(m)
+    ]
     assert kinds == ["wrap"]
     assert sum(is_baked_ao(m) for m in outlines.meshes) == 1
     without = _recall(outlines, scene, self_ao=False)
@@ -119,8 +132,15 @@ def baked_curtain(tmp_path_factory):
     root = tmp_path_factory.mktemp("selfao")
     src = root / "curtain.glb"
     write_scene(src, Scene.single(curtain()))
-    runs = [bake([src], out_dir=root / f"out{k}", cache_dir=root / f"cache{k}",
-                 bake_options=BakeOptions()) for k in (0, 1)]
+    runs = [
+        bake(
+            [src],
+            out_dir=root / f"out{k}",
+            cache_dir=root / f"cache{k}",
+            bake_options=BakeOptions(),
+        )
+        for k in (0, 1)
+    ]
     return root, src, runs
 
 
@@ -140,13 +160,16 @@ def test_bake_writes_the_self_ao_into_the_gltf_side_car(baked_curtain):
     loaded = load_inputs_outlines(root / "out0", [str(src)], None)
     ao_meshes = [m for m in loaded.meshes if is_baked_ao(m)]
     assert len(ao_meshes) == 1
-    mem = [m for m in bake_outlines(Scene.single(curtain()), entry["extent"]).meshes
-           if is_baked_ao(m)]
-    np.testing.assert_array_equal(ao_meshes[0].attributes[AO_ATTRIBUTE],
-                                  mem[0].attributes[AO_ATTRIBUTE])
+    mem = [
+        m for m in bake_outlines(Scene.single(curtain()), entry["extent"]).meshes if is_baked_ao(m)
+    ]
+    np.testing.assert_array_equal(
+        ao_meshes[0].attributes[AO_ATTRIBUTE], mem[0].attributes[AO_ATTRIBUTE]
+    )
     outl, baked = split_baked_ao(loaded)
-    assert baked is not None and all(not is_baked_ao(outl.meshes[n.mesh])
-                                     for n in outl.nodes if n.mesh is not None)
+    assert baked is not None and all(
+        not is_baked_ao(outl.meshes[n.mesh]) for n in outl.nodes if n.mesh is not None
+    )
 
 
 def test_usd_side_car_carries_both_sides(baked_curtain):
@@ -180,19 +203,23 @@ def test_closed_meshes_and_self_ao_off_bake_no_ao(tmp_path):
     sheet = tmp_path / "curtain.glb"
     write_scene(sheet, Scene.single(curtain()))
     run = bake([src], out_dir=tmp_path / "a", cache_dir=tmp_path / "ca")
-    assert "baked_ao" not in run.results[0].meshes[0]           # a shell: nothing traced
-    run = bake([sheet], out_dir=tmp_path / "b", cache_dir=tmp_path / "cb",
-               bakeao_options=BakeAOOptions(self_ao="off"))
+    assert "baked_ao" not in run.results[0].meshes[0]  # a shell: nothing traced
+    run = bake(
+        [sheet],
+        out_dir=tmp_path / "b",
+        cache_dir=tmp_path / "cb",
+        bakeao_options=BakeAOOptions(self_ao="off"),
+    )
     doc, _ = parse_glb((tmp_path / "b" / "curtain.outline.glb").read_bytes())
     assert [m["name"] for m in doc["meshes"]] == ["curtain_outline"]
     assert "baked_ao" not in run.results[0].meshes[0]
 
 
 def test_renderer_without_baked_ao_adds_nothing():
-    from outlinebake.render import RenderOptions, Renderer
+    from outlinebake.outlines import bake_outlines
+    from outlinebake.render import Renderer, RenderOptions
     from outlinebake.render.camera import parse_camera
     from outlinebake.render.scenes import l_block
-    from outlinebake.outlines import bake_outlines
 
     scene = Scene((l_block(),), (Node("/L", np.eye(4), 0),))
     outlines = bake_outlines(scene, 0.25)

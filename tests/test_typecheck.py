@@ -19,8 +19,10 @@ def _mypy_api():
         from mypy import api
     except ImportError as exc:
         if IN_CI:
-            pytest.fail(f"CI=true but mypy cannot be imported ({exc}): install the test extra "
-                        "(pip install '.[test]')")
+            pytest.fail(
+                f"CI=true but mypy cannot be imported ({exc}): install the test extra "
+                "(pip install '.[test]')"
+            )
         pytest.skip(f"mypy is not installed ({exc}); pip install '.[test]' to type-check")
     return api
 
@@ -30,9 +32,15 @@ def test_core_type_checks(monkeypatch):
     [tool.mypy]); its report is the failure message."""
     api = _mypy_api()
     monkeypatch.chdir(ROOT)
-    stdout, stderr, status = api.run(["--config-file", str(ROOT / "pyproject.toml"),
-                                      "--no-error-summary", "--cache-dir",
-                                      str(ROOT / ".mypy_cache")])
+    stdout, stderr, status = api.run(
+        [
+            "--config-file",
+            str(ROOT / "pyproject.toml"),
+            "--no-error-summary",
+            "--cache-dir",
+            str(ROOT / ".mypy_cache"),
+        ]
+    )
     assert status == 0, stdout + stderr
 
 

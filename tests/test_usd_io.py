@@ -10,20 +10,15 @@ from hypothesis import assume, given, settings
 from hypothesis import strategies as st
 
 pxr = pytest.importorskip("pxr")
-from pxr import Gf, Sdf, Usd, UsdGeom, Vt  # noqa: E402
-
-from outlinebake.core.mesh import (Mesh, Node, Scene, connected_components,  # noqa: E402
-                                  signed_volumes)
-from outlinebake.errors import ReadError  # noqa: E402
-from outlinebake.io.registry import format_for, read_scene, write_scene  # noqa: E402
-from outlinebake.io.usd import (ear_clip, read_usd, triangulate, usd_safe_path,  # noqa: E402
-                                write_usd)
-
 from conftest import asset as _asset  # noqa: E402
 from conftest import rot_z as _rot_z  # noqa: E402
 from conftest import translate as _translate  # noqa: E402
+from pxr import Gf, Sdf, Usd, UsdGeom, Vt  # noqa: E402
 
-
+from outlinebake.core.mesh import Mesh, Node, Scene, connected_components, signed_volumes  # noqa: E402
+from outlinebake.errors import ReadError  # noqa: E402
+from outlinebake.io.registry import format_for, read_scene, write_scene  # noqa: E402
+from outlinebake.io.usd import ear_clip, read_usd, triangulate, usd_safe_path, write_usd  # noqa: E402
 
 
 def _volume(vertices: np.ndarray, faces: np.ndarray) -> float:
@@ -35,8 +30,6 @@ def _world(node: Node, mesh: Mesh) -> np.ndarray:
     """World positions of a node's mesh vertices, ``(n, 3)``."""
     v = np.c_[mesh.vertices, np.ones(len(mesh.vertices))]
     return (v @ node.transform.T)[:, :3]
-
-
 
 
 def _scale(s: float) -> np.ndarray:
@@ -74,8 +67,10 @@ def test_lefthanded_mesh_gets_positive_volume():
     assert mesh.n_faces == 868
     assert scene.up_axis == "Z"
     # closed: every edge used by exactly two faces
-    e = np.sort(np.concatenate([mesh.faces[:, [0, 1]], mesh.faces[:, [1, 2]],
-                                mesh.faces[:, [2, 0]]]), axis=1)
+    e = np.sort(
+        np.concatenate([mesh.faces[:, [0, 1]], mesh.faces[:, [1, 2]], mesh.faces[:, [2, 0]]]),
+        axis=1,
+    )
     _, edge_use = np.unique(e, axis=0, return_counts=True)
     assert np.all(edge_use == 2)
     honoured = _volume(mesh.vertices, mesh.faces)
@@ -84,9 +79,11 @@ def test_lefthanded_mesh_gets_positive_volume():
     # the same polygons with their winding as authored (orientation ignored): sign flips
     stage = Usd.Stage.Open(str(path))
     geom = UsdGeom.Mesh(stage.GetPrimAtPath("/xform/bottomPanel"))
-    raw, _ = triangulate(np.asarray(geom.GetPointsAttr().Get()),
-                         np.asarray(geom.GetFaceVertexCountsAttr().Get()),
-                         np.asarray(geom.GetFaceVertexIndicesAttr().Get()))
+    raw, _ = triangulate(
+        np.asarray(geom.GetPointsAttr().Get()),
+        np.asarray(geom.GetFaceVertexCountsAttr().Get()),
+        np.asarray(geom.GetFaceVertexIndicesAttr().Get()),
+    )
     naive = _volume(mesh.vertices, raw)
     assert naive == pytest.approx(-honoured)
 
@@ -139,12 +136,18 @@ L_HEXAGON = [(2, 1), (1, 1), (1, 2), (0, 2), (0, 0), (2, 0)]
 DART = [(0, 0), (2, 1), (0, 2), (0.6, 1)]
 DARTS = [DART[k:] + DART[:k] for k in range(4)]
 # A five-pointed star: ten corners, five of them reflex.
-STAR = [(np.cos(np.pi / 2 + i * np.pi / 5) * (1.0 if i % 2 == 0 else 0.4),
-         np.sin(np.pi / 2 + i * np.pi / 5) * (1.0 if i % 2 == 0 else 0.4)) for i in range(10)]
+STAR = [
+    (
+        np.cos(np.pi / 2 + i * np.pi / 5) * (1.0 if i % 2 == 0 else 0.4),
+        np.sin(np.pi / 2 + i * np.pi / 5) * (1.0 if i % 2 == 0 else 0.4),
+    )
+    for i in range(10)
+]
 
 
-def _write_polygons(path: Path, polygons: list[list[tuple[float, float]]],
-                    orientation: str = "rightHanded") -> None:
+def _write_polygons(
+    path: Path, polygons: list[list[tuple[float, float]]], orientation: str = "rightHanded"
+) -> None:
     stage = Usd.Stage.CreateNew(str(path))
     points, counts, indices = [], [], []
     for poly in polygons:
@@ -172,11 +175,11 @@ def test_concave_polygons_triangulate_exactly(tmp_path, orientation):
     first_tri, first_vertex = 0, 0
     for poly in polygons:
         n = len(poly)
-        corners = v[first_vertex:first_vertex + n]
+        corners = v[first_vertex : first_vertex + n]
         newell = np.cross(corners - corners[0], np.roll(corners, -1, axis=0) - corners[0]).sum(0)
         area = 0.5 * np.linalg.norm(newell)
         unit = sign * newell / np.linalg.norm(newell)
-        tris = f[first_tri:first_tri + n - 2]
+        tris = f[first_tri : first_tri + n - 2]
         assert tris.min() >= first_vertex and tris.max() < first_vertex + n
         cross = np.cross(v[tris[:, 1]] - v[tris[:, 0]], v[tris[:, 2]] - v[tris[:, 0]])
         signed = 0.5 * cross @ unit
@@ -193,8 +196,9 @@ def _check_ear_clip(xy) -> None:
     tris = np.asarray(ear_clip(xy))
     assert tris.shape == (len(xy) - 2, 3)
     a, b, c = xy[tris[:, 0]], xy[tris[:, 1]], xy[tris[:, 2]]
-    signed = 0.5 * ((b[:, 0] - a[:, 0]) * (c[:, 1] - a[:, 1])
-                    - (b[:, 1] - a[:, 1]) * (c[:, 0] - a[:, 0]))
+    signed = 0.5 * (
+        (b[:, 0] - a[:, 0]) * (c[:, 1] - a[:, 1]) - (b[:, 1] - a[:, 1]) * (c[:, 0] - a[:, 0])
+    )
     area = 0.5 * np.sum(xy[:, 0] * np.roll(xy[:, 1], -1) - np.roll(xy[:, 0], -1) * xy[:, 1])
     scale = np.ptp(xy, axis=0).max() ** 2
     assert signed.min() >= -1e-12 * scale
@@ -203,8 +207,9 @@ def _check_ear_clip(xy) -> None:
 
 def test_ear_clip_keyhole_collinear_and_comb():
     # a square with a square hole joined by a bridge (repeated corners)
-    _check_ear_clip([(0, 0), (4, 0), (4, 4), (0, 4), (0, 0), (1, 1), (1, 3), (3, 3), (3, 1),
-                     (1, 1)])
+    _check_ear_clip(
+        [(0, 0), (4, 0), (4, 4), (0, 4), (0, 0), (1, 1), (1, 3), (3, 3), (3, 1), (1, 1)]
+    )
     # collinear and repeated corners
     _check_ear_clip([(0, 0), (1, 0), (2, 0), (3, 0), (3, 1), (2, 1), (2, 1), (1, 1), (0, 1)])
     # a comb: many reflex corners in a row
@@ -217,7 +222,7 @@ def test_ear_clip_keyhole_collinear_and_comb():
 def test_ear_clip_star_shaped_polygons(spokes):
     """Star-shaped polygons (sorted angles, random radii) are simple: exact area, none flipped."""
     gaps = np.array([g for g, _ in spokes])
-    assume(gaps.max() < 0.45 * gaps.sum())          # every gap below pi: origin in the kernel
+    assume(gaps.max() < 0.45 * gaps.sum())  # every gap below pi: origin in the kernel
     angles = 2 * np.pi * np.cumsum(gaps) / gaps.sum()
     radii = np.array([r for _, r in spokes])
     _check_ear_clip(np.c_[radii * np.cos(angles), radii * np.sin(angles)])
@@ -245,11 +250,11 @@ def test_triangulate_skips_short_polygons_and_holes():
 def test_triangulate_broken_polygons_do_not_crash():
     pts = np.array([[0, 0, 0], [1, 0, 0], [1, 1, 0], [np.nan, 1, 0], [0, 2, 0]], float)
     counts = [4, 4, 5, 6]
-    indices = [0, 1, 2, 7,  0, 1, 2, 3,  0, 1, 2, 3, 4,  0, 1, -1, 2, 9, 4]
+    indices = [0, 1, 2, 7, 0, 1, 2, 3, 0, 1, 2, 3, 4, 0, 1, -1, 2, 9, 4]
     faces, _ = triangulate(pts, counts, indices)
     assert len(faces) == 2 + 2 + 3 + 4
-    assert {7, -1, 9} <= set(faces.ravel().tolist())       # out-of-range kept for check
-    assert faces[:2].tolist() == [[0, 1, 2], [0, 2, 7]]     # fan fallback
+    assert {7, -1, 9} <= set(faces.ravel().tolist())  # out-of-range kept for check
+    assert faces[:2].tolist() == [[0, 1, 2], [0, 2, 7]]  # fan fallback
 
 
 def _write_raw_mesh(path: Path, points, counts, indices) -> None:
@@ -264,8 +269,9 @@ def _write_raw_mesh(path: Path, points, counts, indices) -> None:
 def test_broken_mesh_data(tmp_path):
     # non-finite points and out-of-range indices are read as they are (check reports them)
     bad = tmp_path / "bad.usda"
-    _write_raw_mesh(bad, [(0, 0, 0), (1, 0, 0), (float("nan"), 1, 0), (0, 1, 0)],
-                    [3, 4], [0, 1, 2, 0, 1, 5, 3])
+    _write_raw_mesh(
+        bad, [(0, 0, 0), (1, 0, 0), (float("nan"), 1, 0), (0, 1, 0)], [3, 4], [0, 1, 2, 0, 1, 5, 3]
+    )
     mesh = read_usd(bad).meshes[0]
     assert np.isnan(mesh.vertices).any()
     assert mesh.faces.max() == 5 and mesh.n_faces == 3
@@ -298,7 +304,7 @@ def test_world_transforms_compose(tmp_path):
     expected = _translate(1, 2, 3) @ _rot_z(90) @ _scale(2) @ _translate(0, 0, 1)
     assert np.allclose(node.transform, expected)
     world = _world(node, scene.meshes[node.mesh])
-    assert np.allclose(world[1], [1, 4, 5])               # vertex (1, 0, 0)
+    assert np.allclose(world[1], [1, 4, 5])  # vertex (1, 0, 0)
     assert np.allclose(scene.meshes[0].vertices, TRIANGLE)  # points stay local
 
 
@@ -314,8 +320,11 @@ def test_stage_units_recorded(tmp_path):
     assert scene.up_axis == "Z"
     assert scene.meters_per_unit == pytest.approx(0.01)
     assert scene.metadata == {"format": "usd", "default_prim": "/Root"}
-    assert scene.meshes[0].metadata == {"prim_path": "/Root/Tri", "orientation": "rightHanded",
-                                        "skipped_polygons": 0}
+    assert scene.meshes[0].metadata == {
+        "prim_path": "/Root/Tri",
+        "orientation": "rightHanded",
+        "skipped_polygons": 0,
+    }
 
 
 def _instancing_stage(path: Path) -> Usd.Stage:
@@ -338,12 +347,13 @@ def _instancing_stage(path: Path) -> Usd.Stage:
     _define_triangle(stage, "/World/Scatter/Prototypes/A").AddTranslateOp().Set((0, 0, 2))
     UsdGeom.Xform.Define(stage, "/World/Scatter/Prototypes/B").AddScaleOp().Set((2, 2, 2))
     _define_triangle(stage, "/World/Scatter/Prototypes/B/Leaf").AddTranslateOp().Set((1, 0, 0))
-    pi.CreatePrototypesRel().SetTargets([Sdf.Path("/World/Scatter/Prototypes/A"),
-                                         Sdf.Path("/World/Scatter/Prototypes/B")])
+    pi.CreatePrototypesRel().SetTargets(
+        [Sdf.Path("/World/Scatter/Prototypes/A"), Sdf.Path("/World/Scatter/Prototypes/B")]
+    )
     pi.CreateProtoIndicesAttr([0, 1, 1, 0, 1])
     pi.CreatePositionsAttr([(float(i), 0, 0) for i in range(5)])
     s = np.sqrt(0.5)
-    turn = [Gf.Quath(1, 0, 0, 0), Gf.Quath(s, 0, 0, s)]     # identity, 90 degrees about z
+    turn = [Gf.Quath(1, 0, 0, 0), Gf.Quath(s, 0, 0, s)]  # identity, 90 degrees about z
     pi.CreateOrientationsAttr([turn[i % 2] for i in range(5)])
     stage.Save()
     return stage
@@ -354,20 +364,25 @@ def test_instancing_reads_prototypes_once(tmp_path):
     _instancing_stage(path)
     scene = read_scene(path)
 
-    assert len(scene.meshes) == 3                          # Geom, A, Leaf: each read once
+    assert len(scene.meshes) == 3  # Geom, A, Leaf: each read once
     assert sorted(m.name for m in scene.meshes) == ["A", "Geom", "Leaf"]
     by_path = {n.path: n for n in scene.nodes}
-    assert len(scene.nodes) == 3 + 5                       # prototypes not drawn on their own
+    assert len(scene.nodes) == 3 + 5  # prototypes not drawn on their own
     assert sorted(by_path) == sorted(
         [f"/World/Inst_{i}/Geom" for i in range(3)]
-        + ["/World/Scatter/instance_0", "/World/Scatter/instance_1/Leaf",
-           "/World/Scatter/instance_2/Leaf", "/World/Scatter/instance_3",
-           "/World/Scatter/instance_4/Leaf"])
+        + [
+            "/World/Scatter/instance_0",
+            "/World/Scatter/instance_1/Leaf",
+            "/World/Scatter/instance_2/Leaf",
+            "/World/Scatter/instance_3",
+            "/World/Scatter/instance_4/Leaf",
+        ]
+    )
     geom = {by_path[f"/World/Inst_{i}/Geom"].mesh for i in range(3)}
     assert len(geom) == 1
     assert len({by_path[p].mesh for p in by_path if p.endswith("/Leaf")}) == 1
 
-    vertex = np.array([1.0, 0, 0, 1])                      # TRIANGLE[1]
+    vertex = np.array([1.0, 0, 0, 1])  # TRIANGLE[1]
     for i in range(3):
         node = by_path[f"/World/Inst_{i}/Geom"]
         want = _translate(10 * i, 0, 0) @ _rot_z(90 * i) @ _translate(0, 0, 1) @ vertex
@@ -382,8 +397,7 @@ def test_instancing_reads_prototypes_once(tmp_path):
             want = place @ _scale(2) @ _translate(1, 0, 0)
         # orientations are half-precision quaternions (quath[]): compare to 1e-3
         assert np.allclose(node.transform, want, atol=1e-3)
-        assert np.allclose(_world(node, scene.meshes[node.mesh])[1], (want @ vertex)[:3],
-                           atol=1e-3)
+        assert np.allclose(_world(node, scene.meshes[node.mesh])[1], (want @ vertex)[:3], atol=1e-3)
 
 
 def test_point_instancer_respects_invisible_ids(tmp_path):
@@ -410,10 +424,14 @@ def _round_trip_scene() -> Scene:
     group = _translate(5, 0, 0) @ _rot_z(30)
     return Scene(
         meshes=(_tetra(),),
-        nodes=(Node("/root/group 1", group, None),
-               Node("/root/group 1/3rd-piece", group @ _translate(0, 1, 0) @ _scale(0.5), 0),
-               Node("/root/other", _rot_z(-45) @ _translate(0, 0, 3), 0)),
-        up_axis="Z", meters_per_unit=0.01)
+        nodes=(
+            Node("/root/group 1", group, None),
+            Node("/root/group 1/3rd-piece", group @ _translate(0, 1, 0) @ _scale(0.5), 0),
+            Node("/root/other", _rot_z(-45) @ _translate(0, 0, 3), 0),
+        ),
+        up_axis="Z",
+        meters_per_unit=0.01,
+    )
 
 
 def test_usd_safe_path():
@@ -462,8 +480,9 @@ def test_write_is_deterministic(tmp_path, suffix):
 
 def test_write_duplicate_paths_and_world_nodes(tmp_path):
     # nodes without a parent node carry their whole world transform; a repeated path is renamed
-    scene = Scene((_tetra(),), (Node("/a/b", _translate(1, 2, 3), 0),
-                                Node("/a/b", _translate(4, 5, 6), 0)))
+    scene = Scene(
+        (_tetra(),), (Node("/a/b", _translate(1, 2, 3), 0), Node("/a/b", _translate(4, 5, 6), 0))
+    )
     path = tmp_path / "dup.usda"
     write_usd(path, scene)
     back = read_usd(path)

@@ -10,34 +10,55 @@ import pytest
 
 pxr = pytest.importorskip("pxr")
 import trimesh  # noqa: E402
+from conftest import asset as _asset  # noqa: E402
+from conftest import rot_z as _rot_z  # noqa: E402
+from conftest import translate as _translate  # noqa: E402
 from pxr import Sdf, Usd, UsdGeom, UsdUtils, Vt  # noqa: E402
 
 from outlinebake.core.mesh import Mesh, Node, Scene  # noqa: E402
 from outlinebake.errors import WriteError  # noqa: E402
 from outlinebake.io.registry import read_scene  # noqa: E402
-from outlinebake.io.usd_sidecar import (PROTOTYPE_ROOT, usd_dict_value,  # noqa: E402
-                                        write_usd_sidecar)
+from outlinebake.io.usd_sidecar import PROTOTYPE_ROOT, usd_dict_value, write_usd_sidecar  # noqa: E402
 
-from conftest import asset as _asset  # noqa: E402
-from conftest import rot_z as _rot_z  # noqa: E402
-from conftest import translate as _translate  # noqa: E402
-USD_ASSETS = ["e_usdwg_teapot_component/Teapot.usd",
-              "e_openusd_lefthanded_mesh/lefthandedMesh.usda",
-              "e_usdwg_chess_knight_usdc/Knight_geom.usd"]
+USD_ASSETS = [
+    "e_usdwg_teapot_component/Teapot.usd",
+    "e_openusd_lefthanded_mesh/lefthandedMesh.usda",
+    "e_usdwg_chess_knight_usdc/Knight_geom.usd",
+]
 
-PROVENANCE = {"tool": "outlinebake", "version": "0.1.0", "source": "scene.glb",
-              "sha256": "ab" * 32, "dropped": None,
-              "options": {"extent": 0.05, "offset": "miter", "miter_limit": 4,
-                          "simplify": False, "ratios": [0.5, 1], "names": ["a", "b"],
-                          "none_here": None, "nested": {"deep": True}}}
+PROVENANCE = {
+    "tool": "outlinebake",
+    "version": "0.1.0",
+    "source": "scene.glb",
+    "sha256": "ab" * 32,
+    "dropped": None,
+    "options": {
+        "extent": 0.05,
+        "offset": "miter",
+        "miter_limit": 4,
+        "simplify": False,
+        "ratios": [0.5, 1],
+        "names": ["a", "b"],
+        "none_here": None,
+        "nested": {"deep": True},
+    },
+}
 # what USD gives back: None dropped, lists of numbers/strings as typed arrays
-PROVENANCE_BACK = {"tool": "outlinebake", "version": "0.1.0", "source": "scene.glb",
-                   "sha256": "ab" * 32,
-                   "options": {"extent": 0.05, "offset": "miter", "miter_limit": 4,
-                               "simplify": False, "ratios": [0.5, 1.0], "names": ["a", "b"],
-                               "nested": {"deep": True}}}
-
-
+PROVENANCE_BACK = {
+    "tool": "outlinebake",
+    "version": "0.1.0",
+    "source": "scene.glb",
+    "sha256": "ab" * 32,
+    "options": {
+        "extent": 0.05,
+        "offset": "miter",
+        "miter_limit": 4,
+        "simplify": False,
+        "ratios": [0.5, 1.0],
+        "names": ["a", "b"],
+        "nested": {"deep": True},
+    },
+}
 
 
 # --------------------------------------------------------------------------
@@ -64,8 +85,13 @@ def _compliance_problems(path: Path) -> list[str]:
     """
     checker_cls = getattr(UsdUtils, "ComplianceChecker", None)
     if checker_cls is not None:
-        checker = checker_cls(arkit=False, skipARKitRootLayerCheck=True, rootPackageOnly=False,
-                              skipVariants=False, verbose=False)
+        checker = checker_cls(
+            arkit=False,
+            skipARKitRootLayerCheck=True,
+            rootPackageOnly=False,
+            skipVariants=False,
+            verbose=False,
+        )
         checker.CheckCompliance(str(path))
         return list(checker.GetErrors()) + list(checker.GetFailedChecks())
     return [f"{name}: {msg}" for name, msg in _validation(path)]
@@ -79,8 +105,11 @@ def _validation(path: Path) -> list[tuple[str, str]]:
     stage = Usd.Stage.Open(str(path))
     errors = list(context.Validate(stage)) + list(context.Validate(list(stage.TraverseAll())))
     bad = (UsdValidation.ValidationErrorType.Error, UsdValidation.ValidationErrorType.Warn)
-    out = {(f"{e.GetValidator().GetMetadata().name}/{e.GetName()}", e.GetMessage())
-           for e in errors if e.GetType() in bad}
+    out = {
+        (f"{e.GetValidator().GetMetadata().name}/{e.GetName()}", e.GetMessage())
+        for e in errors
+        if e.GetType() in bad
+    }
     return sorted(out)
 
 
@@ -101,8 +130,6 @@ def _points(prim) -> np.ndarray:
     return np.asarray(UsdGeom.Mesh(prim).GetPointsAttr().Get(), np.float64)
 
 
-
-
 def _box(name: str, extents=(1.0, 1.0, 1.0)) -> Mesh:
     b = trimesh.creation.box(extents=extents)
     return Mesh(name, b.vertices, b.faces)
@@ -113,8 +140,9 @@ def _check_outline_prim(prim, outline: Mesh) -> None:
     assert prim.IsA(UsdGeom.Mesh)
     np.testing.assert_allclose(_points(prim), outline.vertices, rtol=1e-6, atol=1e-6)
     assert list(geom.GetFaceVertexCountsAttr().Get()) == [3] * outline.n_faces
-    assert np.array_equal(np.asarray(geom.GetFaceVertexIndicesAttr().Get()).reshape(-1, 3),
-                          outline.faces)
+    assert np.array_equal(
+        np.asarray(geom.GetFaceVertexIndicesAttr().Get()).reshape(-1, 3), outline.faces
+    )
     assert geom.GetSubdivisionSchemeAttr().Get() == UsdGeom.Tokens.none
     assert geom.GetOrientationAttr().Get() == UsdGeom.Tokens.rightHanded
     assert geom.GetDoubleSidedAttr().HasAuthoredValue()
@@ -130,7 +158,7 @@ def _check_outline_prim(prim, outline: Mesh) -> None:
 def test_the_compliance_helper_is_not_vacuous(tmp_path):
     bad = tmp_path / "bad.usda"
     layer = Sdf.Layer.CreateNew(str(bad))
-    for p in ("/o/m", "/o/m/n"):                    # a gprim under a gprim, below an over
+    for p in ("/o/m", "/o/m/n"):  # a gprim under a gprim, below an over
         spec = Sdf.CreatePrimInLayer(layer, p)
         spec.specifier, spec.typeName = Sdf.SpecifierDef, "Mesh"
     layer.Save()
@@ -143,13 +171,16 @@ def test_the_compliance_helper_is_not_vacuous(tmp_path):
 
 
 def _gltf_like_scene() -> tuple[Scene, list[Mesh | None]]:
-    cube = _box("cube")                          # drawn by /root/a and /root/d
-    tetra = Mesh("tetra", [[0, 0, 0], [1, 0, 0], [0, 1, 0], [0, 0, 1]],
-                 [[0, 2, 1], [0, 1, 3], [0, 3, 2], [1, 2, 3]])
-    slab = _box("slab mesh", (2.0, 0.2, 1.0))    # under a path component that is no node
-    bare = _box("bare")                           # gets no outline
+    cube = _box("cube")  # drawn by /root/a and /root/d
+    tetra = Mesh(
+        "tetra",
+        [[0, 0, 0], [1, 0, 0], [0, 1, 0], [0, 0, 1]],
+        [[0, 2, 1], [0, 1, 3], [0, 3, 2], [1, 2, 3]],
+    )
+    slab = _box("slab mesh", (2.0, 0.2, 1.0))  # under a path component that is no node
+    bare = _box("bare")  # gets no outline
     root = _translate(1, 2, 3)
-    a = root @ _rot_z(30) @ np.diag([2.0, 0.5, 1.5, 1.0])     # rotated and (non-uniformly) scaled
+    a = root @ _rot_z(30) @ np.diag([2.0, 0.5, 1.5, 1.0])  # rotated and (non-uniformly) scaled
     nodes = [
         Node("/root", root),
         Node("/root/a", a, 0),
@@ -158,25 +189,33 @@ def _gltf_like_scene() -> tuple[Scene, list[Mesh | None]]:
         Node("/root/x/y", root @ _translate(0, 0, 5), 2),
         Node("/root/e", root @ _translate(0, -4, 0), 3),
     ]
-    scene = Scene((cube, tetra, slab, bare), tuple(nodes), source="scene.glb", up_axis="Z",
-                  meters_per_unit=0.01)
+    scene = Scene(
+        (cube, tetra, slab, bare),
+        tuple(nodes),
+        source="scene.glb",
+        up_axis="Z",
+        meters_per_unit=0.01,
+    )
     outlines = [_grown(cube), _grown(tetra, 1.2), _grown(slab), None]
     return scene, outlines
 
 
 def _mesh_provenance(scene: Scene) -> list[dict | None]:
-    return [{"mesh": m.name, "faces": m.n_faces, "extent": 0.05, "closed": True,
-             "deviation": None} for m in scene.meshes[:-1]] + [None]
+    return [
+        {"mesh": m.name, "faces": m.n_faces, "extent": 0.05, "closed": True, "deviation": None}
+        for m in scene.meshes[:-1]
+    ] + [None]
 
 
 def _write_gltf_like(path: Path) -> tuple[Scene, list[Mesh | None]]:
     scene, outlines = _gltf_like_scene()
-    write_usd_sidecar(path, scene, outlines, provenance=PROVENANCE,
-                      mesh_provenance=_mesh_provenance(scene))
+    write_usd_sidecar(
+        path, scene, outlines, provenance=PROVENANCE, mesh_provenance=_mesh_provenance(scene)
+    )
     return scene, outlines
 
 
-EXPECTED_OUTLINES = {   # source node path -> outline prim path
+EXPECTED_OUTLINES = {  # source node path -> outline prim path
     "/root/a": "/root/a/cube_outline",
     "/root/a/b c": "/root/a/b_c/tetra_outline",
     "/root/d": "/root/d/cube_outline",
@@ -195,7 +234,7 @@ def test_hierarchy_sidecar_structure_and_geometry(tmp_path):
     for p in ["/root", "/root/a", "/root/a/b_c", "/root/d", "/root/x", "/root/x/y", "/root/e"]:
         prim = stage.GetPrimAtPath(p)
         assert prim and prim.IsDefined() and prim.GetTypeName() == "Xform", p
-    assert not stage.GetPrimAtPath("/root/e").GetChildren()          # no outline for "bare"
+    assert not stage.GetPrimAtPath("/root/e").GetChildren()  # no outline for "bare"
     assert not UsdGeom.Xformable(stage.GetPrimAtPath("/root/x")).GetOrderedXformOps()
     by_path = {n.path: n for n in scene.nodes}
     for node_path, outline_path in EXPECTED_OUTLINES.items():
@@ -205,7 +244,7 @@ def test_hierarchy_sidecar_structure_and_geometry(tmp_path):
         xf = UsdGeom.Xformable(stage.GetPrimAtPath(outline_path.rsplit("/", 1)[0]))
         ops = xf.GetOrderedXformOps()
         assert [op.GetOpName() for op in ops] == ["xformOp:transform"]
-        assert not UsdGeom.Xformable(prim).GetOrderedXformOps()          # identity
+        assert not UsdGeom.Xformable(prim).GetOrderedXformOps()  # identity
         np.testing.assert_allclose(_world(prim), node.transform, atol=1e-9)
         _check_outline_prim(prim, outlines[node.mesh])
         info = _plain(dict(prim.GetCustomDataByKey("outlinebake")))
@@ -220,13 +259,18 @@ def test_hierarchy_shared_mesh_is_stored_once_and_reads_back_as_instances(tmp_pa
     scene, outlines = _write_gltf_like(path)
     layer = Sdf.Layer.FindOrOpen(str(path))
     with_points = []
-    layer.Traverse(Sdf.Path.absoluteRootPath,
-                   lambda p: with_points.append(str(p.GetPrimPath())) if p.name == "points"
-                   else None)
+    layer.Traverse(
+        Sdf.Path.absoluteRootPath,
+        lambda p: with_points.append(str(p.GetPrimPath())) if p.name == "points" else None,
+    )
     # three outlines, the shared cube's geometry once, under the abstract prototype root
-    assert sorted(with_points) == sorted([f"/{PROTOTYPE_ROOT}/cube_outline",
-                                          "/root/a/b_c/tetra_outline",
-                                          "/root/x/y/slab_mesh_outline"])
+    assert sorted(with_points) == sorted(
+        [
+            f"/{PROTOTYPE_ROOT}/cube_outline",
+            "/root/a/b_c/tetra_outline",
+            "/root/x/y/slab_mesh_outline",
+        ]
+    )
     stage = Usd.Stage.Open(layer)
     assert stage.GetPrimAtPath(f"/{PROTOTYPE_ROOT}").IsAbstract()
     a, d = (stage.GetPrimAtPath(EXPECTED_OUTLINES[p]) for p in ("/root/a", "/root/d"))
@@ -242,8 +286,9 @@ def test_hierarchy_shared_mesh_is_stored_once_and_reads_back_as_instances(tmp_pa
     for node_path, outline_path in EXPECTED_OUTLINES.items():
         src, node = by_path[node_path], got[outline_path]
         np.testing.assert_allclose(node.transform, src.transform, atol=1e-9)
-        np.testing.assert_allclose(back.meshes[node.mesh].vertices, outlines[src.mesh].vertices,
-                                   rtol=1e-6, atol=1e-6)
+        np.testing.assert_allclose(
+            back.meshes[node.mesh].vertices, outlines[src.mesh].vertices, rtol=1e-6, atol=1e-6
+        )
         assert np.array_equal(back.meshes[node.mesh].faces, outlines[src.mesh].faces)
 
 
@@ -255,16 +300,24 @@ def test_hierarchy_sidecar_passes_the_compliance_checker(tmp_path):
 
 def test_outline_names_do_not_collide_with_nodes(tmp_path):
     cube = _box("cube")
-    scene = Scene((cube,), (Node("/n", np.eye(4), 0), Node("/n/cube_outline", _translate(1, 0, 0)),
-                            Node("/n 2", np.eye(4), 0), Node("/n_2", _translate(0, 1, 0), 0)))
+    scene = Scene(
+        (cube,),
+        (
+            Node("/n", np.eye(4), 0),
+            Node("/n/cube_outline", _translate(1, 0, 0)),
+            Node("/n 2", np.eye(4), 0),
+            Node("/n_2", _translate(0, 1, 0), 0),
+        ),
+    )
     path = tmp_path / "c.outline.usda"
     write_usd_sidecar(path, scene, [_grown(cube)], provenance={}, mesh_provenance=[None])
     stage = Usd.Stage.Open(str(path))
-    assert stage.GetPrimAtPath("/n/cube_outline").IsA(UsdGeom.Xform)        # the source's node
+    assert stage.GetPrimAtPath("/n/cube_outline").IsA(UsdGeom.Xform)  # the source's node
     assert stage.GetPrimAtPath("/n/cube_outline_1").IsA(UsdGeom.Mesh)
     assert stage.GetPrimAtPath("/n_2/cube_outline") and stage.GetPrimAtPath("/n_2_1/cube_outline")
-    np.testing.assert_allclose(_world(stage.GetPrimAtPath("/n_2_1/cube_outline")),
-                               _translate(0, 1, 0))
+    np.testing.assert_allclose(
+        _world(stage.GetPrimAtPath("/n_2_1/cube_outline")), _translate(0, 1, 0)
+    )
     back = read_scene(path)
     assert len(back.meshes) == 1 and len(back.nodes) == 3
 
@@ -277,9 +330,14 @@ def _usd_sidecar(tmp_path: Path, source: Path, name: str = "sidecar.outline.usda
     scene = read_scene(source)
     outlines = [_grown(m) for m in scene.meshes]
     out = tmp_path / name
-    write_usd_sidecar(out, scene, outlines, provenance=PROVENANCE,
-                      mesh_provenance=[{"mesh": m.name} for m in scene.meshes],
-                      source_layer=source.name)
+    write_usd_sidecar(
+        out,
+        scene,
+        outlines,
+        provenance=PROVENANCE,
+        mesh_provenance=[{"mesh": m.name} for m in scene.meshes],
+        source_layer=source.name,
+    )
     return scene, outlines, out
 
 
@@ -290,9 +348,11 @@ def _root_layer(tmp_path: Path, sidecar: Path, source: Path) -> Path:
     up = side.pseudoRoot.GetInfo("upAxis")
     mpu = side.pseudoRoot.GetInfo("metersPerUnit")
     root = tmp_path / "root.usda"
-    root.write_text(f'#usda 1.0\n(\n{meta}    metersPerUnit = {mpu}\n    upAxis = "{up}"\n'
-                    f'    subLayers = [\n        @./{sidecar.name}@,\n'
-                    f'        @{source.resolve()}@\n    ]\n)\n')
+    root.write_text(
+        f'#usda 1.0\n(\n{meta}    metersPerUnit = {mpu}\n    upAxis = "{up}"\n'
+        f"    subLayers = [\n        @./{sidecar.name}@,\n"
+        f"        @{source.resolve()}@\n    ]\n)\n"
+    )
     return root
 
 
@@ -304,27 +364,33 @@ def test_usd_sidecar_composes_over_the_source(tmp_path, rel):
     assert scene.nodes
     for node in scene.nodes:
         src_prim = stage.GetPrimAtPath(node.path)
-        assert src_prim and src_prim.IsA(UsdGeom.Mesh), node.path          # the source is intact
-        expected = Sdf.Path(node.path).GetParentPath().AppendChild(
-            Sdf.Path(node.path).name + "_outline")
+        assert src_prim and src_prim.IsA(UsdGeom.Mesh), node.path  # the source is intact
+        expected = (
+            Sdf.Path(node.path).GetParentPath().AppendChild(Sdf.Path(node.path).name + "_outline")
+        )
         prim = stage.GetPrimAtPath(expected)
         assert prim and prim.IsDefined() and prim.IsA(UsdGeom.Mesh), expected
         np.testing.assert_allclose(_world(prim), node.transform, atol=1e-9)
         np.testing.assert_allclose(_world(prim), _world(src_prim), atol=1e-9)
         _check_outline_prim(prim, outlines[node.mesh])
         assert _plain(dict(prim.GetCustomDataByKey("outlinebake"))) == {
-            "mesh": scene.meshes[node.mesh].name}
-    assert not [p for p in Usd.PrimRange.Stage(stage) if p.IsA(UsdGeom.Gprim)
-                and p.GetParent().IsA(UsdGeom.Gprim)]                       # no nested gprims
+            "mesh": scene.meshes[node.mesh].name
+        }
+    assert not [
+        p
+        for p in Usd.PrimRange.Stage(stage)
+        if p.IsA(UsdGeom.Gprim) and p.GetParent().IsA(UsdGeom.Gprim)
+    ]  # no nested gprims
     side = Usd.Stage.Open(str(sidecar))
     assert UsdGeom.GetStageUpAxis(side) == scene.up_axis
     assert UsdGeom.GetStageMetersPerUnit(side) == pytest.approx(scene.meters_per_unit)
     assert _plain(dict(side.GetRootLayer().customLayerData["outlinebake"])) == PROVENANCE_BACK
-    assert not side.GetRootLayer().subLayerPaths                          # the user composes
+    assert not side.GetRootLayer().subLayerPaths  # the user composes
     # every prim the side-car authors is an override except the outlines themselves
     specs = []
-    side.GetRootLayer().Traverse(Sdf.Path.absoluteRootPath,
-                                 lambda p: specs.append(p) if p.IsPrimPath() else None)
+    side.GetRootLayer().Traverse(
+        Sdf.Path.absoluteRootPath, lambda p: specs.append(p) if p.IsPrimPath() else None
+    )
     for p in specs:
         spec = side.GetRootLayer().GetPrimAtPath(p)
         assert (spec.specifier == Sdf.SpecifierDef) == p.name.endswith("_outline"), p
@@ -345,8 +411,10 @@ def test_usd_sidecar_passes_the_compliance_checker(tmp_path, rel):
         root = _root_layer(tmp_path, sidecar, source)
         composed = {name for name, _ in _validation(root)}
         alone = {name for name, _ in _validation(source)}
-        metadata = {"usdValidation:StageMetadataChecker/MissingDefaultPrim",
-                    "usdGeomValidators:StageMetadataChecker/MissingMetersPerUnitMetadata"}
+        metadata = {
+            "usdValidation:StageMetadataChecker/MissingDefaultPrim",
+            "usdGeomValidators:StageMetadataChecker/MissingMetersPerUnitMetadata",
+        }
         assert composed <= alone - metadata
 
 
@@ -364,11 +432,11 @@ def test_teapot_outline_follows_the_model_variant(tmp_path):
     shading = teapot.GetVariantSets().GetVariantSet("shadingVariant")
     other = [v for v in shading.GetVariantNames() if v != shading.GetVariantSelection()]
     assert other
-    shading.SetVariantSelection(other[0])                         # another glaze, same shape
+    shading.SetVariantSelection(other[0])  # another glaze, same shape
     assert stage.GetPrimAtPath("/Teapot/Geometry_outline")
     teapot.GetVariantSets().GetVariantSet("modelVariant").SetVariantSelection("Fancy")
-    assert stage.GetPrimAtPath("/Teapot/Geometry")                # the other teapot's mesh
-    assert not stage.GetPrimAtPath("/Teapot/Geometry_outline")    # no stale Utah outline
+    assert stage.GetPrimAtPath("/Teapot/Geometry")  # the other teapot's mesh
+    assert not stage.GetPrimAtPath("/Teapot/Geometry_outline")  # no stale Utah outline
 
 
 SYNTHETIC_SOURCE = """#usda 1.0
@@ -605,8 +673,9 @@ def test_usd_sidecar_instancing_variants_and_copied_opinions(tmp_path, caplog):
     for name in ("tree1", "tree2"):
         proxy = stage.GetPrimAtPath(f"/World/{name}/leaf_outline")
         assert proxy and proxy.IsInstanceProxy()
-        np.testing.assert_allclose(_world(proxy), by_path[f"/World/{name}/leaf"].transform,
-                                   atol=1e-12)
+        np.testing.assert_allclose(
+            _world(proxy), by_path[f"/World/{name}/leaf"].transform, atol=1e-12
+        )
         _check_outline_prim(proxy, outlines[by_path[f"/World/{name}/leaf"].mesh])
     # a mesh that resets the transform stack: the outline resets it too, and copies
     # purpose and visibility; the name is free of the source's own "pinned_outline"
@@ -633,11 +702,15 @@ def test_usd_sidecar_instancing_variants_and_copied_opinions(tmp_path, caplog):
         rock_node = nodes[f"/World/rocks/instance_{i}/rock"]
         outline_node = nodes[f"/World/rocks/instance_{i}/rock_outline"]
         np.testing.assert_allclose(outline_node.transform, rock_node.transform, atol=1e-12)
-    assert [p for p in nodes if p.startswith("/World/rocks/instance_2")] == \
-        ["/World/rocks/instance_2"]                                   # the pebble, no outline
+    assert [p for p in nodes if p.startswith("/World/rocks/instance_2")] == [
+        "/World/rocks/instance_2"
+    ]  # the pebble, no outline
     for name in ("tree1", "tree2"):
-        np.testing.assert_allclose(nodes[f"/World/{name}/leaf_outline"].transform,
-                                   nodes[f"/World/{name}/leaf"].transform, atol=1e-12)
+        np.testing.assert_allclose(
+            nodes[f"/World/{name}/leaf_outline"].transform,
+            nodes[f"/World/{name}/leaf"].transform,
+            atol=1e-12,
+        )
     assert "/World/tree3/leaf" in nodes and "/World/tree3/leaf_outline" not in nodes
     assert _compliance_problems(sidecar) == []
 
@@ -647,8 +720,14 @@ def test_usd_sidecar_needs_the_source(tmp_path):
     scene = read_scene(source)
     gone = Scene(scene.meshes, scene.nodes, source=str(tmp_path / "gone.usda"))
     with pytest.raises(WriteError, match="cannot open the USD source"):
-        write_usd_sidecar(tmp_path / "x.outline.usda", gone, list(scene.meshes), provenance={},
-                          mesh_provenance=[None], source_layer="gone.usda")
+        write_usd_sidecar(
+            tmp_path / "x.outline.usda",
+            gone,
+            list(scene.meshes),
+            provenance={},
+            mesh_provenance=[None],
+            source_layer="gone.usda",
+        )
 
 
 # --------------------------------------------------------------------------
@@ -660,7 +739,7 @@ def test_sidecar_bytes_are_deterministic(tmp_path, suffix):
     (tmp_path / "a").mkdir()
     (tmp_path / "b").mkdir()
     first = tmp_path / "a" / f"scene.outline{suffix}"
-    second = tmp_path / "b" / f".outlinebake-tmp-x123{suffix}"      # a temporary name
+    second = tmp_path / "b" / f".outlinebake-tmp-x123{suffix}"  # a temporary name
     _write_gltf_like(first)
     _write_gltf_like(second)
     assert first.read_bytes() == second.read_bytes()
@@ -682,8 +761,7 @@ def test_usdc_sidecar_reads_like_usda(tmp_path):
     _write_gltf_like(tmp_path / "s.outline.usda")
     a = Usd.Stage.Open(str(tmp_path / "s.outline.usda"))
     c = Usd.Stage.Open(str(tmp_path / "s.outline.usdc"))
-    assert Sdf.Layer.FindOrOpen(str(tmp_path / "s.outline.usdc")).GetFileFormat().formatId \
-        == "usdc"
+    assert Sdf.Layer.FindOrOpen(str(tmp_path / "s.outline.usdc")).GetFileFormat().formatId == "usdc"
     for p in EXPECTED_OUTLINES.values():
         assert np.array_equal(_points(a.GetPrimAtPath(p)), _points(c.GetPrimAtPath(p)))
     assert _plain(dict(c.GetRootLayer().customLayerData["outlinebake"])) == PROVENANCE_BACK
@@ -693,25 +771,50 @@ def test_usdc_sidecar_reads_like_usda(tmp_path):
 def test_sidecar_input_errors(tmp_path):
     scene, outlines = _gltf_like_scene()
     with pytest.raises(ValueError, match="outlines"):
-        write_usd_sidecar(tmp_path / "s.outline.usda", scene, outlines[:-1], provenance={},
-                          mesh_provenance=[None] * 4)
+        write_usd_sidecar(
+            tmp_path / "s.outline.usda",
+            scene,
+            outlines[:-1],
+            provenance={},
+            mesh_provenance=[None] * 4,
+        )
     with pytest.raises(WriteError, match="side-car"):
-        write_usd_sidecar(tmp_path / "s.outline.obj", scene, outlines, provenance={},
-                          mesh_provenance=[None] * 4)
+        write_usd_sidecar(
+            tmp_path / "s.outline.obj", scene, outlines, provenance={}, mesh_provenance=[None] * 4
+        )
     sideways = Scene(scene.meshes, scene.nodes, up_axis="X")
     with pytest.raises(WriteError, match="upAxis"):
-        write_usd_sidecar(tmp_path / "s.outline.usda", sideways, outlines, provenance={},
-                          mesh_provenance=[None] * 4)
+        write_usd_sidecar(
+            tmp_path / "s.outline.usda",
+            sideways,
+            outlines,
+            provenance={},
+            mesh_provenance=[None] * 4,
+        )
     assert not list(tmp_path.iterdir())
 
 
 def test_usd_dict_value_conversions():
-    got = usd_dict_value({"b": True, "i": 3, "big": 1 << 40, "f": 0.5, "s": "x", "none": None,
-                          "ints": [1, 2], "bigs": [1, 1 << 40], "mixed": [1, 2.5],
-                          "flags": [True, False], "np": np.float32(0.25),
-                          "arr": np.array([1.0, 2.0]), "empty": [],
-                          "records": [{"a": 1}, {"b": None}], "path": Path("a/b"),
-                          "nested": {"k": {"none": None, "v": np.int64(7)}}})
+    got = usd_dict_value(
+        {
+            "b": True,
+            "i": 3,
+            "big": 1 << 40,
+            "f": 0.5,
+            "s": "x",
+            "none": None,
+            "ints": [1, 2],
+            "bigs": [1, 1 << 40],
+            "mixed": [1, 2.5],
+            "flags": [True, False],
+            "np": np.float32(0.25),
+            "arr": np.array([1.0, 2.0]),
+            "empty": [],
+            "records": [{"a": 1}, {"b": None}],
+            "path": Path("a/b"),
+            "nested": {"k": {"none": None, "v": np.int64(7)}},
+        }
+    )
     assert isinstance(got["ints"], Vt.IntArray) and list(got["ints"]) == [1, 2]
     assert isinstance(got["bigs"], Vt.Int64Array)
     assert isinstance(got["mixed"], Vt.DoubleArray) and list(got["mixed"]) == [1.0, 2.5]
@@ -721,5 +824,5 @@ def test_usd_dict_value_conversions():
     assert got["nested"] == {"k": {"v": 7}} and "none" not in got
     assert got["np"] == 0.25 and got["path"] == "a/b" and got["big"] == 1 << 40
     layer = Sdf.Layer.CreateAnonymous(".usda")
-    layer.customLayerData = {"outlinebake": got}              # every value is storable
+    layer.customLayerData = {"outlinebake": got}  # every value is storable
     assert layer.customLayerData["outlinebake"]["nested"] == {"k": {"v": 7}}

@@ -1,4 +1,5 @@
-"""`verify` and `preview`: numbers that gate CI, and the PNG panels, on real and procedural scenes."""
+"""`verify` and `preview`: numbers that gate CI, and the PNG panels, on real and
+procedural scenes."""
 
 from __future__ import annotations
 
@@ -7,8 +8,8 @@ import shutil
 
 import numpy as np
 import pytest
-
 from conftest import EXAMPLES, asset
+
 from outlinebake.cli import main
 from outlinebake.core.mesh import Scene
 from outlinebake.io import read_scene, write_scene
@@ -41,8 +42,12 @@ def boxes():
 
 def test_verify_passes_good_outlines_and_reports_everything(boxes):
     scene, outlines = boxes
-    rep = verify(scene, outlines, render=RenderOptions(width=192, height=128, radius=0.3),
-                 options=VerifyOptions(views=2, repeat=2))
+    rep = verify(
+        scene,
+        outlines,
+        render=RenderOptions(width=192, height=128, radius=0.3),
+        options=VerifyOptions(views=2, repeat=2),
+    )
     assert rep.passed, rep.reasons
     d = rep.to_dict()
     m = d["overall"]["mask"]
@@ -59,8 +64,12 @@ def test_verify_passes_good_outlines_and_reports_everything(boxes):
 
 def test_verify_fails_outlines_that_do_not_enclose(boxes):
     scene, outlines = boxes
-    rep = verify(scene, shrunk(outlines, 0.6), render=RenderOptions(width=160, height=112, radius=0.3),
-                 options=VerifyOptions(views=1, repeat=1))
+    rep = verify(
+        scene,
+        shrunk(outlines, 0.6),
+        render=RenderOptions(width=160, height=112, radius=0.3),
+        options=VerifyOptions(views=1, repeat=1),
+    )
     assert not rep.passed
     assert rep.overall["mask"]["recall"] < 0.5
     assert rep.overall["mask"]["outside_outlines"] > 0.1
@@ -70,15 +79,23 @@ def test_verify_fails_outlines_that_do_not_enclose(boxes):
 def test_verify_fails_outlines_of_extent_zero(boxes):
     """Outlines that are the meshes themselves: nothing overlaps, the contacts are lost."""
     scene, _ = boxes
-    rep = verify(scene, scene, render=RenderOptions(width=160, height=112, radius=0.3),
-                 options=VerifyOptions(views=1, repeat=1))
+    rep = verify(
+        scene,
+        scene,
+        render=RenderOptions(width=160, height=112, radius=0.3),
+        options=VerifyOptions(views=1, repeat=1),
+    )
     assert not rep.passed and rep.overall["mask"]["recall"] < 0.2
 
 
 def test_verify_max_missed_gate(boxes):
     scene, outlines = boxes
-    rep = verify(scene, outlines, render=RenderOptions(width=160, height=112, radius=0.3),
-                 options=VerifyOptions(views=1, repeat=1, min_recall=0.0, max_missed=-1.0))
+    rep = verify(
+        scene,
+        outlines,
+        render=RenderOptions(width=160, height=112, radius=0.3),
+        options=VerifyOptions(views=1, repeat=1, min_recall=0.0, max_missed=-1.0),
+    )
     assert rep.overall["mask"]["outside_outlines"] < 0.01
     assert not rep.passed and "max-missed" in rep.reasons[0]
 
@@ -86,9 +103,12 @@ def test_verify_max_missed_gate(boxes):
 def test_verify_reference_ray_traced(boxes):
     pytest.importorskip("embreex")
     scene, outlines = boxes
-    rep = verify(scene, outlines, render=RenderOptions(width=160, height=112, radius=0.3),
-                 options=VerifyOptions(views=1, repeat=1, reference=True,
-                                       reference_samples=32))
+    rep = verify(
+        scene,
+        outlines,
+        render=RenderOptions(width=160, height=112, radius=0.3),
+        options=VerifyOptions(views=1, repeat=1, reference=True, reference_samples=32),
+    )
     ref = rep.views[0].reference
     assert ref["mask"]["dark_pixels"] > 0 and ref["mask"]["recall"] > 0.9
     assert 0 < ref["full_ao"]["ssim"] <= 1 and ref["full_ao"]["rmse"] < 0.2
@@ -97,25 +117,42 @@ def test_verify_reference_ray_traced(boxes):
 
 def _bake(src, tmp_path):
     from outlinebake.bake import bake, sidecar_stem
+
     run = bake([src], out_dir=tmp_path / "out", cache_dir=tmp_path / "cache")
     assert run.results[0].status == "built", run.results[0].error
     return tmp_path / "out" / f"{sidecar_stem(src)}.outline.glb"
 
 
-@pytest.mark.parametrize("rel, min_recall", [
-    ("c_khronos_box/Box.gltf", "0.95"),
-    # one mesh of 42 parts: the outlines find the contacts between parts, not the
-    # concave creases inside a part (the paper's limit; see the rooms issue)
-    ("a_recast_nav_test/nav_test.obj", "0.55"),
-])
+@pytest.mark.parametrize(
+    "rel, min_recall",
+    [
+        ("c_khronos_box/Box.gltf", "0.95"),
+        # one mesh of 42 parts: the outlines find the contacts between parts, not the
+        # concave creases inside a part (the paper's limit; see the rooms issue)
+        ("a_recast_nav_test/nav_test.obj", "0.55"),
+    ],
+)
 def test_verify_real_scenes_with_their_baked_outlines(tmp_path, capsys, rel, min_recall):
     src_dir = asset(rel).parent
     work = tmp_path / "src"
     shutil.copytree(src_dir, work)
     src = work / asset(rel).name
     glb = _bake(src, tmp_path)
-    args = ["verify", str(src), "--outlines", str(glb), "--views", "2", "--repeat", "1",
-            "--min-recall", min_recall, "--no-config", "--json", *SMALL]
+    args = [
+        "verify",
+        str(src),
+        "--outlines",
+        str(glb),
+        "--views",
+        "2",
+        "--repeat",
+        "1",
+        "--min-recall",
+        min_recall,
+        "--no-config",
+        "--json",
+        *SMALL,
+    ]
     assert main(args) == 0
     good = json.loads(capsys.readouterr().out)
     assert good["passed"] and good["outlines"].endswith(".outline.glb")
@@ -133,8 +170,9 @@ def test_verify_real_scenes_with_their_baked_outlines(tmp_path, capsys, rel, min
 
 def test_verify_text_output_and_exit_codes(tmp_path, capsys):
     hall = EXAMPLES / "assets" / "rooms" / "hall.obj"
-    code = main(["verify", str(hall), "--views", "1", "--repeat", "1", "--concave", "ignore",
-                 *SMALL])
+    code = main(
+        ["verify", str(hall), "--views", "1", "--repeat", "1", "--concave", "ignore", *SMALL]
+    )
     out = capsys.readouterr().out
     # a single room outline cannot see its own corners (the paper's Corridor) ...
     assert code == 1 and "FAILED: mask recall" in out and "interior0" in out
@@ -196,8 +234,25 @@ def test_usd_sidecar_of_a_usd_source_is_composed_over_it(tmp_path, capsys):
     usda = glb.with_name(glb.name.replace(".glb", ".usda"))
     masks = []
     for side in (glb, usda):
-        assert main(["verify", str(src), "--outlines", str(side), "--views", "1",
-                     "--repeat", "1", "--min-recall", "0", "--json", "--no-config",
-                     *SMALL]) == 0
+        assert (
+            main(
+                [
+                    "verify",
+                    str(src),
+                    "--outlines",
+                    str(side),
+                    "--views",
+                    "1",
+                    "--repeat",
+                    "1",
+                    "--min-recall",
+                    "0",
+                    "--json",
+                    "--no-config",
+                    *SMALL,
+                ]
+            )
+            == 0
+        )
         masks.append(json.loads(capsys.readouterr().out)["overall"]["mask"])
     assert masks[0] == masks[1] and masks[0]["outside_outlines"] == 0.0

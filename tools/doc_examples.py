@@ -102,8 +102,9 @@ def extract(path: Path) -> list[Example]:
         if f:  # a fenced block: find its end; it is an example if a marker precedes it
             ticks, indent = f.group("ticks"), len(f.group("indent"))
             j = i + 1
-            while j < len(lines) and not (lines[j].strip().startswith(ticks)
-                                          and lines[j].strip().strip(ticks[0]) == ""):
+            while j < len(lines) and not (
+                lines[j].strip().startswith(ticks) and lines[j].strip().strip(ticks[0]) == ""
+            ):
                 j += 1
             if j >= len(lines):
                 raise ValueError(f"{path}:{i + 1}: the fenced block is never closed")
@@ -111,16 +112,25 @@ def extract(path: Path) -> list[Example]:
             if m:
                 where = f"{path}:{i}"
                 if f.group("lang") not in ("bash", "sh", "shell"):
-                    raise ValueError(f"{where}: a run marker precedes a "
-                                     f"{f.group('lang') or 'plain'!r} block; only bash blocks run")
-                body = [ln[indent:] if ln[:indent].strip() == "" else ln for ln in lines[i + 1:j]]
-                examples.append(Example(Path(path), i + 1, "\n".join(body) + "\n",
-                                        **_parse_args(m.group("args"), where)))
+                    raise ValueError(
+                        f"{where}: a run marker precedes a "
+                        f"{f.group('lang') or 'plain'!r} block; only bash blocks run"
+                    )
+                body = [ln[indent:] if ln[:indent].strip() == "" else ln for ln in lines[i + 1 : j]]
+                examples.append(
+                    Example(
+                        Path(path),
+                        i + 1,
+                        "\n".join(body) + "\n",
+                        **_parse_args(m.group("args"), where),
+                    )
+                )
             i = j + 1
             continue
         if MARK.match(lines[i]) and not (i + 1 < len(lines) and FENCE.match(lines[i + 1])):
-            raise ValueError(f"{path}:{i + 1}: a run marker must be followed directly by a "
-                             "```bash fence")
+            raise ValueError(
+                f"{path}:{i + 1}: a run marker must be followed directly by a ```bash fence"
+            )
         i += 1
     return examples
 
@@ -137,9 +147,14 @@ def workdir() -> Path:
     """A fresh folder with a copy of ``examples/`` and the repository's config."""
     d = Path(tempfile.mkdtemp(prefix="outlinebake-doc-examples-"))
     # the sources only: not side-cars, caches or temp files a run in the clone left there
-    shutil.copytree(ROOT / "examples", d / "examples", copy_function=_copy_if_there,
-                    ignore=shutil.ignore_patterns("__pycache__", ".outlinebake-cache",
-                                                  ".outlinebake-tmp-*", "*.outline.*", "build"))
+    shutil.copytree(
+        ROOT / "examples",
+        d / "examples",
+        copy_function=_copy_if_there,
+        ignore=shutil.ignore_patterns(
+            "__pycache__", ".outlinebake-cache", ".outlinebake-tmp-*", "*.outline.*", "build"
+        ),
+    )
     for name in ("pyproject.toml", "outlinebake.toml"):
         if (ROOT / name).is_file():
             shutil.copy2(ROOT / name, d / name)
@@ -159,9 +174,16 @@ def run(example: Example, cwd: Path, env: dict) -> tuple[bool, str, float]:
     """Run one block; returns (as expected, what it printed, seconds)."""
     t0 = time.perf_counter()
     # a session of its own, so that a timeout ends the block's whole process group
-    proc = subprocess.Popen(["bash", "-e", "-o", "pipefail", "-c", example.code], cwd=cwd,
-                            env=env, stdout=subprocess.PIPE, stderr=subprocess.STDOUT,
-                            stdin=subprocess.DEVNULL, text=True, start_new_session=True)
+    proc = subprocess.Popen(
+        ["bash", "-e", "-o", "pipefail", "-c", example.code],
+        cwd=cwd,
+        env=env,
+        stdout=subprocess.PIPE,
+        stderr=subprocess.STDOUT,
+        stdin=subprocess.DEVNULL,
+        text=True,
+        start_new_session=True,
+    )
     try:
         out, _ = proc.communicate(timeout=example.timeout)
     except subprocess.TimeoutExpired:
@@ -182,8 +204,13 @@ def main(argv: list[str] | None = None) -> int:
     ap.add_argument("files", nargs="*", type=Path, help="Markdown files (default: docs/*.md)")
     ap.add_argument("--list", action="store_true", help="list the marked blocks and exit")
     ap.add_argument("--keep", action="store_true", help="keep the temporary folders")
-    ap.add_argument("-j", "--jobs", type=int, default=1,
-                    help="pages run at a time (default 1; blocks of a page always run in order)")
+    ap.add_argument(
+        "-j",
+        "--jobs",
+        type=int,
+        default=1,
+        help="pages run at a time (default 1; blocks of a page always run in order)",
+    )
     ap.add_argument("-v", "--verbose", action="store_true", help="print every block's output")
     args = ap.parse_args(argv)
 
@@ -208,7 +235,7 @@ def main(argv: list[str] | None = None) -> int:
     with ThreadPoolExecutor(max_workers=max(1, args.jobs)) as pool:
         futures = [pool.submit(run_page, examples, env, args.keep) for _, examples in jobs]
         failed: list[str] = []
-        for (path, examples), fut in zip(jobs, futures):
+        for (_path, examples), fut in zip(jobs, futures):
             results, cwd = fut.result()
             for ex, (ok, out, dt) in zip(examples, results):
                 print(f"{'ok  ' if ok else 'FAIL'} {ex.where} ({dt:.1f} s)", flush=True)
@@ -219,9 +246,11 @@ def main(argv: list[str] | None = None) -> int:
                     failed.append(ex.where)
             if args.keep:
                 print(f"     kept {cwd}")
-    print(f"{total - len(failed)} of {total} example(s) ran as expected "
-          f"in {time.perf_counter() - t_all:.1f} s" + (f"; failed: {', '.join(failed)}"
-                                                        if failed else ""))
+    print(
+        f"{total - len(failed)} of {total} example(s) ran as expected "
+        f"in {time.perf_counter() - t_all:.1f} s"
+        + (f"; failed: {', '.join(failed)}" if failed else "")
+    )
     return 1 if failed else 0
 
 

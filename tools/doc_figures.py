@@ -76,8 +76,12 @@ def _concave_rows(scene, camera):
     rows = []
     for mode, label in (("ignore", "concave=ignore (paper)"), ("split", "concave=split")):
         img, renderer = _panels(scene, camera, panels, concave=ConcaveOptions(mode=mode))
-        rows.append([(f"{label}: {short[p]}" if p != "full_ao" else "full AO (baseline)", img[p])
-                     for p in panels])
+        rows.append(
+            [
+                (f"{label}: {short[p]}" if p != "full_ao" else "full AO (baseline)", img[p])
+                for p in panels
+            ]
+        )
     return compose_sheet(rows), renderer
 
 
@@ -107,8 +111,9 @@ FIGURES = {
 def main(argv: list[str] | None = None) -> int:
     ap = argparse.ArgumentParser(description=__doc__.split("\n\n")[0])
     ap.add_argument("-o", "--output", type=Path, default=OUT, help="folder (default: docs/img)")
-    ap.add_argument("names", nargs="*",
-                    help=f"figures to make (default: all of {', '.join(FIGURES)})")
+    ap.add_argument(
+        "names", nargs="*", help=f"figures to make (default: all of {', '.join(FIGURES)})"
+    )
     args = ap.parse_args(argv)
     unknown = [n for n in args.names if n not in FIGURES]
     if unknown:
@@ -119,8 +124,10 @@ def main(argv: list[str] | None = None) -> int:
         sheet, renderer = FIGURES[name]()
         path = args.output / name
         sheet.save(path, format="PNG", optimize=True)
-        print(f"wrote {path} ({sheet.width}x{sheet.height}, {path.stat().st_size / 1024:.0f} KB, "
-              f"{time.perf_counter() - t0:.1f} s on {renderer})")
+        print(
+            f"wrote {path} ({sheet.width}x{sheet.height}, {path.stat().st_size / 1024:.0f} KB, "
+            f"{time.perf_counter() - t0:.1f} s on {renderer})"
+        )
     return 0
 
 

@@ -11,9 +11,10 @@ Studios then install exactly that environment with
 Every installed distribution is listed as ``name==version`` except outlinebake
 itself and the installer and build tools (pip, setuptools, wheel: pyproject's
 ``[build-system]`` governs those, and a pin here would fight it where
-``PIP_CONSTRAINT`` reaches pip's isolated build); names are normalized (PEP 503) and sorted. The header says on
-which Python and platform the pins were taken: wheels of the geometry libraries
-are per platform, so the file is for that Python minor version.
+``PIP_CONSTRAINT`` reaches pip's isolated build); names are normalized (PEP 503)
+and sorted. The header says on which Python and platform the pins were taken:
+wheels of the geometry libraries are per platform, so the file is for that
+Python minor version.
 ``tests/test_install.py`` checks that the pins satisfy pyproject.toml.
 """
 
@@ -50,9 +51,8 @@ def render(p: dict[str, str]) -> str:
     py = ".".join(map(str, sys.version_info[:2]))
     head = [
         "# The environment the test suite last passed in, every package pinned.",
-        f"# Python {py} ({platform.python_implementation()}), {sys.platform} "
-        f"{platform.machine()}.",
-        "# Install:      pip install -c constraints/known-good.txt \".[test]\"",
+        f"# Python {py} ({platform.python_implementation()}), {sys.platform} {platform.machine()}.",
+        '# Install:      pip install -c constraints/known-good.txt ".[test]"',
         "# Regenerate:   python tools/freeze_constraints.py   (in that environment)",
         "",
     ]
@@ -70,8 +70,10 @@ def main(argv: list[str] | None = None) -> int:
         # the header's platform line may differ between machines; compare the pins
         strip = lambda t: [ln for ln in t.splitlines() if ln and not ln.startswith("#")]  # noqa: E731
         if strip(current) != strip(text):
-            print(f"{args.output} is not this environment's; run python tools/freeze_constraints.py",
-                  file=sys.stderr)
+            print(
+                f"{args.output} is not this environment's; run python tools/freeze_constraints.py",
+                file=sys.stderr,
+            )
             return 1
         return 0
     args.output.parent.mkdir(parents=True, exist_ok=True)

@@ -79,8 +79,10 @@ def _value(v) -> str:
 
 #: the commands whose flags each section's keys are
 SECTION_COMMANDS = {
-    "check": "`outlinebake check`", "repair": "`outlinebake repair`",
-    "outline": "`outlinebake outline` and `bake`", "bake": "`outlinebake bake`",
+    "check": "`outlinebake check`",
+    "repair": "`outlinebake repair`",
+    "outline": "`outlinebake outline` and `bake`",
+    "bake": "`outlinebake bake`",
     "concave": "`outlinebake bake`, `outline`, `preview` and `verify`",
     "bakeao": "`outlinebake bake` (`--ao-samples`, `--ao-seed`)",
     "render": "`outlinebake preview`, `verify` and `bench`",
@@ -93,15 +95,18 @@ def configuration() -> str:
     out += [f"| {r.code} | {r.name} | {r.severity.value} |\n" for r in RULES.values()]
     for name, cls in _load_sections().items():
         users = SECTION_COMMANDS.get(name, name)
-        out.append(f"\n## `[{name}]`\n\n{(cls.__doc__ or '').strip()} The same keys are the "
-                   f"flags of {users} (`--key`).\n\n| key | default | unit | meaning |\n"
-                   "|---|---|---|---|\n")
+        out.append(
+            f"\n## `[{name}]`\n\n{(cls.__doc__ or '').strip()} The same keys are the "
+            f"flags of {users} (`--key`).\n\n| key | default | unit | meaning |\n"
+            "|---|---|---|---|\n"
+        )
         for info in describe(cls):
             if info.name == "mesh_class":  # set per glob with overrides' class
                 continue
             choices = f" One of {', '.join(map(str, info.choices))}." if info.choices else ""
-            out.append(f"| `{info.key}` | {_value(info.default)} | {info.unit} | "
-                       f"{info.help}{choices} |\n")
+            out.append(
+                f"| `{info.key}` | {_value(info.default)} | {info.unit} | {info.help}{choices} |\n"
+            )
     out.append(OVERRIDES)
     return "".join(out)
 
@@ -110,7 +115,8 @@ def formats_page() -> str:
     rows = "".join(
         f"| {f.name} | {', '.join('`' + s + '`' for s in f.suffixes)} | "
         f"{'yes' if f.reader else 'no'} | {'yes' if f.writer else 'no'} | {f.description} |\n"
-        for f in formats())
+        for f in formats()
+    )
     return f"""\
 # File formats
 

@@ -24,8 +24,12 @@ from test_html_browser import ARGS, CHROMIUM  # noqa: E402
 
 
 def run(*args: str, cwd: Path) -> None:
-    subprocess.run([sys.executable, "-m", "outlinebake", *args], cwd=cwd, check=False,
-                   env={"PYTHONPATH": str(ROOT), "PATH": "/usr/bin:/bin"})
+    subprocess.run(
+        [sys.executable, "-m", "outlinebake", *args],
+        cwd=cwd,
+        check=False,
+        env={"PYTHONPATH": str(ROOT), "PATH": "/usr/bin:/bin"},
+    )
 
 
 def shrink(path: Path) -> None:
@@ -43,19 +47,46 @@ def main() -> int:
         tmp = Path(tmp_s)
         broken = tmp / "broken"
         broken.mkdir()
-        for rel in ("d_assimp_sphere_with_hole/sphereWithHole.stl",
-                    "d_trimesh_joined_tetrahedra/joined_tetrahedra.obj", "d_trimesh_soup/soup.stl"):
+        for rel in (
+            "d_assimp_sphere_with_hole/sphereWithHole.stl",
+            "d_trimesh_joined_tetrahedra/joined_tetrahedra.obj",
+            "d_trimesh_soup/soup.stl",
+        ):
             if (ASSETS / rel).exists():
                 shutil.copy(ASSETS / rel, broken)
         shutil.copy(ROOT / "examples" / "assets" / "rooms" / "hall.obj", broken)
-        run("check", "--quiet", "--format", "html", "-o", str(tmp / "broken.html"), "broken",
-            cwd=tmp)
+        run(
+            "check",
+            "--quiet",
+            "--format",
+            "html",
+            "-o",
+            str(tmp / "broken.html"),
+            "broken",
+            cwd=tmp,
+        )
         sponza = ASSETS / "a_sponza_crytek_split"
         if sponza.exists():
-            run("check", "--quiet", "--exit-zero", "--format", "html", "-o",
-                str(tmp / "sponza.html"), str(sponza), cwd=tmp)
-        run("preview", str(ROOT / "examples" / "scenes" / "temple.glb"), "--html", "-o",
-            str(tmp / "temple.html"), "--quiet", cwd=tmp)
+            run(
+                "check",
+                "--quiet",
+                "--exit-zero",
+                "--format",
+                "html",
+                "-o",
+                str(tmp / "sponza.html"),
+                str(sponza),
+                cwd=tmp,
+            )
+        run(
+            "preview",
+            str(ROOT / "examples" / "scenes" / "temple.glb"),
+            "--html",
+            "-o",
+            str(tmp / "temple.html"),
+            "--quiet",
+            cwd=tmp,
+        )
 
         with sync_playwright() as p:
             b = p.chromium.launch(executable_path=CHROMIUM, args=ARGS)
@@ -72,18 +103,24 @@ def main() -> int:
             if (tmp / "sponza.html").exists():
                 page.goto((tmp / "sponza.html").as_uri())
                 page.wait_for_function("window.OBReport && OBReport.ready")
-                page.evaluate("OBReport.orbit.yaw = 1.57; OBReport.orbit.pitch = 0.12; "
-                              "OBReport.orbit.distance *= 0.3; OBReport.orbit.onChange()")
+                page.evaluate(
+                    "OBReport.orbit.yaw = 1.57; OBReport.orbit.pitch = 0.12; "
+                    "OBReport.orbit.distance *= 0.3; OBReport.orbit.onChange()"
+                )
                 page.wait_for_timeout(500)
                 page.screenshot(path=IMG / "report-sponza.png")
                 t = page.evaluate("OBReport.frameTime(20)")
-                print(f"Sponza report: median {t['median']:.0f} ms, min {t['min']:.0f} ms "
-                      f"({page.evaluate('OBReport.renderer')})")
+                print(
+                    f"Sponza report: median {t['median']:.0f} ms, min {t['min']:.0f} ms "
+                    f"({page.evaluate('OBReport.renderer')})"
+                )
             page.goto((tmp / "temple.html").as_uri())
             page.wait_for_function("window.OBViewer && OBViewer.ready")
-            page.evaluate("OBViewer.useCamera(-1); OBViewer.orbit.yaw = 0.6; "
-                          "OBViewer.orbit.pitch = 0.5; OBViewer.orbit.distance *= 0.75; "
-                          "OBViewer.orbit.onChange()")
+            page.evaluate(
+                "OBViewer.useCamera(-1); OBViewer.orbit.yaw = 0.6; "
+                "OBViewer.orbit.pitch = 0.5; OBViewer.orbit.distance *= 0.75; "
+                "OBViewer.orbit.onChange()"
+            )
             for panel in ("corners", "masked_ao", "composed"):
                 page.evaluate(f"OBViewer.setPanel('{panel}')")
                 page.wait_for_timeout(300)
@@ -94,9 +131,13 @@ def main() -> int:
             page.screenshot(path=IMG / "viewer-outlines.png")
             for panel in ("composed", "corners"):
                 t = page.evaluate(f"OBViewer.frameTime(5, '{panel}')")
-                size = page.evaluate("[document.getElementById('ob-canvas').width, "
-                                     "document.getElementById('ob-canvas').height]")
-                print(f"viewer, temple, {panel} at {size[0]}x{size[1]}: median {t['median']:.0f} ms")
+                size = page.evaluate(
+                    "[document.getElementById('ob-canvas').width, "
+                    "document.getElementById('ob-canvas').height]"
+                )
+                print(
+                    f"viewer, temple, {panel} at {size[0]}x{size[1]}: median {t['median']:.0f} ms"
+                )
             b.close()
         for f in IMG.glob("*.png"):
             if f.name.startswith(("viewer-", "report-")):

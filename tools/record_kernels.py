@@ -59,8 +59,13 @@ def _child(out: str) -> None:
             d = ev.data["dispatcher"]
             mod = getattr(d.py_func, "__module__", "")
             if depth[0] == 1 and mod.startswith("outlinebake."):
-                entries.append({"module": mod, "kernel": d.py_func.__qualname__,
-                                "args": [repr(t) for t in ev.data["args"]]})
+                entries.append(
+                    {
+                        "module": mod,
+                        "kernel": d.py_func.__qualname__,
+                        "args": [repr(t) for t in ev.data["args"]],
+                    }
+                )
 
         def on_end(self, ev):
             depth[0] -= 1
@@ -87,10 +92,12 @@ def _child(out: str) -> None:
 def record() -> str:
     with tempfile.TemporaryDirectory() as tmp:
         out = os.path.join(tmp, "kernels.json")
-        env = dict(os.environ, NUMBA_CACHE_DIR=os.path.join(tmp, "numba"),
-                   PYTHONPATH=str(ROOT) + os.pathsep + os.environ.get("PYTHONPATH", ""))
-        subprocess.run([sys.executable, __file__, "--child", out], check=True, env=env,
-                       cwd=ROOT)
+        env = dict(
+            os.environ,
+            NUMBA_CACHE_DIR=os.path.join(tmp, "numba"),
+            PYTHONPATH=str(ROOT) + os.pathsep + os.environ.get("PYTHONPATH", ""),
+        )
+        subprocess.run([sys.executable, __file__, "--child", out], check=True, env=env, cwd=ROOT)
         return Path(out).read_text(encoding="utf-8")
 
 

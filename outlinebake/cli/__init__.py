@@ -11,16 +11,34 @@ import argparse
 import os
 import sys
 import traceback
-from typing import Sequence
+from collections.abc import Sequence
 
 from .._version import __version__
 from ..errors import OutlinebakeError
-from . import (bake_cmd, bench_cmd, check_cmd, formats_cmd, normals_cmd, outline_cmd, preview_cmd,
-               repair_cmd, verify_cmd)
+from . import (
+    bake_cmd,
+    bench_cmd,
+    check_cmd,
+    formats_cmd,
+    normals_cmd,
+    outline_cmd,
+    preview_cmd,
+    repair_cmd,
+    verify_cmd,
+)
 from ._common import EXIT_OK, EXIT_USAGE, UsageError, error_line, setup_logging
 
-COMMANDS = (bake_cmd, check_cmd, repair_cmd, outline_cmd, normals_cmd, preview_cmd, verify_cmd,
-            bench_cmd, formats_cmd)
+COMMANDS = (
+    bake_cmd,
+    check_cmd,
+    repair_cmd,
+    outline_cmd,
+    normals_cmd,
+    preview_cmd,
+    verify_cmd,
+    bench_cmd,
+    formats_cmd,
+)
 
 DESCRIPTION = """\
 Prepare meshes for Outline-dependent Screen-Space Ambient Occlusion (OdSSAO).
@@ -54,8 +72,12 @@ class _Parser(argparse.ArgumentParser):
 
 
 def build_parser() -> argparse.ArgumentParser:
-    parser = _Parser(prog="outlinebake", description=DESCRIPTION, epilog=EPILOG,
-                     formatter_class=argparse.RawDescriptionHelpFormatter)
+    parser = _Parser(
+        prog="outlinebake",
+        description=DESCRIPTION,
+        epilog=EPILOG,
+        formatter_class=argparse.RawDescriptionHelpFormatter,
+    )
     parser.add_argument("--version", action="version", version=f"outlinebake {__version__}")
     sub = parser.add_subparsers(dest="command", metavar="COMMAND", parser_class=_Parser)
     for cmd in COMMANDS:
@@ -96,8 +118,10 @@ def main(argv: Sequence[str] | None = None) -> int:
     except Exception as exc:  # noqa: BLE001
         if args is not None and getattr(args, "debug", False):
             raise
-        error_line(f"unexpected {type(exc).__name__}: {exc} (run with --debug for a traceback "
-                   "and report it)")
+        error_line(
+            f"unexpected {type(exc).__name__}: {exc} (run with --debug for a traceback "
+            "and report it)"
+        )
         return EXIT_USAGE
 
 

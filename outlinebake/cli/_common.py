@@ -22,9 +22,15 @@ class UsageError(Exception):
     """Bad command line: exit code 2."""
 
 
-def add_option_flags(parser: argparse.ArgumentParser, cls: type, *, skip: tuple[str, ...] = (),
-                     only: tuple[str, ...] = (), rename: dict[str, str] | None = None,
-                     title: str = "") -> list[str]:
+def add_option_flags(
+    parser: argparse.ArgumentParser,
+    cls: type,
+    *,
+    skip: tuple[str, ...] = (),
+    only: tuple[str, ...] = (),
+    rename: dict[str, str] | None = None,
+    title: str = "",
+) -> list[str]:
     """Add one flag per documented field of ``cls``; defaults come from the dataclass.
 
     Every flag defaults to ``None`` so that a value from the config file is
@@ -43,12 +49,23 @@ def add_option_flags(parser: argparse.ArgumentParser, cls: type, *, skip: tuple[
         if typing.get_origin(t) in (typing.Union, types.UnionType):
             t = next(a for a in typing.get_args(t) if a is not type(None))
         if t is bool:
-            group.add_argument(flag, dest=info.name, action=argparse.BooleanOptionalAction,
-                               default=None, help=help_)
+            group.add_argument(
+                flag,
+                dest=info.name,
+                action=argparse.BooleanOptionalAction,
+                default=None,
+                help=help_,
+            )
         else:
-            group.add_argument(flag, dest=info.name, type=t, default=None, metavar=info.key.upper()
-                               .replace("-", "_") if not info.choices else None,
-                               choices=list(info.choices) or None, help=help_)
+            group.add_argument(
+                flag,
+                dest=info.name,
+                type=t,
+                default=None,
+                metavar=info.key.upper().replace("-", "_") if not info.choices else None,
+                choices=list(info.choices) or None,
+                help=help_,
+            )
         added.append(info.name)
     return added
 
@@ -61,16 +78,29 @@ def apply_flags(options: Any, args: argparse.Namespace, names: list[str]) -> Any
 
 def add_common(parser: argparse.ArgumentParser) -> None:
     g = parser.add_argument_group("general")
-    g.add_argument("--config", metavar="FILE", type=Path,
-                   help="use this config file instead of searching upwards for "
-                        "outlinebake.toml / pyproject.toml")
+    g.add_argument(
+        "--config",
+        metavar="FILE",
+        type=Path,
+        help="use this config file instead of searching upwards for "
+        "outlinebake.toml / pyproject.toml",
+    )
     g.add_argument("--no-config", action="store_true", help="ignore config files")
     g.add_argument("-q", "--quiet", action="store_true", help="only errors")
-    g.add_argument("-v", "--verbose", action="count", default=0,
-                   help="more detail (-vv: debug log of every step)")
+    g.add_argument(
+        "-v",
+        "--verbose",
+        action="count",
+        default=0,
+        help="more detail (-vv: debug log of every step)",
+    )
     g.add_argument("--debug", action="store_true", help="show tracebacks of unexpected errors")
-    g.add_argument("--color", choices=("auto", "always", "never"), default="auto",
-                   help="colour the text output (default: auto, on a terminal)")
+    g.add_argument(
+        "--color",
+        choices=("auto", "always", "never"),
+        default="auto",
+        help="colour the text output (default: auto, on a terminal)",
+    )
 
 
 def setup_logging(args: argparse.Namespace) -> None:
@@ -88,14 +118,16 @@ def setup_logging(args: argparse.Namespace) -> None:
         except (AttributeError, ValueError, OSError):
             pass
     _compile_notice(level)
-    logging.basicConfig(level=level, format="%(levelname)s %(name)s: %(message)s",
-                        stream=sys.stderr, force=True)
+    logging.basicConfig(
+        level=level, format="%(levelname)s %(name)s: %(message)s", stream=sys.stderr, force=True
+    )
     # third-party warnings (numpy's RuntimeWarnings on broken input, trimesh's, ...)
     # go through the log, one line each, and only with -v: a run's standard error
     # holds outlinebake's own messages
     logging.captureWarnings(True)
-    logging.getLogger("py.warnings").setLevel(logging.INFO if level <= logging.INFO
-                                              else logging.CRITICAL)
+    logging.getLogger("py.warnings").setLevel(
+        logging.INFO if level <= logging.INFO else logging.CRITICAL
+    )
     if level > logging.INFO:
         for name in ("trimesh", "numba", "distributed", "PIL"):
             logging.getLogger(name).setLevel(logging.ERROR)
@@ -133,14 +165,15 @@ def emit(text: str, output: Path | None) -> None:
         text = text if text.endswith("\n") or not text else text + "\n"
         try:
             sys.stdout.write(text)
-        except UnicodeEncodeError:   # a file name that is not UTF-8: show its bytes escaped
+        except UnicodeEncodeError:  # a file name that is not UTF-8: show its bytes escaped
             sys.stdout.write(printable(text))
         sys.stdout.flush()
         return
     with atomic_path(output) as tmp:
         # a non-UTF-8 file name is written as its own bytes
-        tmp.write_text(text if text.endswith("\n") else text + "\n", encoding="utf-8",
-                       errors="surrogateescape")
+        tmp.write_text(
+            text if text.endswith("\n") else text + "\n", encoding="utf-8", errors="surrogateescape"
+        )
 
 
 def printable(text: str) -> str:
@@ -189,10 +222,16 @@ class Progress:
     def start(self, total: int) -> None:
         self.total = total
         if not self.quiet and total > 1 and sys.stderr.isatty():
-            from rich.progress import BarColumn, MofNCompleteColumn, Progress as Bar
-            from rich.progress import TimeElapsedColumn
-            self.bar = Bar("[progress.description]{task.description}", BarColumn(),
-                           MofNCompleteColumn(), TimeElapsedColumn(), transient=True)
+            from rich.progress import BarColumn, MofNCompleteColumn, TimeElapsedColumn
+            from rich.progress import Progress as Bar
+
+            self.bar = Bar(
+                "[progress.description]{task.description}",
+                BarColumn(),
+                MofNCompleteColumn(),
+                TimeElapsedColumn(),
+                transient=True,
+            )
             self.task = self.bar.add_task(self.what, total=total)
             self.bar.start()
 

@@ -10,8 +10,8 @@ mirrored under it, ``NAME.outline.glb`` per source) or from one side-car.
 from __future__ import annotations
 
 import logging
+from collections.abc import Sequence
 from pathlib import Path
-from typing import Sequence
 
 from ..core.mesh import Scene
 from ..errors import InputError
@@ -70,10 +70,10 @@ def read_inputs(inputs: Sequence[str | Path]) -> tuple[Scene, list[tuple[Path, P
         return read_scene(inputs[0]), None
     pairs = level_sources(inputs)
     root = level_root(pairs)
-    scene = read_level([(f, root) for f, _ in pairs],
-                       source=level_name([str(i) for i in inputs], len(pairs)))
-    log.info("level: %d files, %d meshes, %d faces", len(pairs), len(scene.meshes),
-             scene.n_faces)
+    scene = read_level(
+        [(f, root) for f, _ in pairs], source=level_name([str(i) for i in inputs], len(pairs))
+    )
+    log.info("level: %d files, %d meshes, %d faces", len(pairs), len(scene.meshes), scene.n_faces)
     return scene, pairs
 
 
@@ -89,8 +89,9 @@ def sidecar_for(source: Path, bases: Sequence[Path], out_dir: Path) -> Path | No
     return None
 
 
-def load_inputs_outlines(outlines: Path, inputs: Sequence[str | Path],
-                         pairs: list[tuple[Path, Path]] | None) -> Scene:
+def load_inputs_outlines(
+    outlines: Path, inputs: Sequence[str | Path], pairs: list[tuple[Path, Path]] | None
+) -> Scene:
     """The outlines of the inputs' scene: one side-car as before, or a bake output
     folder (one side-car per source, node paths prefixed as the level's). Warns
     (once) when the side-cars of a level record mixed per-file extents."""
@@ -121,12 +122,20 @@ def load_inputs_outlines(outlines: Path, inputs: Sequence[str | Path],
         if rec is not None:
             records.append(rec)
     if not parts:
-        raise InputError(f"--outlines {outlines}: holds no side-car of the "
-                         f"{len(pairs)} source file(s) (bake them with "
-                         f"'outlinebake bake ... -o {outlines}')")
+        raise InputError(
+            f"--outlines {outlines}: holds no side-car of the "
+            f"{len(pairs)} source file(s) (bake them with "
+            f"'outlinebake bake ... -o {outlines}')"
+        )
     if missing:
-        log.warning("--outlines %s: no side-car for %d of %d files (first: %s); their "
-                    "meshes get no outline", outlines, len(missing), len(pairs), missing[0])
+        log.warning(
+            "--outlines %s: no side-car for %d of %d files (first: %s); their "
+            "meshes get no outline",
+            outlines,
+            len(missing),
+            len(pairs),
+            missing[0],
+        )
     warn_mixed_extents(records)
     if not prefixed:
         return parts[0][1]

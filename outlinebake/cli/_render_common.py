@@ -10,23 +10,44 @@ from ._common import add_option_flags, apply_flags
 
 
 def add_render_arguments(p: argparse.ArgumentParser) -> list[str]:
-    p.add_argument("scenes", type=Path, nargs="+", metavar="SCENE",
-                   help="the scene (any readable format); several files or a folder "
-                        "(recursively) are one scene, a level")
-    p.add_argument("--outlines", type=Path, metavar="SIDECAR",
-                   help="the scene's outline side-car (NAME.outline.glb from 'outlinebake "
-                        "bake'), or for a level the bake's output folder (-o DIR); without "
-                        "it the outlines are baked in memory with the AO radius as extent")
-    p.add_argument("--camera", action="append", metavar="EYE:TARGET[:FOV]", default=[],
-                   help="a view: 'EX,EY,EZ:TX,TY,TZ[:FOV]' in scene units, FOV vertical in "
-                        "degrees (repeatable); default: the glTF's cameras, else --views "
-                        "views framed around the scene (from inside, for a room)")
-    names = add_option_flags(p, RenderOptions, title="render options (also "
-                             "[tool.outlinebake.render] in the config)")
+    p.add_argument(
+        "scenes",
+        type=Path,
+        nargs="+",
+        metavar="SCENE",
+        help="the scene (any readable format); several files or a folder "
+        "(recursively) are one scene, a level",
+    )
+    p.add_argument(
+        "--outlines",
+        type=Path,
+        metavar="SIDECAR",
+        help="the scene's outline side-car (NAME.outline.glb from 'outlinebake "
+        "bake'), or for a level the bake's output folder (-o DIR); without "
+        "it the outlines are baked in memory with the AO radius as extent",
+    )
+    p.add_argument(
+        "--camera",
+        action="append",
+        metavar="EYE:TARGET[:FOV]",
+        default=[],
+        help="a view: 'EX,EY,EZ:TX,TY,TZ[:FOV]' in scene units, FOV vertical in "
+        "degrees (repeatable); default: the glTF's cameras, else --views "
+        "views framed around the scene (from inside, for a room)",
+    )
+    names = add_option_flags(
+        p, RenderOptions, title="render options (also [tool.outlinebake.render] in the config)"
+    )
     from ..core.regions import ConcaveOptions
-    p.set_defaults(concave_names=add_option_flags(
-        p, ConcaveOptions, title="outlines baked in memory: concave creases, rooms, open "
-        "surfaces (also [tool.outlinebake.concave])"))
+
+    p.set_defaults(
+        concave_names=add_option_flags(
+            p,
+            ConcaveOptions,
+            title="outlines baked in memory: concave creases, rooms, open "
+            "surfaces (also [tool.outlinebake.concave])",
+        )
+    )
     return names
 
 
@@ -43,11 +64,11 @@ def load_inputs(args: argparse.Namespace, config, render_names: list[str], views
     render = apply_flags(config.options("render"), args, render_names)
     scene, level = read_inputs(args.scenes)  # level: its (file, base) pairs, else None
     args.scene = display_path(args.scenes)
-    outlines = load_inputs_outlines(args.outlines, args.scenes, level) if args.outlines \
-        else None
+    outlines = load_inputs_outlines(args.outlines, args.scenes, level) if args.outlines else None
     if args.camera:
         cameras = [parse_camera(c, scene.up_axis) for c in args.camera]
     else:
-        cameras = (gltf_cameras(args.scene) if level is None else []) or \
-            auto_views(scene, views, aspect=render.width / render.height)
+        cameras = (gltf_cameras(args.scene) if level is None else []) or auto_views(
+            scene, views, aspect=render.width / render.height
+        )
     return render, scene, outlines, cameras

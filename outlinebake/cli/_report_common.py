@@ -4,8 +4,8 @@ findings shown, their counts, and paths as the reports display them."""
 from __future__ import annotations
 
 import os
+from collections.abc import Sequence
 from pathlib import Path, PurePath
-from typing import Sequence
 
 from ..core.check import FileReport, Finding, MeshReport, Severity
 
@@ -47,9 +47,14 @@ def _findings(mesh: MeshReport) -> list[Finding]:
 
 
 def _counts(reports: Sequence[FileReport]) -> dict[str, int]:
-    c = {"files": len(reports), "unreadable": sum(1 for r in reports if r.error is not None),
-         "meshes": sum(len(r.meshes) for r in reports),
-         "error": 0, "warning": 0, "info": 0}
+    c = {
+        "files": len(reports),
+        "unreadable": sum(1 for r in reports if r.error is not None),
+        "meshes": sum(len(r.meshes) for r in reports),
+        "error": 0,
+        "warning": 0,
+        "info": 0,
+    }
     for r in reports:
         for m in r.meshes:
             for f in _findings(m):

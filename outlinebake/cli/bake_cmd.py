@@ -11,8 +11,17 @@ from pathlib import Path
 from ..bake import AssetResult, BakeOptions, BakeRun, bake
 from ..core.mesh import MESH_CLASSES
 from ..core.outline import OutlineOptions
-from ._common import (EXIT_FINDINGS, EXIT_OK, Progress, UsageError, add_common,
-                      add_option_flags, apply_flags, args_config, emit)
+from ._common import (
+    EXIT_FINDINGS,
+    EXIT_OK,
+    Progress,
+    UsageError,
+    add_common,
+    add_option_flags,
+    apply_flags,
+    args_config,
+    emit,
+)
 
 DESCRIPTION = """\
 Bake OdSSAO outlines: for every asset, read it, check that its meshes are
@@ -40,54 +49,113 @@ examples:
 
 
 def register(sub) -> None:
-    p = sub.add_parser("bake", help="write outline side-cars (glTF and USD) for every asset",
-                       description=DESCRIPTION, epilog=EPILOG,
-                       formatter_class=argparse.RawDescriptionHelpFormatter)
+    p = sub.add_parser(
+        "bake",
+        help="write outline side-cars (glTF and USD) for every asset",
+        description=DESCRIPTION,
+        epilog=EPILOG,
+        formatter_class=argparse.RawDescriptionHelpFormatter,
+    )
     p.add_argument("paths", nargs="+", metavar="PATH", help="files, folders or globs")
-    p.add_argument("-o", "--output", type=Path, metavar="OUTDIR",
-                   help="write side-cars under OUTDIR, mirroring the source tree "
-                        "(default: next to each source)")
-    p.add_argument("-j", "--jobs", type=int, default=os.cpu_count() or 1, metavar="N",
-                   help="assets baked in parallel (default: the CPU count)")
-    p.add_argument("--force", action="store_true", help="rebuild assets the cache says are "
-                   "up to date")
+    p.add_argument(
+        "-o",
+        "--output",
+        type=Path,
+        metavar="OUTDIR",
+        help="write side-cars under OUTDIR, mirroring the source tree "
+        "(default: next to each source)",
+    )
+    p.add_argument(
+        "-j",
+        "--jobs",
+        type=int,
+        default=os.cpu_count() or 1,
+        metavar="N",
+        help="assets baked in parallel (default: the CPU count)",
+    )
+    p.add_argument(
+        "--force", action="store_true", help="rebuild assets the cache says are up to date"
+    )
     p.add_argument("--dry-run", action="store_true", help="list what would be built and exit")
-    p.add_argument("--shard", metavar="I/N", help="bake only the I-th of N deterministic slices "
-                   "of the inputs (for CI matrices)")
-    p.add_argument("--scheduler", metavar="ADDRESS", help="send the assets to this Dask "
-                   "scheduler (pip install 'outlinebake[dask]')")
-    p.add_argument("--report", type=Path, metavar="FILE.json",
-                   help="write a JSON report of every asset and mesh")
-    p.add_argument("--report-html", type=Path, metavar="FILE.html",
-                   help="also write the check's HTML report of the sources: findings drawn "
-                        "in a WebGL2 view, what bake did per file (docs/viewer.md)")
-    p.add_argument("--cache-dir", type=Path, metavar="DIR",
-                   help="where the incremental cache lives (default: OUTDIR/.outlinebake-cache "
-                        "or ./.outlinebake-cache)")
-    p.add_argument("--class", dest="mesh_class", choices=MESH_CLASSES,
-                   help="treat every mesh as an object, a room or an open surface "
-                        "(default: object, or the config's overrides)")
-    bake_names = add_option_flags(p, BakeOptions, title="side-car options (also "
-                                  "[tool.outlinebake.bake] in the config)")
-    outline_names = add_option_flags(p, OutlineOptions, title="outline options (also "
-                                     "[tool.outlinebake.outline] in the config)")
+    p.add_argument(
+        "--shard",
+        metavar="I/N",
+        help="bake only the I-th of N deterministic slices of the inputs (for CI matrices)",
+    )
+    p.add_argument(
+        "--scheduler",
+        metavar="ADDRESS",
+        help="send the assets to this Dask scheduler (pip install 'outlinebake[dask]')",
+    )
+    p.add_argument(
+        "--report",
+        type=Path,
+        metavar="FILE.json",
+        help="write a JSON report of every asset and mesh",
+    )
+    p.add_argument(
+        "--report-html",
+        type=Path,
+        metavar="FILE.html",
+        help="also write the check's HTML report of the sources: findings drawn "
+        "in a WebGL2 view, what bake did per file (docs/viewer.md)",
+    )
+    p.add_argument(
+        "--cache-dir",
+        type=Path,
+        metavar="DIR",
+        help="where the incremental cache lives (default: OUTDIR/.outlinebake-cache "
+        "or ./.outlinebake-cache)",
+    )
+    p.add_argument(
+        "--class",
+        dest="mesh_class",
+        choices=MESH_CLASSES,
+        help="treat every mesh as an object, a room or an open surface "
+        "(default: object, or the config's overrides)",
+    )
+    bake_names = add_option_flags(
+        p, BakeOptions, title="side-car options (also [tool.outlinebake.bake] in the config)"
+    )
+    outline_names = add_option_flags(
+        p, OutlineOptions, title="outline options (also [tool.outlinebake.outline] in the config)"
+    )
     add_common(p)
     from ..core.regions import ConcaveOptions
-    concave_names = add_option_flags(p, ConcaveOptions, title="concave creases, rooms and open "
-                                     "surfaces (also [tool.outlinebake.concave])")
+
+    concave_names = add_option_flags(
+        p,
+        ConcaveOptions,
+        title="concave creases, rooms and open surfaces (also [tool.outlinebake.concave])",
+    )
     from ..core.bakeao import BakeAOOptions
-    bakeao_names = add_option_flags(p, BakeAOOptions, title="--concave bake: the baked AO "
-                                    "(also [tool.outlinebake.bakeao])",
-                                    rename={"samples": "ao-samples", "seed": "ao-seed"})
+
+    bakeao_names = add_option_flags(
+        p,
+        BakeAOOptions,
+        title="--concave bake: the baked AO (also [tool.outlinebake.bakeao])",
+        rename={"samples": "ao-samples", "seed": "ao-seed"},
+    )
     from ..core.wrap import WrapOptions
-    wrap_names = add_option_flags(p, WrapOptions, title="the wrap, for meshes that neither "
-                                  "closed shells nor slabs serve (also [tool.outlinebake.wrap])",
-                                  rename={n: f"wrap-{n.replace('_', '-')}" for n in
-                                          ("alpha", "offset", "grow", "simplify",
-                                           "min_clearance")})
-    p.set_defaults(run=run, bake_names=bake_names, outline_names=outline_names,
-                   concave_names=concave_names, bakeao_names=bakeao_names,
-                   wrap_names=wrap_names)
+
+    wrap_names = add_option_flags(
+        p,
+        WrapOptions,
+        title="the wrap, for meshes that neither "
+        "closed shells nor slabs serve (also [tool.outlinebake.wrap])",
+        rename={
+            n: f"wrap-{n.replace('_', '-')}"
+            for n in ("alpha", "offset", "grow", "simplify", "min_clearance")
+        },
+    )
+    p.set_defaults(
+        run=run,
+        bake_names=bake_names,
+        outline_names=outline_names,
+        concave_names=concave_names,
+        bakeao_names=bakeao_names,
+        wrap_names=wrap_names,
+    )
 
 
 def _plain_line(n: int, total: int, r: AssetResult) -> str:
@@ -106,34 +174,58 @@ def run(args: argparse.Namespace) -> int:
     wrap_options = apply_flags(config.options("wrap"), args, args.wrap_names)
     progress = Progress("baking", args.quiet or args.dry_run, plain=_plain_line)
     try:
-        result = bake(args.paths, config, bake_options=bake_options,
-                      outline_options=outline_options, concave_options=concave_options,
-                      bakeao_options=bakeao_options, wrap_options=wrap_options,
-                      out_dir=args.output, workers=args.jobs,
-                      force=args.force, dry_run=args.dry_run, shard_spec=args.shard,
-                      scheduler=args.scheduler, mesh_class=args.mesh_class,
-                      cache_dir=args.cache_dir, on_start=progress.start,
-                      on_done=lambda r: progress.advance(Path(r.source).name, r))
+        result = bake(
+            args.paths,
+            config,
+            bake_options=bake_options,
+            outline_options=outline_options,
+            concave_options=concave_options,
+            bakeao_options=bakeao_options,
+            wrap_options=wrap_options,
+            out_dir=args.output,
+            workers=args.jobs,
+            force=args.force,
+            dry_run=args.dry_run,
+            shard_spec=args.shard,
+            scheduler=args.scheduler,
+            mesh_class=args.mesh_class,
+            cache_dir=args.cache_dir,
+            on_start=progress.start,
+            on_done=lambda r: progress.advance(Path(r.source).name, r),
+        )
     except ValueError as exc:  # a malformed --shard
         raise UsageError(str(exc)) from None
     except KeyboardInterrupt:
         progress.close()
-        sys.stderr.write("outlinebake: interrupted; finished assets are cached, rerun to "
-                         "continue\n")
+        sys.stderr.write(
+            "outlinebake: interrupted; finished assets are cached, rerun to continue\n"
+        )
         return 130
     progress.close()
     if args.report:
         emit(json.dumps(result.to_dict(), indent=2), args.report)
     if args.report_html and not args.dry_run:
         from .html_report import sources_report_html
-        notes = {r.source: f"bake: {r.status}" + (f": {r.error}" if r.error else "")
-                 + (f": {', '.join(r.outputs)}" if r.outputs else "") for r in result.results}
-        emit(sources_report_html([r.source for r in result.results], config, notes=notes,
-                                 mesh_class=args.mesh_class), args.report_html)
+
+        notes = {
+            r.source: f"bake: {r.status}"
+            + (f": {r.error}" if r.error else "")
+            + (f": {', '.join(r.outputs)}" if r.outputs else "")
+            for r in result.results
+        }
+        emit(
+            sources_report_html(
+                [r.source for r in result.results], config, notes=notes, mesh_class=args.mesh_class
+            ),
+            args.report_html,
+        )
     if args.dry_run:
         for r in result.results:
-            line = f"{r.source}: error: {r.error}" if r.error else \
-                f"{r.source} -> {', '.join(r.outputs)}"
+            line = (
+                f"{r.source}: error: {r.error}"
+                if r.error
+                else f"{r.source} -> {', '.join(r.outputs)}"
+            )
             sys.stdout.write(line + "\n")
         return EXIT_OK if not result.failed else EXIT_FINDINGS
     if not args.quiet:
@@ -152,15 +244,20 @@ def _print_summary(run: BakeRun, verbose: bool) -> None:
         for r in run.results:
             for w in r.warnings:
                 out.write(f"{r.source}: warning: {w}\n")
-    rows = [("assets", f"{s['assets']:,} ({s['built']} built, {s['cached']} cached, "
-                       f"{s['failed']} failed)"),
-            ("meshes", f"{s['meshes']:,}"),
-            ("triangles in / out", f"{s['faces_in']:,} / {s['faces_out']:,}"),
-            ("warnings", f"{s['warnings']:,}"),
-            ("time", f"{s['seconds']:.2f} s with {s['jobs']} worker(s)")]
+    rows = [
+        (
+            "assets",
+            f"{s['assets']:,} ({s['built']} built, {s['cached']} cached, {s['failed']} failed)",
+        ),
+        ("meshes", f"{s['meshes']:,}"),
+        ("triangles in / out", f"{s['faces_in']:,} / {s['faces_out']:,}"),
+        ("warnings", f"{s['warnings']:,}"),
+        ("time", f"{s['seconds']:.2f} s with {s['jobs']} worker(s)"),
+    ]
     if out.isatty():
         from rich.console import Console
         from rich.table import Table
+
         table = Table(title="outlinebake bake", show_header=False)
         for k, v in rows:
             table.add_row(k, v)

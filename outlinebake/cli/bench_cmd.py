@@ -38,34 +38,91 @@ examples:
 
 def register(sub) -> None:
     from ..render.renderer import RenderOptions
-    p = sub.add_parser("bench", help="sweep options: accuracy against time, Table 1 and a plot",
-                       description=DESCRIPTION, epilog=EPILOG,
-                       formatter_class=argparse.RawDescriptionHelpFormatter)
-    p.add_argument("scenes", nargs="+", metavar="SCENE",
-                   help="scene files or builtin:NAME; a folder is one scene (a level of its "
-                        "files, recursively)")
-    p.add_argument("--level", action="store_true",
-                   help="all the SCENE files and folders are one scene (a level)")
-    p.add_argument("-o", "--output", type=Path, required=True, metavar="DIR",
-                   help="folder for results.csv, results.json, results.md and pareto.png")
-    p.add_argument("--sweep", action="append", default=[], metavar="KEY=V1,V2,...",
-                   help="an option and its values (repeatable)")
-    p.add_argument("--grid", action="store_true",
-                   help="every combination of the sweeps instead of one key at a time")
-    p.add_argument("--size", default=None, metavar="WxH",
-                   help="image size of each view (default: the render options, 1080x720)")
-    p.add_argument("--repeat", type=int, default=5, metavar="N",
-                   help="timed frames per view and point (default: 5)")
-    p.add_argument("--views", type=int, default=1, metavar="N",
-                   help="views framed automatically per scene (default: 1)")
-    p.add_argument("--no-reference", action="store_true",
-                   help="skip the ray-traced reference even when embreex is installed")
-    p.add_argument("--reference-samples", type=int, default=32, metavar="N",
-                   help="rays per pixel of the ray-traced reference (default: 32)")
-    p.add_argument("--min-recall", type=float, default=0.95, metavar="R",
-                   help="the recall the 'best setting' summary asks for (default: 0.95)")
-    names = add_option_flags(p, RenderOptions, title="render options before the sweep (also "
-                             "[tool.outlinebake.render])", skip=("width", "height"))
+
+    p = sub.add_parser(
+        "bench",
+        help="sweep options: accuracy against time, Table 1 and a plot",
+        description=DESCRIPTION,
+        epilog=EPILOG,
+        formatter_class=argparse.RawDescriptionHelpFormatter,
+    )
+    p.add_argument(
+        "scenes",
+        nargs="+",
+        metavar="SCENE",
+        help="scene files or builtin:NAME; a folder is one scene (a level of its "
+        "files, recursively)",
+    )
+    p.add_argument(
+        "--level",
+        action="store_true",
+        help="all the SCENE files and folders are one scene (a level)",
+    )
+    p.add_argument(
+        "-o",
+        "--output",
+        type=Path,
+        required=True,
+        metavar="DIR",
+        help="folder for results.csv, results.json, results.md and pareto.png",
+    )
+    p.add_argument(
+        "--sweep",
+        action="append",
+        default=[],
+        metavar="KEY=V1,V2,...",
+        help="an option and its values (repeatable)",
+    )
+    p.add_argument(
+        "--grid",
+        action="store_true",
+        help="every combination of the sweeps instead of one key at a time",
+    )
+    p.add_argument(
+        "--size",
+        default=None,
+        metavar="WxH",
+        help="image size of each view (default: the render options, 1080x720)",
+    )
+    p.add_argument(
+        "--repeat",
+        type=int,
+        default=5,
+        metavar="N",
+        help="timed frames per view and point (default: 5)",
+    )
+    p.add_argument(
+        "--views",
+        type=int,
+        default=1,
+        metavar="N",
+        help="views framed automatically per scene (default: 1)",
+    )
+    p.add_argument(
+        "--no-reference",
+        action="store_true",
+        help="skip the ray-traced reference even when embreex is installed",
+    )
+    p.add_argument(
+        "--reference-samples",
+        type=int,
+        default=32,
+        metavar="N",
+        help="rays per pixel of the ray-traced reference (default: 32)",
+    )
+    p.add_argument(
+        "--min-recall",
+        type=float,
+        default=0.95,
+        metavar="R",
+        help="the recall the 'best setting' summary asks for (default: 0.95)",
+    )
+    names = add_option_flags(
+        p,
+        RenderOptions,
+        title="render options before the sweep (also [tool.outlinebake.render])",
+        skip=("width", "height"),
+    )
     add_common(p)
     p.set_defaults(run=run, option_names=names)
 
@@ -77,9 +134,12 @@ def load_scene(spec: str):
 
     if spec.startswith("builtin:"):
         name = spec.split(":", 1)[1]
-        makers = {"boxes_on_floor": scenes.boxes_on_floor,
-                  "l_block_on_floor": scenes.l_block_on_floor,
-                  "box_room": scenes.box_room, "corridor": scenes.corridor}
+        makers = {
+            "boxes_on_floor": scenes.boxes_on_floor,
+            "l_block_on_floor": scenes.l_block_on_floor,
+            "box_room": scenes.box_room,
+            "corridor": scenes.corridor,
+        }
         if name not in makers:
             raise InputError(f"{spec}: unknown built-in scene; known: {', '.join(makers)}")
         return name, makers[name]()
@@ -98,8 +158,14 @@ def load_level(specs: list[str]):
 def run(args: argparse.Namespace) -> int:
     import dataclasses
 
-    from ..bench import BenchOptions, parse_sweep, plan_points, results_markdown, run_bench
-    from ..bench import write_results
+    from ..bench import (
+        BenchOptions,
+        parse_sweep,
+        plan_points,
+        results_markdown,
+        run_bench,
+        write_results,
+    )
     from ._common import Progress, args_config
 
     if args.repeat < 1 or args.views < 1:
@@ -110,24 +176,35 @@ def run(args: argparse.Namespace) -> int:
         try:
             w, h = (int(x) for x in args.size.lower().split("x"))
         except ValueError:
-            raise UsageError(f"--size {args.size!r}: expected WIDTHxHEIGHT, e.g. 1080x720") \
-                from None
+            raise UsageError(
+                f"--size {args.size!r}: expected WIDTHxHEIGHT, e.g. 1080x720"
+            ) from None
         render = dataclasses.replace(render, width=w, height=h)
     sweeps = [parse_sweep(s) for s in args.sweep]
     if args.level and any(s.startswith("builtin:") for s in args.scenes):
         raise UsageError("--level: the scenes of a level are files or folders, not builtin:")
     scenes = [load_level(args.scenes)] if args.level else [load_scene(s) for s in args.scenes]
     points = plan_points(sweeps, args.grid)
-    options = BenchOptions(repeat=args.repeat, views=args.views, grid=args.grid,
-                           reference=not args.no_reference,
-                           reference_samples=args.reference_samples, min_recall=args.min_recall)
-    progress = Progress("bench", args.quiet,
-                        plain=lambda n, total, label: f"[{n}/{total}] {label}")
+    options = BenchOptions(
+        repeat=args.repeat,
+        views=args.views,
+        grid=args.grid,
+        reference=not args.no_reference,
+        reference_samples=args.reference_samples,
+        min_recall=args.min_recall,
+    )
+    progress = Progress("bench", args.quiet, plain=lambda n, total, label: f"[{n}/{total}] {label}")
     progress.start(len(scenes) * len(points))
     try:
-        result = run_bench(scenes, sweeps, render=render, outline=config.options("outline"),
-                           concave=config.options("concave"), options=options,
-                           progress=lambda n, total, label: progress.advance(label, label))
+        result = run_bench(
+            scenes,
+            sweeps,
+            render=render,
+            outline=config.options("outline"),
+            concave=config.options("concave"),
+            options=options,
+            progress=lambda n, total, label: progress.advance(label, label),
+        )
     finally:
         progress.close()
     files = write_results(result, args.output, args.min_recall)

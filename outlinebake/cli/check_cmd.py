@@ -12,8 +12,19 @@ from ..batch import check_files, discover
 from ..config import Config
 from ..core.check import RULES, CheckOptions, FileReport, Severity, rule_for
 from ..core.mesh import MESH_CLASSES
-from ._common import (EXIT_FINDINGS, EXIT_OK, EXIT_USAGE, Progress, UsageError, add_common,
-                      add_option_flags, apply_flags, args_config, emit, use_color)
+from ._common import (
+    EXIT_FINDINGS,
+    EXIT_OK,
+    EXIT_USAGE,
+    Progress,
+    UsageError,
+    add_common,
+    add_option_flags,
+    apply_flags,
+    args_config,
+    emit,
+    use_color,
+)
 from .report_formats import FORMATS, render
 
 DESCRIPTION = """\
@@ -41,31 +52,68 @@ examples:
 
 
 def register(sub) -> None:
-    p = sub.add_parser("check", help="lint meshes: closed, manifold, consistently oriented",
-                       description=DESCRIPTION, epilog=EPILOG,
-                       formatter_class=argparse.RawDescriptionHelpFormatter)
+    p = sub.add_parser(
+        "check",
+        help="lint meshes: closed, manifold, consistently oriented",
+        description=DESCRIPTION,
+        epilog=EPILOG,
+        formatter_class=argparse.RawDescriptionHelpFormatter,
+    )
     p.add_argument("paths", nargs="+", metavar="PATH", help="files, folders or globs")
-    p.add_argument("--format", choices=FORMATS, default="text",
-                   help="report format (default: text)")
-    p.add_argument("-o", "--output", type=Path, metavar="FILE",
-                   help="write the report to FILE instead of standard output")
-    p.add_argument("--fail-on", choices=[s.value for s in Severity if s is not Severity.OFF],
-                   help=f"exit 1 when a finding is at or above this severity "
-                        f"(default: {Config().fail_on.value}, or the config's fail-on)")
-    p.add_argument("--exit-zero", action="store_true",
-                   help="exit 0 even when findings are at or above --fail-on")
-    p.add_argument("--rule", action="append", default=[], metavar="CODE=SEVERITY",
-                   help="set a rule's severity (off, info, warning, error); repeatable; "
-                        "CODE may be the rule name, e.g. disconnected-components=off")
-    p.add_argument("--class", dest="mesh_class", choices=MESH_CLASSES,
-                   help="treat every mesh as an object (closed, outward), a room (closed, "
-                        "inward) or an open surface; default: object, or the config's overrides")
-    p.add_argument("--baseline", type=Path, metavar="FILE",
-                   help="ignore findings recorded in this baseline file")
-    p.add_argument("--write-baseline", type=Path, metavar="FILE",
-                   help="record the current findings as the baseline and exit 0")
-    names = add_option_flags(p, CheckOptions, skip=("mesh_class", "severities"),
-                             title="check options (also [tool.outlinebake.check] in the config)")
+    p.add_argument(
+        "--format", choices=FORMATS, default="text", help="report format (default: text)"
+    )
+    p.add_argument(
+        "-o",
+        "--output",
+        type=Path,
+        metavar="FILE",
+        help="write the report to FILE instead of standard output",
+    )
+    p.add_argument(
+        "--fail-on",
+        choices=[s.value for s in Severity if s is not Severity.OFF],
+        help=f"exit 1 when a finding is at or above this severity "
+        f"(default: {Config().fail_on.value}, or the config's fail-on)",
+    )
+    p.add_argument(
+        "--exit-zero",
+        action="store_true",
+        help="exit 0 even when findings are at or above --fail-on",
+    )
+    p.add_argument(
+        "--rule",
+        action="append",
+        default=[],
+        metavar="CODE=SEVERITY",
+        help="set a rule's severity (off, info, warning, error); repeatable; "
+        "CODE may be the rule name, e.g. disconnected-components=off",
+    )
+    p.add_argument(
+        "--class",
+        dest="mesh_class",
+        choices=MESH_CLASSES,
+        help="treat every mesh as an object (closed, outward), a room (closed, "
+        "inward) or an open surface; default: object, or the config's overrides",
+    )
+    p.add_argument(
+        "--baseline",
+        type=Path,
+        metavar="FILE",
+        help="ignore findings recorded in this baseline file",
+    )
+    p.add_argument(
+        "--write-baseline",
+        type=Path,
+        metavar="FILE",
+        help="record the current findings as the baseline and exit 0",
+    )
+    names = add_option_flags(
+        p,
+        CheckOptions,
+        skip=("mesh_class", "severities"),
+        title="check options (also [tool.outlinebake.check] in the config)",
+    )
     add_common(p)
     p.set_defaults(run=run, option_names=names)
 
@@ -79,13 +127,13 @@ def _parse_rules(items: list[str]) -> dict[str, Severity]:
         try:
             rule = rule_for(code.strip())
         except KeyError:
-            raise UsageError(f"--rule: unknown rule {code!r}; rules: "
-                             + ", ".join(RULES)) from None
+            raise UsageError(f"--rule: unknown rule {code!r}; rules: " + ", ".join(RULES)) from None
         try:
             out[rule.code] = Severity(sev.strip().lower())
         except ValueError:
-            raise UsageError(f"--rule {item}: severity must be off, info, warning or error") \
-                from None
+            raise UsageError(
+                f"--rule {item}: severity must be off, info, warning or error"
+            ) from None
     return out
 
 
@@ -94,12 +142,15 @@ def _load(args: argparse.Namespace) -> Config:
     check = apply_flags(config.options("check"), args, args.option_names)
     rules = {**config.rules, **_parse_rules(args.rule)}
     fail_on = Severity(args.fail_on) if args.fail_on else config.fail_on
-    config = dataclasses.replace(config, sections={**config.sections, "check": check},
-                                 rules=rules, fail_on=fail_on)
+    config = dataclasses.replace(
+        config, sections={**config.sections, "check": check}, rules=rules, fail_on=fail_on
+    )
     if args.mesh_class:
         # the command line wins over every override's class
-        config = dataclasses.replace(config, overrides=tuple(
-            dataclasses.replace(o, mesh_class=None) for o in config.overrides))
+        config = dataclasses.replace(
+            config,
+            overrides=tuple(dataclasses.replace(o, mesh_class=None) for o in config.overrides),
+        )
         check = dataclasses.replace(check, mesh_class=args.mesh_class)
         config = dataclasses.replace(config, sections={**config.sections, "check": check})
     return config
@@ -112,7 +163,8 @@ def run(args: argparse.Namespace) -> int:
     progress.start(len(files))
     try:
         reports = problems + check_files(
-            files, config, on_done=lambda r: progress.advance(Path(r.path).name, r))
+            files, config, on_done=lambda r: progress.advance(Path(r.path).name, r)
+        )
     finally:
         progress.close()
     reports.sort(key=lambda r: r.path)
@@ -131,10 +183,16 @@ def run(args: argparse.Namespace) -> int:
     extra = {}
     if args.format == "html":  # the page draws the findings: read the meshes again
         from .html_report import report_geometry
+
         extra["geometry"] = report_geometry(reports, config)
-    text = render(args.format, reports, color=use_color(args, sys.stdout) and not args.output,
-                  fail_on=config.fail_on, root=config.root if config.path else Path.cwd(),
-                  **extra)
+    text = render(
+        args.format,
+        reports,
+        color=use_color(args, sys.stdout) and not args.output,
+        fail_on=config.fail_on,
+        root=config.root if config.path else Path.cwd(),
+        **extra,
+    )
     if not (args.quiet and args.format == "text" and not args.output):
         emit(text, args.output)
     return exit_code(reports, config.fail_on, args.exit_zero)
@@ -143,8 +201,8 @@ def run(args: argparse.Namespace) -> int:
 def exit_code(reports: list[FileReport], fail_on: Severity, exit_zero: bool = False) -> int:
     """2 for unreadable files or invalid data, 1 for findings at or above ``fail_on``, else 0."""
     if any(r.error for r in reports) or any(
-            f.rule.invalid_data and f.severity is not Severity.OFF for r in reports
-            for f in r.findings):
+        f.rule.invalid_data and f.severity is not Severity.OFF for r in reports for f in r.findings
+    ):
         return EXIT_USAGE
     if exit_zero:
         return EXIT_OK

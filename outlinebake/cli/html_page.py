@@ -37,8 +37,7 @@ def _inline_script(code: str) -> str:
     return code.replace("</", "<\\/").replace("<!--", "<\\!--")
 
 
-def page(template: str, *, title: str, data: dict, scripts: list[str],
-         styles: list[str]) -> str:
+def page(template: str, *, title: str, data: dict, scripts: list[str], styles: list[str]) -> str:
     """Fill ``template`` (a file of ``outlinebake/web``): ``{{TITLE}}``, ``{{STYLE}}``,
     ``{{DATA}}`` and ``{{SCRIPT}}`` get the title, the CSS files, the JSON data and
     the JavaScript files (inlined in the order given)."""
@@ -48,7 +47,11 @@ def page(template: str, *, title: str, data: dict, scripts: list[str],
     if "</script" in js.lower():
         raise ValueError("a web asset holds '</script', which cannot be inlined")
     blob = json.dumps(data, separators=(",", ":"), allow_nan=False, sort_keys=False)
-    parts = {"{{TITLE}}": html.escape(title), "{{STYLE}}": css.replace("</", "<\\/"),
-             "{{DATA}}": _inline_script(blob), "{{SCRIPT}}": js}
+    parts = {
+        "{{TITLE}}": html.escape(title),
+        "{{STYLE}}": css.replace("</", "<\\/"),
+        "{{DATA}}": _inline_script(blob),
+        "{{SCRIPT}}": js,
+    }
     # one pass, so that a placeholder inside the data is left as it is
     return re.sub(r"\{\{(TITLE|STYLE|DATA|SCRIPT)\}\}", lambda m: parts[m.group(0)], text)

@@ -21,35 +21,57 @@ and only for the rules the report holds.
 
 from __future__ import annotations
 
+from collections.abc import Sequence
 from dataclasses import dataclass, field
 from pathlib import Path
-from typing import Any, Sequence
+from typing import Any
 
 import numpy as np
 
 from .._version import __version__
 from ..core.check import FileReport, MeshReport, Severity
-from ..core.mesh import (Mesh, connected_components, edge_topology, face_cross,
-                         transform_points, volumes_from_cross, weld)
-from .html_page import b64, page
+from ..core.mesh import (
+    Mesh,
+    connected_components,
+    edge_topology,
+    face_cross,
+    transform_points,
+    volumes_from_cross,
+    weld,
+)
 from ._report_common import _counts, _findings, display_path
+from .html_page import b64, page
 
-__all__ = ["MeshGeometry", "ReportGeometry", "report_geometry", "mesh_geometry",
-           "render_html"]
+__all__ = ["MeshGeometry", "ReportGeometry", "report_geometry", "mesh_geometry", "render_html"]
 
 #: how each rule's locations are drawn
 DRAWN_AS = {
-    "OB001": "lines", "OB002": "lines", "OB003": "points", "OB004": "faces",
-    "OB005": "faces", "OB006": "points", "OB007": "faces", "OB009": "points",
-    "OB010": "faces", "OB011": "faces", "OB012": "points",
+    "OB001": "lines",
+    "OB002": "lines",
+    "OB003": "points",
+    "OB004": "faces",
+    "OB005": "faces",
+    "OB006": "points",
+    "OB007": "faces",
+    "OB009": "points",
+    "OB010": "faces",
+    "OB011": "faces",
+    "OB012": "points",
 }
 
 #: the colour each rule's locations are drawn in (RGB)
 COLORS = {
-    "OB001": (255, 70, 40), "OB002": (230, 40, 230), "OB003": (255, 220, 0),
-    "OB004": (0, 200, 230), "OB005": (150, 80, 255), "OB006": (255, 255, 255),
-    "OB007": (60, 220, 90), "OB009": (255, 0, 0), "OB010": (255, 140, 0),
-    "OB011": (60, 120, 255), "OB012": (170, 255, 120),
+    "OB001": (255, 70, 40),
+    "OB002": (230, 40, 230),
+    "OB003": (255, 220, 0),
+    "OB004": (0, 200, 230),
+    "OB005": (150, 80, 255),
+    "OB006": (255, 255, 255),
+    "OB007": (60, 220, 90),
+    "OB009": (255, 0, 0),
+    "OB010": (255, 140, 0),
+    "OB011": (60, 120, 255),
+    "OB012": (170, 255, 120),
 }
 
 
@@ -102,10 +124,16 @@ def report_geometry(reports: Sequence[FileReport], config) -> ReportGeometry:
                 continue
             nodes = scene.nodes_of(i)
             transform = nodes[0].transform if nodes else np.eye(4)
-            meshes.append(mesh_geometry(scene.meshes[i], mrep, transform,
-                                        weld_tolerance=options.weld_tolerance,
-                                        area_tolerance=options.area_tolerance,
-                                        volume_tolerance=options.volume_tolerance))
+            meshes.append(
+                mesh_geometry(
+                    scene.meshes[i],
+                    mrep,
+                    transform,
+                    weld_tolerance=options.weld_tolerance,
+                    area_tolerance=options.area_tolerance,
+                    volume_tolerance=options.volume_tolerance,
+                )
+            )
         out[rep.path] = meshes
     return ReportGeometry(out)
 
@@ -130,9 +158,15 @@ def _components_parity(fk: np.ndarray, topo) -> np.ndarray:
     return lab[:m] <= lab[m:]
 
 
-def mesh_geometry(mesh: Mesh, report: MeshReport, transform: np.ndarray, *,
-                  weld_tolerance: float = 1e-6, area_tolerance: float = 1e-12,
-                  volume_tolerance: float = 1e-9) -> MeshGeometry:
+def mesh_geometry(
+    mesh: Mesh,
+    report: MeshReport,
+    transform: np.ndarray,
+    *,
+    weld_tolerance: float = 1e-6,
+    area_tolerance: float = 1e-12,
+    volume_tolerance: float = 1e-9,
+) -> MeshGeometry:
     """World-space triangles of ``mesh`` and where each of ``report``'s findings is."""
     v = np.asarray(mesh.vertices, np.float64)
     f = np.asarray(mesh.faces, np.int64).reshape(-1, 3)
@@ -211,7 +245,7 @@ def mesh_geometry(mesh: Mesh, report: MeshReport, transform: np.ndarray, *,
         open_comp[labels[edge_face[(count != 2) | flipped]]] = True
         volumes = volumes_from_cross(cross[face_ids], v0[face_ids], labels, n_comp)
         closed = ~open_comp
-        flat = closed & (np.abs(volumes) <= volume_tolerance * diag ** 3)
+        flat = closed & (np.abs(volumes) <= volume_tolerance * diag**3)
         if "OB011" in wanted:
             shapes["OB011"] = Shape(faces=face_ids[flat[labels]])
         if "OB005" in wanted:
@@ -247,14 +281,19 @@ def _proxy(positions: np.ndarray, faces: np.ndarray, keep: float) -> tuple[np.nd
     import fast_simplification
 
     w = weld(positions, faces)
-    good = (w.faces[:, 0] != w.faces[:, 1]) & (w.faces[:, 1] != w.faces[:, 2]) & (
-        w.faces[:, 2] != w.faces[:, 0])
+    good = (
+        (w.faces[:, 0] != w.faces[:, 1])
+        & (w.faces[:, 1] != w.faces[:, 2])
+        & (w.faces[:, 2] != w.faces[:, 0])
+    )
     lo, hi = w.vertices.min(axis=0), w.vertices.max(axis=0)
     centre = (lo + hi) / 2
     try:
         pts, tris = fast_simplification.simplify(
             np.ascontiguousarray(w.vertices - centre, np.float64),
-            np.array(w.faces[good], np.int64, order="C"), target_reduction=float(1.0 - keep))
+            np.array(w.faces[good], np.int64, order="C"),
+            target_reduction=float(1.0 - keep),
+        )
     except Exception:  # noqa: BLE001 - a proxy is only a convenience: keep the mesh
         return positions, faces
     return np.asarray(pts, np.float64) + centre, np.asarray(tris, np.int64).reshape(-1, 3)
@@ -273,7 +312,7 @@ class _Buffers:
     (positions relative to ``origin``), with the ranges each entry points at."""
 
     def __init__(self, origin: np.ndarray, keep: float) -> None:
-        self.origin, self.keep = origin, keep   # keep < 1: also a simplified proxy copy
+        self.origin, self.keep = origin, keep  # keep < 1: also a simplified proxy copy
         self.positions: list[np.ndarray] = []
         self.triangles: list[np.ndarray] = []
         self.lines: list[np.ndarray] = []
@@ -299,17 +338,23 @@ class _Buffers:
         self.n_vert += len(g.positions)
         self.n_tri += len(g.faces)
 
-    def finding_entry(self, fnd: Any, g: MeshGeometry | None,
-                      mesh_bounds: list[float] | None) -> dict:
+    def finding_entry(
+        self, fnd: Any, g: MeshGeometry | None, mesh_bounds: list[float] | None
+    ) -> dict:
         """The page entry of one finding, its drawn shape added to the buffers (``g``: the
         mesh last added with :meth:`add_mesh`, or ``None`` when it has no geometry)."""
         origin = self.origin
-        fe: dict = {"code": fnd.code, "rule": fnd.rule.name,
-                    "severity": fnd.severity.value, "message": fnd.message,
-                    "count": fnd.count,
-                    "locations": [[float(x) for x in (np.asarray(loc.position) - origin)]
-                                  for loc in fnd.locations],
-                    "drawn": DRAWN_AS.get(fnd.code)}
+        fe: dict = {
+            "code": fnd.code,
+            "rule": fnd.rule.name,
+            "severity": fnd.severity.value,
+            "message": fnd.message,
+            "count": fnd.count,
+            "locations": [
+                [float(x) for x in (np.asarray(loc.position) - origin)] for loc in fnd.locations
+            ],
+            "drawn": DRAWN_AS.get(fnd.code),
+        }
         s = g.shapes.get(fnd.code) if g is not None else None
         pts_for_bounds = [np.asarray(fe["locations"]).reshape(-1, 3)]
         if s is not None and g is not None:
@@ -339,18 +384,26 @@ class _Buffers:
             return np.concatenate(parts).astype(dtype) if parts else np.zeros((0, 3), dtype)
 
         f32, u32 = np.float32, np.uint32
-        return {"positions": b64(cat(self.positions, f32), f32),
-                "triangles": b64(cat(self.triangles, u32), u32),
-                "lines": b64(cat(self.lines, f32), f32),
-                "points": b64(cat(self.points, f32), f32),
-                "tints": b64(cat(self.tints, u32), u32),
-                "proxy_positions": b64(cat(self.proxy_pos, f32), f32),
-                "proxy_triangles": b64(cat(self.proxy_tri, u32), u32)}
+        return {
+            "positions": b64(cat(self.positions, f32), f32),
+            "triangles": b64(cat(self.triangles, u32), u32),
+            "lines": b64(cat(self.lines, f32), f32),
+            "points": b64(cat(self.points, f32), f32),
+            "tints": b64(cat(self.tints, u32), u32),
+            "proxy_positions": b64(cat(self.proxy_pos, f32), f32),
+            "proxy_triangles": b64(cat(self.proxy_tri, u32), u32),
+        }
 
 
-def render_html(reports: Sequence[FileReport], geometry: ReportGeometry | None = None, *,
-                root: Path | None = None, fail_on: Severity = Severity.ERROR,
-                title: str = "outlinebake check", notes: dict[str, str] | None = None) -> str:
+def render_html(
+    reports: Sequence[FileReport],
+    geometry: ReportGeometry | None = None,
+    *,
+    root: Path | None = None,
+    fail_on: Severity = Severity.ERROR,
+    title: str = "outlinebake check",
+    notes: dict[str, str] | None = None,
+) -> str:
     """The whole page as one string: the findings list and the WebGL2 view.
 
     Without ``geometry`` the page lists the findings and has nothing to draw.
@@ -359,24 +412,40 @@ def render_html(reports: Sequence[FileReport], geometry: ReportGeometry | None =
     notes = notes or {}
     geometry = geometry or ReportGeometry({})
     all_pos = [g.positions for gs in geometry.meshes.values() for g in gs if g is not None]
-    lo = np.min([p.min(axis=0) for p in all_pos if len(p)], axis=0) if any(
-        len(p) for p in all_pos) else np.zeros(3)
-    hi = np.max([p.max(axis=0) for p in all_pos if len(p)], axis=0) if any(
-        len(p) for p in all_pos) else np.zeros(3)
+    lo = (
+        np.min([p.min(axis=0) for p in all_pos if len(p)], axis=0)
+        if any(len(p) for p in all_pos)
+        else np.zeros(3)
+    )
+    hi = (
+        np.max([p.max(axis=0) for p in all_pos if len(p)], axis=0)
+        if any(len(p) for p in all_pos)
+        else np.zeros(3)
+    )
     origin = (lo + hi) / 2  # float32 arrays are relative to it: precision far from 0
 
     total = sum(len(g.faces) for gs in geometry.meshes.values() for g in gs if g is not None)
     buf = _Buffers(origin, PROXY_TRIANGLES / total if total > PROXY_ABOVE else 1.0)
     files = []
     for rep in reports:
-        entry: dict = {"path": display_path(rep.path, root), "error": rep.error, "meshes": [],
-                       "note": notes.get(rep.path)}
+        entry: dict = {
+            "path": display_path(rep.path, root),
+            "error": rep.error,
+            "meshes": [],
+            "note": notes.get(rep.path),
+        }
         geoms = geometry.meshes.get(rep.path, [])
         tri0, ptri0 = buf.n_tri, buf.n_ptri
         for i, m in enumerate(rep.meshes):
             g = geoms[i] if i < len(geoms) else None
-            me: dict = {"name": m.name, "nodes": list(m.nodes), "class": m.mesh_class,
-                        "vertices": m.n_vertices, "faces": m.n_faces, "findings": []}
+            me: dict = {
+                "name": m.name,
+                "nodes": list(m.nodes),
+                "class": m.mesh_class,
+                "vertices": m.n_vertices,
+                "faces": m.n_faces,
+                "findings": [],
+            }
             if g is not None:
                 buf.add_mesh(g, me)
             for fnd in _findings(m):
@@ -388,22 +457,41 @@ def render_html(reports: Sequence[FileReport], geometry: ReportGeometry | None =
 
     c = _counts(reports)
     data = {
-        "tool": f"outlinebake {__version__}", "title": title, "fail_on": fail_on.value,
-        "counts": c, "origin": [float(x) for x in origin],
+        "tool": f"outlinebake {__version__}",
+        "title": title,
+        "fail_on": fail_on.value,
+        "counts": c,
+        "origin": [float(x) for x in origin],
         "bounds": [float(x) for x in np.concatenate([lo - origin, hi - origin])],
         "files": files,
         # only the rules shown: a rule that is off appears nowhere in the page
-        "colors": {code: list(COLORS[code]) for code in sorted(
-            {x["code"] for f in files for m in f["meshes"] for x in m["findings"]}) if code in COLORS},
+        "colors": {
+            code: list(COLORS[code])
+            for code in sorted(
+                {x["code"] for f in files for m in f["meshes"] for x in m["findings"]}
+            )
+            if code in COLORS
+        },
         "buffers": buf.encoded(),
     }
-    return page("report.html", title=title, data=data,
-                scripts=["glmath.js", "orbit.js", "report.js"], styles=["style.css"])
+    return page(
+        "report.html",
+        title=title,
+        data=data,
+        scripts=["glmath.js", "orbit.js", "report.js"],
+        styles=["style.css"],
+    )
 
 
-def sources_report_html(paths: Sequence[str], config, *, mesh_class: str | None = None,
-                        root: Path | None = None, title: str = "outlinebake bake",
-                        notes: dict[str, str] | None = None) -> str:
+def sources_report_html(
+    paths: Sequence[str],
+    config,
+    *,
+    mesh_class: str | None = None,
+    root: Path | None = None,
+    title: str = "outlinebake bake",
+    notes: dict[str, str] | None = None,
+) -> str:
     """Check ``paths`` under ``config`` (``mesh_class`` over every override, as the
     commands' ``--class``) and return the HTML report of them (``bake --report-html``)."""
     import dataclasses
@@ -413,8 +501,16 @@ def sources_report_html(paths: Sequence[str], config, *, mesh_class: str | None 
     if mesh_class:
         check = dataclasses.replace(config.options("check"), mesh_class=mesh_class)
         config = dataclasses.replace(
-            config, sections={**config.sections, "check": check},
-            overrides=tuple(dataclasses.replace(o, mesh_class=None) for o in config.overrides))
+            config,
+            sections={**config.sections, "check": check},
+            overrides=tuple(dataclasses.replace(o, mesh_class=None) for o in config.overrides),
+        )
     reports = sorted(check_files([Path(p) for p in paths], config), key=lambda r: r.path)
-    return render_html(reports, report_geometry(reports, config), root=root,
-                       fail_on=config.fail_on, title=title, notes=notes)
+    return render_html(
+        reports,
+        report_geometry(reports, config),
+        root=root,
+        fail_on=config.fail_on,
+        title=title,
+        notes=notes,
+    )

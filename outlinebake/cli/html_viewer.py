@@ -17,8 +17,14 @@ from __future__ import annotations
 import numpy as np
 
 from .._version import __version__
-from ..core.mesh import (Scene, connected_components, edge_topology, signed_volumes,
-                         transform_points, weld)
+from ..core.mesh import (
+    Scene,
+    connected_components,
+    edge_topology,
+    signed_volumes,
+    transform_points,
+    weld,
+)
 from ..render.camera import Camera, scene_bounds
 from ..render.renderer import MASK_THRESHOLD, RenderOptions
 from .html_page import b64, page
@@ -85,13 +91,21 @@ def _inward(mesh, mirrored: bool) -> int:
     return int((vols > 0).sum() if mirrored else (vols < 0).sum())
 
 
-def viewer_html(scene: Scene, outlines: Scene, render: RenderOptions | None = None,
-                cameras: list[Camera] | None = None, *, title: str = "outlinebake preview",
-                panel: str = "corners") -> str:
+def viewer_html(
+    scene: Scene,
+    outlines: Scene,
+    render: RenderOptions | None = None,
+    cameras: list[Camera] | None = None,
+    *,
+    title: str = "outlinebake preview",
+    panel: str = "corners",
+) -> str:
     """The whole viewer page as one string."""
     o = render or RenderOptions()
     lo, hi = scene_bounds(scene)
-    radius = float(o.radius) if o.radius is not None else o.radius_rel * float(np.linalg.norm(hi - lo))
+    radius = (
+        float(o.radius) if o.radius is not None else o.radius_rel * float(np.linalg.norm(hi - lo))
+    )
     olo, ohi = scene_bounds(outlines)
     blo, bhi = np.minimum(lo, olo), np.maximum(hi, ohi)
     origin = (lo + hi) / 2
@@ -104,30 +118,55 @@ def viewer_html(scene: Scene, outlines: Scene, render: RenderOptions | None = No
     inverted = sum(p[2] for p in outline_parts)
 
     def cam(c: Camera) -> dict:
-        return {"name": c.name, "eye": [float(x) for x in np.asarray(c.eye) - origin],
-                "target": [float(x) for x in np.asarray(c.target) - origin],
-                "up": [float(x) for x in c.up], "fov": float(c.fov)}
+        return {
+            "name": c.name,
+            "eye": [float(x) for x in np.asarray(c.eye) - origin],
+            "target": [float(x) for x in np.asarray(c.target) - origin],
+            "up": [float(x) for x in c.up],
+            "fov": float(c.fov),
+        }
 
     up = [0.0, 0.0, 1.0] if scene.up_axis.upper() == "Z" else [0.0, 1.0, 0.0]
     data = {
-        "tool": f"outlinebake {__version__}", "title": title, "panels": PANELS,
-        "panel": panel, "origin": [float(x) for x in origin], "up": up,
+        "tool": f"outlinebake {__version__}",
+        "title": title,
+        "panels": PANELS,
+        "panel": panel,
+        "origin": [float(x) for x in origin],
+        "up": up,
         "bounds": [float(x) for x in np.concatenate([blo - origin, bhi - origin])],
         "scene_bounds": [float(x) for x in np.concatenate([lo - origin, hi - origin])],
         "cameras": [cam(c) for c in (cameras or [])],
-        "options": {"radius": radius, "samples": o.samples, "intensity": o.intensity,
-                    "beta": o.beta, "k": o.contrast, "turns": o.turns,
-                    "blur_radius": o.blur_radius, "standalone_strength": o.standalone_strength,
-                    "threshold": MASK_THRESHOLD, "counting": o.counting},
+        "options": {
+            "radius": radius,
+            "samples": o.samples,
+            "intensity": o.intensity,
+            "beta": o.beta,
+            "k": o.contrast,
+            "turns": o.turns,
+            "blur_radius": o.blur_radius,
+            "standalone_strength": o.standalone_strength,
+            "threshold": MASK_THRESHOLD,
+            "counting": o.counting,
+        },
         "inverted": int(inverted),
-        "counts": {"triangles": int(len(closed[1]) + len(open_[1])),
-                   "outline_triangles": int(len(shell[1]))},
+        "counts": {
+            "triangles": int(len(closed[1]) + len(open_[1])),
+            "outline_triangles": int(len(shell[1])),
+        },
         "buffers": {
-            "closed_positions": b64(closed[0], np.float32), "closed_triangles": b64(closed[1], np.uint32),
-            "open_positions": b64(open_[0], np.float32), "open_triangles": b64(open_[1], np.uint32),
+            "closed_positions": b64(closed[0], np.float32),
+            "closed_triangles": b64(closed[1], np.uint32),
+            "open_positions": b64(open_[0], np.float32),
+            "open_triangles": b64(open_[1], np.uint32),
             "outline_positions": b64(shell[0], np.float32),
             "outline_triangles": b64(shell[1], np.uint32),
         },
     }
-    return page("viewer.html", title=title, data=data,
-                scripts=["glmath.js", "orbit.js", "viewer.js"], styles=["style.css"])
+    return page(
+        "viewer.html",
+        title=title,
+        data=data,
+        scripts=["glmath.js", "orbit.js", "viewer.js"],
+        styles=["style.css"],
+    )

@@ -13,8 +13,16 @@ from ..core.mesh import MESH_CLASSES
 from ..core.repair import RepairOptions, repair_mesh
 from ..errors import RepairError
 from ..io.registry import atomic_path, format_for, read_scene, write_scene
-from ._common import (EXIT_FINDINGS, EXIT_OK, UsageError, add_common, add_option_flags,
-                      apply_flags, args_config, emit)
+from ._common import (
+    EXIT_FINDINGS,
+    EXIT_OK,
+    UsageError,
+    add_common,
+    add_option_flags,
+    apply_flags,
+    args_config,
+    emit,
+)
 
 DESCRIPTION = """\
 Repair meshes so that they pass 'outlinebake check': weld coincident vertices,
@@ -36,20 +44,38 @@ examples:
 
 
 def register(sub) -> None:
-    p = sub.add_parser("repair", help="repair meshes into closed polyhedra",
-                       description=DESCRIPTION, epilog=EPILOG,
-                       formatter_class=argparse.RawDescriptionHelpFormatter)
+    p = sub.add_parser(
+        "repair",
+        help="repair meshes into closed polyhedra",
+        description=DESCRIPTION,
+        epilog=EPILOG,
+        formatter_class=argparse.RawDescriptionHelpFormatter,
+    )
     p.add_argument("input", type=Path, metavar="IN", help="mesh file to repair")
-    p.add_argument("-o", "--output", type=Path, metavar="OUT",
-                   help="where to write the repaired mesh (format from its suffix)")
-    p.add_argument("--in-place", action="store_true",
-                   help="overwrite IN (after copying it to IN.bak)")
-    p.add_argument("--class", dest="class_", choices=MESH_CLASSES,
-                   help="object (closed, outward), room (closed, inward) or open; default: "
-                        "object, or the config's overrides")
+    p.add_argument(
+        "-o",
+        "--output",
+        type=Path,
+        metavar="OUT",
+        help="where to write the repaired mesh (format from its suffix)",
+    )
+    p.add_argument(
+        "--in-place", action="store_true", help="overwrite IN (after copying it to IN.bak)"
+    )
+    p.add_argument(
+        "--class",
+        dest="class_",
+        choices=MESH_CLASSES,
+        help="object (closed, outward), room (closed, inward) or open; default: "
+        "object, or the config's overrides",
+    )
     p.add_argument("--json", action="store_true", help="print the repair report as JSON")
-    names = add_option_flags(p, RepairOptions, skip=("mesh_class",),
-                             title="repair options (also [tool.outlinebake.repair] in the config)")
+    names = add_option_flags(
+        p,
+        RepairOptions,
+        skip=("mesh_class",),
+        title="repair options (also [tool.outlinebake.repair] in the config)",
+    )
     add_common(p)
     p.set_defaults(run=run, option_names=names)
 
@@ -76,8 +102,14 @@ def run(args: argparse.Namespace) -> int:
             continue
         meshes.append(fixed)
         reports.append({"mesh": mesh.name, **rep.to_dict()})
-    result = {"input": str(src), "output": str(out), "class": cls, "meshes": reports,
-              "failures": failures, "written": not failures}
+    result = {
+        "input": str(src),
+        "output": str(out),
+        "class": cls,
+        "meshes": reports,
+        "failures": failures,
+        "written": not failures,
+    }
     if not failures:
         repaired = scene.replace_meshes(meshes)
         if args.in_place:
@@ -103,5 +135,7 @@ def _print_text(result: dict) -> None:
         extra = f" (backup {result['backup']})" if "backup" in result else ""
         w(f"wrote {result['output']}{extra}\n")
     else:
-        w(f"nothing written: {len(result['failures'])} of "
-          f"{len(result['failures']) + len(result['meshes'])} meshes could not be repaired\n")
+        w(
+            f"nothing written: {len(result['failures'])} of "
+            f"{len(result['failures']) + len(result['meshes'])} meshes could not be repaired\n"
+        )

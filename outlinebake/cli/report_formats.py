@@ -32,17 +32,27 @@ import json
 import math
 import re
 import xml.etree.ElementTree as ET
+from collections.abc import Callable, Sequence
 from pathlib import Path, PurePath
-from typing import Callable, Sequence
 from urllib.parse import quote
 
 from .._version import __version__
 from ..core.check import RULES, FileReport, Finding, Location, MeshReport, Rule, Severity
 from ._report_common import _counts, _findings, display_path
 
-__all__ = ["FORMATS", "JSON_SCHEMA_VERSION", "render", "render_text", "render_json",
-           "render_sarif", "render_junit", "render_github", "reports_from_json",
-           "UNREADABLE_CODE", "UNREADABLE_NAME"]
+__all__ = [
+    "FORMATS",
+    "JSON_SCHEMA_VERSION",
+    "render",
+    "render_text",
+    "render_json",
+    "render_sarif",
+    "render_junit",
+    "render_github",
+    "reports_from_json",
+    "UNREADABLE_CODE",
+    "UNREADABLE_NAME",
+]
 
 FORMATS = ("text", "json", "sarif", "junit", "github", "html")
 
@@ -63,18 +73,26 @@ FINGERPRINT_KEY = "outlinebake/v1"
 #: pseudo-rule of a file that could not be read (SARIF, JUnit, GitHub)
 UNREADABLE_CODE = "OB000"
 UNREADABLE_NAME = "unreadable-file"
-_UNREADABLE_RULE = Rule(UNREADABLE_CODE, UNREADABLE_NAME, Severity.ERROR,
-                        "The file could not be read: missing, truncated, corrupt or of an "
-                        "unsupported format.")
+_UNREADABLE_RULE = Rule(
+    UNREADABLE_CODE,
+    UNREADABLE_NAME,
+    Severity.ERROR,
+    "The file could not be read: missing, truncated, corrupt or of an unsupported format.",
+)
 
-_SARIF_LEVEL = {Severity.ERROR: "error", Severity.WARNING: "warning", Severity.INFO: "note",
-                Severity.OFF: "none"}
+_SARIF_LEVEL = {
+    Severity.ERROR: "error",
+    Severity.WARNING: "warning",
+    Severity.INFO: "note",
+    Severity.OFF: "none",
+}
 _GITHUB_COMMAND = {Severity.ERROR: "error", Severity.WARNING: "warning", Severity.INFO: "notice"}
 _ANSI = {Severity.ERROR: "\x1b[1;31m", Severity.WARNING: "\x1b[33m", Severity.INFO: "\x1b[36m"}
 _ANSI_OK, _ANSI_BOLD, _ANSI_RESET = "\x1b[32m", "\x1b[1m", "\x1b[0m"
 
 
 # ----------------------------------------------------------------------------- helpers
+
 
 def _num(x: float) -> float:
     """A JSON-safe float (non-finite values become 0.0, as :mod:`check` does)."""
@@ -119,13 +137,16 @@ def _plural(n: int, word: str, plural: str | None = None) -> str:
 
 # ----------------------------------------------------------------------------- text
 
-def render_text(reports: Sequence[FileReport], *, color: bool = False,
-                root: Path | None = None) -> str:
+
+def render_text(
+    reports: Sequence[FileReport], *, color: bool = False, root: Path | None = None
+) -> str:
     """A readable summary: per mesh one header and one line per finding, then totals.
 
     ``color`` adds ANSI colour codes (severity words, ``ok``); without it the
     text is plain.
     """
+
     def paint(s: str, code: str) -> str:
         return f"{code}{s}{_ANSI_RESET}" if color else s
 
@@ -150,9 +171,11 @@ def render_text(reports: Sequence[FileReport], *, color: bool = False,
                     line += " " + _location_text(f.locations[0])
                 lines.append(line)
     c = _counts(reports)
-    summary = (f"{_plural(c['files'], 'file')}, {_plural(c['meshes'], 'mesh', 'meshes')}: "
-               f"{_plural(c['error'], 'error')}, {_plural(c['warning'], 'warning')}, "
-               f"{c['info']} info")
+    summary = (
+        f"{_plural(c['files'], 'file')}, {_plural(c['meshes'], 'mesh', 'meshes')}: "
+        f"{_plural(c['error'], 'error')}, {_plural(c['warning'], 'warning')}, "
+        f"{c['info']} info"
+    )
     if c["unreadable"]:
         summary += f"; {_plural(c['unreadable'], 'file')} could not be read"
     lines.append(summary)
@@ -161,38 +184,50 @@ def render_text(reports: Sequence[FileReport], *, color: bool = False,
 
 # ----------------------------------------------------------------------------- json
 
+
 def report_document(reports: Sequence[FileReport], *, root: Path | None = None) -> dict:
     """The JSON document as Python data (see ``docs/json-format.md``)."""
     files = []
     for r in reports:
         meshes = []
         for m in r.meshes:
-            meshes.append({
-                "name": m.name,
-                "nodes": list(m.nodes),
-                "class": m.mesh_class,
-                "vertices": int(m.n_vertices),
-                "faces": int(m.n_faces),
-                "findings": [{
-                    "code": f.code,
-                    "rule": f.rule.name,
-                    "severity": f.severity.value,
-                    "message": f.message,
-                    "count": int(f.count),
-                    "locations": [_location_dict(loc) for loc in f.locations],
-                } for f in _findings(m)],
-            })
+            meshes.append(
+                {
+                    "name": m.name,
+                    "nodes": list(m.nodes),
+                    "class": m.mesh_class,
+                    "vertices": int(m.n_vertices),
+                    "faces": int(m.n_faces),
+                    "findings": [
+                        {
+                            "code": f.code,
+                            "rule": f.rule.name,
+                            "severity": f.severity.value,
+                            "message": f.message,
+                            "count": int(f.count),
+                            "locations": [_location_dict(loc) for loc in f.locations],
+                        }
+                        for f in _findings(m)
+                    ],
+                }
+            )
         files.append({"path": display_path(r.path, root), "error": r.error, "meshes": meshes})
-    return {"version": JSON_SCHEMA_VERSION,
-            "tool": {"name": TOOL_NAME, "version": __version__},
-            "files": files,
-            "summary": _counts(reports)}
+    return {
+        "version": JSON_SCHEMA_VERSION,
+        "tool": {"name": TOOL_NAME, "version": __version__},
+        "files": files,
+        "summary": _counts(reports),
+    }
 
 
 def render_json(reports: Sequence[FileReport], *, root: Path | None = None) -> str:
     """The schema-versioned JSON document, indented by 2."""
-    return json.dumps(report_document(reports, root=root), indent=2, ensure_ascii=False,
-                      allow_nan=False) + "\n"
+    return (
+        json.dumps(
+            report_document(reports, root=root), indent=2, ensure_ascii=False, allow_nan=False
+        )
+        + "\n"
+    )
 
 
 def reports_from_json(text: str | dict) -> list[FileReport]:
@@ -205,27 +240,46 @@ def reports_from_json(text: str | dict) -> list[FileReport]:
     doc = json.loads(text) if isinstance(text, str) else text
     version = doc.get("version")
     if version != JSON_SCHEMA_VERSION:
-        raise ValueError(f"unsupported check report version {version!r} "
-                         f"(this outlinebake reads version {JSON_SCHEMA_VERSION})")
+        raise ValueError(
+            f"unsupported check report version {version!r} "
+            f"(this outlinebake reads version {JSON_SCHEMA_VERSION})"
+        )
     out = []
     for fd in doc["files"]:
         meshes = []
         for md in fd["meshes"]:
             nodes = tuple(md["nodes"])
             findings = tuple(
-                Finding(fi["code"], Severity(fi["severity"]), fi["message"], int(fi["count"]),
-                        tuple(Location(tuple(float(x) for x in loc["position"]),  # type: ignore[arg-type]
-                                       vertex=loc.get("vertex"), face=loc.get("face"))
-                              for loc in fi["locations"]),
-                        fd["path"], nodes[0] if nodes else "", md["name"])
-                for fi in md["findings"])
-            meshes.append(MeshReport(md["name"], nodes, md["class"], int(md["vertices"]),
-                                     int(md["faces"]), findings))
+                Finding(
+                    fi["code"],
+                    Severity(fi["severity"]),
+                    fi["message"],
+                    int(fi["count"]),
+                    tuple(
+                        Location(
+                            tuple(float(x) for x in loc["position"]),  # type: ignore[arg-type]
+                            vertex=loc.get("vertex"),
+                            face=loc.get("face"),
+                        )
+                        for loc in fi["locations"]
+                    ),
+                    fd["path"],
+                    nodes[0] if nodes else "",
+                    md["name"],
+                )
+                for fi in md["findings"]
+            )
+            meshes.append(
+                MeshReport(
+                    md["name"], nodes, md["class"], int(md["vertices"]), int(md["faces"]), findings
+                )
+            )
         out.append(FileReport(fd["path"], tuple(meshes), fd["error"]))
     return out
 
 
 # ----------------------------------------------------------------------------- sarif
+
 
 def _sarif_rule(rule: Rule) -> dict:
     d: dict = {
@@ -267,50 +321,65 @@ def render_sarif(reports: Sequence[FileReport], *, root: Path | None = None) -> 
     results: list[dict] = []
     for r in reports:
         shown = display_path(r.path, root)
-        physical = {"artifactLocation": _artifact_location(r.path, root),
-                    "region": {"startLine": 1}}
+        physical = {
+            "artifactLocation": _artifact_location(r.path, root),
+            "region": {"startLine": 1},
+        }
         if r.error is not None:
-            results.append({
-                "ruleId": UNREADABLE_CODE,
-                "ruleIndex": index[UNREADABLE_CODE],
-                "level": "error",
-                "message": {"text": f"{shown} could not be read: {r.error}"},
-                "locations": [{"physicalLocation": physical}],
-                "partialFingerprints": {FINGERPRINT_KEY: _fingerprint(shown, "", UNREADABLE_CODE)},
-            })
-        for m in r.meshes:
-            logical = ([{"name": m.name, "fullyQualifiedName": node, "kind": "object"}
-                        for node in m.nodes] or [{"name": m.name, "kind": "object"}])
-            for f in _findings(m):
-                results.append({
-                    "ruleId": f.code,
-                    "ruleIndex": index[f.code],
-                    "level": _SARIF_LEVEL[f.severity],
-                    "message": {"text": f"{_mesh_label(m)}: {f.message}"},
-                    "locations": [{"physicalLocation": physical, "logicalLocations": logical}],
-                    "partialFingerprints": {FINGERPRINT_KEY: _fingerprint(shown, m.name, f.code)},
-                    "properties": {
-                        "mesh": m.name,
-                        "nodes": list(m.nodes),
-                        "meshClass": m.mesh_class,
-                        "count": int(f.count),
-                        "locations": [_location_dict(loc) for loc in f.locations],
+            results.append(
+                {
+                    "ruleId": UNREADABLE_CODE,
+                    "ruleIndex": index[UNREADABLE_CODE],
+                    "level": "error",
+                    "message": {"text": f"{shown} could not be read: {r.error}"},
+                    "locations": [{"physicalLocation": physical}],
+                    "partialFingerprints": {
+                        FINGERPRINT_KEY: _fingerprint(shown, "", UNREADABLE_CODE)
                     },
-                })
+                }
+            )
+        for m in r.meshes:
+            logical = [
+                {"name": m.name, "fullyQualifiedName": node, "kind": "object"} for node in m.nodes
+            ] or [{"name": m.name, "kind": "object"}]
+            for f in _findings(m):
+                results.append(
+                    {
+                        "ruleId": f.code,
+                        "ruleIndex": index[f.code],
+                        "level": _SARIF_LEVEL[f.severity],
+                        "message": {"text": f"{_mesh_label(m)}: {f.message}"},
+                        "locations": [{"physicalLocation": physical, "logicalLocations": logical}],
+                        "partialFingerprints": {
+                            FINGERPRINT_KEY: _fingerprint(shown, m.name, f.code)
+                        },
+                        "properties": {
+                            "mesh": m.name,
+                            "nodes": list(m.nodes),
+                            "meshClass": m.mesh_class,
+                            "count": int(f.count),
+                            "locations": [_location_dict(loc) for loc in f.locations],
+                        },
+                    }
+                )
     log = {
         "$schema": SARIF_SCHEMA_URI,
         "version": SARIF_VERSION,
-        "runs": [{
-            "tool": {"driver": {
-                "name": TOOL_NAME,
-                "version": __version__,
-                "semanticVersion": __version__,
-                "informationUri": INFORMATION_URI,
-                "rules": [_sarif_rule(rule) for rule in rules],
-            }},
-            "columnKind": "unicodeCodePoints",
-            "results": results,
-        }],
+        "runs": [
+            {
+                "tool": {
+                    "driver": {
+                        "name": TOOL_NAME,
+                        "version": __version__,
+                        "semanticVersion": __version__,
+                        "informationUri": INFORMATION_URI,
+                        "rules": [_sarif_rule(rule) for rule in rules],
+                    }
+                },
+                "columnKind": "unicodeCodePoints",
+                "results": results,
+            }
+        ],
     }
     return json.dumps(log, indent=2, ensure_ascii=False, allow_nan=False) + "\n"
 
@@ -331,8 +400,9 @@ def _finding_detail(f: Finding) -> str:
     return "\n".join(lines)
 
 
-def render_junit(reports: Sequence[FileReport], *, fail_on: Severity = Severity.ERROR,
-                 root: Path | None = None) -> str:
+def render_junit(
+    reports: Sequence[FileReport], *, fail_on: Severity = Severity.ERROR, root: Path | None = None
+) -> str:
     """JUnit XML: one ``<testcase>`` per mesh (classname = file, name = mesh).
 
     Each finding at or above ``fail_on`` is a ``<failure type="CODE">``;
@@ -349,8 +419,9 @@ def render_junit(reports: Sequence[FileReport], *, fail_on: Severity = Severity.
         if r.error is not None or not r.meshes:
             case = ET.Element("testcase", {"classname": path, "name": "(file)"})
             if r.error is not None:
-                err = ET.SubElement(case, "error", {"message": _xml(r.error),
-                                                    "type": UNREADABLE_CODE})
+                err = ET.SubElement(
+                    case, "error", {"message": _xml(r.error), "type": UNREADABLE_CODE}
+                )
                 err.text = _xml(f"{UNREADABLE_CODE} {UNREADABLE_NAME}: {r.error}")
                 n_err += 1
             cases.append(case)
@@ -360,8 +431,11 @@ def render_junit(reports: Sequence[FileReport], *, fail_on: Severity = Severity.
             failed = False
             for f in _findings(m):
                 if f.severity.rank >= threshold:
-                    fail = ET.SubElement(case, "failure", {
-                        "message": _xml(f"{f.code} {f.rule.name}: {f.message}"), "type": f.code})
+                    fail = ET.SubElement(
+                        case,
+                        "failure",
+                        {"message": _xml(f"{f.code} {f.rule.name}: {f.message}"), "type": f.code},
+                    )
                     fail.text = _xml(_finding_detail(f))
                     failed = True
                 else:
@@ -370,8 +444,12 @@ def render_junit(reports: Sequence[FileReport], *, fail_on: Severity = Severity.
                 ET.SubElement(case, "system-out").text = _xml("\n".join(out))
             n_fail += int(failed)
             cases.append(case)
-    counts = {"tests": str(len(cases)), "failures": str(n_fail), "errors": str(n_err),
-              "skipped": "0"}
+    counts = {
+        "tests": str(len(cases)),
+        "failures": str(n_fail),
+        "errors": str(n_err),
+        "skipped": "0",
+    }
     suites = ET.Element("testsuites", {"name": "outlinebake check", **counts})
     suite = ET.SubElement(suites, "testsuite", {"name": "outlinebake check", **counts})
     suite.extend(cases)
@@ -381,6 +459,7 @@ def render_junit(reports: Sequence[FileReport], *, fail_on: Severity = Severity.
 
 
 # ----------------------------------------------------------------------------- github
+
 
 def escape_data(s: str) -> str:
     """Escape a workflow command's message (``%``, CR, LF)."""
@@ -403,24 +482,40 @@ def render_github(reports: Sequence[FileReport], *, root: Path | None = None) ->
     for r in reports:
         path = display_path(r.path, root)
         if r.error is not None:
-            lines.append(_command("error", {"file": path,
-                                            "title": f"{UNREADABLE_CODE} {UNREADABLE_NAME}"},
-                                  r.error))
+            lines.append(
+                _command(
+                    "error",
+                    {"file": path, "title": f"{UNREADABLE_CODE} {UNREADABLE_NAME}"},
+                    r.error,
+                )
+            )
         for m in r.meshes:
             for f in _findings(m):
                 msg = f"mesh {m.name!r}: {f.message}"
                 if f.locations:
                     msg += ", first " + _location_text(f.locations[0])
-                lines.append(_command(_GITHUB_COMMAND[f.severity],
-                                      {"file": path, "title": f"{f.code} {f.rule.name}"}, msg))
+                lines.append(
+                    _command(
+                        _GITHUB_COMMAND[f.severity],
+                        {"file": path, "title": f"{f.code} {f.rule.name}"},
+                        msg,
+                    )
+                )
     return "".join(line + "\n" for line in lines)
 
 
 # ----------------------------------------------------------------------------- dispatch
 
-def render(fmt: str, reports: Sequence[FileReport], *, color: bool = False,
-           fail_on: Severity = Severity.ERROR, root: Path | None = None,
-           geometry=None) -> str:
+
+def render(
+    fmt: str,
+    reports: Sequence[FileReport],
+    *,
+    color: bool = False,
+    fail_on: Severity = Severity.ERROR,
+    root: Path | None = None,
+    geometry=None,
+) -> str:
     """Render ``reports`` in format ``fmt`` (one of :data:`FORMATS`).
 
     ``color`` only affects ``text``; ``fail_on`` only affects ``junit`` (which
@@ -439,8 +534,9 @@ def render(fmt: str, reports: Sequence[FileReport], *, color: bool = False,
     try:
         fn = renderers[fmt]
     except KeyError:
-        raise ValueError(f"unknown output format {fmt!r}; choose one of "
-                         f"{', '.join(FORMATS)}") from None
+        raise ValueError(
+            f"unknown output format {fmt!r}; choose one of {', '.join(FORMATS)}"
+        ) from None
     return fn()
 
 

@@ -6,8 +6,15 @@ import argparse
 import json
 
 from ..render.verify import VerifyOptions
-from ._common import (EXIT_FINDINGS, EXIT_OK, add_common, add_option_flags, apply_flags,
-                      args_config, emit)
+from ._common import (
+    EXIT_FINDINGS,
+    EXIT_OK,
+    add_common,
+    add_option_flags,
+    apply_flags,
+    args_config,
+    emit,
+)
 from ._render_common import add_render_arguments, concave_options, load_inputs
 
 DESCRIPTION = """\
@@ -32,15 +39,25 @@ examples:
 
 
 def register(sub) -> None:
-    p = sub.add_parser("verify", help="measure how well the outlines mask the AO (CI gate)",
-                       description=DESCRIPTION, epilog=EPILOG,
-                       formatter_class=argparse.RawDescriptionHelpFormatter)
+    p = sub.add_parser(
+        "verify",
+        help="measure how well the outlines mask the AO (CI gate)",
+        description=DESCRIPTION,
+        epilog=EPILOG,
+        formatter_class=argparse.RawDescriptionHelpFormatter,
+    )
     names = add_render_arguments(p)
-    vnames = add_option_flags(p, VerifyOptions, title="verify options (also "
-                              "[tool.outlinebake.verify] in the config)")
+    vnames = add_option_flags(
+        p, VerifyOptions, title="verify options (also [tool.outlinebake.verify] in the config)"
+    )
     p.add_argument("--json", action="store_true", help="print the report as JSON")
-    p.add_argument("-o", "--output", metavar="FILE", default=None,
-                   help="write the report to FILE instead of standard output")
+    p.add_argument(
+        "-o",
+        "--output",
+        metavar="FILE",
+        default=None,
+        help="write the report to FILE instead of standard output",
+    )
     add_common(p)
     p.set_defaults(run=run, option_names=names, verify_names=vnames)
 
@@ -51,16 +68,22 @@ def run(args: argparse.Namespace) -> int:
 
     config = args_config(args)
     options = apply_flags(config.options("verify"), args, args.verify_names)
-    render, scene, outlines, cameras = load_inputs(args, config, args.option_names,
-                                                   options.views)
-    progress = Progress("verify", args.quiet or args.json,
-                        plain=lambda n, total, cam: f"[{n}/{total}] {cam.name}")
+    render, scene, outlines, cameras = load_inputs(args, config, args.option_names, options.views)
+    progress = Progress(
+        "verify", args.quiet or args.json, plain=lambda n, total, cam: f"[{n}/{total}] {cam.name}"
+    )
     progress.start(len(cameras))
     try:
-        report = verify(scene, outlines, render=render, options=options, cameras=cameras,
-                        outline_options=config.options("outline"),
-                        concave=concave_options(args, config),
-                        progress=lambda n, total, cam: progress.advance(cam.name, cam))
+        report = verify(
+            scene,
+            outlines,
+            render=render,
+            options=options,
+            cameras=cameras,
+            outline_options=config.options("outline"),
+            concave=concave_options(args, config),
+            progress=lambda n, total, cam: progress.advance(cam.name, cam),
+        )
     finally:
         progress.close()
     if args.json:
@@ -75,9 +98,11 @@ def _pct(x) -> str:
 
 
 def format_text(report) -> str:
-    lines = [f"{report.source}: {len(report.views)} view(s) at {report.width}x{report.height} "
-             f"on {report.renderer}; outlines {report.outlines}; AO radius {report.radius:.4g}; "
-             f"{report.counting} counting, {report.strategy} masking"]
+    lines = [
+        f"{report.source}: {len(report.views)} view(s) at {report.width}x{report.height} "
+        f"on {report.renderer}; outlines {report.outlines}; AO radius {report.radius:.4g}; "
+        f"{report.counting} counting, {report.strategy} masking"
+    ]
     for v in report.views:
         m, e, t = v.metrics, v.error, v.timing()
         lines.append(
@@ -88,26 +113,33 @@ def format_text(report) -> str:
             f"full AO max {e['max_abs']:.3g} rmse {e['rmse']:.3g}; masked/full AO time "
             f"{t.masked_over_full}, OdSSAO frame/full AO {t.odssao_frame_over_full}; "
             f"with the blur: masked/full blur {t.blur_masked_over_full}, OdSSAO frame/full "
-            f"AO {t.odssao_blurred_over_full_blurred}")
+            f"AO {t.odssao_blurred_over_full_blurred}"
+        )
         if v.geometric and v.geometric.samples:
             g = v.geometric
-            lines.append(f"    geometric check on {g.samples} pixels: mask agrees "
-                         f"{_pct(g.agreement)}, count agrees {_pct(g.count_agreement)}")
+            lines.append(
+                f"    geometric check on {g.samples} pixels: mask agrees "
+                f"{_pct(g.agreement)}, count agrees {_pct(g.count_agreement)}"
+            )
         passes = ", ".join(f"{k} {p['ms']:.2f}" for k, p in v.passes.items())
         lines.append(f"    passes (median ms): {passes}")
         if v.reference:
             r = v.reference
-            lines.append(f"    vs ray-traced AO: mask recall {r['mask']['recall']:.3f}; rmse "
-                         f"full {r['full_ao']['rmse']:.3f}, masked {r['masked_ao']['rmse']:.3f}, "
-                         f"stand-alone {r['standalone']['rmse']:.3f}; ssim full "
-                         f"{r['full_ao']['ssim']:.3f}, masked {r['masked_ao']['ssim']:.3f}")
+            lines.append(
+                f"    vs ray-traced AO: mask recall {r['mask']['recall']:.3f}; rmse "
+                f"full {r['full_ao']['rmse']:.3f}, masked {r['masked_ao']['rmse']:.3f}, "
+                f"stand-alone {r['standalone']['rmse']:.3f}; ssim full "
+                f"{r['full_ao']['ssim']:.3f}, masked {r['masked_ao']['ssim']:.3f}"
+            )
     o = report.overall
     m = o["mask"]
-    lines.append(f"overall: recall {m['recall']:.3f}, precision {m['precision']:.3f}, missed "
-                 f"occlusion {_pct(m['missed_occlusion'])}, coverage {_pct(m['coverage_pixels'])}"
-                 f", inside no outline {_pct(m['outside_outlines'])}"
-                 f"; masked/full AO time {o['masked_over_full']}, OdSSAO frame/full AO "
-                 f"{o['odssao_frame_over_full']} ({o['odssao_blurred_over_full_blurred']} "
-                 "with the blur)")
+    lines.append(
+        f"overall: recall {m['recall']:.3f}, precision {m['precision']:.3f}, missed "
+        f"occlusion {_pct(m['missed_occlusion'])}, coverage {_pct(m['coverage_pixels'])}"
+        f", inside no outline {_pct(m['outside_outlines'])}"
+        f"; masked/full AO time {o['masked_over_full']}, OdSSAO frame/full AO "
+        f"{o['odssao_frame_over_full']} ({o['odssao_blurred_over_full_blurred']} "
+        "with the blur)"
+    )
     lines.append("PASSED" if report.passed else "FAILED: " + "; ".join(report.reasons))
     return "\n".join(lines) + "\n"

@@ -54,6 +54,7 @@ class EntryKernel(Protocol):
 
     def __call__(self, *args: Any) -> Any: ...
 
+
 #: the options of every kernel (``cache`` is set up here, not through numba's option)
 OPTIONS = dict(nogil=True, error_model="numpy", boundscheck=False)
 
@@ -72,16 +73,18 @@ class _UserCacheLocator(caching._SourceFileBackedLocatorMixin, caching._CacheLoc
     def __init__(self, py_func, py_file):
         self._py_file = py_file
         self._lineno = py_func.__code__.co_firstlineno
-        self._cache_path = os.path.join(user_cache_dir(),
-                                        self.get_suitable_cache_subpath(py_file))
+        self._cache_path = os.path.join(user_cache_dir(), self.get_suitable_cache_subpath(py_file))
 
     def get_cache_path(self):
         return self._cache_path
 
 
 class _CacheImpl(caching.CompileResultCacheImpl):
-    _locator_classes = [caching.UserProvidedCacheLocator, caching.InTreeCacheLocator,
-                        _UserCacheLocator]
+    _locator_classes = [
+        caching.UserProvidedCacheLocator,
+        caching.InTreeCacheLocator,
+        _UserCacheLocator,
+    ]
 
 
 class _Cache(caching.FunctionCache):
@@ -100,8 +103,10 @@ def _enable_cache(dispatcher) -> None:
         dispatcher._cache = _Cache(dispatcher.py_func)  # what enable_caching() does
     except RuntimeError:  # no writable place: compile in every process
         if not _uncached:
-            log.debug("no writable folder for numba's cache (set NUMBA_CACHE_DIR): kernels "
-                      "are compiled in every process")
+            log.debug(
+                "no writable folder for numba's cache (set NUMBA_CACHE_DIR): kernels "
+                "are compiled in every process"
+            )
         _uncached.append(dispatcher.py_func.__qualname__)
 
 
@@ -113,10 +118,12 @@ def cache_dir(kernel: Any) -> str | None:
 
 def njit(fn=None, **options):
     """``numba.njit(**OPTIONS, **options)``, cached as the module docstring says."""
+
     def wrap(f):
         d = numba.njit(**{**OPTIONS, **options})(f)
         _enable_cache(d)
         return d
+
     return wrap if fn is None else wrap(fn)
 
 
@@ -133,6 +140,7 @@ def inputs(*names):
     """Decorate a kernel called from Python (not from other kernels): the arguments
     ``names`` (its input arrays) are passed as read-only views. Keeps ``py_func``
     and the dispatcher (``.kernel``)."""
+
     def wrap(kernel):
         import inspect
 
@@ -151,6 +159,7 @@ def inputs(*names):
         entry.kernel = kernel
         entry.py_func = kernel.py_func
         return entry
+
     return wrap
 
 
@@ -219,9 +228,11 @@ class _Notice(event.Listener):
             _state["said"] = True
         if log.isEnabledFor(logging.INFO) and _first_notice():
             where = cache_dir(ev.data.get("dispatcher"))
-            log.info("outlinebake: compiling numba kernels for this machine (once, "
-                     "typically 5-30 s; later runs load them from %s)",
-                     where or "nowhere: no writable cache folder, set NUMBA_CACHE_DIR")
+            log.info(
+                "outlinebake: compiling numba kernels for this machine (once, "
+                "typically 5-30 s; later runs load them from %s)",
+                where or "nowhere: no writable cache folder, set NUMBA_CACHE_DIR",
+            )
 
     def on_end(self, ev):
         if not _ours(ev):
@@ -247,8 +258,12 @@ def dispatchers(module) -> dict[str, object]:
     :func:`inputs`."""
     found: dict[str, object] = {}
     for obj in list(vars(module).values()):
-        for d in (obj, getattr(obj, "kernel", None), getattr(obj, "serial", None),
-                  getattr(obj, "parallel", None)):
+        for d in (
+            obj,
+            getattr(obj, "kernel", None),
+            getattr(obj, "serial", None),
+            getattr(obj, "parallel", None),
+        ):
             py = getattr(d, "py_func", None)
             if py is not None and hasattr(d, "compile") and py.__module__ == module.__name__:
                 found.setdefault(py.__qualname__, d)
@@ -298,7 +313,7 @@ def cold_shares(workers: int, per_worker: int = 4) -> list[list[int]]:
         return []
     todo = [i for i, (d, _) in enumerate(recorded()) if not _on_disk(d)]
     size = max(1, -(-len(todo) // (workers * per_worker)))
-    return [todo[k:k + size] for k in range(0, len(todo), size)]
+    return [todo[k : k + size] for k in range(0, len(todo), size)]
 
 
 def precompile(indices) -> int:

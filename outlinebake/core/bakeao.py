@@ -29,8 +29,9 @@ normals used as ``NORMAL``; the glTF and USD side-car writers store it as is
 from __future__ import annotations
 
 import math
+from collections.abc import Callable
 from dataclasses import dataclass
-from typing import Any, Callable, Protocol
+from typing import Any, Protocol
 
 import numpy as np
 
@@ -39,12 +40,25 @@ from .mesh import Mesh, Node, Scene, edge_topology, face_cross, require_valid, w
 from .options import option
 from .topology import edges_closed
 
-__all__ = ["AO_ATTRIBUTE", "AO_SUFFIX", "SELF_AO_KINDS", "BakeAOOptions", "BakedAO", "Tracer",
-           "ao_samples", "bake_mesh_ao", "is_baked_ao", "self_occluded", "split_baked_ao",
-           "scene_self_ao", "wants_self_ao", "with_baked_ao"]
+__all__ = [
+    "AO_ATTRIBUTE",
+    "AO_SUFFIX",
+    "SELF_AO_KINDS",
+    "BakeAOOptions",
+    "BakedAO",
+    "Tracer",
+    "ao_samples",
+    "bake_mesh_ao",
+    "is_baked_ao",
+    "self_occluded",
+    "split_baked_ao",
+    "scene_self_ao",
+    "wants_self_ao",
+    "with_baked_ao",
+]
 
-AO_SUFFIX = "_ao"            #: appended to the source mesh's name to name the AO mesh
-AO_ATTRIBUTE = "COLOR_0"     #: the AO mesh's attribute holding the grey AO (RGB)
+AO_SUFFIX = "_ao"  #: appended to the source mesh's name to name the AO mesh
+AO_ATTRIBUTE = "COLOR_0"  #: the AO mesh's attribute holding the grey AO (RGB)
 #: outline kinds whose single volume cannot show the mesh's own folds: ``self-ao = auto``
 #: traces these (slabs show the creases, a closed shell is a clean solid)
 SELF_AO_KINDS = ("wrap",)
@@ -55,29 +69,37 @@ class BakeAOOptions:
     """How ``--concave bake`` ray-traces a mesh's own AO (``[tool.outlinebake.bakeao]``)."""
 
     samples: int = option(64, "Cosine-weighted rays per vertex.", "rays")
-    seed: int = option(0, "Seed of the per-vertex rotation of the ray pattern (same seed, "
-                       "same bytes).")
+    seed: int = option(
+        0, "Seed of the per-vertex rotation of the ray pattern (same seed, same bytes)."
+    )
     self_ao: str = option(
-        "auto", "Which meshes get their own AO baked into the side-car (the <mesh>_ao mesh) "
+        "auto",
+        "Which meshes get their own AO baked into the side-car (the <mesh>_ao mesh) "
         "without --concave bake: auto those whose outline is a wrap (one volume around all "
         "their folds, which the count cannot see) and that darken at least one vertex below "
         "self-ao-below; off none. --concave bake bakes every mesh.",
-        choices=("auto", "off"))
+        choices=("auto", "off"),
+    )
     self_ao_below: float = option(
-        0.9, "Accessibility below which a vertex is self-occluded (the renderer's "
+        0.9,
+        "Accessibility below which a vertex is self-occluded (the renderer's "
         "self-ao-below, verify's dark-threshold): auto keeps a mesh's bake only when a "
-        "vertex is below it.", "AO")
+        "vertex is below it.",
+        "AO",
+    )
 
     def __post_init__(self) -> None:
-        if isinstance(self.samples, bool) or not isinstance(self.samples, int) \
-                or self.samples < 1:
+        if isinstance(self.samples, bool) or not isinstance(self.samples, int) or self.samples < 1:
             raise ConfigError(f"samples must be a positive integer; got {self.samples!r}")
         if isinstance(self.seed, bool) or not isinstance(self.seed, int) or self.seed < 0:
             raise ConfigError(f"seed must be a non-negative integer; got {self.seed!r}")
         if self.self_ao not in ("auto", "off"):
             raise ConfigError(f"self-ao must be auto or off; got {self.self_ao!r}")
-        if not (isinstance(self.self_ao_below, (int, float)) and
-                math.isfinite(self.self_ao_below) and 0.0 <= self.self_ao_below <= 1.0):
+        if not (
+            isinstance(self.self_ao_below, (int, float))
+            and math.isfinite(self.self_ao_below)
+            and 0.0 <= self.self_ao_below <= 1.0
+        ):
             raise ConfigError(f"self-ao-below must be in [0, 1]; got {self.self_ao_below!r}")
 
 
@@ -88,9 +110,17 @@ class Tracer(Protocol):
     Returns one value in [0, 1] per point (1 = unoccluded).
     """
 
-    def __call__(self, vertices: np.ndarray, faces: np.ndarray, points: np.ndarray,
-                 normals: np.ndarray, *, radius: float, samples: int, seed: int
-                 ) -> np.ndarray: ...
+    def __call__(
+        self,
+        vertices: np.ndarray,
+        faces: np.ndarray,
+        points: np.ndarray,
+        normals: np.ndarray,
+        *,
+        radius: float,
+        samples: int,
+        seed: int,
+    ) -> np.ndarray: ...
 
 
 @dataclass(frozen=True, eq=False)
@@ -128,8 +158,7 @@ class BakedAO:
 
     def provenance(self) -> dict[str, Any]:
         """What the AO mesh's ``extras`` / ``customData`` record."""
-        baked: dict[str, Any] = {"samples": self.samples, "seed": self.seed,
-                                 "radius": self.radius}
+        baked: dict[str, Any] = {"samples": self.samples, "seed": self.seed, "radius": self.radius}
         if self.back is not None:
             baked["two_sided"] = True
         return {"source_mesh": self.source, "baked_ao": baked}
@@ -144,9 +173,11 @@ class BakedAO:
         values = self.values
         if len(values) == 0:
             return {"min": None, "mean": None, "vertices": 0}
-        return {"min": round(float(values.min()), 6),
-                "mean": round(float(values.astype(np.float64).mean()), 6),
-                "vertices": int(len(values))}
+        return {
+            "min": round(float(values.min()), 6),
+            "mean": round(float(values.astype(np.float64).mean()), 6),
+            "vertices": int(len(values)),
+        }
 
     def mesh(self, name: str | None = None) -> Mesh:
         """The AO as a mesh: ``COLOR_0`` grey RGB and ``NORMAL`` on the welded geometry.
@@ -167,13 +198,18 @@ class BakedAO:
             n = np.concatenate([n, -n])
             ao = np.concatenate([ao, self.back])
         grey = np.repeat(ao.astype(np.float32)[:, None], 3, axis=1)
-        return Mesh(name or f"{self.source}{AO_SUFFIX}", v, f,
-                    metadata={"extras": {"outlinebake": self.provenance()}},
-                    attributes={AO_ATTRIBUTE: grey, "NORMAL": n})
+        return Mesh(
+            name or f"{self.source}{AO_SUFFIX}",
+            v,
+            f,
+            metadata={"extras": {"outlinebake": self.provenance()}},
+            attributes={AO_ATTRIBUTE: grey, "NORMAL": n},
+        )
 
 
-def ao_samples(mesh: Mesh, weld_tolerance: float = 1e-6
-               ) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+def ao_samples(
+    mesh: Mesh, weld_tolerance: float = 1e-6
+) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
     """Welded, compacted geometry and area-weighted unit vertex normals of ``mesh``.
 
     Returns ``(vertices, faces, normals)`` (see :class:`BakedAO`).
@@ -191,9 +227,9 @@ def ao_samples(mesh: Mesh, weld_tolerance: float = 1e-6
     remap[keep] = np.arange(len(keep))
     vertices = np.asarray(w.vertices, np.float64)[keep]
     faces = remap[faces]
-    cross, _ = face_cross(vertices, faces)          # twice the area times the unit normal
+    cross, _ = face_cross(vertices, faces)  # twice the area times the unit normal
     acc = np.zeros((len(vertices), 3))
-    for k in range(3):                              # fixed order: bit-identical sums
+    for k in range(3):  # fixed order: bit-identical sums
         np.add.at(acc, faces[:, k], cross)
     length = np.sqrt(np.einsum("ij,ij->i", acc, acc))
     scale = np.abs(cross).max() if cross.size else 0.0
@@ -203,9 +239,14 @@ def ao_samples(mesh: Mesh, weld_tolerance: float = 1e-6
     return vertices, faces, normals
 
 
-def bake_mesh_ao(mesh: Mesh, radius: float, trace: Tracer | Callable[..., np.ndarray],
-                 options: BakeAOOptions | None = None, *, weld_tolerance: float = 1e-6
-                 ) -> BakedAO:
+def bake_mesh_ao(
+    mesh: Mesh,
+    radius: float,
+    trace: Tracer | Callable[..., np.ndarray],
+    options: BakeAOOptions | None = None,
+    *,
+    weld_tolerance: float = 1e-6,
+) -> BakedAO:
     """Ray-trace the AO ``mesh`` casts on itself, per welded vertex (see the module notes).
 
     Parameters
@@ -237,14 +278,25 @@ def bake_mesh_ao(mesh: Mesh, radius: float, trace: Tracer | Callable[..., np.nda
 
     def side(normals: np.ndarray) -> np.ndarray:
         if len(vertices):
-            ao = np.asarray(trace(vertices, faces, vertices, normals, radius=radius,
-                                  samples=options.samples, seed=options.seed), np.float64)
+            ao = np.asarray(
+                trace(
+                    vertices,
+                    faces,
+                    vertices,
+                    normals,
+                    radius=radius,
+                    samples=options.samples,
+                    seed=options.seed,
+                ),
+                np.float64,
+            )
         else:
             ao = np.ones(0)
         ao = ao.reshape(-1)
         if len(ao) != len(vertices):
-            raise InputError(f"the AO tracer returned {len(ao)} values for {len(vertices)} "
-                             "vertices")
+            raise InputError(
+                f"the AO tracer returned {len(ao)} values for {len(vertices)} vertices"
+            )
         if len(ao) and not (np.all(np.isfinite(ao)) and ao.min() >= 0.0 and ao.max() <= 1.0):
             raise InputError("the AO tracer returned values outside [0, 1]")
         return ao.astype(np.float32)
@@ -253,8 +305,9 @@ def bake_mesh_ao(mesh: Mesh, radius: float, trace: Tracer | Callable[..., np.nda
     # an open surface is seen from both sides (the renderer draws it two-sided)
     closed = bool(len(faces)) and edges_closed(edge_topology(faces, len(vertices)), wound=False)
     back = side(-normals) if len(faces) and not closed else None
-    return BakedAO(mesh.name, vertices, faces, normals, ao, radius, options.samples,
-                   options.seed, back)
+    return BakedAO(
+        mesh.name, vertices, faces, normals, ao, radius, options.samples, options.seed, back
+    )
 
 
 def wants_self_ao(kind: str, options: BakeAOOptions | None = None) -> bool:
@@ -279,15 +332,21 @@ def is_baked_ao(mesh: Mesh) -> bool:
 def split_baked_ao(outlines: Scene) -> tuple[Scene, Scene | None]:
     """``outlines`` without its baked AO meshes, and those as a scene of their own (None
     when it holds none). Nodes keep their world transforms; meshes keep their indices."""
-    ao_nodes = [n for n in outlines.nodes if n.mesh is not None and
-                is_baked_ao(outlines.meshes[n.mesh])]
+    ao_nodes = [
+        n for n in outlines.nodes if n.mesh is not None and is_baked_ao(outlines.meshes[n.mesh])
+    ]
     if not ao_nodes:
         return outlines, None
     keep = tuple(n for n in outlines.nodes if n not in ao_nodes)
-    meta: dict[str, Any] = {"source": outlines.source, "up_axis": outlines.up_axis,
-                            "meters_per_unit": outlines.meters_per_unit}
-    return (Scene(outlines.meshes, keep, metadata=outlines.metadata, **meta),
-            Scene(outlines.meshes, tuple(ao_nodes), **meta))
+    meta: dict[str, Any] = {
+        "source": outlines.source,
+        "up_axis": outlines.up_axis,
+        "meters_per_unit": outlines.meters_per_unit,
+    }
+    return (
+        Scene(outlines.meshes, keep, metadata=outlines.metadata, **meta),
+        Scene(outlines.meshes, tuple(ao_nodes), **meta),
+    )
 
 
 def with_baked_ao(scene: Scene, outlines: Scene, baked: dict[int, BakedAO]) -> Scene:
@@ -301,16 +360,28 @@ def with_baked_ao(scene: Scene, outlines: Scene, baked: dict[int, BakedAO]) -> S
     for i in sorted(baked):
         k = len(meshes)
         meshes.append(baked[i].mesh())
-        nodes += [Node(f"{n.path}/{scene.meshes[i].name}{AO_SUFFIX}", n.transform, k)
-                  for n in scene.nodes_of(i)]
-    return Scene(tuple(meshes), tuple(nodes), source=outlines.source,
-                 up_axis=outlines.up_axis, meters_per_unit=outlines.meters_per_unit,
-                 metadata=outlines.metadata)
+        nodes += [
+            Node(f"{n.path}/{scene.meshes[i].name}{AO_SUFFIX}", n.transform, k)
+            for n in scene.nodes_of(i)
+        ]
+    return Scene(
+        tuple(meshes),
+        tuple(nodes),
+        source=outlines.source,
+        up_axis=outlines.up_axis,
+        meters_per_unit=outlines.meters_per_unit,
+        metadata=outlines.metadata,
+    )
 
 
-def scene_self_ao(scene: Scene, meshes, trace: Tracer | Callable[..., np.ndarray],
-                  options: BakeAOOptions | None = None, *, weld_tolerance: float = 1e-6
-                  ) -> dict[int, BakedAO]:
+def scene_self_ao(
+    scene: Scene,
+    meshes,
+    trace: Tracer | Callable[..., np.ndarray],
+    options: BakeAOOptions | None = None,
+    *,
+    weld_tolerance: float = 1e-6,
+) -> dict[int, BakedAO]:
     """``self-ao = auto`` over a scene outlined in memory: the bake of every mesh whose
     outline kind wants it and that is self-occluded. ``meshes`` are the
     :class:`~outlinebake.core.scene_outline.MeshOutline` records (index, report)."""
@@ -319,8 +390,13 @@ def scene_self_ao(scene: Scene, meshes, trace: Tracer | Callable[..., np.ndarray
     for m in meshes:
         if m.outline is None or m.report is None or not wants_self_ao(m.report.kind, options):
             continue
-        ao = bake_mesh_ao(scene.meshes[m.index], float(m.report.extent), trace, options,
-                          weld_tolerance=weld_tolerance)
+        ao = bake_mesh_ao(
+            scene.meshes[m.index],
+            float(m.report.extent),
+            trace,
+            options,
+            weld_tolerance=weld_tolerance,
+        )
         if self_occluded(ao, options):
             out[m.index] = ao
     return out

@@ -14,14 +14,27 @@ from __future__ import annotations
 import dataclasses
 import enum
 import logging
+from collections.abc import Mapping
 from dataclasses import dataclass, field
-from typing import Mapping
 
 import numpy as np
 
-from .mesh import (MESH_CLASSES, EdgeTopology, Mesh, Welded, connected_components,
-                   edge_topology, face_cross, invalid_data, repeated_index, transform_points,
-                   unique_rows, volumes_from_cross, weld, weld_with_bounds)
+from .mesh import (
+    MESH_CLASSES,
+    EdgeTopology,
+    Mesh,
+    Welded,
+    connected_components,
+    edge_topology,
+    face_cross,
+    invalid_data,
+    repeated_index,
+    transform_points,
+    unique_rows,
+    volumes_from_cross,
+    weld,
+    weld_with_bounds,
+)
 from .options import option
 
 log = logging.getLogger(__name__)
@@ -58,33 +71,80 @@ class Rule:
     invalid_data: bool = False
 
 
-RULES: dict[str, Rule] = {r.code: r for r in [
-    Rule("OB001", "open-boundary-edge", Severity.ERROR,
-         "Edges used by only one face: the mesh has holes or open borders."),
-    Rule("OB002", "non-manifold-edge", Severity.ERROR,
-         "Edges shared by three or more faces."),
-    Rule("OB003", "non-manifold-vertex", Severity.ERROR,
-         "Vertices where separate fans of faces touch (bow-ties)."),
-    Rule("OB004", "inconsistent-winding", Severity.ERROR,
-         "Neighbouring faces are wound in opposite directions."),
-    Rule("OB005", "wrong-orientation", Severity.ERROR,
-         "A closed part faces the wrong way: inward for an object, outward for a room."),
-    Rule("OB006", "degenerate-face", Severity.WARNING,
-         "Faces of zero area or with a repeated vertex index."),
-    Rule("OB007", "duplicate-face", Severity.WARNING,
-         "Faces that use the same three vertices as another face."),
-    Rule("OB008", "non-finite-coordinate", Severity.ERROR,
-         "Vertex coordinates that are NaN, infinite, or beyond float32's range.",
-         invalid_data=True),
-    Rule("OB009", "index-out-of-range", Severity.ERROR,
-         "Face indices that point past the vertex list.", invalid_data=True),
-    Rule("OB010", "self-intersection", Severity.ERROR,
-         "Faces that cross other faces of the same mesh (opt-in: --self-intersections)."),
-    Rule("OB011", "zero-volume", Severity.ERROR,
-         "A closed part encloses no volume (flat or folded onto itself)."),
-    Rule("OB012", "disconnected-components", Severity.INFO,
-         "The mesh consists of several separate parts."),
-]}
+RULES: dict[str, Rule] = {
+    r.code: r
+    for r in [
+        Rule(
+            "OB001",
+            "open-boundary-edge",
+            Severity.ERROR,
+            "Edges used by only one face: the mesh has holes or open borders.",
+        ),
+        Rule("OB002", "non-manifold-edge", Severity.ERROR, "Edges shared by three or more faces."),
+        Rule(
+            "OB003",
+            "non-manifold-vertex",
+            Severity.ERROR,
+            "Vertices where separate fans of faces touch (bow-ties).",
+        ),
+        Rule(
+            "OB004",
+            "inconsistent-winding",
+            Severity.ERROR,
+            "Neighbouring faces are wound in opposite directions.",
+        ),
+        Rule(
+            "OB005",
+            "wrong-orientation",
+            Severity.ERROR,
+            "A closed part faces the wrong way: inward for an object, outward for a room.",
+        ),
+        Rule(
+            "OB006",
+            "degenerate-face",
+            Severity.WARNING,
+            "Faces of zero area or with a repeated vertex index.",
+        ),
+        Rule(
+            "OB007",
+            "duplicate-face",
+            Severity.WARNING,
+            "Faces that use the same three vertices as another face.",
+        ),
+        Rule(
+            "OB008",
+            "non-finite-coordinate",
+            Severity.ERROR,
+            "Vertex coordinates that are NaN, infinite, or beyond float32's range.",
+            invalid_data=True,
+        ),
+        Rule(
+            "OB009",
+            "index-out-of-range",
+            Severity.ERROR,
+            "Face indices that point past the vertex list.",
+            invalid_data=True,
+        ),
+        Rule(
+            "OB010",
+            "self-intersection",
+            Severity.ERROR,
+            "Faces that cross other faces of the same mesh (opt-in: --self-intersections).",
+        ),
+        Rule(
+            "OB011",
+            "zero-volume",
+            Severity.ERROR,
+            "A closed part encloses no volume (flat or folded onto itself).",
+        ),
+        Rule(
+            "OB012",
+            "disconnected-components",
+            Severity.INFO,
+            "The mesh consists of several separate parts.",
+        ),
+    ]
+}
 
 RULE_BY_NAME = {r.name: r for r in RULES.values()}
 
@@ -132,9 +192,14 @@ class Finding:
         return RULES[self.code]
 
     def to_dict(self) -> dict:
-        return {"code": self.code, "rule": self.rule.name, "severity": self.severity.value,
-                "message": self.message, "count": int(self.count),
-                "locations": [loc.to_dict() for loc in self.locations]}
+        return {
+            "code": self.code,
+            "rule": self.rule.name,
+            "severity": self.severity.value,
+            "message": self.message,
+            "count": int(self.count),
+            "locations": [loc.to_dict() for loc in self.locations],
+        }
 
 
 @dataclass(frozen=True)
@@ -150,8 +215,7 @@ class MeshReport:
     stats: Mapping[str, float] = field(default_factory=dict)
 
     def worst(self) -> Severity:
-        return max((f.severity for f in self.findings), key=lambda s: s.rank,
-                   default=Severity.OFF)
+        return max((f.severity for f in self.findings), key=lambda s: s.rank, default=Severity.OFF)
 
     @property
     def is_closed(self) -> bool:
@@ -177,19 +241,27 @@ class CheckOptions:
     """Options of the closed-polyhedron lint (`check_mesh`)."""
 
     weld_tolerance: float = option(
-        1e-6, "Positions closer than this are one vertex (UV/normal seams).", "bbox diagonal")
+        1e-6, "Positions closer than this are one vertex (UV/normal seams).", "bbox diagonal"
+    )
     area_tolerance: float = option(
-        1e-12, "Faces with less area than this are degenerate.", "bbox diagonal squared")
+        1e-12, "Faces with less area than this are degenerate.", "bbox diagonal squared"
+    )
     volume_tolerance: float = option(
-        1e-9, "Closed parts enclosing less volume than this have zero volume.",
-        "bbox diagonal cubed")
+        1e-9,
+        "Closed parts enclosing less volume than this have zero volume.",
+        "bbox diagonal cubed",
+    )
     self_intersections: bool = option(
-        False, "Also look for self-intersecting faces (slow on big meshes: ~3 s per 1 M faces).")
+        False, "Also look for self-intersecting faces (slow on big meshes: ~3 s per 1 M faces)."
+    )
     max_locations: int = option(5, "Example locations kept per finding.", "count")
     mesh_class: str = option(
-        "object", "What the mesh is: a closed object (outward), a closed room (inward), "
+        "object",
+        "What the mesh is: a closed object (outward), a closed room (inward), "
         "an open surface (may have borders), or auto: each closed part is an object or a room "
-        "by its orientation (scenes that mix rooms and furniture).", choices=MESH_CLASSES)
+        "by its orientation (scenes that mix rooms and furniture).",
+        choices=MESH_CLASSES,
+    )
     severities: Mapping[str, Severity] = field(default_factory=dict)
 
     def severity_of(self, code: str) -> Severity:
@@ -201,8 +273,9 @@ _NOT_FOR_OPEN = {"OB001", "OB005", "OB011"}
 
 
 class _Collector:
-    def __init__(self, mesh: Mesh, options: CheckOptions, transform: np.ndarray,
-                 file: str, node: str) -> None:
+    def __init__(
+        self, mesh: Mesh, options: CheckOptions, transform: np.ndarray, file: str, node: str
+    ) -> None:
         self.mesh, self.options, self.transform = mesh, options, transform
         self.file, self.node = file, node
         self.findings: list[Finding] = []
@@ -212,8 +285,15 @@ class _Collector:
             return False
         return self.options.severity_of(code) is not Severity.OFF
 
-    def add(self, code: str, count: int, message: str, *, vertices: np.ndarray | None = None,
-            faces: np.ndarray | None = None) -> None:
+    def add(
+        self,
+        code: str,
+        count: int,
+        message: str,
+        *,
+        vertices: np.ndarray | None = None,
+        faces: np.ndarray | None = None,
+    ) -> None:
         if count <= 0 or not self.enabled(code):
             return
         k = self.options.max_locations
@@ -223,8 +303,8 @@ class _Collector:
             vertices = np.asarray(vertices, np.int64)
             _, first = np.unique(vertices, return_index=True)
             for i in vertices[np.sort(first)][:k]:
-                with np.errstate(all="ignore"):    # a huge coordinate may overflow here
-                    p = transform_points(v[i:i + 1], self.transform)[0]
+                with np.errstate(all="ignore"):  # a huge coordinate may overflow here
+                    p = transform_points(v[i : i + 1], self.transform)[0]
                 locs.append(Location(_finite_tuple(p), vertex=int(i)))
         elif faces is not None:
             f = self.mesh.faces
@@ -236,8 +316,18 @@ class _Collector:
                 centre = pts.mean(axis=0) if len(pts) else np.zeros(3)
                 p = transform_points(centre[None], self.transform)[0]
                 locs.append(Location(_finite_tuple(p), face=int(j)))
-        self.findings.append(Finding(code, self.options.severity_of(code), message, int(count),
-                                     tuple(locs), self.file, self.node, self.mesh.name))
+        self.findings.append(
+            Finding(
+                code,
+                self.options.severity_of(code),
+                message,
+                int(count),
+                tuple(locs),
+                self.file,
+                self.node,
+                self.mesh.name,
+            )
+        )
 
 
 #: the largest coordinate a side-car can hold: glTF and USD store float32, and
@@ -266,9 +356,15 @@ def _plural(n: int, word: str, plural: str = "") -> str:
     return f"{n:,} " + (word if n == 1 else plural or word + "s")
 
 
-def check_mesh(mesh: Mesh, options: CheckOptions | None = None, *,
-               transform: np.ndarray | None = None, file: str = "", node: str = "",
-               nodes: tuple[str, ...] = ()) -> MeshReport:
+def check_mesh(
+    mesh: Mesh,
+    options: CheckOptions | None = None,
+    *,
+    transform: np.ndarray | None = None,
+    file: str = "",
+    node: str = "",
+    nodes: tuple[str, ...] = (),
+) -> MeshReport:
     """Run every enabled rule on one mesh.
 
     Topology is judged on the mesh welded by position (``weld_tolerance``), so
@@ -283,9 +379,17 @@ def check_mesh(mesh: Mesh, options: CheckOptions | None = None, *,
     transform = np.eye(4) if transform is None else np.asarray(transform, np.float64)
     col = _Collector(mesh, options, transform, file, node)
     stats: dict[str, float] = {}
-    report = lambda: MeshReport(mesh.name, tuple(nodes) or ((node,) if node else ()),  # noqa: E731
-                                options.mesh_class, mesh.n_vertices, mesh.n_faces,
-                                tuple(sorted(col.findings, key=lambda f: f.code)), stats)
+
+    def report() -> MeshReport:
+        return MeshReport(
+            mesh.name,
+            tuple(nodes) or ((node,) if node else ()),
+            options.mesh_class,
+            mesh.n_vertices,
+            mesh.n_faces,
+            tuple(sorted(col.findings, key=lambda f: f.code)),
+            stats,
+        )
 
     if not _data_rules(mesh, col):
         if mesh.n_faces == 0:
@@ -306,14 +410,23 @@ def check_mesh(mesh: Mesh, options: CheckOptions | None = None, *,
     _volume_rules(faces, topo, n_comp, labels, diag, options, col, stats)
     if options.self_intersections and col.enabled("OB010"):
         hits = self_intersecting_faces(w.vertices, faces.fk)
-        col.add("OB010", len(hits), f"{_plural(len(hits), 'face')} crossing other faces",
-                faces=faces.ids[hits])
-    log.debug("checked %s: %d faces, %d welded vertices, %d findings", mesh.name,
-              mesh.n_faces, len(w.vertices), len(col.findings))
+        col.add(
+            "OB010",
+            len(hits),
+            f"{_plural(len(hits), 'face')} crossing other faces",
+            faces=faces.ids[hits],
+        )
+    log.debug(
+        "checked %s: %d faces, %d welded vertices, %d findings",
+        mesh.name,
+        mesh.n_faces,
+        len(w.vertices),
+        len(col.findings),
+    )
     return report()
 
 
-def _data_rules(mesh: Mesh, col: "_Collector") -> bool:
+def _data_rules(mesh: Mesh, col: _Collector) -> bool:
     """OB008 (non-finite or huge coordinates) and OB009 (indices out of range);
     whether the geometric rules can run (valid data and at least one face)."""
     bad_v, bad_f = invalid_data(mesh)
@@ -321,12 +434,23 @@ def _data_rules(mesh: Mesh, col: "_Collector") -> bool:
     what = "NaN or infinite"
     if huge.size:
         bad_v = np.union1d(bad_v, huge)
-        what = ("NaN, infinite or huge (beyond float32, |x| > 3.4e38)" if len(bad_v) > len(huge)
-                else "huge (beyond float32, |x| > 3.4e38)")
-    col.add("OB008", len(bad_v), f"{_plural(len(bad_v), 'vertex', 'vertices')} with {what} "
-            "coordinates", vertices=bad_v)
-    col.add("OB009", len(bad_f), f"{_plural(len(bad_f), 'face')} index past the "
-            f"{mesh.n_vertices:,} vertices", faces=bad_f)
+        what = (
+            "NaN, infinite or huge (beyond float32, |x| > 3.4e38)"
+            if len(bad_v) > len(huge)
+            else "huge (beyond float32, |x| > 3.4e38)"
+        )
+    col.add(
+        "OB008",
+        len(bad_v),
+        f"{_plural(len(bad_v), 'vertex', 'vertices')} with {what} coordinates",
+        vertices=bad_v,
+    )
+    col.add(
+        "OB009",
+        len(bad_f),
+        f"{_plural(len(bad_f), 'face')} index past the {mesh.n_vertices:,} vertices",
+        faces=bad_f,
+    )
     return not (len(bad_v) or len(bad_f) or mesh.n_faces == 0)
 
 
@@ -343,8 +467,7 @@ class _KeptFaces:
     v0: np.ndarray
 
 
-def _degenerate_rule(w: Welded, diag: float, options: CheckOptions, col: "_Collector"
-                     ) -> _KeptFaces:
+def _degenerate_rule(w: Welded, diag: float, options: CheckOptions, col: _Collector) -> _KeptFaces:
     """OB006: faces with a repeated index after welding, or no area; and the faces left
     (those that collapsed to an edge or a point have no edges of their own)."""
     f = w.faces
@@ -354,17 +477,27 @@ def _degenerate_rule(w: Welded, diag: float, options: CheckOptions, col: "_Colle
     tiny = twice_area_sq <= (2.0 * options.area_tolerance * diag * diag) ** 2
     degenerate = repeated | tiny
     n_deg = int(degenerate.sum())
-    col.add("OB006", n_deg, f"{_plural(n_deg, 'face')} with zero area or a repeated vertex",
-            faces=np.flatnonzero(degenerate))
+    col.add(
+        "OB006",
+        n_deg,
+        f"{_plural(n_deg, 'face')} with zero area or a repeated vertex",
+        faces=np.flatnonzero(degenerate),
+    )
     keep = ~repeated
     all_kept = bool(keep.all())
-    return _KeptFaces(f if all_kept else f[keep],
-                      np.arange(len(f)) if all_kept else np.flatnonzero(keep),
-                      keep, all_kept, cross, v0)
+    return _KeptFaces(
+        f if all_kept else f[keep],
+        np.arange(len(f)) if all_kept else np.flatnonzero(keep),
+        keep,
+        all_kept,
+        cross,
+        v0,
+    )
 
 
-def _edge_rules(w: Welded, fk: np.ndarray, col: "_Collector", stats: dict[str, float]
-                ) -> EdgeTopology:
+def _edge_rules(
+    w: Welded, fk: np.ndarray, col: _Collector, stats: dict[str, float]
+) -> EdgeTopology:
     """OB001 (open edges), OB002 (non-manifold edges), OB004 (inconsistent winding)
     and OB003 (bow-ties) on the edge table of the kept faces."""
     source_vertex = w.first  # welded index -> a source vertex index, for locations
@@ -375,31 +508,52 @@ def _edge_rules(w: Welded, fk: np.ndarray, col: "_Collector", stats: dict[str, f
     stats["edges"] = float(len(topo))
     stats["boundary_edges"] = float(boundary.sum())
     n_b = int(boundary.sum())
-    col.add("OB001", n_b, f"{_plural(n_b, 'open boundary edge')} (holes or open borders)",
-            vertices=source_vertex[topo.edges[boundary, 0]])
+    col.add(
+        "OB001",
+        n_b,
+        f"{_plural(n_b, 'open boundary edge')} (holes or open borders)",
+        vertices=source_vertex[topo.edges[boundary, 0]],
+    )
     n_nm = int(nonmanifold.sum())
-    col.add("OB002", n_nm, f"{_plural(n_nm, 'edge')} shared by 3 or more faces",
-            vertices=source_vertex[topo.edges[nonmanifold, 0]])
+    col.add(
+        "OB002",
+        n_nm,
+        f"{_plural(n_nm, 'edge')} shared by 3 or more faces",
+        vertices=source_vertex[topo.edges[nonmanifold, 0]],
+    )
     n_fl = int(flipped.sum())
-    col.add("OB004", n_fl, f"{_plural(n_fl, 'edge')} between faces wound in opposite directions",
-            vertices=source_vertex[topo.edges[flipped, 0]])
+    col.add(
+        "OB004",
+        n_fl,
+        f"{_plural(n_fl, 'edge')} between faces wound in opposite directions",
+        vertices=source_vertex[topo.edges[flipped, 0]],
+    )
     if col.enabled("OB003"):
         bowties = bowtie_vertices(fk, topo, len(w.vertices))
-        col.add("OB003", len(bowties), f"{_plural(len(bowties), 'vertex', 'vertices')} where "
-                "separate fans of faces touch (bow-tie)",
-                vertices=source_vertex[bowties])
+        col.add(
+            "OB003",
+            len(bowties),
+            f"{_plural(len(bowties), 'vertex', 'vertices')} where "
+            "separate fans of faces touch (bow-tie)",
+            vertices=source_vertex[bowties],
+        )
     return topo
 
 
-def _part_rules(w: Welded, faces: _KeptFaces, topo: EdgeTopology, col: "_Collector",
-                stats: dict[str, float]) -> tuple[int, np.ndarray]:
+def _part_rules(
+    w: Welded, faces: _KeptFaces, topo: EdgeTopology, col: _Collector, stats: dict[str, float]
+) -> tuple[int, np.ndarray]:
     """OB012 (separate parts) and OB007 (duplicate faces); the parts."""
     fk, face_ids = faces.fk, faces.ids
     n_comp, labels = connected_components(fk, len(w.vertices))
     stats["components"] = float(n_comp)
     if n_comp > 1:
-        col.add("OB012", n_comp, f"{n_comp:,} separate parts", faces=face_ids[
-            np.unique(labels, return_index=True)[1]])
+        col.add(
+            "OB012",
+            n_comp,
+            f"{n_comp:,} separate parts",
+            faces=face_ids[np.unique(labels, return_index=True)[1]],
+        )
     # duplicate faces (same vertex set, either winding). Two such faces share all
     # three edges, so each of those edges has a third face, or the pair is a
     # component of its own: only those faces need the (costly) row comparison.
@@ -412,14 +566,25 @@ def _part_rules(w: Welded, faces: _KeptFaces, topo: EdgeTopology, col: "_Collect
         first_idx, inv, counts = unique_rows(np.sort(fk[cand], axis=1), len(w.vertices))
         is_dup[cand] = (counts[inv] > 1) & (np.arange(len(cand)) != first_idx[inv])
     n_dup = int(is_dup.sum())
-    col.add("OB007", n_dup, f"{_plural(n_dup, 'face')} repeating another face's vertices",
-            faces=face_ids[is_dup])
+    col.add(
+        "OB007",
+        n_dup,
+        f"{_plural(n_dup, 'face')} repeating another face's vertices",
+        faces=face_ids[is_dup],
+    )
     return n_comp, labels
 
 
-def _volume_rules(faces: _KeptFaces, topo: EdgeTopology, n_comp: int, labels: np.ndarray,
-                  diag: float, options: CheckOptions, col: "_Collector",
-                  stats: dict[str, float]) -> None:
+def _volume_rules(
+    faces: _KeptFaces,
+    topo: EdgeTopology,
+    n_comp: int,
+    labels: np.ndarray,
+    diag: float,
+    options: CheckOptions,
+    col: _Collector,
+    stats: dict[str, float],
+) -> None:
     """OB011 (closed parts without volume) and OB005 (closed parts facing the wrong
     way for the mesh class), from the volumes of the parts."""
     face_ids, keep, all_kept = faces.ids, faces.keep, faces.all_kept
@@ -428,26 +593,41 @@ def _volume_rules(faces: _KeptFaces, topo: EdgeTopology, n_comp: int, labels: np
     bad_edge = ~(topo.face_count == 2) | ((topo.face_count == 2) & (topo.winding != 0))
     open_comp = np.zeros(n_comp, bool)
     open_comp[labels[edge_face[bad_edge]]] = True
-    volumes = volumes_from_cross(faces.cross if all_kept else faces.cross[keep],
-                                 faces.v0 if all_kept else faces.v0[keep], labels, n_comp)
+    volumes = volumes_from_cross(
+        faces.cross if all_kept else faces.cross[keep],
+        faces.v0 if all_kept else faces.v0[keep],
+        labels,
+        n_comp,
+    )
     stats["volume"] = float(volumes.sum())
     closed = ~open_comp
-    vol_tol = options.volume_tolerance * diag ** 3
+    vol_tol = options.volume_tolerance * diag**3
     flat = closed & (np.abs(volumes) <= vol_tol)
     first_face = np.unique(labels, return_index=True)[1]
     n_flat = int(flat.sum())
-    col.add("OB011", n_flat, f"{_plural(n_flat, 'closed part')} enclosing no volume",
-            faces=face_ids[first_face[flat]])
+    col.add(
+        "OB011",
+        n_flat,
+        f"{_plural(n_flat, 'closed part')} enclosing no volume",
+        faces=face_ids[first_face[flat]],
+    )
     room = options.mesh_class == "room"
     wrong = closed & ~flat & ((volumes > 0) if room else (volumes < 0))
     if options.mesh_class == "auto":  # either orientation is a class of its own
         wrong[:] = False
     n_wrong = int(wrong.sum())
     if n_wrong:
-        what = ("faces outward, but the mesh is marked as a room (rooms face inward)" if room
-                else "faces inward (negative volume); flip its normals, or mark the mesh as a room")
-        col.add("OB005", n_wrong, f"{_plural(n_wrong, 'closed part')} {what}",
-                faces=face_ids[first_face[wrong]])
+        what = (
+            "faces outward, but the mesh is marked as a room (rooms face inward)"
+            if room
+            else "faces inward (negative volume); flip its normals, or mark the mesh as a room"
+        )
+        col.add(
+            "OB005",
+            n_wrong,
+            f"{_plural(n_wrong, 'closed part')} {what}",
+            faces=face_ids[first_face[wrong]],
+        )
 
 
 #: meshes with fewer faces are checked by the rule set alone: it takes milliseconds
@@ -473,14 +653,18 @@ def _clean_stats(mesh: Mesh, options: CheckOptions) -> dict[str, float] | None:
     """
     if options.self_intersections or mesh.n_faces < max(4, COMPILED_PROOF_FACES):
         return None
-    w, lo, hi = weld_with_bounds(mesh.vertices, mesh.faces, options.weld_tolerance,
-                                 compiled=True)
+    w, lo, hi = weld_with_bounds(mesh.vertices, mesh.faces, options.weld_tolerance, compiled=True)
     return clean_welded_stats(w.vertices, w.faces, lo, hi, options)
 
 
-def clean_welded_stats(v: np.ndarray, f: np.ndarray, lo: np.ndarray, hi: np.ndarray,
-                       options: CheckOptions, topology: bool | None = None
-                       ) -> dict[str, float] | None:
+def clean_welded_stats(
+    v: np.ndarray,
+    f: np.ndarray,
+    lo: np.ndarray,
+    hi: np.ndarray,
+    options: CheckOptions,
+    topology: bool | None = None,
+) -> dict[str, float] | None:
     """:func:`_clean_stats` of a mesh already welded (``lo``, ``hi``: its bounding
     box); ``topology``: what ``closed_clean_topology`` said of ``f``, if known."""
     from .kernels.faces import face_area_volume
@@ -498,14 +682,18 @@ def clean_welded_stats(v: np.ndarray, f: np.ndarray, lo: np.ndarray, hi: np.ndar
     vol, mag = face_area_volume(v, f, (lo + hi) * 0.5, area2)
     if not area2.min() > (2.0 * options.area_tolerance * diag * diag) ** 2 * (1.0 + 1e-6):
         return None
-    margin = options.volume_tolerance * diag ** 3 + 4.0 * (m + 3) * np.finfo(np.float64).eps * mag
+    margin = options.volume_tolerance * diag**3 + 4.0 * (m + 3) * np.finfo(np.float64).eps * mag
     if not abs(vol) > margin:
         return None
-    if (options.mesh_class == "object" and vol < 0) or (options.mesh_class == "room"
-                                                         and vol > 0):
+    if (options.mesh_class == "object" and vol < 0) or (options.mesh_class == "room" and vol > 0):
         return None
-    return {"welded_vertices": float(len(v)), "edges": float(3 * m // 2),
-            "boundary_edges": 0.0, "components": 1.0, "volume": float(vol)}
+    return {
+        "welded_vertices": float(len(v)),
+        "edges": float(3 * m // 2),
+        "boundary_edges": 0.0,
+        "components": 1.0,
+        "volume": float(vol),
+    }
 
 
 def bowtie_vertices(faces: np.ndarray, topo: EdgeTopology, n_vertices: int) -> np.ndarray:
@@ -559,8 +747,9 @@ def self_intersecting_faces(vertices: np.ndarray, faces: np.ndarray) -> np.ndarr
 
     ms = pymeshlab.MeshSet()
     lo, hi = vertices.min(axis=0), vertices.max(axis=0)
-    ms.add_mesh(pymeshlab.Mesh(vertex_matrix=vertices - (lo + hi) * 0.5,
-                               face_matrix=faces.astype(np.int32)))
+    ms.add_mesh(
+        pymeshlab.Mesh(vertex_matrix=vertices - (lo + hi) * 0.5, face_matrix=faces.astype(np.int32))
+    )
     ms.compute_selection_by_self_intersections_per_face()
     return np.flatnonzero(ms.current_mesh().face_selection_array())
 
@@ -584,7 +773,14 @@ def check_scene(scene, options: CheckOptions | None = None, *, file: str = "") -
     for i, mesh in enumerate(scene.meshes):
         nodes = scene.nodes_of(i)
         transform = nodes[0].transform if nodes else None
-        reports.append(check_mesh(mesh, options, transform=transform, file=file,
-                                  node=nodes[0].path if nodes else "",
-                                  nodes=tuple(n.path for n in nodes)))
+        reports.append(
+            check_mesh(
+                mesh,
+                options,
+                transform=transform,
+                file=file,
+                node=nodes[0].path if nodes else "",
+                nodes=tuple(n.path for n in nodes),
+            )
+        )
     return reports

@@ -44,8 +44,17 @@ import numpy as np
 
 from ..errors import InputError
 from .mesh import Mesh, edge_topology, require_valid, signed_volumes, weld
-from .spatial import (Points, Triangles, abs_max, centred, closest, ray_winding,
-                      self_intersections, unit_rows, winding)
+from .spatial import (
+    Points,
+    Triangles,
+    abs_max,
+    centred,
+    closest,
+    ray_winding,
+    self_intersections,
+    unit_rows,
+    winding,
+)
 from .topology import check_verdict, proved_clean
 
 log = logging.getLogger(__name__)
@@ -105,8 +114,7 @@ class Source:
     ``pieces``, see :meth:`set_pieces`).
     """
 
-    def __init__(self, points: np.ndarray, centre: np.ndarray, background: bool = False
-                 ) -> None:
+    def __init__(self, points: np.ndarray, centre: np.ndarray, background: bool = False) -> None:
         self.centre = centre
         self._p: np.ndarray | None = None
         self._tree: Points | None = None
@@ -132,8 +140,7 @@ class Source:
                 self._error = exc
                 started.set()
 
-        self._thread = threading.Thread(target=build, name="outlinebake-source-tree",
-                                        daemon=True)
+        self._thread = threading.Thread(target=build, name="outlinebake-source-tree", daemon=True)
         self._thread.start()
         self._started = started
 
@@ -158,7 +165,7 @@ class Source:
         return self._p
 
     @property
-    def tree(self) -> "Points":
+    def tree(self) -> Points:
         self._join()
         assert self._tree is not None
         return self._tree
@@ -169,7 +176,7 @@ class Source:
         self._make_pieces = make
 
     @property
-    def pieces(self) -> "Pieces":
+    def pieces(self) -> Pieces:
         """The :class:`Pieces` that ``pieces()`` built (after the tree, in its thread)."""
         self._join()
         if self._pieces is None and self._make_pieces is not None:
@@ -189,24 +196,44 @@ class Pieces:
     centre to its corners, or a weld cell's diagonal).
     """
 
-    def __init__(self, v: np.ndarray, f: np.ndarray, wf: np.ndarray, n_welded: int,
-                 inverse: np.ndarray, used_idx: np.ndarray, cell: float) -> None:
+    def __init__(
+        self,
+        v: np.ndarray,
+        f: np.ndarray,
+        wf: np.ndarray,
+        n_welded: int,
+        inverse: np.ndarray,
+        used_idx: np.ndarray,
+        cell: float,
+    ) -> None:
         from .kernels.topology import first_of_each, source_components
 
         roots = np.empty(n_welded, np.int64)
-        reach = source_components(np.ascontiguousarray(v, np.float64),
-                                  np.ascontiguousarray(f, np.int64),
-                                  np.ascontiguousarray(wf, np.int64), n_welded, roots)
+        reach = source_components(
+            np.ascontiguousarray(v, np.float64),
+            np.ascontiguousarray(f, np.int64),
+            np.ascontiguousarray(wf, np.int64),
+            n_welded,
+            roots,
+        )
         self.label = np.concatenate([roots[inverse[used_idx]], roots[wf[:, 0]]])
         first = np.empty(len(self.label), np.int64)
-        self.reps = first[:first_of_each(self.label, n_welded, first)].copy()
+        self.reps = first[: first_of_each(self.label, n_welded, first)].copy()
         self.margin = max(reach, math.sqrt(3.0) * cell)
 
 
-def prove(v: np.ndarray, f: np.ndarray, src: Source, pieces: Pieces,
-          options: ShellOptions, folds: bool, inward: bool, clearance: float,
-          topology: bool | None = None, tolerance: float = 0.0
-          ) -> tuple[Attempt | None, tuple]:
+def prove(
+    v: np.ndarray,
+    f: np.ndarray,
+    src: Source,
+    pieces: Pieces,
+    options: ShellOptions,
+    folds: bool,
+    inward: bool,
+    clearance: float,
+    topology: bool | None = None,
+    tolerance: float = 0.0,
+) -> tuple[Attempt | None, tuple]:
     """A simplified shell proved to clear every source point by ``min_clearance x
     extent`` without measuring each point: the exact smallest distance ``d`` from a
     point to the shell, then one winding number per piece of the source surface.
@@ -232,8 +259,9 @@ def prove(v: np.ndarray, f: np.ndarray, src: Source, pieces: Pieces,
     pre = (closed, codes, tris, hits)
     if folds or (hits is not None and len(hits)):
         return None, pre
-    d = closest(vc, f, src.p, bound="min", tris=tris, pts=src.tree, distance_only=True,
-                tolerance=tolerance)[0]
+    d = closest(
+        vc, f, src.p, bound="min", tris=tris, pts=src.tree, distance_only=True, tolerance=tolerance
+    )[0]
     low = float(d.min()) - tolerance  # no point is nearer than this
     scale = float(abs_max(vc) + abs_max(src.p)) + 1.0
     need = max(pieces.margin * (1.0 + 1e-9) + 1e-12 * scale, clearance)
@@ -243,13 +271,22 @@ def prove(v: np.ndarray, f: np.ndarray, src: Source, pieces: Pieces,
     if not np.all(wn >= inside_from(inward)):
         return None, pre
     hits = None if hits is None else np.zeros(0, np.int64)
-    return Attempt(v, f, 0.0, 0.0, d, True, (), hits, np.ones(len(f), bool), tris,
-                   measured_min=True), pre
+    return Attempt(
+        v, f, 0.0, 0.0, d, True, (), hits, np.ones(len(f), bool), tris, measured_min=True
+    ), pre
 
 
-def assess(v: np.ndarray, f: np.ndarray, src: Source, bound: np.ndarray | float,
-           options: ShellOptions, folded: np.ndarray | None = None,
-           folds: bool = False, inward: bool = False, pre: tuple | None = None) -> Attempt:
+def assess(
+    v: np.ndarray,
+    f: np.ndarray,
+    src: Source,
+    bound: np.ndarray | float,
+    options: ShellOptions,
+    folded: np.ndarray | None = None,
+    folds: bool = False,
+    inward: bool = False,
+    pre: tuple | None = None,
+) -> Attempt:
     """Closedness, self-overlaps and clearance (exact up to ``bound``) of one shell.
 
     ``folded``: faces known to be folded over (normal against their source
@@ -267,8 +304,7 @@ def assess(v: np.ndarray, f: np.ndarray, src: Source, bound: np.ndarray | float,
     if options.check_self_intersections:
         hits = self_intersections(tris, f) if hits is None else hits
         fold = np.zeros(0, np.int64) if folded is None else folded
-        boundary = boundary_faces(vc, f, hits, closed and not folds and len(fold) == 0,
-                                  inward)
+        boundary = boundary_faces(vc, f, hits, closed and not folds and len(fold) == 0, inward)
         overlap = np.union1d(np.union1d(hits, fold), np.flatnonzero(~boundary))
     else:
         boundary = np.ones(len(f), bool)
@@ -276,14 +312,19 @@ def assess(v: np.ndarray, f: np.ndarray, src: Source, bound: np.ndarray | float,
     every = bool(boundary.all())
     fb = f if every else f[boundary]
     tb = tris if every else Triangles(vc, fb)
-    d = closest(vc, fb, src.p, bound=np.broadcast_to(np.asarray(bound, np.float64),
-                                                     (len(src.p),)),
-                tris=tb, pts=src.tree, distance_only=True)[0]
+    d = closest(
+        vc,
+        fb,
+        src.p,
+        bound=np.broadcast_to(np.asarray(bound, np.float64), (len(src.p),)),
+        tris=tb,
+        pts=src.tree,
+        distance_only=True,
+    )[0]
     out = ~inside & ~np.isfinite(d)
     if out.any():  # how far outside: measured to the end
         d[out] = closest(vc, fb, src.p[out], tris=tb, distance_only=True)[0]
-    return Attempt(v, f, 0.0, 0.0, np.where(inside, d, -d), closed, codes, overlap, boundary,
-                   tb)
+    return Attempt(v, f, 0.0, 0.0, np.where(inside, d, -d), closed, codes, overlap, boundary, tb)
 
 
 def measure_min(att: Attempt, src: Source, tolerance: float = 0.0) -> np.ndarray:
@@ -294,8 +335,16 @@ def measure_min(att: Attempt, src: Source, tolerance: float = 0.0) -> np.ndarray
     if not np.all(c > 0):
         return c  # the outside points are exact already, and smallest
     vc = att.vertices - src.centre
-    d = closest(vc, att.faces[att.boundary], src.p, bound="min", tris=att.boundary_tris,
-                pts=src.tree, distance_only=True, tolerance=tolerance)[0]
+    d = closest(
+        vc,
+        att.faces[att.boundary],
+        src.p,
+        bound="min",
+        tris=att.boundary_tris,
+        pts=src.tree,
+        distance_only=True,
+        tolerance=tolerance,
+    )[0]
     return np.where(np.isfinite(d), d, c)
 
 
@@ -313,8 +362,14 @@ def inside_from(inward: bool) -> int:
 # --- the clearance of any shell ----------------------------------------------
 
 
-def measure_clearance(shell_vertices: np.ndarray, shell_faces: np.ndarray, points: np.ndarray,
-                      *, sign: str = "winding", inward: bool | None = None) -> np.ndarray:
+def measure_clearance(
+    shell_vertices: np.ndarray,
+    shell_faces: np.ndarray,
+    points: np.ndarray,
+    *,
+    sign: str = "winding",
+    inward: bool | None = None,
+) -> np.ndarray:
     """Signed clearance of ``points`` inside a shell: > 0 inside by that distance, < 0 outside.
 
     ``sign="winding"`` (the default): inside where the shell's winding number
@@ -357,13 +412,17 @@ def measure_clearance(shell_vertices: np.ndarray, shell_faces: np.ndarray, point
     tris = Triangles(vc, f)
     inside = winding(vc, f, pc, tris=tris) >= inside_from(inward)
     boundary = boundary_faces(vc, f, self_intersections(tris, f), inward=inward)
-    d = closest(vc, f[boundary], pc, tris=tris if boundary.all() else None,
-                distance_only=True)[0]
+    d = closest(vc, f[boundary], pc, tris=tris if boundary.all() else None, distance_only=True)[0]
     return np.where(inside, d, -d)
 
 
-def boundary_faces(v: np.ndarray, f: np.ndarray, self_hits: np.ndarray | None,
-                   simple: bool = False, inward: bool = False) -> np.ndarray:
+def boundary_faces(
+    v: np.ndarray,
+    f: np.ndarray,
+    self_hits: np.ndarray | None,
+    simple: bool = False,
+    inward: bool = False,
+) -> np.ndarray:
     """Faces that bound the inside (winding 0 in front, 1 behind), as a mask.
 
     For an inward shell (a room's) the inside is where the winding number is
@@ -402,8 +461,7 @@ def boundary_faces(v: np.ndarray, f: np.ndarray, self_hits: np.ndarray | None,
     keep[todo] = front[todo] == (-1 if inward else 0)
     if not keep.any():
         keep[:] = True  # nothing bounds an inside (an inverted shell): nearest sheet
-    log.debug("boundary faces: %d of %d (%d cross others)", int(keep.sum()), m,
-              len(self_hits))
+    log.debug("boundary faces: %d of %d (%d cross others)", int(keep.sum()), m, len(self_hits))
     return keep
 
 
@@ -421,15 +479,18 @@ def _pseudo_normals(v: np.ndarray, f: np.ndarray) -> np.ndarray:
     corners = []
     for p0, p1, p2 in ((a, b, c), (b, c, a), (c, a, b)):
         e1, e2 = p1 - p0, p2 - p0
-        corners.append(np.arctan2(np.linalg.norm(np.cross(e1, e2), axis=1),
-                                  np.einsum("ij,ij->i", e1, e2)))
+        corners.append(
+            np.arctan2(np.linalg.norm(np.cross(e1, e2), axis=1), np.einsum("ij,ij->i", e1, e2))
+        )
     angle = np.stack(corners, axis=1)  # (m, 3)
     vn = np.zeros_like(wv)
     for k in range(3):
-        np.add.at(vn, wf[:, k], n * angle[:, k:k + 1])
+        np.add.at(vn, wf[:, k], n * angle[:, k : k + 1])
     topo = edge_topology(wf, len(wv))
     en = np.zeros((len(topo), 3))
     np.add.at(en, topo.halfedge_edge, np.repeat(n, 3, axis=0))
     he = topo.halfedge_edge.reshape(-1, 3)
-    return np.stack([n, vn[wf[:, 0]], vn[wf[:, 1]], vn[wf[:, 2]],
-                     en[he[:, 0]], en[he[:, 1]], en[he[:, 2]]], axis=1)
+    return np.stack(
+        [n, vn[wf[:, 0]], vn[wf[:, 1]], vn[wf[:, 2]], en[he[:, 0]], en[he[:, 1]], en[he[:, 2]]],
+        axis=1,
+    )

@@ -27,6 +27,7 @@ from __future__ import annotations
 import dataclasses
 import enum
 from dataclasses import dataclass, field
+
 import numpy as np
 
 from ..errors import OutlinebakeError
@@ -111,8 +112,9 @@ def _source_clearance(outline: Mesh, source: Mesh, extent: float, need: float) -
     (x extent) for every point of it; ``-inf`` where it does not."""
     from .wrap import certify_clearance
 
-    ok, low = certify_clearance(outline.vertices, outline.faces, source.vertices,
-                                source.faces, need * extent)
+    ok, low = certify_clearance(
+        outline.vertices, outline.faces, source.vertices, source.faces, need * extent
+    )
     return low / extent if ok else float("-inf")
 
 
@@ -133,8 +135,7 @@ def _valid_part(mesh: Mesh) -> tuple[Mesh, int]:
     used = np.unique(f)
     remap = np.zeros(mesh.n_vertices, np.int64)
     remap[used] = np.arange(len(used))
-    return Mesh(mesh.name, np.asarray(mesh.vertices, np.float64)[used], remap[f]), \
-        int((~ok).sum())
+    return Mesh(mesh.name, np.asarray(mesh.vertices, np.float64)[used], remap[f]), int((~ok).sum())
 
 
 def why_not_proven(orep: OutlineResult) -> str:
@@ -148,10 +149,17 @@ def why_not_proven(orep: OutlineResult) -> str:
     return f"{n} {'point' if n == 1 else 'points'} inside no slab"
 
 
-def outline_ladder(mesh: Mesh, check: MeshReport, outline_options, concave_options,
-                   repair_options, wrap_options: WrapOptions | None = None, *,
-                   max_fill_area: float = 0.25,
-                   mesh_class: str | None = None) -> MeshOutcome:
+def outline_ladder(
+    mesh: Mesh,
+    check: MeshReport,
+    outline_options,
+    concave_options,
+    repair_options,
+    wrap_options: WrapOptions | None = None,
+    *,
+    max_fill_area: float = 0.25,
+    mesh_class: str | None = None,
+) -> MeshOutcome:
     """An outline for ``mesh`` by the first rung of the ladder that proves it.
 
     ``check``: the mesh's check report (its errors decide whether it is closed).
@@ -167,12 +175,20 @@ def outline_ladder(mesh: Mesh, check: MeshReport, outline_options, concave_optio
     warnings: list[str] = []
     mesh, dropped = _valid_part(mesh)
     if dropped:
-        warnings.append(f"mesh '{mesh.name}': {dropped:,} {'face' if dropped == 1 else 'faces'} "
-                        "with an index out of range or a non-finite vertex left out of the "
-                        "outline")
+        warnings.append(
+            f"mesh '{mesh.name}': {dropped:,} {'face' if dropped == 1 else 'faces'} "
+            "with an index out of range or a non-finite vertex left out of the "
+            "outline"
+        )
     if mesh.n_faces == 0:
-        return MeshOutcome(mesh.name, Rung.NONE, "no face with valid indices and finite "
-                           "vertices: no outline", None, None, warnings=warnings)
+        return MeshOutcome(
+            mesh.name,
+            Rung.NONE,
+            "no face with valid indices and finite vertices: no outline",
+            None,
+            None,
+            warnings=warnings,
+        )
     errors = _errors(check)
     split = concave_options.mode == "split"
     if not errors:
@@ -194,13 +210,16 @@ def outline_ladder(mesh: Mesh, check: MeshReport, outline_options, concave_optio
             least = fill_area_bound(mesh, outline_options.weld_tolerance) / area
             fixed = None
             if least > max_fill_area:
-                tried.append(f"not closed ({codes}); capping its borders would add at least "
-                             f"{100 * least:.3g}% to its area (limit "
-                             f"{100 * max_fill_area:.3g}%): an open sheet")
+                tried.append(
+                    f"not closed ({codes}); capping its borders would add at least "
+                    f"{100 * least:.3g}% to its area (limit "
+                    f"{100 * max_fill_area:.3g}%): an open sheet"
+                )
             else:
                 try:
-                    fixed, rrep = repair_mesh(mesh, dataclasses.replace(repair_options,
-                                                                        mesh_class=cls))
+                    fixed, rrep = repair_mesh(
+                        mesh, dataclasses.replace(repair_options, mesh_class=cls)
+                    )
                 except OutlinebakeError as exc:
                     tried.append(f"not closed ({codes}) and repair refused: {exc}")
             if fixed is not None:
@@ -209,35 +228,55 @@ def outline_ladder(mesh: Mesh, check: MeshReport, outline_options, concave_optio
                     tried.append(
                         f"not closed ({codes}); capping its borders would add "
                         f"{100 * added:.3g}% to its area (limit {100 * max_fill_area:.3g}%): "
-                        "an open sheet")
+                        "an open sheet"
+                    )
                 else:
                     # one shell: proven against the repaired surface, and certified
                     # against the source's own faces (which repair may have welded,
                     # collapsed or dropped), every point of them; slabs, whose bottoms
                     # lie just under the surface, could not be
-                    shell, orep = mesh_outline(fixed, outline_options, dataclasses.replace(
-                        concave_options, mode="ignore"))
-                    low = (_source_clearance(shell, mesh, orep.extent,
-                                             wrap_options.min_clearance)
-                           if orep.proven and orep.extent > 0 else float("nan"))
+                    shell, orep = mesh_outline(
+                        fixed, outline_options, dataclasses.replace(concave_options, mode="ignore")
+                    )
+                    low = (
+                        _source_clearance(shell, mesh, orep.extent, wrap_options.min_clearance)
+                        if orep.proven and orep.extent > 0
+                        else float("nan")
+                    )
                     if orep.proven and low >= wrap_options.min_clearance:
                         assert orep.min_clearance is not None  # a shell's
                         orep = orep.repaired(rrep, min(low, orep.min_clearance))
-                        return MeshOutcome(mesh.name, Rung.REPAIRED,
-                                           f"not closed ({codes}); {rrep.summary()}",
-                                           shell, orep)
+                        return MeshOutcome(
+                            mesh.name,
+                            Rung.REPAIRED,
+                            f"not closed ({codes}); {rrep.summary()}",
+                            shell,
+                            orep,
+                        )
                     if orep.proven:
-                        tried.append(f"repaired ({codes}), but the source's own faces are "
-                                     "not certified inside its shell")
+                        tried.append(
+                            f"repaired ({codes}), but the source's own faces are "
+                            "not certified inside its shell"
+                        )
                     else:
-                        tried.append(f"repaired ({codes}), but its {orep.kind} could not "
-                                     f"be proven ({why_not_proven(orep)})")
+                        tried.append(
+                            f"repaired ({codes}), but its {orep.kind} could not "
+                            f"be proven ({why_not_proven(orep)})"
+                        )
     extent = resolve_extent(mesh.vertices, outline_options.offset_options())
     if not extent > 0:
-        return MeshOutcome(mesh.name, Rung.NONE, "the mesh has no size (all its vertices "
-                           "in one point): no outline", None, None, warnings=warnings)
-    shell, wrep = wrap_outline(mesh, extent, wrap_options,
-                               weld_tolerance=outline_options.weld_tolerance)
+        return MeshOutcome(
+            mesh.name,
+            Rung.NONE,
+            "the mesh has no size (all its vertices in one point): no outline",
+            None,
+            None,
+            warnings=warnings,
+        )
+    shell, wrep = wrap_outline(
+        mesh, extent, wrap_options, weld_tolerance=outline_options.weld_tolerance
+    )
     warnings += [f"mesh '{mesh.name}': {m}" for m in wrep.messages]
-    return MeshOutcome(mesh.name, Rung.WRAP, "; ".join(tried), shell,
-                       OutlineResult.from_wrap(wrep), warnings)
+    return MeshOutcome(
+        mesh.name, Rung.WRAP, "; ".join(tried), shell, OutlineResult.from_wrap(wrep), warnings
+    )

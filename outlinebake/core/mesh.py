@@ -14,8 +14,9 @@ from __future__ import annotations
 
 import functools
 import logging
+from collections.abc import Mapping
 from dataclasses import dataclass, field
-from typing import Any, Mapping
+from typing import Any
 
 import numpy as np
 
@@ -80,8 +81,10 @@ class Mesh:
             a = np.asarray(value)
             a = a.reshape(-1, 1) if a.ndim == 1 else a
             if a.ndim != 2 or len(a) != len(v):
-                raise InputError(f"mesh {self.name!r}: attribute {key!r} must have one row per "
-                                 f"vertex ({len(v)}), got shape {a.shape}")
+                raise InputError(
+                    f"mesh {self.name!r}: attribute {key!r} must have one row per "
+                    f"vertex ({len(v)}), got shape {a.shape}"
+                )
             attrs[key] = _readonly(a)
         object.__setattr__(self, "attributes", attrs)
 
@@ -93,13 +96,18 @@ class Mesh:
     def n_faces(self) -> int:
         return int(self.faces.shape[0])
 
-    def replace(self, **changes: Any) -> "Mesh":
+    def replace(self, **changes: Any) -> Mesh:
         """A copy with some fields changed (the mesh itself is never modified).
 
         Per-vertex attributes are kept only while the vertex count stays the same.
         """
-        kw: dict[str, Any] = {"name": self.name, "vertices": self.vertices, "faces": self.faces,
-                              "metadata": self.metadata, "attributes": self.attributes}
+        kw: dict[str, Any] = {
+            "name": self.name,
+            "vertices": self.vertices,
+            "faces": self.faces,
+            "metadata": self.metadata,
+            "attributes": self.attributes,
+        }
         kw.update(changes)
         if "attributes" not in changes and len(kw["vertices"]) != self.n_vertices:
             kw["attributes"] = {}
@@ -133,11 +141,13 @@ def require_valid(mesh: Mesh, *, what: str = "mesh") -> None:
     if bad_v.size:
         raise InputError(
             f"{what} {mesh.name!r}: {bad_v.size} vertices have non-finite coordinates "
-            f"(first: vertex {int(bad_v[0])}); fix the source or run 'outlinebake check'")
+            f"(first: vertex {int(bad_v[0])}); fix the source or run 'outlinebake check'"
+        )
     if bad_f.size:
         raise InputError(
             f"{what} {mesh.name!r}: {bad_f.size} faces index past the {mesh.n_vertices} vertices "
-            f"(first: face {int(bad_f[0])})")
+            f"(first: face {int(bad_f[0])})"
+        )
 
 
 @dataclass(frozen=True, eq=False)
@@ -193,22 +203,31 @@ class Scene:
         object.__setattr__(self, "nodes", tuple(self.nodes))
         for node in self.nodes:
             if node.mesh is not None and not 0 <= node.mesh < len(self.meshes):
-                raise InputError(f"node {node.path!r} refers to mesh {node.mesh}, "
-                                 f"but the scene holds {len(self.meshes)}")
+                raise InputError(
+                    f"node {node.path!r} refers to mesh {node.mesh}, "
+                    f"but the scene holds {len(self.meshes)}"
+                )
 
     @classmethod
-    def single(cls, mesh: Mesh, source: str = "") -> "Scene":
+    def single(cls, mesh: Mesh, source: str = "") -> Scene:
         """A scene of one mesh at the origin."""
-        return cls(meshes=(mesh,), nodes=(Node("/" + (mesh.name or "mesh"), np.eye(4), 0),),
-                   source=source)
+        return cls(
+            meshes=(mesh,), nodes=(Node("/" + (mesh.name or "mesh"), np.eye(4), 0),), source=source
+        )
 
-    def replace_meshes(self, meshes) -> "Scene":
+    def replace_meshes(self, meshes) -> Scene:
         """The same nodes and facts with each mesh replaced (one new mesh per old one)."""
         meshes = tuple(meshes)
         if len(meshes) != len(self.meshes):
             raise InputError(f"replace_meshes: {len(meshes)} meshes for {len(self.meshes)}")
-        return Scene(meshes, self.nodes, source=self.source, up_axis=self.up_axis,
-                     meters_per_unit=self.meters_per_unit, metadata=self.metadata)
+        return Scene(
+            meshes,
+            self.nodes,
+            source=self.source,
+            up_axis=self.up_axis,
+            meters_per_unit=self.meters_per_unit,
+            metadata=self.metadata,
+        )
 
     def nodes_of(self, mesh_index: int) -> list[Node]:
         """The nodes that draw mesh ``mesh_index`` (in scene order)."""
@@ -286,8 +305,9 @@ class Welded:
     first: np.ndarray
 
 
-def weld(vertices: np.ndarray, faces: np.ndarray, tolerance: float = 1e-6, *,
-         compiled: bool = False) -> Welded:
+def weld(
+    vertices: np.ndarray, faces: np.ndarray, tolerance: float = 1e-6, *, compiled: bool = False
+) -> Welded:
     """Merge coincident positions: the one weld of outlinebake.
 
     Positions are snapped to a grid of cell ``tolerance * diagonal`` around the
@@ -314,8 +334,9 @@ def weld(vertices: np.ndarray, faces: np.ndarray, tolerance: float = 1e-6, *,
     return weld_with_bounds(vertices, faces, tolerance, compiled=compiled)[0]
 
 
-def weld_with_bounds(vertices: np.ndarray, faces: np.ndarray, tolerance: float = 1e-6, *,
-                     compiled: bool = False) -> tuple[Welded, np.ndarray, np.ndarray]:
+def weld_with_bounds(
+    vertices: np.ndarray, faces: np.ndarray, tolerance: float = 1e-6, *, compiled: bool = False
+) -> tuple[Welded, np.ndarray, np.ndarray]:
     """:func:`weld`, and the bounding box of the welded vertices (zeros where there
     are none)."""
     if compiled and 0 < len(vertices) < 2**31:
@@ -341,8 +362,9 @@ def _input_view(a: np.ndarray, dtype: Any = None) -> np.ndarray:
     return a
 
 
-def _weld_compiled(v: np.ndarray, f: np.ndarray, tolerance: float
-                   ) -> tuple[Welded, np.ndarray, np.ndarray] | None:
+def _weld_compiled(
+    v: np.ndarray, f: np.ndarray, tolerance: float
+) -> tuple[Welded, np.ndarray, np.ndarray] | None:
     """The weld by the kernels of :mod:`.kernels.weld`: the grid exactly as
     :func:`_weld_sorted` computes it (min and max are exact: the same box), the cells
     grouped by a hash table in order of first appearance. None where a cell index
@@ -358,13 +380,14 @@ def _weld_compiled(v: np.ndarray, f: np.ndarray, tolerance: float
     keys = np.empty((n, 3), np.int64)
     if not weld_keys(v, _input_view(centre), float(cell), keys):
         return None
-    size = 1 << max(int(2 * n - 1).bit_length(), 1)         # >= 2 n slots
+    size = 1 << max(int(2 * n - 1).bit_length(), 1)  # >= 2 n slots
     inverse, first = np.empty(n, np.int64), np.empty(n, np.int64)
-    groups = weld_groups(_input_view(keys), np.full(size, -1, np.int32), np.empty(n, np.int64),
-                         inverse, first)
+    groups = weld_groups(
+        _input_view(keys), np.full(size, -1, np.int32), np.empty(n, np.int64), inverse, first
+    )
     del keys
     f = _input_view(f, np.int64).reshape(-1, 3)
-    if groups == n:                    # nothing merged
+    if groups == n:  # nothing merged
         return Welded(v, f, inverse, first), lo, hi
     first = first[:groups].copy()
     wv, wf = np.empty((groups, 3)), np.empty(f.shape, np.int64)
@@ -445,8 +468,9 @@ def repeated_index(faces: np.ndarray) -> np.ndarray:
     return (f[:, 0] == f[:, 1]) | (f[:, 1] == f[:, 2]) | (f[:, 2] == f[:, 0])
 
 
-def remove_duplicate_faces(f: np.ndarray, n: int, *, cancel_opposite: bool
-                           ) -> tuple[np.ndarray, int, np.ndarray]:
+def remove_duplicate_faces(
+    f: np.ndarray, n: int, *, cancel_opposite: bool
+) -> tuple[np.ndarray, int, np.ndarray]:
     """Keep one face per vertex set, in the winding most copies have.
 
     Copies of a face are counted +1 (same winding as the first) or -1; with
@@ -468,7 +492,7 @@ def remove_duplicate_faces(f: np.ndarray, n: int, *, cancel_opposite: bool
     _, pick = np.unique(inv[idx], return_index=True)
     keep = np.zeros(len(f), bool)
     keep[idx[pick]] = True
-    cancelled = np.flatnonzero((want[inv] == 0))
+    cancelled = np.flatnonzero(want[inv] == 0)
     return f[keep], int(len(f) - keep.sum()), cancelled
 
 
@@ -570,8 +594,15 @@ def edge_topology(faces: np.ndarray, n_vertices: int) -> EdgeTopology:
     inverse[order] = np.cumsum(new) - 1
     sign = np.where(a < b, 1, -1)
     winding = np.bincount(inverse, weights=sign, minlength=len(start)).astype(np.int64)
-    return EdgeTopology(sk[start], int(n_vertices), counts.astype(np.int64), winding, inverse,
-                        order, start.astype(np.int64))
+    return EdgeTopology(
+        sk[start],
+        int(n_vertices),
+        counts.astype(np.int64),
+        winding,
+        inverse,
+        order,
+        start.astype(np.int64),
+    )
 
 
 def unique_rows(rows: np.ndarray, n: int) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
@@ -584,11 +615,13 @@ def unique_rows(rows: np.ndarray, n: int) -> tuple[np.ndarray, np.ndarray, np.nd
     r = np.asarray(rows, np.int64)
     if n < (1 << 21):
         key = (r[:, 0] << 42) | (r[:, 1] << 21) | r[:, 2]
-        _, first, inverse, counts = np.unique(key, return_index=True, return_inverse=True,
-                                              return_counts=True)
+        _, first, inverse, counts = np.unique(
+            key, return_index=True, return_inverse=True, return_counts=True
+        )
     else:
-        _, first, inverse, counts = np.unique(r, axis=0, return_index=True,
-                                              return_inverse=True, return_counts=True)
+        _, first, inverse, counts = np.unique(
+            r, axis=0, return_index=True, return_inverse=True, return_counts=True
+        )
     return first, inverse.reshape(-1), counts
 
 
@@ -610,8 +643,9 @@ def connected_components(faces: np.ndarray, n_vertices: int) -> tuple[int, np.nd
         return 0, np.zeros(0, np.int64)
     rows = np.concatenate([f[:, 0], f[:, 1]])
     cols = np.concatenate([f[:, 1], f[:, 2]])
-    graph = sp.coo_matrix((np.ones(len(rows), np.int8), (rows, cols)),
-                          shape=(n_vertices, n_vertices)).tocsr()
+    graph = sp.coo_matrix(
+        (np.ones(len(rows), np.int8), (rows, cols)), shape=(n_vertices, n_vertices)
+    ).tocsr()
     _, vlabels = cc(graph, directed=False)
     flabels = vlabels[f[:, 0]]
     uniq, first, inv = np.unique(flabels, return_index=True, return_inverse=True)
@@ -621,8 +655,9 @@ def connected_components(faces: np.ndarray, n_vertices: int) -> tuple[int, np.nd
     return len(uniq), rank[inv.reshape(-1)].astype(np.int64)
 
 
-def signed_volumes(vertices: np.ndarray, faces: np.ndarray, labels: np.ndarray,
-                   count: int) -> np.ndarray:
+def signed_volumes(
+    vertices: np.ndarray, faces: np.ndarray, labels: np.ndarray, count: int
+) -> np.ndarray:
     """Signed volume enclosed by each labelled group of faces (divergence theorem).
 
     Computed relative to the bounding-box centre in float64, so a mesh far from
@@ -633,8 +668,9 @@ def signed_volumes(vertices: np.ndarray, faces: np.ndarray, labels: np.ndarray,
     return volumes_from_cross(cross, v0, labels, count)
 
 
-def volumes_from_cross(cross: np.ndarray, v0: np.ndarray, labels: np.ndarray,
-                       count: int) -> np.ndarray:
+def volumes_from_cross(
+    cross: np.ndarray, v0: np.ndarray, labels: np.ndarray, count: int
+) -> np.ndarray:
     """:func:`signed_volumes` from the output of :func:`face_cross` (no second pass)."""
     per_face = np.einsum("ij,ij->i", v0, cross) / 6.0
     return np.bincount(labels, weights=per_face, minlength=count)

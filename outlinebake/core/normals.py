@@ -31,8 +31,16 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from .mesh import (Mesh, Welded, column_bounds, face_cross, repeated_index, require_valid, weld,
-                   weld_with_bounds)
+from .mesh import (
+    Mesh,
+    Welded,
+    column_bounds,
+    face_cross,
+    repeated_index,
+    require_valid,
+    weld,
+    weld_with_bounds,
+)
 from .options import option
 
 log = logging.getLogger(__name__)
@@ -49,6 +57,7 @@ def _kernels():
     global _KERNELS
     if _KERNELS is None:
         from .kernels import normals as kernels
+
         _KERNELS = kernels
     return _KERNELS
 
@@ -60,14 +69,15 @@ def _backend(backend: str | None) -> str:
         if _DEFAULT_BACKEND is None:
             try:
                 import numba  # noqa: F401
+
                 _DEFAULT_BACKEND = "numba"
             except ImportError:  # pragma: no cover - numba is a dependency
-                log.warning("numba is not installed: integrated normals use the slower "
-                            "NumPy code")
+                log.warning("numba is not installed: integrated normals use the slower NumPy code")
                 _DEFAULT_BACKEND = "numpy"
         return _DEFAULT_BACKEND
     if backend not in BACKENDS:
         from ..errors import InputError
+
         raise InputError(f"backend must be one of {', '.join(BACKENDS)}; got {backend!r}")
     return backend
 
@@ -77,6 +87,7 @@ def _ro(a: np.ndarray, dtype=None) -> np.ndarray:
     a = np.ascontiguousarray(a, dtype=dtype).view()
     a.flags.writeable = False
     return a
+
 
 #: a fixed direction with incommensurable components: ordering normals by their
 #: projection on it breaks the remaining ties for all but identical normals.
@@ -88,15 +99,23 @@ class NormalsOptions:
     """Options of `integrated_normals`."""
 
     weld_tolerance: float = option(
-        1e-6, "Positions closer than this are one vertex (seams get one normal); faces "
+        1e-6,
+        "Positions closer than this are one vertex (seams get one normal); faces "
         "thinner than this (slivers whose corners are collinear to within it) have no "
-        "reliable normal and are excluded like zero-area faces.", "bbox diagonal")
+        "reliable normal and are excluded like zero-area faces.",
+        "bbox diagonal",
+    )
     dedup_angle: float = option(
-        2.0, "Face normals at most this far apart count once at a vertex (Algorithm 2's "
-        "duplicates); flat regions and tessellation noise fall below it.", "degrees")
+        2.0,
+        "Face normals at most this far apart count once at a vertex (Algorithm 2's "
+        "duplicates); flat regions and tessellation noise fall below it.",
+        "degrees",
+    )
     area_tolerance: float = option(
-        1e-12, "Faces with less area than this have no normal and are excluded.",
-        "bbox diagonal squared")
+        1e-12,
+        "Faces with less area than this have no normal and are excluded.",
+        "bbox diagonal squared",
+    )
 
 
 @dataclass(frozen=True, eq=False)
@@ -157,13 +176,19 @@ def _scatter_sum(index: np.ndarray, values: np.ndarray, size: int) -> np.ndarray
     """Row sums of ``values`` grouped by ``index``; ``values`` is (m,) or (m, c)."""
     if values.ndim == 1:
         return np.bincount(index, weights=values, minlength=size)
-    return np.stack([np.bincount(index, weights=values[:, j], minlength=size)
-                     for j in range(values.shape[1])], axis=1)
+    return np.stack(
+        [np.bincount(index, weights=values[:, j], minlength=size) for j in range(values.shape[1])],
+        axis=1,
+    )
 
 
-def integrated_normals(vertices: np.ndarray, faces: np.ndarray,
-                       options: NormalsOptions | None = None, *,
-                       backend: str | None = None) -> IntegratedNormals:
+def integrated_normals(
+    vertices: np.ndarray,
+    faces: np.ndarray,
+    options: NormalsOptions | None = None,
+    *,
+    backend: str | None = None,
+) -> IntegratedNormals:
     """Deduplicated integrated normals of a triangle mesh.
 
     Parameters
@@ -201,15 +226,16 @@ def integrated_normals(vertices: np.ndarray, faces: np.ndarray,
     return _integrated_normals_numpy(vertices, faces, options)
 
 
-def _integrated_normals_numpy(vertices: np.ndarray, faces: np.ndarray,
-                              options: NormalsOptions) -> IntegratedNormals:
+def _integrated_normals_numpy(
+    vertices: np.ndarray, faces: np.ndarray, options: NormalsOptions
+) -> IntegratedNormals:
     """:func:`integrated_normals` with NumPy array operations (the reference)."""
     w = weld(vertices, faces, options.weld_tolerance)
     nw = len(w.vertices)
     f = w.faces
     fn, good, degenerate = _reliable_faces(w, options)
-    cv = f[good].reshape(-1)                     # vertex of each corner
-    cn = np.repeat(fn[good], 3, axis=0)          # normal of each corner
+    cv = f[good].reshape(-1)  # vertex of each corner
+    cn = np.repeat(fn[good], 3, axis=0)  # normal of each corner
     cos_dedup = math.cos(math.radians(options.dedup_angle))
     cos_half = math.cos(math.radians(options.dedup_angle) * 0.5)
 
@@ -245,16 +271,35 @@ def _integrated_normals_numpy(vertices: np.ndarray, faces: np.ndarray,
     if len(fallback):
         normals[fallback] = _fallback_normals(w.vertices, f[good], fallback)
         valid[fallback] = False
-    log.debug("integrated normals: %d vertices (%d welded), %d with several unique normals, "
-              "%d degenerate faces, %d fallbacks", len(vertices), nw, int(multi.sum()),
-              len(degenerate), len(fallback))
+    log.debug(
+        "integrated normals: %d vertices (%d welded), %d with several unique normals, "
+        "%d degenerate faces, %d fallbacks",
+        len(vertices),
+        nw,
+        int(multi.sum()),
+        len(degenerate),
+        len(fallback),
+    )
     inv = w.inverse
-    return IntegratedNormals(normals[inv], valid[inv], count[inv], w, normals, valid, count,
-                             gram, gram_vertices, total, degenerate, fallback)
+    return IntegratedNormals(
+        normals[inv],
+        valid[inv],
+        count[inv],
+        w,
+        normals,
+        valid,
+        count,
+        gram,
+        gram_vertices,
+        total,
+        degenerate,
+        fallback,
+    )
 
 
-def _reliable_faces(w: Welded, options: NormalsOptions
-                    ) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+def _reliable_faces(
+    w: Welded, options: NormalsOptions
+) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
     """Unit normals of the welded faces, the faces whose normal counts (``good``) and
     the others (``degenerate``: a repeated vertex, no area, or thinner than the weld)."""
     nw = len(w.vertices)
@@ -264,16 +309,36 @@ def _reliable_faces(w: Welded, options: NormalsOptions
     fn, length = _normalise(cross)
     repeated = repeated_index(f)
     v = w.vertices
-    longest = np.sqrt(np.max(np.stack([np.einsum("ij,ij->i", d, d) for d in (
-        v[f[:, 1]] - v[f[:, 0]], v[f[:, 2]] - v[f[:, 1]], v[f[:, 0]] - v[f[:, 2]])]), axis=0)) \
-        if len(f) else np.zeros(0)
-    bad = repeated | (0.5 * length <= options.area_tolerance * diag * diag) \
-        | (length <= options.weld_tolerance * diag * longest)  # thinner than the weld: a sliver
+    longest = (
+        np.sqrt(
+            np.max(
+                np.stack(
+                    [
+                        np.einsum("ij,ij->i", d, d)
+                        for d in (
+                            v[f[:, 1]] - v[f[:, 0]],
+                            v[f[:, 2]] - v[f[:, 1]],
+                            v[f[:, 0]] - v[f[:, 2]],
+                        )
+                    ]
+                ),
+                axis=0,
+            )
+        )
+        if len(f)
+        else np.zeros(0)
+    )
+    bad = (
+        repeated
+        | (0.5 * length <= options.area_tolerance * diag * diag)
+        | (length <= options.weld_tolerance * diag * longest)
+    )  # thinner than the weld: a sliver
     return fn, np.flatnonzero(~bad), np.flatnonzero(bad)
 
 
-def _leader_clusters(cv: np.ndarray, cn: np.ndarray, dots: np.ndarray, multi: np.ndarray,
-                     cos_dedup: float) -> tuple[np.ndarray, np.ndarray]:
+def _leader_clusters(
+    cv: np.ndarray, cn: np.ndarray, dots: np.ndarray, multi: np.ndarray, cos_dedup: float
+) -> tuple[np.ndarray, np.ndarray]:
     """Leader clustering of the corners (vertex ``cv``, normal ``cn``, ``dots`` with the
     vertex's mean) at the vertices ``multi``: the unique normal of each cluster and its
     vertex (see :func:`integrated_normals`)."""
@@ -288,8 +353,8 @@ def _leader_clusters(cv: np.ndarray, cn: np.ndarray, dots: np.ndarray, multi: np
         tv = v_sel[todo]
         first = np.ones(len(todo), bool)
         first[1:] = tv[1:] != tv[:-1]
-        leaders = todo[first]                         # first unassigned per vertex
-        group = np.cumsum(first) - 1                  # leader of each todo corner
+        leaders = todo[first]  # first unassigned per vertex
+        group = np.cumsum(first) - 1  # leader of each todo corner
         lead_n = n_sel[leaders][group]
         join = np.einsum("ij,ij->i", n_sel[todo], lead_n) >= cos_dedup
         join[first] = True
@@ -302,8 +367,9 @@ def _leader_clusters(cv: np.ndarray, cn: np.ndarray, dots: np.ndarray, multi: np
     return reps, rep_vertex
 
 
-def _integrated_normals_numba(vertices: np.ndarray, faces: np.ndarray,
-                              options: NormalsOptions) -> IntegratedNormals:
+def _integrated_normals_numba(
+    vertices: np.ndarray, faces: np.ndarray, options: NormalsOptions
+) -> IntegratedNormals:
     """:func:`integrated_normals` by the kernels of ``kernels/normals.py``: the same steps.
 
     The arrays are allocated here, by NumPy (see the ``kernels.normals`` docstring).
@@ -322,13 +388,38 @@ def _integrated_normals_numba(vertices: np.ndarray, faces: np.ndarray,
     count, total, start = np.empty(nw, np.int64), np.empty((nw, 3)), np.empty(nw, np.int64)
     degenerate = np.empty(m, np.int64)
     n_degenerate, n_multi, n_corners, _ = k.corner_means(
-        wv, wf, _ro(centre), area_limit, height_limit, cos_half, fn, acc, count, total, start, degenerate)
+        wv,
+        wf,
+        _ro(centre),
+        area_limit,
+        height_limit,
+        cos_half,
+        fn,
+        acc,
+        count,
+        total,
+        start,
+        degenerate,
+    )
     degenerate = degenerate[:n_degenerate].copy()
     if n_multi:
         gram, gram_vertices = np.empty((n_multi, 3, 3)), np.empty(n_multi, np.int64)
-        n_gram = k.cluster(wf, _ro(fn), _ro(degenerate), cos_dedup, cos_half, _ro(_KEY), acc,
-                           count, total, _ro(start), np.empty(nw, np.int64),
-                           np.empty((n_corners, 3)), gram, gram_vertices)
+        n_gram = k.cluster(
+            wf,
+            _ro(fn),
+            _ro(degenerate),
+            cos_dedup,
+            cos_half,
+            _ro(_KEY),
+            acc,
+            count,
+            total,
+            _ro(start),
+            np.empty(nw, np.int64),
+            np.empty((n_corners, 3)),
+            gram,
+            gram_vertices,
+        )
         gram, gram_vertices = gram[:n_gram].copy(), gram_vertices[:n_gram].copy()
     else:
         gram, gram_vertices = np.zeros((0, 3, 3)), np.zeros(0, np.int64)
@@ -336,18 +427,38 @@ def _integrated_normals_numba(vertices: np.ndarray, faces: np.ndarray,
 
     normals, valid, fallback = np.empty((nw, 3)), np.empty(nw, bool), np.empty(nw, np.int64)
     src_normals, src_valid, src_count = np.empty((n, 3)), np.empty(n, bool), np.empty(n, np.int64)
-    n_fallback = k.finish(_ro(total), _ro(count), inv, normals, valid, fallback, src_normals,
-                          src_valid, src_count)
+    n_fallback = k.finish(
+        _ro(total), _ro(count), inv, normals, valid, fallback, src_normals, src_valid, src_count
+    )
     fallback = fallback[:n_fallback].copy()
     if n_fallback:
         good = np.ones(m, bool)
         good[degenerate] = False
         normals[fallback] = _fallback_normals(w.vertices, w.faces[good], fallback)
         src_normals, src_valid = normals[w.inverse], valid[w.inverse]
-    log.debug("integrated normals: %d vertices (%d welded), %d with several unique normals, "
-              "%d degenerate faces, %d fallbacks", n, nw, n_multi, n_degenerate, n_fallback)
-    return IntegratedNormals(src_normals, src_valid, src_count, w, normals, valid, count, gram,
-                             gram_vertices, total, degenerate, fallback)
+    log.debug(
+        "integrated normals: %d vertices (%d welded), %d with several unique normals, "
+        "%d degenerate faces, %d fallbacks",
+        n,
+        nw,
+        n_multi,
+        n_degenerate,
+        n_fallback,
+    )
+    return IntegratedNormals(
+        src_normals,
+        src_valid,
+        src_count,
+        w,
+        normals,
+        valid,
+        count,
+        gram,
+        gram_vertices,
+        total,
+        degenerate,
+        fallback,
+    )
 
 
 def _fallback_normals(v: np.ndarray, faces: np.ndarray, which: np.ndarray) -> np.ndarray:
@@ -372,15 +483,21 @@ class OffsetOptions:
     """Options of `vertex_offsets` (how far and how the outline is extruded)."""
 
     extent: float | None = option(
-        None, "Outline distance in scene units; the occlusion radius of the AO it feeds. "
-        "When unset, extent-rel is used.", "scene units")
+        None,
+        "Outline distance in scene units; the occlusion radius of the AO it feeds. "
+        "When unset, extent-rel is used.",
+        "scene units",
+    )
     extent_rel: float = option(0.01, "Outline distance when extent is unset.", "bbox diagonal")
     offset: str = option(
-        "miter", "paper: along the unit integrated normal (corners end up extent/sqrt(3) "
-        "from the faces); miter: every face stays extent away.", choices=("miter", "paper"))
+        "miter",
+        "paper: along the unit integrated normal (corners end up extent/sqrt(3) "
+        "from the faces); miter: every face stays extent away.",
+        choices=("miter", "paper"),
+    )
     miter_limit: float = option(
-        4.0, "Longest miter offset; longer ones (near-opposite normals) are clamped.",
-        "extent")
+        4.0, "Longest miter offset; longer ones (near-opposite normals) are clamped.", "extent"
+    )
 
 
 @dataclass(frozen=True, eq=False)
@@ -421,12 +538,14 @@ def resolve_extent(vertices: np.ndarray, options: OffsetOptions) -> float:
         e = float(options.extent_rel) * diag
     if not math.isfinite(e) or e < 0:
         from ..errors import InputError
+
         raise InputError(f"extent must be a finite, non-negative distance; got {e}")
     return e
 
 
-def miter_directions(normals: IntegratedNormals, miter_limit: float, *,
-                     backend: str | None = None) -> tuple[np.ndarray, np.ndarray]:
+def miter_directions(
+    normals: IntegratedNormals, miter_limit: float, *, backend: str | None = None
+) -> tuple[np.ndarray, np.ndarray]:
     """Minimum-norm ``x`` with ``u_i . x = 1`` per welded vertex, and the clamped vertices.
 
     One unique normal: ``x = u``. Two: ``x = (u1 + u2) / (1 + u1 . u2)``.
@@ -438,10 +557,16 @@ def miter_directions(normals: IntegratedNormals, miter_limit: float, *,
         k = len(normals.welded_count)
         x, clamped = np.zeros((k, 3)), np.empty(k, np.int64)
         n_clamped = _kernels().miter(
-            _ro(normals.welded_count, np.int64), _ro(normals.total, np.float64),
+            _ro(normals.welded_count, np.int64),
+            _ro(normals.total, np.float64),
             _ro(normals.gram, np.float64).reshape(-1, 3, 3),
-            _ro(normals.gram_vertices, np.int64), _ro(normals.fallback, np.int64),
-            _ro(normals.welded_normals, np.float64), float(miter_limit), x, clamped)
+            _ro(normals.gram_vertices, np.int64),
+            _ro(normals.fallback, np.int64),
+            _ro(normals.welded_normals, np.float64),
+            float(miter_limit),
+            x,
+            clamped,
+        )
         return x, clamped[:n_clamped].copy()
     count = normals.welded_count
     total = normals.total
@@ -472,11 +597,15 @@ def miter_directions(normals: IntegratedNormals, miter_limit: float, *,
     return x, np.flatnonzero(over)
 
 
-def vertex_offsets(vertices: np.ndarray, faces: np.ndarray,
-                   options: OffsetOptions | None = None,
-                   normals_options: NormalsOptions | None = None,
-                   normals: IntegratedNormals | None = None, *,
-                   backend: str | None = None) -> Offsets:
+def vertex_offsets(
+    vertices: np.ndarray,
+    faces: np.ndarray,
+    options: OffsetOptions | None = None,
+    normals_options: NormalsOptions | None = None,
+    normals: IntegratedNormals | None = None,
+    *,
+    backend: str | None = None,
+) -> Offsets:
     """Per-vertex outline offsets (see the module docstring for ``paper`` and ``miter``).
 
     ``backend`` as for :func:`integrated_normals`.
@@ -484,6 +613,7 @@ def vertex_offsets(vertices: np.ndarray, faces: np.ndarray,
     options = options or OffsetOptions()
     if options.offset not in ("miter", "paper"):
         from ..errors import InputError
+
         raise InputError(f"offset must be 'miter' or 'paper'; got {options.offset!r}")
     backend = _backend(backend)
     normals = normals or integrated_normals(vertices, faces, normals_options, backend=backend)

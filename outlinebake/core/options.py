@@ -10,14 +10,16 @@ from __future__ import annotations
 import dataclasses
 import types
 import typing
+from collections.abc import Iterator
 from dataclasses import dataclass, field
-from typing import Any, Iterator
+from typing import Any
 
 from ..errors import ConfigError
 
 
-def option(default: Any, help: str, unit: str = "", choices: tuple[Any, ...] = (),
-           key: str = "") -> Any:
+def option(
+    default: Any, help: str, unit: str = "", choices: tuple[Any, ...] = (), key: str = ""
+) -> Any:
     """A dataclass field carrying its documentation.
 
     ``key``: the config key / CLI spelling when it is not the field's name with dashes
@@ -52,16 +54,24 @@ def describe(cls: type) -> Iterator[OptionInfo]:
             default = f.default_factory()
         else:
             raise TypeError(f"option {cls.__name__}.{f.name} has no default")
-        yield OptionInfo(f.name, f.metadata.get("key") or f.name.replace("_", "-"),
-                         hints[f.name], default, f.metadata["help"], f.metadata["unit"],
-                         f.metadata["choices"])
+        yield OptionInfo(
+            f.name,
+            f.metadata.get("key") or f.name.replace("_", "-"),
+            hints[f.name],
+            default,
+            f.metadata["help"],
+            f.metadata["unit"],
+            f.metadata["choices"],
+        )
 
 
 def option_values(options: Any) -> dict[str, Any]:
     """``dataclasses.asdict(options)`` keyed by each field's config key, written with
     underscores (``weld_tolerance``; ``concave`` for ``ConcaveOptions.mode``)."""
-    keys = {f.name: (f.metadata.get("key") or f.name).replace("-", "_")
-            for f in dataclasses.fields(options)}
+    keys = {
+        f.name: (f.metadata.get("key") or f.name).replace("-", "_")
+        for f in dataclasses.fields(options)
+    }
     return {keys[k]: v for k, v in dataclasses.asdict(options).items()}
 
 
@@ -84,10 +94,14 @@ def _coerce(info: OptionInfo, value: Any, where: str) -> Any:
     elif t is str:
         ok = isinstance(value, str)
     if not ok:
-        raise ConfigError(f"{where}: '{info.key}' must be {getattr(t, '__name__', t)}, got {value!r}")
+        raise ConfigError(
+            f"{where}: '{info.key}' must be {getattr(t, '__name__', t)}, got {value!r}"
+        )
     if info.choices and value not in info.choices:
-        raise ConfigError(f"{where}: '{info.key}' must be one of "
-                          f"{', '.join(map(str, info.choices))}; got {value!r}")
+        raise ConfigError(
+            f"{where}: '{info.key}' must be one of "
+            f"{', '.join(map(str, info.choices))}; got {value!r}"
+        )
     return value
 
 

@@ -27,8 +27,14 @@ import numpy as np
 
 from ..errors import ConfigError, InputError
 from .clearance import Attempt, Pieces, Source, assess, measure_min, prove
-from .mesh import (Mesh, bbox_diagonal, column_bounds, remove_duplicate_faces, repeated_index,
-                   require_valid)
+from .mesh import (
+    Mesh,
+    bbox_diagonal,
+    column_bounds,
+    remove_duplicate_faces,
+    repeated_index,
+    require_valid,
+)
 from .normals import NormalsOptions, OffsetOptions, resolve_extent, vertex_offsets
 from .options import option
 from .spatial import centred, closest
@@ -84,38 +90,59 @@ class OutlineOptions:
     offset: str = _same_as(OffsetOptions, "offset")
     miter_limit: float = _same_as(OffsetOptions, "miter_limit")
     simplify: float = option(
-        0.0, "Fraction of the shell's faces to remove with fast-simplification (0: none, "
-        "0.5: half); with max-error set, the largest fraction it searches.", "fraction")
+        0.0,
+        "Fraction of the shell's faces to remove with fast-simplification (0: none, "
+        "0.5: half); with max-error set, the largest fraction it searches.",
+        "fraction",
+    )
     max_error: float | None = option(
-        None, "Instead of a fixed ratio, remove as many faces as keeps the simplified shell "
+        None,
+        "Instead of a fixed ratio, remove as many faces as keeps the simplified shell "
         "within this distance of the unsimplified one (symmetric, over vertices and face "
-        "centres; found by bisection).", "bbox diagonal")
+        "centres; found by bisection).",
+        "bbox diagonal",
+    )
     min_clearance: float = option(
-        0.5, "A simplified shell must keep every source vertex and face centre inside by at "
+        0.5,
+        "A simplified shell must keep every source vertex and face centre inside by at "
         "least this (of the extent, or of the unsimplified shell's clearance there where "
         "that is under 0.8 extent); else it is rebuilt with a larger extent or less "
-        "simplification.", "extent")
+        "simplification.",
+        "extent",
+    )
     max_growth: float = option(
-        2.0, "Largest extent a simplified shell may grow to before its simplification is "
-        "backed off instead.", "extent")
+        2.0,
+        "Largest extent a simplified shell may grow to before its simplification is "
+        "backed off instead.",
+        "extent",
+    )
     max_attempts: int = option(
-        6, "Simplified shells built and measured at most (growing the extent and halving "
-        "the ratio); then the unsimplified shell is returned.", "count")
+        6,
+        "Simplified shells built and measured at most (growing the extent and halving "
+        "the ratio); then the unsimplified shell is returned.",
+        "count",
+    )
     clearance_tolerance: float = option(
-        0.01, "How far below the reported smallest clearance the true one may be: the "
+        0.01,
+        "How far below the reported smallest clearance the true one may be: the "
         "search for it stops once it is known this closely (0: exact, but on shells "
         "that clear everything by nearly the same distance, such as a simplified sphere, "
-        "it measures every point against its nearest faces).", "extent")
+        "it measures every point against its nearest faces).",
+        "extent",
+    )
     check_self_intersections: bool = option(
-        True, "Find shell faces that cross other shell faces or fold over (deep concavities, "
+        True,
+        "Find shell faces that cross other shell faces or fold over (deep concavities, "
         "slots narrower than twice the extent) and leave the sheets inside the shell out "
-        "of the clearance; off, the clearance is to the nearest sheet (a lower bound).")
+        "of the clearance; off, the clearance is to the nearest sheet (a lower bound).",
+    )
 
     def __post_init__(self) -> None:
         if not 0.0 <= self.simplify < 1.0:
             raise ConfigError(f"simplify must be in [0, 1); got {self.simplify!r}")
-        if self.max_error is not None and not (math.isfinite(self.max_error)
-                                               and self.max_error >= 0):
+        if self.max_error is not None and not (
+            math.isfinite(self.max_error) and self.max_error >= 0
+        ):
             raise ConfigError(f"max-error must be a non-negative distance; got {self.max_error!r}")
         if not (math.isfinite(self.min_clearance) and 0.0 <= self.min_clearance < 1.0):
             raise ConfigError(f"min-clearance must be in [0, 1); got {self.min_clearance!r}")
@@ -123,10 +150,10 @@ class OutlineOptions:
             raise ConfigError(f"max-growth must be at least 1; got {self.max_growth!r}")
         if self.max_attempts < 1:
             raise ConfigError(f"max-attempts must be at least 1; got {self.max_attempts!r}")
-        if not (math.isfinite(self.clearance_tolerance) and 0.0 <= self.clearance_tolerance
-                <= 0.1):
-            raise ConfigError("clearance-tolerance must be in [0, 0.1]; got "
-                              f"{self.clearance_tolerance!r}")
+        if not (math.isfinite(self.clearance_tolerance) and 0.0 <= self.clearance_tolerance <= 0.1):
+            raise ConfigError(
+                f"clearance-tolerance must be in [0, 0.1]; got {self.clearance_tolerance!r}"
+            )
 
     def normals_options(self) -> NormalsOptions:
         """The :class:`NormalsOptions` these options imply."""
@@ -134,9 +161,12 @@ class OutlineOptions:
 
     def offset_options(self, extent: float | None = None) -> OffsetOptions:
         """The :class:`OffsetOptions` these options imply (``extent`` overrides the field)."""
-        return OffsetOptions(extent=self.extent if extent is None else float(extent),
-                             extent_rel=self.extent_rel, offset=self.offset,
-                             miter_limit=self.miter_limit)
+        return OffsetOptions(
+            extent=self.extent if extent is None else float(extent),
+            extent_rel=self.extent_rel,
+            offset=self.offset,
+            miter_limit=self.miter_limit,
+        )
 
 
 @dataclass(frozen=True)
@@ -214,8 +244,8 @@ def outline_shell(mesh: Mesh, options: OutlineOptions | None = None) -> tuple[Me
     inside by at least ``required(p) = min_clearance x min(extent, c0(p) /
     0.8)``: ``min_clearance x extent`` wherever the unsimplified shell clears
     the point by 0.8 extent or more (those points are only measured that
-    far), and a share of ``c0(p)`` where it does not. A simplified shell that is not closed (where the
-    unsimplified one is) fails; one that cuts in is rebuilt from offsets
+    far), and a share of ``c0(p)`` where it does not. A simplified shell that is
+    not closed (where the unsimplified one is) fails; one that cuts in is rebuilt from offsets
     grown by ``(required - clearance) / slope`` at the worst point (``slope
     = c0 / extent`` there: clearance gained per unit of extent), while that
     shortfall shrinks and the extent stays within ``max_growth``; then the
@@ -260,8 +290,10 @@ class _ShellSearch:
         self.f_src = np.ascontiguousarray(mesh.faces, np.int64)
         self.e_req = resolve_extent(self.v_src, options.offset_options())
         if not self.e_req > 0:
-            raise InputError(f"mesh {mesh.name!r}: the outline extent is 0 (a point-sized "
-                             "mesh, or extent 0); give a positive extent")
+            raise InputError(
+                f"mesh {mesh.name!r}: the outline extent is 0 (a point-sized "
+                "mesh, or extent 0); give a positive extent"
+            )
         self.messages: list[str] = []
         self.attempts = 0
         self.simplify_requested = float(options.simplify)
@@ -296,21 +328,32 @@ class _ShellSearch:
         from .kernels.faces import face_area_volume
 
         mesh, options, v_src, f_src = self.mesh, self.options, self.v_src, self.f_src
-        first = vertex_offsets(v_src, f_src, options.offset_options(self.e_req),
-                               options.normals_options())
+        first = vertex_offsets(
+            v_src, f_src, options.offset_options(self.e_req), options.normals_options()
+        )
         self.offsets_cache: dict[float, Any] = {self.e_req: first}
         self.normals = normals = first.normals
         w = normals.welded
         wf = w.faces
         used_idx = self.used_idx
-        self.src.set_pieces(lambda: Pieces(v_src, f_src, wf, len(w.vertices), w.inverse,
-                                           used_idx,
-                                           options.weld_tolerance * bbox_diagonal(v_src)))
+        self.src.set_pieces(
+            lambda: Pieces(
+                v_src,
+                f_src,
+                wf,
+                len(w.vertices),
+                w.inverse,
+                used_idx,
+                options.weld_tolerance * bbox_diagonal(v_src),
+            )
+        )
         self.repeated = repeated = repeated_index(wf)
         keep = np.flatnonzero(~repeated)
         if len(keep) == 0:
-            raise InputError(f"mesh {mesh.name!r}: every face collapses to a point or a line "
-                             "when welded; there is no surface to outline")
+            raise InputError(
+                f"mesh {mesh.name!r}: every face collapses to a point or a line "
+                "when welded; there is no surface to outline"
+            )
         kept = wf if len(keep) == len(wf) else wf[keep]
         in_shell = np.zeros(len(w.vertices), bool)
         in_shell[kept.reshape(-1)] = True
@@ -327,8 +370,12 @@ class _ShellSearch:
         self.base_centre = sum(column_bounds(self.base)) * 0.5
         # a room (negative enclosed volume) gets an inward shell, judged as one
         # (mesh.signed_volumes, summed in face order in one compiled pass)
-        self.inward = bool(face_area_volume(self.base, self.shell_faces, self.base_centre,
-                                            np.empty(len(self.shell_faces)))[0] < 0)
+        self.inward = bool(
+            face_area_volume(
+                self.base, self.shell_faces, self.base_centre, np.empty(len(self.shell_faces))
+            )[0]
+            < 0
+        )
 
     def _reference_offsets(self) -> None:
         """The unsimplified shell's vertices, and its faces that turned over (the offsets
@@ -338,16 +385,22 @@ class _ShellSearch:
 
         self.full_v = self.build(self.e_req)
         turned = np.empty(len(self.shell_faces), bool)
-        folded_faces(self.base, self.base_centre, self.full_v,
-                     sum(column_bounds(self.full_v)) * 0.5, self.shell_faces, turned)
+        folded_faces(
+            self.base,
+            self.base_centre,
+            self.full_v,
+            sum(column_bounds(self.full_v)) * 0.5,
+            self.shell_faces,
+            turned,
+        )
         self.folded = np.flatnonzero(turned)
         self.folds = len(self.folded) > 0
 
     def offsets_at(self, e: float) -> Any:
         if e not in self.offsets_cache:
-            self.offsets_cache[e] = vertex_offsets(self.v_src, self.f_src,
-                                                   self.options.offset_options(e),
-                                                   normals=self.normals)
+            self.offsets_cache[e] = vertex_offsets(
+                self.v_src, self.f_src, self.options.offset_options(e), normals=self.normals
+            )
         return self.offsets_cache[e]
 
     def build(self, e: float) -> np.ndarray:
@@ -356,17 +409,31 @@ class _ShellSearch:
         idx = self.shell_vertices
         return self.base + (off if len(idx) == len(off) else off[idx])
 
-    def measure(self, vs: np.ndarray, fs: np.ndarray, e: float, ratio: float,
-                bound: np.ndarray | float, folded: np.ndarray | None = None,
-                pre: tuple | None = None) -> Attempt:
+    def measure(
+        self,
+        vs: np.ndarray,
+        fs: np.ndarray,
+        e: float,
+        ratio: float,
+        bound: np.ndarray | float,
+        folded: np.ndarray | None = None,
+        pre: tuple | None = None,
+    ) -> Attempt:
         """One shell built and measured in full (:func:`~.clearance.assess`)."""
         self.attempts += 1
-        att = assess(vs, fs, self.src, bound, self.options, folded, self.folds, self.inward,
-                     pre)
+        att = assess(vs, fs, self.src, bound, self.options, folded, self.folds, self.inward, pre)
         att.extent, att.ratio = e, ratio
-        log.debug("outline %s: attempt %d, extent %.6g, ratio %.3f: %d faces, closed %s, "
-                  "min clearance %.6g (bound-limited where inf)", self.mesh.name,
-                  self.attempts, e, ratio, len(fs), att.closed, att.min)
+        log.debug(
+            "outline %s: attempt %d, extent %.6g, ratio %.3f: %d faces, closed %s, "
+            "min clearance %.6g (bound-limited where inf)",
+            self.mesh.name,
+            self.attempts,
+            e,
+            ratio,
+            len(fs),
+            att.closed,
+            att.min,
+        )
         return att
 
     def reference(self) -> Attempt:
@@ -374,11 +441,13 @@ class _ShellSearch:
         requires of a simplified one (``required``, ``slope``)."""
         if self._reference is None:
             e_req = self.e_req
-            full = self._reference = self.measure(self.full_v, self.shell_faces, e_req, 0.0,
-                                                  _FULL_CLEARANCE * e_req, self.folded)
+            full = self._reference = self.measure(
+                self.full_v, self.shell_faces, e_req, 0.0, _FULL_CLEARANCE * e_req, self.folded
+            )
             c0 = full.clearance  # exact below 0.8 extent, inf above
             self.required = self.options.min_clearance * np.minimum(
-                e_req, np.maximum(c0, 0.0) / _FULL_CLEARANCE)
+                e_req, np.maximum(c0, 0.0) / _FULL_CLEARANCE
+            )
             self.slope = np.clip(c0 / e_req, 0.1, 1.0)
         return self._reference
 
@@ -390,20 +459,29 @@ class _ShellSearch:
         faces_before = self.faces_before
         if options.max_error is not None:
             self.src.wait_running()
-            ratio = _ratio_for_error(self.full_v, self.shell_faces, ratio or _MAX_REDUCTION,
-                                     options.max_error * bbox_diagonal(self.v_src))
-            self.messages.append(f"max-error {options.max_error:g} allows removing "
-                                 f"{ratio:.3f} of the faces")
+            ratio = _ratio_for_error(
+                self.full_v,
+                self.shell_faces,
+                ratio or _MAX_REDUCTION,
+                options.max_error * bbox_diagonal(self.v_src),
+            )
+            self.messages.append(
+                f"max-error {options.max_error:g} allows removing {ratio:.3f} of the faces"
+            )
         self.simplify_requested = ratio
         if not (ratio > 0 and _target_faces(faces_before, ratio) < faces_before):
             return None
         found = self._search(ratio)
         if found is None:
-            self.messages.append("no simplified shell enclosed the surface within "
-                                 "max-attempts; returning the unsimplified shell")
+            self.messages.append(
+                "no simplified shell enclosed the surface within "
+                "max-attempts; returning the unsimplified shell"
+            )
         elif found.extent > e_req:
-            self.messages.append(f"extent grown from {e_req:.6g} to {found.extent:.6g} so "
-                                 "that the simplified shell encloses the surface")
+            self.messages.append(
+                f"extent grown from {e_req:.6g} to {found.extent:.6g} so "
+                "that the simplified shell encloses the surface"
+            )
         return found
 
     def _search(self, ratio: float) -> Attempt | None:
@@ -420,8 +498,9 @@ class _ShellSearch:
                 return att
             if att is None or (not att.closed and self.reference().closed):
                 why = f"is not closed ({', '.join(att.codes)})" if att else "is empty"
-                self.messages.append(f"simplified shell (ratio {ratio:.3g}, extent {e:.4g}) "
-                                     f"{why}; halving the ratio")
+                self.messages.append(
+                    f"simplified shell (ratio {ratio:.3g}, extent {e:.4g}) {why}; halving the ratio"
+                )
                 ratio, e, last = ratio / 2, e_req, None
                 continue
             short = self.required - att.clearance
@@ -429,15 +508,20 @@ class _ShellSearch:
             if short[worst] <= 0:
                 return att
             grown = e + short[worst] / self.slope[worst] * _GROWTH_MARGIN
-            log.debug("outline %s: point %d short by %.3g (needs %.3g, has %.3g)",
-                      self.mesh.name, worst, short[worst], self.required[worst],
-                      att.clearance[worst])
-            if (last is not None and short[worst] >= last) or \
-                    grown > options.max_growth * e_req:
+            log.debug(
+                "outline %s: point %d short by %.3g (needs %.3g, has %.3g)",
+                self.mesh.name,
+                worst,
+                short[worst],
+                self.required[worst],
+                att.clearance[worst],
+            )
+            if (last is not None and short[worst] >= last) or grown > options.max_growth * e_req:
                 self.messages.append(
                     f"simplified shell (ratio {ratio:.3g}, extent {e:.4g}) clears a point by "
                     f"{att.clearance[worst] / e_req:.3g} x extent, "
-                    f"{self.required[worst] / e_req:.3g} needed; halving the ratio")
+                    f"{self.required[worst] / e_req:.3g} needed; halving the ratio"
+                )
                 ratio, e, last = ratio / 2, e_req, None
                 continue
             last = short[worst]
@@ -449,19 +533,36 @@ class _ShellSearch:
         or measured in full against the reference's requirements; None if empty."""
         options, e_req = self.options, self.e_req
         self.src.wait_running()
-        vs, fs, clean = simplify_shell(self.full_v if e == e_req else self.build(e),
-                                       self.shell_faces, ratio)
+        vs, fs, clean = simplify_shell(
+            self.full_v if e == e_req else self.build(e), self.shell_faces, ratio
+        )
         if not len(fs):
             return None
-        att, pre = prove(vs, fs, self.src, self.src.pieces, options, self.folds, self.inward,
-                         options.min_clearance * e_req, clean,
-                         options.clearance_tolerance * e_req)
+        att, pre = prove(
+            vs,
+            fs,
+            self.src,
+            self.src.pieces,
+            options,
+            self.folds,
+            self.inward,
+            options.min_clearance * e_req,
+            clean,
+            options.clearance_tolerance * e_req,
+        )
         if att is not None:
             self.attempts += 1
             att.extent, att.ratio = e, ratio
-            log.debug("outline %s: attempt %d, extent %.6g, ratio %.3f: %d faces, proved, "
-                      "min clearance %.6g", self.mesh.name, self.attempts, e, ratio, len(fs),
-                      att.min)
+            log.debug(
+                "outline %s: attempt %d, extent %.6g, ratio %.3f: %d faces, proved, "
+                "min clearance %.6g",
+                self.mesh.name,
+                self.attempts,
+                e,
+                ratio,
+                len(fs),
+                att.min,
+            )
             return att
         self.reference()
         return self.measure(vs, fs, e, ratio, self.required, pre=pre)
@@ -476,34 +577,53 @@ class _ShellSearch:
         i = int(np.argmin(c))
         c_min = float(c[i])
         if c_min <= 0:
-            self.messages.append(f"the shell does not enclose the surface (clearance "
-                                 f"{c_min / e_req:.3g} x extent): paper offsets at sharp "
-                                 "corners, thin parts, knife edges or open borders?")
+            self.messages.append(
+                f"the shell does not enclose the surface (clearance "
+                f"{c_min / e_req:.3g} x extent): paper offsets at sharp "
+                "corners, thin parts, knife edges or open borders?"
+            )
         elif c_min < options.min_clearance * e_req:
-            self.messages.append(f"the shell clears the surface by only {c_min / e_req:.3g} "
-                                 "x extent (sharp tips or concavities that vertex offsets "
-                                 "round off)")
+            self.messages.append(
+                f"the shell clears the surface by only {c_min / e_req:.3g} "
+                "x extent (sharp tips or concavities that vertex offsets "
+                "round off)"
+            )
         locs = self._self_hit_locations(result)
         faces_out = len(result.faces)
         report = OutlineReport(
-            name=mesh.name, extent=float(result.extent), extent_requested=float(e_req),
-            offset=options.offset, faces_in=mesh.n_faces, faces_before_simplify=self.faces_before,
-            faces_out=faces_out, vertices_out=len(result.vertices),
+            name=mesh.name,
+            extent=float(result.extent),
+            extent_requested=float(e_req),
+            offset=options.offset,
+            faces_in=mesh.n_faces,
+            faces_before_simplify=self.faces_before,
+            faces_out=faces_out,
+            vertices_out=len(result.vertices),
             simplify_requested=float(self.simplify_requested),
-            simplify_achieved=(float(1.0 - faces_out / self.faces_before) if result.ratio > 0
-                               else 0.0),
-            attempts=self.attempts, min_clearance=c_min / e_req, min_clearance_abs=c_min,
-            min_clearance_point=self._point(i), inside_all=bool(c_min > 0),
-            closed=result.closed, check_codes=result.codes,
+            simplify_achieved=(
+                float(1.0 - faces_out / self.faces_before) if result.ratio > 0 else 0.0
+            ),
+            attempts=self.attempts,
+            min_clearance=c_min / e_req,
+            min_clearance_abs=c_min,
+            min_clearance_point=self._point(i),
+            inside_all=bool(c_min > 0),
+            closed=result.closed,
+            check_codes=result.codes,
             self_intersections=None if result.self_hits is None else int(len(result.self_hits)),
             self_intersection_locations=locs,
             clamped_vertices=int(len(self.offsets_at(result.extent).clamped)),
             fallback_vertices=int(len(self.normals.fallback)),
             degenerate_faces=int(len(self.normals.degenerate_faces)),
-            dropped_faces=int(self.repeated.sum()), messages=tuple(self.messages))
-        out = Mesh(mesh.name, np.ascontiguousarray(result.vertices, np.float64),
-                   np.ascontiguousarray(result.faces, np.int64),
-                   metadata={"outline": {"extent": report.extent, "offset": options.offset}})
+            dropped_faces=int(self.repeated.sum()),
+            messages=tuple(self.messages),
+        )
+        out = Mesh(
+            mesh.name,
+            np.ascontiguousarray(result.vertices, np.float64),
+            np.ascontiguousarray(result.faces, np.int64),
+            metadata={"outline": {"extent": report.extent, "offset": options.offset}},
+        )
         return out, report
 
     def _point(self, i: int) -> dict:
@@ -521,9 +641,11 @@ class _ShellSearch:
         if hits is None or not len(hits):
             return ()
         centres = result.vertices[result.faces[hits[:_MAX_LOCATIONS]]].mean(axis=1)
-        self.messages.append(f"{len(hits)} shell faces cross other shell faces or lie folded "
-                             "inside the shell (concavities or slots deeper than the extent?); "
-                             "points inside both sheets count twice in the outline")
+        self.messages.append(
+            f"{len(hits)} shell faces cross other shell faces or lie folded "
+            "inside the shell (concavities or slots deeper than the extent?); "
+            "points inside both sheets count twice in the outline"
+        )
         return tuple(tuple(float(x) for x in p) for p in centres)
 
 
@@ -532,8 +654,9 @@ def _target_faces(n_faces: int, ratio: float) -> int:
     return int((1.0 - ratio) * n_faces)
 
 
-def simplify_shell(v: np.ndarray, f: np.ndarray, ratio: float
-                   ) -> tuple[np.ndarray, np.ndarray, bool]:
+def simplify_shell(
+    v: np.ndarray, f: np.ndarray, ratio: float
+) -> tuple[np.ndarray, np.ndarray, bool]:
     """fast-simplification around the bounding-box centre; unreferenced vertices dropped.
 
     The third value: the faces form one closed, consistently wound manifold
@@ -541,13 +664,14 @@ def simplify_shell(v: np.ndarray, f: np.ndarray, ratio: float
     """
     import fast_simplification
 
-
     lo, hi = column_bounds(v)
     centre = (lo + hi) * 0.5
     # fresh, writable, C-ordered copies: its bindings refuse read-only arrays
-    pts, tris = fast_simplification.simplify(np.ascontiguousarray(v - centre, np.float64),
-                                             np.array(f, np.int64, order="C"),
-                                             target_reduction=float(ratio))
+    pts, tris = fast_simplification.simplify(
+        np.ascontiguousarray(v - centre, np.float64),
+        np.array(f, np.int64, order="C"),
+        target_reduction=float(ratio),
+    )
     tris = np.asarray(tris, np.int64).reshape(-1, 3)
     pts = np.asarray(pts, np.float64)
     tris = np.ascontiguousarray(tris[~repeated_index(tris)])

@@ -92,25 +92,61 @@ class OutlineResult:
     def from_shell(cls, rep: OutlineReport, *, mode: str, mesh_class: str) -> OutlineResult:
         """A shell of :func:`~outlinebake.core.outline.outline_shell`, built under the
         concave ``mode``."""
-        return cls("shell", rep.name, mesh_class, rep.extent, rep.faces_in, rep.faces_out,
-                   rep.closed, rep.inside_all, rep.min_clearance, rep.simplify_achieved,
-                   rep.self_intersections, mode=mode, check_codes=tuple(rep.check_codes),
-                   shell=rep)
+        return cls(
+            "shell",
+            rep.name,
+            mesh_class,
+            rep.extent,
+            rep.faces_in,
+            rep.faces_out,
+            rep.closed,
+            rep.inside_all,
+            rep.min_clearance,
+            rep.simplify_achieved,
+            rep.self_intersections,
+            mode=mode,
+            check_codes=tuple(rep.check_codes),
+            shell=rep,
+        )
 
     @classmethod
     def from_slabs(cls, rep: ConcaveReport) -> OutlineResult:
         """Crease slabs of :func:`~outlinebake.core.regions.concave_outline`."""
-        return cls("slabs", rep.name, rep.mesh_class, rep.extent, rep.faces_in,
-                   rep.faces_out, rep.closed, rep.inside_all, None, 0.0, None,
-                   mode=rep.mode, uncovered=rep.uncovered,
-                   thinned_patches=rep.thinned_patches, slabs=rep)
+        return cls(
+            "slabs",
+            rep.name,
+            rep.mesh_class,
+            rep.extent,
+            rep.faces_in,
+            rep.faces_out,
+            rep.closed,
+            rep.inside_all,
+            None,
+            0.0,
+            None,
+            mode=rep.mode,
+            uncovered=rep.uncovered,
+            thinned_patches=rep.thinned_patches,
+            slabs=rep,
+        )
 
     @classmethod
     def from_wrap(cls, rep: WrapReport) -> OutlineResult:
         """A wrap of :func:`~outlinebake.core.wrap.wrap_outline` (class ``open``)."""
-        return cls("wrap", rep.name, "open", rep.extent, rep.faces_in, rep.faces_out,
-                   rep.closed, rep.inside_all, rep.min_clearance, rep.simplify_achieved,
-                   None, wrap=rep)
+        return cls(
+            "wrap",
+            rep.name,
+            "open",
+            rep.extent,
+            rep.faces_in,
+            rep.faces_out,
+            rep.closed,
+            rep.inside_all,
+            rep.min_clearance,
+            rep.simplify_achieved,
+            None,
+            wrap=rep,
+        )
 
     def repaired(self, repair: RepairReport, min_clearance: float) -> OutlineResult:
         """This outline, built from the repaired mesh ``repair`` made, with the
@@ -131,11 +167,16 @@ class OutlineResult:
             d.update(kind="shell", mode=self.mode, mesh_class=self.mesh_class)
         elif self.slabs is not None:
             d = self.slabs.to_dict()
-            d.update(kind="slabs", min_clearance=None, simplify_achieved=0.0,
-                     self_intersections=None)
+            d.update(
+                kind="slabs", min_clearance=None, simplify_achieved=0.0, self_intersections=None
+            )
         elif self.wrap is not None:
-            d = {**self.wrap.to_dict(), "kind": "wrap", "self_intersections": None,
-                 "mesh_class": "open"}
+            d = {
+                **self.wrap.to_dict(),
+                "kind": "wrap",
+                "self_intersections": None,
+                "mesh_class": "open",
+            }
         else:
             raise ValueError("an outline result has a shell, slabs or a wrap")
         d["min_clearance"] = self.min_clearance

@@ -30,13 +30,23 @@ from typing import Any
 
 import numpy as np
 
-from .mesh import (Mesh, Scene, connected_components, edge_topology, face_normals,
-                   column_bounds, repeated_index, signed_volumes, transform_points, weld)
+from ..errors import ConfigError, InputError
+from .mesh import (
+    Mesh,
+    Scene,
+    column_bounds,
+    connected_components,
+    edge_topology,
+    face_normals,
+    repeated_index,
+    signed_volumes,
+    transform_points,
+    weld,
+)
 from .normals import NormalsOptions, OffsetOptions, resolve_extent, vertex_offsets
 from .options import option
 from .outline_result import ConcaveReport, OutlineResult
 from .topology import edges_closed
-from ..errors import ConfigError, InputError
 
 CLASSES = ("object", "room", "open")
 
@@ -46,24 +56,35 @@ class ConcaveOptions:
     """How a mesh's own concave creases get outlines (``[tool.outlinebake.concave]``)."""
 
     mode: str = option(
-        "split", "split: a slab per patch between concave creases, so a mesh's own creases and "
+        "split",
+        "split: a slab per patch between concave creases, so a mesh's own creases and "
         "a room's corners count 2; ignore: the paper's single outline per mesh; bake: a "
         "single outline and the mesh's own AO ray-traced into the side-car.",
-        choices=("split", "ignore", "bake"), key="concave")
+        choices=("split", "ignore", "bake"),
+        key="concave",
+    )
     crease_angle: float = option(
-        30.0, "A concave edge whose faces' normals differ by more than this is a crease "
-        "between patches.", "degrees")
+        30.0,
+        "A concave edge whose faces' normals differ by more than this is a crease between patches.",
+        "degrees",
+    )
     min_patch_faces: int = option(
-        2, "Patches with fewer faces merge into the neighbour they share most crease edges "
-        "with.", "faces")
+        2,
+        "Patches with fewer faces merge into the neighbour they share most crease edges with.",
+        "faces",
+    )
     slab_epsilon: float = option(
-        0.05, "How far a slab's bottom lies behind its patch and its side walls past the "
-        "patch boundary (so that surfaces meeting it are strictly inside).", "extent")
+        0.05,
+        "How far a slab's bottom lies behind its patch and its side walls past the "
+        "patch boundary (so that surfaces meeting it are strictly inside).",
+        "extent",
+    )
 
     def __post_init__(self) -> None:
         if not (math.isfinite(self.crease_angle) and 0.0 < self.crease_angle < 180.0):
-            raise ConfigError(f"crease-angle must be in (0, 180) degrees; got "
-                              f"{self.crease_angle!r}")
+            raise ConfigError(
+                f"crease-angle must be in (0, 180) degrees; got {self.crease_angle!r}"
+            )
         if self.min_patch_faces < 1:
             raise ConfigError("min-patch-faces must be at least 1")
         if not (math.isfinite(self.slab_epsilon) and 0.0 < self.slab_epsilon < 1.0):
@@ -71,6 +92,7 @@ class ConcaveOptions:
 
 
 # ---------------------------------------------------------------------------- classification
+
 
 @dataclass(frozen=True)
 class Component:
@@ -86,8 +108,9 @@ class Component:
         return dataclasses.asdict(self)
 
 
-def classify_components(vertices: np.ndarray, faces: np.ndarray,
-                        weld_tolerance: float = 1e-6) -> tuple[np.ndarray, list[Component]]:
+def classify_components(
+    vertices: np.ndarray, faces: np.ndarray, weld_tolerance: float = 1e-6
+) -> tuple[np.ndarray, list[Component]]:
     """Label each face with its component and classify every component.
 
     Closed components are objects (positive signed volume: outward) or rooms
@@ -100,8 +123,7 @@ def classify_components(vertices: np.ndarray, faces: np.ndarray,
     return _classify_welded(w.vertices, w.faces)
 
 
-def _classify_welded(v: np.ndarray, f: np.ndarray, topo=None
-                     ) -> tuple[np.ndarray, list[Component]]:
+def _classify_welded(v: np.ndarray, f: np.ndarray, topo=None) -> tuple[np.ndarray, list[Component]]:
     """:func:`classify_components` of an already welded mesh (``topo``: its edges)."""
     n, labels = connected_components(f, len(v))
     topo = topo if topo is not None else edge_topology(f, len(v))
@@ -132,8 +154,10 @@ def mesh_class(components: list[Component]) -> str:
 
 # ---------------------------------------------------------------------------- patches
 
-def concave_edges(vertices: np.ndarray, faces: np.ndarray, crease_angle: float, *,
-                  topo=None) -> tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray, np.ndarray]:
+
+def concave_edges(
+    vertices: np.ndarray, faces: np.ndarray, crease_angle: float, *, topo=None
+) -> tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray, np.ndarray]:
     """Manifold edges of a welded mesh and how sharp each is.
 
     Returns ``(face_a, face_b, crease, sharp, angle)`` per interior edge: the
@@ -154,8 +178,9 @@ def concave_edges(vertices: np.ndarray, faces: np.ndarray, crease_angle: float, 
     far_b = f[fb, (h2 % 3 + 2) % 3]
     far_a = f[fa, (h1 % 3 + 2) % 3]
     # symmetric test: each face's far vertex in front of the other's plane
-    s = (np.einsum("ij,ij->i", n[fa], vc[far_b] - vc[edge_vertex])
-         + np.einsum("ij,ij->i", n[fb], vc[far_a] - vc[edge_vertex]))
+    s = np.einsum("ij,ij->i", n[fa], vc[far_b] - vc[edge_vertex]) + np.einsum(
+        "ij,ij->i", n[fb], vc[far_a] - vc[edge_vertex]
+    )
     cos = np.clip(np.einsum("ij,ij->i", n[fa], n[fb]), -1.0, 1.0)
     ok = (area[fa] > 0) & (area[fb] > 0) & (topo.winding[topo.halfedge_edge[h1]] == 0)
     sharp = ok & (cos < math.cos(math.radians(crease_angle)))
@@ -167,13 +192,15 @@ def _components(m: int, fa: np.ndarray, fb: np.ndarray, keep: np.ndarray) -> np.
     import scipy.sparse as sp
     from scipy.sparse.csgraph import connected_components as cc
 
-    g = sp.coo_matrix((np.ones(int(keep.sum()), np.int8), (fa[keep], fb[keep])),
-                      shape=(m, m)).tocsr()
+    g = sp.coo_matrix(
+        (np.ones(int(keep.sum()), np.int8), (fa[keep], fb[keep])), shape=(m, m)
+    ).tocsr()
     return _renumber(cc(g, directed=False)[1])
 
 
-def crease_patches(vertices: np.ndarray, faces: np.ndarray, crease_angle: float = 30.0,
-                   min_patch_faces: int = 2) -> tuple[int, np.ndarray, int]:
+def crease_patches(
+    vertices: np.ndarray, faces: np.ndarray, crease_angle: float = 30.0, min_patch_faces: int = 2
+) -> tuple[int, np.ndarray, int]:
     """Split a welded mesh into patches so that no concave crease lies inside a patch.
 
     First, faces connect through every manifold edge that is not a concave
@@ -236,8 +263,7 @@ def _constrained_merge(m, fa, fb, crease, sharp, angle) -> np.ndarray:
     return _renumber(roots[region])
 
 
-def _merge_small(labels: np.ndarray, ca: np.ndarray, cb: np.ndarray, min_faces: int
-                 ) -> np.ndarray:
+def _merge_small(labels: np.ndarray, ca: np.ndarray, cb: np.ndarray, min_faces: int) -> np.ndarray:
     for _ in range(64):  # merging can make a merged patch small again only finitely often
         sizes = np.bincount(labels)
         la, lb = labels[ca], labels[cb]
@@ -276,6 +302,7 @@ def _renumber(labels: np.ndarray) -> np.ndarray:
 
 
 # ---------------------------------------------------------------------------- slabs
+
 
 def _split_fans(faces: np.ndarray, n_vertices: int) -> tuple[np.ndarray, np.ndarray]:
     """Duplicate vertices where separate fans of faces meet (bow-ties), so that a
@@ -320,10 +347,15 @@ def _unit_rows(x: np.ndarray) -> np.ndarray:
     return out
 
 
-def patch_slab(vertices: np.ndarray, faces: np.ndarray, extent: float, epsilon: float,
-               offset: OffsetOptions | None = None,
-               normals_options: NormalsOptions | None = None,
-               across: np.ndarray | None = None) -> tuple[np.ndarray, np.ndarray, bool]:
+def patch_slab(
+    vertices: np.ndarray,
+    faces: np.ndarray,
+    extent: float,
+    epsilon: float,
+    offset: OffsetOptions | None = None,
+    normals_options: NormalsOptions | None = None,
+    across: np.ndarray | None = None,
+) -> tuple[np.ndarray, np.ndarray, bool]:
     """The closed slab of one patch (or its offset surface when it has no boundary).
 
     ``vertices`` and ``faces`` are the patch (any vertex numbering); ``extent``
@@ -348,9 +380,12 @@ def patch_slab(vertices: np.ndarray, faces: np.ndarray, extent: float, epsilon: 
         return top, lf.copy(), False
     # the bottom is the miter offset too (whatever the top's offset mode), so every
     # face's copy lies exactly epsilon behind its own plane
-    below = vertex_offsets(lv, lf, OffsetOptions(extent=float(epsilon), offset="miter",
-                                                 miter_limit=offset.miter_limit),
-                           normals=off.normals)
+    below = vertex_offsets(
+        lv,
+        lf,
+        OffsetOptions(extent=float(epsilon), offset="miter", miter_limit=offset.miter_limit),
+        normals=off.normals,
+    )
     bottom = lv - below.offsets
     he = np.flatnonzero(boundary)
     fi, k = he // 3, he % 3
@@ -377,15 +412,15 @@ def patch_slab(vertices: np.ndarray, faces: np.ndarray, extent: float, epsilon: 
     top = top + epsilon * push
     bottom = bottom + epsilon * push
     n = len(lv)
-    sides = np.concatenate([np.stack([a, a + n, b + n], axis=1),
-                            np.stack([a, b + n, b], axis=1)])
+    sides = np.concatenate([np.stack([a, a + n, b + n], axis=1), np.stack([a, b + n, b], axis=1)])
     v_out = np.concatenate([top, bottom])
     f_out = np.concatenate([lf, lf[:, ::-1] + n, sides])
     return v_out, f_out, True
 
 
-def concave_outline(mesh: Mesh, outline_options=None, options: ConcaveOptions | None = None,
-                    *, welded=None) -> tuple[Mesh, ConcaveReport]:
+def concave_outline(
+    mesh: Mesh, outline_options=None, options: ConcaveOptions | None = None, *, welded=None
+) -> tuple[Mesh, ConcaveReport]:
     """Slab outlines for ``mesh`` split at its concave creases (``concave="split"``).
 
     Every source vertex and face centre is checked to lie inside at least one
@@ -406,8 +441,9 @@ def concave_outline(mesh: Mesh, outline_options=None, options: ConcaveOptions | 
     keep = _slab_faces(v, f)
     extent = resolve_extent(mesh.vertices, outline_options.offset_options())
     _, comps = _classify_welded(v, f, topo)
-    n_patches, labels, n_crease = crease_patches(v, f[keep], options.crease_angle,
-                                                 options.min_patch_faces)
+    n_patches, labels, n_crease = crease_patches(
+        v, f[keep], options.crease_angle, options.min_patch_faces
+    )
     fk = f[keep]
     slabs = _PatchSlabs(v, fk, labels, n_patches, extent, options, outline_options)
     used = np.unique(fk)
@@ -419,9 +455,19 @@ def concave_outline(mesh: Mesh, outline_options=None, options: ConcaveOptions | 
     slabs.turn_right_way_out()
     ov, of = _concat(slabs.built)
     n_slabs = sum(b[2] for b in slabs.built)
-    report = ConcaveReport(mesh.name, "split", mesh_class(comps), float(extent),
-                           [c.to_dict() for c in comps], n_patches, n_crease, n_slabs,
-                           n_patches - n_slabs, mesh.n_faces, len(of))
+    report = ConcaveReport(
+        mesh.name,
+        "split",
+        mesh_class(comps),
+        float(extent),
+        [c.to_dict() for c in comps],
+        n_patches,
+        n_crease,
+        n_slabs,
+        n_patches - n_slabs,
+        mesh.n_faces,
+        len(of),
+    )
     report.thinned_patches = len(shrunk)
     if len(of):
         count = winding_numbers(ov, of, pts)
@@ -452,8 +498,16 @@ class _PatchSlabs:
     """The slab of every crease patch (:func:`patch_slab`), each at its own share of
     the extent (``scale``, halved where a slab folds)."""
 
-    def __init__(self, v: np.ndarray, fk: np.ndarray, labels: np.ndarray, n_patches: int,
-                 extent: float, options: ConcaveOptions, outline_options: Any) -> None:
+    def __init__(
+        self,
+        v: np.ndarray,
+        fk: np.ndarray,
+        labels: np.ndarray,
+        n_patches: int,
+        extent: float,
+        options: ConcaveOptions,
+        outline_options: Any,
+    ) -> None:
         self.v, self.fk, self.extent = v, fk, extent
         self.outline_options = outline_options
         self.eps = options.slab_epsilon * extent
@@ -464,11 +518,18 @@ class _PatchSlabs:
         self.built = [self.build(p) for p in range(n_patches)]
 
     def build(self, p: int) -> tuple[np.ndarray, np.ndarray, bool]:
-        rows = self.order[self.bounds[p]:self.bounds[p + 1]]
+        rows = self.order[self.bounds[p] : self.bounds[p + 1]]
         e = self.extent * self.scale[p]
         oo = self.outline_options
-        return patch_slab(self.v, self.fk[rows], e, min(self.eps, 0.5 * e),
-                          oo.offset_options(e), oo.normals_options(), across=self.across[rows])
+        return patch_slab(
+            self.v,
+            self.fk[rows],
+            e,
+            min(self.eps, 0.5 * e),
+            oo.offset_options(e),
+            oo.normals_options(),
+            across=self.across[rows],
+        )
 
     def thin_folded(self, pts: np.ndarray, owner: np.ndarray) -> set[int]:
         """A slab narrower than its extent can fold over (winding -1 inside the fold)
@@ -519,8 +580,9 @@ def _concat(built) -> tuple[np.ndarray, np.ndarray]:
     return np.concatenate(verts), np.concatenate(faces)
 
 
-def boundary_directions(v: np.ndarray, f: np.ndarray, labels: np.ndarray,
-                        crease_angle: float) -> np.ndarray:
+def boundary_directions(
+    v: np.ndarray, f: np.ndarray, labels: np.ndarray, crease_angle: float
+) -> np.ndarray:
     """Where each patch's side walls go past a boundary edge shared with another patch:
     (m, 3, 3), zero where the edge is no such boundary.
 
@@ -584,8 +646,9 @@ def boundary_directions(v: np.ndarray, f: np.ndarray, labels: np.ndarray,
     return out
 
 
-def mesh_outline(mesh: Mesh, outline_options=None,
-                 options: ConcaveOptions | None = None) -> tuple[Mesh, OutlineResult]:
+def mesh_outline(
+    mesh: Mesh, outline_options=None, options: ConcaveOptions | None = None
+) -> tuple[Mesh, OutlineResult]:
     """The outline of one mesh as the concave mode asks: ``(outline, result)``.
 
     ``ignore`` and ``bake``: :func:`~outlinebake.core.outline.outline_shell`.
@@ -633,14 +696,14 @@ def _closed_class(v: np.ndarray, f: np.ndarray, options: ConcaveOptions) -> str 
     lo, hi = column_bounds(v)
     centre = (lo + hi) * 0.5
     split = options.mode == "split"
-    if clean_scan(v, f, len(v), centre, math.cos(math.radians(options.crease_angle)),
-                  split) != 2:
+    if clean_scan(v, f, len(v), centre, math.cos(math.radians(options.crease_angle)), split) != 2:
         return None
     vol = face_area_volume(v, f, centre, np.empty(len(f)))[0]
     return "room" if vol < 0 else "object"
 
 
 # ---------------------------------------------------------------------------- coverage
+
 
 def winding_numbers(vertices: np.ndarray, faces: np.ndarray, points: np.ndarray) -> np.ndarray:
     """Winding number of a closed triangle mesh around each point (int64, exact sign

@@ -57,9 +57,19 @@ import numpy as np
 
 from ..errors import MissingDependencyError, RepairError
 from .check import CheckOptions, Severity, check_mesh
-from .mesh import (MESH_CLASSES, Mesh, bbox_diagonal, connected_components, edge_topology,
-                   face_normals, remove_duplicate_faces, repeated_index, require_valid,
-                   signed_volumes, weld)
+from .mesh import (
+    MESH_CLASSES,
+    Mesh,
+    bbox_diagonal,
+    connected_components,
+    edge_topology,
+    face_normals,
+    remove_duplicate_faces,
+    repeated_index,
+    require_valid,
+    signed_volumes,
+    weld,
+)
 from .options import option
 
 log = logging.getLogger(__name__)
@@ -72,19 +82,28 @@ class RepairOptions:
     """Options of `repair_mesh`."""
 
     weld_tolerance: float = option(
-        1e-6, "Positions closer than this are merged into one vertex.", "bbox diagonal")
+        1e-6, "Positions closer than this are merged into one vertex.", "bbox diagonal"
+    )
     fill_holes: bool = option(
-        True, "Close holes with new faces (objects and rooms; never for open meshes).")
+        True, "Close holes with new faces (objects and rooms; never for open meshes)."
+    )
     max_hole_edges: int = option(
-        1000, "Largest hole to fill, counted in its boundary edges.", "edges")
+        1000, "Largest hole to fill, counted in its boundary edges.", "edges"
+    )
     max_deviation: float = option(
-        0.01, "Refuse a repair that moves the surface further than this (symmetric "
+        0.01,
+        "Refuse a repair that moves the surface further than this (symmetric "
         "Hausdorff distance between input and result; hole fillings are limited by "
-        "max-hole-edges instead).", "bbox diagonal")
+        "max-hole-edges instead).",
+        "bbox diagonal",
+    )
     mesh_class: str = option(
-        "object", "What the mesh is (auto: a room if its largest closed part faces inward, "
+        "object",
+        "What the mesh is (auto: a room if its largest closed part faces inward, "
         "else an object): a closed object (outward), a closed room (inward) "
-        "or an open surface (may have borders).", choices=MESH_CLASSES)
+        "or an open surface (may have borders).",
+        choices=MESH_CLASSES,
+    )
 
 
 @dataclass(frozen=True)
@@ -142,38 +161,52 @@ class RepairReport:
     @property
     def changed(self) -> bool:
         """True when the repair changed anything at all."""
-        return bool(self.vertices_welded or self.unreferenced_vertices_removed
-                    or self.degenerate_faces_removed or self.degenerate_faces_flipped
-                    or self.duplicate_faces_removed or self.faces_flipped
-                    or self.parts_reoriented or self.holes_filled or self.faces_added
-                    or self.components_removed)
+        return bool(
+            self.vertices_welded
+            or self.unreferenced_vertices_removed
+            or self.degenerate_faces_removed
+            or self.degenerate_faces_flipped
+            or self.duplicate_faces_removed
+            or self.faces_flipped
+            or self.parts_reoriented
+            or self.holes_filled
+            or self.faces_added
+            or self.components_removed
+        )
 
     def summary(self) -> str:
         """One line: what changed and how far the surface moved."""
         parts = []
         for n, verb, noun, tail in [
-                (self.vertices_welded, "welded", "vertex", ""),
-                (self.unreferenced_vertices_removed, "removed", "unused vertex", ""),
-                (self.degenerate_faces_removed, "removed", "degenerate face", ""),
-                (self.degenerate_faces_flipped, "flipped away", "degenerate face", ""),
-                (self.duplicate_faces_removed, "removed", "duplicate face", ""),
-                (self.faces_flipped, "flipped", "face", " for consistent winding"),
-                (self.parts_reoriented, "reoriented", "part", ""),
-                (self.components_removed, "removed", "part", " without area")]:
+            (self.vertices_welded, "welded", "vertex", ""),
+            (self.unreferenced_vertices_removed, "removed", "unused vertex", ""),
+            (self.degenerate_faces_removed, "removed", "degenerate face", ""),
+            (self.degenerate_faces_flipped, "flipped away", "degenerate face", ""),
+            (self.duplicate_faces_removed, "removed", "duplicate face", ""),
+            (self.faces_flipped, "flipped", "face", " for consistent winding"),
+            (self.parts_reoriented, "reoriented", "part", ""),
+            (self.components_removed, "removed", "part", " without area"),
+        ]:
             if n:
                 plural = noun[:-2] + "ices" if noun.endswith("vertex") else noun + "s"
                 parts.append(f"{verb} {n:,} {noun if n == 1 else plural}{tail}")
         if self.holes_filled:
-            parts.append(f"filled {_plural(self.holes_filled, 'hole')} "
-                         f"(+{_plural(self.faces_added, 'face')})")
+            parts.append(
+                f"filled {_plural(self.holes_filled, 'hole')} "
+                f"(+{_plural(self.faces_added, 'face')})"
+            )
         if not parts:
             return f"already clean, nothing changed ({self.faces_after:,} faces)"
-        text = (", ".join(parts) + f"; {self.faces_before:,} -> {self.faces_after:,} faces, "
-                f"surface moved {self.hausdorff:.3g} ({100 * self.hausdorff_relative:.3g}% of "
-                "the bounding-box diagonal)")
+        text = (
+            ", ".join(parts) + f"; {self.faces_before:,} -> {self.faces_after:,} faces, "
+            f"surface moved {self.hausdorff:.3g} ({100 * self.hausdorff_relative:.3g}% of "
+            "the bounding-box diagonal)"
+        )
         if self.holes_filled:
-            text += (f", fillings reach {self.fill_distance:.3g} "
-                     f"({100 * self.fill_distance_relative:.3g}%) from the old surface")
+            text += (
+                f", fillings reach {self.fill_distance:.3g} "
+                f"({100 * self.fill_distance_relative:.3g}%) from the old surface"
+            )
         return text
 
     def to_dict(self) -> dict:
@@ -204,25 +237,34 @@ def repair_mesh(mesh: Mesh, options: RepairOptions | None = None) -> tuple[Mesh,
     """
     options = options or RepairOptions()
     if options.mesh_class not in MESH_CLASSES:
-        raise RepairError(f"mesh {mesh.name!r}: unknown mesh class {options.mesh_class!r}; "
-                          f"use one of {', '.join(MESH_CLASSES)}")
+        raise RepairError(
+            f"mesh {mesh.name!r}: unknown mesh class {options.mesh_class!r}; "
+            f"use one of {', '.join(MESH_CLASSES)}"
+        )
     require_valid(mesh, what="mesh")
     cls = options.mesh_class
     if cls == "auto":
         cls = _auto_class(mesh, options.weld_tolerance)
     if mesh.n_faces == 0:
-        report = RepairReport(mesh.name, cls, mesh.n_vertices, mesh.n_vertices, 0, 0,
-                              messages=("the mesh has no faces: nothing to repair",))
+        report = RepairReport(
+            mesh.name,
+            cls,
+            mesh.n_vertices,
+            mesh.n_vertices,
+            0,
+            0,
+            messages=("the mesh has no faces: nothing to repair",),
+        )
         return mesh, report
-    r = _Repair(mesh, options, cls)          # 2. weld
-    r.remove_bad_faces()                     # 3-5. repeated indices, duplicates, empty parts
-    r.fix_winding_and_slivers()              # 6-7. consistent winding, needles and caps
-    r.fill_holes()                           # 8. holes
-    r.orient_parts()                         # 9. orientation of closed parts
-    r.compact()                              # unreferenced vertices; 10. manifold3d
-    r.measure_deviation()                    # 11. deviation
-    out = r.keep_parts()                     # 12. parts
-    return out, r.checked_report(out)        # 13. the result must pass check
+    r = _Repair(mesh, options, cls)  # 2. weld
+    r.remove_bad_faces()  # 3-5. repeated indices, duplicates, empty parts
+    r.fix_winding_and_slivers()  # 6-7. consistent winding, needles and caps
+    r.fill_holes()  # 8. holes
+    r.orient_parts()  # 9. orientation of closed parts
+    r.compact()  # unreferenced vertices; 10. manifold3d
+    r.measure_deviation()  # 11. deviation
+    out = r.keep_parts()  # 12. parts
+    return out, r.checked_report(out)  # 13. the result must pass check
 
 
 class _Repair:
@@ -255,21 +297,27 @@ class _Repair:
         f_kept = f[~repeated]
         self.counts["degenerate_faces_removed"] = int(repeated.sum())
         f_kept, n_dup, cancelled_kept = remove_duplicate_faces(
-            f_kept, n, cancel_opposite=self.closed_class)
+            f_kept, n, cancel_opposite=self.closed_class
+        )
         self.counts["duplicate_faces_removed"] = n_dup
         cancelled = np.zeros(len(f), bool)
         cancelled[np.flatnonzero(~repeated)[cancelled_kept]] = True
         if cancelled.any():
-            self.messages.append(f"removed {_plural(int(cancelled.sum()) // 2, 'pair')} of "
-                                 "opposite faces (internal walls between touching parts)")
+            self.messages.append(
+                f"removed {_plural(int(cancelled.sum()) // 2, 'pair')} of "
+                "opposite faces (internal walls between touching parts)"
+            )
         # parts that have no area at all are removed on purpose (and reported)
         self.nothing = nothing = repeated | cancelled | (self.areas0 <= self.area_limit)
-        has_area = np.bincount(self.comp0, weights=(~nothing).astype(np.float64),
-                               minlength=self.n_comp_before)
+        has_area = np.bincount(
+            self.comp0, weights=(~nothing).astype(np.float64), minlength=self.n_comp_before
+        )
         self.comp_removed = int(np.count_nonzero(has_area == 0))
         if self.comp_removed:
-            self.messages.append(f"removed {_plural(self.comp_removed, 'part')} that had no "
-                                 "area (all faces degenerate or cancelled)")
+            self.messages.append(
+                f"removed {_plural(self.comp_removed, 'part')} that had no "
+                "area (all faces degenerate or cancelled)"
+            )
         # non-manifold edges cannot be repaired here
         _refuse_non_manifold(self.name, self.v, f_kept, n)
         self.f_kept = f_kept
@@ -281,15 +329,19 @@ class _Repair:
         self.counts["faces_flipped"] = n_flip
         collapse_len = 2.0 * self.options.weld_tolerance * self.diag
         self.f_kept, n_deg_removed, n_deg_flipped, n_deg_left = _fix_degenerate(
-            self.v, self.f_kept, self.area_limit, collapse_len)
+            self.v, self.f_kept, self.area_limit, collapse_len
+        )
         self.counts["degenerate_faces_removed"] += n_deg_removed
         self.counts["degenerate_faces_flipped"] = n_deg_flipped
         if n_deg_left:
-            self.messages.append(f"{_plural(n_deg_left, 'degenerate face')} could not be "
-                                 "flipped or collapsed")
+            self.messages.append(
+                f"{_plural(n_deg_left, 'degenerate face')} could not be flipped or collapsed"
+            )
         if len(self.f_kept) == 0:
-            raise RepairError(f"mesh {self.name!r}: nothing is left after removing degenerate "
-                              "and duplicate faces (every face has zero area)")
+            raise RepairError(
+                f"mesh {self.name!r}: nothing is left after removing degenerate "
+                "and duplicate faces (every face has zero area)"
+            )
 
     def fill_holes(self) -> None:
         """Holes filled (closed classes); any left, or a non-orientable surface, fail."""
@@ -309,17 +361,19 @@ class _Repair:
             sizes = np.sort(np.array([len(lp) for lp in loops_after]))[::-1]
             raise RepairError(_open_message(name, self.f_kept, n, sizes, options))
         if self.n_bad:
-            raise RepairError(f"mesh {name!r}: {self.n_bad:,} edges join faces whose winding "
-                              "cannot be made consistent: the surface is non-orientable (a "
-                              "Moebius strip or Klein bottle); fix it in the modelling tool")
+            raise RepairError(
+                f"mesh {name!r}: {self.n_bad:,} edges join faces whose winding "
+                "cannot be made consistent: the surface is non-orientable (a "
+                "Moebius strip or Klein bottle); fix it in the modelling tool"
+            )
 
     def orient_parts(self) -> None:
         """Closed parts turned to face out (in, for a room)."""
         self.counts["parts_reoriented"] = 0
         if self.closed_class:
             self.f_kept, self.counts["parts_reoriented"] = _orient_parts(
-                self.name, self.v, self.f_kept, self.n, room=(self.cls == "room"),
-                diag=self.diag)
+                self.name, self.v, self.f_kept, self.n, room=(self.cls == "room"), diag=self.diag
+            )
 
     def compact(self) -> None:
         """Unreferenced vertices dropped (order kept); then manifold3d's guarantee that
@@ -342,10 +396,14 @@ class _Repair:
         result; hole fillings are new surface, measured on their own. Sampling at half
         the limit decides within ~30 % of it (1-Lipschitz distance)."""
         mesh, options, diag = self.mesh, self.options, self.diag
-        dev, fill_dev = surface_deviation(mesh.vertices, mesh.faces[~self.nothing], self.v_out,
-                                          self.f_out,
-                                          step=max(options.max_deviation / 2, 1e-3) * diag,
-                                          new_b=self.is_fill)
+        dev, fill_dev = surface_deviation(
+            mesh.vertices,
+            mesh.faces[~self.nothing],
+            self.v_out,
+            self.f_out,
+            step=max(options.max_deviation / 2, 1e-3) * diag,
+            new_b=self.is_fill,
+        )
         self.dev, self.fill_dev = dev, fill_dev
         self.rel = dev / diag if diag > 0 else 0.0
         self.fill_rel = fill_dev / diag if diag > 0 else 0.0
@@ -355,7 +413,8 @@ class _Repair:
                 f"({self.rel:.4g} of the bounding-box diagonal), more than --max-deviation "
                 f"{options.max_deviation:g}; lower --weld-tolerance (now "
                 f"{options.weld_tolerance:g}) if welding merged vertices that should stay "
-                "apart, or raise --max-deviation to accept it")
+                "apart, or raise --max-deviation to accept it"
+            )
 
     def keep_parts(self) -> Mesh:
         """The repaired mesh, refused if it lost a part that had area."""
@@ -363,8 +422,10 @@ class _Repair:
         kept = self.n_comp_before - self.comp_removed
         if self.n_comp_after < kept:
             lost = kept - self.n_comp_after
-            raise RepairError(f"mesh {self.name!r}: the repair lost {lost:,} of "
-                              f"{self.n_comp_before:,} parts; refusing to drop parts silently")
+            raise RepairError(
+                f"mesh {self.name!r}: the repair lost {lost:,} of "
+                f"{self.n_comp_before:,} parts; refusing to drop parts silently"
+            )
         return self.mesh.replace(vertices=self.v_out, faces=self.f_out)
 
     def checked_report(self, out: Mesh) -> RepairReport:
@@ -373,11 +434,17 @@ class _Repair:
         rep = check_mesh(out, CheckOptions(mesh_class=cls, weld_tolerance=options.weld_tolerance))
         errors = [fd for fd in rep.findings if fd.severity is Severity.ERROR]
         if errors:
-            hints = {"OB003": "repair does not pull apart parts that touch at a single "
-                              "vertex: move them apart or join them in the modelling tool"}
-            raise RepairError(f"mesh {self.name!r}: the repaired mesh still fails check: "
-                              + "; ".join(f"{fd.code} {fd.message}" + (f" ({hints[fd.code]})"
-                                          if fd.code in hints else "") for fd in errors))
+            hints = {
+                "OB003": "repair does not pull apart parts that touch at a single "
+                "vertex: move them apart or join them in the modelling tool"
+            }
+            raise RepairError(
+                f"mesh {self.name!r}: the repaired mesh still fails check: "
+                + "; ".join(
+                    f"{fd.code} {fd.message}" + (f" ({hints[fd.code]})" if fd.code in hints else "")
+                    for fd in errors
+                )
+            )
         v_out, f_out = self.v_out, self.f_out
         volume = float(signed_volumes(v_out, f_out, np.zeros(len(f_out), np.int64), 1)[0])
         if self.closed_class:
@@ -385,23 +452,34 @@ class _Repair:
             self.genus = (2 * self.n_comp_after - euler) // 2
         mesh = self.mesh
         report = RepairReport(
-            name=self.name, mesh_class=cls,
-            vertices_before=mesh.n_vertices, vertices_after=len(v_out),
-            faces_before=mesh.n_faces, faces_after=len(f_out),
+            name=self.name,
+            mesh_class=cls,
+            vertices_before=mesh.n_vertices,
+            vertices_after=len(v_out),
+            faces_before=mesh.n_faces,
+            faces_after=len(f_out),
             vertices_welded=counts["vertices_welded"],
             unreferenced_vertices_removed=counts["unreferenced_vertices_removed"],
             degenerate_faces_removed=counts["degenerate_faces_removed"],
             degenerate_faces_flipped=counts["degenerate_faces_flipped"],
             duplicate_faces_removed=counts["duplicate_faces_removed"],
-            faces_flipped=counts["faces_flipped"], parts_reoriented=counts["parts_reoriented"],
-            holes_filled=counts["holes_filled"], faces_added=counts["faces_added"],
-            components_before=self.n_comp_before, components_after=self.n_comp_after,
+            faces_flipped=counts["faces_flipped"],
+            parts_reoriented=counts["parts_reoriented"],
+            holes_filled=counts["holes_filled"],
+            faces_added=counts["faces_added"],
+            components_before=self.n_comp_before,
+            components_after=self.n_comp_after,
             components_removed=self.comp_removed,
-            hausdorff=float(self.dev), hausdorff_relative=float(self.rel),
-            fill_distance=float(self.fill_dev), fill_distance_relative=float(self.fill_rel),
-            volume=volume, genus=self.genus,
+            hausdorff=float(self.dev),
+            hausdorff_relative=float(self.rel),
+            fill_distance=float(self.fill_dev),
+            fill_distance_relative=float(self.fill_rel),
+            volume=volume,
+            genus=self.genus,
             manifold_accepted=self.manifold_accepted,
-            remaining=tuple(fd.code for fd in rep.findings), messages=tuple(self.messages))
+            remaining=tuple(fd.code for fd in rep.findings),
+            messages=tuple(self.messages),
+        )
         log.debug("repaired %s: %s", self.name, counts)
         return report
 
@@ -422,7 +500,8 @@ def _refuse_non_manifold(name: str, v: np.ndarray, f: np.ndarray, n: int) -> Non
         raise RepairError(
             f"mesh {name!r}: {_plural(bad.size, 'edge')} shared by 3 or more faces (OB002, first "
             f"near {p[0]:.6g}, {p[1]:.6g}, {p[2]:.6g}); repair does not cut non-manifold edges "
-            "apart: separate the parts in the modelling tool")
+            "apart: separate the parts in the modelling tool"
+        )
 
 
 def _face_adjacency(f: np.ndarray, n: int):
@@ -493,8 +572,9 @@ def _consistent_winding(f: np.ndarray, n: int) -> tuple[np.ndarray, int, int]:
     return out, int(flip.sum()), int(still.sum())
 
 
-def _fix_degenerate(v: np.ndarray, f: np.ndarray, area_limit: float, collapse_len: float,
-                    max_passes: int = 16) -> tuple[np.ndarray, int, int, int]:
+def _fix_degenerate(
+    v: np.ndarray, f: np.ndarray, area_limit: float, collapse_len: float, max_passes: int = 16
+) -> tuple[np.ndarray, int, int, int]:
     """Collapse needles and flip caps away (in passes); returns faces, removed, flipped, left."""
     removed = flipped = 0
     f = f.copy()
@@ -644,11 +724,19 @@ def _split_at_repeats(edges: list[tuple[int, int, int]]) -> list[_Loop]:
             del stack[j:]
             for a, _, _ in loop:
                 del where[a]
-            out.append(_Loop(np.array([a for a, _, _ in loop], np.int64),
-                             np.array([c for _, _, c in loop], np.int64)))
+            out.append(
+                _Loop(
+                    np.array([a for a, _, _ in loop], np.int64),
+                    np.array([c for _, _, c in loop], np.int64),
+                )
+            )
     if stack:  # an open walk (only on a non-manifold rim): keep what there is
-        out.append(_Loop(np.array([a for a, _, _ in stack], np.int64),
-                         np.array([c for _, _, c in stack], np.int64)))
+        out.append(
+            _Loop(
+                np.array([a for a, _, _ in stack], np.int64),
+                np.array([c for _, _, c in stack], np.int64),
+            )
+        )
     return out
 
 
@@ -656,8 +744,7 @@ def _split_at_repeats(edges: list[tuple[int, int, int]]) -> list[_Loop]:
 _OPTIMAL_HOLE_EDGES = 300
 
 
-def _fill_holes(v: np.ndarray, f: np.ndarray, loops: list[_Loop], max_edges: int
-                ) -> np.ndarray:
+def _fill_holes(v: np.ndarray, f: np.ndarray, loops: list[_Loop], max_edges: int) -> np.ndarray:
     """Faces with every hole of at most ``max_edges`` edges closed flat.
 
     Holes are left open where closing them would repeat an existing edge or
@@ -694,9 +781,9 @@ def _fill_holes(v: np.ndarray, f: np.ndarray, loops: list[_Loop], max_edges: int
     return np.concatenate([f, np.array(new, np.int64)])
 
 
-def _triangulate_optimal(v: np.ndarray, loop: _Loop, rim_normals: np.ndarray,
-                         adj: dict[int, set[int]], tris: set
-                         ) -> list[tuple[int, int, int]] | None:
+def _triangulate_optimal(
+    v: np.ndarray, loop: _Loop, rim_normals: np.ndarray, adj: dict[int, set[int]], tris: set
+) -> list[tuple[int, int, int]] | None:
     """The triangulation of one hole with the least weight (dynamic programming).
 
     Weight of a triangle: its area, plus 1 % of its squared edge lengths (among
@@ -735,13 +822,14 @@ def _triangulate_optimal(v: np.ndarray, loop: _Loop, rim_normals: np.ndarray,
         pi = np.broadcast_to(pi, pm.shape)
         cr = np.cross(pm - pi, pj - pi)
         area = 0.5 * np.sqrt(np.einsum("...c,...c->...", cr, cr))
-        sq = (np.einsum("...c,...c->...", pm - pi, pm - pi)
-              + np.einsum("...c,...c->...", pj - pm, pj - pm)
-              + np.einsum("...c,...c->...", pi - pj, pi - pj))
+        sq = (
+            np.einsum("...c,...c->...", pm - pi, pm - pi)
+            + np.einsum("...c,...c->...", pj - pm, pj - pm)
+            + np.einsum("...c,...c->...", pi - pj, pi - pj)
+        )
         cost = area + 0.01 * sq + np.where(area < 1e-9, flat, 0.0)
         # folds: the triangle against the face across each rim edge it contains
-        nrm = np.divide(cr, 2 * area[..., None], out=np.zeros_like(cr),
-                        where=area[..., None] > 0)
+        nrm = np.divide(cr, 2 * area[..., None], out=np.zeros_like(cr), where=area[..., None] > 0)
         on_rim = [(m == i + 1, rim_normals[i[:, 0]][:, None, :])]
         on_rim.append((j == m + 1, rim_normals[np.minimum(m, k - 1)]))
         if d == k - 1:
@@ -771,8 +859,9 @@ def _triangulate_optimal(v: np.ndarray, loop: _Loop, rim_normals: np.ndarray,
     return out
 
 
-def _clip_ears(v: np.ndarray, loop: np.ndarray, adj: dict[int, set[int]], tris: set
-               ) -> list[tuple[int, int, int]] | None:
+def _clip_ears(
+    v: np.ndarray, loop: np.ndarray, adj: dict[int, set[int]], tris: set
+) -> list[tuple[int, int, int]] | None:
     """Triangulate one (large) hole: repeatedly cut off the ear with the smallest angle.
 
     Angles are measured around the hole's Newell normal; an ear whose new edge
@@ -799,8 +888,11 @@ def _clip_ears(v: np.ndarray, loop: np.ndarray, adj: dict[int, set[int]], tris: 
         (ax, ay, az), (bx, by, bz), (cx, cy, cz) = pts[prv[i]], pts[i], pts[nxt[i]]
         e1x, e1y, e1z = bx - ax, by - ay, bz - az
         e2x, e2y, e2z = cx - bx, cy - by, cz - bz
-        crs = ((e1y * e2z - e1z * e2y) * nx + (e1z * e2x - e1x * e2z) * ny
-               + (e1x * e2y - e1y * e2x) * nz)
+        crs = (
+            (e1y * e2z - e1z * e2y) * nx
+            + (e1z * e2x - e1x * e2z) * ny
+            + (e1x * e2y - e1y * e2x) * nz
+        )
         return math.pi - math.atan2(crs, e1x * e2x + e1y * e2y + e1z * e2z)
 
     heap = [(angle(i), i, 0) for i in range(k)]
@@ -815,8 +907,7 @@ def _clip_ears(v: np.ndarray, loop: np.ndarray, adj: dict[int, set[int]], tris: 
             continue
         p, q = prv[i], nxt[i]
         a, b, c = ids[p], ids[i], ids[q]
-        if a == c or c in adj.get(a, ()) or len({a, b, c}) < 3 \
-                or tuple(sorted((a, b, c))) in tris:
+        if a == c or c in adj.get(a, ()) or len({a, b, c}) < 3 or tuple(sorted((a, b, c))) in tris:
             continue  # blocked until a neighbour changes (which pushes it again)
         out.append((a, b, c))
         adj.setdefault(a, set()).add(c)
@@ -835,17 +926,22 @@ def _clip_ears(v: np.ndarray, loop: np.ndarray, adj: dict[int, set[int]], tris: 
     return out
 
 
-def _open_message(name: str, f: np.ndarray, n: int, loops: np.ndarray,
-                  options: RepairOptions) -> str:
+def _open_message(
+    name: str, f: np.ndarray, n: int, loops: np.ndarray, options: RepairOptions
+) -> str:
     total = int(loops.sum())
     if not options.fill_holes:
         why = "hole filling is off (--no-fill-holes)"
     else:
-        why = (f"the largest has {int(loops[0]):,} edges (--max-hole-edges "
-               f"{options.max_hole_edges:,})" if loops[0] > options.max_hole_edges
-               else "closing them would repeat an existing edge or face")
-    msg = (f"mesh {name!r}: {_plural(total, 'boundary edge')} remain open in "
-           f"{_plural(len(loops), 'hole')}; {why}")
+        why = (
+            f"the largest has {int(loops[0]):,} edges (--max-hole-edges {options.max_hole_edges:,})"
+            if loops[0] > options.max_hole_edges
+            else "closing them would repeat an existing edge or face"
+        )
+    msg = (
+        f"mesh {name!r}: {_plural(total, 'boundary edge')} remain open in "
+        f"{_plural(len(loops), 'hole')}; {why}"
+    )
     fa, fb, _, topo = _face_adjacency(f, n)
     ncomp, lab = _edge_components(len(f), fa, fb)
     edge_face = np.empty(len(topo.edges), np.int64)
@@ -854,8 +950,10 @@ def _open_message(name: str, f: np.ndarray, n: int, loops: np.ndarray,
     sheets = np.bincount(lab, minlength=ncomp)[open_parts]
     msg += f"; {len(open_parts):,} of {_plural(ncomp, 'part')} still open"
     if np.all(sheets <= 2):
-        msg += (": a part made of a single triangle or a flat sheet has no inside to close; "
-                "model it as a solid, or mark the mesh as open (--class open)")
+        msg += (
+            ": a part made of a single triangle or a flat sheet has no inside to close; "
+            "model it as a solid, or mark the mesh as open (--class open)"
+        )
     return msg
 
 
@@ -871,18 +969,20 @@ def _auto_class(mesh: Mesh, weld_tolerance: float) -> str:
     return "room" if vols[np.argmax(np.abs(vols))] < 0 else "object"
 
 
-def _orient_parts(name: str, v: np.ndarray, f: np.ndarray, n: int, *, room: bool,
-                  diag: float) -> tuple[np.ndarray, int]:
+def _orient_parts(
+    name: str, v: np.ndarray, f: np.ndarray, n: int, *, room: bool, diag: float
+) -> tuple[np.ndarray, int]:
     """Flip closed parts that face the wrong way; refuse parts without volume."""
     fa, fb, _, _ = _face_adjacency(f, n)
     ncomp, lab = _edge_components(len(f), fa, fb)
     vol = signed_volumes(v, f, lab, ncomp)
-    flat = np.abs(vol) <= _CHECK_DEFAULTS.volume_tolerance * diag ** 3
+    flat = np.abs(vol) <= _CHECK_DEFAULTS.volume_tolerance * diag**3
     if flat.any():
         raise RepairError(
             f"mesh {name!r}: {int(flat.sum()):,} of {ncomp:,} closed parts enclose no volume "
             "(flat or folded onto themselves, e.g. a sheet closed by its own back faces); "
-            "give them thickness, or mark the mesh as open (--class open)")
+            "give them thickness, or mark the mesh as open (--class open)"
+        )
     wrong = (vol > 0) if room else (vol < 0)
     if not wrong.any():
         return f, 0
@@ -897,8 +997,10 @@ def _manifold_guarantee(name: str, v: np.ndarray, f: np.ndarray, *, room: bool) 
     manifold3d = _import("manifold3d")
     tri = f[:, ::-1] if room else f  # manifold3d wants outward faces
     # fresh writable C arrays: the bindings refuse read-only or strided ones
-    mesh = manifold3d.Mesh64(vert_properties=np.array(v, dtype=np.float64, order="C"),
-                             tri_verts=np.array(tri, dtype=np.uint64, order="C"))
+    mesh = manifold3d.Mesh64(
+        vert_properties=np.array(v, dtype=np.float64, order="C"),
+        tri_verts=np.array(tri, dtype=np.uint64, order="C"),
+    )
     man = manifold3d.Manifold(mesh)
     status = man.status()
     if status != manifold3d.Error.NoError:
@@ -906,15 +1008,23 @@ def _manifold_guarantee(name: str, v: np.ndarray, f: np.ndarray, *, room: bool) 
         n_open = int(np.count_nonzero(topo.face_count == 1))
         n_nm = int(np.count_nonzero(topo.face_count > 2))
         n_wind = int(np.count_nonzero((topo.face_count == 2) & (topo.winding != 0)))
-        detail = (f"{n_open:,} edges still open: holes larger than --max-hole-edges?" if n_open
-                  else f"{n_nm:,} non-manifold edges" if n_nm
-                  else f"{n_wind:,} inconsistently wound edges" if n_wind
-                  else "no open, non-manifold or flipped edges found")
-        raise RepairError(f"mesh {name!r}: manifold3d rejects the result: "
-                          f"{getattr(status, 'name', status)} ({detail})")
+        detail = (
+            f"{n_open:,} edges still open: holes larger than --max-hole-edges?"
+            if n_open
+            else f"{n_nm:,} non-manifold edges"
+            if n_nm
+            else f"{n_wind:,} inconsistently wound edges"
+            if n_wind
+            else "no open, non-manifold or flipped edges found"
+        )
+        raise RepairError(
+            f"mesh {name!r}: manifold3d rejects the result: "
+            f"{getattr(status, 'name', status)} ({detail})"
+        )
     if man.is_empty():
-        raise RepairError(f"mesh {name!r}: manifold3d reduces the result to nothing "
-                          "(every part is degenerate)")
+        raise RepairError(
+            f"mesh {name!r}: manifold3d reduces the result to nothing (every part is degenerate)"
+        )
 
 
 def _row_ids(rows: np.ndarray) -> np.ndarray:
@@ -935,9 +1045,16 @@ def _row_ids(rows: np.ndarray) -> np.ndarray:
 # deviation
 
 
-def surface_deviation(va: np.ndarray, fa: np.ndarray, vb: np.ndarray, fb: np.ndarray, *,
-                      step: float, new_b: np.ndarray | None = None,
-                      max_points: int = 500_000) -> tuple[float, float]:
+def surface_deviation(
+    va: np.ndarray,
+    fa: np.ndarray,
+    vb: np.ndarray,
+    fb: np.ndarray,
+    *,
+    step: float,
+    new_b: np.ndarray | None = None,
+    max_points: int = 500_000,
+) -> tuple[float, float]:
     """Symmetric Hausdorff distance between two triangle surfaces (deterministic).
 
     Triangles present in both meshes (same three positions, either winding)
@@ -983,16 +1100,17 @@ def surface_deviation(va: np.ndarray, fa: np.ndarray, vb: np.ndarray, fb: np.nda
     return moved, added
 
 
-def _unshared_faces(va: np.ndarray, fa: np.ndarray, vb: np.ndarray, fb: np.ndarray
-                    ) -> tuple[np.ndarray, np.ndarray]:
+def _unshared_faces(
+    va: np.ndarray, fa: np.ndarray, vb: np.ndarray, fb: np.ndarray
+) -> tuple[np.ndarray, np.ndarray]:
     """Masks of the faces of each mesh whose three positions are not a face of the other."""
     if len(fa) == 0 or len(fb) == 0:
         return np.ones(len(fa), bool), np.ones(len(fb), bool)
     pid = _row_ids(np.concatenate([va, vb]) + 0.0)
-    pa = np.sort(pid[:len(va)][fa], axis=1)
-    pb = np.sort(pid[len(va):][fb], axis=1)
+    pa = np.sort(pid[: len(va)][fa], axis=1)
+    pb = np.sort(pid[len(va) :][fb], axis=1)
     fid = _row_ids(np.concatenate([pa, pb]))
-    ia, ib = fid[:len(fa)], fid[len(fa):]
+    ia, ib = fid[: len(fa)], fid[len(fa) :]
     return ~np.isin(ia, ib), ~np.isin(ib, ia)
 
 
@@ -1025,10 +1143,15 @@ def _distance_to(points: np.ndarray, v: np.ndarray, f: np.ndarray, reach: float)
     pymeshlab = _import("pymeshlab")
     ms = pymeshlab.MeshSet()
     ms.add_mesh(pymeshlab.Mesh(vertex_matrix=np.ascontiguousarray(points)))
-    ms.add_mesh(pymeshlab.Mesh(vertex_matrix=np.ascontiguousarray(v),
-                               face_matrix=np.ascontiguousarray(f, dtype=np.int32)))
+    ms.add_mesh(
+        pymeshlab.Mesh(
+            vertex_matrix=np.ascontiguousarray(v),
+            face_matrix=np.ascontiguousarray(f, dtype=np.int32),
+        )
+    )
     ms.compute_scalar_by_distance_from_another_mesh_per_vertex(
-        measuremesh=0, refmesh=1, signeddist=False, maxdist=pymeshlab.PureValue(reach))
+        measuremesh=0, refmesh=1, signeddist=False, maxdist=pymeshlab.PureValue(reach)
+    )
     d = np.asarray(ms.mesh(0).vertex_scalar_array(), dtype=np.float64)
     return float(np.abs(d).max()) if d.size else 0.0
 
@@ -1037,5 +1160,6 @@ def _import(module: str):
     try:
         return __import__(module)
     except ImportError as exc:  # pragma: no cover - both are hard dependencies
-        raise MissingDependencyError(f"repair needs {module} (pip install {module}): {exc}") \
-            from None
+        raise MissingDependencyError(
+            f"repair needs {module} (pip install {module}): {exc}"
+        ) from None

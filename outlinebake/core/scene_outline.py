@@ -19,8 +19,9 @@ from __future__ import annotations
 import dataclasses
 import time
 from collections import Counter
+from collections.abc import Callable, Iterator, Sequence
 from dataclasses import dataclass, field
-from typing import Any, Callable, Iterator, Sequence
+from typing import Any
 
 from .check import CheckOptions, MeshReport, check_mesh
 from .ladder import Rung, outline_ladder
@@ -102,14 +103,18 @@ class MeshOutline:
 
     def to_dict(self) -> dict[str, Any]:
         r = self.report
-        return {"index": self.index, "name": self.name,
-                "rung": None if self.rung is None else str(self.rung), "reason": self.reason,
-                "kind": None if r is None else r.kind, "extent": None if r is None else r.extent,
-                "clearance": None if r is None else r.min_clearance,
-                "faces_in": None if self.check is None else self.check.n_faces,
-                "faces_out": 0 if self.outline is None else self.outline.n_faces,
-                "findings": [] if self.check is None else sorted({f.code for f in
-                                                                  self.check.findings})}
+        return {
+            "index": self.index,
+            "name": self.name,
+            "rung": None if self.rung is None else str(self.rung),
+            "reason": self.reason,
+            "kind": None if r is None else r.kind,
+            "extent": None if r is None else r.extent,
+            "clearance": None if r is None else r.min_clearance,
+            "faces_in": None if self.check is None else self.check.n_faces,
+            "faces_out": 0 if self.outline is None else self.outline.n_faces,
+            "findings": [] if self.check is None else sorted({f.code for f in self.check.findings}),
+        }
 
 
 @dataclass
@@ -131,12 +136,16 @@ class SceneOutline:
         return [w for m in self.meshes for w in m.warnings]
 
     def to_dict(self) -> dict[str, Any]:
-        return {"extent": self.extent, "rungs": self.rungs(),
-                "meshes": [m.to_dict() for m in self.meshes]}
+        return {
+            "extent": self.extent,
+            "rungs": self.rungs(),
+            "meshes": [m.to_dict() for m in self.meshes],
+        }
 
 
-def outline_mesh(mesh: Mesh, check: MeshReport, options: SceneOutlineOptions, *,
-                 index: int = 0, nodes: int = 0) -> MeshOutline:
+def outline_mesh(
+    mesh: Mesh, check: MeshReport, options: SceneOutlineOptions, *, index: int = 0, nodes: int = 0
+) -> MeshOutline:
     """The outline of one mesh (its check report ``check``) as ``options`` ask:
     the ladder's first proven rung, or with ``strict`` its shell or slabs (proven
     or not) when it is closed. Never raises for a bad mesh."""
@@ -144,26 +153,58 @@ def outline_mesh(mesh: Mesh, check: MeshReport, options: SceneOutlineOptions, *,
     concave = options.concave
     t0 = time.perf_counter()
     if options.strict:
-        if concave.mode != "split" and not is_closed(mesh.vertices, mesh.faces,
-                                                        outline.weld_tolerance):
-            return MeshOutline(index, mesh.name, Rung.NONE, NOT_CLOSED, None, None, check,
-                               nodes=nodes, seconds=_since(t0))
+        if concave.mode != "split" and not is_closed(
+            mesh.vertices, mesh.faces, outline.weld_tolerance
+        ):
+            return MeshOutline(
+                index,
+                mesh.name,
+                Rung.NONE,
+                NOT_CLOSED,
+                None,
+                None,
+                check,
+                nodes=nodes,
+                seconds=_since(t0),
+            )
         shell, rep = mesh_outline(mesh, outline, concave)
         rung = Rung.SLABS if rep.kind == "slabs" else Rung.SHELL
-        return MeshOutline(index, mesh.name, rung, "closed", shell, rep, check,
-                           nodes=nodes, seconds=_since(t0))
-    out = outline_ladder(mesh, check, outline, concave, options.repair, options.wrap,
-                         max_fill_area=options.max_fill_area,
-                         mesh_class=options.check.mesh_class)
+        return MeshOutline(
+            index, mesh.name, rung, "closed", shell, rep, check, nodes=nodes, seconds=_since(t0)
+        )
+    out = outline_ladder(
+        mesh,
+        check,
+        outline,
+        concave,
+        options.repair,
+        options.wrap,
+        max_fill_area=options.max_fill_area,
+        mesh_class=options.check.mesh_class,
+    )
     warnings = list(out.warnings)
     if out.outline is None:
         warnings.append(f"mesh '{mesh.name}': {out.reason}")
-    return MeshOutline(index, mesh.name, out.rung, out.reason, out.outline, out.report, check,
-                       warnings, nodes=nodes, seconds=_since(t0))
+    return MeshOutline(
+        index,
+        mesh.name,
+        out.rung,
+        out.reason,
+        out.outline,
+        out.report,
+        check,
+        warnings,
+        nodes=nodes,
+        seconds=_since(t0),
+    )
 
 
-def iter_outlines(scene: Scene, options: SceneOutlineOptions | None = None, *,
-                  reports: Sequence[MeshReport] | None = None) -> Iterator[MeshOutline]:
+def iter_outlines(
+    scene: Scene,
+    options: SceneOutlineOptions | None = None,
+    *,
+    reports: Sequence[MeshReport] | None = None,
+) -> Iterator[MeshOutline]:
     """:func:`outline_mesh` of every mesh of ``scene`` in order, one at a time (a caller
     may stop at the first it cannot use). ``reports``: the meshes' check reports, if the
     caller has them (else each outlined mesh is checked here, located in the world
@@ -173,22 +214,31 @@ def iter_outlines(scene: Scene, options: SceneOutlineOptions | None = None, *,
     for i, mesh in enumerate(scene.meshes):
         nodes = scene.nodes_of(i)
         if not nodes and not options.undrawn:
-            yield MeshOutline(i, mesh.name, None, "not drawn", None,
-                              check=None if reports is None else reports[i])
+            yield MeshOutline(
+                i, mesh.name, None, "not drawn", None, check=None if reports is None else reports[i]
+            )
             continue
         if reports is not None:
             rep = reports[i]
         else:
-            rep = check_mesh(mesh, options.check,
-                             transform=nodes[0].transform if nodes else None,
-                             file=scene.source, node=nodes[0].path if nodes else "",
-                             nodes=tuple(nd.path for nd in nodes))
+            rep = check_mesh(
+                mesh,
+                options.check,
+                transform=nodes[0].transform if nodes else None,
+                file=scene.source,
+                node=nodes[0].path if nodes else "",
+                nodes=tuple(nd.path for nd in nodes),
+            )
         yield outline_mesh(mesh, rep, options, index=i, nodes=len(nodes))
 
 
-def outline_scene(scene: Scene, options: SceneOutlineOptions | None = None, *,
-                  reports: Sequence[MeshReport] | None = None,
-                  progress: Callable[[int, int, str], Any] | None = None) -> SceneOutline:
+def outline_scene(
+    scene: Scene,
+    options: SceneOutlineOptions | None = None,
+    *,
+    reports: Sequence[MeshReport] | None = None,
+    progress: Callable[[int, int, str], Any] | None = None,
+) -> SceneOutline:
     """An outline for every placed mesh of ``scene`` (:func:`iter_outlines`).
 
     ``progress(i, n, name)`` is called after each mesh. Never raises for a bad
@@ -202,8 +252,9 @@ def outline_scene(scene: Scene, options: SceneOutlineOptions | None = None, *,
         if progress:
             progress(res.index + 1, n, res.name)
     ext = options.outline_options().extent
-    return SceneOutline(results, outlines_scene(scene, results),
-                        float(ext) if ext is not None else float("nan"))
+    return SceneOutline(
+        results, outlines_scene(scene, results), float(ext) if ext is not None else float("nan")
+    )
 
 
 def outlines_scene(scene: Scene, results: Sequence[MeshOutline]) -> Scene:
@@ -212,13 +263,20 @@ def outlines_scene(scene: Scene, results: Sequence[MeshOutline]) -> Scene:
     shells: list[Mesh] = []
     for mesh, res in zip(scene.meshes, results):
         if res.outline is None or res.report is None:
-            shells.append(Mesh(f"{mesh.name}{OUTLINE_SUFFIX}", mesh.vertices[:0],
-                               mesh.faces[:0]))
+            shells.append(Mesh(f"{mesh.name}{OUTLINE_SUFFIX}", mesh.vertices[:0], mesh.faces[:0]))
             continue
-        meta = {"source_mesh": mesh.name, "rung": str(res.rung), "reason": res.reason,
-                "kind": res.report.kind, "extent": res.report.extent}
-        shells.append(res.outline.replace(name=f"{mesh.name}{OUTLINE_SUFFIX}",
-                                          metadata={"extras": {"outlinebake": meta}}))
+        meta = {
+            "source_mesh": mesh.name,
+            "rung": str(res.rung),
+            "reason": res.reason,
+            "kind": res.report.kind,
+            "extent": res.report.extent,
+        }
+        shells.append(
+            res.outline.replace(
+                name=f"{mesh.name}{OUTLINE_SUFFIX}", metadata={"extras": {"outlinebake": meta}}
+            )
+        )
     return scene.replace_meshes(shells)
 
 

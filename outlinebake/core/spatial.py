@@ -78,16 +78,16 @@ def dot3(a: np.ndarray, b: np.ndarray) -> np.ndarray:
 # data is stored attribute-major, ``(15, count)``, so that gathering the nodes
 # of many pairs gives contiguous rows (see the class docstrings for the rows).
 
-_LEAF = 8         # triangles per leaf
+_LEAF = 8  # triangles per leaf
 
 
-_BRANCH = 4       # children per triangle node
+_BRANCH = 4  # children per triangle node
 
 
-_BLOCK = 4        # points per bottom block
+_BLOCK = 4  # points per bottom block
 
 
-_PBRANCH = 4      # children per point block
+_PBRANCH = 4  # children per point block
 
 
 _CHUNK = 1 << 19  # pairs evaluated at once
@@ -115,8 +115,11 @@ def curve_order(x: np.ndarray) -> tuple[np.ndarray, np.ndarray, tuple]:
     code = np.empty(n, np.uint64)
     hilbert_codes(x, lo, span, bits, code)
     key = np.sort((code << np.uint64(low)) | np.arange(n, dtype=np.uint64))
-    return ((key & np.uint64((1 << low) - 1)).astype(np.int64), key >> np.uint64(low),
-            (lo, span, bits))
+    return (
+        (key & np.uint64((1 << low) - 1)).astype(np.int64),
+        key >> np.uint64(low),
+        (lo, span, bits),
+    )
 
 
 def _curve_grid(x: np.ndarray) -> tuple[np.ndarray, np.ndarray, int, int]:
@@ -156,7 +159,8 @@ class Triangles:
         self.m = m = len(f)
 
         self.a, self.b, self.c, self.normal, self.centroid, self.lo, self.hi = (
-            np.empty((3, m)) for _ in range(7))
+            np.empty((3, m)) for _ in range(7)
+        )
         self.radius = np.empty(m)
         # every triangle as a node of its own: rows 0-8 (the disk/slab bound; its box
         # is lo, hi)
@@ -166,8 +170,23 @@ class Triangles:
         s = self.spans[-1]
         rows = np.empty((15, -(-m // s)))
         nsum = np.empty((3, rows.shape[1]))
-        triangle_rows(v, f, order, self.a, self.b, self.c, self.normal, self.centroid,
-                      self.radius, self.lo, self.hi, self.own, s, rows, nsum)
+        triangle_rows(
+            v,
+            f,
+            order,
+            self.a,
+            self.b,
+            self.c,
+            self.normal,
+            self.centroid,
+            self.radius,
+            self.lo,
+            self.hi,
+            self.own,
+            s,
+            rows,
+            nsum,
+        )
         levels = [rows]
         # the nodes above from their children: a child lies in its slab and its ball,
         # so along the parent's normal it spans n . c_child +- (half-slab cos + r sin)
@@ -248,8 +267,9 @@ class Points:
         mom = np.empty(10 * int(offsets[-1]))
         started.set()
         point_tree(p, lo, span, bits, low, spans, 2, self.order, self.p, rows, mom, offsets)
-        self.levels = [rows[15 * offsets[L]:15 * offsets[L + 1]].reshape(15, -1)
-                       for L in range(len(spans))][::-1]
+        self.levels = [
+            rows[15 * offsets[L] : 15 * offsets[L + 1]].reshape(15, -1) for L in range(len(spans))
+        ][::-1]
 
     def set_bound(self, ub: np.ndarray | float) -> None:
         """Per-point upper bounds (in the caller's order), or one for all; blocks get
@@ -269,8 +289,14 @@ class Points:
         return out
 
 
-def dual_descent(points: Points, tris: Triangles, mode: int, skip: int = 0, slack2: float = 0.0,
-                 touched: bool = True) -> tuple[np.ndarray, np.ndarray, dict[int, np.ndarray]]:
+def dual_descent(
+    points: Points,
+    tris: Triangles,
+    mode: int,
+    skip: int = 0,
+    slack2: float = 0.0,
+    touched: bool = True,
+) -> tuple[np.ndarray, np.ndarray, dict[int, np.ndarray]]:
     """(block, leaf) pairs that the keep test ``mode`` cannot rule out: a
     level-synchronous dual descent of both trees, aligned at the bottom (the point
     tree's bottom less ``skip`` levels).
@@ -287,8 +313,12 @@ def dual_descent(points: Points, tris: Triangles, mode: int, skip: int = 0, slac
     steps = max(dp, dt) - 1
 
     def expand(P, T, b, t, fb, ft):
-        return expand_pairs(b, t, fb * ft, lambda b, t, ob, ot: dual_expand(
-            P, T, b, t, fb, ft, mode, float(slack2), ob, ot))
+        return expand_pairs(
+            b,
+            t,
+            fb * ft,
+            lambda b, t, ob, ot: dual_expand(P, T, b, t, fb, ft, mode, float(slack2), ob, ot),
+        )
 
     zero = np.zeros(1, np.int64)
     bi, ti = expand(points.levels[0], tris.levels[0], zero, zero, 1, 1)
@@ -313,8 +343,9 @@ def dual_descent(points: Points, tris: Triangles, mode: int, skip: int = 0, slac
     return bi, ti, hit
 
 
-def expand_pairs(a: np.ndarray, b: np.ndarray, fan: int, expand: Any
-                 ) -> tuple[np.ndarray, np.ndarray]:
+def expand_pairs(
+    a: np.ndarray, b: np.ndarray, fan: int, expand: Any
+) -> tuple[np.ndarray, np.ndarray]:
     """One step of a tree descent: ``expand(a, b, out_a, out_b)`` (a kernel that
     writes the kept child pairs of the pairs ``a, b``, at most ``fan`` each, and
     returns how many) chunk by chunk, straight into one array per side (reserved
@@ -324,14 +355,21 @@ def expand_pairs(a: np.ndarray, b: np.ndarray, fan: int, expand: Any
     step = max(1, _CHUNK // fan)
     n = 0
     for k in range(0, len(a), step):
-        n += expand(a[k:k + step], b[k:k + step], out_a[n:], out_b[n:])
+        n += expand(a[k : k + step], b[k : k + step], out_a[n:], out_b[n:])
     return out_a[:n], out_b[:n]
 
 
-def closest(v: np.ndarray, f: np.ndarray, p: np.ndarray, bound: Any = None, *,
-            tris: "Triangles | None" = None, pts: "Points | None" = None,
-            distance_only: bool = False, tolerance: float = 0.0
-            ) -> tuple[np.ndarray, Any, Any, Any]:
+def closest(
+    v: np.ndarray,
+    f: np.ndarray,
+    p: np.ndarray,
+    bound: Any = None,
+    *,
+    tris: Triangles | None = None,
+    pts: Points | None = None,
+    distance_only: bool = False,
+    tolerance: float = 0.0,
+) -> tuple[np.ndarray, Any, Any, Any]:
     """Exact nearest point on the triangles ``v[f]`` of each point ``p`` (k, 3).
 
     Returns distance (k,), triangle index into ``f`` (k,), region (k,: 0
@@ -356,8 +394,12 @@ def closest(v: np.ndarray, f: np.ndarray, p: np.ndarray, bound: Any = None, *,
     """
     k = len(p)
     if k == 0 or len(f) == 0:
-        return (np.full(k, np.inf), np.full(k, -1, np.int64), np.zeros(k, np.int64),
-                np.zeros((k, 3)))
+        return (
+            np.full(k, np.inf),
+            np.full(k, -1, np.int64),
+            np.zeros(k, np.int64),
+            np.zeros((k, 3)),
+        )
     from .kernels.nearest import closest_leaves
     from .kernels.trees import MODE_BOUND
 
@@ -367,8 +409,9 @@ def closest(v: np.ndarray, f: np.ndarray, p: np.ndarray, bound: Any = None, *,
         # once and give its result to every copy
         pu, inv = np.unique(p, axis=0, return_inverse=True)
         if len(pu) < k:
-            return _closest_unique(v, f, p, pu, inv.reshape(-1), bound, tris,
-                                   distance_only, tolerance)
+            return _closest_unique(
+                v, f, p, pu, inv.reshape(-1), bound, tris, distance_only, tolerance
+            )
     pts = pts or Points(p)
     witness, top = -1, 0.0
     if bound is None or isinstance(bound, str):
@@ -387,25 +430,45 @@ def closest(v: np.ndarray, f: np.ndarray, p: np.ndarray, bound: Any = None, *,
     best_q = np.zeros((3, k))
     tspan, pspan = tris.spans[-1], pts.spans[-1]
     fan = _PBRANCH if skip else 1
-    closest_leaves(bi, ti, pts.levels[-1 - skip], pts.levels[-1], tris.own, tris.a, tris.b,
-                   tris.c, tris.normal, tris.centroid, tris.radius, pts.p, pts.ub, tspan,
-                   pspan, fan, bool(skip), best_d2, best_t, best_r, best_q)
-    found = best_d2 <= pts.ub ** 2
+    closest_leaves(
+        bi,
+        ti,
+        pts.levels[-1 - skip],
+        pts.levels[-1],
+        tris.own,
+        tris.a,
+        tris.b,
+        tris.c,
+        tris.normal,
+        tris.centroid,
+        tris.radius,
+        pts.p,
+        pts.ub,
+        tspan,
+        pspan,
+        fan,
+        bool(skip),
+        best_d2,
+        best_t,
+        best_r,
+        best_q,
+    )
+    found = best_d2 <= pts.ub**2
     if bound is None and not found.all():
         # the pruned search missed a point it had an upper bound for (seen with blocks
         # of coplanar points on real assets): measure those against every triangle
         lost = np.flatnonzero(~found)
-        log.debug("nearest-triangle search: %d of %d points measured by brute force",
-                  len(lost), k)
+        log.debug("nearest-triangle search: %d of %d points measured by brute force", len(lost), k)
         _brute_closest(tris, pts.p, lost, best_d2, best_t, best_r, best_q)
         found[lost] = True
     d = np.where(found, np.sqrt(best_d2), np.inf)
     if isinstance(bound, str) and tolerance > 0 and not found.any():
         # nothing within U - tolerance: the sample point's own exact distance (<= U)
         # stands for the minimum
-        wp = np.ascontiguousarray(pts.p[:, witness:witness + 1].T)
-        dw, tw, rw, qw = closest(v, f, wp, bound=np.array([top * (1.0 + 1e-12)
-                                                           + 1e-12 * scale]), tris=tris)
+        wp = np.ascontiguousarray(pts.p[:, witness : witness + 1].T)
+        dw, tw, rw, qw = closest(
+            v, f, wp, bound=np.array([top * (1.0 + 1e-12) + 1e-12 * scale]), tris=tris
+        )
         if not np.isfinite(dw[0]):  # pragma: no cover - U is a distance to a triangle
             raise AssertionError("nearest-triangle search lost the sample point")
         d[witness] = dw[0]
@@ -422,8 +485,9 @@ def closest(v: np.ndarray, f: np.ndarray, p: np.ndarray, bound: Any = None, *,
     return pts.unsort(d), pts.unsort(tri), pts.unsort(best_r), pts.unsort(best_q.T)
 
 
-def _upper_bound(tris: Triangles, pts: Points, p: np.ndarray, bound: str | None,
-                 tolerance: float) -> tuple[np.ndarray | float, int, float]:
+def _upper_bound(
+    tris: Triangles, pts: Points, p: np.ndarray, bound: str | None, tolerance: float
+) -> tuple[np.ndarray | float, int, float]:
     """The upper bounds :func:`closest` measures to, where its caller gave none: the
     exact distance of each point to the triangle with the nearest centroid; for
     ``"min"`` any point's will do, so only an even sample of the points (in curve
@@ -450,10 +514,15 @@ def _upper_bound(tris: Triangles, pts: Points, p: np.ndarray, bound: str | None,
         q = np.repeat(q, 4, axis=0)
     pt = np.ascontiguousarray(q.T)
     d2 = np.empty(len(q))
-    point_triangle_many(pt, np.ascontiguousarray(tris.a[:, near]),
-                        np.ascontiguousarray(tris.b[:, near]),
-                        np.ascontiguousarray(tris.c[:, near]), d2,
-                        np.empty(len(q), np.int64), np.empty((3, len(q))))
+    point_triangle_many(
+        pt,
+        np.ascontiguousarray(tris.a[:, near]),
+        np.ascontiguousarray(tris.b[:, near]),
+        np.ascontiguousarray(tris.c[:, near]),
+        d2,
+        np.empty(len(q), np.int64),
+        np.empty((3, len(q))),
+    )
     near_d = np.sqrt(d2)
     if bound != "min":
         return near_d, -1, 0.0
@@ -463,8 +532,15 @@ def _upper_bound(tris: Triangles, pts: Points, p: np.ndarray, bound: str | None,
     return (max(top - tolerance, 0.0) if tolerance > 0 else top), witness, top  # one for all
 
 
-def _brute_closest(tris: Triangles, p: np.ndarray, rows: np.ndarray, best_d2: np.ndarray,
-                   best_t: np.ndarray, best_r: np.ndarray, best_q: np.ndarray) -> None:
+def _brute_closest(
+    tris: Triangles,
+    p: np.ndarray,
+    rows: np.ndarray,
+    best_d2: np.ndarray,
+    best_t: np.ndarray,
+    best_r: np.ndarray,
+    best_q: np.ndarray,
+) -> None:
     """Exact nearest triangle of the points ``p[:, rows]`` (curve order) against every
     triangle of ``tris``, written into the ``best_*`` arrays (ties: the lower rank)."""
     from .kernels.nearest import point_triangle_many
@@ -474,7 +550,7 @@ def _brute_closest(tris: Triangles, p: np.ndarray, rows: np.ndarray, best_d2: np
     region = np.empty(m, np.int64)
     q = np.empty((3, m))
     for i in rows.tolist():
-        pt = np.ascontiguousarray(np.repeat(p[:, i:i + 1], m, axis=1))
+        pt = np.ascontiguousarray(np.repeat(p[:, i : i + 1], m, axis=1))
         point_triangle_many(pt, tris.a, tris.b, tris.c, d2, region, q)
         j = int(np.argmin(d2))
         best_d2[i], best_t[i], best_r[i] = d2[j], j, region[j]
@@ -491,8 +567,7 @@ def _closest_unique(v, f, p, pu, inv, bound, tris, distance_only, tolerance):
         own = np.asarray(bound, np.float64).reshape(-1)
         b = np.full(len(pu), -np.inf)
         np.maximum.at(b, inv, own)
-    d, t, r, q = closest(v, f, pu, b, tris=tris, distance_only=distance_only,
-                         tolerance=tolerance)
+    d, t, r, q = closest(v, f, pu, b, tris=tris, distance_only=distance_only, tolerance=tolerance)
     d = d[inv]
     far = None
     if own is not None:
@@ -529,18 +604,29 @@ def self_intersections(tris: Triangles, f: np.ndarray) -> np.ndarray:
     fv = np.ascontiguousarray(np.asarray(f, np.int64)[tris.order])
     ai = bi = np.zeros(1, np.int64)
     for level in tris.levels[1:]:
-        ai, bi = expand_pairs(ai, bi, _BRANCH * _BRANCH, lambda a, b, oa, ob, T=level:
-                              self_expand(T, a, b, _BRANCH, oa, ob))
+        ai, bi = expand_pairs(
+            ai,
+            bi,
+            _BRANCH * _BRANCH,
+            lambda a, b, oa, ob, T=level: self_expand(T, a, b, _BRANCH, oa, ob),
+        )
     hit = np.zeros(m, bool)
-    self_hits_leaves(ai, bi, tris.levels[-1], tris.lo, tris.hi, tris.a, tris.b, tris.c,
-                     fv, tris.spans[-1], hit)
+    self_hits_leaves(
+        ai, bi, tris.levels[-1], tris.lo, tris.hi, tris.a, tris.b, tris.c, fv, tris.spans[-1], hit
+    )
     out = np.zeros(m, bool)
     out[tris.order] = hit
     return np.flatnonzero(out)
 
 
-def winding(v: np.ndarray, f: np.ndarray, p: np.ndarray, *, tris: "Triangles | None" = None,
-            pts: "Points | None" = None) -> np.ndarray:
+def winding(
+    v: np.ndarray,
+    f: np.ndarray,
+    p: np.ndarray,
+    *,
+    tris: Triangles | None = None,
+    pts: Points | None = None,
+) -> np.ndarray:
     """Winding number of the triangles around each point ``p`` (k, 3).
 
     Points in a block whose bounding region touches no triangle share one
@@ -573,8 +659,7 @@ def winding(v: np.ndarray, f: np.ndarray, p: np.ndarray, *, tris: "Triangles | N
     return pts.unsort(w)
 
 
-def ray_winding(tris: Triangles, p: np.ndarray, exclude: np.ndarray | None = None
-                ) -> np.ndarray:
+def ray_winding(tris: Triangles, p: np.ndarray, exclude: np.ndarray | None = None) -> np.ndarray:
     """Winding number around each point, counted along a +z ray.
 
     A face crossed above the point counts +1 if it is counter-clockwise seen
@@ -594,7 +679,22 @@ def ray_winding(tris: Triangles, p: np.ndarray, exclude: np.ndarray | None = Non
     bi, ti, _ = dual_descent(pts, tris, MODE_RAY, touched=False)
     wn = np.zeros(k, np.int64)
     ex = np.zeros(1, np.int64) if exclude is None else np.asarray(exclude, np.int64)
-    ray_winding_pairs(bi, ti, tris.levels[-1], tris.lo, tris.hi, tris.a, tris.b, tris.c,
-                      tris.order, pts.p, pts.order, ex, exclude is not None,
-                      pts.spans[-1], tris.spans[-1], wn)
+    ray_winding_pairs(
+        bi,
+        ti,
+        tris.levels[-1],
+        tris.lo,
+        tris.hi,
+        tris.a,
+        tris.b,
+        tris.c,
+        tris.order,
+        pts.p,
+        pts.order,
+        ex,
+        exclude is not None,
+        pts.spans[-1],
+        tris.spans[-1],
+        wn,
+    )
     return pts.unsort(wn)

@@ -50,8 +50,9 @@ class Verdict(NamedTuple):
     codes: tuple[str, ...]
 
 
-def check_verdict(v: np.ndarray, f: np.ndarray, weld_tolerance: float,
-                  inward: bool = False) -> Verdict:
+def check_verdict(
+    v: np.ndarray, f: np.ndarray, weld_tolerance: float, inward: bool = False
+) -> Verdict:
     """``check_mesh``'s verdict on a shell: closed (no error), and every code it reports.
 
     A shell that :func:`proved_clean` proves clean gets ``(True, ())`` without
@@ -61,14 +62,20 @@ def check_verdict(v: np.ndarray, f: np.ndarray, weld_tolerance: float,
         return Verdict(True, ())
     from .check import CheckOptions, check_mesh
 
-    rep = check_mesh(Mesh("shell", v, f), CheckOptions(weld_tolerance=weld_tolerance,
-                                                       mesh_class="room" if inward
-                                                       else "object"))
+    rep = check_mesh(
+        Mesh("shell", v, f),
+        CheckOptions(weld_tolerance=weld_tolerance, mesh_class="room" if inward else "object"),
+    )
     return Verdict(rep.is_closed, tuple(fd.code for fd in rep.findings))
 
 
-def proved_clean(v: np.ndarray, f: np.ndarray, weld_tolerance: float,
-                 inward: bool = False, topology: bool | None = None) -> bool:
+def proved_clean(
+    v: np.ndarray,
+    f: np.ndarray,
+    weld_tolerance: float,
+    inward: bool = False,
+    topology: bool | None = None,
+) -> bool:
     """Whether ``check_mesh`` (default rules, this weld tolerance, ``mesh_class`` room
     when ``inward``, else object) certainly finds nothing at all in the mesh, and
     the weld merges none of its vertices (so the faces themselves, not only their

@@ -60,33 +60,45 @@ class WrapOptions:
     """Options of :func:`wrap_outline`."""
 
     alpha: float = option(
-        2.0, "Size of the wrap's probe as a multiple of the extent: gaps and cavities "
+        2.0,
+        "Size of the wrap's probe as a multiple of the extent: gaps and cavities "
         "narrower than this are bridged; larger gives fewer faces and a looser wrap.",
-        "extent")
+        "extent",
+    )
     offset: float = option(
-        0.7, "How far the alpha wrap lies from the mesh before it is extruded.", "extent")
+        0.7, "How far the alpha wrap lies from the mesh before it is extruded.", "extent"
+    )
     grow: float = option(
-        0.6, "How far the wrap is then extruded along its integrated normals (miter), so "
+        0.6,
+        "How far the wrap is then extruded along its integrated normals (miter), so "
         "that its faces, which may pass close to the mesh between their corners, clear it.",
-        "extent")
+        "extent",
+    )
     simplify: float = option(
-        0.75, "Fraction of the extruded wrap's faces removed with fast-simplification "
-        "(backed off until the result is proven to enclose the mesh).", "fraction")
+        0.75,
+        "Fraction of the extruded wrap's faces removed with fast-simplification "
+        "(backed off until the result is proven to enclose the mesh).",
+        "fraction",
+    )
     min_clearance: float = option(
-        0.25, "Every point of the source's faces must lie this far inside the wrap "
-        "(certified, not sampled).", "extent")
+        0.25,
+        "Every point of the source's faces must lie this far inside the wrap "
+        "(certified, not sampled).",
+        "extent",
+    )
 
     def __post_init__(self) -> None:
-        for name, value, lo in (("alpha", self.alpha, 0.5), ("offset", self.offset, 0.0),
-                                ("grow", self.grow, 0.0)):
+        for name, value, lo in (
+            ("alpha", self.alpha, 0.5),
+            ("offset", self.offset, 0.0),
+            ("grow", self.grow, 0.0),
+        ):
             if not (math.isfinite(value) and value > lo):
-                raise ConfigError(f"wrap {name} must be above {lo:g} (x extent); "
-                                  f"got {value!r}")
+                raise ConfigError(f"wrap {name} must be above {lo:g} (x extent); got {value!r}")
         if not 0.0 <= self.simplify < 1.0:
             raise ConfigError(f"wrap simplify must be in [0, 1); got {self.simplify!r}")
         if not (math.isfinite(self.min_clearance) and 0.0 < self.min_clearance < 1.0):
-            raise ConfigError("wrap min-clearance must be in (0, 1); got "
-                              f"{self.min_clearance!r}")
+            raise ConfigError(f"wrap min-clearance must be in (0, 1); got {self.min_clearance!r}")
 
 
 @dataclass(frozen=True)
@@ -97,7 +109,8 @@ class WrapReport:
     ``min_clearance``: divided by ``extent``, what :func:`certify_clearance` gives
     for the wrap (the smallest exact distance of a source triangle to a shell
     triangle that could come within the limit; at least the limit), or for a hull
-    the smallest clearance of a source vertex or face centre. ``faces_wrap``: faces of the unsimplified wrap.
+    the smallest clearance of a source vertex or face centre. ``faces_wrap``: faces
+    of the unsimplified wrap.
     """
 
     name: str
@@ -115,12 +128,21 @@ class WrapReport:
     messages: tuple[str, ...] = field(default_factory=tuple)
 
     def to_dict(self) -> dict:
-        return {"name": self.name, "method": self.method, "extent": self.extent,
-                "alpha": self.alpha, "faces_in": self.faces_in, "faces_wrap": self.faces_wrap,
-                "faces_out": self.faces_out, "simplify_achieved": self.simplify_achieved,
-                "min_clearance": self.min_clearance, "inside_all": self.inside_all,
-                "closed": self.closed, "attempts": self.attempts,
-                "messages": list(self.messages)}
+        return {
+            "name": self.name,
+            "method": self.method,
+            "extent": self.extent,
+            "alpha": self.alpha,
+            "faces_in": self.faces_in,
+            "faces_wrap": self.faces_wrap,
+            "faces_out": self.faces_out,
+            "simplify_achieved": self.simplify_achieved,
+            "min_clearance": self.min_clearance,
+            "inside_all": self.inside_all,
+            "closed": self.closed,
+            "attempts": self.attempts,
+            "messages": list(self.messages),
+        }
 
 
 def has_cgal() -> bool:
@@ -143,8 +165,9 @@ def source_points(vertices: np.ndarray, faces: np.ndarray) -> np.ndarray:
     return np.concatenate([v[used], v[f].mean(axis=1)]) if len(f) else v[used]
 
 
-def wrap_outline(mesh: Mesh, extent: float, options: WrapOptions | None = None,
-                 *, weld_tolerance: float = 1e-6) -> tuple[Mesh, WrapReport]:
+def wrap_outline(
+    mesh: Mesh, extent: float, options: WrapOptions | None = None, *, weld_tolerance: float = 1e-6
+) -> tuple[Mesh, WrapReport]:
     """A closed outward shell about ``extent`` outside every face of ``mesh``, proven.
 
     Works on any input with at least one finite vertex: open, non-manifold,
@@ -182,8 +205,20 @@ def wrap_outline(mesh: Mesh, extent: float, options: WrapOptions | None = None,
         low = _hull_clearance(hv, hf, pts)
         if low >= need and check_verdict(hv, hf, weld_tolerance)[0]:  # convex: exact
             return Mesh(mesh.name, hv, hf), WrapReport(
-                mesh.name, "hull", float(extent), float(options.alpha), mesh.n_faces, 0,
-                len(hf), 0.0, low / extent, True, True, 1, ("convex: its grown hull",))
+                mesh.name,
+                "hull",
+                float(extent),
+                float(options.alpha),
+                mesh.n_faces,
+                0,
+                len(hf),
+                0.0,
+                low / extent,
+                True,
+                True,
+                1,
+                ("convex: its grown hull",),
+            )
     if has_cgal():
         try:
             wv, wf = _alpha_wrap(v, f, options.alpha * extent, options.offset * extent)
@@ -193,8 +228,7 @@ def wrap_outline(mesh: Mesh, extent: float, options: WrapOptions | None = None,
         except RuntimeError as exc:  # pragma: no cover - CGAL refused the input
             messages.append(f"alpha wrap failed ({exc}); convex hull used")
     else:
-        messages.append('CGAL is not installed (pip install "outlinebake[wrap]"); '
-                        "convex hull used")
+        messages.append('CGAL is not installed (pip install "outlinebake[wrap]"); convex hull used')
     low = float("nan")
     if wrap is not None:
         surface = source_surface(v, f) if len(f) else None
@@ -219,18 +253,43 @@ def wrap_outline(mesh: Mesh, extent: float, options: WrapOptions | None = None,
                     ok = low >= need
                 if ok and check_verdict(sv, sf, weld_tolerance)[0]:
                     return Mesh(mesh.name, sv, sf), WrapReport(
-                        mesh.name, "alpha-wrap", float(extent), float(options.alpha),
-                        mesh.n_faces, faces_wrap, len(sf), float(1 - len(sf) / len(base_f)),
-                        low / extent, True, True, attempts, tuple(messages))
-        messages.append("the alpha wrap could not be proven to enclose the mesh (smallest "
-                        f"clearance {low / extent:.3f} x extent); convex hull used")
+                        mesh.name,
+                        "alpha-wrap",
+                        float(extent),
+                        float(options.alpha),
+                        mesh.n_faces,
+                        faces_wrap,
+                        len(sf),
+                        float(1 - len(sf) / len(base_f)),
+                        low / extent,
+                        True,
+                        True,
+                        attempts,
+                        tuple(messages),
+                    )
+        messages.append(
+            "the alpha wrap could not be proven to enclose the mesh (smallest "
+            f"clearance {low / extent:.3f} x extent); convex hull used"
+        )
     hv, hf = hull_wrap(pts, extent)
     attempts += 1
     low = _hull_clearance(hv, hf, pts)
     closed = check_verdict(hv, hf, weld_tolerance)[0]
     return Mesh(mesh.name, hv, hf), WrapReport(
-        mesh.name, "hull", float(extent), float(options.alpha), mesh.n_faces, faces_wrap,
-        len(hf), 0.0, low / extent, bool(low > 0), bool(closed), attempts, tuple(messages))
+        mesh.name,
+        "hull",
+        float(extent),
+        float(options.alpha),
+        mesh.n_faces,
+        faces_wrap,
+        len(hf),
+        0.0,
+        low / extent,
+        bool(low > 0),
+        bool(closed),
+        attempts,
+        tuple(messages),
+    )
 
 
 def _hull_clearance(hv: np.ndarray, hf: np.ndarray, pts: np.ndarray) -> float:
@@ -245,15 +304,18 @@ def _hull_clearance(hv: np.ndarray, hf: np.ndarray, pts: np.ndarray) -> float:
     return low
 
 
-def _extrude(wrap: Mesh, distance: float, weld_tolerance: float
-             ) -> tuple[np.ndarray, np.ndarray]:
+def _extrude(wrap: Mesh, distance: float, weld_tolerance: float) -> tuple[np.ndarray, np.ndarray]:
     """The wrap moved ``distance`` along its integrated normals with miter offsets
     (every face exactly that far from where it was; see
     :func:`~outlinebake.core.normals.vertex_offsets`), on its welded vertices."""
     from .normals import NormalsOptions, OffsetOptions, vertex_offsets
 
-    off = vertex_offsets(wrap.vertices, wrap.faces, OffsetOptions(extent=distance),
-                         NormalsOptions(weld_tolerance=weld_tolerance))
+    off = vertex_offsets(
+        wrap.vertices,
+        wrap.faces,
+        OffsetOptions(extent=distance),
+        NormalsOptions(weld_tolerance=weld_tolerance),
+    )
     w = off.normals.welded
     f = np.asarray(w.faces, np.int64)
     f = f[~repeated_index(f)]
@@ -287,15 +349,19 @@ def source_surface(src_v: np.ndarray, src_f: np.ndarray) -> SourceSurface:
     if len(sf):
         sf = sf[np.all(np.isfinite(sv)[sf].all(axis=2), axis=1)]
         sf = sf[np.unique(np.sort(sf, axis=1), axis=0, return_index=True)[1]]
-    tri = sv[sf]                                                     # (m, 3, 3)
+    tri = sv[sf]  # (m, 3, 3)
     c = tri.mean(axis=1)
     r = np.linalg.norm(tri - c[:, None], axis=2).max(axis=1) if len(sf) else np.zeros(0)
     reps = np.zeros(0, np.int64)
     if len(sf):
         n = int(sf.max()) + 1
-        graph = coo_matrix((np.ones(2 * len(sf)), (np.concatenate([sf[:, 0], sf[:, 0]]),
-                                                   np.concatenate([sf[:, 1], sf[:, 2]]))),
-                           shape=(n, n))
+        graph = coo_matrix(
+            (
+                np.ones(2 * len(sf)),
+                (np.concatenate([sf[:, 0], sf[:, 0]]), np.concatenate([sf[:, 1], sf[:, 2]])),
+            ),
+            shape=(n, n),
+        )
         label = connected_components(graph, directed=False)[1][sf[:, 0]]
         reps = np.unique(label, return_index=True)[1]
         points = np.concatenate([np.unique(tri.reshape(-1, 3), axis=0), c])
@@ -304,9 +370,15 @@ def source_surface(src_v: np.ndarray, src_f: np.ndarray) -> SourceSurface:
     return SourceSurface(tri, c, r, reps, points)
 
 
-def certify_clearance(v: np.ndarray, f: np.ndarray, src_v: np.ndarray, src_f: np.ndarray,
-                      need: float, *, source: SourceSurface | None = None
-                      ) -> tuple[bool, float]:
+def certify_clearance(
+    v: np.ndarray,
+    f: np.ndarray,
+    src_v: np.ndarray,
+    src_f: np.ndarray,
+    need: float,
+    *,
+    source: SourceSurface | None = None,
+) -> tuple[bool, float]:
     """Whether every point of the source *surface* lies at least ``need`` inside the
     closed shell ``v[f]``, and a lower bound on the clearance of every point of that
     surface: the exact smallest clearance where it is below ``need`` (the shell
@@ -337,9 +409,9 @@ def certify_clearance(v: np.ndarray, f: np.ndarray, src_v: np.ndarray, src_f: np
     tris = Triangles(vc, f)
     if not (winding(vc, f, reps, tris=tris) >= 1).all():
         return False, float("-inf")
-    tri = src.tri - centre                                           # (m, 3, 3)
+    tri = src.tri - centre  # (m, 3, 3)
     c_src, r_src = src.centroid - centre, src.radius
-    shell = vc[f]                                                    # (n, 3, 3)
+    shell = vc[f]  # (n, 3, 3)
     c_sh = shell.mean(axis=1)
     r_sh = np.linalg.norm(shell - c_sh[:, None], axis=2).max(axis=1)
     # every shell triangle within need of a source triangle has its centroid within
@@ -350,10 +422,20 @@ def certify_clearance(v: np.ndarray, f: np.ndarray, src_v: np.ndarray, src_f: np
 
     axis = int(np.argmax(c_sh.max(axis=0) - c_sh.min(axis=0)))
     order = np.argsort(c_sh[:, axis], kind="stable")
-    low = float(wk.near_min(np.ascontiguousarray(tri), np.ascontiguousarray(shell),
-                            np.ascontiguousarray(c_src), r_src, np.ascontiguousarray(c_sh),
-                            r_sh, order, np.ascontiguousarray(c_sh[order, axis]), axis,
-                            float(need)))
+    low = float(
+        wk.near_min(
+            np.ascontiguousarray(tri),
+            np.ascontiguousarray(shell),
+            np.ascontiguousarray(c_src),
+            r_src,
+            np.ascontiguousarray(c_sh),
+            r_sh,
+            order,
+            np.ascontiguousarray(c_sh[order, axis]),
+            axis,
+            float(need),
+        )
+    )
     # the pairs examined are those that could come within need: below need, their
     # least distance is the surface's; at or above it, pairs left out may lie nearer
     # than the least examined one, and what is certain is need itself
@@ -368,8 +450,9 @@ def _triangle_distances(t1: np.ndarray, t2: np.ndarray) -> np.ndarray:
     from .kernels import pairs as wk
 
     out = np.empty(len(t1))
-    wk.triangle_distances(np.ascontiguousarray(t1, np.float64),
-                          np.ascontiguousarray(t2, np.float64), out)
+    wk.triangle_distances(
+        np.ascontiguousarray(t1, np.float64), np.ascontiguousarray(t2, np.float64), out
+    )
     return out
 
 
@@ -413,7 +496,7 @@ def _convex(points: np.ndarray, tol: float, max_volume: float | None = None) -> 
     q = p[rest] - centre
     normal, offset = hull.equations[:, :3].T, hull.equations[:, 3]
     for start in range(0, len(q), _BLOCK):
-        signed = q[start:start + _BLOCK] @ normal + offset
+        signed = q[start : start + _BLOCK] @ normal + offset
         if not np.all(signed.max(axis=1) >= -tol):
             return False
     return True
@@ -437,7 +520,7 @@ def _convex_clearance(v: np.ndarray, f: np.ndarray, points: np.ndarray) -> float
     if not len(n) or float(((v - centre) @ n.T - offset).max()) > tol:
         return float("nan")
     q = np.asarray(points, np.float64) - centre
-    low = min(float((offset - q[s:s + _BLOCK] @ n.T).min()) for s in range(0, len(q), _BLOCK))
+    low = min(float((offset - q[s : s + _BLOCK] @ n.T).min()) for s in range(0, len(q), _BLOCK))
     return low - tol
 
 
@@ -452,8 +535,10 @@ def hull_wrap(points: np.ndarray, extent: float) -> tuple[np.ndarray, np.ndarray
 
     p = np.unique(np.asarray(points, np.float64), axis=0)
     centre = (p.min(axis=0) + p.max(axis=0)) * 0.5
-    corners = np.array([[x, y, z] for x in (-1, 1) for y in (-1, 1) for z in (-1, 1)],
-                       np.float64) * extent
+    corners = (
+        np.array([[x, y, z] for x in (-1, 1) for y in (-1, 1) for z in (-1, 1)], np.float64)
+        * extent
+    )
     grown = ((p - centre)[:, None, :] + corners[None]).reshape(-1, 3)
     hull = ConvexHull(grown)
     used = np.unique(hull.simplices)
@@ -469,8 +554,9 @@ def hull_wrap(points: np.ndarray, extent: float) -> tuple[np.ndarray, np.ndarray
     return hv + centre, hf
 
 
-def _alpha_wrap(v: np.ndarray, f: np.ndarray, alpha: float, offset: float
-                ) -> tuple[np.ndarray, np.ndarray]:
+def _alpha_wrap(
+    v: np.ndarray, f: np.ndarray, alpha: float, offset: float
+) -> tuple[np.ndarray, np.ndarray]:
     """CGAL's alpha wrap of the faces with area (or of the points, if none has area),
     computed around the box centre and scaled to a unit diagonal; outward faces."""
     from CGAL.CGAL_Alpha_wrap_3 import (
@@ -531,7 +617,7 @@ def _polyhedron_faces(poly, n_vertices: int) -> np.ndarray:
     if nv != n_vertices:
         raise RuntimeError(f"CGAL's OFF has {nv} vertices, points() {n_vertices}")
     start = 4 + 3 * nv
-    rows = np.array(tokens[start:start + 4 * nf], np.int64).reshape(nf, 4)
+    rows = np.array(tokens[start : start + 4 * nf], np.int64).reshape(nf, 4)
     if not np.all(rows[:, 0] == 3):
         raise RuntimeError("the alpha wrap has faces that are not triangles")
     return np.ascontiguousarray(rows[:, 1:])

@@ -18,8 +18,8 @@ import tempfile
 import threading
 import time
 import zlib
+from collections.abc import Iterator
 from pathlib import Path
-from typing import Iterator
 
 from ..errors import ReadError, WriteError
 
@@ -38,7 +38,7 @@ def temp_prefix(target: str | os.PathLike) -> str:
     """
     name = Path(target).name
     if not (name.isascii() and name.isprintable()):
-        name = "x%08x" % zlib.crc32(os.fsencode(name))
+        name = f"x{zlib.crc32(os.fsencode(name)):08x}"
     return f"{TEMP_PREFIX}{name}."
 
 
@@ -56,7 +56,7 @@ def _pid_alive(pid: int) -> bool:
     except ProcessLookupError:
         return False
     except PermissionError:
-        return True          # someone else's live process
+        return True  # someone else's live process
     except OSError:
         return True
     return True
@@ -86,7 +86,7 @@ def remove_stale_temps(target: str | os.PathLike) -> int:
     for name in names:
         if not name.startswith(prefix):
             continue
-        host, _, rest = name[len(prefix):].partition("-")
+        host, _, rest = name[len(prefix) :].partition("-")
         pid_text, sep, _ = rest.partition("-")
         if not sep or not pid_text.isdigit():
             # no owner in the name (written by an older version): only when old
@@ -96,7 +96,7 @@ def remove_stale_temps(target: str | os.PathLike) -> int:
             except OSError:
                 continue
         elif host != _HOST:
-            continue        # another host's file: its owner may be running there
+            continue  # another host's file: its owner may be running there
         elif int(pid_text) == os.getpid() or _pid_alive(int(pid_text)):
             continue
         with contextlib.suppress(OSError):
@@ -167,8 +167,9 @@ def check_regular_file(path: str | os.PathLike) -> os.stat_result:
                 dest = os.readlink(p)
             except OSError:
                 dest = "?"
-            raise ReadError(p, f"dangling symlink (points to {os.fsdecode(dest)!r}, which "
-                               "does not exist)") from None
+            raise ReadError(
+                p, f"dangling symlink (points to {os.fsdecode(dest)!r}, which does not exist)"
+            ) from None
         raise ReadError(p, os_reason(exc)) from None
     if stat.S_ISDIR(st.st_mode):
         raise ReadError(p, "is a folder, not a file")
@@ -226,8 +227,9 @@ def atomic_path(target: str | os.PathLike) -> Iterator[Path]:
     if not (suffix.isascii() and suffix.isprintable()):
         suffix = target.suffix if target.suffix.isascii() else ""
     try:
-        fd, tmp_name = tempfile.mkstemp(prefix=temp_prefix(target) + _owner_tag(),
-                                        suffix=suffix, dir=folder)
+        fd, tmp_name = tempfile.mkstemp(
+            prefix=temp_prefix(target) + _owner_tag(), suffix=suffix, dir=folder
+        )
     except OSError as exc:
         raise WriteError(target, f"cannot write in {folder}: {exc.strerror or exc}") from exc
     os.close(fd)
@@ -240,7 +242,7 @@ def atomic_path(target: str | os.PathLike) -> Iterator[Path]:
         except OSError:
             mode = 0o666 & ~_umask()
         yield tmp
-        os.chmod(tmp, mode)   # after the writer: a library may have replaced the file
+        os.chmod(tmp, mode)  # after the writer: a library may have replaced the file
         os.replace(tmp, target)
     except OSError as exc:
         tmp.unlink(missing_ok=True)

@@ -26,8 +26,12 @@ def _accessor(doc: dict, binary: bytes, index: int) -> np.ndarray | None:
     """A tightly packed float accessor of the BIN chunk, or None for anything else."""
     acc = doc["accessors"][index]
     width = _WIDTH.get(acc.get("type"))
-    if acc.get("componentType") != _FLOAT or width is None or "bufferView" not in acc \
-            or acc.get("sparse") is not None:
+    if (
+        acc.get("componentType") != _FLOAT
+        or width is None
+        or "bufferView" not in acc
+        or acc.get("sparse") is not None
+    ):
         return None
     view = doc["bufferViews"][acc["bufferView"]]
     if view.get("buffer", 0) != 0 or view.get("byteStride", 4 * width) != 4 * width:
@@ -43,8 +47,7 @@ def attach_baked_ao(scene: Scene, path: str | Path) -> Scene:
     """``scene`` (read from the GLB side-car ``path``) with ``COLOR_0`` attached to its
     ``<mesh>_ao`` meshes; unchanged for any other file or when nothing matches."""
     path = Path(path)
-    if path.suffix.lower() != ".glb" or not any(m.name.endswith(AO_SUFFIX)
-                                                for m in scene.meshes):
+    if path.suffix.lower() != ".glb" or not any(m.name.endswith(AO_SUFFIX) for m in scene.meshes):
         return scene
     doc, binary = split_glb(path, path.read_bytes())
     if binary is None:
@@ -66,9 +69,16 @@ def attach_baked_ao(scene: Scene, path: str | Path) -> Scene:
     meshes = []
     for mesh in scene.meshes:
         hit = found.get(mesh.name)
-        if hit is not None and len(hit[0]) == mesh.n_vertices and \
-                np.allclose(hit[0], mesh.vertices, rtol=0, atol=1e-6 * max(
-                    1.0, float(np.abs(mesh.vertices).max(initial=0.0)))):
+        if (
+            hit is not None
+            and len(hit[0]) == mesh.n_vertices
+            and np.allclose(
+                hit[0],
+                mesh.vertices,
+                rtol=0,
+                atol=1e-6 * max(1.0, float(np.abs(mesh.vertices).max(initial=0.0))),
+            )
+        ):
             mesh = mesh.replace(attributes={AO_ATTRIBUTE: np.array(hit[1], np.float32)})
         meshes.append(mesh)
     return scene.replace_meshes(meshes)

@@ -88,34 +88,43 @@ def _index(value: Any, n: int, where: str, what: str) -> int:
 
 
 def _numbers(value: Any, n: int, where: str) -> None:
-    if (not isinstance(value, list) or len(value) != n
-            or not all(isinstance(x, (int, float)) and not isinstance(x, bool) for x in value)):
+    if (
+        not isinstance(value, list)
+        or len(value) != n
+        or not all(isinstance(x, (int, float)) and not isinstance(x, bool) for x in value)
+    ):
         raise _Fault(f"expected {n} numbers", where)
 
 
 def split_glb(path: Path, data: bytes) -> tuple[dict, bytes | None]:
     """The JSON document and the BIN chunk (or None) of a GLB, every length checked."""
     if len(data) < 20:
-        raise ReadError(path, f"not a readable gltf file: {len(data)} bytes, shorter than a "
-                        "GLB header (header)")
+        raise ReadError(
+            path, f"not a readable gltf file: {len(data)} bytes, shorter than a GLB header (header)"
+        )
     magic, version, length = struct.unpack_from("<III", data, 0)
     if magic != _GLB_MAGIC:
-        raise ReadError(path, "not a readable gltf file: the first 4 bytes are not 'glTF' "
-                        "(header.magic)")
+        raise ReadError(
+            path, "not a readable gltf file: the first 4 bytes are not 'glTF' (header.magic)"
+        )
     if version != 2:
-        raise ReadError(path, f"GLB version {version} is not supported, only 2 "
-                        "(header.version)")
+        raise ReadError(path, f"GLB version {version} is not supported, only 2 (header.version)")
     if length > len(data):
-        raise ReadError(path, f"truncated: the header says {length} bytes, the file has "
-                        f"{len(data)} (header.length)")
+        raise ReadError(
+            path,
+            f"truncated: the header says {length} bytes, the file has {len(data)} (header.length)",
+        )
     chunks: list[tuple[int, bytes]] = []
     pos = 12
     while pos + 8 <= length:
         clen, ctype = struct.unpack_from("<II", data, pos)
         if pos + 8 + clen > length:
-            raise ReadError(path, f"chunk {len(chunks)} says {clen} bytes but only "
-                            f"{length - pos - 8} follow (chunks[{len(chunks)}].chunkLength)")
-        chunks.append((ctype, data[pos + 8: pos + 8 + clen]))
+            raise ReadError(
+                path,
+                f"chunk {len(chunks)} says {clen} bytes but only "
+                f"{length - pos - 8} follow (chunks[{len(chunks)}].chunkLength)",
+            )
+        chunks.append((ctype, data[pos + 8 : pos + 8 + clen]))
         pos += 8 + clen
     if not chunks or chunks[0][0] != _CHUNK_JSON:
         raise ReadError(path, "the first GLB chunk is not JSON (chunks[0].chunkType)")
@@ -128,13 +137,13 @@ def _parse_json(path: Path, raw: bytes) -> dict:
     try:
         text = raw.decode("utf-8")
     except UnicodeDecodeError as exc:
-        raise ReadError(path, f"not a glTF JSON file: not UTF-8 text (byte {exc.start})") \
-            from None
+        raise ReadError(path, f"not a glTF JSON file: not UTF-8 text (byte {exc.start})") from None
     try:
         doc = json.loads(text)
     except json.JSONDecodeError as exc:
-        raise ReadError(path, f"not a glTF JSON file: {exc.msg} (line {exc.lineno}, "
-                        f"column {exc.colno})") from None
+        raise ReadError(
+            path, f"not a glTF JSON file: {exc.msg} (line {exc.lineno}, column {exc.colno})"
+        ) from None
     except RecursionError:
         raise ReadError(path, "not a glTF JSON file: nested too deeply (JSON)") from None
     if not isinstance(doc, dict) or not isinstance(doc.get("asset"), dict):
@@ -146,13 +155,17 @@ def _external(path: Path, uri: str, where: str) -> Path:
     """The file a relative URI names, refused when it leaves the glTF's folder."""
     low = uri.lower()
     if "://" in low or low.startswith(("//", "file:")) or os.path.isabs(unquote(uri)):
-        raise _Fault(f"uri '{uri}' points to the network or an absolute location; refused "
-                     "(only files beside the glTF are read)", where)
+        raise _Fault(
+            f"uri '{uri}' points to the network or an absolute location; refused "
+            "(only files beside the glTF are read)",
+            where,
+        )
     folder = Path(os.path.realpath(path.parent))
     target = Path(os.path.realpath(folder / unquote(uri)))
     if target != folder and folder not in target.parents:
-        raise _Fault(f"uri '{uri}' leaves the folder of the file; refused (no path "
-                     "traversal)", where)
+        raise _Fault(
+            f"uri '{uri}' leaves the folder of the file; refused (no path traversal)", where
+        )
     return target
 
 
@@ -190,8 +203,10 @@ def _buffers(path: Path, doc: dict, binary: bytes | None) -> list[int]:
         uri = b.get("uri")
         if uri is None:
             if i != 0 or binary is None:
-                raise _Fault("a buffer without uri must be the first, in a GLB with a BIN "
-                             "chunk", f"buffers[{i}].uri")
+                raise _Fault(
+                    "a buffer without uri must be the first, in a GLB with a BIN chunk",
+                    f"buffers[{i}].uri",
+                )
             have = len(binary)
         elif not isinstance(uri, str):
             raise _Fault(f"expected a string, got {_show(uri)}", f"buffers[{i}].uri")
@@ -202,12 +217,17 @@ def _buffers(path: Path, doc: dict, binary: bytes | None) -> list[int]:
             try:
                 have = check_regular_file(target).st_size
             except ReadError as exc:
-                what = "is missing" if exc.reason == "no such file" else f"cannot be read: " \
-                    f"{exc.reason}"
+                what = (
+                    "is missing"
+                    if exc.reason == "no such file"
+                    else f"cannot be read: {exc.reason}"
+                )
                 raise _Fault(f"buffers[{i}] file '{uri}' {what}", f"buffers[{i}].uri") from None
         if declared > have:
-            raise _Fault(f"byteLength is {declared} but the buffer holds {have} bytes",
-                         f"buffers[{i}].byteLength")
+            raise _Fault(
+                f"byteLength is {declared} but the buffer holds {have} bytes",
+                f"buffers[{i}].byteLength",
+            )
         sizes.append(declared)
     return sizes
 
@@ -220,8 +240,10 @@ def _views(doc: dict, buffers: list[int]) -> list[tuple[int, int, int, int | Non
         off = _int(v.get("byteOffset"), f"bufferViews[{i}].byteOffset", default=0)
         length = _int(v.get("byteLength"), f"bufferViews[{i}].byteLength")
         if off + length > buffers[b]:
-            raise _Fault(f"bytes {off}..{off + length} lie past the end of buffer {b} "
-                         f"({buffers[b]} bytes)", f"bufferViews[{i}].byteOffset")
+            raise _Fault(
+                f"bytes {off}..{off + length} lie past the end of buffer {b} ({buffers[b]} bytes)",
+                f"bufferViews[{i}].byteOffset",
+            )
         stride = v.get("byteStride")
         if stride is not None:
             stride = _int(stride, f"bufferViews[{i}].byteStride", low=4)
@@ -231,19 +253,24 @@ def _views(doc: dict, buffers: list[int]) -> list[tuple[int, int, int, int | Non
     return out
 
 
-def _accessor_span(a: dict, i: int, views: list, where: str, count: int, elem: int,
-                   comp: int) -> None:
+def _accessor_span(
+    a: dict, i: int, views: list, where: str, count: int, elem: int, comp: int
+) -> None:
     """Check that an accessor's ``count`` elements fit its bufferView."""
     vi = _index(a.get("bufferView"), len(views), f"{where}.bufferView", "bufferView")
     off = _int(a.get("byteOffset"), f"{where}.byteOffset", default=0)
     stride = views[vi][3] or elem
     if off % comp:
-        raise _Fault(f"byteOffset {off} is not a multiple of the component size {comp}",
-                     f"{where}.byteOffset")
+        raise _Fault(
+            f"byteOffset {off} is not a multiple of the component size {comp}",
+            f"{where}.byteOffset",
+        )
     need = off + (count - 1) * stride + elem if count else off
     if need > views[vi][2]:
-        raise _Fault(f"count {count} needs {need} bytes but bufferView {vi} holds "
-                     f"{views[vi][2]}", f"{where}.count")
+        raise _Fault(
+            f"count {count} needs {need} bytes but bufferView {vi} holds {views[vi][2]}",
+            f"{where}.count",
+        )
 
 
 def _check_accessors(doc: dict, views: list, file_size: int) -> list[dict]:
@@ -257,7 +284,7 @@ def _check_accessors(doc: dict, views: list, file_size: int) -> list[dict]:
             raise _Fault(f"unknown componentType {_show(ct)}", f"{where}.componentType")
         if a.get("type") not in _TYPE:
             raise _Fault(f"unknown type {_show(a.get('type'))}", f"{where}.type")
-        count = _int(a.get("count"), f"{where}.count")     # 0: lenient
+        count = _int(a.get("count"), f"{where}.count")  # 0: lenient
         elem = _COMPONENT[ct] * _TYPE[a["type"]]
         if "bufferView" in a:
             _accessor_span(a, i, views, where, count, elem, _COMPONENT[ct])
@@ -273,15 +300,21 @@ def _check_accessors(doc: dict, views: list, file_size: int) -> list[dict]:
             ix = _obj(s.get("indices"), f"{where}.sparse.indices")
             ict = ix.get("componentType")
             if ict not in (5121, 5123, 5125):
-                raise _Fault(f"unknown index componentType {_show(ict)}",
-                             f"{where}.sparse.indices.componentType")
-            _accessor_span(ix, i, views, f"{where}.sparse.indices", n, _COMPONENT[ict],
-                           _COMPONENT[ict])
+                raise _Fault(
+                    f"unknown index componentType {_show(ict)}",
+                    f"{where}.sparse.indices.componentType",
+                )
+            _accessor_span(
+                ix, i, views, f"{where}.sparse.indices", n, _COMPONENT[ict], _COMPONENT[ict]
+            )
             vals = _obj(s.get("values"), f"{where}.sparse.values")
             _accessor_span(vals, i, views, f"{where}.sparse.values", n, elem, _COMPONENT[ct])
         if zeros > ZERO_ACCESSOR_BUDGET + 16 * file_size:
-            raise _Fault(f"accessors without data would take {zeros} bytes; refused (a "
-                         f"file of {file_size} bytes)", f"{where}.count")
+            raise _Fault(
+                f"accessors without data would take {zeros} bytes; refused (a "
+                f"file of {file_size} bytes)",
+                f"{where}.count",
+            )
     return accessors
 
 
@@ -349,8 +382,10 @@ def _check_nodes(doc: dict) -> None:
             seen.add(c)
             depth[c] = depth[i] + 1
             if depth[c] > MAX_NODE_DEPTH:
-                raise _Fault(f"the node hierarchy is deeper than {MAX_NODE_DEPTH} levels; "
-                             "refused", f"nodes[{c}]")
+                raise _Fault(
+                    f"the node hierarchy is deeper than {MAX_NODE_DEPTH} levels; refused",
+                    f"nodes[{c}]",
+                )
             stack.append(c)
 
 
@@ -369,15 +404,23 @@ def _dense(doc: dict, a: dict, views: list, blobs: list[bytes]) -> bytes:
         rows = np.lib.stride_tricks.as_strided(raw, (n, item), (stride, 1))
         return np.ascontiguousarray(rows).view(dt).reshape(n, per)
 
-    base = read(a, count, dtype, elem_n).copy() if "bufferView" in a else \
-        np.zeros((count, elem_n), dtype)
+    base = (
+        read(a, count, dtype, elem_n).copy()
+        if "bufferView" in a
+        else np.zeros((count, elem_n), dtype)
+    )
     s = a["sparse"]
     n = int(s["count"])
-    idx = read(s["indices"], n, np.dtype(_COMPONENT_DTYPE[s["indices"]["componentType"]]),
-               1).reshape(-1).astype(np.int64)
+    idx = (
+        read(s["indices"], n, np.dtype(_COMPONENT_DTYPE[s["indices"]["componentType"]]), 1)
+        .reshape(-1)
+        .astype(np.int64)
+    )
     if idx.size and (idx.min() < 0 or idx.max() >= count):
-        raise _Fault(f"a sparse index is {int(idx.max())} but the accessor has {count} "
-                     "elements", "sparse.indices")
+        raise _Fault(
+            f"a sparse index is {int(idx.max())} but the accessor has {count} elements",
+            "sparse.indices",
+        )
     base[idx] = read(s["values"], n, dtype, elem_n)
     return base.tobytes()
 
@@ -392,6 +435,7 @@ def _buffer_bytes(path: Path, doc: dict, binary: bytes | None) -> list[bytes]:
             out.append(_data_uri(uri, f"buffers[{i}].uri"))
         else:
             from .files import read_bytes
+
             out.append(read_bytes(_external(path, uri, f"buffers[{i}].uri")))
     return out
 
@@ -417,9 +461,12 @@ def _make_dense(path: Path, doc: dict, binary: bytes | None, views: list) -> boo
         a = {k: v for k, v in a.items() if k not in ("sparse", "byteOffset")}
         a["bufferView"] = len(doc["bufferViews"]) - 1
         doc["accessors"][i] = a
-    doc["buffers"] = list(doc["buffers"]) + [{
-        "byteLength": len(new),
-        "uri": "data:application/octet-stream;base64," + base64.b64encode(bytes(new)).decode()}]
+    doc["buffers"] = list(doc["buffers"]) + [
+        {
+            "byteLength": len(new),
+            "uri": "data:application/octet-stream;base64," + base64.b64encode(bytes(new)).decode(),
+        }
+    ]
     return True
 
 
@@ -447,12 +494,14 @@ def prepare_gltf(path: Path, data: bytes) -> bytes:
     try:
         version = str(doc["asset"].get("version", ""))
         if not version.startswith("2"):
-            raise _Fault(f"glTF version {_show(doc['asset'].get('version'))} is not "
-                         "supported, only 2.0", "asset.version")
+            raise _Fault(
+                f"glTF version {_show(doc['asset'].get('version'))} is not supported, only 2.0",
+                "asset.version",
+            )
         for key in ("extensionsRequired",):
             req = doc.get(key, [])
             if isinstance(req, list) and "KHR_draco_mesh_compression" in req:
-                pass   # trimesh decodes Draco when DracoPy is installed, else says so
+                pass  # trimesh decodes Draco when DracoPy is installed, else says so
         buffers = _buffers(path, doc, binary)
         views = _views(doc, buffers)
         accessors = _check_accessors(doc, views, len(data))

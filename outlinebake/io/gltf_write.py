@@ -57,14 +57,18 @@ class _Buffer:
         if pad:
             self.chunks.append(b"\0" * pad)
             self.length += pad
-        self.views.append({"buffer": 0, "byteOffset": self.length, "byteLength": len(raw),
-                           "target": target})
+        self.views.append(
+            {"buffer": 0, "byteOffset": self.length, "byteLength": len(raw), "target": target}
+        )
         self.chunks.append(raw)
         self.length += len(raw)
         width = 1 if data.ndim == 1 else data.shape[1]
-        acc: dict = {"bufferView": len(self.views) - 1, "componentType": component,
-                     "count": int(len(data) if data.ndim > 1 else data.size),
-                     "type": _TYPES[width]}
+        acc: dict = {
+            "bufferView": len(self.views) - 1,
+            "componentType": component,
+            "count": int(len(data) if data.ndim > 1 else data.size),
+            "type": _TYPES[width],
+        }
         if minmax:
             d = data.reshape(len(data), -1)
             conv = float if component == _FLOAT else int
@@ -94,12 +98,16 @@ def gltf_document(scene: Scene, *, extras: dict | None = None) -> tuple[dict, by
         attrs = {"POSITION": pos}
         for key in sorted(mesh.attributes):
             a = np.asarray(mesh.attributes[key])
-            attrs[key] = buf.add(a.astype(np.float32), _FLOAT, _ARRAY_BUFFER,
-                                 minmax=key.startswith("_"))
-        idx = buf.add(mesh.faces.reshape(-1).astype(np.uint32), _UINT, _ELEMENT_ARRAY_BUFFER,
-                      minmax=False)
-        entry: dict = {"name": mesh.name or f"mesh_{i}",
-                       "primitives": [{"attributes": attrs, "indices": idx, "mode": 4}]}
+            attrs[key] = buf.add(
+                a.astype(np.float32), _FLOAT, _ARRAY_BUFFER, minmax=key.startswith("_")
+            )
+        idx = buf.add(
+            mesh.faces.reshape(-1).astype(np.uint32), _UINT, _ELEMENT_ARRAY_BUFFER, minmax=False
+        )
+        entry: dict = {
+            "name": mesh.name or f"mesh_{i}",
+            "primitives": [{"attributes": attrs, "indices": idx, "mode": 4}],
+        }
         if mesh.metadata.get("extras"):
             entry["extras"] = _json_safe(mesh.metadata["extras"])
         mesh_index[i] = len(meshes)
@@ -159,12 +167,14 @@ def gltf_document(scene: Scene, *, extras: dict | None = None) -> tuple[dict, by
 
 def write_gltf(path: Path, scene: Scene, *, extras: dict | None = None) -> None:
     """Write ``.glb`` (binary) or ``.gltf`` (JSON, buffer embedded as a data URI)."""
-    doc, binary = gltf_document(scene, extras=extras if extras is not None
-                                else scene.metadata.get("extras"))
+    doc, binary = gltf_document(
+        scene, extras=extras if extras is not None else scene.metadata.get("extras")
+    )
     if Path(path).suffix.lower() == ".gltf":
         if binary:
-            doc["buffers"][0]["uri"] = ("data:application/octet-stream;base64,"
-                                        + base64.b64encode(binary).decode("ascii"))
+            doc["buffers"][0]["uri"] = "data:application/octet-stream;base64," + base64.b64encode(
+                binary
+            ).decode("ascii")
         Path(path).write_text(json.dumps(doc, indent=1) + "\n", encoding="utf-8")
         return
     js = json.dumps(doc, separators=(",", ":")).encode("utf-8")

@@ -17,9 +17,9 @@ import json
 import logging
 import os
 import struct
+from collections.abc import Iterable, Sequence
 from dataclasses import dataclass
 from pathlib import Path
-from typing import Iterable, Sequence
 
 from ..core.mesh import Node, Scene
 from ..errors import InputError, ReadError
@@ -53,9 +53,11 @@ def combine_scenes(parts: Sequence[tuple[str, Scene]], *, source: str = "") -> S
         if up is None:
             up, mpu, first = sc.up_axis, sc.meters_per_unit, prefix
         elif sc.up_axis != up or abs(sc.meters_per_unit - mpu) > 1e-9 * max(abs(mpu), 1e-300):
-            raise InputError(f"{prefix.lstrip('/')}: up axis {sc.up_axis}, {sc.meters_per_unit:g} "
-                             f"m per unit, but {first.lstrip('/')} has {up}, {mpu:g}: the files "
-                             "of a level must share their axes and units")
+            raise InputError(
+                f"{prefix.lstrip('/')}: up axis {sc.up_axis}, {sc.meters_per_unit:g} "
+                f"m per unit, but {first.lstrip('/')} has {up}, {mpu:g}: the files "
+                "of a level must share their axes and units"
+            )
         offset = len(meshes)
         for m in sc.meshes:
             name = m.name
@@ -67,12 +69,21 @@ def combine_scenes(parts: Sequence[tuple[str, Scene]], *, source: str = "") -> S
             names.add(name)
             meshes.append(m if name == m.name else m.replace(name=name))
         for n in sc.nodes:
-            nodes.append(Node(prefix.rstrip("/") + (n.path if n.path.startswith("/")
-                                                   else "/" + n.path),
-                              n.transform, None if n.mesh is None else n.mesh + offset))
-    return Scene(tuple(meshes), tuple(nodes), source=source, up_axis=up or "Y",
-                 meters_per_unit=1.0 if mpu is None else mpu,
-                 metadata={"level": [p for p, _ in parts]})
+            nodes.append(
+                Node(
+                    prefix.rstrip("/") + (n.path if n.path.startswith("/") else "/" + n.path),
+                    n.transform,
+                    None if n.mesh is None else n.mesh + offset,
+                )
+            )
+    return Scene(
+        tuple(meshes),
+        tuple(nodes),
+        source=source,
+        up_axis=up or "Y",
+        meters_per_unit=1.0 if mpu is None else mpu,
+        metadata={"level": [p for p, _ in parts]},
+    )
 
 
 def level_name(inputs: Sequence[str | os.PathLike], n_files: int) -> str:
@@ -81,8 +92,12 @@ def level_name(inputs: Sequence[str | os.PathLike], n_files: int) -> str:
     return f"{shown} ({n_files} {'file' if n_files == 1 else 'files'})"
 
 
-def read_level(sources: Iterable[str | os.PathLike | tuple[Path, Path]], *,
-               base: str | os.PathLike | None = None, source: str = "") -> Scene:
+def read_level(
+    sources: Iterable[str | os.PathLike | tuple[Path, Path]],
+    *,
+    base: str | os.PathLike | None = None,
+    source: str = "",
+) -> Scene:
     """Read several mesh files as one scene (a level).
 
     ``sources``: files, or ``(file, base)`` pairs as
@@ -94,8 +109,7 @@ def read_level(sources: Iterable[str | os.PathLike | tuple[Path, Path]], *,
     """
     from .registry import read_scene
 
-    pairs = [(Path(s[0]), Path(s[1])) if isinstance(s, tuple) else (Path(s), None)
-             for s in sources]
+    pairs = [(Path(s[0]), Path(s[1])) if isinstance(s, tuple) else (Path(s), None) for s in sources]
     if not pairs:
         raise InputError("the level holds no mesh files")
     if base is None and any(b is None for _, b in pairs):
@@ -104,8 +118,9 @@ def read_level(sources: Iterable[str | os.PathLike | tuple[Path, Path]], *,
         except ValueError:
             base = None
     parts = [(level_prefix(f, b if b is not None else base), read_scene(f)) for f, b in pairs]
-    return combine_scenes(parts, source=source or level_name([str(f) for f, _ in pairs],
-                                                              len(pairs)))
+    return combine_scenes(
+        parts, source=source or level_name([str(f) for f, _ in pairs], len(pairs))
+    )
 
 
 # --------------------------------------------------------------------------- extents
@@ -159,8 +174,7 @@ def sidecar_extents(path: str | os.PathLike) -> SidecarExtent | None:
     if not prov and not ext:
         return None
     num = lambda v: float(v) if isinstance(v, (int, float)) else None  # noqa: E731
-    return SidecarExtent(str(p), num(opts.get("extent")), num(opts.get("extent_rel")),
-                         tuple(ext))
+    return SidecarExtent(str(p), num(opts.get("extent")), num(opts.get("extent_rel")), tuple(ext))
 
 
 def mixed_extents(records: Sequence[SidecarExtent], *, rel_tol: float = 1e-6) -> str | None:
@@ -179,10 +193,12 @@ def mixed_extents(records: Sequence[SidecarExtent], *, rel_tol: float = 1e-6) ->
     lo, hi = min(values), max(values)
     if hi - lo <= rel_tol * max(abs(hi), 1e-300):
         return None
-    return (f"the side-cars of this level record different extents ({lo:.4g} to {hi:.4g} "
-            f"scene units; {len(rel)} of {len(records)} files were baked with a per-file "
-            "extent-rel): a level needs one extent for all its files; bake it with "
-            "--extent R (the AO radius in scene units) and verify with --radius R")
+    return (
+        f"the side-cars of this level record different extents ({lo:.4g} to {hi:.4g} "
+        f"scene units; {len(rel)} of {len(records)} files were baked with a per-file "
+        "extent-rel): a level needs one extent for all its files; bake it with "
+        "--extent R (the AO radius in scene units) and verify with --radius R"
+    )
 
 
 def warn_mixed_extents(records: Sequence[SidecarExtent]) -> str | None:

@@ -18,15 +18,42 @@ from pathlib import Path
 
 from ..core.mesh import Scene
 from ..errors import OutlinebakeError, ReadError, UnknownFormatError
-from .files import (OWNERLESS_TEMP_AGE_S, TEMP_PREFIX, atomic_path, check_regular_file,
-                    open_regular, os_reason, read_bytes, remove_stale_temps, temp_prefix)
+from .files import (
+    OWNERLESS_TEMP_AGE_S,
+    TEMP_PREFIX,
+    atomic_path,
+    check_regular_file,
+    open_regular,
+    os_reason,
+    read_bytes,
+    remove_stale_temps,
+    temp_prefix,
+)
 from .format import Format, Reader, Writer
 
-__all__ = ["OWNERLESS_TEMP_AGE_S", "TEMP_PREFIX", "Format", "Reader", "Writer", "atomic_path",
-           "check_regular_file", "format_for", "formats", "is_mesh_file", "open_regular",
-           "os_reason", "parser_reason", "read_bytes", "read_scene", "readable_suffixes",
-           "register_format", "remove_stale_temps", "temp_prefix", "writable_suffixes",
-           "write_scene"]
+__all__ = [
+    "OWNERLESS_TEMP_AGE_S",
+    "TEMP_PREFIX",
+    "Format",
+    "Reader",
+    "Writer",
+    "atomic_path",
+    "check_regular_file",
+    "format_for",
+    "formats",
+    "is_mesh_file",
+    "open_regular",
+    "os_reason",
+    "parser_reason",
+    "read_bytes",
+    "read_scene",
+    "readable_suffixes",
+    "register_format",
+    "remove_stale_temps",
+    "temp_prefix",
+    "writable_suffixes",
+    "write_scene",
+]
 
 _FORMATS: dict[str, Format] = {}
 
@@ -61,14 +88,18 @@ def format_for(path: str | os.PathLike, *, write: bool = False) -> Format:
     """The format of ``path`` by its longest registered suffix (case-insensitive)."""
     _load_builtin()
     name = Path(path).name.lower()
-    matches = [s for s in _FORMATS if name.endswith(s)
-               and (_FORMATS[s].writer if write else _FORMATS[s].reader)]
+    matches = [
+        s
+        for s in _FORMATS
+        if name.endswith(s) and (_FORMATS[s].writer if write else _FORMATS[s].reader)
+    ]
     if not matches:
         suffix = "".join(Path(path).suffixes[-1:]).lstrip(".") or "(none)"
         known = writable_suffixes() if write else readable_suffixes()
         verb = "writable" if write else "readable"
-        raise UnknownFormatError(path, f"unknown format '{suffix}'; {verb} formats: "
-                                 + ", ".join(known))
+        raise UnknownFormatError(
+            path, f"unknown format '{suffix}'; {verb} formats: " + ", ".join(known)
+        )
     return _FORMATS[max(matches, key=len)]
 
 
@@ -96,7 +127,9 @@ def read_scene(path: str | os.PathLike) -> Scene:
     except OutlinebakeError:
         raise
     except MemoryError:
-        raise ReadError(p, f"not a readable {fmt.name} file (out of memory while parsing)")
+        raise ReadError(
+            p, f"not a readable {fmt.name} file (out of memory while parsing)"
+        ) from None
     except RecursionError:
         raise ReadError(p, f"not a readable {fmt.name} file (nested too deeply)") from None
     except OSError as exc:
@@ -119,8 +152,10 @@ def parser_reason(exc: BaseException) -> str:
     text = str(exc).strip()
     first = text.splitlines()[0].strip() if text else ""
     if isinstance(exc, ImportError) or "charset_normalizer" in first or "chardet" in first:
-        return "corrupt data (binary data where text was expected, or a length that " \
-               "does not match the file)"
+        return (
+            "corrupt data (binary data where text was expected, or a length that "
+            "does not match the file)"
+        )
     if isinstance(exc, AssertionError) or not first:
         return "corrupt or inconsistent data"
     if isinstance(exc, (TypeError, AttributeError, IndexError, KeyError)):
@@ -139,14 +174,23 @@ def parser_reason(exc: BaseException) -> str:
 
 #: messages of trimesh's parsers that read like a program fault, in plain words
 _KNOWN_REASONS = (
-    ("PLY is unexpected length", "truncated or corrupt: the data does not match the "
-     "header's element counts (header.element)"),
-    ("unexpected length", "truncated or corrupt: the data does not match the lengths its "
-     "header declares (header)"),
-    ("could not be read to its end due to unmatched data", "corrupt data: text where "
-     "numbers are expected"),
-    ("cannot reshape array", "corrupt or inconsistent data: an array's length does not "
-     "match its declared shape"),
+    (
+        "PLY is unexpected length",
+        "truncated or corrupt: the data does not match the "
+        "header's element counts (header.element)",
+    ),
+    (
+        "unexpected length",
+        "truncated or corrupt: the data does not match the lengths its header declares (header)",
+    ),
+    (
+        "could not be read to its end due to unmatched data",
+        "corrupt data: text where numbers are expected",
+    ),
+    (
+        "cannot reshape array",
+        "corrupt or inconsistent data: an array's length does not match its declared shape",
+    ),
 )
 
 

@@ -39,14 +39,20 @@ def load_outlines(path: str | os.PathLike, source: str | os.PathLike | None = No
         if not (source is not None and _is_usd(path) and _is_usd(source)):
             raise
         sc = _read_composed(Path(path), Path(source))
-    sc = attach_baked_ao(sc, path)       # a glTF side-car's <mesh>_ao meshes, exactly
-    keep = {i for i, m in enumerate(sc.meshes) if m.name.endswith(OUTLINE_SUFFIX)
-            or is_baked_ao(m)}
+    sc = attach_baked_ao(sc, path)  # a glTF side-car's <mesh>_ao meshes, exactly
+    keep = {i for i, m in enumerate(sc.meshes) if m.name.endswith(OUTLINE_SUFFIX) or is_baked_ao(m)}
     if keep and len(keep) < len(sc.meshes):
-        sc = Scene(sc.meshes, tuple(n for n in sc.nodes if n.mesh is None or n.mesh in keep),
-                   source=str(path), up_axis=sc.up_axis, meters_per_unit=sc.meters_per_unit)
-    if not any(n.mesh is not None and sc.meshes[n.mesh].n_faces and
-               not is_baked_ao(sc.meshes[n.mesh]) for n in sc.nodes):
+        sc = Scene(
+            sc.meshes,
+            tuple(n for n in sc.nodes if n.mesh is None or n.mesh in keep),
+            source=str(path),
+            up_axis=sc.up_axis,
+            meters_per_unit=sc.meters_per_unit,
+        )
+    if not any(
+        n.mesh is not None and sc.meshes[n.mesh].n_faces and not is_baked_ao(sc.meshes[n.mesh])
+        for n in sc.nodes
+    ):
         raise InputError(f"{path}: holds no outline mesh")
     return sc
 
@@ -59,7 +65,10 @@ def _read_composed(sidecar: Path, source: Path) -> Scene:
     """The stage of ``sidecar`` over ``source``: both as sublayers of a temporary layer."""
     with tempfile.TemporaryDirectory(prefix="outlinebake-compose-") as tmp:
         layer = Path(tmp) / "composed.usda"
-        layer.write_text('#usda 1.0\n(\n    subLayers = [\n        @'
-                         f'{sidecar.resolve().as_posix()}@,\n        @'
-                         f'{source.resolve().as_posix()}@\n    ]\n)\n', encoding="utf-8")
+        layer.write_text(
+            "#usda 1.0\n(\n    subLayers = [\n        @"
+            f"{sidecar.resolve().as_posix()}@,\n        @"
+            f"{source.resolve().as_posix()}@\n    ]\n)\n",
+            encoding="utf-8",
+        )
         return read_scene(layer)

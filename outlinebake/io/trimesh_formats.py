@@ -18,10 +18,10 @@ import numpy as np
 
 from ..core.mesh import Mesh, Node, Scene
 from ..errors import ReadError
-from .gltf_check import _parse_json, check_uris, prepare_gltf, split_glb
-from .gltf_write import write_gltf
 from .files import read_bytes
 from .format import Format
+from .gltf_check import _parse_json, check_uris, prepare_gltf, split_glb
+from .gltf_write import write_gltf
 
 log = logging.getLogger(__name__)
 
@@ -43,8 +43,9 @@ def _text_bytes(path: Path, data: bytes, what: str) -> bytes:
     encoding with an optional module): UTF-8 as is, anything else read as Latin-1."""
     zero = data.find(b"\0", 0, 4096)
     if zero >= 0:
-        raise ReadError(path, f"not a readable {what} file: binary data in a text format "
-                        f"(byte {zero})")
+        raise ReadError(
+            path, f"not a readable {what} file: binary data in a text format (byte {zero})"
+        )
     try:
         data.decode("utf-8")
         return data
@@ -62,29 +63,50 @@ def _check_stl(path: Path, data: bytes) -> bytes:
     if head[:5].lower() == b"solid" and b"\0" not in data[:4096]:
         return _text_bytes(path, data, "stl")
     if len(data) < 84:
-        raise ReadError(path, f"not a readable stl file: {len(data)} bytes, shorter than a "
-                        "binary STL header and not ASCII STL ('solid ...') (header)")
-    raise ReadError(path, f"not a readable stl file: the binary header says {count} triangles "
-                    f"({84 + 50 * count} bytes) but the file has {len(data)} bytes, and it is "
-                    "not ASCII STL (header.face_count)")
+        raise ReadError(
+            path,
+            f"not a readable stl file: {len(data)} bytes, shorter than a "
+            "binary STL header and not ASCII STL ('solid ...') (header)",
+        )
+    raise ReadError(
+        path,
+        f"not a readable stl file: the binary header says {count} triangles "
+        f"({84 + 50 * count} bytes) but the file has {len(data)} bytes, and it is "
+        "not ASCII STL (header.face_count)",
+    )
 
 
-_PLY_SIZES = {"char": 1, "uchar": 1, "int8": 1, "uint8": 1, "short": 2, "ushort": 2,
-              "int16": 2, "uint16": 2, "int": 4, "uint": 4, "int32": 4, "uint32": 4,
-              "float": 4, "float32": 4, "double": 8, "float64": 8}
+_PLY_SIZES = {
+    "char": 1,
+    "uchar": 1,
+    "int8": 1,
+    "uint8": 1,
+    "short": 2,
+    "ushort": 2,
+    "int16": 2,
+    "uint16": 2,
+    "int": 4,
+    "uint": 4,
+    "int32": 4,
+    "uint32": 4,
+    "float": 4,
+    "float32": 4,
+    "double": 8,
+    "float64": 8,
+}
 
 
 def _check_ply(path: Path, data: bytes) -> bytes:
     """PLY: the header's element counts must fit the bytes after it (before any allocation)."""
     end = data.find(b"end_header")
     if not data.startswith(b"ply") or end < 0:
-        raise ReadError(path, "not a readable ply file: no 'ply' ... 'end_header' header "
-                        "(header)")
+        raise ReadError(path, "not a readable ply file: no 'ply' ... 'end_header' header (header)")
     try:
         header = data[:end].decode("ascii")
     except UnicodeDecodeError:
-        raise ReadError(path, "not a readable ply file: the header is not ASCII text "
-                        "(header)") from None
+        raise ReadError(
+            path, "not a readable ply file: the header is not ASCII text (header)"
+        ) from None
     body = len(data) - end - len("end_header")
     fmt, least = "", 0
     element, count = None, 0
@@ -96,18 +118,24 @@ def _check_ply(path: Path, data: bytes) -> bytes:
             fmt = words[1]
         elif words[0] == "element":
             if len(words) != 3 or not words[2].isdigit():
-                raise ReadError(path, f"PLY element line {line.strip()!r} is not "
-                                "'element NAME COUNT' (header.element)")
+                raise ReadError(
+                    path,
+                    f"PLY element line {line.strip()!r} is not "
+                    "'element NAME COUNT' (header.element)",
+                )
             element, count = words[1], int(words[2])
         elif words[0] == "property" and element is not None:
             if len(words) >= 5 and words[1] == "list":
-                size = _PLY_SIZES.get(words[2], 1)          # at least the list's length
+                size = _PLY_SIZES.get(words[2], 1)  # at least the list's length
             else:
                 size = _PLY_SIZES.get(words[1], 1) if len(words) >= 2 else 1
             least += count * (size if fmt.startswith("binary") else 2)
     if least > body:
-        raise ReadError(path, f"truncated or corrupt: the header's element counts need at "
-                        f"least {least} bytes but {body} follow it (header.element)")
+        raise ReadError(
+            path,
+            f"truncated or corrupt: the header's element counts need at "
+            f"least {least} bytes but {body} follow it (header.element)",
+        )
     return data
 
 
@@ -126,8 +154,11 @@ def _check_off(path: Path, data: bytes) -> bytes:
     if len(nums) == 3 and all(n.isdigit() for n in nums):
         nv, nf = int(nums[0]), int(nums[1])
         if 2 * (3 * nv + 4 * nf) > len(text) + 16:
-            raise ReadError(path, f"truncated or corrupt: the header says {nv} vertices and "
-                            f"{nf} faces, more than {len(text)} bytes can hold (header)")
+            raise ReadError(
+                path,
+                f"truncated or corrupt: the header says {nv} vertices and "
+                f"{nf} faces, more than {len(text)} bytes can hold (header)",
+            )
     return text
 
 
@@ -141,9 +172,9 @@ def _walk(graph) -> list[tuple[str, str, np.ndarray, str | None]]:
     """
     base = graph.base_frame
     edges = graph.transforms.edge_data
-    node_data = graph.transforms.node_data      # where graph.get() finds the geometry
+    node_data = graph.transforms.node_data  # where graph.get() finds the geometry
     children: dict[str, list[str]] = {}
-    for (u, v) in edges:
+    for u, v in edges:
         children.setdefault(u, []).append(v)
     out = []
     stack = [(base, "", np.eye(4))]
@@ -161,8 +192,10 @@ def _walk(graph) -> list[tuple[str, str, np.ndarray, str | None]]:
             p = f"{path}/{str(child).replace('/', '_')}"
             chars += len(p)
             if chars > MAX_PATH_CHARS:
-                raise ValueError(f"node paths longer than {MAX_PATH_CHARS} characters in "
-                                 "all (the hierarchy is too deep)")
+                raise ValueError(
+                    f"node paths longer than {MAX_PATH_CHARS} characters in "
+                    "all (the hierarchy is too deep)"
+                )
             out.append((child, p, w, node_data.get(child, {}).get("geometry")))
             stack.append((child, p, w))
     return out
@@ -177,7 +210,7 @@ def read_trimesh(path: Path) -> Scene:
     data = read_bytes(path)
     try:
         if suffix in (".gltf", ".glb"):
-            data = prepare_gltf(path, data)      # budget, plain messages, sparse made dense
+            data = prepare_gltf(path, data)  # budget, plain messages, sparse made dense
             doc = split_glb(path, data)[0] if suffix == ".glb" else _parse_json(path, data)
             check_uris(path, doc)
         elif suffix == ".stl":
@@ -193,9 +226,12 @@ def read_trimesh(path: Path) -> Scene:
             raise
         name = "gltf" if suffix in (".gltf", ".glb") else file_type
         raise ReadError(path, f"not a readable {name} file: {exc.reason}") from None
-    loaded = trimesh.load_scene(io.BytesIO(data), file_type=file_type, process=False,
-                                resolver=_SafeResolver(path)
-                                if suffix in (".gltf", ".glb", ".obj") else None)
+    loaded = trimesh.load_scene(
+        io.BytesIO(data),
+        file_type=file_type,
+        process=False,
+        resolver=_SafeResolver(path) if suffix in (".gltf", ".glb", ".obj") else None,
+    )
     meshes: list[Mesh] = []
     index: dict[str, int] = {}
     skipped = []
@@ -205,8 +241,13 @@ def read_trimesh(path: Path) -> Scene:
             continue
         faces = np.asarray(geom.faces)
         index[name] = len(meshes)
-        meshes.append(Mesh(str(name), np.asarray(geom.vertices, np.float64),
-                           faces.astype(np.int64).reshape(-1, 3)))
+        meshes.append(
+            Mesh(
+                str(name),
+                np.asarray(geom.vertices, np.float64),
+                faces.astype(np.int64).reshape(-1, 3),
+            )
+        )
     nodes = []
     graph = loaded.graph
     # trimesh adds a frame for a glTF camera, named after the camera or, when it has
@@ -220,15 +261,22 @@ def read_trimesh(path: Path) -> Scene:
             continue
         if geom_name is not None and geom_name not in index:
             geom_name = None  # a point cloud or path: keep the node, drop the geometry
-        nodes.append(Node(node_path, transform,
-                          index.get(geom_name) if geom_name is not None else None))
+        nodes.append(
+            Node(node_path, transform, index.get(geom_name) if geom_name is not None else None)
+        )
     nodes.sort(key=lambda n: _natural_key(n.path))
     meta = {"format": file_type}
     if skipped:
         meta["skipped_geometry"] = skipped
         log.debug("%s: skipped %d non-triangle geometries", path, len(skipped))
-    return Scene(tuple(meshes), tuple(nodes), source=str(path), up_axis="Y",
-                 meters_per_unit=1.0, metadata=meta)
+    return Scene(
+        tuple(meshes),
+        tuple(nodes),
+        source=str(path),
+        up_axis="Y",
+        meters_per_unit=1.0,
+        metadata=meta,
+    )
 
 
 class _SafeResolver:
@@ -253,6 +301,7 @@ class _SafeResolver:
 
 def _external_target(path: Path, name: str) -> Path:
     from .gltf_check import _external, _Fault
+
     try:
         return _external(path, name, "uri")
     except _Fault as f:
@@ -276,12 +325,18 @@ def write_single(path: Path, scene: Scene) -> None:
 
 
 #: the formats this backend reads and writes (:mod:`outlinebake.io.registry` registers them)
-FORMATS = tuple(Format(name, suffixes, desc, reader=read_trimesh, writer=writer)
-                for name, suffixes, desc, writer in [
-    ("gltf", (".gltf", ".glb"), "glTF 2.0, JSON + buffers or binary (trimesh reads, "
-     "outlinebake writes)", write_gltf),
-    ("obj", (".obj",), "Wavefront OBJ (trimesh)", write_single),
-    ("ply", (".ply",), "Stanford PLY, ASCII or binary (trimesh)", write_single),
-    ("stl", (".stl",), "STL, ASCII or binary (trimesh)", write_single),
-    ("off", (".off",), "Object File Format (trimesh)", write_single),
-])
+FORMATS = tuple(
+    Format(name, suffixes, desc, reader=read_trimesh, writer=writer)
+    for name, suffixes, desc, writer in [
+        (
+            "gltf",
+            (".gltf", ".glb"),
+            "glTF 2.0, JSON + buffers or binary (trimesh reads, outlinebake writes)",
+            write_gltf,
+        ),
+        ("obj", (".obj",), "Wavefront OBJ (trimesh)", write_single),
+        ("ply", (".ply",), "Stanford PLY, ASCII or binary (trimesh)", write_single),
+        ("stl", (".stl",), "STL, ASCII or binary (trimesh)", write_single),
+        ("off", (".off",), "Object File Format (trimesh)", write_single),
+    ]
+)

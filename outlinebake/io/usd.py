@@ -29,9 +29,10 @@ import contextlib
 import logging
 import re
 import tempfile
+from collections.abc import Iterator
 from dataclasses import dataclass
 from pathlib import Path
-from typing import Any, Iterator
+from typing import Any
 
 import numpy as np
 
@@ -41,16 +42,16 @@ from .format import Format
 
 log = logging.getLogger(__name__)
 
-__all__ = ["read_usd", "write_usd", "triangulate", "ear_clip", "usd_safe_path",
-           "node_prim_paths"]
+__all__ = ["read_usd", "write_usd", "triangulate", "ear_clip", "usd_safe_path", "node_prim_paths"]
 
 
 # --------------------------------------------------------------------------
 # triangulation
 
 
-def triangulate(points: np.ndarray, counts: np.ndarray, indices: np.ndarray,
-                holes: np.ndarray | None = None) -> tuple[np.ndarray, int]:
+def triangulate(
+    points: np.ndarray, counts: np.ndarray, indices: np.ndarray, holes: np.ndarray | None = None
+) -> tuple[np.ndarray, int]:
     """Triangulate USD-style polygons, keeping each polygon's winding.
 
     Correct for concave polygons. Triangles pass through; quads get the
@@ -93,8 +94,9 @@ def triangulate(points: np.ndarray, counts: np.ndarray, indices: np.ndarray,
         raise ValueError(f"faceVertexCounts holds a negative count ({int(cnt.min())})")
     total = int(cnt.sum())
     if total != idx.size:
-        raise ValueError(f"faceVertexCounts sum to {total} but faceVertexIndices holds "
-                         f"{idx.size} indices")
+        raise ValueError(
+            f"faceVertexCounts sum to {total} but faceVertexIndices holds {idx.size} indices"
+        )
     keep = cnt >= 3
     hole = np.zeros(cnt.size, bool)
     if holes is not None and len(holes):
@@ -103,9 +105,9 @@ def triangulate(points: np.ndarray, counts: np.ndarray, indices: np.ndarray,
     skipped = int(np.count_nonzero(~keep & ~hole))
     keep &= ~hole
 
-    start = np.cumsum(cnt) - cnt                      # first corner of each polygon
+    start = np.cumsum(cnt) - cnt  # first corner of each polygon
     ntri = np.where(keep, cnt - 2, 0)
-    tri_start = np.cumsum(ntri) - ntri                # first output triangle of each polygon
+    tri_start = np.cumsum(ntri) - ntri  # first output triangle of each polygon
     faces = np.empty((int(ntri.sum()), 3), np.int64)
 
     tri = np.flatnonzero(keep & (cnt == 3))
@@ -114,8 +116,8 @@ def triangulate(points: np.ndarray, counts: np.ndarray, indices: np.ndarray,
 
     for size in np.unique(cnt[keep & (cnt >= 4)]).tolist():
         sel = np.flatnonzero(keep & (cnt == size))
-        corners = idx[start[sel, None] + np.arange(size)]             # (k, size)
-        local = _triangulate_same_size(pts, corners)                    # (k, size-2, 3)
+        corners = idx[start[sel, None] + np.arange(size)]  # (k, size)
+        local = _triangulate_same_size(pts, corners)  # (k, size-2, 3)
         rows = np.arange(len(sel))[:, None, None]
         faces[tri_start[sel, None] + np.arange(size - 2)] = corners[rows, local]
     return faces, skipped
@@ -123,9 +125,14 @@ def triangulate(points: np.ndarray, counts: np.ndarray, indices: np.ndarray,
 
 def _cross3(a: np.ndarray, b: np.ndarray) -> np.ndarray:
     """Cross product over the last axis (``(..., 3)``), without ``np.cross``'s overhead."""
-    return np.stack([a[..., 1] * b[..., 2] - a[..., 2] * b[..., 1],
-                     a[..., 2] * b[..., 0] - a[..., 0] * b[..., 2],
-                     a[..., 0] * b[..., 1] - a[..., 1] * b[..., 0]], axis=-1)
+    return np.stack(
+        [
+            a[..., 1] * b[..., 2] - a[..., 2] * b[..., 1],
+            a[..., 2] * b[..., 0] - a[..., 0] * b[..., 2],
+            a[..., 0] * b[..., 1] - a[..., 1] * b[..., 0],
+        ],
+        axis=-1,
+    )
 
 
 def _fan(n: int) -> np.ndarray:
@@ -161,16 +168,16 @@ def _triangulate_same_size(points: np.ndarray, corners: np.ndarray) -> np.ndarra
     ok = np.all((corners >= 0) & (corners < len(points)), axis=1)
     if not ok.any():
         return local
-    p = points[np.where(ok[:, None], corners, 0)]                     # (k, c, 3)
-    with np.errstate(all="ignore"):                                    # NaN/inf rows are expected
+    p = points[np.where(ok[:, None], corners, 0)]  # (k, c, 3)
+    with np.errstate(all="ignore"):  # NaN/inf rows are expected
         d = p - p.mean(axis=1, keepdims=True)
-        normal = _cross3(d, np.roll(d, -1, axis=1)).sum(axis=1)       # Newell, (k, 3)
-        e_out = np.roll(p, -1, axis=1) - p                             # corner i -> i+1
+        normal = _cross3(d, np.roll(d, -1, axis=1)).sum(axis=1)  # Newell, (k, 3)
+        e_out = np.roll(p, -1, axis=1) - p  # corner i -> i+1
         turn = np.einsum("kci,ki->kc", _cross3(p - np.roll(p, 1, axis=1), e_out), normal)
         length = np.sqrt(np.einsum("ki,ki->k", normal, normal))
         tol = 1e-12 * np.einsum("kci,kci->kc", e_out, e_out).max(axis=1) * length
         valid = ok & np.all(np.isfinite(turn), axis=1) & np.isfinite(length) & (length > 0)
-        bent = valid & np.any(turn <= tol[:, None], axis=1)           # a reflex or straight corner
+        bent = valid & np.any(turn <= tol[:, None], axis=1)  # a reflex or straight corner
     if c == 4:
         kmin = np.argmin(np.where(bent[:, None], turn, 0.0), axis=1)
         at = np.where(bent, kmin, 0)
@@ -184,9 +191,10 @@ def _triangulate_same_size(points: np.ndarray, corners: np.ndarray) -> np.ndarra
             axis[np.arange(len(rows)), np.argmin(np.abs(unit), axis=1)] = 1.0
             u = _cross3(axis, unit)
             u /= np.sqrt(np.einsum("ki,ki->k", u, u))[:, None]
-            v = _cross3(unit, u)                                       # (u, v, normal) right-handed
-            xy = np.stack([np.einsum("kci,ki->kc", d[rows], u),
-                           np.einsum("kci,ki->kc", d[rows], v)], axis=-1)   # counter-clockwise
+            v = _cross3(unit, u)  # (u, v, normal) right-handed
+            xy = np.stack(
+                [np.einsum("kci,ki->kc", d[rows], u), np.einsum("kci,ki->kc", d[rows], v)], axis=-1
+            )  # counter-clockwise
         for r, poly in zip(rows.tolist(), xy):
             local[r] = _clip(poly)
     return local
@@ -207,14 +215,14 @@ def _clip(xy: np.ndarray) -> Any:
     try:
         import manifold3d
 
-        tris = np.asarray(manifold3d.triangulate([np.ascontiguousarray(xy, np.float64)]),
-                          np.int64).reshape(-1, 3)
+        tris = np.asarray(
+            manifold3d.triangulate([np.ascontiguousarray(xy, np.float64)]), np.int64
+        ).reshape(-1, 3)
     except Exception:  # noqa: BLE001 - not installed, or it refused the polygon
         tris = np.zeros((0, 3), np.int64)
     if len(tris) == n - 2 and (tris.size == 0 or (tris.min() >= 0 and tris.max() < n)):
         return tris
-    log.debug("a concave polygon of %d corners could not be triangulated in its plane; "
-              "fanned", n)
+    log.debug("a concave polygon of %d corners could not be triangulated in its plane; fanned", n)
     return _fan(n)
 
 
@@ -240,7 +248,7 @@ def ear_clip(xy: np.ndarray) -> list[tuple[int, int, int]]:
     x = [float(a) for a in xy[:, 0]]
     y = [float(b) for b in xy[:, 1]]
     span = max(max(x) - min(x), max(y) - min(y))
-    eps = 1e-12 * span * span                          # area tolerance
+    eps = 1e-12 * span * span  # area tolerance
 
     def cross(a: int, b: int, c: int) -> float:
         return (x[b] - x[a]) * (y[c] - y[a]) - (y[b] - y[a]) * (x[c] - x[a])
@@ -260,9 +268,15 @@ def ear_clip(xy: np.ndarray) -> list[tuple[int, int, int]]:
             pp = (x[p], y[p])
             # only non-convex corners can lie inside an ear of a simple polygon;
             # a corner coinciding with the ear's own corners (a bridge) does not block it
-            if (cross(prv[p], p, nxt[p]) <= eps and pp != pa and pp != pb and pp != pc
-                    and cross(a, b, p) >= -eps and cross(b, c, p) >= -eps
-                    and cross(c, a, p) >= -eps):
+            if (
+                cross(prv[p], p, nxt[p]) <= eps
+                and pp != pa
+                and pp != pb
+                and pp != pc
+                and cross(a, b, p) >= -eps
+                and cross(b, c, p) >= -eps
+                and cross(c, a, p) >= -eps
+            ):
                 return False
             p = nxt[p]
         return True
@@ -283,7 +297,7 @@ def ear_clip(xy: np.ndarray) -> list[tuple[int, int, int]]:
             continue
         b = nxt[b]
         misses += 1
-        if misses >= alive:                            # no ear: clip the most convex corner
+        if misses >= alive:  # no ear: clip the most convex corner
             best, best_c, p = b, -np.inf, b
             for _ in range(alive):
                 cp = cross(prv[p], p, nxt[p])
@@ -303,7 +317,8 @@ def ear_clip(xy: np.ndarray) -> list[tuple[int, int, int]]:
 
 _PXR_NS = re.compile(r"pxrInternal_v\d+_\d+(?:_\d+)?__pxrReserved__::")
 _PXR_ERR = re.compile(
-    r"Error in '[^']*' at line \d+ in file [^\n]*? : '(.*?)'(?=\n\s*Error in|\s*$)", re.S)
+    r"Error in '[^']*' at line \d+ in file [^\n]*? : '(.*?)'(?=\n\s*Error in|\s*$)", re.S
+)
 
 
 def _pxr_reason(exc: BaseException) -> str:
@@ -354,7 +369,7 @@ def _get(attr: Any) -> Any:
 class _Entry:
     """One placed mesh, relative to the frame it was collected in."""
 
-    path: str            # node path relative to the frame root ("" for the root itself)
+    path: str  # node path relative to the frame root ("" for the root itself)
     transform: np.ndarray  # (4, 4) column-vector transform relative to the frame
     mesh: int
 
@@ -370,9 +385,9 @@ class _Reader:
         self.time = Usd.TimeCode.Default()
         self.xforms = UsdGeom.XformCache(self.time)
         self.meshes: list[Mesh] = []
-        self.mesh_index: dict[str, int] = {}            # geometry prim path -> mesh index
+        self.mesh_index: dict[str, int] = {}  # geometry prim path -> mesh index
         self.templates: dict[tuple[str, bool], list[_Entry]] = {}
-        self._building: set[tuple[str, bool]] = set()   # templates being collected (cycles)
+        self._building: set[tuple[str, bool]] = set()  # templates being collected (cycles)
 
     # -- geometry ----------------------------------------------------------
 
@@ -392,14 +407,23 @@ class _Reader:
         geom = UsdGeom.Mesh(prim)
         where = str(prim.GetPath())
         raw = _get(geom.GetPointsAttr())
-        points = np.asarray(raw, dtype=np.float64).reshape(-1, 3) if raw is not None else \
-            np.zeros((0, 3))
+        points = (
+            np.asarray(raw, dtype=np.float64).reshape(-1, 3)
+            if raw is not None
+            else np.zeros((0, 3))
+        )
         raw = _get(geom.GetFaceVertexCountsAttr())
-        counts = np.asarray(raw, dtype=np.int64).reshape(-1) if raw is not None else \
-            np.zeros(0, np.int64)
+        counts = (
+            np.asarray(raw, dtype=np.int64).reshape(-1)
+            if raw is not None
+            else np.zeros(0, np.int64)
+        )
         raw = _get(geom.GetFaceVertexIndicesAttr())
-        indices = np.asarray(raw, dtype=np.int64).reshape(-1) if raw is not None else \
-            np.zeros(0, np.int64)
+        indices = (
+            np.asarray(raw, dtype=np.int64).reshape(-1)
+            if raw is not None
+            else np.zeros(0, np.int64)
+        )
         raw = _get(geom.GetHoleIndicesAttr())
         holes = np.asarray(raw, dtype=np.int64).reshape(-1) if raw is not None else None
         orientation = str(geom.GetOrientationAttr().Get() or UsdGeom.Tokens.rightHanded)
@@ -410,11 +434,18 @@ class _Reader:
         if orientation == UsdGeom.Tokens.leftHanded:
             faces = faces[:, [0, 2, 1]]
         if skipped:
-            log.warning("%s: mesh %s: skipped %d polygon(s) with fewer than 3 vertices",
-                        self.path, where, skipped)
-        mesh = Mesh(prim.GetName(), points, faces,
-                    metadata={"prim_path": where, "orientation": orientation,
-                              "skipped_polygons": skipped})
+            log.warning(
+                "%s: mesh %s: skipped %d polygon(s) with fewer than 3 vertices",
+                self.path,
+                where,
+                skipped,
+            )
+        mesh = Mesh(
+            prim.GetName(),
+            points,
+            faces,
+            metadata={"prim_path": where, "orientation": orientation, "skipped_polygons": skipped},
+        )
         self.mesh_index[key] = len(self.meshes)
         self.meshes.append(mesh)
         return self.mesh_index[key]
@@ -451,7 +482,7 @@ class _Reader:
             path, xf = self._place(prim, root, root_path)
             if is_pi:
                 entries += self._point_instancer(prim, path, xf)
-                prims.PruneChildren()                  # prototypes are drawn by the instancer
+                prims.PruneChildren()  # prototypes are drawn by the instancer
                 continue
             if is_instance:
                 proto = prim.GetPrototype()
@@ -469,7 +500,7 @@ class _Reader:
         """Node path and transform of ``prim`` in the frame of ``root`` (``None``: world)."""
         if root is None:
             return str(prim.GetPath()), _col(self.xforms.GetLocalToWorldTransform(prim))
-        path = str(prim.GetPath())[len(root_path):]
+        path = str(prim.GetPath())[len(root_path) :]
         if prim == root:
             return path, np.eye(4)
         rel, _resets = self.xforms.ComputeRelativeTransform(prim, root)
@@ -480,8 +511,9 @@ class _Reader:
         key = (str(root.GetPath()), include_root)
         if key not in self.templates:
             if key in self._building:
-                log.warning("%s: prototype %s instances itself; the cycle is cut",
-                            self.path, key[0])
+                log.warning(
+                    "%s: prototype %s instances itself; the cycle is cut", self.path, key[0]
+                )
                 return []
             self._building.add(key)
             try:
@@ -503,34 +535,47 @@ class _Reader:
         pi = UsdGeom.PointInstancer(prim)
         targets = pi.GetPrototypesRel().GetTargets()
         raw = _get(pi.GetProtoIndicesAttr())
-        proto_index = np.asarray(raw, np.int64).reshape(-1) if raw is not None else \
-            np.zeros(0, np.int64)
+        proto_index = (
+            np.asarray(raw, np.int64).reshape(-1) if raw is not None else np.zeros(0, np.int64)
+        )
         if proto_index.size == 0:
             return []
-        mats = pi.ComputeInstanceTransformsAtTime(self.time, self.time,
-                                                  UsdGeom.PointInstancer.IncludeProtoXform,
-                                                  UsdGeom.PointInstancer.IgnoreMask)
+        mats = pi.ComputeInstanceTransformsAtTime(
+            self.time,
+            self.time,
+            UsdGeom.PointInstancer.IncludeProtoXform,
+            UsdGeom.PointInstancer.IgnoreMask,
+        )
         if len(mats) != proto_index.size:
-            log.warning("%s: point instancer %s: could not compute its %d instance transforms; "
-                        "skipped", self.path, path, proto_index.size)
+            log.warning(
+                "%s: point instancer %s: could not compute its %d instance transforms; skipped",
+                self.path,
+                path,
+                proto_index.size,
+            )
             return []
-        inst = np.asarray(mats, np.float64).reshape(-1, 4, 4).transpose(0, 2, 1)   # column form
-        world = xf @ inst                                                           # (k, 4, 4)
+        inst = np.asarray(mats, np.float64).reshape(-1, 4, 4).transpose(0, 2, 1)  # column form
+        world = xf @ inst  # (k, 4, 4)
         visible = np.ones(proto_index.size, bool)
         mask = pi.ComputeMaskAtTime(self.time)
         if len(mask) == proto_index.size:
             visible = np.asarray(mask, bool)
         bad = (proto_index < 0) | (proto_index >= len(targets))
         if bad.any():
-            log.warning("%s: point instancer %s: %d instance(s) name a prototype that does "
-                        "not exist; skipped", self.path, path, int(bad.sum()))
+            log.warning(
+                "%s: point instancer %s: %d instance(s) name a prototype that does "
+                "not exist; skipped",
+                self.path,
+                path,
+                int(bad.sum()),
+            )
         templates: list[list[_Entry]] = []
-        placed: list[np.ndarray] = []                  # per prototype: (k, t, 4, 4) worlds
+        placed: list[np.ndarray] = []  # per prototype: (k, t, 4, 4) worlds
         for j, target in enumerate(targets):
             proto = self.stage.GetPrimAtPath(target)
             templates.append(self.template(proto, include_root=True) if proto else [])
             if templates[-1]:
-                rel = np.stack([e.transform for e in templates[-1]])           # (t, 4, 4)
+                rel = np.stack([e.transform for e in templates[-1]])  # (t, 4, 4)
                 placed.append(world[proto_index == j][:, None] @ rel[None])
             else:
                 placed.append(np.zeros((0, 0, 4, 4)))
@@ -543,8 +588,10 @@ class _Reader:
         for i in np.flatnonzero(visible & ~bad).tolist():
             j = int(proto_index[i])
             block = placed[j][rank[i]] if templates[j] else ()
-            out += [_Entry(f"{path}/instance_{i}{e.path}", w, e.mesh)
-                    for e, w in zip(templates[j], block)]
+            out += [
+                _Entry(f"{path}/instance_{i}{e.path}", w, e.mesh)
+                for e, w in zip(templates[j], block)
+            ]
         return out
 
     # -- scene -------------------------------------------------------------
@@ -555,19 +602,21 @@ class _Reader:
         nodes = [Node(e.path, e.transform, e.mesh) for e in self.collect(None)]
         default = self.stage.GetDefaultPrim()
         return Scene(
-            meshes=tuple(self.meshes), nodes=tuple(nodes), source=str(self.path),
+            meshes=tuple(self.meshes),
+            nodes=tuple(nodes),
+            source=str(self.path),
             up_axis=str(UsdGeom.GetStageUpAxis(self.stage)),
             meters_per_unit=float(UsdGeom.GetStageMetersPerUnit(self.stage)),
-            metadata={"format": "usd",
-                      "default_prim": str(default.GetPath()) if default else None})
+            metadata={"format": "usd", "default_prim": str(default.GetPath()) if default else None},
+        )
 
 
 def _placed(template: list[_Entry], base_path: str, base: np.ndarray) -> list[_Entry]:
     """``template`` placed under ``base_path`` with transform ``base`` (``(1, 4, 4)``)."""
     if not template:
         return []
-    rel = np.stack([e.transform for e in template])                 # (t, 4, 4)
-    world = base @ rel                                              # broadcast (t, 4, 4)
+    rel = np.stack([e.transform for e in template])  # (t, 4, 4)
+    world = base @ rel  # broadcast (t, 4, 4)
     return [_Entry(base_path + e.path, w, e.mesh) for e, w in zip(template, world)]
 
 
@@ -592,8 +641,10 @@ def read_usd(path: Path) -> Scene:
     try:
         str(path).encode("utf-8")
     except UnicodeEncodeError:
-        raise ReadError(path, "the file name is not valid UTF-8, and USD opens only UTF-8 "
-                        "paths; rename the file") from None
+        raise ReadError(
+            path,
+            "the file name is not valid UTF-8, and USD opens only UTF-8 paths; rename the file",
+        ) from None
     try:
         if path.stat().st_size == 0:
             raise ReadError(path, "file is empty")
@@ -657,12 +708,18 @@ def node_prim_paths(nodes: Any, *, where: object = "") -> list[str]:
     out: list[str] = []
     for node in nodes:
         safe = usd_safe_path(node.path)
-        if safe in used:                       # two nodes, one prim path: rename
+        if safe in used:  # two nodes, one prim path: rename
             n = 1
             while f"{safe}_{n}" in used:
                 n += 1
-            log.warning("%s: node path %s is used twice (as USD %s); writing the "
-                        "second as %s_%d", where, node.path, safe, safe, n)
+            log.warning(
+                "%s: node path %s is used twice (as USD %s); writing the second as %s_%d",
+                where,
+                node.path,
+                safe,
+                safe,
+                n,
+            )
             safe = f"{safe}_{n}"
         used.add(safe)
         out.append(safe)
@@ -694,8 +751,11 @@ def _local(node: Node, by_path: dict[str, Node]) -> np.ndarray:
     try:
         inv = np.linalg.inv(parent.transform)
     except np.linalg.LinAlgError:
-        log.warning("node %s: the transform of its parent %s is singular; using a "
-                    "pseudo-inverse", node.path, parent.path)
+        log.warning(
+            "node %s: the transform of its parent %s is singular; using a pseudo-inverse",
+            node.path,
+            parent.path,
+        )
         inv = np.linalg.pinv(parent.transform)
     return inv @ node.transform
 
@@ -716,7 +776,7 @@ def _mesh_arrays(mesh: Mesh) -> tuple[Any, Any, Any, Any]:
     """Points, counts, indices and extent of ``mesh`` as Vt arrays (float32 / int32)."""
     from pxr import Gf, Vt
 
-    with np.errstate(over="ignore", invalid="ignore"):    # huge values become inf, as in USD
+    with np.errstate(over="ignore", invalid="ignore"):  # huge values become inf, as in USD
         pts = np.ascontiguousarray(mesh.vertices, dtype=np.float32)
     faces = np.ascontiguousarray(mesh.faces, dtype=np.int64)
     i32 = np.iinfo(np.int32)
@@ -725,10 +785,12 @@ def _mesh_arrays(mesh: Mesh) -> tuple[Any, Any, Any, Any]:
     finite = pts[np.all(np.isfinite(pts), axis=1)]
     lo, hi = (finite.min(axis=0), finite.max(axis=0)) if len(finite) else (np.zeros(3),) * 2
     extent = Vt.Vec3fArray([Gf.Vec3f(*map(float, lo)), Gf.Vec3f(*map(float, hi))])
-    return (Vt.Vec3fArray.FromNumpy(pts.reshape(-1, 3)),
-            Vt.IntArray.FromNumpy(np.full(len(faces), 3, np.int32)),
-            Vt.IntArray.FromNumpy(faces.astype(np.int32).reshape(-1)),
-            extent)
+    return (
+        Vt.Vec3fArray.FromNumpy(pts.reshape(-1, 3)),
+        Vt.IntArray.FromNumpy(np.full(len(faces), 3, np.int32)),
+        Vt.IntArray.FromNumpy(faces.astype(np.int32).reshape(-1)),
+        extent,
+    )
 
 
 def write_usd(path: Path, scene: Scene) -> None:
@@ -820,5 +882,12 @@ def _export_usdz(layer: Any, path: Path) -> None:
 
 
 #: the formats this backend reads and writes (:mod:`outlinebake.io.registry` registers them)
-FORMATS = (Format("usd", (".usd", ".usda", ".usdc", ".usdz"),
-                  "Universal Scene Description (usd-core)", reader=read_usd, writer=write_usd),)
+FORMATS = (
+    Format(
+        "usd",
+        (".usd", ".usda", ".usdc", ".usdz"),
+        "Universal Scene Description (usd-core)",
+        reader=read_usd,
+        writer=write_usd,
+    ),
+)

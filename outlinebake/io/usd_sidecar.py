@@ -14,32 +14,54 @@ import json
 import logging
 import math
 from collections import Counter
+from collections.abc import Mapping, Sequence
 from dataclasses import dataclass
 from pathlib import Path
-from typing import Any, Mapping, Sequence
+from typing import Any
 
 import numpy as np
 
-from ..core.bakeao import AO_ATTRIBUTE, AO_SUFFIX as _AO_SUFFIX
+from ..core.bakeao import AO_ATTRIBUTE
+from ..core.bakeao import AO_SUFFIX as _AO_SUFFIX
 from ..core.mesh import Mesh, Node, Scene, require_valid
 from ..errors import WriteError
-from .usd import (_col, _diagnostics, _local, _mesh_arrays, _pxr_reason, _safe_name,
-                  _usd_matrix, node_prim_paths)
+from .usd import (
+    _col,
+    _diagnostics,
+    _local,
+    _mesh_arrays,
+    _pxr_reason,
+    _safe_name,
+    _usd_matrix,
+    node_prim_paths,
+)
 
 log = logging.getLogger(__name__)
 
-__all__ = ["write_usd_sidecar", "usd_dict_value", "PROTOTYPE_ROOT", "OUTLINE_SUFFIX",
-           "AO_SUFFIX", "AO_PRIMVAR"]
+__all__ = [
+    "write_usd_sidecar",
+    "usd_dict_value",
+    "PROTOTYPE_ROOT",
+    "OUTLINE_SUFFIX",
+    "AO_SUFFIX",
+    "AO_PRIMVAR",
+]
 
-PROTOTYPE_ROOT = "_outline_prototypes"   #: root ``class`` prim holding shared outline geometry
-OUTLINE_SUFFIX = "_outline"              #: appended to the mesh name to name its outline prim
-AO_SUFFIX = _AO_SUFFIX                   #: appended to the mesh name to name its baked-AO prim
-AO_PRIMVAR = "ambientOcclusion"          #: the baked AO's primvar (``primvars:ambientOcclusion``)
-CUSTOM_KEY = "outlinebake"               #: key in customLayerData / customData
+PROTOTYPE_ROOT = "_outline_prototypes"  #: root ``class`` prim holding shared outline geometry
+OUTLINE_SUFFIX = "_outline"  #: appended to the mesh name to name its outline prim
+AO_SUFFIX = _AO_SUFFIX  #: appended to the mesh name to name its baked-AO prim
+AO_PRIMVAR = "ambientOcclusion"  #: the baked AO's primvar (``primvars:ambientOcclusion``)
+CUSTOM_KEY = "outlinebake"  #: key in customLayerData / customData
 
 # properties whose opinions inside a variant make the variant part of a mesh's geometry
-_GEOMETRY_PROPS = ("points", "faceVertexCounts", "faceVertexIndices", "holeIndices",
-                   "orientation", "xformOpOrder")
+_GEOMETRY_PROPS = (
+    "points",
+    "faceVertexCounts",
+    "faceVertexIndices",
+    "holeIndices",
+    "orientation",
+    "xformOpOrder",
+)
 
 
 # --------------------------------------------------------------------------
@@ -165,8 +187,7 @@ def _author_ao(spec: Any, mesh: Mesh, info: Any) -> None:
 
     _author_geometry(spec, mesh, info)
     _schema_attr(spec, "purpose", UsdGeom.Tokens.guide)
-    values = np.ascontiguousarray(np.asarray(mesh.attributes[AO_ATTRIBUTE])[:, 0],
-                                  dtype=np.float32)
+    values = np.ascontiguousarray(np.asarray(mesh.attributes[AO_ATTRIBUTE])[:, 0], dtype=np.float32)
     attr = Sdf.AttributeSpec(spec, "primvars:" + AO_PRIMVAR, Sdf.ValueTypeNames.FloatArray)
     attr.default = Vt.FloatArray.FromNumpy(values)
     attr.SetInfo(UsdGeom.Tokens.interpolation, UsdGeom.Tokens.vertex)
@@ -226,8 +247,15 @@ class _Prototypes:
         return spec.path
 
 
-def _author_outline(spec: Any, index: int, mesh: Mesh, info: Any, shared: bool,
-                    prototypes: _Prototypes, kind: str = "outline") -> None:
+def _author_outline(
+    spec: Any,
+    index: int,
+    mesh: Mesh,
+    info: Any,
+    shared: bool,
+    prototypes: _Prototypes,
+    kind: str = "outline",
+) -> None:
     """Geometry in place, or an instanceable reference to the stored prototype.
 
     ``kind`` is ``"outline"`` (an outline shell) or ``"ao"`` (a baked-AO mesh).
@@ -236,8 +264,7 @@ def _author_outline(spec: Any, index: int, mesh: Mesh, info: Any, shared: bool,
 
     if shared:
         spec.instanceable = True
-        spec.referenceList.Prepend(Sdf.Reference(primPath=prototypes.path(index, mesh, info,
-                                                                          kind)))
+        spec.referenceList.Prepend(Sdf.Reference(primPath=prototypes.path(index, mesh, info, kind)))
     elif kind == "outline":
         _author_geometry(spec, mesh, info)
     else:
@@ -248,10 +275,16 @@ def _author_outline(spec: Any, index: int, mesh: Mesh, info: Any, shared: bool,
 # the writer
 
 
-def write_usd_sidecar(path: Path, scene: Scene, outlines: Sequence[Mesh | None], *,
-                      provenance: dict, mesh_provenance: Sequence[dict | None],
-                      source_layer: str | None = None,
-                      ao: Sequence[Mesh | None] | None = None) -> None:
+def write_usd_sidecar(
+    path: Path,
+    scene: Scene,
+    outlines: Sequence[Mesh | None],
+    *,
+    provenance: dict,
+    mesh_provenance: Sequence[dict | None],
+    source_layer: str | None = None,
+    ao: Sequence[Mesh | None] | None = None,
+) -> None:
     """Write the outline side-car of ``scene`` at exactly ``path`` (see docs/sidecars.md).
 
     Parameters
@@ -295,25 +328,33 @@ def write_usd_sidecar(path: Path, scene: Scene, outlines: Sequence[Mesh | None],
     ao, suffix, up = _checked_inputs(path, scene, outlines, mesh_provenance, ao)
     with _diagnostics():
         try:
-            layer = _sidecar_layer(path, scene, outlines, provenance, mesh_provenance,
-                                   source_layer, ao)
+            layer = _sidecar_layer(
+                path, scene, outlines, provenance, mesh_provenance, source_layer, ao
+            )
             _export(layer, path, scene, suffix, up)
         except Tf.ErrorException as exc:
-            raise WriteError(path, f"USD could not write the side-car: {_pxr_reason(exc)}") \
-                from None
+            raise WriteError(
+                path, f"USD could not write the side-car: {_pxr_reason(exc)}"
+            ) from None
         except ValueError as exc:
             raise WriteError(path, f"USD could not write the side-car: {exc}") from None
 
 
-def _checked_inputs(path: Path, scene: Scene, outlines: Sequence[Mesh | None],
-                    mesh_provenance: Sequence[dict | None],
-                    ao: Sequence[Mesh | None] | None) -> tuple[list[Mesh | None], str, str]:
+def _checked_inputs(
+    path: Path,
+    scene: Scene,
+    outlines: Sequence[Mesh | None],
+    mesh_provenance: Sequence[dict | None],
+    ao: Sequence[Mesh | None] | None,
+) -> tuple[list[Mesh | None], str, str]:
     """Validate :func:`write_usd_sidecar`'s inputs: the AO list (one per mesh), the
     lower-case suffix and the up axis."""
     n = len(scene.meshes)
     if len(outlines) != n or len(mesh_provenance) != n:
-        raise ValueError(f"write_usd_sidecar: {len(outlines)} outlines and "
-                         f"{len(mesh_provenance)} mesh provenance entries for {n} meshes")
+        raise ValueError(
+            f"write_usd_sidecar: {len(outlines)} outlines and "
+            f"{len(mesh_provenance)} mesh provenance entries for {n} meshes"
+        )
     ao = list(ao) if ao is not None else [None] * n
     if len(ao) != n:
         raise ValueError(f"write_usd_sidecar: {len(ao)} AO meshes for {n} meshes")
@@ -335,9 +376,15 @@ def _checked_inputs(path: Path, scene: Scene, outlines: Sequence[Mesh | None],
     return ao, suffix, up
 
 
-def _sidecar_layer(path: Path, scene: Scene, outlines: Sequence[Mesh | None],
-                   provenance: dict, mesh_provenance: Sequence[dict | None],
-                   source_layer: str | None, ao: Sequence[Mesh | None]) -> Any:
+def _sidecar_layer(
+    path: Path,
+    scene: Scene,
+    outlines: Sequence[Mesh | None],
+    provenance: dict,
+    mesh_provenance: Sequence[dict | None],
+    source_layer: str | None,
+    ao: Sequence[Mesh | None],
+) -> Any:
     """The side-car as an anonymous layer: the prims, the provenance, the default prim."""
     from pxr import Sdf
 
@@ -374,9 +421,11 @@ def _documentation(source_layer: str | None) -> str:
     if source_layer is None:
         return "OdSSAO outline side-car written by outlinebake."
     name = utf8_text(Path(str(source_layer)).name)
-    return (f"OdSSAO outline side-car written by outlinebake: overrides for {name}. "
-            f"Compose it over the source, e.g. a root layer with "
-            f"subLayers = [@<this file>@, @{name}@].")
+    return (
+        f"OdSSAO outline side-car written by outlinebake: overrides for {name}. "
+        f"Compose it over the source, e.g. a root layer with "
+        f"subLayers = [@<this file>@, @{name}@]."
+    )
 
 
 def _outline_name(base: str, taken: set[str]) -> str:
@@ -390,9 +439,14 @@ def _outline_name(base: str, taken: set[str]) -> str:
 # -- non-USD sources -------------------------------------------------------
 
 
-def _author_hierarchy(layer: Any, scene: Scene, outlines: Sequence[Mesh | None],
-                      infos: Sequence[Any], where: Path,
-                      ao: Sequence[Mesh | None] | None = None) -> tuple[str | None, list[str]]:
+def _author_hierarchy(
+    layer: Any,
+    scene: Scene,
+    outlines: Sequence[Mesh | None],
+    infos: Sequence[Any],
+    where: Path,
+    ao: Sequence[Mesh | None] | None = None,
+) -> tuple[str | None, list[str]]:
     """The source's node hierarchy as Xforms, an outline Mesh (and AO Mesh) under each
     mesh node."""
     from pxr import Sdf
@@ -401,7 +455,7 @@ def _author_hierarchy(layer: Any, scene: Scene, outlines: Sequence[Mesh | None],
     by_path: dict[str, Node] = {}
     for node in scene.nodes:
         by_path.setdefault(node.path, node)
-    taken: set[str] = set()                       # every prim path the hierarchy uses
+    taken: set[str] = set()  # every prim path the hierarchy uses
     for safe in prim_paths:
         parts = safe.strip("/").split("/")
         taken.update("/" + "/".join(parts[:i]) for i in range(1, len(parts) + 1))
@@ -410,8 +464,11 @@ def _author_hierarchy(layer: Any, scene: Scene, outlines: Sequence[Mesh | None],
         parent, _, name = p.rpartition("/")
         children.setdefault(parent or "/", set()).add(name)
     roots = children.get("/", set())
-    drawn = Counter(node.mesh for node in scene.nodes
-                    if node.mesh is not None and outlines[node.mesh] is not None)
+    drawn = Counter(
+        node.mesh
+        for node in scene.nodes
+        if node.mesh is not None and outlines[node.mesh] is not None
+    )
     prototypes = _Prototypes(layer, roots)
 
     default: str | None = None
@@ -425,17 +482,30 @@ def _author_hierarchy(layer: Any, scene: Scene, outlines: Sequence[Mesh | None],
         if node.mesh is None or outlines[node.mesh] is None:
             continue
         mesh = scene.meshes[node.mesh]
-        name = _outline_name(_safe_name(mesh.name or "mesh") + OUTLINE_SUFFIX,
-                             children.setdefault(safe, set()))
+        name = _outline_name(
+            _safe_name(mesh.name or "mesh") + OUTLINE_SUFFIX, children.setdefault(safe, set())
+        )
         child = Sdf.PrimSpec(spec, name, Sdf.SpecifierDef, "Mesh")
-        _author_outline(child, node.mesh, outlines[node.mesh], infos[node.mesh],
-                        drawn[node.mesh] > 1, prototypes)
+        _author_outline(
+            child,
+            node.mesh,
+            outlines[node.mesh],
+            infos[node.mesh],
+            drawn[node.mesh] > 1,
+            prototypes,
+        )
         if ao is not None and ao[node.mesh] is not None:
-            ao_name = _outline_name(_safe_name(mesh.name or "mesh") + AO_SUFFIX,
-                                    children[safe])
+            ao_name = _outline_name(_safe_name(mesh.name or "mesh") + AO_SUFFIX, children[safe])
             ao_spec = Sdf.PrimSpec(spec, ao_name, Sdf.SpecifierDef, "Mesh")
-            _author_outline(ao_spec, node.mesh, ao[node.mesh], _ao_info(ao[node.mesh]),
-                            drawn[node.mesh] > 1, prototypes, kind="ao")
+            _author_outline(
+                ao_spec,
+                node.mesh,
+                ao[node.mesh],
+                _ao_info(ao[node.mesh]),
+                drawn[node.mesh] > 1,
+                prototypes,
+                kind="ao",
+            )
     return default, []
 
 
@@ -446,13 +516,13 @@ def _author_hierarchy(layer: Any, scene: Scene, outlines: Sequence[Mesh | None],
 class _Placement:
     """One outline prim of an override side-car."""
 
-    target: str                # the source mesh prim the outline sits beside
-    parent: Any                # Sdf.Path of its parent in the side-car (variant selections in)
+    target: str  # the source mesh prim the outline sits beside
+    parent: Any  # Sdf.Path of its parent in the side-car (variant selections in)
     name: str
-    transform: np.ndarray      # local transform (column vectors)
-    reset: bool                # the source mesh resets the transform stack
+    transform: np.ndarray  # local transform (column vectors)
+    reset: bool  # the source mesh resets the transform stack
     mesh: int
-    copied: dict[str, Any]     # purpose / visibility values to copy
+    copied: dict[str, Any]  # purpose / visibility values to copy
     ao_name: str | None = None  # the baked-AO sibling's name, when there is one
 
 
@@ -466,20 +536,27 @@ def _open_source(scene: Scene, source_layer: str, where: Path) -> Any:
             try:
                 stage = Usd.Stage.Open(str(cand), Usd.Stage.LoadAll)
             except Tf.ErrorException as exc:
-                raise WriteError(where, f"cannot open the USD source {cand}: "
-                                 f"{_pxr_reason(exc)}") from None
+                raise WriteError(
+                    where, f"cannot open the USD source {cand}: {_pxr_reason(exc)}"
+                ) from None
             if stage is not None:
                 return stage
-    raise WriteError(where, f"cannot open the USD source {source_layer!r} to place the "
-                     "outline overrides")
+    raise WriteError(
+        where, f"cannot open the USD source {source_layer!r} to place the outline overrides"
+    )
 
 
 def _reachable(prim: Any) -> bool:
     """True for an ordinary (non-proxy, non-prototype) Mesh prim an ``over`` can reach."""
     from pxr import UsdGeom
 
-    return bool(prim) and prim.IsA(UsdGeom.Mesh) and not prim.IsInstanceProxy() \
-        and not prim.IsInPrototype() and not prim.IsPrototype()
+    return (
+        bool(prim)
+        and prim.IsA(UsdGeom.Mesh)
+        and not prim.IsInstanceProxy()
+        and not prim.IsInPrototype()
+        and not prim.IsPrototype()
+    )
 
 
 def _point_instancer_root(prim: Any) -> bool:
@@ -518,22 +595,25 @@ def _instance_origin(stage: Any, node_path: str) -> Any:
     if not inst or inst.IsPseudoRoot():
         return None
     rel = prim.GetPath().MakeRelativePath(inst.GetPath())
-    index = inst.ComputeExpandedPrimIndex()     # keep it alive: nodes point into it
+    index = inst.ComputeExpandedPrimIndex()  # keep it alive: nodes point into it
     root_stack = index.rootNode.layerStack.identifier
     arcs = (Pcp.ArcTypeReference, Pcp.ArcTypeInherit, Pcp.ArcTypeSpecialize)
     found = []
 
     def visit(node: Any) -> None:
-        if node.arcType in arcs and not node.isInert and \
-                node.layerStack.identifier == root_stack and \
-                not node.path.ContainsPrimVariantSelection():
+        if (
+            node.arcType in arcs
+            and not node.isInert
+            and node.layerStack.identifier == root_stack
+            and not node.path.ContainsPrimVariantSelection()
+        ):
             found.append(node.path)
         for child in node.children:
             visit(child)
 
     visit(index.rootNode)
     del index
-    for origin in found:                          # strongest first
+    for origin in found:  # strongest first
         cand = stage.GetPrimAtPath(origin.AppendPath(rel))
         if _reachable(cand):
             return cand
@@ -552,8 +632,9 @@ def _defines_geometry(node: Any) -> bool:
             if spec.specifier in (Sdf.SpecifierDef, Sdf.SpecifierClass):
                 return True
             names = set(spec.attributes.keys())
-            if any(p in names for p in _GEOMETRY_PROPS) or \
-                    any(p.startswith("xformOp:") for p in names):
+            if any(p in names for p in _GEOMETRY_PROPS) or any(
+                p.startswith("xformOp:") for p in names
+            ):
                 return True
     return any(_defines_geometry(c) for c in node.children)
 
@@ -569,7 +650,7 @@ def _variant_parent(prim: Any) -> Any:
     from pxr import Sdf
 
     parent = prim.GetPath().GetParentPath()
-    found: dict[tuple[str, str], tuple[int, str]] = {}   # (site, set) -> (first seen, selection)
+    found: dict[tuple[str, str], tuple[int, str]] = {}  # (site, set) -> (first seen, selection)
     seq = [0]
 
     def visit(node: Any) -> None:
@@ -580,7 +661,8 @@ def _variant_parent(prim: Any) -> Any:
                     continue
                 vset, sel = prefix.GetVariantSelection()
                 site = node.mapToRoot.MapSourceToTarget(
-                    prefix.GetParentPath().StripAllVariantSelections())
+                    prefix.GetParentPath().StripAllVariantSelections()
+                )
                 if site.isEmpty or not parent.HasPrefix(site) or not vset:
                     continue
                 key = (str(site), vset)
@@ -590,7 +672,7 @@ def _variant_parent(prim: Any) -> Any:
         for child in node.children:
             visit(child)
 
-    index = prim.ComputeExpandedPrimIndex()    # keep it alive: nodes point into it
+    index = prim.ComputeExpandedPrimIndex()  # keep it alive: nodes point into it
     visit(index.rootNode)
     del index
     by_site: dict[str, list[tuple[int, str, str]]] = {}
@@ -618,17 +700,27 @@ def _copied_opinions(prim: Any) -> dict[str, Any]:
     return out
 
 
-def _author_overrides(layer: Any, scene: Scene, stage: Any, outlines: Sequence[Mesh | None],
-                      infos: Sequence[Any], where: Path,
-                      ao: Sequence[Mesh | None] | None = None) -> tuple[str | None, list[str]]:
+def _author_overrides(
+    layer: Any,
+    scene: Scene,
+    stage: Any,
+    outlines: Sequence[Mesh | None],
+    infos: Sequence[Any],
+    where: Path,
+    ao: Sequence[Mesh | None] | None = None,
+) -> tuple[str | None, list[str]]:
     """Over prims along each source mesh's path (``stage``: the source), outlines beside."""
     placements, skipped = _place_overrides(scene, stage, outlines, ao)
     if skipped:
-        log.warning("%s: no outline override for %d instanced node(s): no ordinary prim of "
-                    "the source's layer stack composes them (an instance of another file's "
-                    "prim, or a mesh that is itself a point-instancer prototype); skipped: "
-                    "%s", where, len(skipped), ", ".join(sorted(skipped)[:5])
-                    + (" ..." if len(skipped) > 5 else ""))
+        log.warning(
+            "%s: no outline override for %d instanced node(s): no ordinary prim of "
+            "the source's layer stack composes them (an instance of another file's "
+            "prim, or a mesh that is itself a point-instancer prototype); skipped: "
+            "%s",
+            where,
+            len(skipped),
+            ", ".join(sorted(skipped)[:5]) + (" ..." if len(skipped) > 5 else ""),
+        )
     drawn = Counter(p.mesh for p in placements)
     roots = {p.GetName() for p in stage.GetPseudoRoot().GetAllChildren()}
     prototypes = _Prototypes(layer, roots)
@@ -647,8 +739,8 @@ class _Placer:
         self.ao = ao
         self.cache = UsdGeom.XformCache()
         self.placements: list[_Placement] = []
-        self.names: dict[str, set[str]] = {}      # source parent path -> names taken
-        self.placed: set[str] = set()             # source mesh prims that have their outline
+        self.names: dict[str, set[str]] = {}  # source parent path -> names taken
+        self.placed: set[str] = set()  # source mesh prims that have their outline
 
     def world(self, prim: Any) -> np.ndarray:
         return _col(self.cache.GetLocalToWorldTransform(prim))
@@ -667,19 +759,33 @@ class _Placer:
             try:
                 local = np.linalg.solve(self.world(parent), world)
             except np.linalg.LinAlgError:
-                local, reset = world, True        # a singular parent: place in world space
+                local, reset = world, True  # a singular parent: place in world space
         key = str(parent.GetPath())
         if key not in self.names:
             self.names[key] = set(parent.GetAllChildrenNames())
         name = _outline_name(_safe_name(prim.GetName()) + OUTLINE_SUFFIX, self.names[key])
-        ao_name = (_outline_name(_safe_name(prim.GetName()) + AO_SUFFIX, self.names[key])
-                   if self.ao is not None and self.ao[mesh] is not None else None)
-        self.placements.append(_Placement(str(prim.GetPath()), _variant_parent(prim), name,
-                                          local, reset, mesh, _copied_opinions(prim), ao_name))
+        ao_name = (
+            _outline_name(_safe_name(prim.GetName()) + AO_SUFFIX, self.names[key])
+            if self.ao is not None and self.ao[mesh] is not None
+            else None
+        )
+        self.placements.append(
+            _Placement(
+                str(prim.GetPath()),
+                _variant_parent(prim),
+                name,
+                local,
+                reset,
+                mesh,
+                _copied_opinions(prim),
+                ao_name,
+            )
+        )
 
 
-def _place_overrides(scene: Scene, stage: Any, outlines: Sequence[Mesh | None],
-                     ao: Sequence[Mesh | None] | None) -> tuple[list[_Placement], list[str]]:
+def _place_overrides(
+    scene: Scene, stage: Any, outlines: Sequence[Mesh | None], ao: Sequence[Mesh | None] | None
+) -> tuple[list[_Placement], list[str]]:
     """The placements of every drawn outline, and the node paths none of the rules reach:
     the node's own mesh prim, else its prototype's, else the prim its instance is composed
     from (see docs/sidecars.md)."""
@@ -691,16 +797,14 @@ def _place_overrides(scene: Scene, stage: Any, outlines: Sequence[Mesh | None],
     for node in sorted(scene.nodes, key=lambda nd: nd.path):
         if node.mesh is None or outlines[node.mesh] is None:
             continue
-        prim = stage.GetPrimAtPath(node.path) if Sdf.Path.IsValidPathString(node.path) \
-            else None
+        prim = stage.GetPrimAtPath(node.path) if Sdf.Path.IsValidPathString(node.path) else None
         if _reachable(prim):
             placer.place(prim, np.asarray(node.transform), node.mesh)
             continue
         proto_path = str(scene.meshes[node.mesh].metadata.get("prim_path") or "")
         if proto_path in via_prototype:
             continue
-        proto = stage.GetPrimAtPath(proto_path) if Sdf.Path.IsValidPathString(proto_path) \
-            else None
+        proto = stage.GetPrimAtPath(proto_path) if Sdf.Path.IsValidPathString(proto_path) else None
         if _reachable(proto) and not _point_instancer_root(proto):
             via_prototype.add(proto_path)
             placer.place(proto, placer.world(proto), node.mesh)
@@ -715,9 +819,15 @@ def _place_overrides(scene: Scene, stage: Any, outlines: Sequence[Mesh | None],
     return placer.placements, skipped
 
 
-def _author_placement(layer: Any, pl: _Placement, outlines: Sequence[Mesh | None],
-                      infos: Sequence[Any], ao: Sequence[Mesh | None] | None, shared: bool,
-                      prototypes: _Prototypes) -> None:
+def _author_placement(
+    layer: Any,
+    pl: _Placement,
+    outlines: Sequence[Mesh | None],
+    infos: Sequence[Any],
+    ao: Sequence[Mesh | None] | None,
+    shared: bool,
+    prototypes: _Prototypes,
+) -> None:
     """The outline Mesh of one placement (and its baked-AO sibling, when it has one)."""
     from pxr import Sdf
 
@@ -735,10 +845,11 @@ def _author_placement(layer: Any, pl: _Placement, outlines: Sequence[Mesh | None
         ao_spec.typeName = "Mesh"
         if pl.reset or not np.array_equal(pl.transform, np.eye(4)):
             _author_transform(ao_spec, pl.transform, pl.reset)
-        if "visibility" in pl.copied:       # purpose stays "guide" (see docs/sidecars.md)
+        if "visibility" in pl.copied:  # purpose stays "guide" (see docs/sidecars.md)
             _schema_attr(ao_spec, "visibility", pl.copied["visibility"])
-        _author_outline(ao_spec, pl.mesh, ao[pl.mesh], _ao_info(ao[pl.mesh]), shared,
-                        prototypes, kind="ao")
+        _author_outline(
+            ao_spec, pl.mesh, ao[pl.mesh], _ao_info(ao[pl.mesh]), shared, prototypes, kind="ao"
+        )
 
 
 def _override_default_prim(layer: Any, stage: Any, prototypes: _Prototypes) -> str | None:
@@ -750,7 +861,7 @@ def _override_default_prim(layer: Any, stage: Any, prototypes: _Prototypes) -> s
     if default_prim:
         default = default_prim.GetName()
         if not layer.GetPrimAtPath("/" + default):
-            Sdf.CreatePrimInLayer(layer, Sdf.Path("/" + default))     # an empty over
+            Sdf.CreatePrimInLayer(layer, Sdf.Path("/" + default))  # an empty over
         return default
     tops = [p.name for p in layer.rootPrims if p.name != prototypes.root_name]
     return tops[0] if tops else None

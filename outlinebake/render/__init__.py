@@ -7,7 +7,15 @@ and measures how good the mask is.
 """
 
 from .camera import Camera, auto_views, parse_camera
-from .renderer import OUTPUTS, Frame, PassTime, RenderOptions, Renderer
+from .renderer import OUTPUTS, Frame, PassTime, Renderer, RenderOptions
 
-__all__ = ["Camera", "auto_views", "parse_camera", "OUTPUTS", "Frame", "PassTime",
-           "RenderOptions", "Renderer"]
+__all__ = [
+    "Camera",
+    "auto_views",
+    "parse_camera",
+    "OUTPUTS",
+    "Frame",
+    "PassTime",
+    "RenderOptions",
+    "Renderer",
+]

@@ -32,7 +32,8 @@ class Camera:
         if np.linalg.norm(forward) == 0:
             raise InputError(f"camera {self.name!r}: eye and target are the same point")
         if np.linalg.norm(np.cross(forward, up)) <= 1e-12 * np.linalg.norm(forward) * max(
-                np.linalg.norm(up), 1e-300):
+            np.linalg.norm(up), 1e-300
+        ):
             raise InputError(f"camera {self.name!r}: up is parallel to the view direction")
         if not 1.0 <= self.fov <= 170.0:
             raise InputError(f"camera {self.name!r}: fov must be in [1, 170] degrees")
@@ -63,8 +64,13 @@ class Camera:
         return p
 
     def to_dict(self) -> dict:
-        return {"name": self.name, "eye": list(self.eye), "target": list(self.target),
-                "up": list(self.up), "fov": self.fov}
+        return {
+            "name": self.name,
+            "eye": list(self.eye),
+            "target": list(self.target),
+            "up": list(self.up),
+            "fov": self.fov,
+        }
 
 
 def parse_camera(text: str, up_axis: str = "Y") -> Camera:
@@ -78,8 +84,9 @@ def parse_camera(text: str, up_axis: str = "Y") -> Camera:
             raise ValueError
         fov = float(parts[2]) if len(parts) == 3 else 50.0
     except ValueError:
-        raise InputError(f"--camera {text!r}: expected EX,EY,EZ:TX,TY,TZ[:FOV], e.g. "
-                         "'4,3,6:0,0.5,0:45'") from None
+        raise InputError(
+            f"--camera {text!r}: expected EX,EY,EZ:TX,TY,TZ[:FOV], e.g. '4,3,6:0,0.5,0:45'"
+        ) from None
     return Camera(eye, target, up=_up(up_axis), fov=fov, name="camera")
 
 
@@ -89,8 +96,10 @@ def _up(up_axis: str) -> tuple[float, float, float]:
 
 def box_corners(lo: np.ndarray, hi: np.ndarray) -> np.ndarray:
     """The 8 corners (8, 3) of the axis-aligned box from ``lo`` to ``hi``."""
-    return np.array([[x, y, z] for x in (lo[0], hi[0]) for y in (lo[1], hi[1])
-                     for z in (lo[2], hi[2])], np.float64)
+    return np.array(
+        [[x, y, z] for x in (lo[0], hi[0]) for y in (lo[1], hi[1]) for z in (lo[2], hi[2])],
+        np.float64,
+    )
 
 
 def scene_bounds(scene: Scene) -> tuple[np.ndarray, np.ndarray]:
@@ -100,8 +109,9 @@ def scene_bounds(scene: Scene) -> tuple[np.ndarray, np.ndarray]:
         if node.mesh is None or not scene.meshes[node.mesh].n_vertices:
             continue
         m = scene.meshes[node.mesh]
-        w = transform_points(box_corners(m.vertices.min(axis=0), m.vertices.max(axis=0)),
-                             node.transform)
+        w = transform_points(
+            box_corners(m.vertices.min(axis=0), m.vertices.max(axis=0)), node.transform
+        )
         lo, hi = np.minimum(lo, w.min(axis=0)), np.maximum(hi, w.max(axis=0))
     if not np.isfinite(lo).all():
         raise InputError("the scene places no mesh: nothing to render")
@@ -153,8 +163,15 @@ def _open_spot(scene: Scene, lo: np.ndarray, hi: np.ndarray, ax: int) -> np.ndar
     return best
 
 
-def _fit_distance(corners: np.ndarray, centre: np.ndarray, d: np.ndarray, up: np.ndarray,
-                  fov: float, aspect: float, far: float) -> float:
+def _fit_distance(
+    corners: np.ndarray,
+    centre: np.ndarray,
+    d: np.ndarray,
+    up: np.ndarray,
+    fov: float,
+    aspect: float,
+    far: float,
+) -> float:
     """The least distance along ``d`` from which every corner is in the frustum (5 % margin)."""
     ty = math.tan(math.radians(fov) / 2) * 0.95
     tx = ty * aspect
@@ -163,8 +180,11 @@ def _fit_distance(corners: np.ndarray, centre: np.ndarray, d: np.ndarray, up: np
         view = Camera(tuple(centre + d * dist), tuple(centre), tuple(up), fov=fov).view_matrix()
         p = corners @ view[:3, :3].T + view[:3, 3]
         z = -p[:, 2]
-        return bool((z > 0).all() and (np.abs(p[:, 0]) <= tx * z).all()
-                    and (np.abs(p[:, 1]) <= ty * z).all())
+        return bool(
+            (z > 0).all()
+            and (np.abs(p[:, 0]) <= tx * z).all()
+            and (np.abs(p[:, 1]) <= ty * z).all()
+        )
 
     lo, hi = 0.0, far
     for _ in range(40):
@@ -173,8 +193,9 @@ def _fit_distance(corners: np.ndarray, centre: np.ndarray, d: np.ndarray, up: np
     return hi
 
 
-def auto_views(scene: Scene, n: int = 1, *, room: bool | None = None,
-               fov: float = 50.0, aspect: float = 1.5) -> list[Camera]:
+def auto_views(
+    scene: Scene, n: int = 1, *, room: bool | None = None, fov: float = 50.0, aspect: float = 1.5
+) -> list[Camera]:
     """``n`` views framed around the scene; from inside it for a room.
 
     Object scenes are seen from 30 degrees above the horizon at azimuths spread
@@ -199,19 +220,29 @@ def auto_views(scene: Scene, n: int = 1, *, room: bool | None = None,
         horiz = np.zeros(3)
         horiz[h1], horiz[h2] = math.cos(az), math.sin(az)
         if room:
-            eye = _open_spot(scene, lo, hi, ax) if k == 0 or not views else \
-                np.asarray(views[0].eye)
+            eye = _open_spot(scene, lo, hi, ax) if k == 0 or not views else np.asarray(views[0].eye)
             reach = 0.5 * math.hypot(size[h1], size[h2])
             target = eye + horiz * reach - up * 0.25 * reach
-            views.append(Camera(tuple(eye), tuple(target), tuple(up), fov=max(fov, 70.0),
-                                name=f"interior{k}"))
+            views.append(
+                Camera(
+                    tuple(eye), tuple(target), tuple(up), fov=max(fov, 70.0), name=f"interior{k}"
+                )
+            )
         else:
             radius = 0.5 * float(np.linalg.norm(size)) or 1.0
             d = horiz * math.cos(math.radians(30)) + up * math.sin(math.radians(30))
-            dist = _fit_distance(box_corners(lo, hi), centre, d, up, fov, aspect,
-                                 radius / math.sin(math.radians(fov) / 2) * 1.02 / min(aspect, 1))
-            views.append(Camera(tuple(centre + d * dist), tuple(centre), tuple(up), fov=fov,
-                                name=f"view{k}"))
+            dist = _fit_distance(
+                box_corners(lo, hi),
+                centre,
+                d,
+                up,
+                fov,
+                aspect,
+                radius / math.sin(math.radians(fov) / 2) * 1.02 / min(aspect, 1),
+            )
+            views.append(
+                Camera(tuple(centre + d * dist), tuple(centre), tuple(up), fov=fov, name=f"view{k}")
+            )
     return views
 
 
@@ -225,7 +256,7 @@ def _gltf_document(path) -> dict:
         length, kind = struct.unpack_from("<II", data, 12)
         if kind != 0x4E4F534A:  # JSON
             return {}
-        return json.loads(data[20:20 + length])
+        return json.loads(data[20 : 20 + length])
     return json.loads(data)
 
 
@@ -234,9 +265,13 @@ def _node_matrix(node: dict) -> np.ndarray:
         return np.asarray(node["matrix"], np.float64).reshape(4, 4).T  # column-major
     t = np.eye(4)
     x, y, z, w = node.get("rotation", (0.0, 0.0, 0.0, 1.0))
-    r = np.array([[1 - 2 * (y * y + z * z), 2 * (x * y - z * w), 2 * (x * z + y * w)],
-                  [2 * (x * y + z * w), 1 - 2 * (x * x + z * z), 2 * (y * z - x * w)],
-                  [2 * (x * z - y * w), 2 * (y * z + x * w), 1 - 2 * (x * x + y * y)]])
+    r = np.array(
+        [
+            [1 - 2 * (y * y + z * z), 2 * (x * y - z * w), 2 * (x * z + y * w)],
+            [2 * (x * y + z * w), 1 - 2 * (x * x + z * z), 2 * (y * z - x * w)],
+            [2 * (x * z - y * w), 2 * (y * z + x * w), 1 - 2 * (x * x + y * y)],
+        ]
+    )
     t[:3, :3] = r * np.asarray(node.get("scale", (1.0, 1.0, 1.0)))
     t[:3, 3] = node.get("translation", (0.0, 0.0, 0.0))
     return t
@@ -279,8 +314,15 @@ def gltf_cameras(path) -> list[Camera]:
             up = up / (np.linalg.norm(up) or 1.0)
             name = nodes[i].get("name") or cams[c].get("name") or f"camera{c}"
             try:
-                out.append(Camera(tuple(eye), tuple(eye + fwd / np.linalg.norm(fwd)), tuple(up),
-                                  fov=min(max(fov, 1.0), 170.0), name=str(name)))
+                out.append(
+                    Camera(
+                        tuple(eye),
+                        tuple(eye + fwd / np.linalg.norm(fwd)),
+                        tuple(up),
+                        fov=min(max(fov, 1.0), 170.0),
+                        name=str(name),
+                    )
+                )
             except InputError:
                 continue
         stack += [(int(ch), world) for ch in nodes[i].get("children", [])]

@@ -30,7 +30,8 @@ def create_context(backend: str | None = "egl"):
         raise RenderError(
             f"cannot create a headless OpenGL {GL_REQUIRE // 100}.{GL_REQUIRE % 100 // 10} "
             f"context ({backend or 'default'} backend): {exc}. On Linux install Mesa's EGL "
-            "(Debian/Ubuntu: libegl1 libgl1-mesa-dri); see docs/troubleshooting.md") from exc
+            "(Debian/Ubuntu: libegl1 libgl1-mesa-dri); see docs/troubleshooting.md"
+        ) from exc
 
 
 def renderer_name(ctx) -> str:

@@ -22,8 +22,16 @@ from scipy.ndimage import gaussian_filter
 
 from ..errors import InputError
 
-__all__ = ["AOError", "MaskMetrics", "ao_error", "mask_metrics", "max_abs", "rmse", "ssim",
-           "tile_mask"]
+__all__ = [
+    "AOError",
+    "MaskMetrics",
+    "ao_error",
+    "mask_metrics",
+    "max_abs",
+    "rmse",
+    "ssim",
+    "tile_mask",
+]
 
 #: SSIM stabilising constants (Wang et al. 2004).
 SSIM_K1 = 0.01
@@ -56,8 +64,7 @@ def _pair(a: object, b: object, where: object) -> tuple[np.ndarray, np.ndarray, 
     y = _image(b, "b")
     if x.shape != y.shape:
         raise InputError(f"images differ in shape: {x.shape} vs {y.shape}")
-    sel = (np.ones(x.shape, dtype=bool) if where is None
-           else _bool_image(where, "where", x.shape))
+    sel = np.ones(x.shape, dtype=bool) if where is None else _bool_image(where, "where", x.shape)
     return x, y, sel
 
 
@@ -123,8 +130,14 @@ def max_abs(a: np.ndarray, b: np.ndarray, where: np.ndarray | None = None) -> fl
     return float(np.max(np.abs(d)))
 
 
-def ssim(a: np.ndarray, b: np.ndarray, where: np.ndarray | None = None, *,
-         data_range: float = 1.0, sigma: float = 1.5) -> float:
+def ssim(
+    a: np.ndarray,
+    b: np.ndarray,
+    where: np.ndarray | None = None,
+    *,
+    data_range: float = 1.0,
+    sigma: float = 1.5,
+) -> float:
     """Mean structural similarity (Wang et al. 2004) of two images.
 
     Local means, variances and the covariance are Gaussian-weighted
@@ -260,12 +273,20 @@ class MaskMetrics:
 
     def to_dict(self) -> dict[str, int | float]:
         """Plain Python ints and floats (floats rounded to 6 decimals)."""
-        return {k: (int(v) if isinstance(v, (int, np.integer)) else round(float(v), 6))
-                for k, v in asdict(self).items()}
+        return {
+            k: (int(v) if isinstance(v, (int, np.integer)) else round(float(v), 6))
+            for k, v in asdict(self).items()
+        }
 
 
-def mask_metrics(mask: np.ndarray, visible: np.ndarray, reference_ao: np.ndarray, *,
-                 tile: int = 8, dark_threshold: float = 0.9) -> MaskMetrics:
+def mask_metrics(
+    mask: np.ndarray,
+    visible: np.ndarray,
+    reference_ao: np.ndarray,
+    *,
+    tile: int = 8,
+    dark_threshold: float = 0.9,
+) -> MaskMetrics:
     """Score an AO mask against a reference AO image.
 
     Parameters
@@ -379,5 +400,6 @@ def ao_error(test: np.ndarray, reference: np.ndarray, visible: np.ndarray) -> AO
         raise InputError("AO images hold NaN or infinite values in visible pixels")
     t = np.where(vis, t, 1.0)
     r = np.where(vis, r, 1.0)
-    return AOError(max_abs=max_abs(t, r, vis), rmse=rmse(t, r, vis),
-                   ssim=ssim(t, r, vis, data_range=1.0))
+    return AOError(
+        max_abs=max_abs(t, r, vis), rmse=rmse(t, r, vis), ssim=ssim(t, r, vis, data_range=1.0)
+    )

@@ -7,7 +7,7 @@ import numpy as np
 from ..core.mesh import Scene
 from ..errors import InputError, MissingDependencyError
 from .camera import Camera, auto_views
-from .renderer import Frame, RenderOptions, Renderer
+from .renderer import Frame, Renderer, RenderOptions
 
 #: panel -> (caption, renderer outputs it needs)
 PANELS: dict[str, tuple[str, tuple[str, ...]]] = {
@@ -35,8 +35,9 @@ def panel_outputs(panels) -> tuple[str, ...]:
 
 def needs_outlines(panels) -> bool:
     """Whether a list of panels draws anything the outlines decide (the mask, masked AO)."""
-    return any(o not in ("phong", "full_ao", "full_ao_raw", "visible")
-               for o in panel_outputs(panels))
+    return any(
+        o not in ("phong", "full_ao", "full_ao_raw", "visible") for o in panel_outputs(panels)
+    )
 
 
 def _grey(a: np.ndarray) -> np.ndarray:
@@ -64,10 +65,15 @@ def panel_image(name: str, img: dict[str, np.ndarray]) -> np.ndarray:
 
 #: bar colour of each pass in the time chart: the OdSSAO path, the full-AO baseline,
 #: the stand-alone mode and the passes both share
-PASS_COLOURS = {"count": (240, 150, 40), "classify": (240, 150, 40),
-                "masked_ao": (240, 150, 40), "blur_masked": (240, 150, 40),
-                "full_ao": (70, 130, 220), "blur_full": (70, 130, 220),
-                "standalone": (90, 180, 100)}
+PASS_COLOURS = {
+    "count": (240, 150, 40),
+    "classify": (240, 150, 40),
+    "masked_ao": (240, 150, 40),
+    "blur_masked": (240, 150, 40),
+    "full_ao": (70, 130, 220),
+    "blur_full": (70, 130, 220),
+    "standalone": (90, 180, 100),
+}
 SHARED_COLOUR = (150, 150, 150)
 ODSSAO_PASSES = ("count", "classify", "masked_ao", "blur_masked")
 FULL_PASSES = ("full_ao", "blur_full")
@@ -99,12 +105,18 @@ def pass_chart(times: list[tuple[str, float]], width: int, title: str = ""):
     full = sum(ms.get(p, 0.0) for p in FULL_PASSES)
     heading = title
     if all(p in ms for p in ODSSAO_PASSES + FULL_PASSES) and full > 0:
-        heading += (f"  OdSSAO (count + classify + masked AO + masked blur) {odssao:.1f} ms"
-                    f" vs full AO + full blur {full:.1f} ms: {odssao / full:.2f}")
+        heading += (
+            f"  OdSSAO (count + classify + masked AO + masked blur) {odssao:.1f} ms"
+            f" vs full AO + full blur {full:.1f} ms: {odssao / full:.2f}"
+        )
     draw.text((8, 6), heading.strip(), fill=(235, 235, 235), font=font)
     x = width - 8
-    for label, colour in (("shared", SHARED_COLOUR), ("stand-alone", (90, 180, 100)),
-                          ("full AO", (70, 130, 220)), ("OdSSAO", (240, 150, 40))):
+    for label, colour in (
+        ("shared", SHARED_COLOUR),
+        ("stand-alone", (90, 180, 100)),
+        ("full AO", (70, 130, 220)),
+        ("OdSSAO", (240, 150, 40)),
+    ):
         x -= int(draw.textlength(label, font=small)) + 4
         draw.text((x, head + 2), label, fill=(210, 210, 210), font=small)
         x -= 16
@@ -116,15 +128,25 @@ def pass_chart(times: list[tuple[str, float]], width: int, title: str = ""):
         y = head + i * row
         draw.text((8, y + 2), name, fill=(210, 210, 210), font=small)
         colour = PASS_COLOURS.get(name, SHARED_COLOUR)
-        draw.rectangle((label_w, y + 3, label_w + max(1, int(bar_w * t / top)), y + row - 3),
-                       fill=colour)
-        draw.text((label_w + int(bar_w * t / top) + 6, y + 2), f"{t:.1f} ms",
-                  fill=(210, 210, 210), font=small)
+        draw.rectangle(
+            (label_w, y + 3, label_w + max(1, int(bar_w * t / top)), y + row - 3), fill=colour
+        )
+        draw.text(
+            (label_w + int(bar_w * t / top) + 6, y + 2),
+            f"{t:.1f} ms",
+            fill=(210, 210, 210),
+            font=small,
+        )
     return img
 
 
-def compose_sheet(rows: list[list[tuple[str, np.ndarray]]], *, columns: int | None = None,
-                  max_width: int | None = None, charts: list | None = None):
+def compose_sheet(
+    rows: list[list[tuple[str, np.ndarray]]],
+    *,
+    columns: int | None = None,
+    max_width: int | None = None,
+    charts: list | None = None,
+):
     """A PIL image: one block per view (``rows``: its captioned panels), the panels of
     a block in a grid of ``columns`` (default: all in one row), the sheet scaled down
     to ``max_width`` pixels (default: not scaled), and under each block its
@@ -132,8 +154,9 @@ def compose_sheet(rows: list[list[tuple[str, np.ndarray]]], *, columns: int | No
     try:
         from PIL import Image, ImageDraw
     except ImportError as exc:  # pragma: no cover - a declared dependency
-        raise MissingDependencyError("Pillow is needed for PNG previews: pip install Pillow") \
-            from exc
+        raise MissingDependencyError(
+            "Pillow is needed for PNG previews: pip install Pillow"
+        ) from exc
     h, w = rows[0][0][1].shape[:2]
     cols = columns or max(len(r) for r in rows)
     cols = min(cols, max(len(r) for r in rows))
@@ -155,8 +178,9 @@ def compose_sheet(rows: list[list[tuple[str, np.ndarray]]], *, columns: int | No
         blocks.append(block)
         if charts and charts[r] is not None:
             blocks.append(charts[r])
-    sheet = Image.new("RGB", (max(b.width for b in blocks), sum(b.height for b in blocks)),
-                      (24, 24, 28))
+    sheet = Image.new(
+        "RGB", (max(b.width for b in blocks), sum(b.height for b in blocks)), (24, 24, 28)
+    )
     y = 0
     for b in blocks:
         sheet.paste(b, (0, y))
@@ -164,16 +188,27 @@ def compose_sheet(rows: list[list[tuple[str, np.ndarray]]], *, columns: int | No
     return sheet
 
 
-def preview(scene: Scene, outlines: Scene | None = None, *, render: RenderOptions | None = None,
-            cameras: list[Camera] | None = None, views: int = 1, panels=DEFAULT_PANELS,
-            ctx=None, columns: int = COLUMNS, max_width: int | None = SHEET_WIDTH,
-            chart: bool = True, repeat: int = 3):
+def preview(
+    scene: Scene,
+    outlines: Scene | None = None,
+    *,
+    render: RenderOptions | None = None,
+    cameras: list[Camera] | None = None,
+    views: int = 1,
+    panels=DEFAULT_PANELS,
+    ctx=None,
+    columns: int = COLUMNS,
+    max_width: int | None = SHEET_WIDTH,
+    chart: bool = True,
+    repeat: int = 3,
+):
     """Render the panels of every view; returns ``(PIL image, frames)``.
 
     ``outlines`` may be None only when no panel needs them (:func:`needs_outlines`;
-    :func:`outlinebake.outlines.preview` bakes them in memory). Each view's panels make a grid of ``columns`` columns (3: the six default panels
-    as 3 x 2), scaled so that the sheet is at most ``max_width`` pixels wide (None:
-    panels at their rendered size); with ``chart``, the median time of each pass
+    :func:`outlinebake.outlines.preview` bakes them in memory). Each view's panels
+    make a grid of ``columns`` columns (3: the six default panels as 3 x 2), scaled
+    so that the sheet is at most ``max_width`` pixels wide (None: panels at their
+    rendered size); with ``chart``, the median time of each pass
     over ``repeat`` frames (after an untimed one: llvmpipe compiles shaders on first
     use) is drawn as a bar chart under them. ``frames`` holds the last frame of
     each view, its ``passes`` replaced by those medians.
@@ -192,26 +227,47 @@ def preview(scene: Scene, outlines: Scene | None = None, *, render: RenderOption
         if chart:
             renderer.render(cameras[0], outputs=outputs, read=False)
         for cam in cameras:
-            timed = [renderer.render(cam, outputs=outputs, read=False)
-                     for _ in range(max(repeat, 1) - 1)] if chart else []
+            timed = (
+                [
+                    renderer.render(cam, outputs=outputs, read=False)
+                    for _ in range(max(repeat, 1) - 1)
+                ]
+                if chart
+                else []
+            )
             frame = renderer.render(cam, outputs=outputs)
             timed.append(frame)
-            frame.passes = [PassTime(name, float(np.median([f.pass_seconds(name)
-                                                            for f in timed])))
-                            for name in frame.ran]
+            frame.passes = [
+                PassTime(name, float(np.median([f.pass_seconds(name) for f in timed])))
+                for name in frame.ran
+            ]
             frames.append(frame)
-            rows.append([(f"{cam.name}: {PANELS[p][0]}" if len(cameras) > 1 else PANELS[p][0],
-                          panel_image(p, frame.images)) for p in panels])
+            rows.append(
+                [
+                    (
+                        f"{cam.name}: {PANELS[p][0]}" if len(cameras) > 1 else PANELS[p][0],
+                        panel_image(p, frame.images),
+                    )
+                    for p in panels
+                ]
+            )
     sheet_cols = min(columns, len(panels)) if columns else len(panels)
     if chart:
         h, w = rows[0][0][1].shape[:2]
         scale = min(1.0, max_width / (sheet_cols * w)) if max_width else 1.0
         width = sheet_cols * max(1, round(w * scale))
-        title = f"pass times, median of {max(repeat, 1)} frames ({frames[0].renderer}, " \
-                f"{render.width}x{render.height})"
+        title = (
+            f"pass times, median of {max(repeat, 1)} frames ({frames[0].renderer}, "
+            f"{render.width}x{render.height})"
+        )
         for cam, frame in zip(cameras, frames):
-            charts.append(pass_chart([(p.name, p.seconds * 1e3) for p in frame.passes],
-                                     width, (f"{cam.name}: " if len(cameras) > 1 else "")
-                                     + title + "."))
-    return compose_sheet(rows, columns=sheet_cols, max_width=max_width,
-                         charts=charts or None), frames
+            charts.append(
+                pass_chart(
+                    [(p.name, p.seconds * 1e3) for p in frame.passes],
+                    width,
+                    (f"{cam.name}: " if len(cameras) > 1 else "") + title + ".",
+                )
+            )
+    return compose_sheet(
+        rows, columns=sheet_cols, max_width=max_width, charts=charts or None
+    ), frames

@@ -65,14 +65,17 @@ def _intersector_class(allow_slow: bool) -> Any:
     if not allow_slow:
         raise MissingDependencyError(
             "ray-traced AO needs Embree: pip install 'outlinebake[raytrace]' "
-            "(or pass allow_slow=True for trimesh's much slower pure-Python ray tracer)")
+            "(or pass allow_slow=True for trimesh's much slower pure-Python ray tracer)"
+        )
     try:
         import rtree  # noqa: F401  (trimesh's ray_triangle needs its R-tree)
     except (ImportError, OSError) as exc:
         raise MissingDependencyError(
             "ray-traced AO needs Embree: pip install 'outlinebake[raytrace]'; the slow "
-            f"fallback (allow_slow=True) needs rtree instead (pip install rtree): {exc}") from exc
+            f"fallback (allow_slow=True) needs rtree instead (pip install rtree): {exc}"
+        ) from exc
     from trimesh.ray.ray_triangle import RayMeshIntersector
+
     return RayMeshIntersector
 
 
@@ -109,10 +112,19 @@ def _onb(n: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
     return t, u
 
 
-def raytraced_ao(vertices: np.ndarray, faces: np.ndarray, points: np.ndarray,
-                 normals: np.ndarray, *, radius: float, samples: int = 64, seed: int = 0,
-                 bias: float | None = None, chunk: int = 200_000,
-                 allow_slow: bool = False) -> np.ndarray:
+def raytraced_ao(
+    vertices: np.ndarray,
+    faces: np.ndarray,
+    points: np.ndarray,
+    normals: np.ndarray,
+    *,
+    radius: float,
+    samples: int = 64,
+    seed: int = 0,
+    bias: float | None = None,
+    chunk: int = 200_000,
+    allow_slow: bool = False,
+) -> np.ndarray:
     """Ray-traced ambient accessibility of surface points.
 
     Parameters
@@ -207,8 +219,8 @@ def raytraced_ao(vertices: np.ndarray, faces: np.ndarray, points: np.ndarray,
 
     per_chunk = max(1, chunk // samples)
     for start in range(0, idx.size, per_chunk):
-        sel = idx[start:start + per_chunk]
-        nrm = unit[start:start + per_chunk]  # (M, 3)
+        sel = idx[start : start + per_chunk]
+        nrm = unit[start : start + per_chunk]  # (M, 3)
         m = len(sel)
         dirs = _hemisphere_directions(base, shifts[sel], nrm)
         origins = np.repeat(pc[sel] + bias * nrm, samples, axis=0)
@@ -225,8 +237,9 @@ def raytraced_ao(vertices: np.ndarray, faces: np.ndarray, points: np.ndarray,
     return out.astype(np.float32)
 
 
-def _checked_arrays(vertices: object, faces: object, points: object,
-                    normals: object) -> tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray]:
+def _checked_arrays(
+    vertices: object, faces: object, points: object, normals: object
+) -> tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray]:
     """:func:`raytraced_ao`'s arrays as float64 / int64, their shapes, finiteness and
     indices checked."""
     v = _array(vertices, "vertices", 3)
@@ -278,8 +291,7 @@ def _unit_normals(n: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
     return idx, unit
 
 
-def _hemisphere_directions(base: np.ndarray, shifts: np.ndarray,
-                           nrm: np.ndarray) -> np.ndarray:
+def _hemisphere_directions(base: np.ndarray, shifts: np.ndarray, nrm: np.ndarray) -> np.ndarray:
     """The (M * S, 3) cosine-weighted ray directions of M points: the lattice ``base``
     (S, 2) rotated by each point's ``shifts`` (M, 2), around its unit normal ``nrm``."""
     m, samples = len(nrm), len(base)
@@ -289,15 +301,18 @@ def _hemisphere_directions(base: np.ndarray, shifts: np.ndarray,
     lx, ly = r * np.cos(phi), r * np.sin(phi)
     lz = np.sqrt(np.maximum(1.0 - u[..., 0], 0.0))
     t_axis, b_axis = _onb(nrm)
-    return (lx[..., None] * t_axis[:, None, :] + ly[..., None] * b_axis[:, None, :]
-            + lz[..., None] * nrm[:, None, :]).reshape(m * samples, 3)
+    return (
+        lx[..., None] * t_axis[:, None, :]
+        + ly[..., None] * b_axis[:, None, :]
+        + lz[..., None] * nrm[:, None, :]
+    ).reshape(m * samples, 3)
 
 
 class _Planes:
     """The triangles' planes, for hit distances in float64 (Embree's are float32)."""
 
     def __init__(self, tri: np.ndarray) -> None:
-        self.v0 = tri[:, 0]                                  # tri: (F, 3, 3)
+        self.v0 = tri[:, 0]  # tri: (F, 3, 3)
         e1 = tri[:, 1] - self.v0
         e2 = tri[:, 2] - self.v0
         self.normal = np.cross(e1, e2)  # unnormalised

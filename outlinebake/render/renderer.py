@@ -37,8 +37,14 @@ from importlib import resources
 import numpy as np
 
 from ..core.bakeao import AO_ATTRIBUTE, split_baked_ao
-from ..core.mesh import (Scene, connected_components, edge_topology, face_normals,
-                         signed_volumes, weld)
+from ..core.mesh import (
+    Scene,
+    connected_components,
+    edge_topology,
+    face_normals,
+    signed_volumes,
+    weld,
+)
 from ..core.options import option
 from ..core.topology import edges_closed
 from ..errors import InputError
@@ -89,55 +95,77 @@ class RenderOptions:
     width: int = option(1080, "Image width of each view.", "pixels")
     height: int = option(720, "Image height of each view.", "pixels")
     counting: str = option(
-        "zfail", "How outline faces are counted: zfail counts the faces behind the surface "
+        "zfail",
+        "How outline faces are counted: zfail counts the faces behind the surface "
         "(right with the camera inside an outline); zpass the faces in front (the paper's).",
-        choices=("zfail", "zpass"))
+        choices=("zfail", "zpass"),
+    )
     strategy: str = option(
-        "compute", "How masked AO skips unmasked work: compute dispatches one work group per "
+        "compute",
+        "How masked AO skips unmasked work: compute dispatches one work group per "
         "masked tile from a compacted tile list (indirect dispatch); depth writes the mask into "
         "a depth buffer and lets the early depth test reject unmasked pixels.",
-        choices=("compute", "depth"))
-    tile: int = option(8, "Tile edge for classification and the AO work groups.", "pixels",
-                       choices=(4, 8, 16))
+        choices=("compute", "depth"),
+    )
+    tile: int = option(
+        8, "Tile edge for classification and the AO work groups.", "pixels", choices=(4, 8, 16)
+    )
     radius: float | None = option(
-        None, "AO radius in scene units (also the outline extent when outlines are baked in "
-        "memory); unset, radius-rel of the scene's bounding-box diagonal.", "scene units")
+        None,
+        "AO radius in scene units (also the outline extent when outlines are baked in "
+        "memory); unset, radius-rel of the scene's bounding-box diagonal.",
+        "scene units",
+    )
     radius_rel: float = option(0.02, "AO radius when radius is unset.", "bbox diagonal")
     samples: int = option(4, "AO samples per pixel (the paper uses 4).", "count")
     intensity: float = option(
-        1.0, "Alchemy sigma, as a multiple of the radius (so scale does not change the look).")
+        1.0, "Alchemy sigma, as a multiple of the radius (so scale does not change the look)."
+    )
     beta: float = option(1e-4, "Alchemy depth bias beta.", "of depth")
     contrast: float = option(1.0, "Alchemy exponent k.")
     turns: float = option(1.75, "Turns of the sample spiral around each pixel.", "turns")
     merge_outlines: bool = option(
-        True, "Draw every outline of the (static) scene from one buffer in world space, one "
-        "draw call, instead of one draw per node (the same counts).")
+        True,
+        "Draw every outline of the (static) scene from one buffer in world space, one "
+        "draw call, instead of one draw per node (the same counts).",
+    )
     skip_isolated: bool = option(
-        True, "Leave out the outline of a placed mesh when it is one outward part whose box "
+        True,
+        "Leave out the outline of a placed mesh when it is one outward part whose box "
         "meets no other placed mesh's box: it can raise no pixel to count >= 2; its own "
-        "surface counts 1 from the G-buffer instead (the same counts).")
+        "surface counts 1 from the G-buffer instead (the same counts).",
+    )
     box_outlines: bool = option(
-        True, "Draw an outline that is an axis-aligned box however finely it is "
+        True,
+        "Draw an outline that is an axis-aligned box however finely it is "
         "tessellated (one closed outward part, every vertex on its bounding box's faces, "
-        "the box's volume) as the box's 12 triangles: the same solid, so the same counts.")
+        "the box's volume) as the box's 12 triangles: the same solid, so the same counts.",
+    )
     self_ao: bool = option(
-        True, "Use the baked self-occlusion the outlines carry (a side-car's <mesh>_ao "
+        True,
+        "Use the baked self-occlusion the outlines carry (a side-car's <mesh>_ao "
         "meshes): a surface whose own ray-traced accessibility is below self-ao-below "
-        "counts 2 before the outlines are drawn, so it is masked.")
+        "counts 2 before the outlines are drawn, so it is masked.",
+    )
     self_ao_below: float = option(
-        0.9, "Baked accessibility below which a surface is masked as self-occluded.", "AO")
+        0.9, "Baked accessibility below which a surface is masked as self-occluded.", "AO"
+    )
     blur_radius: int = option(4, "Half-width of the bilateral blur; 0 turns it off.", "pixels")
     masked_blur: bool = option(
-        True, "Blur masked AO only on the masked tiles and those within the blur radius of "
+        True,
+        "Blur masked AO only on the masked tiles and those within the blur radius of "
         "one (a tile list, indirect dispatch; compute strategy); elsewhere it is exactly 1. "
-        "Off: over the whole image (the same bits).")
+        "Off: over the whole image (the same bits).",
+    )
     standalone_strength: float = option(
-        0.5, "How dark a masked pixel is in stand-alone mode before the blur.", "fraction")
+        0.5, "How dark a masked pixel is in stand-alone mode before the blur.", "fraction"
+    )
 
     def __post_init__(self) -> None:
         if not (16 <= self.width <= 8192 and 16 <= self.height <= 8192):
-            raise InputError(f"image size {self.width}x{self.height}: each side must be in "
-                             "16..8192 pixels")
+            raise InputError(
+                f"image size {self.width}x{self.height}: each side must be in 16..8192 pixels"
+            )
         if self.radius is not None and not (math.isfinite(self.radius) and self.radius > 0):
             raise InputError(f"radius must be a positive distance; got {self.radius!r}")
         if not (math.isfinite(self.radius_rel) and self.radius_rel > 0):
@@ -289,8 +317,14 @@ def isolated_outlines(scene: Scene, outlines: Scene) -> tuple[list[int], set[int
     with its path and transform (what bake writes); one without such a node, or
     with several parts (slabs, which overlap each other at creases), is kept.
     """
-    boxes = [(_world_box(scene.meshes[n.mesh], n.transform) if n.mesh is not None
-              and scene.meshes[n.mesh].n_faces else None) for n in scene.nodes]
+    boxes = [
+        (
+            _world_box(scene.meshes[n.mesh], n.transform)
+            if n.mesh is not None and scene.meshes[n.mesh].n_faces
+            else None
+        )
+        for n in scene.nodes
+    ]
     by_path: dict[str, list[int]] = {}
     for k, n in enumerate(scene.nodes):
         by_path.setdefault(n.path, []).append(k)
@@ -299,21 +333,25 @@ def isolated_outlines(scene: Scene, outlines: Scene) -> tuple[list[int], set[int
     for i, node in enumerate(outlines.nodes):
         if node.mesh is None or not outlines.meshes[node.mesh].n_faces:
             continue
-        own = [k for k in by_path.get(node.path, ()) if boxes[k] is not None
-               and np.allclose(scene.nodes[k].transform, node.transform)]
+        own = [
+            k
+            for k in by_path.get(node.path, ())
+            if boxes[k] is not None and np.allclose(scene.nodes[k].transform, node.transform)
+        ]
         if len(own) != 1:
             continue
         m = outlines.meshes[node.mesh]
         if node.mesh not in parts:
             k_parts, labels = connected_components(m.faces, m.n_vertices)
-            vol = signed_volumes(m.vertices - m.vertices.mean(axis=0), m.faces, labels,
-                                 k_parts)
+            vol = signed_volumes(m.vertices - m.vertices.mean(axis=0), m.faces, labels, k_parts)
             parts[node.mesh] = (k_parts, bool(k_parts == 1 and vol[0] > 0))
         if not parts[node.mesh][1]:
             continue
         lo, hi = _world_box(m, node.transform)
-        if any(k != own[0] and b is not None and (b[0] <= hi).all() and (lo <= b[1]).all()
-               for k, b in enumerate(boxes)):
+        if any(
+            k != own[0] and b is not None and (b[0] <= hi).all() and (lo <= b[1]).all()
+            for k, b in enumerate(boxes)
+        ):
             continue
         skipped.append(i)
         based.add(own[0])
@@ -328,8 +366,14 @@ class Renderer:
     Use as a context manager, or call :meth:`release`.
     """
 
-    def __init__(self, scene: Scene, outlines: Scene | None = None,
-                 options: RenderOptions | None = None, *, ctx=None) -> None:
+    def __init__(
+        self,
+        scene: Scene,
+        outlines: Scene | None = None,
+        options: RenderOptions | None = None,
+        *,
+        ctx=None,
+    ) -> None:
         import moderngl
 
         self.mgl = moderngl
@@ -361,9 +405,11 @@ class Renderer:
             self.skipped, based = isolated_outlines(scene, outlines)
             if self.skipped:
                 drop = set(self.skipped)
-                outlines = Scene(outlines.meshes, tuple(n for i, n in enumerate(outlines.nodes)
-                                                        if i not in drop),
-                                 source=outlines.source)
+                outlines = Scene(
+                    outlines.meshes,
+                    tuple(n for i, n in enumerate(outlines.nodes) if i not in drop),
+                    source=outlines.source,
+                )
         self.boxed: list[int] = []  #: outline meshes drawn as 12-triangle boxes
         if outlines is not None and self.options.box_outlines:
             meshes = list(outlines.meshes)
@@ -386,23 +432,31 @@ class Renderer:
     def _build_programs(self) -> None:
         ctx, t = self.ctx, self.options.tile
         fs = _shader("fullscreen.vert")
-        self.p_gbuffer = ctx.program(vertex_shader=_shader("gbuffer.vert"),
-                                     fragment_shader=_shader("gbuffer.frag"))
-        self.p_count = ctx.program(vertex_shader=_shader("count.vert"),
-                                   fragment_shader=_shader("count.frag"))
-        self.p_self = ctx.program(vertex_shader=_shader("self_ao.vert"),
-                                  fragment_shader=_shader("self_ao.frag"))
+        self.p_gbuffer = ctx.program(
+            vertex_shader=_shader("gbuffer.vert"), fragment_shader=_shader("gbuffer.frag")
+        )
+        self.p_count = ctx.program(
+            vertex_shader=_shader("count.vert"), fragment_shader=_shader("count.frag")
+        )
+        self.p_self = ctx.program(
+            vertex_shader=_shader("self_ao.vert"), fragment_shader=_shader("self_ao.frag")
+        )
         self.p_classify = ctx.compute_shader(_shader("classify.comp", t))
         self.p_compact = ctx.compute_shader(_shader("compact.comp", t))
         self.p_ao = ctx.compute_shader(_shader("ao.comp", t))
         self.p_ao_frag = ctx.program(vertex_shader=fs, fragment_shader=_shader("ao.frag"))
-        self.p_mask_depth = ctx.program(vertex_shader=fs, fragment_shader=_shader("mask_depth.frag"))
+        self.p_mask_depth = ctx.program(
+            vertex_shader=fs, fragment_shader=_shader("mask_depth.frag")
+        )
         self.p_blur = ctx.compute_shader(_shader("blur.comp", t))
-        self.p_standalone = ctx.program(vertex_shader=fs,
-                                        fragment_shader=_shader("standalone.frag"))
+        self.p_standalone = ctx.program(
+            vertex_shader=fs, fragment_shader=_shader("standalone.frag")
+        )
         self.p_compose = ctx.program(vertex_shader=fs, fragment_shader=_shader("compose.frag"))
-        self._fullscreen = {id(p): ctx.vertex_array(p, []) for p in (
-            self.p_ao_frag, self.p_mask_depth, self.p_standalone, self.p_compose)}
+        self._fullscreen = {
+            id(p): ctx.vertex_array(p, [])
+            for p in (self.p_ao_frag, self.p_mask_depth, self.p_standalone, self.p_compose)
+        }
 
     def _upload(self, scene: Scene, build, based: set[int] = frozenset()) -> list[_Draw]:
         """One GPU copy per mesh (``build(mesh, centred vertices)`` -> ``(vao, facts)``),
@@ -421,10 +475,17 @@ class Renderer:
             mirrored = bool(np.linalg.det(node.transform[:3, :3]) < 0)
             # a mirrored node is drawn with clockwise front faces: an outward part stays
             # outward in world space (and an inward one inward)
-            draws.append(_Draw(vao, centre, node.transform, mirrored,
-                               closed=facts.get("closed", False),
-                               inverted=facts.get("inward", 0),
-                               base=1.0 if k in based else 0.0))
+            draws.append(
+                _Draw(
+                    vao,
+                    centre,
+                    node.transform,
+                    mirrored,
+                    closed=facts.get("closed", False),
+                    inverted=facts.get("inward", 0),
+                    base=1.0 if k in based else 0.0,
+                )
+            )
         return draws
 
     def _upload_scene(self, scene: Scene, based: set[int] = frozenset()) -> list[_Draw]:
@@ -435,8 +496,9 @@ class Renderer:
             data[:, :, 3:] = n[:, None, :]
             vbo = self.ctx.buffer(data.tobytes())
             self._buffers.append(vbo)
-            vao = self.ctx.vertex_array(self.p_gbuffer,
-                                        [(vbo, "3f 3f", "in_position", "in_normal")])
+            vao = self.ctx.vertex_array(
+                self.p_gbuffer, [(vbo, "3f 3f", "in_position", "in_normal")]
+            )
             return vao, {"closed": _closed(m)}
 
         return self._upload(scene, build, based)
@@ -454,8 +516,9 @@ class Renderer:
             vbo = self.ctx.buffer(v.astype(np.float32).tobytes())
             ibo = self.ctx.buffer(m.faces.astype(np.int32).tobytes())
             self._buffers += [vbo, ibo]
-            vao = self.ctx.vertex_array(self.p_count, [(vbo, "3f", "in_position")],
-                                        index_buffer=ibo, index_element_size=4)
+            vao = self.ctx.vertex_array(
+                self.p_count, [(vbo, "3f", "in_position")], index_buffer=ibo, index_element_size=4
+            )
             return vao, {"inward": int((vols < 0).sum()), "outward": int((vols > 0).sum())}
 
         return self._upload(outlines, build)
@@ -469,8 +532,12 @@ class Renderer:
             vbo = self.ctx.buffer(data.tobytes())
             ibo = self.ctx.buffer(m.faces.astype(np.int32).tobytes())
             self._buffers += [vbo, ibo]
-            vao = self.ctx.vertex_array(self.p_self, [(vbo, "3f 1f", "in_position", "in_ao")],
-                                        index_buffer=ibo, index_element_size=4)
+            vao = self.ctx.vertex_array(
+                self.p_self,
+                [(vbo, "3f 1f", "in_position", "in_ao")],
+                index_buffer=ibo,
+                index_element_size=4,
+            )
             return vao, {}
 
         return self._upload(baked, build)
@@ -483,8 +550,11 @@ class Renderer:
         (then every mesh keeps its own centre)."""
         from ..core.mesh import Mesh, Node
 
-        placed = [(n, outlines.meshes[n.mesh]) for n in outlines.nodes
-                  if n.mesh is not None and outlines.meshes[n.mesh].n_faces]
+        placed = [
+            (n, outlines.meshes[n.mesh])
+            for n in outlines.nodes
+            if n.mesh is not None and outlines.meshes[n.mesh].n_faces
+        ]
         if len(placed) < 2:
             return None
         verts, faces, offset = [], [], 0
@@ -497,7 +567,7 @@ class Renderer:
         v = np.vstack(verts)
         lo, hi = v.min(axis=0), v.max(axis=0)
         # float32 keeps ~2^-24 of the half-size; keep that under 1e-4 of the radius
-        if float(np.abs(hi - lo).max()) * 2.0 ** -24 > 1e-4 * self.radius:
+        if float(np.abs(hi - lo).max()) * 2.0**-24 > 1e-4 * self.radius:
             return None
         mesh = Mesh("outlines_merged", v, np.vstack(faces).astype(np.int64))
         return Scene((mesh,), (Node("/outlines_merged", np.eye(4), 0),), source=outlines.source)
@@ -514,7 +584,8 @@ class Renderer:
         # pass clears its target to the inward parts
         self.f_gbuffer = ctx.framebuffer(
             [self.t_position, self.t_normal] + ([self.t_count] if self.skipped else []),
-            self.t_depth)
+            self.t_depth,
+        )
         self.f_count = ctx.framebuffer([self.t_count], self.t_depth)
         self.t_self = ctx.texture(size, 1, dtype="f4")
         self.f_self = ctx.framebuffer([self.t_count, self.t_self], self.t_depth)
@@ -530,8 +601,16 @@ class Renderer:
         self.f_ao_masked_depth = ctx.framebuffer([self.t_ao["masked"]], self.t_mask_depth)
         self.t_color = {k: ctx.texture(size, 4) for k in ("phong", "composed")}
         self.f_color = {k: ctx.framebuffer([t]) for k, t in self.t_color.items()}
-        for t in (self.t_position, self.t_normal, self.t_count, self.t_self, self.t_blur_tmp, *self.t_color.values(),
-                  *self.t_ao.values(), *self.t_blurred.values()):
+        for t in (
+            self.t_position,
+            self.t_normal,
+            self.t_count,
+            self.t_self,
+            self.t_blur_tmp,
+            *self.t_color.values(),
+            *self.t_ao.values(),
+            *self.t_blurred.values(),
+        ):
             t.filter = (self.mgl.NEAREST, self.mgl.NEAREST)
             t.repeat_x = t.repeat_y = False
         self.tiles_x = -(-o.width // o.tile)
@@ -569,7 +648,7 @@ class Renderer:
             free([v for k, v in vars(self).items() if k not in ("ctx", "mgl")])
         self.ctx = None
 
-    def __enter__(self) -> "Renderer":
+    def __enter__(self) -> Renderer:
         return self
 
     def __exit__(self, *exc) -> None:
@@ -585,11 +664,14 @@ class Renderer:
         """
         passes = needed_passes(outputs)
         if "count" in passes and self.outlines is None:
-            raise InputError("outputs " + ", ".join(sorted(outputs)) + " need the outlines "
-                             "(bake them, or pass the side-car)")
+            raise InputError(
+                "outputs " + ", ".join(sorted(outputs)) + " need the outlines "
+                "(bake them, or pass the side-car)"
+            )
         o = self.options
-        frame = Frame(camera, o.width, o.height, self.renderer,
-                      total_tiles=self.tiles_x * self.tiles_y)
+        frame = Frame(
+            camera, o.width, o.height, self.renderer, total_tiles=self.tiles_x * self.tiles_y
+        )
         self._setup_view(camera)
         # masked and full AO read the same G-buffer: whichever runs second finds it in
         # the caches. Alternate their order frame by frame so that neither is favoured
@@ -727,7 +809,7 @@ class Renderer:
         same triangles as the source, depth test <= pulled a little towards the
         camera, no depth writes): +2 to the count where the accessibility is low."""
         ctx = self.ctx
-        if not self._self_draws:     # no work at all (the self_count output reads zeros)
+        if not self._self_draws:  # no work at all (the self_count output reads zeros)
             return
         self.f_self_clear.clear(0.0, 0.0, 0.0, 0.0)
         self.f_self.use()
@@ -761,11 +843,20 @@ class Renderer:
         self.t_position.use(0)
         self.t_normal.use(1)
         self.t_count.use(2)
-        values = {"u_position": 0, "u_normal": 1, "u_count": 2, "u_radius": self.radius,
-                  "u_proj_scale": self.proj_scale, "u_samples": o.samples,
-                  "u_intensity": o.intensity, "u_beta": o.beta, "u_k": o.contrast,
-                  "u_turns": o.turns, "u_size": (o.width, o.height),
-                  "u_threshold": MASK_THRESHOLD}
+        values = {
+            "u_position": 0,
+            "u_normal": 1,
+            "u_count": 2,
+            "u_radius": self.radius,
+            "u_proj_scale": self.proj_scale,
+            "u_samples": o.samples,
+            "u_intensity": o.intensity,
+            "u_beta": o.beta,
+            "u_k": o.contrast,
+            "u_turns": o.turns,
+            "u_size": (o.width, o.height),
+            "u_threshold": MASK_THRESHOLD,
+        }
         _set_uniforms(prog, values)
 
     def _pass_classify(self) -> None:
@@ -859,24 +950,36 @@ class Renderer:
             self.f_blurred[which].clear(1.0, 1.0, 1.0, 1.0)
         self.t_position.use(0)
         self.t_count.use(2)
-        _set_uniforms(p, {"u_position": 0, "u_input": 1, "u_count": 2,
-                          "u_threshold": MASK_THRESHOLD, "u_blur_radius": o.blur_radius,
-                          "u_inv_depth_scale": 1.0 / (self.radius * 0.5),
-                          "u_use_list": int(tiles), "u_size": (o.width, o.height)})
+        _set_uniforms(
+            p,
+            {
+                "u_position": 0,
+                "u_input": 1,
+                "u_count": 2,
+                "u_threshold": MASK_THRESHOLD,
+                "u_blur_radius": o.blur_radius,
+                "u_inv_depth_scale": 1.0 / (self.radius * 0.5),
+                "u_use_list": int(tiles),
+                "u_size": (o.width, o.height),
+            },
+        )
         p["u_spatial"].write(self._blur_weights)
         self.b_blur_tiles.bind_to_storage_buffer(0)
         self.b_flags.bind_to_storage_buffer(1)
         _set_uniforms(p, {"u_tiles_x": self.tiles_x})
-        for src, dst, direction in ((self.t_ao[which], self.t_blur_tmp, (1, 0)),
-                                    (self.t_blur_tmp, self.t_blurred[which], (0, 1))):
+        for src, dst, direction in (
+            (self.t_ao[which], self.t_blur_tmp, (1, 0)),
+            (self.t_blur_tmp, self.t_blurred[which], (0, 1)),
+        ):
             src.use(1)
             dst.bind_to_image(0, read=False, write=True)
             p["u_direction"].value = direction
             # the horizontal pass changes only the rows within its reach of a masked
             # tile: the list's tiles farther in x return at once (the vertical pass
             # needs the whole list: it reaches up and down)
-            _set_uniforms(p, {"u_reach_x": self.blur_dilate if tiles and direction == (1, 0)
-                              else 0})
+            _set_uniforms(
+                p, {"u_reach_x": self.blur_dilate if tiles and direction == (1, 0) else 0}
+            )
             if tiles:
                 p.run_indirect(self.b_blur_tiles, 0)
             else:
@@ -909,9 +1012,16 @@ class Renderer:
         self.t_normal.use(1)
         self.t_blurred["masked"].use(2)
         light = np.array([0.35, 0.6, 0.72])
-        values = {"u_position": 0, "u_normal": 1, "u_ao": 2, "u_use_ao": int(use_ao),
-                  "u_light": tuple(light / np.linalg.norm(light)),
-                  "u_albedo": (0.78, 0.76, 0.72), "u_ambient": 0.35, "u_depth": 0.0}
+        values = {
+            "u_position": 0,
+            "u_normal": 1,
+            "u_ao": 2,
+            "u_use_ao": int(use_ao),
+            "u_light": tuple(light / np.linalg.norm(light)),
+            "u_albedo": (0.78, 0.76, 0.72),
+            "u_ambient": 0.35,
+            "u_depth": 0.0,
+        }
         _set_uniforms(p, values)
         self._fullscreen[id(p)].render(self.mgl.TRIANGLES, vertices=3)
 
@@ -952,13 +1062,18 @@ class Renderer:
                 if "tiles" in need:
                     img["tiles"] = self._tiles(mask)
         if "self_count" in need:
-            img["self_count"] = (self._read(self.t_self, 1)[..., 0] if self._self_draws else
-                                 np.zeros((self.options.height, self.options.width), np.float32))
-        for name, tex in (("masked_ao_raw", self.t_ao["masked"]),
-                          ("full_ao_raw", self.t_ao["full"]),
-                          ("masked_ao", self.t_blurred["masked"]),
-                          ("full_ao", self.t_blurred["full"]),
-                          ("standalone", self.t_blurred["standalone"])):
+            img["self_count"] = (
+                self._read(self.t_self, 1)[..., 0]
+                if self._self_draws
+                else np.zeros((self.options.height, self.options.width), np.float32)
+            )
+        for name, tex in (
+            ("masked_ao_raw", self.t_ao["masked"]),
+            ("full_ao_raw", self.t_ao["full"]),
+            ("masked_ao", self.t_blurred["masked"]),
+            ("full_ao", self.t_blurred["full"]),
+            ("standalone", self.t_blurred["standalone"]),
+        ):
             if name in need:
                 img[name] = self._read(tex, 1)[..., 0]
         for name in ("phong", "composed"):

@@ -12,8 +12,23 @@ def box_mesh(name: str, lo, hi) -> Mesh:
     lo, hi = np.asarray(lo, np.float64), np.asarray(hi, np.float64)
     c = np.array([[x, y, z] for x in (0, 1) for y in (0, 1) for z in (0, 1)], np.float64)
     v = lo + c * (hi - lo)
-    f = np.array([[0, 1, 3], [0, 3, 2], [4, 6, 7], [4, 7, 5], [0, 4, 5], [0, 5, 1],
-                  [2, 3, 7], [2, 7, 6], [0, 2, 6], [0, 6, 4], [1, 5, 7], [1, 7, 3]], np.int64)
+    f = np.array(
+        [
+            [0, 1, 3],
+            [0, 3, 2],
+            [4, 6, 7],
+            [4, 7, 5],
+            [0, 4, 5],
+            [0, 5, 1],
+            [2, 3, 7],
+            [2, 7, 6],
+            [0, 2, 6],
+            [0, 6, 4],
+            [1, 5, 7],
+            [1, 7, 3],
+        ],
+        np.int64,
+    )
     return Mesh(name, v, f)
 
 
@@ -45,7 +60,9 @@ def box_positions(scene: Scene) -> list[np.ndarray]:
     for n in scene.nodes:
         if n.mesh == 1:
             m = scene.meshes[1]
-            out.append((m.vertices.min(0) + n.transform[:3, 3], m.vertices.max(0) + n.transform[:3, 3]))
+            out.append(
+                (m.vertices.min(0) + n.transform[:3, 3], m.vertices.max(0) + n.transform[:3, 3])
+            )
     return out
 
 
@@ -104,6 +121,8 @@ def l_block_on_floor() -> Scene:
     """The L-shaped block standing on a floor slab (its own crease and the floor contact)."""
     floor = box_mesh("floor", (-3.0, -0.4, -3.0), (3.0, 0.0, 3.0))
     block = l_block()
-    return Scene((floor, block), (Node("/floor", np.eye(4), 0),
-                                  Node("/L", translation((-1.0, 0.0, -1.0)), 1)),
-                 source="l_block_on_floor")
+    return Scene(
+        (floor, block),
+        (Node("/floor", np.eye(4), 0), Node("/L", translation((-1.0, 0.0, -1.0)), 1)),
+        source="l_block_on_floor",
+    )

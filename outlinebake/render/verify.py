@@ -16,7 +16,7 @@ from ..core.mesh import Scene
 from ..core.options import option
 from ..errors import InputError
 from .camera import Camera, auto_views, scene_bounds
-from .renderer import Frame, RenderOptions, Renderer
+from .renderer import Frame, Renderer, RenderOptions
 
 
 @dataclass(frozen=True)
@@ -25,24 +25,38 @@ class VerifyOptions:
 
     views: int = option(3, "Views framed automatically when no camera is given.", "count")
     dark_threshold: float = option(
-        0.9, "A pixel counts as occluded where the reference AO is below this.", "AO")
+        0.9, "A pixel counts as occluded where the reference AO is below this.", "AO"
+    )
     min_recall: float = option(
-        0.95, "verify fails (exit 1) when the mask holds less than this share of the occluded "
-        "pixels.", "fraction")
+        0.95,
+        "verify fails (exit 1) when the mask holds less than this share of the occluded pixels.",
+        "fraction",
+    )
     max_missed: float | None = option(
-        None, "verify fails when more than this share of the AO darkness lies outside the mask "
-        "(unset: not checked).", "fraction")
+        None,
+        "verify fails when more than this share of the AO darkness lies outside the mask "
+        "(unset: not checked).",
+        "fraction",
+    )
     max_outside: float = option(
-        0.01, "verify fails when more than this share of the visible pixels lies inside no "
-        "outline at all (count 0: outlines that do not enclose their surface).", "fraction")
+        0.01,
+        "verify fails when more than this share of the visible pixels lies inside no "
+        "outline at all (count 0: outlines that do not enclose their surface).",
+        "fraction",
+    )
     repeat: int = option(3, "Frames timed per view; each pass reports its median.", "frames")
     reference: bool = option(
-        False, "Also ray-trace AO from the G-buffer (needs outlinebake[raytrace], embreex) and "
-        "compare every AO image and the mask with it.")
+        False,
+        "Also ray-trace AO from the G-buffer (needs outlinebake[raytrace], embreex) and "
+        "compare every AO image and the mask with it.",
+    )
     reference_samples: int = option(64, "Rays per pixel of the ray-traced reference.", "rays")
     geometric_samples: int = option(
-        2000, "Visible pixels per view whose mask is checked against the geometric count "
-        "(winding numbers of the outlines at the pixel's surface point; 0: off).", "pixels")
+        2000,
+        "Visible pixels per view whose mask is checked against the geometric count "
+        "(winding numbers of the outlines at the pixel's surface point; 0: off).",
+        "pixels",
+    )
     seed: int = option(0, "Seed of the reference's ray directions.")
 
     def __post_init__(self) -> None:
@@ -66,20 +80,30 @@ def _median_passes(frames: list[Frame]) -> dict[str, dict]:
     out: dict[str, dict] = {}
     for name in frames[0].ran:
         t = np.array([f.pass_seconds(name) for f in frames]) * 1e3
-        out[name] = {"ms": round(float(np.median(t)), 4), "min_ms": round(float(t.min()), 4),
-                     "max_ms": round(float(t.max()), 4)}
-        gpu = [p.gpu_seconds for f in frames for p in f.passes
-               if p.name == name and p.gpu_seconds is not None]
+        out[name] = {
+            "ms": round(float(np.median(t)), 4),
+            "min_ms": round(float(t.min()), 4),
+            "max_ms": round(float(t.max()), 4),
+        }
+        gpu = [
+            p.gpu_seconds
+            for f in frames
+            for p in f.passes
+            if p.name == name and p.gpu_seconds is not None
+        ]
         if gpu:
             out[name]["gpu_ms"] = round(float(np.median(gpu)) * 1e3, 4)
     return out
 
 
 #: the passes of each per-frame total (:func:`_frame_totals`)
-FRAME_TOTALS = {"full": ("full_ao",), "odssao": ("count", "classify", "masked_ao"),
-                "full_blurred": ("full_ao", "blur_full"),
-                "odssao_blurred": ("count", "classify", "masked_ao", "blur_masked"),
-                "standalone": ("count", "standalone")}
+FRAME_TOTALS = {
+    "full": ("full_ao",),
+    "odssao": ("count", "classify", "masked_ao"),
+    "full_blurred": ("full_ao", "blur_full"),
+    "odssao_blurred": ("count", "classify", "masked_ao", "blur_masked"),
+    "standalone": ("count", "standalone"),
+}
 
 
 def _frame_totals(frames: list[Frame]) -> dict[str, list[float]]:
@@ -88,6 +112,7 @@ def _frame_totals(frames: list[Frame]) -> dict[str, list[float]]:
     and both with their blur (``full_blurred``, ``odssao_blurred``: what a frame
     pays). Stand-alone (count + the mask blurred) is compared, as in the paper's
     Section 5, with full AO and its blur."""
+
     def ms(f: Frame, names) -> float:
         return round(sum(f.pass_seconds(n) for n in names) * 1e3, 4)
 
@@ -124,8 +149,8 @@ class GeometricAgreement:
     ``samples`` surface points (shares in [0, 1])."""
 
     samples: int
-    agreement: float          #: the mask agrees with "count >= 2 or self-occluded"
-    count_agreement: float    #: the rendered count (less baked self-occlusion) is the count
+    agreement: float  #: the mask agrees with "count >= 2 or self-occluded"
+    count_agreement: float  #: the rendered count (less baked self-occlusion) is the count
 
     def to_dict(self) -> dict[str, int | float]:
         return dataclasses.asdict(self)
@@ -153,18 +178,24 @@ class ViewReport:
         full, masked = ms("full_ao"), ms("masked_ao")
         frame = sum(ms(k) for k in ("count", "classify", "masked_ao"))
         blur_m, blur_f = ms("blur_masked"), ms("blur_full")
-        return Timing(masked_over_full=_ratio(masked, full),
-                      odssao_frame_over_full=_ratio(frame, full),
-                      blur_masked_over_full=_ratio(blur_m, blur_f),
-                      odssao_blurred_over_full_blurred=_ratio(frame + blur_m, full + blur_f),
-                      standalone_over_full=_ratio(ms("count") + ms("standalone"),
-                                                  full + blur_f))
+        return Timing(
+            masked_over_full=_ratio(masked, full),
+            odssao_frame_over_full=_ratio(frame, full),
+            blur_masked_over_full=_ratio(blur_m, blur_f),
+            odssao_blurred_over_full_blurred=_ratio(frame + blur_m, full + blur_f),
+            standalone_over_full=_ratio(ms("count") + ms("standalone"), full + blur_f),
+        )
 
     def to_dict(self) -> dict:
-        d = {"camera": self.camera.to_dict(), "mask": self.metrics,
-             "masked_vs_full": self.error, "standalone_vs_full": self.standalone_error,
-             "tiles": {"masked": self.masked_tiles, "total": self.total_tiles},
-             "passes": self.passes, "timing": self.timing().to_dict()}
+        d = {
+            "camera": self.camera.to_dict(),
+            "mask": self.metrics,
+            "masked_vs_full": self.error,
+            "standalone_vs_full": self.standalone_error,
+            "tiles": {"masked": self.masked_tiles, "total": self.total_tiles},
+            "passes": self.passes,
+            "timing": self.timing().to_dict(),
+        }
         if self.reference is not None:
             d["reference"] = self.reference
         if self.geometric is not None:
@@ -192,21 +223,47 @@ class VerifyReport:
     outlines: str = "baked in memory"
 
     def to_dict(self) -> dict:
-        return {"source": self.source, "outlines": self.outlines, "renderer": self.renderer,
-                "resolution": [self.width, self.height], "radius": self.radius,
-                "counting": self.counting, "strategy": self.strategy, "passed": self.passed,
-                "reasons": self.reasons, "overall": self.overall,
-                "views": [v.to_dict() for v in self.views]}
+        return {
+            "source": self.source,
+            "outlines": self.outlines,
+            "renderer": self.renderer,
+            "resolution": [self.width, self.height],
+            "radius": self.radius,
+            "counting": self.counting,
+            "strategy": self.strategy,
+            "passed": self.passed,
+            "reasons": self.reasons,
+            "overall": self.overall,
+            "views": [v.to_dict() for v in self.views],
+        }
 
 
-VERIFY_OUTPUTS = ("visible", "mask", "count", "self_count", "position", "masked_ao_raw", "full_ao_raw",
-                  "masked_ao", "full_ao", "standalone")
+VERIFY_OUTPUTS = (
+    "visible",
+    "mask",
+    "count",
+    "self_count",
+    "position",
+    "masked_ao_raw",
+    "full_ao_raw",
+    "masked_ao",
+    "full_ao",
+    "standalone",
+)
 
 
-def verify(scene: Scene, outlines: Scene, *, render: RenderOptions | None = None,
-           options: VerifyOptions | None = None, cameras: list[Camera] | None = None,
-           ctx=None, progress=None, reference_cache: dict | None = None,
-           baked: bool = False) -> VerifyReport:
+def verify(
+    scene: Scene,
+    outlines: Scene,
+    *,
+    render: RenderOptions | None = None,
+    options: VerifyOptions | None = None,
+    cameras: list[Camera] | None = None,
+    ctx=None,
+    progress=None,
+    reference_cache: dict | None = None,
+    baked: bool = False,
+) -> VerifyReport:
     """Render ``scene`` with its outlines from each camera and measure the mask.
 
     ``baked``: the outlines were baked in memory and proven to enclose their meshes
@@ -225,9 +282,16 @@ def verify(scene: Scene, outlines: Scene, *, render: RenderOptions | None = None
         # (those baked here were proven to enclose their meshes)
         render = dataclasses.replace(render, skip_isolated=False)
     cameras = cameras or auto_views(scene, options.views)
-    report = VerifyReport(scene.source, "", render.width, render.height, radius,
-                          render.counting, render.strategy,
-                          outlines="baked in memory" if baked else (outlines.source or "given"))
+    report = VerifyReport(
+        scene.source,
+        "",
+        render.width,
+        render.height,
+        radius,
+        render.counting,
+        render.strategy,
+        outlines="baked in memory" if baked else (outlines.source or "given"),
+    )
     stacks = _Stacks()
     with Renderer(scene, outlines, render, ctx=ctx) as renderer:
         report.renderer = renderer.renderer
@@ -235,8 +299,7 @@ def verify(scene: Scene, outlines: Scene, *, render: RenderOptions | None = None
         renderer.render(cameras[0], outputs=VERIFY_OUTPUTS, read=False)
         reference = _References(scene, radius, render, options, reference_cache)
         for i, cam in enumerate(cameras):
-            report.views.append(_measure_view(renderer, cam, render, options, stacks,
-                                              reference))
+            report.views.append(_measure_view(renderer, cam, render, options, stacks, reference))
             if progress:
                 progress(i + 1, len(cameras), cam)
     report.overall = _overall(report, stacks, render, options)
@@ -250,25 +313,37 @@ class _Stacks:
 
     mask: list[np.ndarray] = field(default_factory=list)
     visible: list[np.ndarray] = field(default_factory=list)
-    full: list[np.ndarray] = field(default_factory=list)      #: full AO (raw)
-    masked: list[np.ndarray] = field(default_factory=list)    #: masked AO (raw)
-    ref: list[np.ndarray] = field(default_factory=list)       #: ray-traced AO
-    outside: list[np.ndarray] = field(default_factory=list)   #: visible, count 0
+    full: list[np.ndarray] = field(default_factory=list)  #: full AO (raw)
+    masked: list[np.ndarray] = field(default_factory=list)  #: masked AO (raw)
+    ref: list[np.ndarray] = field(default_factory=list)  #: ray-traced AO
+    outside: list[np.ndarray] = field(default_factory=list)  #: visible, count 0
 
 
 class _References:
     """Ray-traced AO images per camera, from ``cache`` when it holds one (they depend on
     the camera, radius, size and sampling only, not on the outlines)."""
 
-    def __init__(self, scene: Scene, radius: float, render: RenderOptions,
-                 options: VerifyOptions, cache: dict | None) -> None:
+    def __init__(
+        self,
+        scene: Scene,
+        radius: float,
+        render: RenderOptions,
+        options: VerifyOptions,
+        cache: dict | None,
+    ) -> None:
         self.scene, self.radius, self.render, self.options = scene, radius, render, options
         self.cache = cache
         self.flat: Scene | None = None
 
     def image(self, cam: Camera, renderer: Renderer, img: dict) -> np.ndarray:
-        key = (cam, self.radius, self.render.width, self.render.height,
-               self.options.reference_samples, self.options.seed)
+        key = (
+            cam,
+            self.radius,
+            self.render.width,
+            self.render.height,
+            self.options.reference_samples,
+            self.options.seed,
+        )
         if self.cache is not None and key in self.cache:
             return self.cache[key]
         self.flat = self.flat or self.scene.flattened()
@@ -278,30 +353,40 @@ class _References:
         return ref
 
 
-def _measure_view(renderer: Renderer, cam: Camera, render: RenderOptions,
-                  options: VerifyOptions, stacks: _Stacks,
-                  reference: _References) -> ViewReport:
+def _measure_view(
+    renderer: Renderer,
+    cam: Camera,
+    render: RenderOptions,
+    options: VerifyOptions,
+    stacks: _Stacks,
+    reference: _References,
+) -> ViewReport:
     """Render one view ``options.repeat`` times (the last frame read back), measure its
     mask, AO error and pass times, and add its images to ``stacks``."""
     from .metrics import ao_error, mask_metrics
 
     want = VERIFY_OUTPUTS + (("normal",) if options.reference else ())
-    frames = [renderer.render(cam, outputs=want, read=False)
-              for _ in range(options.repeat - 1)]
+    frames = [renderer.render(cam, outputs=want, read=False) for _ in range(options.repeat - 1)]
     frames.append(renderer.render(cam, outputs=want))
     img = frames[-1].images
     full, vis = img["full_ao_raw"], img["visible"]
-    m = mask_metrics(img["mask"], vis, full, tile=render.tile,
-                     dark_threshold=options.dark_threshold)
+    m = mask_metrics(
+        img["mask"], vis, full, tile=render.tile, dark_threshold=options.dark_threshold
+    )
     outside_px = (img["count"] < 0.5) & vis
     n_vis = int(vis.sum())
     outside = round(float(outside_px.sum()) / n_vis, 6) if n_vis else 0.0
     err = ao_error(img["masked_ao_raw"], full, vis)
     serr = ao_error(img["standalone"], img["full_ao"], vis)
-    view = ViewReport(cam, {**m.to_dict(), "outside_outlines": outside},
-                      err.to_dict(), serr.to_dict(),
-                      _median_passes(frames), frames[-1].masked_tiles,
-                      frames[-1].total_tiles)
+    view = ViewReport(
+        cam,
+        {**m.to_dict(), "outside_outlines": outside},
+        err.to_dict(),
+        serr.to_dict(),
+        _median_passes(frames),
+        frames[-1].masked_tiles,
+        frames[-1].total_tiles,
+    )
     view.frame_ms = _frame_totals(frames)
     stacks.outside.append(outside_px)
     stacks.mask.append(img["mask"])
@@ -312,19 +397,23 @@ def _measure_view(renderer: Renderer, cam: Camera, render: RenderOptions,
         ref = reference.image(cam, renderer, img)
         stacks.ref.append(ref)
         view.reference = {
-            "mask": mask_metrics(img["mask"], vis, ref, tile=render.tile,
-                                 dark_threshold=options.dark_threshold).to_dict(),
+            "mask": mask_metrics(
+                img["mask"], vis, ref, tile=render.tile, dark_threshold=options.dark_threshold
+            ).to_dict(),
             "full_ao": ao_error(img["full_ao"], ref, vis).to_dict(),
             "masked_ao": ao_error(img["masked_ao"], ref, vis).to_dict(),
-            "standalone": ao_error(img["standalone"], ref, vis).to_dict()}
+            "standalone": ao_error(img["standalone"], ref, vis).to_dict(),
+        }
     if options.geometric_samples:
-        view.geometric = _geometric_agreement(renderer.outlines, renderer, img,
-                                              options.geometric_samples)
+        view.geometric = _geometric_agreement(
+            renderer.outlines, renderer, img, options.geometric_samples
+        )
     return view
 
 
-def _geometric_agreement(outlines: Scene, renderer: Renderer, img: dict,
-                         n: int) -> GeometricAgreement:
+def _geometric_agreement(
+    outlines: Scene, renderer: Renderer, img: dict, n: int
+) -> GeometricAgreement:
     """The rendered mask against the count of outline volumes holding each sampled
     surface point (:func:`~outlinebake.core.regions.coverage`), on evenly spaced
     visible pixels; what baked self-occlusion added to the count is taken out."""
@@ -343,11 +432,13 @@ def _geometric_agreement(outlines: Scene, renderer: Renderer, img: dict,
     return GeometricAgreement(
         samples=int(len(pick)),
         agreement=round(float(np.mean(((count >= 2) | (own > 0)) == mask)), 6),
-        count_agreement=round(float(np.mean(np.rint(rendered) == count)), 6))
+        count_agreement=round(float(np.mean(np.rint(rendered) == count)), 6),
+    )
 
 
-def _reference_image(flat, renderer: Renderer, img: dict, radius: float,
-                     options: VerifyOptions) -> np.ndarray:
+def _reference_image(
+    flat, renderer: Renderer, img: dict, radius: float, options: VerifyOptions
+) -> np.ndarray:
     """Ray-traced AO at the visible pixels of the frame just rendered; ``flat`` is the
     scene as one world-space mesh."""
     from .reference import raytraced_ao
@@ -355,55 +446,78 @@ def _reference_image(flat, renderer: Renderer, img: dict, radius: float,
     vis = img["visible"]
     world_p = renderer.to_world(img["position"][vis])
     world_n = renderer.to_world(img["normal"][vis], directions=True)
-    ao = raytraced_ao(flat.vertices, flat.faces, world_p, world_n, radius=radius,
-                      samples=options.reference_samples, seed=options.seed)
+    ao = raytraced_ao(
+        flat.vertices,
+        flat.faces,
+        world_p,
+        world_n,
+        radius=radius,
+        samples=options.reference_samples,
+        seed=options.seed,
+    )
     ref = np.ones(vis.shape, np.float32)
     ref[vis] = ao
     return ref
 
 
-def _overall(report: VerifyReport, stacks: _Stacks, render: RenderOptions,
-             options: VerifyOptions) -> dict:
+def _overall(
+    report: VerifyReport, stacks: _Stacks, render: RenderOptions, options: VerifyOptions
+) -> dict:
     from .metrics import ao_error, mask_metrics
 
     mask, vis = np.concatenate(stacks.mask), np.concatenate(stacks.visible)
     full, masked = np.concatenate(stacks.full), np.concatenate(stacks.masked)
-    m = mask_metrics(mask, vis, full, tile=render.tile,
-                     dark_threshold=options.dark_threshold).to_dict()
+    m = mask_metrics(
+        mask, vis, full, tile=render.tile, dark_threshold=options.dark_threshold
+    ).to_dict()
     n_vis = int(vis.sum())
-    m["outside_outlines"] = round(float(np.concatenate(stacks.outside).sum()) / n_vis, 6) \
-        if n_vis else 0.0
-    m["coverage_tiles"] = round(float(np.mean([v.metrics["coverage_tiles"]
-                                               for v in report.views])), 6)
+    m["outside_outlines"] = (
+        round(float(np.concatenate(stacks.outside).sum()) / n_vis, 6) if n_vis else 0.0
+    )
+    m["coverage_tiles"] = round(
+        float(np.mean([v.metrics["coverage_tiles"] for v in report.views])), 6
+    )
     out = {"mask": m, "masked_vs_full": ao_error(masked, full, vis).to_dict()}
     geo = [v.geometric for v in report.views if v.geometric and v.geometric.samples]
     if geo:
         total = sum(g.samples for g in geo)
-        out["geometric"] = {"samples": total, **{k: round(sum(getattr(g, k) * g.samples
-                                                             for g in geo) / total, 6)
-                                                 for k in ("agreement", "count_agreement")}}
+        out["geometric"] = {
+            "samples": total,
+            **{
+                k: round(sum(getattr(g, k) * g.samples for g in geo) / total, 6)
+                for k in ("agreement", "count_agreement")
+            },
+        }
     timings = [v.timing() for v in report.views]
     for key in TIMING_RATIOS:
         vals = [getattr(t, key) for t in timings if getattr(t, key) is not None]
         out[key] = round(float(np.median(vals)), 4) if vals else None
     if stacks.ref:
         ref = np.concatenate(stacks.ref)
-        out["reference"] = {"mask": mask_metrics(mask, vis, ref, tile=render.tile,
-                                                 dark_threshold=options.dark_threshold).to_dict(),
-                            "full_ao": ao_error(full, ref, vis).to_dict()}
+        out["reference"] = {
+            "mask": mask_metrics(
+                mask, vis, ref, tile=render.tile, dark_threshold=options.dark_threshold
+            ).to_dict(),
+            "full_ao": ao_error(full, ref, vis).to_dict(),
+        }
     return out
 
 
 def _gate(report: VerifyReport, options: VerifyOptions) -> None:
     m = report.overall["mask"]
     if m["recall"] < options.min_recall:
-        report.reasons.append(f"mask recall {m['recall']:.3f} is below --min-recall "
-                              f"{options.min_recall:g}")
+        report.reasons.append(
+            f"mask recall {m['recall']:.3f} is below --min-recall {options.min_recall:g}"
+        )
     if m["outside_outlines"] > options.max_outside:
-        report.reasons.append(f"{m['outside_outlines']:.1%} of the visible surface lies inside "
-                              f"no outline (above --max-outside {options.max_outside:g}): the "
-                              "outlines do not enclose their meshes")
+        report.reasons.append(
+            f"{m['outside_outlines']:.1%} of the visible surface lies inside "
+            f"no outline (above --max-outside {options.max_outside:g}): the "
+            "outlines do not enclose their meshes"
+        )
     if options.max_missed is not None and m["missed_occlusion"] > options.max_missed:
-        report.reasons.append(f"missed occlusion {m['missed_occlusion']:.3f} is above "
-                              f"--max-missed {options.max_missed:g}")
+        report.reasons.append(
+            f"missed occlusion {m['missed_occlusion']:.3f} is above "
+            f"--max-missed {options.max_missed:g}"
+        )
     report.passed = not report.reasons

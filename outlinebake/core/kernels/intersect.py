@@ -25,8 +25,11 @@ def _orient(a0, a1, a2, b0, b1, b2, c0, c1, c2, p0, p1, p2):
     """``((b - a) x (c - a)) . (p - a)``: positive where ``p`` is in front of ``abc``."""
     u0, u1, u2 = b0 - a0, b1 - a1, b2 - a2
     w0, w1, w2 = c0 - a0, c1 - a1, c2 - a2
-    return ((u1 * w2 - u2 * w1) * (p0 - a0) + (u2 * w0 - u0 * w2) * (p1 - a1)
-            + (u0 * w1 - u1 * w0) * (p2 - a2))
+    return (
+        (u1 * w2 - u2 * w1) * (p0 - a0)
+        + (u2 * w0 - u0 * w2) * (p1 - a1)
+        + (u0 * w1 - u1 * w0) * (p2 - a2)
+    )
 
 
 @njit
@@ -81,8 +84,11 @@ def _triangles_cross(V, E):
         n2 = E[o, 0] * (-E[o + 2, 1]) - E[o, 1] * (-E[o + 2, 0])
         pos = neg = 0
         for k in range(3):
-            d = ((V[q + k, 0] - V[o, 0]) * n0 + (V[q + k, 1] - V[o, 1]) * n1
-                 + (V[q + k, 2] - V[o, 2]) * n2)
+            d = (
+                (V[q + k, 0] - V[o, 0]) * n0
+                + (V[q + k, 1] - V[o, 1]) * n1
+                + (V[q + k, 2] - V[o, 2]) * n2
+            )
             if d > 0:
                 pos += 1
             elif d < 0:
@@ -151,12 +157,23 @@ def faces_cross(fv, s, t, ta, tb, tc, V, E):
         c = i0 if side == 0 else i1
         j1, j2 = o + (c + 1) % 3, o + (c + 2) % 3
         sh = o + c
-        if _pierces(0.5 * V[j1, 0] + 0.5 * V[sh, 0], 0.5 * V[j1, 1] + 0.5 * V[sh, 1],
-                    0.5 * V[j1, 2] + 0.5 * V[sh, 2],
-                    0.5 * V[j2, 0] + 0.5 * V[sh, 0], 0.5 * V[j2, 1] + 0.5 * V[sh, 1],
-                    0.5 * V[j2, 2] + 0.5 * V[sh, 2],
-                    V[q, 0], V[q, 1], V[q, 2], V[q + 1, 0], V[q + 1, 1], V[q + 1, 2],
-                    V[q + 2, 0], V[q + 2, 1], V[q + 2, 2]):
+        if _pierces(
+            0.5 * V[j1, 0] + 0.5 * V[sh, 0],
+            0.5 * V[j1, 1] + 0.5 * V[sh, 1],
+            0.5 * V[j1, 2] + 0.5 * V[sh, 2],
+            0.5 * V[j2, 0] + 0.5 * V[sh, 0],
+            0.5 * V[j2, 1] + 0.5 * V[sh, 1],
+            0.5 * V[j2, 2] + 0.5 * V[sh, 2],
+            V[q, 0],
+            V[q, 1],
+            V[q, 2],
+            V[q + 1, 0],
+            V[q + 1, 1],
+            V[q + 1, 2],
+            V[q + 2, 0],
+            V[q + 2, 1],
+            V[q + 2, 2],
+        ):
             return True
     return False
 
@@ -165,8 +182,10 @@ def _self_hits_scratch(args, par):
     m = args[5].shape[1]
     if not par:
         return (np.empty((m, 6)),)
-    return (scratch("box", 6 * m, np.float64).reshape(m, 6),
-            scratch("own", m * numba.get_num_threads(), np.bool_).reshape(-1, m))
+    return (
+        scratch("box", 6 * m, np.float64).reshape(m, 6),
+        scratch("own", m * numba.get_num_threads(), np.bool_).reshape(-1, m),
+    )
 
 
 @njit
@@ -180,8 +199,7 @@ def _self_hits_serial(la, lb, leaf_rows, lo, hi, ta, tb, tc, fv, span, hit, box)
 
 
 @njit(parallel=True)
-def _self_hits_par(la, lb, leaf_rows, lo, hi, ta, tb, tc, fv, span, hit, box, own,
-                   nthreads):
+def _self_hits_par(la, lb, leaf_rows, lo, hi, ta, tb, tc, fv, span, hit, box, own, nthreads):
     """Chunks of pairs dealt to the threads; each thread marks its own row of ``own``
     (scratch, at least (nthreads, m)), or-ed into ``hit`` at the end (a set: the same
     whatever the split)."""
@@ -198,8 +216,9 @@ def _self_hits_par(la, lb, leaf_rows, lo, hi, ta, tb, tc, fv, span, hit, box, ow
     n = la.shape[0]
     for j in numba.prange(nchunks):
         r0, r1 = chunk(deal(j, per, nthreads), nchunks, n)
-        _self_hits_range(la, lb, leaf_rows, box, ta, tb, tc, fv, span,
-                         own[numba.get_thread_id()], r0, r1)
+        _self_hits_range(
+            la, lb, leaf_rows, box, ta, tb, tc, fv, span, own[numba.get_thread_id()], r0, r1
+        )
     for i in numba.prange(m):
         h = hit[i]
         for t in range(nthreads):
@@ -208,12 +227,17 @@ def _self_hits_par(la, lb, leaf_rows, lo, hi, ta, tb, tc, fv, span, hit, box, ow
 
 
 self_hits_leaves = dispatch(
-    _self_hits_serial, _self_hits_par, "self_hits_leaves", size=rows_of(0), threads=True,
+    _self_hits_serial,
+    _self_hits_par,
+    "self_hits_leaves",
+    size=rows_of(0),
+    threads=True,
     extra=_self_hits_scratch,
     doc="""The face-face test over the triangles of the leaf pairs ``(la, lb)`` (each
     unordered triangle pair once; a triangle's box against the other leaf's box, then
     the two triangles' boxes); ``hit[s]`` set for every face that crosses another
-    (triangles in curve order).""")
+    (triangles in curve order).""",
+)
 
 
 @njit
@@ -232,16 +256,28 @@ def _self_hits_range(la, lb, leaf_rows, box, ta, tb, tc, fv, span, hit, r0, r1):
                 break
             s0, s1, s2 = box[s, 0], box[s, 1], box[s, 2]
             s3, s4, s5 = box[s, 3], box[s, 4], box[s, 5]
-            if not ((s0 <= b3) and (b0 <= s3) and (s1 <= b4) and (b1 <= s4) and (s2 <= b5)
-                    and (b2 <= s5)):
+            if not (
+                (s0 <= b3)
+                and (b0 <= s3)
+                and (s1 <= b4)
+                and (b1 <= s4)
+                and (s2 <= b5)
+                and (b2 <= s5)
+            ):
                 continue
             y0 = x + 1 if A == B else 0
             for y in range(y0, span):
                 t = B * span + y
                 if t >= m:
                     break
-                if not ((s0 <= box[t, 3]) and (box[t, 0] <= s3) and (s1 <= box[t, 4])
-                        and (box[t, 1] <= s4) and (s2 <= box[t, 5]) and (box[t, 2] <= s5)):
+                if not (
+                    (s0 <= box[t, 3])
+                    and (box[t, 0] <= s3)
+                    and (s1 <= box[t, 4])
+                    and (box[t, 1] <= s4)
+                    and (s2 <= box[t, 5])
+                    and (box[t, 2] <= s5)
+                ):
                     continue
                 if hit[s] and hit[t]:
                     continue

@@ -100,8 +100,7 @@ def point_triangle(p0, p1, p2, a0, a1, a2, b0, b1, b2, c0, c1, c2, q):
             else:
                 s0, s1, s2, e0, e1, e2 = c0, c1, c2, a0 - c0, a1 - c1, a2 - c2
             ee = e0 * e0 + e1 * e1 + e2 * e2
-            t = _clip01(((p0 - s0) * e0 + (p1 - s1) * e1 + (p2 - s2) * e2) / ee
-                        if ee > 0 else 0.0)
+            t = _clip01(((p0 - s0) * e0 + (p1 - s1) * e1 + (p2 - s2) * e2) / ee if ee > 0 else 0.0)
             x0, x1, x2 = s0 + t * e0, s1 + t * e1, s2 + t * e2
             r0, r1, r2 = p0 - x0, p1 - x1, p2 - x2
             dd = r0 * r0 + r1 * r1 + r2 * r2
@@ -118,16 +117,50 @@ def point_triangle_many(p, a, b, c, d2, region, q):
     """:func:`point_triangle` over (3, k) columns."""
     qq = np.empty(3)
     for i in range(p.shape[1]):
-        dd, r = point_triangle(p[0, i], p[1, i], p[2, i], a[0, i], a[1, i], a[2, i],
-                               b[0, i], b[1, i], b[2, i], c[0, i], c[1, i], c[2, i], qq)
+        dd, r = point_triangle(
+            p[0, i],
+            p[1, i],
+            p[2, i],
+            a[0, i],
+            a[1, i],
+            a[2, i],
+            b[0, i],
+            b[1, i],
+            b[2, i],
+            c[0, i],
+            c[1, i],
+            c[2, i],
+            qq,
+        )
         d2[i] = dd
         region[i] = r
         q[0, i], q[1, i], q[2, i] = qq[0], qq[1], qq[2]
 
 
 @njit
-def _closest_serial(bi, ti, upper, lower, own, ta, tb, tc, normal, centroid, radius,
-                    pp, ub, tspan, pspan, fan, skip, best_d2, best_t, best_r, best_q):
+def _closest_serial(
+    bi,
+    ti,
+    upper,
+    lower,
+    own,
+    ta,
+    tb,
+    tc,
+    normal,
+    centroid,
+    radius,
+    pp,
+    ub,
+    tspan,
+    pspan,
+    fan,
+    skip,
+    best_d2,
+    best_t,
+    best_r,
+    best_q,
+):
     m = ta.shape[1]
     k = pp.shape[1]
     nlower = lower.shape[1]
@@ -154,20 +187,33 @@ def _closest_serial(bi, ti, upper, lower, own, ta, tb, tc, normal, centroid, rad
                     if pid >= k:
                         break
                     p0, p1, p2 = pp[0, pid], pp[1, pid], pp[2, pid]
-                    plane = n0 * (p0 - ta[0, tid]) + n1 * (p1 - ta[1, tid]) \
-                        + n2 * (p2 - ta[2, tid])
+                    plane = n0 * (p0 - ta[0, tid]) + n1 * (p1 - ta[1, tid]) + n2 * (p2 - ta[2, tid])
                     q0 = p0 - centroid[0, tid]
                     q1 = p1 - centroid[1, tid]
                     q2 = p2 - centroid[2, tid]
                     qn = n0 * q0 + n1 * q1 + n2 * q2
-                    td = fmax(math.sqrt(fmax((q0 * q0 + q1 * q1 + q2 * q2) - qn * qn, 0.0))
-                              - radius[tid], 0.0)
+                    td = fmax(
+                        math.sqrt(fmax((q0 * q0 + q1 * q1 + q2 * q2) - qn * qn, 0.0)) - radius[tid],
+                        0.0,
+                    )
                     u = ub[pid]
                     if not plane * plane + td * td <= u * u:
                         continue
-                    dd, r = point_triangle(p0, p1, p2, ta[0, tid], ta[1, tid], ta[2, tid],
-                                           tb[0, tid], tb[1, tid], tb[2, tid],
-                                           tc[0, tid], tc[1, tid], tc[2, tid], qq)
+                    dd, r = point_triangle(
+                        p0,
+                        p1,
+                        p2,
+                        ta[0, tid],
+                        ta[1, tid],
+                        ta[2, tid],
+                        tb[0, tid],
+                        tb[1, tid],
+                        tb[2, tid],
+                        tc[0, tid],
+                        tc[1, tid],
+                        tc[2, tid],
+                        qq,
+                    )
                     cur = best_d2[pid]
                     if dd < cur or (dd == cur and tid < best_t[pid]):
                         best_d2[pid] = dd
@@ -177,9 +223,33 @@ def _closest_serial(bi, ti, upper, lower, own, ta, tb, tc, normal, centroid, rad
 
 
 @njit(parallel=True)
-def _closest_par(bi, ti, upper, lower, own, ta, tb, tc, normal, centroid, radius,
-                 pp, ub, tspan, pspan, fan, skip, best_d2, best_t, best_r, best_q, start, fill,
-                 idx, nthreads):
+def _closest_par(
+    bi,
+    ti,
+    upper,
+    lower,
+    own,
+    ta,
+    tb,
+    tc,
+    normal,
+    centroid,
+    radius,
+    pp,
+    ub,
+    tspan,
+    pspan,
+    fan,
+    skip,
+    best_d2,
+    best_t,
+    best_r,
+    best_q,
+    start,
+    fill,
+    idx,
+    nthreads,
+):
     """Pairs grouped by point block, each block's pairs in one thread (in their order)."""
     nu = upper.shape[1]
     group(bi, nu, start, fill, idx)
@@ -199,13 +269,19 @@ def _closest_par(bi, ti, upper, lower, own, ta, tb, tc, normal, centroid, radius
                     if tid >= m:
                         break
                     if skip:
-                        if not lower_bound2(upper, bu, own, tid, False) <= upper[8, bu] * upper[8, bu]:
+                        if (
+                            not lower_bound2(upper, bu, own, tid, False)
+                            <= upper[8, bu] * upper[8, bu]
+                        ):
                             continue
                     for jb in range(fan):
                         bb = bu * fan + jb if skip else bu
                         if bb >= nlower:
                             break
-                        if not lower_bound2(lower, bb, own, tid, False) <= lower[8, bb] * lower[8, bb]:
+                        if (
+                            not lower_bound2(lower, bb, own, tid, False)
+                            <= lower[8, bb] * lower[8, bb]
+                        ):
                             continue
                         n0, n1, n2 = normal[0, tid], normal[1, tid], normal[2, tid]
                         for jp in range(pspan):
@@ -213,20 +289,38 @@ def _closest_par(bi, ti, upper, lower, own, ta, tb, tc, normal, centroid, radius
                             if pid >= k:
                                 break
                             p0, p1, p2 = pp[0, pid], pp[1, pid], pp[2, pid]
-                            plane = n0 * (p0 - ta[0, tid]) + n1 * (p1 - ta[1, tid]) \
+                            plane = (
+                                n0 * (p0 - ta[0, tid])
+                                + n1 * (p1 - ta[1, tid])
                                 + n2 * (p2 - ta[2, tid])
+                            )
                             q0 = p0 - centroid[0, tid]
                             q1 = p1 - centroid[1, tid]
                             q2 = p2 - centroid[2, tid]
                             qn = n0 * q0 + n1 * q1 + n2 * q2
-                            td = fmax(math.sqrt(fmax((q0 * q0 + q1 * q1 + q2 * q2) - qn * qn, 0.0))
-                                      - radius[tid], 0.0)
+                            td = fmax(
+                                math.sqrt(fmax((q0 * q0 + q1 * q1 + q2 * q2) - qn * qn, 0.0))
+                                - radius[tid],
+                                0.0,
+                            )
                             u = ub[pid]
                             if not plane * plane + td * td <= u * u:
                                 continue
-                            dd, r = point_triangle(p0, p1, p2, ta[0, tid], ta[1, tid], ta[2, tid],
-                                                   tb[0, tid], tb[1, tid], tb[2, tid],
-                                                   tc[0, tid], tc[1, tid], tc[2, tid], qq)
+                            dd, r = point_triangle(
+                                p0,
+                                p1,
+                                p2,
+                                ta[0, tid],
+                                ta[1, tid],
+                                ta[2, tid],
+                                tb[0, tid],
+                                tb[1, tid],
+                                tb[2, tid],
+                                tc[0, tid],
+                                tc[1, tid],
+                                tc[2, tid],
+                                qq,
+                            )
                             cur = best_d2[pid]
                             if dd < cur or (dd == cur and tid < best_t[pid]):
                                 best_d2[pid] = dd
@@ -236,9 +330,14 @@ def _closest_par(bi, ti, upper, lower, own, ta, tb, tc, normal, centroid, radius
 
 
 closest_leaves = dispatch(
-    _closest_serial, _closest_par, "closest_leaves", size=rows_of(0), threads=True,
+    _closest_serial,
+    _closest_par,
+    "closest_leaves",
+    size=rows_of(0),
+    threads=True,
     extra=lambda a, par: group_scratch(a[0].shape[0], a[2].shape[1]) if par else (),
     doc="""The exact stage of :func:`~outlinebake.core.spatial.closest`: every (point,
     triangle) of the (block, leaf) pairs that the block/triangle and point/triangle
     bounds keep, measured exactly; the nearest per point (ties to the lower curve rank:
-    the result does not depend on the order the pairs are visited in) in ``best_*``.""")
+    the result does not depend on the order the pairs are visited in) in ``best_*``.""",
+)

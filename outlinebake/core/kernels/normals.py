@@ -8,8 +8,8 @@ so the two agree to rounding and each is bitwise deterministic.
 
 Importing this module compiles nothing: each kernel compiles on its first
 call (seconds) and its machine code is cached on disk (where: see
-:mod:`outlinebake.core._jit`), so later processes load it in milliseconds. ``normals.py`` imports this module
-only when a kernel is first needed.
+:mod:`outlinebake.core._jit`), so later processes load it in milliseconds.
+``normals.py`` imports this module only when a kernel is first needed.
 
 The kernels write into arrays the caller allocates with NumPy: NumPy asks the
 kernel for transparent huge pages for large arrays, numba's allocator does not,
@@ -110,16 +110,25 @@ def _face_normal(wv, wf, i, c0, c1, c2, area_limit, height_limit):
         x, y, z = x / length, y / length, z / length
     else:
         x, y, z = 0.0, 0.0, 0.0
-    longest = max(_dot(e0, e1, e2, e0, e1, e2), _dot(g0, g1, g2, g0, g1, g2),
-                  _dot(g0 - e0, g1 - e1, g2 - e2, g0 - e0, g1 - e1, g2 - e2))
-    good = not (a == b or b == c or c == a or 0.5 * length <= area_limit
-                or length <= height_limit * np.sqrt(longest))
+    longest = max(
+        _dot(e0, e1, e2, e0, e1, e2),
+        _dot(g0, g1, g2, g0, g1, g2),
+        _dot(g0 - e0, g1 - e1, g2 - e2, g0 - e0, g1 - e1, g2 - e2),
+    )
+    good = not (
+        a == b
+        or b == c
+        or c == a
+        or 0.5 * length <= area_limit
+        or length <= height_limit * np.sqrt(longest)
+    )
     return a, b, c, x, y, z, good
 
 
 @njit
-def corner_means(wv, wf, centre, area_limit, height_limit, cos_half, fn, acc, count, total, start,
-                 degenerate):
+def corner_means(
+    wv, wf, centre, area_limit, height_limit, cos_half, fn, acc, count, total, start, degenerate
+):
     """First part of ``normals.integrated_normals``: face normals, the mean normal of
     each vertex and whether its corner normals all lie within half the dedup angle
     of it (then it is the vertex's one unique normal).
@@ -136,14 +145,13 @@ def corner_means(wv, wf, centre, area_limit, height_limit, cos_half, fn, acc, co
     c0, c1, c2 = centre[0], centre[1], centre[2]
     n_degenerate = 0
     for i in range(m):
-        a, b, c, x, y, z, good = _face_normal(wv, wf, i, c0, c1, c2, area_limit,
-                                              height_limit)
+        a, b, c, x, y, z, good = _face_normal(wv, wf, i, c0, c1, c2, area_limit, height_limit)
         fn[i, 0], fn[i, 1], fn[i, 2] = x, y, z
         if not good:
             degenerate[n_degenerate] = i
             n_degenerate += 1
             continue
-        for q in (a, b, c):          # sums in face order, as np.bincount
+        for q in (a, b, c):  # sums in face order, as np.bincount
             acc[q, 0] += x
             acc[q, 1] += y
             acc[q, 2] += z
@@ -171,7 +179,7 @@ def corner_means(wv, wf, centre, area_limit, height_limit, cos_half, fn, acc, co
     n_corners = 0
     max_corners = 0
     for q in range(k):
-        if count[q] > 0 and acc[q, 3] >= cos_half:   # one cluster: the mean
+        if count[q] > 0 and acc[q, 3] >= cos_half:  # one cluster: the mean
             total[q, 0], total[q, 1], total[q, 2] = acc[q, 0], acc[q, 1], acc[q, 2]
             count[q] = 1
         else:
@@ -185,8 +193,22 @@ def corner_means(wv, wf, centre, area_limit, height_limit, cos_half, fn, acc, co
 
 
 @njit
-def cluster(wf, fn, degenerate, cos_dedup, cos_half, sort_key, acc, count, total, start,
-            fill, cn, gram, gram_vertices):
+def cluster(
+    wf,
+    fn,
+    degenerate,
+    cos_dedup,
+    cos_half,
+    sort_key,
+    acc,
+    count,
+    total,
+    start,
+    fill,
+    cn,
+    gram,
+    gram_vertices,
+):
     """Second part: leader clustering at the vertices that ``corner_means`` left with
     their number of corners in ``count`` (``acc[q, 3] < cos_half``).
 
@@ -246,20 +268,22 @@ def cluster(wf, fn, degenerate, cos_dedup, cos_half, sort_key, acc, count, total
             l0, l1, l2 = cn[s + ia, 0], cn[s + ia, 1], cn[s + ia, 2]
             for b in range(a + 1, nc):
                 ib = order[b]
-                if member[ib] < 0 and _dot(cn[s + ib, 0], cn[s + ib, 1], cn[s + ib, 2],
-                                           l0, l1, l2) >= cos_dedup:
+                if (
+                    member[ib] < 0
+                    and _dot(cn[s + ib, 0], cn[s + ib, 1], cn[s + ib, 2], l0, l1, l2) >= cos_dedup
+                ):
                     member[ib] = n_cl
             n_cl += 1
         for c in range(n_cl):
             reps[c, 0], reps[c, 1], reps[c, 2] = 0.0, 0.0, 0.0
-        for a in range(nc):                  # member sums in sorted order
+        for a in range(nc):  # member sums in sorted order
             ia = order[a]
             c = member[ia]
             reps[c, 0] += cn[s + ia, 0]
             reps[c, 1] += cn[s + ia, 1]
             reps[c, 2] += cn[s + ia, 2]
         t0, t1, t2 = 0.0, 0.0, 0.0
-        for c in range(n_cl):                # unique normals and their sum, in leader order
+        for c in range(n_cl):  # unique normals and their sum, in leader order
             x, y, z = reps[c, 0], reps[c, 1], reps[c, 2]
             length = np.sqrt(_dot(x, y, z, x, y, z))
             if length > 0:
@@ -285,8 +309,7 @@ def cluster(wf, fn, degenerate, cos_dedup, cos_half, sort_key, acc, count, total
 
 
 @njit
-def finish(total, count, inverse, normals, valid, fallback, src_normals, src_valid,
-           src_count):
+def finish(total, count, inverse, normals, valid, fallback, src_normals, src_valid, src_count):
     """Last part: unit normals, validity, the vertices whose unique normals cancel
     (``fallback[:j]``, their normals still to be replaced) and the per-source
     arrays through ``inverse``. Returns ``j``."""
@@ -316,8 +339,7 @@ def finish(total, count, inverse, normals, valid, fallback, src_normals, src_val
 
 
 @njit
-def miter(count, total, gram, gram_vertices, fallback, welded_normals, miter_limit, x,
-          clamped):
+def miter(count, total, gram, gram_vertices, fallback, welded_normals, miter_limit, x, clamped):
     """Miter directions into ``x`` (zero on entry) and the clamped vertices into
     ``clamped[:c]`` (see ``normals.miter_directions``). Returns ``c``."""
     k = count.shape[0]
@@ -344,13 +366,17 @@ def miter(count, total, gram, gram_vertices, fallback, welded_normals, miter_lim
             else:
                 inv[j] = 0.0
         for j in range(3):
-            proj[j] = (vecs[0, j] * total[q, 0] + vecs[1, j] * total[q, 1]
-                       + vecs[2, j] * total[q, 2]) * inv[j]
+            proj[j] = (
+                vecs[0, j] * total[q, 0] + vecs[1, j] * total[q, 1] + vecs[2, j] * total[q, 2]
+            ) * inv[j]
         for r in range(3):
             x[q, r] = vecs[r, 0] * proj[0] + vecs[r, 1] * proj[1] + vecs[r, 2] * proj[2]
-    for q in fallback:              # where the normals cancelled: the fallback direction
-        x[q, 0], x[q, 1], x[q, 2] = (welded_normals[q, 0], welded_normals[q, 1],
-                                     welded_normals[q, 2])
+    for q in fallback:  # where the normals cancelled: the fallback direction
+        x[q, 0], x[q, 1], x[q, 2] = (
+            welded_normals[q, 0],
+            welded_normals[q, 1],
+            welded_normals[q, 2],
+        )
     n_clamped = 0
     for q in range(k):
         length = np.sqrt(_dot(x[q, 0], x[q, 1], x[q, 2], x[q, 0], x[q, 1], x[q, 2]))

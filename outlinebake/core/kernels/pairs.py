@@ -87,13 +87,25 @@ def triangle_distance(t1, t2, q):
     best = np.inf
     for a, b in ((t1, t2), (t2, t1)):
         for n in range(3):
-            d2, _ = point_triangle(a[n, 0], a[n, 1], a[n, 2], b[0, 0], b[0, 1], b[0, 2],
-                                   b[1, 0], b[1, 1], b[1, 2], b[2, 0], b[2, 1], b[2, 2], q)
+            d2, _ = point_triangle(
+                a[n, 0],
+                a[n, 1],
+                a[n, 2],
+                b[0, 0],
+                b[0, 1],
+                b[0, 2],
+                b[1, 0],
+                b[1, 1],
+                b[1, 2],
+                b[2, 0],
+                b[2, 1],
+                b[2, 2],
+                q,
+            )
             best = min(best, math.sqrt(d2))
     for m in range(3):
         for n in range(3):
-            best = min(best, _segment_distance(t1[m], t1[(m + 1) % 3], t2[n],
-                                               t2[(n + 1) % 3]))
+            best = min(best, _segment_distance(t1[m], t1[(m + 1) % 3], t2[n], t2[(n + 1) % 3]))
     for a, b in ((t1, t2), (t2, t1)):
         for m in range(3):
             if _segment_crosses(a[m], a[(m + 1) % 3], b):
@@ -114,8 +126,11 @@ def _plane_far(t, other, need):
     lo = np.inf
     hi = -np.inf
     for k in range(3):
-        h = ((other[k, 0] - t[0, 0]) * n0 + (other[k, 1] - t[0, 1]) * n1
-             + (other[k, 2] - t[0, 2]) * n2) / ln
+        h = (
+            (other[k, 0] - t[0, 0]) * n0
+            + (other[k, 1] - t[0, 1]) * n1
+            + (other[k, 2] - t[0, 2]) * n2
+        ) / ln
         lo = min(lo, h)
         hi = max(hi, h)
     return lo > need or hi < -need
@@ -138,7 +153,7 @@ def near_min(t1, t2, c1, r1, c2, r2, order, xs, axis, need):
     pairs that may come within ``need``: a pair whose centroids ``c`` lie farther apart
     than their radii ``r`` and ``need`` (relative slack 1e-9), or one triangle wholly
     on one side of the other's plane farther than ``need``, cannot, and is skipped
-    (``inf`` where every pair is). 
+    (``inf`` where every pair is).
     ``order`` sorts ``t2`` by its centroids' coordinate ``axis`` (``xs``, ascending), so
     each triangle of ``t1`` tests only those whose centroid lies within its radius,
     the largest of ``r2`` and ``need`` of its own centroid along that axis (every

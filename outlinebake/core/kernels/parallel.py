@@ -59,8 +59,11 @@ def parallel_ok() -> bool:
     """Whether the parallel variants may run here (see the comment above)."""
     if _SERIAL or _FORCE is False or numba.config.NUMBA_NUM_THREADS < 2:
         return False
-    return (os.getpid() == _PID and threading.current_thread() is threading.main_thread()
-            and multiprocessing.parent_process() is None)
+    return (
+        os.getpid() == _PID
+        and threading.current_thread() is threading.main_thread()
+        and multiprocessing.parent_process() is None
+    )
 
 
 _LAYER_CHOSEN = False
@@ -77,15 +80,15 @@ def _choose_layer() -> None:
     _LAYER_CHOSEN = True
     from numba.np.ufunc import parallel
 
-    if "NUMBA_THREADING_LAYER" not in os.environ and not getattr(parallel, "_is_initialized",
-                                                                 True):
+    if "NUMBA_THREADING_LAYER" not in os.environ and not getattr(parallel, "_is_initialized", True):
         numba.config.THREADING_LAYER = "workqueue"
 
 
 def _twin(fn, suffix):
     """A copy of ``fn`` under another name (numba caches per qualified name)."""
-    g = types.FunctionType(fn.__code__, fn.__globals__, fn.__name__ + suffix,
-                           fn.__defaults__, fn.__closure__)
+    g = types.FunctionType(
+        fn.__code__, fn.__globals__, fn.__name__ + suffix, fn.__defaults__, fn.__closure__
+    )
     g.__qualname__ = fn.__qualname__ + suffix
     g.__doc__ = fn.__doc__
     return g
@@ -128,6 +131,7 @@ def dispatch(serial, parallel, name, doc, size, threads=False, extra=None, ro=()
     cache); ``extra(args, parallel)``: more arguments (scratch arrays) for either;
     ``ro``: positions of input arrays, passed read-only (one compiled signature
     whether the caller's arrays are writable or not: :func:`._jit.inputs`)."""
+
     def run(*args):
         if ro:
             args = tuple(readonly(a) if i in ro else a for i, a in enumerate(args))
@@ -153,12 +157,18 @@ def both(size, inputs=()):
     """Decorator: the kernel compiled serially and in parallel (its ``prange`` loops
     threaded); the returned function picks one per call (``dispatch``). ``inputs``:
     names of the input arrays (passed read-only)."""
+
     def wrap(fn):
-        params = fn.__code__.co_varnames[:fn.__code__.co_argcount]
-        return dispatch(njit(fn),
-                        njit(parallel=True)(_twin(fn, "_par")),
-                        fn.__name__, fn.__doc__, size,
-                        ro=tuple(params.index(n) for n in inputs))
+        params = fn.__code__.co_varnames[: fn.__code__.co_argcount]
+        return dispatch(
+            njit(fn),
+            njit(parallel=True)(_twin(fn, "_par")),
+            fn.__name__,
+            fn.__doc__,
+            size,
+            ro=tuple(params.index(n) for n in inputs),
+        )
+
     return wrap
 
 
@@ -191,8 +201,7 @@ def group(keys, n, start, fill, idx):
 
 
 def group_scratch(nkeys, ngroups):
-    return (scratch("gstart", ngroups + 1), scratch("gfill", ngroups),
-            scratch("gidx", nkeys))
+    return (scratch("gstart", ngroups + 1), scratch("gfill", ngroups), scratch("gidx", nkeys))
 
 
 @njit

@@ -14,6 +14,7 @@ from .._jit import njit
 from .parallel import both, rows_of
 from .vec import unit_cross
 
+
 @njit
 def _find_root(parent, x):
     while parent[x] != x:
@@ -49,8 +50,7 @@ def _half_edges(f, n):
     deg = np.zeros(n + 1, np.int64)
     for i in range(m):
         a, b, c = f[i, 0], f[i, 1], f[i, 2]
-        if a == b or b == c or c == a or a < 0 or b < 0 or c < 0 or a >= n or b >= n \
-                or c >= n:
+        if a == b or b == c or c == a or a < 0 or b < 0 or c < 0 or a >= n or b >= n or c >= n:
             return False, deg, np.empty(0, np.int64), np.empty(0, np.int64)
         deg[a + 1] += 1
         deg[b + 1] += 1
@@ -245,10 +245,16 @@ def _face_creased(v, f, centre, cos_limit, start, out, dest, i):
         far_a = f[i, (k + 2) % 3]
         far_b = f[j, (kk + 2) % 3]
         e0, e1, e2 = v[a, 0] - centre[0], v[a, 1] - centre[1], v[a, 2] - centre[2]
-        sa = (na0 * ((v[far_b, 0] - centre[0]) - e0) + na1 * ((v[far_b, 1] - centre[1]) - e1)
-              + na2 * ((v[far_b, 2] - centre[2]) - e2))
-        sb = (nb0 * ((v[far_a, 0] - centre[0]) - e0) + nb1 * ((v[far_a, 1] - centre[1]) - e1)
-              + nb2 * ((v[far_a, 2] - centre[2]) - e2))
+        sa = (
+            na0 * ((v[far_b, 0] - centre[0]) - e0)
+            + na1 * ((v[far_b, 1] - centre[1]) - e1)
+            + na2 * ((v[far_b, 2] - centre[2]) - e2)
+        )
+        sb = (
+            nb0 * ((v[far_a, 0] - centre[0]) - e0)
+            + nb1 * ((v[far_a, 1] - centre[1]) - e1)
+            + nb2 * ((v[far_a, 2] - centre[2]) - e2)
+        )
         if sa + sb > 0:
             return True
     return False

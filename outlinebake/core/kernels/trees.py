@@ -20,9 +20,9 @@ from .parallel import both, chunk, dispatch, rows_of, scratch
 from .vec import fmax, unit3
 
 #: keep modes of :func:`dual_expand`
-MODE_BOUND = 0   # lower_bound2(P, T) <= P[8]^2
-MODE_SLACK = 1   # lower_bound2(P, T) <= slack2
-MODE_RAY = 2     # a +z ray from the block's box can meet the node's box
+MODE_BOUND = 0  # lower_bound2(P, T) <= P[8]^2
+MODE_SLACK = 1  # lower_bound2(P, T) <= slack2
+MODE_RAY = 2  # a +z ray from the block's box can meet the node's box
 
 
 @njit
@@ -37,8 +37,9 @@ def lower_bound2(P, b, T, t, box):
     sd = fmax(fmax(T[7, t] - a - ext, a - ext - T[8, t]), 0.0)
     q0, q1, q2 = c0 - T[0, t], c1 - T[1, t], c2 - T[2, t]
     qn = n0 * q0 + n1 * q1 + n2 * q2
-    td = fmax(math.sqrt(fmax((q0 * q0 + q1 * q1 + q2 * q2) - qn * qn, 0.0)) - T[6, t] - P[6, b],
-              0.0)
+    td = fmax(
+        math.sqrt(fmax((q0 * q0 + q1 * q1 + q2 * q2) - qn * qn, 0.0)) - T[6, t] - P[6, b], 0.0
+    )
     lb2 = sd * sd + td * td
     if not box:
         return lb2
@@ -51,8 +52,13 @@ def lower_bound2(P, b, T, t, box):
 @njit
 def _ray(P, b, T, t):
     """Whether a +z ray from some point of block ``P[:, b]`` can cross node ``T[:, t]``."""
-    return ((P[9, b] <= T[12, t]) and (T[9, t] <= P[12, b]) and (P[10, b] <= T[13, t])
-            and (T[10, t] <= P[13, b]) and (P[11, b] <= T[14, t]))
+    return (
+        (P[9, b] <= T[12, t])
+        and (T[9, t] <= P[12, b])
+        and (P[10, b] <= T[13, t])
+        and (T[10, t] <= P[13, b])
+        and (P[11, b] <= T[14, t])
+    )
 
 
 @njit
@@ -83,8 +89,7 @@ def _dual_keep(P, T, b0, t0, fb, ft, mode, slack2):
 
 
 @njit(parallel=True)
-def _dual_expand_par(P, T, bi, ti, fb, ft, mode, slack2, out_b, out_t, mask, start,
-                     nthreads):
+def _dual_expand_par(P, T, bi, ti, fb, ft, mode, slack2, out_b, out_t, mask, start, nthreads):
     """``dual_expand`` in two passes (keep masks in parallel, offsets, writes in
     parallel): the same pairs in the same order. ``mask``, ``start``: scratch (n, n + 1)."""
     n = bi.shape[0]
@@ -138,16 +143,22 @@ def _mask_start(key):
         if not par:
             return ()
         return scratch(key + "mask", n), scratch(key + "start", n + 1)
+
     return extra
 
 
 dual_expand = dispatch(
-    _dual_expand_serial, _dual_expand_par, "dual_expand", size=rows_of(2), threads=True,
+    _dual_expand_serial,
+    _dual_expand_par,
+    "dual_expand",
+    size=rows_of(2),
+    threads=True,
     extra=_mask_start("dual"),
     doc="""One step of :func:`~outlinebake.core.spatial.dual_descent`: the children pairs
     (``fb`` x ``ft``, at most 63) of the pairs ``(bi, ti)`` that the keep test cannot rule
     out, in the order of the pairs and their children. Returns how many were written
-    to ``out_b``, ``out_t``.""")
+    to ``out_b``, ``out_t``.""",
+)
 
 
 @njit
@@ -203,9 +214,11 @@ def _hilbert_rows(x, lo, span, bits, code, r0, r1):
             if (X[2] & q) != 0:
                 t ^= q - 1
             q >>= 1
-        code[r] = ((_spread(np.uint64(X[0] ^ t)) << np.uint64(2))
-                   | (_spread(np.uint64(X[1] ^ t)) << np.uint64(1))
-                   | _spread(np.uint64(X[2] ^ t)))
+        code[r] = (
+            (_spread(np.uint64(X[0] ^ t)) << np.uint64(2))
+            | (_spread(np.uint64(X[1] ^ t)) << np.uint64(1))
+            | _spread(np.uint64(X[2] ^ t))
+        )
 
 
 @njit
@@ -333,8 +346,14 @@ def triangle_rows(v, f, order, a, b, c, normal, centroid, radius, lo, hi, own, s
 @njit
 def _boxes_meet(A, a, B, b):
     """Whether the boxes (rows 9-14) of nodes ``A[:, a]`` and ``B[:, b]`` meet (closed)."""
-    return ((A[9, a] <= B[12, b]) and (B[9, b] <= A[12, a]) and (A[10, a] <= B[13, b])
-            and (B[10, b] <= A[13, a]) and (A[11, a] <= B[14, b]) and (B[11, b] <= A[14, a]))
+    return (
+        (A[9, a] <= B[12, b])
+        and (B[9, b] <= A[12, a])
+        and (A[10, a] <= B[13, b])
+        and (B[10, b] <= A[13, a])
+        and (A[11, a] <= B[14, b])
+        and (B[11, b] <= A[14, a])
+    )
 
 
 @njit
@@ -406,11 +425,16 @@ def _mask_start1(args, par):
 
 
 self_expand = dispatch(
-    _self_expand_serial, _self_expand_par, "self_expand", size=rows_of(1), threads=True,
+    _self_expand_serial,
+    _self_expand_par,
+    "self_expand",
+    size=rows_of(1),
+    threads=True,
     extra=_mask_start1,
     doc="""One step of the self-join of a triangle tree: the children pairs ``(ca, cb)``,
     ``ca <= cb``, of the node pairs ``(ai, bi)`` (``ai <= bi``) whose boxes meet (``ft``
-    at most 7). Returns how many were written.""")
+    at most 7). Returns how many were written.""",
+)
 
 
 @njit
@@ -520,10 +544,12 @@ def _moments_range(p, s, rows, mom, r0, r1):
         rows[6, blk] = math.sqrt(r2)
         x0 = x1 = x2 = 0.0
         if cnt == 4:  # four points: the normal of their two diagonals
-            u0, u1, u2 = (p[0, i0 + 2] - p[0, i0], p[1, i0 + 2] - p[1, i0],
-                          p[2, i0 + 2] - p[2, i0])
-            w0, w1, w2 = (p[0, i0 + 3] - p[0, i0 + 1], p[1, i0 + 3] - p[1, i0 + 1],
-                          p[2, i0 + 3] - p[2, i0 + 1])
+            u0, u1, u2 = (p[0, i0 + 2] - p[0, i0], p[1, i0 + 2] - p[1, i0], p[2, i0 + 2] - p[2, i0])
+            w0, w1, w2 = (
+                p[0, i0 + 3] - p[0, i0 + 1],
+                p[1, i0 + 3] - p[1, i0 + 1],
+                p[2, i0 + 3] - p[2, i0 + 1],
+            )
             x0, x1, x2 = unit3(u1 * w2 - u2 * w1, u2 * w0 - u0 * w2, u0 * w1 - u1 * w0)
         if x0 != 0.0 or x1 != 0.0 or x2 != 0.0:
             rows[3, blk], rows[4, blk], rows[5, blk] = x0, x1, x2
@@ -621,8 +647,11 @@ def _up_range(child, cmom, rows, mom, fan, r0, r1):
         for c in range(c0, c1):
             d0, d1, d2 = child[0, c] - C0, child[1, c] - C1, child[2, c] - C2
             cos = abs(n0 * child[3, c] + n1 * child[4, c] + n2 * child[5, c])
-            x = abs(n0 * d0 + n1 * d1 + n2 * d2) + child[7, c] * cos \
+            x = (
+                abs(n0 * d0 + n1 * d1 + n2 * d2)
+                + child[7, c] * cos
                 + child[6, c] * math.sqrt(fmax(1.0 - cos * cos, 0.0))
+            )
             if x > t:
                 t = x
         rows[7, blk] = t
@@ -652,14 +681,20 @@ def point_tree(x, lo, span, bits, low, spans, exact, order, p, rows, mom, offset
         p[0, i], p[1, i], p[2, i] = x[j, 0], x[j, 1], x[j, 2]
     for L in range(spans.shape[0]):
         a, b = offsets[L], offsets[L + 1]
-        R = rows[15 * a:15 * b].reshape((15, b - a))
-        M = mom[10 * a:10 * b].reshape((10, b - a))
+        R = rows[15 * a : 15 * b].reshape((15, b - a))
+        M = mom[10 * a : 10 * b].reshape((10, b - a))
         if L < exact:
             _moments_range(p, spans[L], R, M, 0, b - a)
         else:
             c = offsets[L - 1]
-            _up_range(rows[15 * c:15 * a].reshape((15, a - c)),
-                      mom[10 * c:10 * a].reshape((10, a - c)), R, M,
-                      spans[L] // spans[L - 1], 0, b - a)
+            _up_range(
+                rows[15 * c : 15 * a].reshape((15, a - c)),
+                mom[10 * c : 10 * a].reshape((10, a - c)),
+                R,
+                M,
+                spans[L] // spans[L - 1],
+                0,
+                b - a,
+            )
         for j in range(b - a):
             R[8, j] = 0.0

@@ -14,7 +14,6 @@ _EMPTY = -1
 _INT_LIMIT = 4.0e18
 
 
-
 @njit
 def _hash(a, b, c, mask):
     """Slot of the key ``(a, b, c)`` in a table of ``mask + 1`` slots (a 64-bit mix)."""
@@ -75,7 +74,7 @@ def weld_groups(keys, table, slots, inverse, first):
     """
     n = keys.shape[0]
     mask = np.int64(table.shape[0] - 1)
-    for i in range(n):            # all slots first: the probes below overlap in memory
+    for i in range(n):  # all slots first: the probes below overlap in memory
         slots[i] = _hash(keys[i, 0], keys[i, 1], keys[i, 2], mask)
     k = np.int32(0)
     for i in range(n):

@@ -45,17 +45,70 @@ def _edge_sign(s0x, s0y, s0z, s1x, s1y, s1z, px, py, out, j):
 
 
 @njit
-def _ray_serial(bi, ti, leaf_rows, lo, hi, ta, tb, tc, torder, pp, porder,
-                exclude, use_exclude, pspan, tspan, wn):
+def _ray_serial(
+    bi,
+    ti,
+    leaf_rows,
+    lo,
+    hi,
+    ta,
+    tb,
+    tc,
+    torder,
+    pp,
+    porder,
+    exclude,
+    use_exclude,
+    pspan,
+    tspan,
+    wn,
+):
     vals = np.empty(3)
     for i in range(bi.shape[0]):
-        _ray_pair(bi[i], ti[i], leaf_rows, lo, hi, ta, tb, tc, torder, pp, porder, exclude,
-                  use_exclude, pspan, tspan, wn, vals)
+        _ray_pair(
+            bi[i],
+            ti[i],
+            leaf_rows,
+            lo,
+            hi,
+            ta,
+            tb,
+            tc,
+            torder,
+            pp,
+            porder,
+            exclude,
+            use_exclude,
+            pspan,
+            tspan,
+            wn,
+            vals,
+        )
 
 
 @njit(parallel=True)
-def _ray_par(bi, ti, leaf_rows, lo, hi, ta, tb, tc, torder, pp, porder,
-             exclude, use_exclude, pspan, tspan, wn, start, fill, idx, nthreads):
+def _ray_par(
+    bi,
+    ti,
+    leaf_rows,
+    lo,
+    hi,
+    ta,
+    tb,
+    tc,
+    torder,
+    pp,
+    porder,
+    exclude,
+    use_exclude,
+    pspan,
+    tspan,
+    wn,
+    start,
+    fill,
+    idx,
+    nthreads,
+):
     """Pairs grouped by point block, each block's pairs in one thread."""
     nb = -(-pp.shape[1] // pspan)
     group(bi, nb, start, fill, idx)
@@ -66,22 +119,60 @@ def _ray_par(bi, ti, leaf_rows, lo, hi, ta, tb, tc, torder, pp, porder,
         vals = np.empty(3)
         for g in range(g0, g1):
             for r in range(start[g], start[g + 1]):
-                _ray_pair(g, ti[idx[r]], leaf_rows, lo, hi, ta, tb, tc, torder, pp, porder,
-                          exclude, use_exclude, pspan, tspan, wn, vals)
+                _ray_pair(
+                    g,
+                    ti[idx[r]],
+                    leaf_rows,
+                    lo,
+                    hi,
+                    ta,
+                    tb,
+                    tc,
+                    torder,
+                    pp,
+                    porder,
+                    exclude,
+                    use_exclude,
+                    pspan,
+                    tspan,
+                    wn,
+                    vals,
+                )
 
 
 ray_winding_pairs = dispatch(
-    _ray_serial, _ray_par, "ray_winding_pairs", size=rows_of(0), threads=True,
-    extra=lambda a, par: group_scratch(a[0].shape[0], -(-a[9].shape[1] // a[13])) if par
-    else (),
+    _ray_serial,
+    _ray_par,
+    "ray_winding_pairs",
+    size=rows_of(0),
+    threads=True,
+    extra=lambda a, par: group_scratch(a[0].shape[0], -(-a[9].shape[1] // a[13])) if par else (),
     doc="""The crossings of :func:`~outlinebake.core.spatial.ray_winding` over the
     (block, leaf) pairs, added to ``wn`` (points in curve order; integer counts: the
-    order of the pairs does not matter).""")
+    order of the pairs does not matter).""",
+)
 
 
 @njit(inline="always")
-def _ray_pair(block, leaf, leaf_rows, lo, hi, ta, tb, tc, torder, pp, porder, exclude,
-              use_exclude, pspan, tspan, wn, vals):
+def _ray_pair(
+    block,
+    leaf,
+    leaf_rows,
+    lo,
+    hi,
+    ta,
+    tb,
+    tc,
+    torder,
+    pp,
+    porder,
+    exclude,
+    use_exclude,
+    pspan,
+    tspan,
+    wn,
+    vals,
+):
     """One (block, leaf) pair of ``ray_winding_pairs``."""
     m = ta.shape[1]
     k = pp.shape[1]
@@ -90,16 +181,25 @@ def _ray_pair(block, leaf, leaf_rows, lo, hi, ta, tb, tc, torder, pp, porder, ex
         if pid >= k:
             break
         px, py, pz = pp[0, pid], pp[1, pid], pp[2, pid]
-        if not ((leaf_rows[9, leaf] <= px) and (px <= leaf_rows[12, leaf])
-                and (leaf_rows[10, leaf] <= py) and (py <= leaf_rows[13, leaf])
-                and (pz <= leaf_rows[14, leaf])):
+        if not (
+            (leaf_rows[9, leaf] <= px)
+            and (px <= leaf_rows[12, leaf])
+            and (leaf_rows[10, leaf] <= py)
+            and (py <= leaf_rows[13, leaf])
+            and (pz <= leaf_rows[14, leaf])
+        ):
             continue
         for jt in range(tspan):
             tid = leaf * tspan + jt
             if tid >= m:
                 break
-            if not ((lo[0, tid] <= px) and (px <= hi[0, tid]) and (lo[1, tid] <= py)
-                    and (py <= hi[1, tid]) and (pz <= hi[2, tid])):
+            if not (
+                (lo[0, tid] <= px)
+                and (px <= hi[0, tid])
+                and (lo[1, tid] <= py)
+                and (py <= hi[1, tid])
+                and (pz <= hi[2, tid])
+            ):
                 continue
             if use_exclude and torder[tid] == exclude[porder[pid]]:
                 continue
