@@ -45,8 +45,8 @@ import numpy as np
 from outlinebake.cli._level import load_inputs_outlines, read_inputs
 from outlinebake.core.bakeao import is_baked_ao, scene_self_ao, with_baked_ao
 from outlinebake.core.check import CheckOptions
+from outlinebake.core.coverage import winding_numbers
 from outlinebake.core.mesh import connected_components, signed_volumes, transform_points
-from outlinebake.core.regions import winding_numbers
 from outlinebake.core.scene_outline import SceneOutlineOptions, outline_scene
 from outlinebake.core.spatial import closest
 from outlinebake.render.camera import parse_camera

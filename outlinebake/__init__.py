@@ -29,6 +29,7 @@ from .core.check import (
     check_scene,
 )
 from .core.clearance import measure_clearance
+from .core.coverage import coverage
 from .core.mesh import Mesh, Node, Scene, weld
 from .core.normals import (
     IntegratedNormals,
@@ -93,6 +94,7 @@ __all__ = [
     "OutlineOptions",
     "OutlineReport",
     "measure_clearance",
+    "coverage",
     "outline_shell",
     "AssetResult",
     "AssetStatus",

@@ -12,13 +12,13 @@ import pytest
 from conftest import asset, cube_mesh
 
 from outlinebake.core.check import check_mesh
+from outlinebake.core.coverage import coverage
 from outlinebake.core.mesh import Mesh, Scene, edge_topology, face_normals, signed_volumes
 from outlinebake.core.outline import OutlineOptions
 from outlinebake.core.regions import (
     ConcaveOptions,
     classify_components,
     concave_outline,
-    coverage,
     crease_patches,
     mesh_class,
     mesh_outline,

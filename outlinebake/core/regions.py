@@ -17,8 +17,8 @@ component without concave creases is one patch without boundary and gets the
 ordinary shell. Rooms need nothing special: their inward normals put the slabs
 inside the room. Open surfaces get slabs on the side their faces face.
 
-:func:`coverage` counts, for points, the outline volumes that contain them:
-what the renderer's count must be (the test oracle).
+:func:`~outlinebake.core.coverage.coverage` counts, for points, the outline
+volumes that contain them: what the renderer's count must be (the test oracle).
 """
 
 from __future__ import annotations
@@ -30,17 +30,16 @@ from typing import Any
 
 import numpy as np
 
-from ..errors import ConfigError, InputError
+from ..errors import ConfigError
+from .coverage import winding_numbers
 from .mesh import (
     Mesh,
-    Scene,
     column_bounds,
     connected_components,
     edge_topology,
     face_normals,
     repeated_index,
     signed_volumes,
-    transform_points,
     weld,
 )
 from .normals import NormalsOptions, OffsetOptions, resolve_extent, vertex_offsets
@@ -700,54 +699,3 @@ def _closed_class(v: np.ndarray, f: np.ndarray, options: ConcaveOptions) -> str 
         return None
     vol = face_area_volume(v, f, centre, np.empty(len(f)))[0]
     return "room" if vol < 0 else "object"
-
-
-# ---------------------------------------------------------------------------- coverage
-
-
-def winding_numbers(vertices: np.ndarray, faces: np.ndarray, points: np.ndarray) -> np.ndarray:
-    """Winding number of a closed triangle mesh around each point (int64, exact sign
-    tests in float64 relative to the mesh's centre)."""
-    from .spatial import winding
-
-    v = np.asarray(vertices, np.float64)
-    p = np.asarray(points, np.float64).reshape(-1, 3)
-    if len(p) == 0 or len(faces) == 0:
-        return np.zeros(len(p), np.int64)
-    centre = (v.min(axis=0) + v.max(axis=0)) / 2
-    return np.asarray(winding(v - centre, np.asarray(faces, np.int64), p - centre), np.int64)
-
-
-def coverage(scene: Scene, outlines: Scene, points: np.ndarray) -> np.ndarray:
-    """How many outline volumes contain each world-space point: the count the
-    renderer must produce there (a point counts 2 or more in a corner).
-
-    ``outlines`` places outline meshes with its nodes (a side-car, or
-    :func:`~outlinebake.render.verify.bake_outlines`). A closed inward
-    component (a room's single shell) bounds the unbounded solid outside it,
-    so it adds its winding number plus one. ``scene`` is accepted for symmetry
-    with the renderer and to check that the two belong together.
-    """
-    p = np.asarray(points, np.float64).reshape(-1, 3)
-    if not np.isfinite(p).all():
-        raise InputError("points must be finite")
-    del scene
-    total = np.zeros(len(p), np.int64)
-    cache: dict[int, tuple[int, np.ndarray]] = {}
-    for node in outlines.nodes:
-        if node.mesh is None or not outlines.meshes[node.mesh].n_faces:
-            continue
-        m = outlines.meshes[node.mesh]
-        if node.mesh not in cache:
-            n, labels = connected_components(m.faces, m.n_vertices)
-            vols = signed_volumes(m.vertices, m.faces, labels, n)
-            cache[node.mesh] = (int((vols < 0).sum()), vols)
-        inverted, _ = cache[node.mesh]
-        inv = np.linalg.inv(node.transform)
-        local = transform_points(p, inv)
-        w = winding_numbers(m.vertices, m.faces, local)
-        if np.linalg.det(node.transform[:3, :3]) < 0:
-            w = -w
-            inverted = int((cache[node.mesh][1] > 0).sum())
-        total += w + inverted
-    return total

@@ -415,9 +415,9 @@ def _geometric_agreement(
     outlines: Scene, renderer: Renderer, img: dict, n: int
 ) -> GeometricAgreement:
     """The rendered mask against the count of outline volumes holding each sampled
-    surface point (:func:`~outlinebake.core.regions.coverage`), on evenly spaced
+    surface point (:func:`~outlinebake.core.coverage.coverage`), on evenly spaced
     visible pixels; what baked self-occlusion added to the count is taken out."""
-    from ..core.regions import coverage
+    from ..core.coverage import coverage
 
     vis = np.flatnonzero(img["visible"].reshape(-1))
     if not len(vis):
