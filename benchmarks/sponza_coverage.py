@@ -41,13 +41,11 @@ from collections import Counter
 from pathlib import Path
 
 import numpy as np
+from _levels import level_and_outlines
 
-from outlinebake.cli._level import load_inputs_outlines, read_inputs
-from outlinebake.core.bakeao import is_baked_ao, scene_self_ao, with_baked_ao
-from outlinebake.core.check import CheckOptions
+from outlinebake.core.bakeao import is_baked_ao
 from outlinebake.core.coverage import winding_numbers
 from outlinebake.core.mesh import connected_components, signed_volumes, transform_points
-from outlinebake.core.scene_outline import SceneOutlineOptions, outline_scene
 from outlinebake.core.spatial import closest
 from outlinebake.render.camera import parse_camera
 from outlinebake.render.reference import raytraced_ao
@@ -160,28 +158,7 @@ def main() -> None:
     args = ap.parse_args()
     w, h = (int(x) for x in args.size.split("x"))
     radius, dark_at = args.radius, 0.9
-    inputs = [args.level]
-    scene, pairs = read_inputs(inputs)
-    if args.outlines:
-        outlines = load_inputs_outlines(Path(args.outlines), inputs, pairs)
-    else:
-        t0 = time.perf_counter()
-        res = outline_scene(
-            scene, SceneOutlineOptions(check=CheckOptions(mesh_class="auto"), extent=radius)
-        )
-        outlines = with_baked_ao(
-            scene, res.outlines, scene_self_ao(scene, res.meshes, raytraced_ao)
-        )
-        print(
-            json.dumps(
-                {
-                    "rungs": res.rungs(),
-                    "outline_faces": outlines.n_faces,
-                    "seconds": round(time.perf_counter() - t0, 1),
-                }
-            ),
-            flush=True,
-        )
+    scene, outlines = level_and_outlines(args.level, args.outlines, radius)
     parts = _parts(scene)
     part_of_path = {path: q for q, (path, *_rest) in enumerate(parts)}
     volumes = _outline_volumes(outlines, _rungs_from_report(args.report))

@@ -19,17 +19,13 @@ from __future__ import annotations
 
 import argparse
 import json
-import time
 from collections import Counter
 from pathlib import Path
 
 import numpy as np
+from _levels import level_and_outlines
 
-from outlinebake.cli._level import load_inputs_outlines, read_inputs
-from outlinebake.core.bakeao import scene_self_ao, with_baked_ao
-from outlinebake.core.check import CheckOptions
 from outlinebake.core.mesh import transform_points
-from outlinebake.core.scene_outline import SceneOutlineOptions, outline_scene
 from outlinebake.render.camera import parse_camera
 from outlinebake.render.reference import raytraced_ao
 from outlinebake.render.renderer import Renderer, RenderOptions
@@ -50,29 +46,7 @@ def main() -> None:
     args = ap.parse_args()
     w, h = (int(x) for x in args.size.split("x"))
     radius, dark_at = args.radius, 0.9
-    inputs = [args.level]
-    scene, pairs = read_inputs(inputs)
-    if args.outlines:
-        outlines = load_inputs_outlines(Path(args.outlines), inputs, pairs)
-    else:
-        t0 = time.perf_counter()
-        res = outline_scene(
-            scene, SceneOutlineOptions(check=CheckOptions(mesh_class="auto"), extent=radius)
-        )
-        # the wraps' own baked AO, as bake writes it (self-ao = auto)
-        outlines = with_baked_ao(
-            scene, res.outlines, scene_self_ao(scene, res.meshes, raytraced_ao)
-        )
-        print(
-            json.dumps(
-                {
-                    "rungs": res.rungs(),
-                    "outline_faces": outlines.n_faces,
-                    "seconds": round(time.perf_counter() - t0, 1),
-                }
-            ),
-            flush=True,
-        )
+    scene, outlines = level_and_outlines(args.level, args.outlines, radius)
     parts, verts, faces, owner, offset = [], [], [], [], 0
     for node in scene.nodes:
         if node.mesh is None or not scene.meshes[node.mesh].n_faces:
