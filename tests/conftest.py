@@ -2,6 +2,7 @@
 
 from __future__ import annotations
 
+import os
 from pathlib import Path
 
 import numpy as np
@@ -12,6 +13,17 @@ from outlinebake.core.mesh import Mesh
 ROOT = Path(__file__).resolve().parents[1]
 ASSETS = ROOT.parent / "shared" / "assets"
 EXAMPLES = ROOT / "examples"
+
+#: under CI (``.ci/run`` sets CI=true) a missing test tool fails its test, never skips it
+IN_CI = os.environ.get("CI", "").lower() in ("1", "true", "yes")
+
+
+def unavailable(reason: str, fix: str) -> None:
+    """A test tool is missing: fail under CI (what ``.ci/run`` installs must be
+    there), else skip saying how to install it (``fix``)."""
+    if IN_CI:
+        pytest.fail(f"CI=true but {reason}: {fix}")
+    pytest.skip(f"{reason}; {fix}")
 
 
 @pytest.fixture(autouse=True)

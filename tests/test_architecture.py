@@ -17,9 +17,7 @@ import subprocess
 import sys
 from pathlib import Path
 
-import pytest
-
-ROOT = Path(__file__).resolve().parents[1]
+from conftest import ROOT, unavailable
 
 #: cycles known and owned elsewhere: each must still exist (else delete it here)
 KNOWN_CYCLES: dict[frozenset[str], str] = {}
@@ -29,12 +27,7 @@ def _need(module: str):
     try:
         return __import__(module)
     except ImportError:
-        if os.environ.get("CI", "").lower() == "true":
-            pytest.fail(
-                f"{module} is not installed (pip install -e '.[test]'): the "
-                "architecture is not checked"
-            )
-        pytest.skip(f"{module} is not installed")
+        unavailable(f"{module} is not installed", "pip install '.[test]' to check the architecture")
 
 
 def test_import_contracts_are_kept():

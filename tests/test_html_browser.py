@@ -14,6 +14,7 @@ import shutil
 from pathlib import Path
 
 import pytest
+from conftest import unavailable
 
 CHROMIUM = os.environ.get("OUTLINEBAKE_CHROMIUM") or shutil.which("chromium") or "/usr/bin/chromium"
 ARGS = [
@@ -28,16 +29,14 @@ ARGS = [
     "--disable-default-apps",
     "--mute-audio",
 ]
-IN_CI = os.environ.get("CI", "").lower() in ("1", "true", "yes")
 
 
 def _unavailable(reason: str):
-    if IN_CI:
-        pytest.fail(
-            f"CI=true but {reason}: .ci/run installs chromium and the test extra "
-            "installs playwright"
-        )
-    pytest.skip(f"{reason} (apt-get install chromium; pip install playwright)")
+    unavailable(
+        reason,
+        ".ci/run installs chromium (apt-get install chromium) and the test "
+        "extra playwright (pip install '.[test]')",
+    )
 
 
 _SHARED: dict = {"users": 0}

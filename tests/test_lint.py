@@ -14,10 +14,8 @@ import shutil
 import subprocess
 import sys
 
-import pytest
-from conftest import ROOT
+from conftest import ROOT, unavailable
 
-IN_CI = os.environ.get("CI", "").lower() in ("1", "true", "yes")
 PATHS = ["outlinebake", "tests", "benchmarks", "tools", "examples"]
 
 
@@ -27,9 +25,7 @@ def _ruff() -> list[str]:
         try:
             import ruff  # noqa: F401
         except ImportError as exc:
-            if IN_CI:
-                pytest.fail(f"CI=true but ruff is not installed ({exc}): pip install '.[test]'")
-            pytest.skip("ruff is not installed; pip install '.[test]' to lint")
+            unavailable(f"ruff is not installed ({exc})", "pip install '.[test]' to lint")
         return [sys.executable, "-m", "ruff"]
     return [exe]
 

@@ -6,24 +6,14 @@ Outside CI the test skips (with the reason) when mypy is not installed; under CI
 
 from __future__ import annotations
 
-import os
-
-import pytest
-from conftest import ROOT
-
-IN_CI = os.environ.get("CI", "").lower() in ("1", "true", "yes")
+from conftest import ROOT, unavailable
 
 
 def _mypy_api():
     try:
         from mypy import api
     except ImportError as exc:
-        if IN_CI:
-            pytest.fail(
-                f"CI=true but mypy cannot be imported ({exc}): install the test extra "
-                "(pip install '.[test]')"
-            )
-        pytest.skip(f"mypy is not installed ({exc}); pip install '.[test]' to type-check")
+        unavailable(f"mypy is not installed ({exc})", "pip install '.[test]' to type-check")
     return api
 
 
