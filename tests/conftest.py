@@ -9,6 +9,7 @@ import numpy as np
 import pytest
 
 from outlinebake.core.mesh import Mesh
+from outlinebake.render.scenes import box_mesh
 
 ROOT = Path(__file__).resolve().parents[1]
 ASSETS = ROOT.parent / "shared" / "assets"
@@ -43,25 +44,8 @@ def asset(rel: str) -> Path:
 
 
 def cube_mesh(name: str = "cube", size: float = 1.0) -> Mesh:
-    """Unit cube centred on the origin, 8 vertices, 12 outward triangles."""
-    v = np.array([[x, y, z] for x in (-0.5, 0.5) for y in (-0.5, 0.5) for z in (-0.5, 0.5)]) * size
-    f = np.array(
-        [
-            [0, 1, 3],
-            [0, 3, 2],  # -x
-            [4, 6, 7],
-            [4, 7, 5],  # +x
-            [0, 4, 5],
-            [0, 5, 1],  # -y
-            [2, 3, 7],
-            [2, 7, 6],  # +y
-            [0, 2, 6],
-            [0, 6, 4],  # -z
-            [1, 5, 7],
-            [1, 7, 3],  # +z
-        ]
-    )
-    return Mesh(name, v, f)
+    """Cube of side ``size`` centred on the origin, 8 vertices, 12 outward triangles."""
+    return box_mesh(name, [-size / 2] * 3, [size / 2] * 3)
 
 
 def tetra_mesh(name: str = "tetra") -> Mesh:

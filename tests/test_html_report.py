@@ -16,6 +16,7 @@ from outlinebake.cli import main
 from outlinebake.cli.html_report import mesh_geometry, render_html
 from outlinebake.core.check import CheckOptions, check_mesh
 from outlinebake.core.mesh import Mesh
+from outlinebake.render.scenes import box_mesh
 
 ROOT = Path(__file__).resolve().parents[1]
 
@@ -30,28 +31,13 @@ def _floats(s: str) -> np.ndarray:
 
 
 def _box(flip_one: bool = False, hole: bool = False) -> Mesh:
-    v = np.array([[x, y, z] for x in (0, 1) for y in (0, 1) for z in (0, 1)], float)
-    f = np.array(
-        [
-            [0, 1, 3],
-            [0, 3, 2],
-            [4, 6, 7],
-            [4, 7, 5],
-            [0, 4, 5],
-            [0, 5, 1],
-            [2, 3, 7],
-            [2, 7, 6],
-            [0, 2, 6],
-            [0, 6, 4],
-            [1, 5, 7],
-            [1, 7, 3],
-        ]
-    )
+    unit = box_mesh("box", [0, 0, 0], [1, 1, 1])
+    f = unit.faces.copy()
     if flip_one:
         f[0] = f[0][::-1]
     if hole:
         f = f[1:]
-    return Mesh("box", v, f)
+    return Mesh("box", unit.vertices, f)
 
 
 @pytest.fixture(scope="module")
