@@ -47,14 +47,7 @@ from ._version import __version__
 from .bake_options import BakeOptions
 from .batch import discover_inputs
 from .config import Config
-from .core.bakeao import (
-    AO_SUFFIX,
-    BakeAOOptions,
-    BakedAO,
-    bake_mesh_ao,
-    self_occluded,
-    wants_self_ao,
-)
+from .core.bakeao import AO_SUFFIX, BakeAOOptions, mesh_self_ao
 from .core.check import CheckOptions, Severity, check_scene
 from .core.ladder import Rung
 from .core.mesh import Mesh, Node, Scene
@@ -668,17 +661,23 @@ def _record(
     )
     mesh_meta.append(meta)
     entry = {"name": mesh.name, "nodes": m.nodes, **meta}
-    every = job.concave.mode == "bake"
-    if tracer is not None and (every or wants_self_ao(orep.kind, job.bakeao)):
-        ao: BakedAO = bake_mesh_ao(
-            mesh, orep.extent, tracer, job.bakeao, weld_tolerance=job.outline.weld_tolerance
+    ao, keep = (
+        mesh_self_ao(
+            mesh,
+            orep.kind,
+            orep.extent,
+            tracer,
+            job.bakeao,
+            weld_tolerance=job.outline.weld_tolerance,
+            every=job.concave.mode == "bake",
         )
-        keep = every or self_occluded(ao, job.bakeao)
-        baked.append(ao.mesh(f"{mesh.name}{AO_SUFFIX}") if keep else None)
-        # self-ao auto: a wrap that darkens no vertex below self-ao-below ships no AO
+        if tracer is not None
+        else (None, False)
+    )
+    # self-ao auto: a wrap that darkens no vertex below self-ao-below ships no AO
+    baked.append(ao.mesh(f"{mesh.name}{AO_SUFFIX}") if keep and ao is not None else None)
+    if ao is not None:
         entry["baked_ao"] = {**ao.stats(), "kept": keep}
-    else:
-        baked.append(None)
     result.meshes.append(entry)
     if orep.self_intersections:
         result.warnings.append(

@@ -385,18 +385,39 @@ def scene_self_ao(
     """``self-ao = auto`` over a scene outlined in memory: the bake of every mesh whose
     outline kind wants it and that is self-occluded. ``meshes`` are the
     :class:`~outlinebake.core.scene_outline.MeshOutline` records (index, report)."""
-    options = options or BakeAOOptions()
     out: dict[int, BakedAO] = {}
     for m in meshes:
-        if m.outline is None or m.report is None or not wants_self_ao(m.report.kind, options):
+        if m.outline is None or m.report is None:
             continue
-        ao = bake_mesh_ao(
+        ao, keep = mesh_self_ao(
             scene.meshes[m.index],
+            m.report.kind,
             float(m.report.extent),
             trace,
             options,
             weld_tolerance=weld_tolerance,
         )
-        if self_occluded(ao, options):
+        if keep and ao is not None:
             out[m.index] = ao
     return out
+
+
+def mesh_self_ao(
+    mesh: Mesh,
+    kind: str,
+    extent: float,
+    trace: Tracer | Callable[..., np.ndarray],
+    options: BakeAOOptions | None = None,
+    *,
+    weld_tolerance: float = 1e-6,
+    every: bool = False,
+) -> tuple[BakedAO | None, bool]:
+    """The baked AO of one mesh whose outline is of ``kind`` and whether its side-car
+    keeps it: ``(None, False)`` where ``self-ao`` does not trace that kind; else the
+    bake, kept when it darkens a vertex below ``self-ao-below``. ``every``
+    (``--concave bake``): every mesh is baked and kept."""
+    options = options or BakeAOOptions()
+    if not (every or wants_self_ao(kind, options)):
+        return None, False
+    ao = bake_mesh_ao(mesh, extent, trace, options, weld_tolerance=weld_tolerance)
+    return ao, every or self_occluded(ao, options)
