@@ -130,6 +130,12 @@ class OutlineOptions:
         "it measures every point against its nearest faces).",
         "extent",
     )
+    merge_coplanar: bool = option(
+        True,
+        "Merge the coplanar faces of every outline once it is built (fast-simplification's "
+        "lossless collapses, taken only where the result is shown to be the same surface): "
+        "the same solid with fewer faces for the count pass to draw.",
+    )
     check_self_intersections: bool = option(
         True,
         "Find shell faces that cross other shell faces or fold over (deep concavities, "

@@ -60,7 +60,9 @@ class OutlineResult:
     ``self_intersections``: shell faces that cross another (``None`` where not
     checked: slabs and wraps). ``check_codes``: what ``check`` found in a
     shell. ``thinned_patches``: slabs rebuilt thinner. ``mode``: the concave
-    mode the outline was built under (``None`` for a wrap).
+    mode the outline was built under (``None`` for a wrap). ``merged_faces``: the
+    faces :func:`~outlinebake.core.planar.merge_coplanar` removed afterwards (the same
+    surface; ``faces_out`` counts what is left).
 
     The per-kind part is exactly one of ``shell``, ``slabs`` and ``wrap``;
     ``repair`` is the repair a repaired shell was built from (the ladder's
@@ -87,6 +89,7 @@ class OutlineResult:
     slabs: ConcaveReport | None = None
     wrap: WrapReport | None = None
     repair: RepairReport | None = None
+    merged_faces: int = 0
 
     @classmethod
     def from_shell(cls, rep: OutlineReport, *, mode: str, mesh_class: str) -> OutlineResult:
@@ -153,6 +156,19 @@ class OutlineResult:
         clearance it has around the source's own faces."""
         return dataclasses.replace(self, repair=repair, min_clearance=min_clearance)
 
+    def merged(self, faces_out: int, tolerance: float) -> OutlineResult:
+        """This outline with its coplanar faces merged down to ``faces_out`` faces, its
+        surface within ``tolerance`` (scene units) of this one: the clearance less that."""
+        c = self.min_clearance
+        if c is not None and self.extent > 0:
+            c = c - tolerance / self.extent
+        return dataclasses.replace(
+            self,
+            faces_out=int(faces_out),
+            merged_faces=self.merged_faces + self.faces_out - int(faces_out),
+            min_clearance=c,
+        )
+
     @property
     def proven(self) -> bool:
         """Closed, and every source point inside: the outline encloses its mesh."""
@@ -180,6 +196,8 @@ class OutlineResult:
         else:
             raise ValueError("an outline result has a shell, slabs or a wrap")
         d["min_clearance"] = self.min_clearance
+        d["faces_out"] = self.faces_out
+        d["merged_faces"] = self.merged_faces
         if self.repair is not None:
             d["repair"] = self.repair.to_dict()
         return d

@@ -28,6 +28,7 @@ from .ladder import Rung, outline_ladder
 from .mesh import Mesh, Scene
 from .outline import OutlineOptions
 from .outline_result import OutlineResult
+from .planar import merge_coplanar
 from .regions import ConcaveOptions, mesh_outline
 from .repair import RepairOptions
 from .topology import is_closed
@@ -168,6 +169,7 @@ def outline_mesh(
                 seconds=_since(t0),
             )
         shell, rep = mesh_outline(mesh, outline, concave)
+        shell, rep = _merged(shell, rep, outline)
         rung = Rung.SLABS if rep.kind == "slabs" else Rung.SHELL
         return MeshOutline(
             index, mesh.name, rung, "closed", shell, rep, check, nodes=nodes, seconds=_since(t0)
@@ -185,18 +187,33 @@ def outline_mesh(
     warnings = list(out.warnings)
     if out.outline is None:
         warnings.append(f"mesh '{mesh.name}': {out.reason}")
+    shell, rep = _merged(out.outline, out.report, outline)
     return MeshOutline(
         index,
         mesh.name,
         out.rung,
         out.reason,
-        out.outline,
-        out.report,
+        shell,
+        rep,
         check,
         warnings,
         nodes=nodes,
         seconds=_since(t0),
     )
+
+
+def _merged(
+    shell: Mesh | None, rep: OutlineResult | None, options: OutlineOptions
+) -> tuple[Any, Any]:
+    """The outline with its coplanar faces merged (``options.merge_coplanar``) and its
+    report saying so; as it was where nothing merges."""
+    if shell is None or rep is None or not options.merge_coplanar:
+        return shell, rep
+    merged = merge_coplanar(shell)
+    if merged is None:
+        return shell, rep
+    out, tolerance = merged
+    return out, rep.merged(out.n_faces, tolerance)
 
 
 def iter_outlines(

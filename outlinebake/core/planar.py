@@ -1,0 +1,159 @@
+"""The same closed outline with fewer faces: coplanar faces merged.
+
+An outline is drawn every frame (its faces are the count pass's work), and the
+outlines the ladder builds carry their source's tessellation: a box room
+tessellated into a grid gives a shell whose walls are grids too, though each wall
+is one plane. :func:`merge_coplanar` removes what the solid does not need, and
+nothing else: fast-simplification's lossless mode collapses an edge only where the
+quadric error is zero, that is where every face around the moving vertex keeps its
+plane (a vertex inside a flat region moves within it; one on a straight crease
+moves along the crease; a corner does not move). The point set of the surface, and
+so the solid, every clearance and every pixel's count, stay the same.
+
+Because that argument rests on another library's arithmetic, the result is only
+taken when checks show it is the same surface (:func:`same_surface`): the same
+closed topology (every half-edge once, with its twin; the same components and Euler
+characteristic; one closed manifold stays one), every component's signed volume and
+the total area within rounding, and every vertex of each surface within ``tolerance``
+of the other. Otherwise the outline is kept as it is. Everything here is data.
+"""
+
+from __future__ import annotations
+
+import numpy as np
+
+from .mesh import (
+    Mesh,
+    closed_clean,
+    connected_components,
+    repeated_index,
+    signed_volumes,
+    surface_area,
+)
+
+#: how far (of the bounding-box diagonal) a vertex of either surface may lie from the
+#: other: fast-simplification's zero error is below DBL_EPSILON in squared distance
+#: (1.5e-8 of a unit diagonal), so this leaves room for its rounding and no more
+TOLERANCE = 1e-7
+
+#: fewer faces than this are not worth a pass (a 12-triangle box is already its planes)
+MIN_FACES = 16
+
+
+def _half_edges_closed(f: np.ndarray, n: int) -> bool:
+    """Every directed edge once and its twin present: closed, edge-manifold and
+    consistently wound (components may be several)."""
+    src = f.reshape(-1)
+    dst = f[:, [1, 2, 0]].reshape(-1)
+    key = np.sort(src * np.int64(n) + dst)
+    if bool((key[1:] == key[:-1]).any()):
+        return False
+    twin = dst * np.int64(n) + src
+    pos = np.minimum(np.searchsorted(key, twin), len(key) - 1)
+    return bool((key[pos] == twin).all())
+
+
+def _euler(f: np.ndarray) -> int:
+    """V - E + F of a closed surface (E = 3F / 2)."""
+    return int(len(np.unique(f)) - 3 * len(f) // 2 + len(f))
+
+
+def same_surface(
+    v0: np.ndarray, f0: np.ndarray, v1: np.ndarray, f1: np.ndarray, tolerance: float
+) -> bool:
+    """Whether the closed surface ``v1[f1]`` is ``v0[f0]`` re-triangulated: the checks
+    of the module docstring, ``tolerance`` in scene units (a distance; the volume and
+    area are compared at the rounding this allows)."""
+    from .spatial import closest
+
+    if not len(f1) or bool(repeated_index(f1).any()):
+        return False
+    if not _half_edges_closed(f1, len(v1)):
+        return False
+    if closed_clean(f0, len(v0)) and not closed_clean(f1, len(v1)):
+        return False
+    k0, lab0 = connected_components(f0, len(v0))
+    k1, lab1 = connected_components(f1, len(v1))
+    if k0 != k1 or _euler(f0) != _euler(f1):
+        return False
+    # the same solid: each component's volume, and the area (a fold inside a plane
+    # would add to it), within what moving the surface by the tolerance can change
+    a0 = surface_area(v0, f0)
+    if abs(surface_area(v1, f1) - a0) > 1e-6 * a0:
+        return False
+    vol0 = np.sort(signed_volumes(v0, f0, lab0, k0))
+    vol1 = np.sort(signed_volumes(v1, f1, lab1, k1))
+    if not np.all(np.abs(vol1 - vol0) <= tolerance * a0 + 1e-9 * np.abs(vol0)):
+        return False
+    for va, fa, vb in ((v0, f0, v1), (v1, f1, v0)):  # each surface's vertices on the other
+        d = closest(va, fa, vb, bound=np.full(len(vb), tolerance), distance_only=True)[0]
+        if not np.all(np.isfinite(d)):
+            return False
+    return True
+
+
+def _merge_part(v0: np.ndarray, f0: np.ndarray) -> tuple[np.ndarray, np.ndarray, float] | None:
+    """One connected closed part merged: vertices, faces and tolerance, or None."""
+    import fast_simplification
+
+    lo, hi = v0.min(axis=0), v0.max(axis=0)
+    centre = (lo + hi) * 0.5
+    scale = float(np.linalg.norm(hi - lo))
+    if not scale > 0:
+        return None
+    # at unit diagonal, so that "zero error" means the same at every scene scale
+    pts, tris = fast_simplification.simplify(
+        np.ascontiguousarray((v0 - centre) / scale, np.float64),
+        np.array(f0, np.int64, order="C"),
+        lossless=True,
+    )
+    f1 = np.asarray(tris, np.int64).reshape(-1, 3)
+    if len(f1) >= len(f0):
+        return None
+    used = np.zeros(len(pts), bool)
+    used[f1.reshape(-1)] = True
+    remap = np.cumsum(used) - 1
+    v1 = np.asarray(pts, np.float64)[used] * scale + centre
+    f1 = np.ascontiguousarray(remap[f1])
+    tolerance = TOLERANCE * scale
+    if not same_surface(v0, f0, v1, f1, tolerance):
+        return None
+    return v1, f1, tolerance
+
+
+def merge_coplanar(mesh: Mesh) -> tuple[Mesh, float] | None:
+    """``mesh`` (a closed outline) with its coplanar faces merged, and the tolerance
+    (scene units) its surface is within of the original; None where no face goes.
+
+    Each connected part is merged on its own and kept as it was where the result is
+    not shown to be the same surface (:func:`same_surface`; on self-crossing slabs
+    the lossless collapses can fold a plane over itself, which the area shows). The
+    parts keep their order; the mesh's name and metadata are kept.
+    """
+    f0 = np.asarray(mesh.faces, np.int64).reshape(-1, 3)
+    v0 = np.asarray(mesh.vertices, np.float64)
+    if len(f0) < MIN_FACES or mesh.attributes or not np.all(np.isfinite(v0)):
+        return None  # (per-vertex attributes would need merging too)
+    if not _half_edges_closed(f0, len(v0)):
+        return None  # an open outline (strict, unproven): leave it as it is
+    k, labels = connected_components(f0, len(v0))
+    verts, faces = [], []
+    tolerance, base = 0.0, 0
+    for c in range(k):
+        fc = f0[labels == c]
+        used = np.unique(fc)
+        remap = np.zeros(len(v0), np.int64)
+        remap[used] = np.arange(len(used))
+        vc, fc = v0[used], remap[fc]
+        merged = _merge_part(vc, fc) if len(fc) >= MIN_FACES else None
+        if merged is not None:
+            vc, fc, t = merged
+            tolerance = max(tolerance, t)
+        verts.append(vc)
+        faces.append(fc + base)
+        base += len(vc)
+    n_faces = sum(len(f) for f in faces)
+    if n_faces == len(f0):
+        return None
+    out = Mesh(mesh.name, np.concatenate(verts), np.concatenate(faces), metadata=mesh.metadata)
+    return out, tolerance
