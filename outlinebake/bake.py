@@ -644,6 +644,7 @@ def _record(
         "faces_in": mesh.n_faces,
         "faces_out": shell.n_faces,
         "simplify_achieved": orep.simplify_achieved,
+        "merged_faces": orep.merged_faces,
         "self_intersections": orep.self_intersections,
     }
     if ladder:
