@@ -13,7 +13,7 @@ and the assets over 1 s per 10k faces (goal: none; from the -j 1 run).
 The -j 1 run also times the steps of the bake (reading, the check, the rungs'
 steps: shell or slabs, the border bound, repair, the certification of
 repaired shells and wraps, the wrap's convex test, offset union, alpha wrap, extrusion,
-simplification and closed check; the self-AO bake; writing), each step's own
+simplification and closed check; merging coplanar faces; the self-AO bake; writing), each step's own
 time without the steps it calls, with timers put around those functions for
 the run (``--no-steps``: without them).
 """
@@ -50,6 +50,7 @@ STEPS = (
     ("outlinebake.core.wrap", "certify_clearance", "certify (wrap, repaired)"),
     ("outlinebake.core.outline", "simplify_shell", "simplify (any rung)"),
     ("outlinebake.core.topology", "check_verdict", "closed check (any rung)"),
+    ("outlinebake.core.scene_outline", "merge_coplanar", "merge coplanar faces (any rung)"),
     ("outlinebake.bake", "mesh_self_ao", "self-ao bake"),
     ("outlinebake.bake", "_write_outputs", "write"),
 )
@@ -161,6 +162,7 @@ def main() -> int:
         )
         faces_in = sum(r.faces_in for r in run.results)
         faces_out = sum(r.faces_out for r in run.results)
+        merged = sum(m.get("merged_faces", 0) for r in run.results for m in r.meshes)
         clear = [
             m["clearance"] for r in run.results for m in r.meshes if m.get("clearance") is not None
         ]
@@ -181,7 +183,8 @@ def main() -> int:
         )
         print(
             f"  outline faces {faces_out:,} / source {faces_in:,} = "
-            f"{faces_out / max(faces_in, 1):.2f}x; smallest clearance "
+            f"{faces_out / max(faces_in, 1):.2f}x ({(faces_out + merged) / max(faces_in, 1):.2f}x "
+            f"before merging coplanar faces); smallest clearance "
             f"{min(clear) if clear else float('nan'):.3f} x extent, "
             f"{sum(c < 0.25 for c in clear)} meshes under 0.25"
         )

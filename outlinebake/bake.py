@@ -645,6 +645,7 @@ def _record(
         "faces_out": shell.n_faces,
         "simplify_achieved": orep.simplify_achieved,
         "merged_faces": orep.merged_faces,
+        "merge_deviation": orep.merge_deviation,
         "self_intersections": orep.self_intersections,
     }
     if ladder:

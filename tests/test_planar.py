@@ -14,7 +14,7 @@ from test_ladder import assert_encloses, point_triangle_distance
 
 from outlinebake.core.mesh import Mesh, Node, Scene, signed_volumes, surface_area
 from outlinebake.core.outline import OutlineOptions
-from outlinebake.core.planar import merge_coplanar, same_surface
+from outlinebake.core.planar import TOLERANCE, merge_coplanar, surface_deviation
 from outlinebake.core.scene_outline import SceneOutlineOptions, outline_scene
 
 
@@ -45,7 +45,7 @@ def test_a_tessellated_box_becomes_its_planes_with_the_same_solid():
         w = rng.dirichlet(np.ones(3), size=len(a.faces))
         pts = np.einsum("ij,ijk->ik", w, a.vertices[a.faces])
         assert point_triangle_distance(pts, b.vertices, b.faces).max() < 1e-9
-    assert 0 < tol <= 1e-6
+    assert 0 <= tol <= TOLERANCE * np.sqrt(3)
 
 
 @pytest.mark.parametrize("scale, offset", [(1e-6, 0.0), (1.0, 0.0), (1e4, 3e5)])
@@ -53,9 +53,9 @@ def test_the_merge_is_the_same_at_every_scale(scale, offset):
     ref, _ = merge_coplanar(grid_box(4))
     box = grid_box(4)
     moved = Mesh("b", box.vertices * scale + offset, box.faces)
-    merged, tol = merge_coplanar(moved)
+    merged, deviation = merge_coplanar(moved)
     assert merged.n_faces == ref.n_faces
-    assert tol == pytest.approx(1e-7 * scale * np.sqrt(3), rel=1e-6)
+    assert deviation <= 1e-12 * scale  # rounding, at the mesh's own scale
     assert abs(one_volume(merged) - scale**3) <= 1e-9 * scale**3
 
 
@@ -92,8 +92,13 @@ def test_parts_merge_on_their_own_and_keep_their_order():
 
 def test_the_checks_refuse_a_surface_that_is_not_the_same():
     box = grid_box(4)
-    merged, tol = merge_coplanar(box)
+    merged, _ = merge_coplanar(box)
     v, f = merged.vertices, merged.faces
+    tol = TOLERANCE * np.sqrt(3)
+
+    def same_surface(*args):
+        return surface_deviation(*args) is not None
+
     assert same_surface(box.vertices, box.faces, v, f, tol)
     # a vertex moved off its plane by ten times the tolerance
     bumped = v.copy()
@@ -122,8 +127,10 @@ def test_bake_merges_and_the_outline_still_encloses_with_its_reported_clearance(
     assert m_on.report.to_dict()["merged_faces"] == m_on.report.merged_faces
     assert m_off.report.merged_faces == 0
     assert m_on.report.proven
-    # the reported clearance is the unmerged one less the tolerance, and it holds
-    assert m_on.report.min_clearance <= m_off.report.min_clearance
-    assert m_on.report.min_clearance > m_off.report.min_clearance - 1e-5
-    assert_encloses(m_on.outline, box, clearance=m_on.report.min_clearance * 0.1)
+    # the same clearance, and it holds for the merged surface (sampled, plain NumPy)
+    assert m_on.report.min_clearance == m_off.report.min_clearance
+    assert 0 <= m_on.report.merge_deviation < 1e-12
+    extent = m_on.report.extent
+    tol = OutlineOptions().clearance_tolerance
+    assert_encloses(m_on.outline, box, clearance=(m_on.report.min_clearance - tol) * extent)
     assert one_volume(m_on.outline) == pytest.approx(one_volume(m_off.outline), rel=1e-12)

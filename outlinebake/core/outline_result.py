@@ -62,7 +62,8 @@ class OutlineResult:
     shell. ``thinned_patches``: slabs rebuilt thinner. ``mode``: the concave
     mode the outline was built under (``None`` for a wrap). ``merged_faces``: the
     faces :func:`~outlinebake.core.planar.merge_coplanar` removed afterwards (the same
-    surface; ``faces_out`` counts what is left).
+    surface; ``faces_out`` counts what is left), ``merge_deviation`` (extents) how far
+    a vertex of the merged surface or of the one it replaced lies from the other.
 
     The per-kind part is exactly one of ``shell``, ``slabs`` and ``wrap``;
     ``repair`` is the repair a repaired shell was built from (the ladder's
@@ -90,6 +91,7 @@ class OutlineResult:
     wrap: WrapReport | None = None
     repair: RepairReport | None = None
     merged_faces: int = 0
+    merge_deviation: float = 0.0
 
     @classmethod
     def from_shell(cls, rep: OutlineReport, *, mode: str, mesh_class: str) -> OutlineResult:
@@ -156,17 +158,15 @@ class OutlineResult:
         clearance it has around the source's own faces."""
         return dataclasses.replace(self, repair=repair, min_clearance=min_clearance)
 
-    def merged(self, faces_out: int, tolerance: float) -> OutlineResult:
-        """This outline with its coplanar faces merged down to ``faces_out`` faces, its
-        surface within ``tolerance`` (scene units) of this one: the clearance less that."""
-        c = self.min_clearance
-        if c is not None and self.extent > 0:
-            c = c - tolerance / self.extent
+    def merged(self, faces_out: int, deviation: float) -> OutlineResult:
+        """This outline with its coplanar faces merged down to ``faces_out`` faces, no
+        vertex of either surface farther than ``deviation`` (scene units) from the other:
+        rounding, far below the clearance's own tolerance, so the clearance stands."""
         return dataclasses.replace(
             self,
             faces_out=int(faces_out),
             merged_faces=self.merged_faces + self.faces_out - int(faces_out),
-            min_clearance=c,
+            merge_deviation=float(deviation / self.extent) if self.extent > 0 else 0.0,
         )
 
     @property
@@ -198,6 +198,7 @@ class OutlineResult:
         d["min_clearance"] = self.min_clearance
         d["faces_out"] = self.faces_out
         d["merged_faces"] = self.merged_faces
+        d["merge_deviation"] = self.merge_deviation
         if self.repair is not None:
             d["repair"] = self.repair.to_dict()
         return d

@@ -11,7 +11,7 @@ moves along the crease; a corner does not move). The point set of the surface, a
 so the solid, every clearance and every pixel's count, stay the same.
 
 Because that argument rests on another library's arithmetic, the result is only
-taken when checks show it is the same surface (:func:`same_surface`): the same
+taken when checks show it is the same surface (:func:`surface_deviation`): the same
 closed topology (every half-edge once, with its twin; the same components and Euler
 characteristic; one closed manifold stays one), every component's signed volume and
 the total area within rounding, and every vertex of each surface within ``tolerance``
@@ -58,42 +58,44 @@ def _euler(f: np.ndarray) -> int:
     return int(len(np.unique(f)) - 3 * len(f) // 2 + len(f))
 
 
-def same_surface(
+def surface_deviation(
     v0: np.ndarray, f0: np.ndarray, v1: np.ndarray, f1: np.ndarray, tolerance: float
-) -> bool:
-    """Whether the closed surface ``v1[f1]`` is ``v0[f0]`` re-triangulated: the checks
-    of the module docstring, ``tolerance`` in scene units (a distance; the volume and
-    area are compared at the rounding this allows)."""
+) -> float | None:
+    """How far the vertices of each surface lie from the other (scene units) where the
+    closed surface ``v1[f1]`` is ``v0[f0]`` re-triangulated by the checks of the module
+    docstring, ``tolerance`` (scene units) the most allowed; None where it is not."""
     from .spatial import closest
 
     if not len(f1) or bool(repeated_index(f1).any()):
-        return False
+        return None
     if not _half_edges_closed(f1, len(v1)):
-        return False
+        return None
     if closed_clean(f0, len(v0)) and not closed_clean(f1, len(v1)):
-        return False
+        return None
     k0, lab0 = connected_components(f0, len(v0))
     k1, lab1 = connected_components(f1, len(v1))
     if k0 != k1 or _euler(f0) != _euler(f1):
-        return False
+        return None
     # the same solid: each component's volume, and the area (a fold inside a plane
     # would add to it), within what moving the surface by the tolerance can change
     a0 = surface_area(v0, f0)
     if abs(surface_area(v1, f1) - a0) > 1e-6 * a0:
-        return False
+        return None
     vol0 = np.sort(signed_volumes(v0, f0, lab0, k0))
     vol1 = np.sort(signed_volumes(v1, f1, lab1, k1))
     if not np.all(np.abs(vol1 - vol0) <= tolerance * a0 + 1e-9 * np.abs(vol0)):
-        return False
+        return None
+    deviation = 0.0
     for va, fa, vb in ((v0, f0, v1), (v1, f1, v0)):  # each surface's vertices on the other
         d = closest(va, fa, vb, bound=np.full(len(vb), tolerance), distance_only=True)[0]
         if not np.all(np.isfinite(d)):
-            return False
-    return True
+            return None
+        deviation = max(deviation, float(d.max()))
+    return deviation
 
 
 def _merge_part(v0: np.ndarray, f0: np.ndarray) -> tuple[np.ndarray, np.ndarray, float] | None:
-    """One connected closed part merged: vertices, faces and tolerance, or None."""
+    """One connected closed part merged: vertices, faces and deviation, or None."""
     import fast_simplification
 
     lo, hi = v0.min(axis=0), v0.max(axis=0)
@@ -115,15 +117,16 @@ def _merge_part(v0: np.ndarray, f0: np.ndarray) -> tuple[np.ndarray, np.ndarray,
     remap = np.cumsum(used) - 1
     v1 = np.asarray(pts, np.float64)[used] * scale + centre
     f1 = np.ascontiguousarray(remap[f1])
-    tolerance = TOLERANCE * scale
-    if not same_surface(v0, f0, v1, f1, tolerance):
+    deviation = surface_deviation(v0, f0, v1, f1, TOLERANCE * scale)
+    if deviation is None:
         return None
-    return v1, f1, tolerance
+    return v1, f1, deviation
 
 
 def merge_coplanar(mesh: Mesh) -> tuple[Mesh, float] | None:
-    """``mesh`` (a closed outline) with its coplanar faces merged, and the tolerance
-    (scene units) its surface is within of the original; None where no face goes.
+    """``mesh`` (a closed outline) with its coplanar faces merged, and the largest
+    distance (scene units) of a vertex of either from the other (rounding: at most
+    :data:`TOLERANCE` of a part's diagonal); None where no face goes.
 
     Each connected part is merged on its own and kept as it was where the result is
     not shown to be the same surface (:func:`same_surface`; on self-crossing slabs
@@ -138,7 +141,7 @@ def merge_coplanar(mesh: Mesh) -> tuple[Mesh, float] | None:
         return None  # an open outline (strict, unproven): leave it as it is
     k, labels = connected_components(f0, len(v0))
     verts, faces = [], []
-    tolerance, base = 0.0, 0
+    deviation, base = 0.0, 0
     for c in range(k):
         fc = f0[labels == c]
         used = np.unique(fc)
@@ -148,7 +151,7 @@ def merge_coplanar(mesh: Mesh) -> tuple[Mesh, float] | None:
         merged = _merge_part(vc, fc) if len(fc) >= MIN_FACES else None
         if merged is not None:
             vc, fc, t = merged
-            tolerance = max(tolerance, t)
+            deviation = max(deviation, t)
         verts.append(vc)
         faces.append(fc + base)
         base += len(vc)
@@ -156,4 +159,4 @@ def merge_coplanar(mesh: Mesh) -> tuple[Mesh, float] | None:
     if n_faces == len(f0):
         return None
     out = Mesh(mesh.name, np.concatenate(verts), np.concatenate(faces), metadata=mesh.metadata)
-    return out, tolerance
+    return out, deviation

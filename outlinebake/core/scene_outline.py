@@ -212,8 +212,8 @@ def _merged(
     merged = merge_coplanar(shell)
     if merged is None:
         return shell, rep
-    out, tolerance = merged
-    return out, rep.merged(out.n_faces, tolerance)
+    out, deviation = merged
+    return out, rep.merged(out.n_faces, deviation)
 
 
 def iter_outlines(
