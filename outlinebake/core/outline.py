@@ -132,7 +132,8 @@ class OutlineOptions:
     )
     merge_coplanar: bool = option(
         True,
-        "Merge the coplanar faces of every outline once it is built (fast-simplification's "
+        "Merge the coplanar faces of a shell, slabs or repaired shell once it is built "
+        "(fast-simplification's "
         "lossless collapses, taken only where the result is shown to be the same surface): "
         "the same solid with fewer faces for the count pass to draw.",
     )

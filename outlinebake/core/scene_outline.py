@@ -206,8 +206,10 @@ def _merged(
     shell: Mesh | None, rep: OutlineResult | None, options: OutlineOptions
 ) -> tuple[Any, Any]:
     """The outline with its coplanar faces merged (``options.merge_coplanar``) and its
-    report saying so; as it was where nothing merges."""
-    if shell is None or rep is None or not options.merge_coplanar:
+    report saying so; as it was where nothing merges. Wraps are left out: they are
+    simplified already, and on the corpus 207 of them lost 562 of 111,162 faces for
+    60 % of the merge's time."""
+    if shell is None or rep is None or not options.merge_coplanar or rep.kind == "wrap":
         return shell, rep
     merged = merge_coplanar(shell)
     if merged is None:
