@@ -311,31 +311,67 @@ def test_inward_parts_count_per_part_not_per_mesh(ctx):
     np.testing.assert_array_equal(fa.images["count"][vis], fb.images["count"][vis])
 
 
+def _listed(buffer) -> dict[tuple[int, int], int]:
+    """A tile list read back: {(tile x, tile y from the bottom): side bit}."""
+    n = int(np.frombuffer(buffer.read(4), np.uint32)[0])
+    ids = np.frombuffer(buffer.read(4 * n, offset=16), np.uint32) if n else np.zeros(0, np.uint32)
+    return {(int(i & 0x7FFF), int(i >> 16)): int(i >> 15 & 1) for i in ids}
+
+
+def _reach_lists(tiles: np.ndarray, reach: int, axis: int, strips: bool):
+    """The oracle of one blur pass's lists: the tiles within ``reach`` tiles of a
+    set tile along ``axis`` (1: x, 0: y), as ({whole}, {strip: side})."""
+    padded = np.pad(tiles, [(reach, reach) if a == axis else (0, 0) for a in (0, 1)])
+    n = tiles.shape[axis]
+
+    def at(d: int) -> np.ndarray:  # the tile d tiles further along the axis is set
+        return np.take(padded, np.arange(reach + d, reach + d + n), axis=axis)
+
+    lo, hi = at(-reach), at(reach)
+    inner = np.zeros_like(tiles)
+    for d in range(-reach + 1, reach):
+        inner |= at(d)
+    whole = inner | (lo & hi) | (~np.bool_(strips) & (lo | hi))
+    half = ~whole & (lo | hi)
+    ys, xs = np.nonzero(whole)
+    hy, hx = np.nonzero(half)
+    return set(zip(xs.tolist(), ys.tolist())), {
+        (x, y): int(hi[y, x]) for x, y in zip(hx.tolist(), hy.tolist())
+    }
+
+
 @pytest.mark.parametrize(
-    "size,blur_radius,tile", [((200, 136), 4, 8), ((203, 131), 9, 8), ((160, 100), 4, 4)]
+    "size,blur_radius,tile",
+    [((200, 136), 4, 8), ((203, 131), 9, 8), ((160, 100), 4, 4), ((150, 97), 3, 8)],
 )
 def test_masked_blur_equals_the_full_blur_of_masked_ao_bit_for_bit(
     ctx, boxes, size, blur_radius, tile
 ):
-    """The blur of masked AO runs on the masked tiles dilated by the blur radius only;
-    everywhere (on and off those tiles) it gives the bits of the same blur run over the
-    whole image, since off the mask masked AO is exactly 1."""
+    """The blur of masked AO runs on the masked tiles dilated by the blur radius only
+    (whole tiles, and half tiles where the taps reach no further into a tile than its
+    near half); everywhere (on and off those tiles) it gives the bits of the same
+    blur run over the whole image, since off the mask masked AO is exactly 1."""
     scene, outlines = boxes
     common = dict(width=size[0], height=size[1], radius=R, blur_radius=blur_radius, tile=tile)
+    reach = -(-blur_radius // tile)
+    strips = blur_radius - (reach - 1) * tile <= tile // 2
     out: dict[bool, list] = {}
-    horizontal = []  # the horizontal pass's list length, per view
+    lists = []  # per view: the four lists (whole and halves, horizontal and vertical)
     for masked_blur in (True, False):
         with Renderer(
             scene, outlines, RenderOptions(masked_blur=masked_blur, **common), ctx=ctx
         ) as r:
+            assert r.blur_strips == strips
             out[masked_blur] = []
             for cam in auto_views(scene, 2) + [close_camera(scene)]:
                 out[masked_blur].append(
                     r.render(cam, outputs=("masked_ao", "masked_ao_raw", "mask", "tiles"))
                 )
                 if masked_blur:
-                    horizontal.append(int(np.frombuffer(r.b_blur_h.read(4), np.uint32)[0]))
-    for a, b, n_horizontal in zip(out[True], out[False], horizontal):
+                    lists.append(
+                        [_listed(b) for b in (r.b_blur_h, r.b_blur_hs, r.b_blur_v, r.b_blur_vs)]
+                    )
+    for a, b, (h, hs, v, vs) in zip(out[True], out[False], lists):
         ia, ib = a.images, b.images
         assert np.array_equal(
             ia["masked_ao_raw"].view(np.uint32), ib["masked_ao_raw"].view(np.uint32)
@@ -344,22 +380,26 @@ def test_masked_blur_equals_the_full_blur_of_masked_ao_bit_for_bit(
         m = ia["mask"]
         assert m.sum() > 100 and (ia["masked_ao"] < 1.0).any()
         # work skipped: fewer tiles than the image, more than the masked ones
-        assert a.masked_tiles < a.blur_tiles < a.total_tiles and b.blur_tiles is None
-        # off the dilated tiles the blur is exactly 1 (a tile edge around every masked tile)
-        # the horizontal pass on the tiles within reach in x, the vertical one in x and y
-        reach = -(-blur_radius // tile)
-        tiles = ia["tiles"]
-        near = {}
-        for dys in ((0,), range(-reach, reach + 1)):
-            grown = np.zeros_like(tiles)
-            for dy in dys:
-                for dx in range(-reach, reach + 1):
-                    grown |= np.roll(np.roll(np.pad(tiles, reach), dy, 0), dx, 1)[
-                        reach:-reach, reach:-reach
-                    ]
-            near[len(dys)] = int(grown.sum())
-        assert n_horizontal == near[1] and a.blur_tiles == near[2 * reach + 1]
-        assert near[1] < near[2 * reach + 1]
+        assert a.masked_tiles < a.blur_tiles + a.blur_strips < a.total_tiles
+        assert b.blur_tiles is None
+        # the lists against the oracle: the horizontal pass on the tiles within reach
+        # in x of a masked tile, the vertical one within reach in y of those
+        masked = ia["tiles"][::-1]  # GL rows count from the bottom
+        h_whole, h_halves = _reach_lists(masked, reach, 1, strips)
+        assert set(h) == h_whole and hs == h_halves
+        written = np.zeros_like(masked)
+        for x, y in h_whole | set(h_halves):
+            written[y, x] = True
+        v_whole, v_halves = _reach_lists(written, reach, 0, strips)
+        assert set(v) == v_whole and vs == v_halves
+        assert (len(h), len(hs), len(v), len(vs)) == (
+            len(h_whole),
+            len(h_halves),
+            a.blur_tiles,
+            a.blur_strips,
+        )
+        assert bool(h_halves) == strips and bool(v_halves) == strips
+        assert len(h_whole) + len(h_halves) < len(v_whole) + len(v_halves)
 
 
 def test_blur_of_an_all_one_image_is_exactly_one(ctx, boxes):

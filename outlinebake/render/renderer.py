@@ -88,6 +88,7 @@ OUTPUTS: dict[str, tuple[str, str]] = {
 
 GL_DEPTH_CLAMP = 0x864F
 MASK_THRESHOLD = 1.5  # counts are whole numbers in a float target: >= 2
+COMPACT = 1024  # invocations of the one work group that compacts the tile lists
 
 
 @dataclass(frozen=True)
@@ -207,7 +208,8 @@ class Frame:
     images: dict[str, np.ndarray] = field(default_factory=dict)
     passes: list[PassTime] = field(default_factory=list)
     masked_tiles: int | None = None
-    blur_tiles: int | None = None  #: tiles the masked blur's vertical pass ran on (masked_blur)
+    blur_tiles: int | None = None  #: whole tiles the masked blur's vertical pass ran on
+    blur_strips: int | None = None  #: and the half tiles it ran on
     total_tiles: int = 0
 
     def pass_seconds(self, name: str) -> float:
@@ -446,14 +448,15 @@ class Renderer:
             vertex_shader=_shader("self_ao.vert"), fragment_shader=_shader("self_ao.frag")
         )
         self.p_classify = ctx.compute_shader(_shader("classify.comp", t))
-        self.p_compact = ctx.compute_shader(_shader("compact.comp", t, LISTS=1))
-        self.p_compact_blur = ctx.compute_shader(_shader("compact.comp", t, LISTS=3))
+        self.p_compact = ctx.compute_shader(_shader("compact.comp", t, LISTS=1, GROUP=COMPACT))
+        self.p_compact_blur = ctx.compute_shader(_shader("compact.comp", t, LISTS=5, GROUP=COMPACT))
         self.p_ao = ctx.compute_shader(_shader("ao.comp", t))
         self.p_ao_frag = ctx.program(vertex_shader=fs, fragment_shader=_shader("ao.frag"))
         self.p_mask_depth = ctx.program(
             vertex_shader=fs, fragment_shader=_shader("mask_depth.frag")
         )
         self.p_blur = ctx.compute_shader(_shader("blur.comp", t))
+        self.p_blur_strip = ctx.compute_shader(_shader("blur.comp", t, STRIP=t // 2))
         self.p_standalone = ctx.program(
             vertex_shader=fs, fragment_shader=_shader("standalone.frag")
         )
@@ -624,10 +627,17 @@ class Renderer:
         self.b_flags = ctx.buffer(reserve=4 * self.tiles_x * self.tiles_y)
         # the masked blur's tile lists: the tiles within its reach of a masked tile in x
         # (its horizontal pass), and in x and y (its vertical pass)
-        self.b_blur_h = ctx.buffer(reserve=16 + 4 * self.tiles_x * self.tiles_y)
-        self.b_blur_tiles = ctx.buffer(reserve=16 + 4 * self.tiles_x * self.tiles_y)
-        # the blur's taps reach blur_radius pixels: that many tiles around a masked one
+        # per pass, the tiles it runs on whole and the half tiles it runs on
+        n = self.tiles_x * self.tiles_y
+        self.b_blur_h, self.b_blur_hs, self.b_blur_v, self.b_blur_vs = (
+            ctx.buffer(reserve=16 + 4 * n) for _ in range(4)
+        )
+        self.b_codes = ctx.buffer(reserve=4 * n)
+        # the blur's taps reach blur_radius pixels: that many tiles around a masked one;
+        # in the farthest of them, the near half of the tile at most when the taps
+        # reach no more than half a tile into it (blur-radius 4 on 8-pixel tiles)
         self.blur_dilate = -(-o.blur_radius // o.tile)
+        self.blur_strips = o.blur_radius - (self.blur_dilate - 1) * o.tile <= o.tile // 2
         sigma = max(o.blur_radius / 2.0, 0.5)
         i = np.arange(33, dtype=np.float64)
         self._blur_weights = np.exp(-0.5 * i * i / (sigma * sigma)).astype(np.float32).tobytes()
@@ -699,7 +709,10 @@ class Renderer:
         if "masked_ao" in passes and o.strategy == "compute":
             frame.masked_tiles = int(np.frombuffer(self.b_tiles.read(4), np.uint32)[0])
             if "blur_masked" in passes and o.masked_blur and o.blur_radius:
-                frame.blur_tiles = int(np.frombuffer(self.b_blur_tiles.read(4), np.uint32)[0])
+                frame.blur_tiles, frame.blur_strips = (
+                    int(np.frombuffer(b.read(4), np.uint32)[0])
+                    for b in (self.b_blur_v, self.b_blur_vs)
+                )
         if read:
             self._read_outputs(frame, outputs)
         return frame
@@ -890,12 +903,21 @@ class Renderer:
                     "u_tiles": self.tiles_x * self.tiles_y,
                     "u_tiles_x": self.tiles_x,
                     "u_reach": self.blur_dilate,
+                    "u_strips": int(self.blur_strips),
                 },
             )
-            self.b_tiles.bind_to_storage_buffer(0)
-            self.b_flags.bind_to_storage_buffer(1)
-            self.b_blur_h.bind_to_storage_buffer(2)
-            self.b_blur_tiles.bind_to_storage_buffer(3)
+            for k, b in enumerate(
+                (
+                    self.b_tiles,
+                    self.b_flags,
+                    self.b_blur_h,
+                    self.b_blur_hs,
+                    self.b_blur_v,
+                    self.b_blur_vs,
+                    self.b_codes,
+                )
+            ):
+                b.bind_to_storage_buffer(k)
             c.run(1, 1, 1)
             ctx.memory_barrier()
         else:
@@ -962,33 +984,37 @@ class Renderer:
             self.f_blurred[which].use()
             ctx.copy_framebuffer(self.f_blurred[which], self.f_ao[which])
             return
-        p = self.p_blur
+        p, strip = self.p_blur, self.p_blur_strip
         if tiles:  # the lists leave the rest of both targets as they were
             self.f_blur_tmp.clear(1.0, 1.0, 1.0, 1.0)
             self.f_blurred[which].clear(1.0, 1.0, 1.0, 1.0)
+        strips = tiles and self.blur_strips
         self.t_position.use(0)
-        _set_uniforms(
-            p,
-            {
-                "u_position": 0,
-                "u_input": 1,
-                "u_blur_radius": o.blur_radius,
-                "u_inv_depth_scale": 1.0 / (self.radius * 0.5),
-                "u_use_list": int(tiles),
-                "u_size": (o.width, o.height),
-            },
-        )
-        p["u_spatial"].write(self._blur_weights)
-        for src, dst, direction, listed in (
-            (self.t_ao[which], self.t_blur_tmp, (1, 0), self.b_blur_h),
-            (self.t_blur_tmp, self.t_blurred[which], (0, 1), self.b_blur_tiles),
+        values = {
+            "u_position": 0,
+            "u_input": 1,
+            "u_blur_radius": o.blur_radius,
+            "u_inv_depth_scale": 1.0 / (self.radius * 0.5),
+            "u_use_list": int(tiles),
+            "u_size": (o.width, o.height),
+        }
+        for q in (p, strip) if strips else (p,):
+            _set_uniforms(q, values)
+            q["u_spatial"].write(self._blur_weights)
+        for src, dst, direction, whole, halves in (
+            (self.t_ao[which], self.t_blur_tmp, (1, 0), self.b_blur_h, self.b_blur_hs),
+            (self.t_blur_tmp, self.t_blurred[which], (0, 1), self.b_blur_v, self.b_blur_vs),
         ):
             src.use(1)
             dst.bind_to_image(0, read=False, write=True)
             p["u_direction"].value = direction
             if tiles:
-                listed.bind_to_storage_buffer(0)
-                p.run_indirect(listed, 0)
+                whole.bind_to_storage_buffer(0)
+                p.run_indirect(whole, 0)
+                if strips:
+                    strip["u_direction"].value = direction
+                    halves.bind_to_storage_buffer(0)
+                    strip.run_indirect(halves, 0)
             else:
                 p.run(self.tiles_x, self.tiles_y, 1)
             ctx.memory_barrier()

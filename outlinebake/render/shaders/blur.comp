@@ -9,7 +9,11 @@
 // so every pixel left out holds the full blur's value and the listed ones run the
 // same code: the same bits. No test in the shader: on a CPU rasteriser (llvmpipe)
 // every lane runs both sides of a branch, so only the list skips work.
+#ifdef STRIP  // a half tile per work group: TILE x STRIP invocations, STRIP = TILE / 2
+layout(local_size_x = TILE, local_size_y = STRIP) in;
+#else
 layout(local_size_x = TILE, local_size_y = TILE) in;
+#endif
 uniform sampler2D u_input;
 uniform sampler2D u_position;
 uniform ivec2 u_direction;
@@ -27,11 +31,24 @@ layout(r32f, binding = 0) uniform writeonly image2D u_out;
 
 void main() {
     uvec2 tile = gl_WorkGroupID.xy;
+    uint side = 0u;
     if (u_use_list != 0) {
         uint t = tiles[gl_WorkGroupID.x];
-        tile = uvec2(t & 0xFFFFu, t >> 16u);
+        tile = uvec2(t & 0x7FFFu, t >> 16u);
+        side = (t >> 15u) & 1u;
     }
+#ifdef STRIP
+    // the half of the tile on side `side` of the pass's axis: columns for the
+    // horizontal pass (STRIP columns of TILE rows, two rows per row of invocations,
+    // so that every row of invocations is full), rows for the vertical one
+    uvec2 l = gl_LocalInvocationID.xy;
+    const uint S = uint(STRIP);
+    uvec2 at = u_direction.x != 0 ? uvec2(side * S + l.x % S, 2u * l.y + l.x / S)
+                                  : uvec2(l.x, side * S + l.y);
+    ivec2 px = ivec2(tile * uint(TILE) + at);
+#else
     ivec2 px = ivec2(tile * uint(TILE) + gl_LocalInvocationID.xy);
+#endif
     if (any(greaterThanEqual(px, u_size))) return;
     vec4 c = texelFetch(u_position, px, 0);
     float result;

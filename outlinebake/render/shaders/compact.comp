@@ -3,10 +3,14 @@
 // lists, in tile order (a prefix sum, so a list does not depend on thread timing
 // and its tiles are walked in the order the full pass walks them), and writes
 // each list's indirect dispatch size. List A: the masked tiles (for masked AO).
-// With LISTS == 3 (the masked blur) also list B, the tiles within u_reach tiles
-// in x of a masked tile (the blur's horizontal pass), and list C, those within
-// u_reach tiles in x and in y (its vertical pass).
-layout(local_size_x = 1024) in;
+// With LISTS == 5 (the masked blur) also the blur's lists, two per pass: the
+// tiles it runs on whole, and the half tiles ("strips") that are enough where
+// the blur reaches only the near half of a tile (u_strips). The horizontal
+// pass: the tiles within u_reach tiles in x of a masked tile (whole where one is
+// nearer than u_reach, or on both sides; else the half facing it). The vertical
+// pass: the same, in y, of the tiles the horizontal pass writes. An entry is
+// x | side << 15 | y << 16 (side: 0 the low half, 1 the high half, of a strip).
+layout(local_size_x = GROUP) in;
 layout(std430, binding = 0) writeonly buffer ListA {
     uint a_groups[3];   // indirect dispatch: (tiles, 1, 1)
     uint a_pad;
@@ -15,37 +19,79 @@ layout(std430, binding = 0) writeonly buffer ListA {
 layout(std430, binding = 1) readonly buffer Flags {
     uint flags[];
 };
-#if LISTS == 3
-layout(std430, binding = 2) writeonly buffer ListB {
-    uint b_groups[3];
-    uint b_pad;
-    uint b_tiles[];
+#if LISTS == 5
+layout(std430, binding = 2) writeonly buffer ListH {
+    uint h_groups[3];
+    uint h_pad;
+    uint h_tiles[];
 };
-layout(std430, binding = 3) writeonly buffer ListC {
-    uint c_groups[3];
-    uint c_pad;
-    uint c_tiles[];
+layout(std430, binding = 3) writeonly buffer ListHStrips {
+    uint hs_groups[3];
+    uint hs_pad;
+    uint hs_tiles[];
+};
+layout(std430, binding = 4) writeonly buffer ListV {
+    uint v_groups[3];
+    uint v_pad;
+    uint v_tiles[];
+};
+layout(std430, binding = 5) writeonly buffer ListVStrips {
+    uint vs_groups[3];
+    uint vs_pad;
+    uint vs_tiles[];
 };
 #endif
+// each tile's lists, from the first sweep for the second (an invocation reads
+// back what it wrote itself)
+layout(std430, binding = 6) buffer Codes {
+    uint codes[];
+};
 uniform int u_tiles;
 uniform int u_tiles_x;
 uniform int u_reach;
-shared uvec3 sums[1024];
+uniform int u_strips;
+shared uvec4 sums[GROUP];  // (A, horizontal whole, horizontal strips, vertical whole)
+shared uint sums_vs[GROUP];  // vertical strips
 
-// (masked, a masked tile within reach in x, within reach in x and y)
-uvec3 near(uint i, uint w, uint h) {
-    uint x = i % w, y = i / w;
-    uvec3 n = uvec3(flags[i], 0u, 0u);
-#if LISTS == 3
+// bit 0: masked; 1 / 2: horizontal whole / strip, 3 / 4: vertical whole / strip;
+// 5 / 6: the strip's side, horizontal / vertical
+uint code(uint i, uint w, uint h) {
+    uint c = flags[i];
+#if LISTS == 5
+    int x = int(i % w), y = int(i / w);
     int d = u_reach;
-    for (int yy = max(int(y) - d, 0); yy <= min(int(y) + d, int(h) - 1); ++yy)
-        for (int xx = max(int(x) - d, 0); xx <= min(int(x) + d, int(w) - 1); ++xx)
-            if (flags[uint(yy) * w + uint(xx)] != 0u) {
-                n.z = 1u;
-                if (uint(yy) == y) n.y = 1u;
-            }
+    bool h_lo = false, h_hi = false, h_in = false;
+    bool v_lo = false, v_hi = false, v_in = false;
+    for (int dy = -d; dy <= d; ++dy) {
+        int yy = y + dy;
+        if (yy < 0 || yy >= int(h)) continue;
+        bool lo = false, hi = false, in_ = false;
+        for (int dx = -d; dx <= d; ++dx) {
+            int xx = x + dx;
+            if (xx < 0 || xx >= int(w) || flags[uint(yy) * w + uint(xx)] == 0u) continue;
+            if (dx == -d) lo = true;
+            else if (dx == d) hi = true;
+            else in_ = true;
+        }
+        if (dy == 0) {
+            h_lo = lo;
+            h_hi = hi;
+            h_in = in_;
+        }
+        if (lo || hi || in_) {  // the horizontal pass writes tile (x, yy)
+            if (dy == -d) v_lo = true;
+            else if (dy == d) v_hi = true;
+            else v_in = true;
+        }
+    }
+    bool h_whole = h_in || (h_lo && h_hi) || (u_strips == 0 && (h_lo || h_hi));
+    bool v_whole = v_in || (v_lo && v_hi) || (u_strips == 0 && (v_lo || v_hi));
+    if (h_whole) c |= 2u;
+    else if (h_lo || h_hi) c |= 4u | (h_hi ? 32u : 0u);
+    if (v_whole) c |= 8u;
+    else if (v_lo || v_hi) c |= 16u | (v_hi ? 64u : 0u);
 #endif
-    return n;
+    return c;
 }
 
 void main() {
@@ -53,41 +99,49 @@ void main() {
     uint n = uint(u_tiles);
     uint w = uint(u_tiles_x);
     uint h = (n + w - 1u) / w;
-    uint per = (n + 1023u) / 1024u;
+    uint per = (n + uint(GROUP) - 1u) / uint(GROUP);
     uint start = min(t * per, n);
     uint end = min(start + per, n);
-    uvec3 c = uvec3(0u);
-    for (uint i = start; i < end; ++i) c += near(i, w, h);
+    uvec4 c = uvec4(0u);
+    uint c_vs = 0u;
+    for (uint i = start; i < end; ++i) {
+        uint k = code(i, w, h);
+        codes[i] = k;
+        c += uvec4(k, k >> 1u, k >> 2u, k >> 3u) & 1u;
+        c_vs += (k >> 4u) & 1u;
+    }
     sums[t] = c;
+    sums_vs[t] = c_vs;
     barrier();
-    for (uint off = 1u; off < 1024u; off <<= 1u) {  // inclusive scans (Hillis-Steele)
-        uvec3 v = t >= off ? sums[t - off] : uvec3(0u);
+    for (uint off = 1u; off < uint(GROUP); off <<= 1u) {  // inclusive scans (Hillis-Steele)
+        uvec4 v = t >= off ? sums[t - off] : uvec4(0u);
+        uint v_vs = t >= off ? sums_vs[t - off] : 0u;
         barrier();
         sums[t] += v;
+        sums_vs[t] += v_vs;
         barrier();
     }
-    uvec3 slot = sums[t] - c;
+    uvec4 slot = sums[t] - c;
+    uint slot_vs = sums_vs[t] - c_vs;
     for (uint i = start; i < end; ++i) {
         uint id = (i % w) | ((i / w) << 16u);
-        uvec3 k = near(i, w, h);
-        if (k.x != 0u) a_tiles[slot.x++] = id;
-#if LISTS == 3
-        if (k.y != 0u) b_tiles[slot.y++] = id;
-        if (k.z != 0u) c_tiles[slot.z++] = id;
+        uint k = codes[i];
+        if ((k & 1u) != 0u) a_tiles[slot.x++] = id;
+#if LISTS == 5
+        if ((k & 2u) != 0u) h_tiles[slot.y++] = id;
+        if ((k & 4u) != 0u) hs_tiles[slot.z++] = id | ((k >> 5u) & 1u) << 15u;
+        if ((k & 8u) != 0u) v_tiles[slot.w++] = id;
+        if ((k & 16u) != 0u) vs_tiles[slot_vs++] = id | ((k >> 6u) & 1u) << 15u;
 #endif
     }
-    if (t == 1023u) {
-        uvec3 total = sums[1023];
-        a_groups[0] = total.x;
-        a_groups[1] = 1u;
-        a_groups[2] = 1u;
-#if LISTS == 3
-        b_groups[0] = total.y;
-        b_groups[1] = 1u;
-        b_groups[2] = 1u;
-        c_groups[0] = total.z;
-        c_groups[1] = 1u;
-        c_groups[2] = 1u;
+    if (t == uint(GROUP) - 1u) {
+        uvec4 total = sums[t];
+        a_groups = uint[3](total.x, 1u, 1u);
+#if LISTS == 5
+        h_groups = uint[3](total.y, 1u, 1u);
+        hs_groups = uint[3](total.z, 1u, 1u);
+        v_groups = uint[3](total.w, 1u, 1u);
+        vs_groups = uint[3](sums_vs[t], 1u, 1u);
 #endif
     }
 }
