@@ -598,13 +598,18 @@ class Renderer:
         self.t_self = ctx.texture(size, 1, dtype="f4")
         self.f_self = ctx.framebuffer([self.t_count, self.t_self], self.t_depth)
         self.f_self_clear = ctx.framebuffer([self.t_self])
-        self.f_count_clear = ctx.framebuffer([self.t_count])
         self.t_ao = {k: ctx.texture(size, 1, dtype="f4") for k in ("masked", "full", "standalone")}
         self.t_blurred = {k: ctx.texture(size, 1, dtype="f4") for k in self.t_ao}
         self.t_blur_tmp = ctx.texture(size, 1, dtype="f4")
-        self.f_blur_tmp = ctx.framebuffer([self.t_blur_tmp])
+        # the masked blur's own intermediate image: cleared with masked AO's two
+        # targets in one clear, before the masked AO (the full blur, which may run in
+        # between, writes the other one)
+        self.t_blur_tmp_masked = ctx.texture(size, 1, dtype="f4")
         self.f_blurred = {k: ctx.framebuffer([t]) for k, t in self.t_blurred.items()}
         self.f_ao = {k: ctx.framebuffer([t]) for k, t in self.t_ao.items()}
+        self.f_masked_targets = ctx.framebuffer(
+            [self.t_ao["masked"], self.t_blur_tmp_masked, self.t_blurred["masked"]]
+        )
         self.t_mask_depth = ctx.depth_texture(size)
         self.f_ao_masked_depth = ctx.framebuffer([self.t_ao["masked"]], self.t_mask_depth)
         self.t_color = {k: ctx.texture(size, 4) for k in ("phong", "composed")}
@@ -615,6 +620,7 @@ class Renderer:
             self.t_count,
             self.t_self,
             self.t_blur_tmp,
+            self.t_blur_tmp_masked,
             *self.t_color.values(),
             *self.t_ao.values(),
             *self.t_blurred.values(),
@@ -770,8 +776,8 @@ class Renderer:
         self.f_gbuffer.depth_mask = True
         self.f_gbuffer.clear(0.0, 0.0, 0.0, 0.0, depth=1.0)
         start = self._count_start()
-        if self.skipped:
-            self.f_count_clear.clear(start, 0.0, 0.0, 0.0)
+        if self.skipped and start:  # the clear above started the count at 0
+            self.f_count.clear(start, 0.0, 0.0, 0.0)
             self.f_gbuffer.use()
         ctx.disable(mgl.BLEND | mgl.CULL_FACE)
         ctx.enable(mgl.DEPTH_TEST)
@@ -799,9 +805,9 @@ class Renderer:
         ctx, mgl, o = self.ctx, self.mgl, self.options
         zfail = o.counting == "zfail"
         self.f_count.use()
-        self.f_count.depth_mask = False
+        self.f_count.depth_mask = False  # the clear below leaves the depth as it is
         if not self.skipped:  # else the G-buffer started the count (_pass_gbuffer)
-            self.f_count_clear.clear(self._count_start(), 0.0, 0.0, 0.0)
+            self.f_count.clear(self._count_start(), 0.0, 0.0, 0.0)
         ctx.enable(mgl.DEPTH_TEST | mgl.BLEND)
         ctx.disable(mgl.CULL_FACE)
         ctx.blend_func = mgl.ONE, mgl.ONE
@@ -939,7 +945,11 @@ class Renderer:
         masked = which == "masked"
         if o.strategy == "compute":
             if masked:  # tiles the list leaves out read as unoccluded
-                self.f_ao["masked"].clear(1.0, 1.0, 1.0, 1.0)
+                # and, with the masked blur's lists to come, both its targets too:
+                # one clear (one pass of the rasteriser) for the three
+                f = self.f_masked_targets if self._blur_lists else self.f_ao["masked"]
+                f.use()
+                f.clear(1.0, 1.0, 1.0, 1.0)
             p = self.p_ao
             self._ao_uniforms(p)
             p["u_use_list"].value = int(masked)
@@ -985,9 +995,8 @@ class Renderer:
             ctx.copy_framebuffer(self.f_blurred[which], self.f_ao[which])
             return
         p, strip = self.p_blur, self.p_blur_strip
-        if tiles:  # the lists leave the rest of both targets as they were
-            self.f_blur_tmp.clear(1.0, 1.0, 1.0, 1.0)
-            self.f_blurred[which].clear(1.0, 1.0, 1.0, 1.0)
+        # with the lists, both targets hold 1 from the clear before masked AO
+        tmp = self.t_blur_tmp_masked if tiles else self.t_blur_tmp
         strips = tiles and self.blur_strips
         self.t_position.use(0)
         values = {
@@ -1002,8 +1011,8 @@ class Renderer:
             _set_uniforms(q, values)
             q["u_spatial"].write(self._blur_weights)
         for src, dst, direction, whole, halves in (
-            (self.t_ao[which], self.t_blur_tmp, (1, 0), self.b_blur_h, self.b_blur_hs),
-            (self.t_blur_tmp, self.t_blurred[which], (0, 1), self.b_blur_v, self.b_blur_vs),
+            (self.t_ao[which], tmp, (1, 0), self.b_blur_h, self.b_blur_hs),
+            (tmp, self.t_blurred[which], (0, 1), self.b_blur_v, self.b_blur_vs),
         ):
             src.use(1)
             dst.bind_to_image(0, read=False, write=True)
