@@ -16,7 +16,7 @@ import numpy as np
 import pytest
 
 from outlinebake.outlines import bake_outlines
-from outlinebake.render import Camera, Renderer, RenderOptions, auto_views
+from outlinebake.render import Camera, Renderer, RenderOptions, auto_views, renderer
 from outlinebake.render.context import create_context
 from outlinebake.render.renderer import needed_passes
 from outlinebake.render.scenes import box_positions, boxes_on_floor
@@ -344,13 +344,16 @@ def _reach_lists(tiles: np.ndarray, reach: int, axis: int, strips: bool):
     "size,blur_radius,tile",
     [((200, 136), 4, 8), ((203, 131), 9, 8), ((160, 100), 4, 4), ((150, 97), 3, 8)],
 )
+@pytest.mark.parametrize("group", [None, 1024])
 def test_masked_blur_equals_the_full_blur_of_masked_ao_bit_for_bit(
-    ctx, boxes, size, blur_radius, tile
+    ctx, boxes, size, blur_radius, tile, group, monkeypatch
 ):
     """The blur of masked AO runs on the masked tiles dilated by the blur radius only
     (whole tiles, and half tiles where the taps reach no further into a tile than its
     near half); everywhere (on and off those tiles) it gives the bits of the same
     blur run over the whole image, since off the mask masked AO is exactly 1."""
+    if group is not None:  # the compaction's work group as on a GPU
+        monkeypatch.setattr(renderer, "COMPACT_CPU", group)
     scene, outlines = boxes
     common = dict(width=size[0], height=size[1], radius=R, blur_radius=blur_radius, tile=tile)
     reach = -(-blur_radius // tile)

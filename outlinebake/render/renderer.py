@@ -88,7 +88,11 @@ OUTPUTS: dict[str, tuple[str, str]] = {
 
 GL_DEPTH_CLAMP = 0x864F
 MASK_THRESHOLD = 1.5  # counts are whole numbers in a float target: >= 2
-COMPACT = 1024  # invocations of the one work group that compacts the tile lists
+#: Invocations of the one work group that compacts the tile lists: on a GPU many,
+#: each with a short run of tiles; on a CPU rasteriser (one thread runs a work
+#: group, a SIMD row at a time) one row, so the scan's barriers cost nothing
+#: (classification 2.2 -> 1.8 ms at 1080x720 on llvmpipe)
+COMPACT_GPU, COMPACT_CPU = 1024, 8
 
 
 @dataclass(frozen=True)
@@ -448,8 +452,11 @@ class Renderer:
             vertex_shader=_shader("self_ao.vert"), fragment_shader=_shader("self_ao.frag")
         )
         self.p_classify = ctx.compute_shader(_shader("classify.comp", t))
-        self.p_compact = ctx.compute_shader(_shader("compact.comp", t, LISTS=1, GROUP=COMPACT))
-        self.p_compact_blur = ctx.compute_shader(_shader("compact.comp", t, LISTS=5, GROUP=COMPACT))
+        group = COMPACT_CPU if self.software else COMPACT_GPU
+        self.p_compact = ctx.compute_shader(_shader("compact.comp", t, LISTS=1, GROUP=group))
+        self.p_compact_blur = ctx.compute_shader(_shader("compact.comp", t, LISTS=5, GROUP=group))
+        # each tile's blur lists from the flags around it, in parallel, for the compaction
+        self.p_codes = ctx.compute_shader(_shader("compact.comp", t, LISTS=5, GROUP=64, CODES=1))
         self.p_ao = ctx.compute_shader(_shader("ao.comp", t))
         self.p_ao_frag = ctx.program(vertex_shader=fs, fragment_shader=_shader("ao.frag"))
         self.p_mask_depth = ctx.program(
@@ -901,17 +908,13 @@ class Renderer:
             self.b_flags.bind_to_storage_buffer(1)
             p.run(-(-self.tiles_x * self.tiles_y // 64), 1, 1)
             ctx.memory_barrier()
-            # with the masked blur to come, its two lists from the same compaction
-            c = self.p_compact_blur if self._blur_lists else self.p_compact
-            _set_uniforms(
-                c,
-                {
-                    "u_tiles": self.tiles_x * self.tiles_y,
-                    "u_tiles_x": self.tiles_x,
-                    "u_reach": self.blur_dilate,
-                    "u_strips": int(self.blur_strips),
-                },
-            )
+            # with the masked blur to come, its four lists from the same compaction
+            values = {
+                "u_tiles": self.tiles_x * self.tiles_y,
+                "u_tiles_x": self.tiles_x,
+                "u_reach": self.blur_dilate,
+                "u_strips": int(self.blur_strips),
+            }
             for k, b in enumerate(
                 (
                     self.b_tiles,
@@ -924,6 +927,12 @@ class Renderer:
                 )
             ):
                 b.bind_to_storage_buffer(k)
+            if self._blur_lists:
+                _set_uniforms(self.p_codes, values)
+                self.p_codes.run(-(-self.tiles_x * self.tiles_y // 64), 1, 1)
+                ctx.memory_barrier()
+            c = self.p_compact_blur if self._blur_lists else self.p_compact
+            _set_uniforms(c, values)
             c.run(1, 1, 1)
             ctx.memory_barrier()
         else:

@@ -10,6 +10,8 @@
 // nearer than u_reach, or on both sides; else the half facing it). The vertical
 // pass: the same, in y, of the tiles the horizontal pass writes. An entry is
 // x | side << 15 | y << 16 (side: 0 the low half, 1 the high half, of a strip).
+// Compiled with CODES, the step before it: one invocation per tile works out
+// which of those lists the tile is on (in parallel, from the flags around it).
 layout(local_size_x = GROUP) in;
 layout(std430, binding = 0) writeonly buffer ListA {
     uint a_groups[3];   // indirect dispatch: (tiles, 1, 1)
@@ -41,8 +43,7 @@ layout(std430, binding = 5) writeonly buffer ListVStrips {
     uint vs_tiles[];
 };
 #endif
-// each tile's lists, from the first sweep for the second (an invocation reads
-// back what it wrote itself)
+// each tile's lists (bits, see code()), written by the CODES step
 layout(std430, binding = 6) buffer Codes {
     uint codes[];
 };
@@ -94,6 +95,16 @@ uint code(uint i, uint w, uint h) {
     return c;
 }
 
+#ifdef CODES
+// step 2a, in parallel: each tile's lists from the flags around it
+void main() {
+    uint i = gl_GlobalInvocationID.x;
+    uint n = uint(u_tiles);
+    if (i >= n) return;
+    uint w = uint(u_tiles_x);
+    codes[i] = code(i, w, (n + w - 1u) / w);
+}
+#else
 void main() {
     uint t = gl_LocalInvocationID.x;
     uint n = uint(u_tiles);
@@ -105,8 +116,11 @@ void main() {
     uvec4 c = uvec4(0u);
     uint c_vs = 0u;
     for (uint i = start; i < end; ++i) {
-        uint k = code(i, w, h);
-        codes[i] = k;
+#if LISTS == 5
+        uint k = codes[i];
+#else
+        uint k = flags[i];
+#endif
         c += uvec4(k, k >> 1u, k >> 2u, k >> 3u) & 1u;
         c_vs += (k >> 4u) & 1u;
     }
@@ -125,7 +139,11 @@ void main() {
     uint slot_vs = sums_vs[t] - c_vs;
     for (uint i = start; i < end; ++i) {
         uint id = (i % w) | ((i / w) << 16u);
+#if LISTS == 5
         uint k = codes[i];
+#else
+        uint k = flags[i];
+#endif
         if ((k & 1u) != 0u) a_tiles[slot.x++] = id;
 #if LISTS == 5
         if ((k & 2u) != 0u) h_tiles[slot.y++] = id;
@@ -145,3 +163,4 @@ void main() {
 #endif
     }
 }
+#endif
