@@ -10,9 +10,9 @@ renderers draw the same automatic views; frames alternate between them (and
 which goes first), ``--repeat`` frames each after two untimed ones. Printed per
 view and renderer: the medians of every pass (ms), masked / full blur, and the
 median over the frames of (count + classify + masked AO + masked blur) / (full
-AO + full blur) (issue 16's ratio), with whether the two give the same bits of
-blurred masked AO. On a shared machine this is the comparison to trust: both
-versions see the same load.
+AO + full blur) (issue 16's ratio) and of the masked path's milliseconds (its
+numerator), with whether the two give the same bits of blurred masked AO. On a
+shared machine this is the comparison to trust: both versions see the same load.
 """
 
 from __future__ import annotations
@@ -49,10 +49,15 @@ def load_other(rev: str, into: Path):
     return importlib.import_module("outlinebake_ab.render")
 
 
+def work(frame) -> float:
+    """Seconds of the masked path: count + classify + masked AO + masked blur."""
+    s = frame.pass_seconds
+    return s("count") + s("classify") + s("masked_ao") + s("blur_masked")
+
+
 def ratio(frame) -> float:
     s = frame.pass_seconds
-    work = s("count") + s("classify") + s("masked_ao") + s("blur_masked")
-    return work / (s("full_ao") + s("blur_full"))
+    return work(frame) / (s("full_ao") + s("blur_full"))
 
 
 def compare(scene, outlines, other, ctx, views: int, repeat: int) -> None:
@@ -83,7 +88,8 @@ def compare(scene, outlines, other, ctx, views: int, repeat: int) -> None:
                     f"    {name:<5} "
                     + " ".join(f"{p} {v:6.1f}" for p, v in med.items())
                     + f" | blur masked/full {med['blur_masked'] / med['blur_full']:.3f}"
-                    f" | with blur {np.median([ratio(f) for f in fs]):.3f}",
+                    f" | with blur {np.median([ratio(f) for f in fs]):.3f}"
+                    f" | masked path {np.median([work(f) for f in fs]) * 1e3:.1f} ms",
                     flush=True,
                 )
 

@@ -311,11 +311,25 @@ def test_inward_parts_count_per_part_not_per_mesh(ctx):
     np.testing.assert_array_equal(fa.images["count"][vis], fb.images["count"][vis])
 
 
-def _listed(buffer) -> dict[tuple[int, int], int]:
-    """A tile list read back: {(tile x, tile y from the bottom): side bit}."""
-    n = int(np.frombuffer(buffer.read(4), np.uint32)[0])
+def _listed(buffer, horizontal: bool) -> dict[tuple[int, int], int]:
+    """A blur pass's list of half tiles read back, checked for its form (in tile
+    order, two halves per work group), as {(tile x, tile y from the bottom): 2 for
+    a whole tile, else the side of the half (0 low, 1 high) along the pass's axis}."""
+    groups, _, _, n = np.frombuffer(buffer.read(16), np.uint32).tolist()
+    assert groups == (n + 1) // 2
     ids = np.frombuffer(buffer.read(4 * n, offset=16), np.uint32) if n else np.zeros(0, np.uint32)
-    return {(int(i & 0x7FFF), int(i >> 16)): int(i >> 15 & 1) for i in ids}
+    x, half, y = ids & 0x3FFF, ids >> 14 & 3, ids >> 16
+    assert np.all(np.diff(y.astype(np.int64) * 16384 + x) >= 0)  # tile order
+    out: dict[tuple[int, int], set] = {}
+    for xi, hi, yi in zip(x.tolist(), half.tolist(), y.tolist()):
+        out.setdefault((xi, yi), set()).add(hi)
+    # whole: its lower and upper rows; a half: columns 2 / 3 (horizontal), rows 0 / 1
+    # (vertical); anything else reads -1, which no oracle holds
+    sides = {2: 0, 3: 1} if horizontal else {0: 0, 1: 1}
+    return {
+        k: 2 if v == {0, 1} else sides.get(min(v), -1) if len(v) == 1 else -1
+        for k, v in out.items()
+    }
 
 
 def _reach_lists(tiles: np.ndarray, reach: int, axis: int, strips: bool):
@@ -359,7 +373,7 @@ def test_masked_blur_equals_the_full_blur_of_masked_ao_bit_for_bit(
     reach = -(-blur_radius // tile)
     strips = blur_radius - (reach - 1) * tile <= tile // 2
     out: dict[bool, list] = {}
-    lists = []  # per view: the four lists (whole and halves, horizontal and vertical)
+    lists = []  # per view: the halves of both passes
     for masked_blur in (True, False):
         with Renderer(
             scene, outlines, RenderOptions(masked_blur=masked_blur, **common), ctx=ctx
@@ -371,10 +385,8 @@ def test_masked_blur_equals_the_full_blur_of_masked_ao_bit_for_bit(
                     r.render(cam, outputs=("masked_ao", "masked_ao_raw", "mask", "tiles"))
                 )
                 if masked_blur:
-                    lists.append(
-                        [_listed(b) for b in (r.b_blur_h, r.b_blur_hs, r.b_blur_v, r.b_blur_vs)]
-                    )
-    for a, b, (h, hs, v, vs) in zip(out[True], out[False], lists):
+                    lists.append((_listed(r.b_blur_h, True), _listed(r.b_blur_v, False)))
+    for a, b, (h, v) in zip(out[True], out[False], lists):
         ia, ib = a.images, b.images
         assert np.array_equal(
             ia["masked_ao_raw"].view(np.uint32), ib["masked_ao_raw"].view(np.uint32)
@@ -383,26 +395,22 @@ def test_masked_blur_equals_the_full_blur_of_masked_ao_bit_for_bit(
         m = ia["mask"]
         assert m.sum() > 100 and (ia["masked_ao"] < 1.0).any()
         # work skipped: fewer tiles than the image, more than the masked ones
-        assert a.masked_tiles < a.blur_tiles + a.blur_strips < a.total_tiles
-        assert b.blur_tiles is None
+        assert 2 * a.masked_tiles < a.blur_halves < 2 * a.total_tiles
+        assert b.blur_halves is None
         # the lists against the oracle: the horizontal pass on the tiles within reach
         # in x of a masked tile, the vertical one within reach in y of those
         masked = ia["tiles"][::-1]  # GL rows count from the bottom
-        h_whole, h_halves = _reach_lists(masked, reach, 1, strips)
-        assert set(h) == h_whole and hs == h_halves
-        written = np.zeros_like(masked)
-        for x, y in h_whole | set(h_halves):
-            written[y, x] = True
-        v_whole, v_halves = _reach_lists(written, reach, 0, strips)
-        assert set(v) == v_whole and vs == v_halves
-        assert (len(h), len(hs), len(v), len(vs)) == (
-            len(h_whole),
-            len(h_halves),
-            a.blur_tiles,
-            a.blur_strips,
-        )
-        assert bool(h_halves) == strips and bool(v_halves) == strips
-        assert len(h_whole) + len(h_halves) < len(v_whole) + len(v_halves)
+        for listed, axis, of in ((h, 1, masked), (v, 0, None)):
+            if of is None:  # the tiles the horizontal pass wrote
+                of = np.zeros_like(masked)
+                for x, y in h:
+                    of[y, x] = True
+            whole, halves = _reach_lists(of, reach, axis, strips)
+            assert {k for k, s in listed.items() if s == 2} == whole
+            assert {k: s for k, s in listed.items() if s != 2} == halves
+            assert bool(halves) == strips
+        assert sum(2 if s == 2 else 1 for s in v.values()) == a.blur_halves
+        assert len(h) < len(v)
 
 
 def test_blur_of_an_all_one_image_is_exactly_one(ctx, boxes):

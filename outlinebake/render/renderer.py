@@ -212,8 +212,7 @@ class Frame:
     images: dict[str, np.ndarray] = field(default_factory=dict)
     passes: list[PassTime] = field(default_factory=list)
     masked_tiles: int | None = None
-    blur_tiles: int | None = None  #: whole tiles the masked blur's vertical pass ran on
-    blur_strips: int | None = None  #: and the half tiles it ran on
+    blur_halves: int | None = None  #: half tiles the masked blur's vertical pass ran on
     total_tiles: int = 0
 
     def pass_seconds(self, name: str) -> float:
@@ -454,16 +453,17 @@ class Renderer:
         self.p_classify = ctx.compute_shader(_shader("classify.comp", t))
         group = COMPACT_CPU if self.software else COMPACT_GPU
         self.p_compact = ctx.compute_shader(_shader("compact.comp", t, LISTS=1, GROUP=group))
-        self.p_compact_blur = ctx.compute_shader(_shader("compact.comp", t, LISTS=5, GROUP=group))
-        # each tile's blur lists from the flags around it, in parallel, for the compaction
-        self.p_codes = ctx.compute_shader(_shader("compact.comp", t, LISTS=5, GROUP=64, CODES=1))
+        self.p_compact_blur = ctx.compute_shader(_shader("compact.comp", t, LISTS=3, GROUP=group))
+        # how the blur lists each tile, from the flags around it, in parallel, for the
+        # compaction
+        self.p_codes = ctx.compute_shader(_shader("compact.comp", t, LISTS=3, GROUP=64, CODES=1))
         self.p_ao = ctx.compute_shader(_shader("ao.comp", t))
         self.p_ao_frag = ctx.program(vertex_shader=fs, fragment_shader=_shader("ao.frag"))
         self.p_mask_depth = ctx.program(
             vertex_shader=fs, fragment_shader=_shader("mask_depth.frag")
         )
         self.p_blur = ctx.compute_shader(_shader("blur.comp", t))
-        self.p_blur_strip = ctx.compute_shader(_shader("blur.comp", t, STRIP=t // 2))
+        self.p_blur_halves = ctx.compute_shader(_shader("blur.comp", t, HALVES=t // 2))
         self.p_standalone = ctx.program(
             vertex_shader=fs, fragment_shader=_shader("standalone.frag")
         )
@@ -640,11 +640,9 @@ class Renderer:
         self.b_flags = ctx.buffer(reserve=4 * self.tiles_x * self.tiles_y)
         # the masked blur's tile lists: the tiles within its reach of a masked tile in x
         # (its horizontal pass), and in x and y (its vertical pass)
-        # per pass, the tiles it runs on whole and the half tiles it runs on
+        # per pass of the masked blur, the half tiles it runs on
         n = self.tiles_x * self.tiles_y
-        self.b_blur_h, self.b_blur_hs, self.b_blur_v, self.b_blur_vs = (
-            ctx.buffer(reserve=16 + 4 * n) for _ in range(4)
-        )
+        self.b_blur_h, self.b_blur_v = (ctx.buffer(reserve=16 + 8 * n) for _ in range(2))
         self.b_codes = ctx.buffer(reserve=4 * n)
         # the blur's taps reach blur_radius pixels: that many tiles around a masked one;
         # in the farthest of them, the near half of the tile at most when the taps
@@ -722,10 +720,8 @@ class Renderer:
         if "masked_ao" in passes and o.strategy == "compute":
             frame.masked_tiles = int(np.frombuffer(self.b_tiles.read(4), np.uint32)[0])
             if "blur_masked" in passes and o.masked_blur and o.blur_radius:
-                frame.blur_tiles, frame.blur_strips = (
-                    int(np.frombuffer(b.read(4), np.uint32)[0])
-                    for b in (self.b_blur_v, self.b_blur_vs)
-                )
+                # the count of halves is the list's fourth word (two per work group)
+                frame.blur_halves = int(np.frombuffer(self.b_blur_v.read(4, 12), np.uint32)[0])
         if read:
             self._read_outputs(frame, outputs)
         return frame
@@ -920,9 +916,7 @@ class Renderer:
                     self.b_tiles,
                     self.b_flags,
                     self.b_blur_h,
-                    self.b_blur_hs,
                     self.b_blur_v,
-                    self.b_blur_vs,
                     self.b_codes,
                 )
             ):
@@ -1003,36 +997,29 @@ class Renderer:
             self.f_blurred[which].use()
             ctx.copy_framebuffer(self.f_blurred[which], self.f_ao[which])
             return
-        p, strip = self.p_blur, self.p_blur_strip
         # with the lists, both targets hold 1 from the clear before masked AO
+        p = self.p_blur_halves if tiles else self.p_blur
         tmp = self.t_blur_tmp_masked if tiles else self.t_blur_tmp
-        strips = tiles and self.blur_strips
         self.t_position.use(0)
         values = {
             "u_position": 0,
             "u_input": 1,
             "u_blur_radius": o.blur_radius,
             "u_inv_depth_scale": 1.0 / (self.radius * 0.5),
-            "u_use_list": int(tiles),
             "u_size": (o.width, o.height),
         }
-        for q in (p, strip) if strips else (p,):
-            _set_uniforms(q, values)
-            q["u_spatial"].write(self._blur_weights)
-        for src, dst, direction, whole, halves in (
-            (self.t_ao[which], tmp, (1, 0), self.b_blur_h, self.b_blur_hs),
-            (tmp, self.t_blurred[which], (0, 1), self.b_blur_v, self.b_blur_vs),
+        _set_uniforms(p, values)
+        p["u_spatial"].write(self._blur_weights)
+        for src, dst, direction, listed in (
+            (self.t_ao[which], tmp, (1, 0), self.b_blur_h),
+            (tmp, self.t_blurred[which], (0, 1), self.b_blur_v),
         ):
             src.use(1)
             dst.bind_to_image(0, read=False, write=True)
             p["u_direction"].value = direction
             if tiles:
-                whole.bind_to_storage_buffer(0)
-                p.run_indirect(whole, 0)
-                if strips:
-                    strip["u_direction"].value = direction
-                    halves.bind_to_storage_buffer(0)
-                    strip.run_indirect(halves, 0)
+                listed.bind_to_storage_buffer(0)
+                p.run_indirect(listed, 0)
             else:
                 p.run(self.tiles_x, self.tiles_y, 1)
             ctx.memory_barrier()
