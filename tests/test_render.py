@@ -356,7 +356,14 @@ def _reach_lists(tiles: np.ndarray, reach: int, axis: int, strips: bool):
 
 @pytest.mark.parametrize(
     "size,blur_radius,tile",
-    [((200, 136), 4, 8), ((203, 131), 9, 8), ((160, 100), 4, 4), ((150, 97), 3, 8)],
+    [
+        ((200, 136), 4, 8),
+        ((203, 131), 9, 8),
+        ((160, 100), 4, 4),
+        ((150, 97), 3, 8),
+        ((122, 90), 2, 4),
+        ((230, 150), 5, 16),
+    ],
 )
 @pytest.mark.parametrize("group", [None, 1024])
 def test_masked_blur_equals_the_full_blur_of_masked_ao_bit_for_bit(
