@@ -16,10 +16,15 @@ void main() {
     uint i = gl_GlobalInvocationID.x;
     if (i >= uint(u_tiles)) return;
     ivec2 base = ivec2(int(i) % u_tiles_x, int(i) / u_tiles_x) * TILE;
-    ivec2 top = min(base + TILE, u_size);
+    // four counts a read: the 2x2 texels around a texel corner (textureGather
+    // returns them unfiltered; past the image's edge the clamp repeats the edge
+    // texels, which are the same tile's)
+    vec2 inv = 1.0 / vec2(u_size);
     uint masked = 0u;
-    for (int y = base.y; y < top.y && masked == 0u; ++y)
-        for (int x = base.x; x < top.x; ++x)
-            if (texelFetch(u_count, ivec2(x, y), 0).r >= u_threshold) { masked = 1u; break; }
+    for (int y = 1; y < TILE && masked == 0u; y += 2)
+        for (int x = 1; x < TILE; x += 2) {
+            vec4 c = textureGather(u_count, vec2(base + ivec2(x, y)) * inv, 0);
+            if (any(greaterThanEqual(c, vec4(u_threshold)))) { masked = 1u; break; }
+        }
     flags[i] = masked;
 }
