@@ -11,8 +11,11 @@ which goes first), ``--repeat`` frames each after two untimed ones. Printed per
 view and renderer: the medians of every pass (ms), masked / full blur, and the
 median over the frames of (count + classify + masked AO + masked blur) / (full
 AO + full blur) (issue 16's ratio) and of the masked path's milliseconds (its
-numerator), with whether the two give the same bits of blurred masked AO. On a
-shared machine this is the comparison to trust: both versions see the same load.
+numerator), with whether the two give the same bits of blurred masked AO; then
+the least masked path and the least full AO + full blur over the frames, and
+their ratio (bursts of other work on a shared machine inflate medians of 9
+frames; the least of them is the cost without it). On a shared machine this
+is the comparison to trust: both versions see the same load.
 """
 
 from __future__ import annotations
@@ -84,12 +87,20 @@ def compare(scene, outlines, other, ctx, views: int, repeat: int) -> None:
             print(f"  {cam.name}: tiles {tiles:.3f} (of the image), same bits {same}")
             for name, fs in frames.items():
                 med = {p: float(np.median([f.pass_seconds(p) for f in fs])) * 1e3 for p in PASSES}
+                low = {  # the least each took: what bursts of load on a shared machine miss
+                    "work": min(work(f) for f in fs),
+                    "full": min(
+                        f.pass_seconds("full_ao") + f.pass_seconds("blur_full") for f in fs
+                    ),
+                }
                 print(
                     f"    {name:<5} "
                     + " ".join(f"{p} {v:6.1f}" for p, v in med.items())
                     + f" | blur masked/full {med['blur_masked'] / med['blur_full']:.3f}"
                     f" | with blur {np.median([ratio(f) for f in fs]):.3f}"
-                    f" | masked path {np.median([work(f) for f in fs]) * 1e3:.1f} ms",
+                    f" | masked path {np.median([work(f) for f in fs]) * 1e3:.1f} ms"
+                    f" | fastest: masked path {low['work'] * 1e3:.1f} ms, with blur"
+                    f" {low['work'] / low['full']:.3f}",
                     flush=True,
                 )
 
