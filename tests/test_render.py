@@ -311,47 +311,51 @@ def test_inward_parts_count_per_part_not_per_mesh(ctx):
     np.testing.assert_array_equal(fa.images["count"][vis], fb.images["count"][vis])
 
 
-def _listed(buffer, horizontal: bool) -> dict[tuple[int, int], int]:
+def _listed(buffer) -> set[tuple[int, int, int]]:
     """A blur pass's list of half tiles read back, checked for its form (in tile
-    order, two halves per work group), as {(tile x, tile y from the bottom): 2 for
-    a whole tile, else the side of the half (0 low, 1 high) along the pass's axis}."""
+    order and by half, two per work group, none twice), as the set of (tile x, tile y
+    from the bottom, half)."""
     groups, _, _, n = np.frombuffer(buffer.read(16), np.uint32).tolist()
     assert groups == (n + 1) // 2
     ids = np.frombuffer(buffer.read(4 * n, offset=16), np.uint32) if n else np.zeros(0, np.uint32)
-    x, half, y = ids & 0x3FFF, ids >> 14 & 3, ids >> 16
-    assert np.all(np.diff(y.astype(np.int64) * 16384 + x) >= 0)  # tile order
-    out: dict[tuple[int, int], set] = {}
-    for xi, hi, yi in zip(x.tolist(), half.tolist(), y.tolist()):
-        out.setdefault((xi, yi), set()).add(hi)
-    # whole: its lower and upper rows; a half: columns 2 / 3 (horizontal), rows 0 / 1
-    # (vertical); anything else reads -1, which no oracle holds
-    sides = {2: 0, 3: 1} if horizontal else {0: 0, 1: 1}
-    return {
-        k: 2 if v == {0, 1} else sides.get(min(v), -1) if len(v) == 1 else -1
-        for k, v in out.items()
-    }
+    x, half, y = (ids & 0x3FFF).astype(np.int64), ids >> 14 & 3, (ids >> 16).astype(np.int64)
+    assert np.all(np.diff((y * 16384 + x) * 4 + half) > 0)
+    return set(zip(x.tolist(), y.tolist(), half.tolist()))
 
 
-def _reach_lists(tiles: np.ndarray, reach: int, axis: int, strips: bool):
-    """The oracle of one blur pass's lists: the tiles within ``reach`` tiles of a
-    set tile along ``axis`` (1: x, 0: y), as ({whole}, {strip: side})."""
-    padded = np.pad(tiles, [(reach, reach) if a == axis else (0, 0) for a in (0, 1)])
-    n = tiles.shape[axis]
+def _grown(cells: np.ndarray, reach: int, axis: int) -> np.ndarray:
+    """``cells`` grown by ``reach`` cells along ``axis`` (1: x, 0: y)."""
+    n = cells.shape[axis]
+    padded = np.pad(cells, [(reach, reach) if a == axis else (0, 0) for a in (0, 1)])
+    out = np.zeros_like(cells)
+    for d in range(-reach, reach + 1):
+        out |= np.take(padded, np.arange(reach + d, reach + d + n), axis=axis)
+    return out
 
-    def at(d: int) -> np.ndarray:  # the tile d tiles further along the axis is set
-        return np.take(padded, np.arange(reach + d, reach + d + n), axis=axis)
 
-    lo, hi = at(-reach), at(reach)
-    inner = np.zeros_like(tiles)
-    for d in range(-reach + 1, reach):
-        inner |= at(d)
-    whole = inner | (lo & hi) | (~np.bool_(strips) & (lo | hi))
-    half = ~whole & (lo | hi)
-    ys, xs = np.nonzero(whole)
-    hy, hx = np.nonzero(half)
-    return set(zip(xs.tolist(), ys.tolist())), {
-        (x, y): int(hi[y, x]) for x, y in zip(hx.tolist(), hy.tolist())
-    }
+def _cover(cells: np.ndarray) -> set[tuple[int, int, int]]:
+    """The half tiles (x, y, half) that cover quarter ``cells`` (2 TH, 2 TW) as the
+    lists do: one row or column of two, or one quarter, as that half (0 / 1 lower /
+    upper rows, 2 / 3 left / right columns); more, or a diagonal, as both rows."""
+    out = set()
+    th, tw = cells.shape[0] // 2, cells.shape[1] // 2
+    for y in range(th):
+        for x in range(tw):
+            c = cells[2 * y : 2 * y + 2, 2 * x : 2 * x + 2]  # [b, a]
+            if not c.any():
+                continue
+            if not c[1].any():
+                halves = [0]
+            elif not c[0].any():
+                halves = [1]
+            elif c[:, 0].all() and not c[:, 1].any():
+                halves = [2]
+            elif c[:, 1].all() and not c[:, 0].any():
+                halves = [3]
+            else:
+                halves = [0, 1]
+            out |= {(x, y, h) for h in halves}
+    return out
 
 
 @pytest.mark.parametrize(
@@ -369,55 +373,53 @@ def _reach_lists(tiles: np.ndarray, reach: int, axis: int, strips: bool):
 def test_masked_blur_equals_the_full_blur_of_masked_ao_bit_for_bit(
     ctx, boxes, size, blur_radius, tile, group, monkeypatch
 ):
-    """The blur of masked AO runs on the masked tiles dilated by the blur radius only
-    (whole tiles, and half tiles where the taps reach no further into a tile than its
-    near half); everywhere (on and off those tiles) it gives the bits of the same
-    blur run over the whole image, since off the mask masked AO is exactly 1."""
+    """The blur of masked AO runs only on the half tiles that cover the quarter
+    tiles within the blur radius of a masked quarter; everywhere (on and off them)
+    it gives the bits of the same blur run over the whole image, since off the mask
+    masked AO is exactly 1."""
     if group is not None:  # the compaction's work group as on a GPU
         monkeypatch.setattr(renderer, "COMPACT_CPU", group)
     scene, outlines = boxes
     common = dict(width=size[0], height=size[1], radius=R, blur_radius=blur_radius, tile=tile)
-    reach = -(-blur_radius // tile)
-    strips = blur_radius - (reach - 1) * tile <= tile // 2
+    quarter = tile // 2
+    reach = -(-blur_radius // quarter)
     out: dict[bool, list] = {}
     lists = []  # per view: the halves of both passes
     for masked_blur in (True, False):
         with Renderer(
             scene, outlines, RenderOptions(masked_blur=masked_blur, **common), ctx=ctx
         ) as r:
-            assert r.blur_strips == strips
             out[masked_blur] = []
             for cam in auto_views(scene, 2) + [close_camera(scene)]:
                 out[masked_blur].append(
-                    r.render(cam, outputs=("masked_ao", "masked_ao_raw", "mask", "tiles"))
+                    r.render(cam, outputs=("masked_ao", "masked_ao_raw", "count", "tiles"))
                 )
                 if masked_blur:
-                    lists.append((_listed(r.b_blur_h, True), _listed(r.b_blur_v, False)))
+                    lists.append((_listed(r.b_blur_h), _listed(r.b_blur_v)))
+    kinds = set()
     for a, b, (h, v) in zip(out[True], out[False], lists):
         ia, ib = a.images, b.images
         assert np.array_equal(
             ia["masked_ao_raw"].view(np.uint32), ib["masked_ao_raw"].view(np.uint32)
         )
         assert np.array_equal(ia["masked_ao"].view(np.uint32), ib["masked_ao"].view(np.uint32))
-        m = ia["mask"]
-        assert m.sum() > 100 and (ia["masked_ao"] < 1.0).any()
-        # work skipped: fewer tiles than the image, more than the masked ones
-        assert 2 * a.masked_tiles < a.blur_halves < 2 * a.total_tiles
+        assert (ia["masked_ao"] < 1.0).any()
+        # the lists against the oracle: the quarters with a count >= 2 (as classified;
+        # their tiles are the masked tiles), grown by the reach in x (the horizontal
+        # pass), then in y (the vertical one), each covered by halves
+        th, tw = ia["tiles"].shape
+        masked = np.zeros((th * tile, tw * tile), bool)
+        masked[: size[1], : size[0]] = ia["count"][::-1] >= 1.5  # GL rows from the bottom
+        cells = masked.reshape(2 * th, quarter, 2 * tw, quarter).any(axis=(1, 3))
+        assert np.array_equal(cells.reshape(th, 2, tw, 2).any(axis=(1, 3)), ia["tiles"][::-1])
+        grown_x = _grown(cells, reach, 1)
+        assert h == _cover(grown_x) and v == _cover(_grown(grown_x, reach, 0))
+        kinds |= {k for *_, k in h | v}
+        # work skipped: fewer halves than the image's (the horizontal pass's may be
+        # fewer than the masked tiles' too)
+        assert 0 < len(h) < len(v) == a.blur_halves < 2 * a.total_tiles
         assert b.blur_halves is None
-        # the lists against the oracle: the horizontal pass on the tiles within reach
-        # in x of a masked tile, the vertical one within reach in y of those
-        masked = ia["tiles"][::-1]  # GL rows count from the bottom
-        for listed, axis, of in ((h, 1, masked), (v, 0, None)):
-            if of is None:  # the tiles the horizontal pass wrote
-                of = np.zeros_like(masked)
-                for x, y in h:
-                    of[y, x] = True
-            whole, halves = _reach_lists(of, reach, axis, strips)
-            assert {k for k, s in listed.items() if s == 2} == whole
-            assert {k: s for k, s in listed.items() if s != 2} == halves
-            assert bool(halves) == strips
-        assert sum(2 if s == 2 else 1 for s in v.values()) == a.blur_halves
-        assert len(h) < len(v)
+    assert kinds == {0, 1, 2, 3}  # rows and columns, lower, upper, left and right
 
 
 def test_blur_of_an_all_one_image_is_exactly_one(ctx, boxes):

@@ -647,11 +647,9 @@ class Renderer:
         n = self.tiles_x * self.tiles_y
         self.b_blur_h, self.b_blur_v = (ctx.buffer(reserve=16 + 8 * n) for _ in range(2))
         self.b_codes = ctx.buffer(reserve=4 * n)
-        # the blur's taps reach blur_radius pixels: that many tiles around a masked one;
-        # in the farthest of them, the near half of the tile at most when the taps
-        # reach no more than half a tile into it (blur-radius 4 on 8-pixel tiles)
-        self.blur_dilate = -(-o.blur_radius // o.tile)
-        self.blur_strips = o.blur_radius - (self.blur_dilate - 1) * o.tile <= o.tile // 2
+        # the blur's taps reach blur_radius pixels: that many quarter tiles (tile / 2
+        # pixels square) around a masked one (1 for blur-radius 4 on 8-pixel tiles)
+        self.blur_dilate = -(-o.blur_radius // (o.tile // 2))
         sigma = max(o.blur_radius / 2.0, 0.5)
         i = np.arange(33, dtype=np.float64)
         self._blur_weights = np.exp(-0.5 * i * i / (sigma * sigma)).astype(np.float32).tobytes()
@@ -912,7 +910,6 @@ class Renderer:
                 "u_tiles": self.tiles_x * self.tiles_y,
                 "u_tiles_x": self.tiles_x,
                 "u_reach": self.blur_dilate,
-                "u_strips": int(self.blur_strips),
             }
             for k, b in enumerate(
                 (

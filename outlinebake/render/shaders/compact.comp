@@ -2,18 +2,19 @@
 // Tile classification, step 2: one work group compacts the tile flags into tile
 // lists, in tile order (a prefix sum, so a list does not depend on thread timing
 // and its tiles are walked in the order the full pass walks them), and writes
-// each list's indirect dispatch size. List A: the masked tiles (for masked AO),
-// entries x | y << 16. With LISTS == 3 (the masked blur) also a list of half
-// tiles per blur pass (two per work group; the count of halves in `pad`): the
-// horizontal pass's, of the tiles within u_reach tiles in x of a masked tile; the
-// vertical pass's, of the tiles within u_reach tiles in y of those. A tile with
-// one nearer than u_reach, or on both sides, is listed whole (its lower and upper
-// rows as two entries); one with a tile only u_reach tiles away, on one side,
-// where the blur's taps reach at most the near half of it (u_strips), as that
-// half only: its columns (horizontal pass) or its rows (vertical). An entry is
+// each list's indirect dispatch size. List A: the tiles with a masked quarter
+// (for masked AO), entries x | y << 16. With LISTS == 3 (the masked blur) also a
+// list of half tiles per blur pass (two per work group; the count of halves in
+// `pad`). The horizontal pass needs the quarters within u_reach quarters in x of
+// a masked quarter (elsewhere every tap along x reads 1), the vertical pass
+// those within u_reach quarters in y of those (elsewhere every tap along y reads
+// a 1 the horizontal pass left); each pass lists, per tile, the halves that
+// cover its quarters: a row or a column of two quarters, a single quarter, as
+// that half; three, four or two diagonal ones as both row halves. An entry is
 // x | half << 14 | y << 16, half 0 / 1 the lower / upper rows, 2 / 3 the left /
-// right columns. Compiled with CODES, the step before it: one invocation per tile
-// works out how each pass lists the tile (in parallel, from the flags around it).
+// right columns, in tile order and, in a tile, by half. Compiled with CODES,
+// the step before it: one invocation per tile works out, in parallel from the
+// flags around it, which of its quarters each pass needs.
 layout(local_size_x = GROUP) in;
 layout(std430, binding = 0) writeonly buffer ListA {
     uint a_groups[3];   // indirect dispatch: (tiles, 1, 1)
@@ -35,68 +36,54 @@ layout(std430, binding = 3) writeonly buffer ListV {
     uint v_halves[];
 };
 #endif
-// how each pass lists each tile (see code()), written by the CODES step
+// the quarters each pass needs of each tile, written by the CODES step
 layout(std430, binding = 4) buffer Codes {
     uint codes[];
 };
 uniform int u_tiles;
 uniform int u_tiles_x;
 uniform int u_reach;
-uniform int u_strips;
 shared uvec3 sums[GROUP];  // entries of (A, horizontal, vertical)
 
-// bit 0: masked; bits 1-2 the horizontal pass, 3-4 the vertical one: 0 not
-// listed, 1 whole, 2 / 3 the low / high half
-uint code(uint i, uint w, uint h) {
-    uint c = flags[i];
-#if LISTS == 3
-    int x = int(i % w), y = int(i / w);
-    int d = u_reach;
-    bool h_lo = false, h_hi = false, h_in = false;
-    bool v_lo = false, v_hi = false, v_in = false;
-    for (int dy = -d; dy <= d; ++dy) {
-        int yy = y + dy;
-        if (yy < 0 || yy >= int(h)) continue;
-        bool lo = false, hi = false, in_ = false;
-        for (int dx = -d; dx <= d; ++dx) {
-            int xx = x + dx;
-            if (xx < 0 || xx >= int(w) || flags[uint(yy) * w + uint(xx)] == 0u) continue;
-            if (dx == -d) lo = true;
-            else if (dx == d) hi = true;
-            else in_ = true;
-        }
-        if (dy == 0) {
-            h_lo = lo;
-            h_hi = hi;
-            h_in = in_;
-        }
-        if (lo || hi || in_) {  // the horizontal pass writes tile (x, yy)
-            if (dy == -d) v_lo = true;
-            else if (dy == d) v_hi = true;
-            else v_in = true;
-        }
-    }
-    bool h_whole = h_in || (h_lo && h_hi) || (u_strips == 0 && (h_lo || h_hi));
-    bool v_whole = v_in || (v_lo && v_hi) || (u_strips == 0 && (v_lo || v_hi));
-    c |= (h_whole ? 1u : h_lo ? 2u : h_hi ? 3u : 0u) << 1u;
-    c |= (v_whole ? 1u : v_lo ? 2u : v_hi ? 3u : 0u) << 3u;
-#endif
-    return c;
-}
-
-// entries a pass's code (0-3) gives: none, two halves, one half
-uint halves(uint k) {
-    return k == 0u ? 0u : k == 1u ? 2u : 1u;
+// the halves (bit k: half k) that cover a tile's quarters (bit 2 b + a)
+uint cover(uint quarters) {
+    if (quarters == 0u) return 0u;
+    if ((quarters & 12u) == 0u) return 1u;  // in the lower row
+    if ((quarters & 3u) == 0u) return 2u;  // in the upper row
+    if (quarters == 5u) return 4u;  // the left column
+    if (quarters == 10u) return 8u;  // the right column
+    return 3u;
 }
 
 #ifdef CODES
-// step 2a, in parallel: how each pass lists each tile
+// bit 0: a masked quarter; bits 1-4 the quarters the horizontal pass needs, 5-8
+// those the vertical pass needs
 void main() {
     uint i = gl_GlobalInvocationID.x;
     uint n = uint(u_tiles);
     if (i >= n) return;
-    uint w = uint(u_tiles_x);
-    codes[i] = code(i, w, (n + w - 1u) / w);
+    int w = u_tiles_x;
+    int h = (int(n) + w - 1) / w;
+    int x = int(i) % w, y = int(i) / w;
+    int k = (u_reach + 1) / 2;  // tiles that hold a quarter within the reach
+    uint hq = 0u, vq = 0u;
+    for (int ty = max(y - k, 0); ty <= min(y + k, h - 1); ++ty) {
+        for (int tx = max(x - k, 0); tx <= min(x + k, w - 1); ++tx) {
+            uint f = flags[uint(ty * w + tx)];
+            for (int p = 0; p < 4; ++p) {  // a masked quarter of tile (tx, ty)
+                if ((f & (1u << uint(p))) == 0u) continue;
+                ivec2 d0 = ivec2(2 * (tx - x) + (p & 1), 2 * (ty - y) + (p >> 1));
+                for (int q = 0; q < 4; ++q) {  // against each quarter of this tile
+                    ivec2 d = abs(d0 - ivec2(q & 1, q >> 1));
+                    if (d.x <= u_reach && d.y <= u_reach) {
+                        vq |= 1u << uint(q);  // within the reach in x, then in y
+                        if (d.y == 0) hq |= 1u << uint(q);  // along the row
+                    }
+                }
+            }
+        }
+    }
+    codes[i] = (flags[i] != 0u ? 1u : 0u) | hq << 1u | vq << 5u;
 }
 #else
 void main() {
@@ -110,9 +97,9 @@ void main() {
     for (uint i = start; i < end; ++i) {
 #if LISTS == 3
         uint k = codes[i];
-        c += uvec3(k & 1u, halves((k >> 1u) & 3u), halves((k >> 3u) & 3u));
+        c += uvec3(k & 1u, bitCount(cover((k >> 1u) & 15u)), bitCount(cover(k >> 5u)));
 #else
-        c.x += flags[i];
+        c.x += flags[i] != 0u ? 1u : 0u;
 #endif
     }
     sums[t] = c;
@@ -129,19 +116,10 @@ void main() {
 #if LISTS == 3
         uint k = codes[i];
         if ((k & 1u) != 0u) a_tiles[slot.x++] = id;
-        uint kh = (k >> 1u) & 3u;
-        if (kh == 1u) {  // whole: its lower and upper rows
-            h_halves[slot.y++] = id;
-            h_halves[slot.y++] = id | 1u << 14u;
-        } else if (kh != 0u) {  // its left (2) or right (3) columns
-            h_halves[slot.y++] = id | kh << 14u;
-        }
-        uint kv = (k >> 3u) & 3u;
-        if (kv == 1u) {
-            v_halves[slot.z++] = id;
-            v_halves[slot.z++] = id | 1u << 14u;
-        } else if (kv != 0u) {  // its lower (0) or upper (1) rows
-            v_halves[slot.z++] = id | (kv - 2u) << 14u;
+        uint ch = cover((k >> 1u) & 15u), cv = cover(k >> 5u);
+        for (uint half_ = 0u; half_ < 4u; ++half_) {
+            if ((ch & (1u << half_)) != 0u) h_halves[slot.y++] = id | half_ << 14u;
+            if ((cv & (1u << half_)) != 0u) v_halves[slot.z++] = id | half_ << 14u;
         }
 #else
         if (flags[i] != 0u) a_tiles[slot.x++] = id;
