@@ -367,6 +367,7 @@ def _cover(cells: np.ndarray) -> set[tuple[int, int, int]]:
         ((150, 97), 3, 8),
         ((122, 90), 2, 4),
         ((230, 150), 5, 16),
+        ((131, 97), 30, 4),  # a reach of 15 quarters: the compaction's general path
     ],
 )
 @pytest.mark.parametrize("group", [None, 1024])
