@@ -9,8 +9,9 @@ Passes (in order; each needs the ones before it that its outputs name):
                  :mod:`outlinebake.core.bakeao`), that surface drawn over the depth
                  adds 2 where its own accessibility is below ``self-ao-below``
 ``classify``     which tiles hold a masked pixel (``strategy="compute"``: a flag per
-                 tile; when the masked blur follows, how each of its passes lists
-                 each tile, from the flags around it; then one work group compacts
+                 quarter of a tile; when the masked blur follows, which quarters of
+                 each tile each of its passes needs, from the flags around it; then
+                 one work group compacts
                  them, in tile order, into the tile list and the blur's two lists
                  (below), with their indirect dispatch sizes; ``"depth"``: the mask
                  written into a depth buffer)
@@ -18,10 +19,10 @@ Passes (in order; each needs the ones before it that its outputs name):
                  one clear first sets its target and the masked blur's two to 1
 ``full_ao``      the same kernel over every pixel: the baseline
 ``blur_masked``  separable bilateral blur of masked AO, each pass on its own list
-                 of half tiles: the tiles within the blur radius of a masked tile in
-                 x (the horizontal pass), in y of those (the vertical one), whole, or
-                 the half facing it where the taps reach only that far; bit for bit
-                 the full-image blur of masked AO, which is exactly 1 elsewhere
+                 of half tiles: those that cover the quarter tiles within the blur
+                 radius of a masked quarter in x (the horizontal pass), in y of those
+                 (the vertical one); bit for bit the full-image blur of masked AO,
+                 which is exactly 1 elsewhere
 ``blur_full``    the same blur of full AO over every pixel: the baseline
 ``standalone``   the mask itself as AO (paper, Section 5), blurred
 ``phong``        Lambert/Blinn-Phong shading without AO
