@@ -14,7 +14,12 @@ from test_ladder import assert_encloses, point_triangle_distance
 
 from outlinebake.core.mesh import Mesh, Node, Scene, signed_volumes, surface_area
 from outlinebake.core.outline import OutlineOptions
-from outlinebake.core.planar import TOLERANCE, merge_coplanar, surface_deviation
+from outlinebake.core.planar import (
+    TOLERANCE,
+    _same_winding_near,
+    merge_coplanar,
+    surface_deviation,
+)
 from outlinebake.core.scene_outline import SceneOutlineOptions, outline_scene
 
 
@@ -134,3 +139,20 @@ def test_bake_merges_and_the_outline_still_encloses_with_its_reported_clearance(
     tol = OutlineOptions().clearance_tolerance
     assert_encloses(m_on.outline, box, clearance=(m_on.report.min_clearance - tol) * extent)
     assert one_volume(m_on.outline) == pytest.approx(one_volume(m_off.outline), rel=1e-12)
+
+
+def test_the_solid_is_compared_next_to_every_face():
+    box = grid_box(4)
+    merged, _ = merge_coplanar(box)
+    v, f = merged.vertices, merged.faces
+    assert _same_winding_near(box.vertices, box.faces, v, f)
+    # a coincident pair of faces facing apart (slabs hold such where they touch
+    # themselves) winds 0 on both sides: the same solid
+    n = len(v)
+    pair_v = np.concatenate([v, v[f[0]]])
+    pair = np.array([[n, n + 1, n + 2], [n, n + 2, n + 1]])
+    assert _same_winding_near(box.vertices, box.faces, pair_v, np.concatenate([f, pair]))
+    # the same box moved by a tenth of its size: not the same solid
+    assert not _same_winding_near(box.vertices, box.faces, v + 0.1, f)
+    # turned inside out
+    assert not _same_winding_near(box.vertices, box.faces, v, f[:, ::-1])

@@ -7,15 +7,19 @@ is one plane. :func:`merge_coplanar` removes what the solid does not need, and
 nothing else: fast-simplification's lossless mode collapses an edge only where the
 quadric error is zero, that is where every face around the moving vertex keeps its
 plane (a vertex inside a flat region moves within it; one on a straight crease
-moves along the crease; a corner does not move). The point set of the surface, and
-so the solid, every clearance and every pixel's count, stay the same.
+moves along the crease; a corner does not move). The solid (the winding number
+at every point off the surface), every clearance and every pixel's count stay the
+same. Where slabs touch themselves they hold coincident faces facing apart, which
+bound nothing; the collapses may move how far such a pair reaches, which changes
+the surface's area but not the solid.
 
 Because that argument rests on another library's arithmetic, the result is only
 taken when checks show it is the same surface (:func:`surface_deviation`): the same
 closed topology (every half-edge once, with its twin; the same components and Euler
-characteristic; one closed manifold stays one), every component's signed volume and
-the total area within rounding, and every vertex of each surface within ``tolerance``
-of the other. Otherwise the outline is kept as it is. Everything here is data.
+characteristic; one closed manifold stays one), every component's signed volume within
+rounding, the same winding number just off every face of both, and every vertex of
+each surface within ``tolerance`` of the other. Otherwise the outline is kept as it
+is. Everything here is data.
 """
 
 from __future__ import annotations
@@ -35,6 +39,9 @@ from .mesh import (
 #: other: fast-simplification's zero error is below DBL_EPSILON in squared distance
 #: (1.5e-8 of a unit diagonal), so this leaves room for its rounding and no more
 TOLERANCE = 1e-7
+
+#: lossless passes at most per part (each after the last removed faces)
+ROUNDS = 4
 
 #: fewer faces than this are not worth a pass (a 12-triangle box is already its planes)
 MIN_FACES = 16
@@ -58,6 +65,34 @@ def _euler(f: np.ndarray) -> int:
     return int(len(np.unique(f)) - 3 * len(f) // 2 + len(f))
 
 
+#: how far off a face (of the part's diagonal) the winding numbers are compared
+NEAR = 1e-4
+
+
+def _probes(v: np.ndarray, f: np.ndarray, step: float) -> np.ndarray:
+    """Points ``step`` off both sides of every face, at its centre."""
+    a, b, c = v[f[:, 0]], v[f[:, 1]], v[f[:, 2]]
+    n = np.cross(b - a, c - a)
+    length = np.linalg.norm(n, axis=1)
+    ok = length > 0
+    n = n[ok] / length[ok, None]
+    centre = ((a + b + c) / 3.0)[ok]
+    return np.concatenate([centre + step * n, centre - step * n])
+
+
+def _same_winding_near(v0: np.ndarray, f0: np.ndarray, v1: np.ndarray, f1: np.ndarray) -> bool:
+    """Whether both surfaces give the same winding number just off every face of
+    either: the solid is the same next to both (a pair of coincident faces facing
+    apart, as slabs hold where they touch themselves, winds 0 on both sides, so how
+    far such a pair reaches does not matter; a face reaching where the surface is
+    not does)."""
+    from .coverage import winding_numbers
+
+    step = NEAR * float(np.linalg.norm(v0.max(axis=0) - v0.min(axis=0)))
+    p = np.concatenate([_probes(v0, f0, step), _probes(v1, f1, step)])
+    return bool(np.array_equal(winding_numbers(v0, f0, p), winding_numbers(v1, f1, p)))
+
+
 def surface_deviation(
     v0: np.ndarray, f0: np.ndarray, v1: np.ndarray, f1: np.ndarray, tolerance: float
 ) -> float | None:
@@ -76,11 +111,11 @@ def surface_deviation(
     k1, lab1 = connected_components(f1, len(v1))
     if k0 != k1 or _euler(f0) != _euler(f1):
         return None
-    # the same solid: each component's volume, and the area (a fold inside a plane
-    # would add to it), within what moving the surface by the tolerance can change
-    a0 = surface_area(v0, f0)
-    if abs(surface_area(v1, f1) - a0) > 1e-6 * a0:
+    # the same solid: each component's volume within what moving the surface by the
+    # tolerance can change, and the same winding number just off every face of both
+    if not _same_winding_near(v0, f0, v1, f1):
         return None
+    a0 = surface_area(v0, f0)
     vol0 = np.sort(signed_volumes(v0, f0, lab0, k0))
     vol1 = np.sort(signed_volumes(v1, f1, lab1, k1))
     if not np.all(np.abs(vol1 - vol0) <= tolerance * a0 + 1e-9 * np.abs(vol0)):
@@ -95,7 +130,11 @@ def surface_deviation(
 
 
 def _merge_part(v0: np.ndarray, f0: np.ndarray) -> tuple[np.ndarray, np.ndarray, float] | None:
-    """One connected closed part merged: vertices, faces and deviation, or None."""
+    """One connected closed part merged: vertices, faces and deviation, or None.
+
+    The lossless mode stops while zero-error collapses are left (a collapse can make
+    another possible), so it runs again, up to :data:`ROUNDS` times, while faces go;
+    the last result shown to be the same solid as ``v0[f0]`` is kept."""
     import fast_simplification
 
     lo, hi = v0.min(axis=0), v0.max(axis=0)
@@ -104,23 +143,24 @@ def _merge_part(v0: np.ndarray, f0: np.ndarray) -> tuple[np.ndarray, np.ndarray,
     if not scale > 0:
         return None
     # at unit diagonal, so that "zero error" means the same at every scene scale
-    pts, tris = fast_simplification.simplify(
-        np.ascontiguousarray((v0 - centre) / scale, np.float64),
-        np.array(f0, np.int64, order="C"),
-        lossless=True,
-    )
-    f1 = np.asarray(tris, np.int64).reshape(-1, 3)
-    if len(f1) >= len(f0):
-        return None
-    used = np.zeros(len(pts), bool)
-    used[f1.reshape(-1)] = True
-    remap = np.cumsum(used) - 1
-    v1 = np.asarray(pts, np.float64)[used] * scale + centre
-    f1 = np.ascontiguousarray(remap[f1])
-    deviation = surface_deviation(v0, f0, v1, f1, TOLERANCE * scale)
-    if deviation is None:
-        return None
-    return v1, f1, deviation
+    pts = np.ascontiguousarray((v0 - centre) / scale, np.float64)
+    tris = np.array(f0, np.int64, order="C")
+    best = None
+    for _ in range(ROUNDS):
+        out_p, out_f = fast_simplification.simplify(pts, tris, lossless=True)
+        f1 = np.asarray(out_f, np.int64).reshape(-1, 3)
+        if len(f1) >= len(tris):
+            break
+        used = np.zeros(len(out_p), bool)
+        used[f1.reshape(-1)] = True
+        pts = np.ascontiguousarray(np.asarray(out_p, np.float64)[used])
+        tris = np.ascontiguousarray((np.cumsum(used) - 1)[f1])
+        v1 = pts * scale + centre
+        deviation = surface_deviation(v0, f0, v1, tris, TOLERANCE * scale)
+        if deviation is None:
+            break
+        best = (v1, tris.copy(), deviation)
+    return best
 
 
 def merge_coplanar(mesh: Mesh) -> tuple[Mesh, float] | None:
@@ -129,9 +169,8 @@ def merge_coplanar(mesh: Mesh) -> tuple[Mesh, float] | None:
     :data:`TOLERANCE` of a part's diagonal); None where no face goes.
 
     Each connected part is merged on its own and kept as it was where the result is
-    not shown to be the same surface (:func:`same_surface`; on self-crossing slabs
-    the lossless collapses can fold a plane over itself, which the area shows). The
-    parts keep their order; the mesh's name and metadata are kept.
+    not shown to be the same solid (:func:`surface_deviation`). The parts keep their
+    order; the mesh's name and metadata are kept.
     """
     f0 = np.asarray(mesh.faces, np.int64).reshape(-1, 3)
     v0 = np.asarray(mesh.vertices, np.float64)
