@@ -19,6 +19,7 @@ import dataclasses
 import io
 import itertools
 import json
+import math
 import time
 import typing
 from collections.abc import Callable
@@ -335,15 +336,26 @@ def pareto_front(times: np.ndarray, accuracy: np.ndarray) -> np.ndarray:
     return np.array(front, np.int64)
 
 
-def best_settings(run: BenchRun, min_recall: float = 0.95) -> dict[str, dict | None]:
+def best_settings(
+    run: BenchRun, min_recall: float = 0.95, key: str = "odssao_over_full"
+) -> dict[str, dict | None]:
     """Per scene: the point with recall >= ``min_recall`` (against ray-traced AO where
-    measured) for the least OdSSAO time."""
+    measured) whose ``key`` is least: by default OdSSAO over full AO, the blur left
+    out as in the paper; ``odssao_blurred_over_full_blurred`` with each path's blur.
+    A ratio of the same frames, not a time: the points are measured one after the
+    other, and on a shared machine the load between them moves times more than a
+    setting does."""
     out: dict[str, dict | None] = {}
     for scene in dict.fromkeys(r["scene"] for r in run.rows):
         rows = [r for r in run.rows if r["scene"] == scene]
         ok = [r for r in rows if r.get("recall_rt", r["recall"]) >= min_recall]
-        out[scene] = min(ok, key=lambda r: r["odssao_avg_ms"]) if ok else None
+        out[scene] = min(ok, key=lambda r: _or_inf(r.get(key))) if ok else None
     return out
+
+
+def _or_inf(x) -> float:
+    """``x`` as a float to rank by; a missing or not finite value ranks last."""
+    return float(x) if x is not None and math.isfinite(x) else math.inf
 
 
 def results_markdown(run: BenchRun, min_recall: float = 0.95) -> str:
@@ -422,15 +434,20 @@ def results_markdown(run: BenchRun, min_recall: float = 0.95) -> str:
             ]
         lines.append("| " + " | ".join(cells) + " |")
     lines.append("")
+    blurred = best_settings(run, min_recall, "odssao_blurred_over_full_blurred")
     for scene, best in best_settings(run, min_recall).items():
         if best is None:
             lines.append(f"- {scene}: no point reaches recall {min_recall:g}")
-        else:
-            lines.append(
-                f"- {scene}: least OdSSAO time at recall >= {min_recall:g}: "
-                f"{best['point']} ({best['odssao_avg_ms']:.2f} ms against "
-                f"{best['full_avg_ms']:.2f} ms of full AO)"
-            )
+            continue
+        with_blur = blurred[scene]
+        assert with_blur is not None  # the same rows qualify
+        lines.append(
+            f"- {scene}: least OdSSAO time at recall >= {min_recall:g}: "
+            f"{best['point']} ({best['odssao_over_full']:.3f} of full AO in the same "
+            f"frames, {best['odssao_avg_ms']:.2f} ms against {best['full_avg_ms']:.2f} ms); "
+            f"with the blur: {with_blur['point']} "
+            f"({with_blur['odssao_blurred_over_full_blurred']:.3f} of full AO + blur)"
+        )
     lines.append(
         f"\nTimes: ctx.finish() and a wall clock around each pass, mean and worst "
         f"of the frames. OdSSAO = count + classify + masked AO, full AO its pass: "
@@ -530,6 +547,9 @@ def write_results(run: BenchRun, out_dir: Path, min_recall: float = 0.95) -> lis
                 "keys": run.keys,
                 "rows": run.rows,
                 "best": best_settings(run, min_recall),
+                "best_with_blur": best_settings(
+                    run, min_recall, "odssao_blurred_over_full_blurred"
+                ),
             },
             indent=2,
         ),

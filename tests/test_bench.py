@@ -8,7 +8,7 @@ import json
 import numpy as np
 import pytest
 
-from outlinebake.bench import pareto_front, parse_sweep, plan_points
+from outlinebake.bench import BenchRun, best_settings, pareto_front, parse_sweep, plan_points
 from outlinebake.cli import main
 from outlinebake.errors import InputError
 
@@ -90,3 +90,32 @@ def test_bench_writes_table_csv_json_and_plot(tmp_path, capsys):
     assert (out / "pareto.png").read_bytes()[:8] == b"\x89PNG\r\n\x1a\n"
     assert main(["bench", "builtin:nope", "-o", str(out)]) == 2
     assert main(["bench", "builtin:corridor", "--sweep", "bogus=1", "-o", str(out)]) == 2
+
+
+def test_the_best_setting_is_ranked_by_a_ratio_of_the_same_frames():
+    """A point measured while the machine was quiet has the least milliseconds, but
+    the ratio to its own full AO is what the setting changes."""
+
+    def row(point, odssao_ms, full_ms, blurred_ratio, recall=1.0):
+        return {
+            "scene": "s",
+            "point": point,
+            "recall": recall,
+            "odssao_avg_ms": odssao_ms,
+            "full_avg_ms": full_ms,
+            "odssao_over_full": odssao_ms / full_ms,
+            "odssao_blurred_over_full_blurred": blurred_ratio,
+        }
+
+    run = BenchRun(
+        rows=[
+            row("defaults", 40.0, 80.0, 0.45),  # a loaded moment: slow, but 0.5 of full AO
+            row("quiet", 30.0, 40.0, float("nan")),  # quiet: fewer ms, 0.75 of full AO
+            row("inaccurate", 10.0, 80.0, 0.1, recall=0.5),
+        ]
+    )
+    assert best_settings(run)["s"]["point"] == "defaults"
+    with_blur = best_settings(run, key="odssao_blurred_over_full_blurred")
+    assert with_blur["s"]["point"] == "defaults"  # NaN ranks last, recall 0.5 not at all
+    assert best_settings(run, min_recall=0.99)["s"]["point"] == "defaults"
+    assert best_settings(BenchRun(rows=[row("x", 1.0, 2.0, 0.5, recall=0.1)]))["s"] is None
