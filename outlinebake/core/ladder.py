@@ -32,7 +32,7 @@ import numpy as np
 
 from ..errors import OutlinebakeError
 from .check import MeshReport, Severity
-from .mesh import Mesh, invalid_data, surface_area
+from .mesh import Mesh, drop_unused, invalid_data, surface_area
 from .normals import resolve_extent
 from .outline_result import OutlineResult
 from .wrap import WrapOptions, wrap_outline
@@ -131,11 +131,8 @@ def _valid_part(mesh: Mesh) -> tuple[Mesh, int]:
     finite = np.ones(mesh.n_vertices, bool)
     finite[bad_v] = False
     ok[ok] = finite[f[ok]].all(axis=1)
-    f = f[ok]
-    used = np.unique(f)
-    remap = np.zeros(mesh.n_vertices, np.int64)
-    remap[used] = np.arange(len(used))
-    return Mesh(mesh.name, np.asarray(mesh.vertices, np.float64)[used], remap[f]), int((~ok).sum())
+    v, f = drop_unused(np.asarray(mesh.vertices, np.float64), f[ok])
+    return Mesh(mesh.name, v, f), int((~ok).sum())
 
 
 def why_not_proven(orep: OutlineResult) -> str:

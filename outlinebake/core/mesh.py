@@ -476,6 +476,13 @@ def face_cross(vertices: np.ndarray, faces: np.ndarray) -> tuple[np.ndarray, np.
     return _cross(v[f[:, 1]] - v0, v[f[:, 2]] - v0), v0
 
 
+def drop_unused(vertices: np.ndarray, faces: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+    """The vertices some face uses, in their order, and ``faces`` re-indexed to them."""
+    used = np.zeros(len(vertices), bool)
+    used[faces.reshape(-1)] = True
+    return vertices[used], (np.cumsum(used) - 1)[faces]
+
+
 def repeated_index(faces: np.ndarray) -> np.ndarray:
     """Mask of the faces that name one vertex twice (a point or a line, no triangle)."""
     f = faces

@@ -31,6 +31,7 @@ from .mesh import (
     Mesh,
     bbox_diagonal,
     column_bounds,
+    drop_unused,
     remove_duplicate_faces,
     repeated_index,
     require_valid,
@@ -691,10 +692,8 @@ def simplify_shell(
     if not clean:
         tris = remove_duplicate_faces(tris, len(pts), cancel_opposite=True)[0]
         clean = len(tris) > 2 and closed_clean(tris, len(pts))
-    used = np.zeros(len(pts), bool)
-    used[tris.reshape(-1)] = True
-    remap = np.cumsum(used) - 1
-    return pts[used] + centre, remap[tris], bool(clean)
+    pts, tris = drop_unused(pts, tris)
+    return pts + centre, tris, bool(clean)
 
 
 def _ratio_for_error(v: np.ndarray, f: np.ndarray, hi: float, limit: float) -> float:

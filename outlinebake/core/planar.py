@@ -15,14 +15,16 @@ the surface's area but not the solid.
 
 Because that argument rests on another library's arithmetic, the result is only
 taken when checks show it is the same surface (:func:`surface_deviation`): the same
-closed topology (every half-edge once, with its twin; the same components and Euler
-characteristic; one closed manifold stays one), every component's signed volume within
-rounding, the same winding number just off every face of both, and every vertex of
-each surface within ``tolerance`` of the other. Otherwise the outline is kept as it
-is. Everything here is data.
+closed topology (every edge shared by two faces that run it opposite ways; the same
+components and Euler characteristic; one closed manifold stays one), every
+component's signed volume within rounding, the same winding number just off every
+face of both, and every vertex of each surface within ``tolerance`` of the other.
+Otherwise the outline is kept as it is. Everything here is data.
 """
 
 from __future__ import annotations
+
+from dataclasses import dataclass
 
 import numpy as np
 
@@ -30,10 +32,14 @@ from .mesh import (
     Mesh,
     closed_clean,
     connected_components,
+    drop_unused,
+    edge_topology,
+    face_normals,
     repeated_index,
     signed_volumes,
     surface_area,
 )
+from .topology import edges_closed
 
 #: how far (of the bounding-box diagonal) a vertex of either surface may lie from the
 #: other: fast-simplification's zero error is below DBL_EPSILON in squared distance
@@ -47,19 +53,6 @@ ROUNDS = 4
 MIN_FACES = 16
 
 
-def _half_edges_closed(f: np.ndarray, n: int) -> bool:
-    """Every directed edge once and its twin present: closed, edge-manifold and
-    consistently wound (components may be several)."""
-    src = f.reshape(-1)
-    dst = f[:, [1, 2, 0]].reshape(-1)
-    key = np.sort(src * np.int64(n) + dst)
-    if bool((key[1:] == key[:-1]).any()):
-        return False
-    twin = dst * np.int64(n) + src
-    pos = np.minimum(np.searchsorted(key, twin), len(key) - 1)
-    return bool((key[pos] == twin).all())
-
-
 def _euler(f: np.ndarray) -> int:
     """V - E + F of a closed surface (E = 3F / 2)."""
     return int(len(np.unique(f)) - 3 * len(f) // 2 + len(f))
@@ -70,14 +63,11 @@ NEAR = 1e-4
 
 
 def _probes(v: np.ndarray, f: np.ndarray, step: float) -> np.ndarray:
-    """Points ``step`` off both sides of every face, at its centre."""
-    a, b, c = v[f[:, 0]], v[f[:, 1]], v[f[:, 2]]
-    n = np.cross(b - a, c - a)
-    length = np.linalg.norm(n, axis=1)
-    ok = length > 0
-    n = n[ok] / length[ok, None]
-    centre = ((a + b + c) / 3.0)[ok]
-    return np.concatenate([centre + step * n, centre - step * n])
+    """Points ``step`` off both sides of every face with area, at its centre."""
+    n, area = face_normals(v, f)
+    ok = area > 0
+    centre = v[f[ok]].mean(axis=1)
+    return np.concatenate([centre + step * n[ok], centre - step * n[ok]])
 
 
 def _same_winding_near(v0: np.ndarray, f0: np.ndarray, v1: np.ndarray, f1: np.ndarray) -> bool:
@@ -93,32 +83,61 @@ def _same_winding_near(v0: np.ndarray, f0: np.ndarray, v1: np.ndarray, f1: np.nd
     return bool(np.array_equal(winding_numbers(v0, f0, p), winding_numbers(v1, f1, p)))
 
 
+@dataclass(frozen=True, eq=False)
+class _Solid:
+    """What the checks compare of the closed surface a merge must keep: whether it is
+    one clean closed manifold, its parts, Euler characteristic, the parts' signed
+    volumes (sorted) and its area."""
+
+    clean: bool
+    parts: int
+    euler: int
+    volumes: np.ndarray
+    area: float
+
+
+def _solid(v: np.ndarray, f: np.ndarray) -> _Solid:
+    k, labels = connected_components(f, len(v))
+    return _Solid(
+        closed_clean(f, len(v)),
+        k,
+        _euler(f),
+        np.sort(signed_volumes(v, f, labels, k)),
+        surface_area(v, f),
+    )
+
+
 def surface_deviation(
-    v0: np.ndarray, f0: np.ndarray, v1: np.ndarray, f1: np.ndarray, tolerance: float
+    v0: np.ndarray,
+    f0: np.ndarray,
+    v1: np.ndarray,
+    f1: np.ndarray,
+    tolerance: float,
+    reference: _Solid | None = None,
 ) -> float | None:
     """How far the vertices of each surface lie from the other (scene units) where the
     closed surface ``v1[f1]`` is ``v0[f0]`` re-triangulated by the checks of the module
-    docstring, ``tolerance`` (scene units) the most allowed; None where it is not."""
+    docstring, ``tolerance`` (scene units) the most allowed; None where it is not.
+    ``reference``: ``_solid(v0, f0)``, when the caller compares several surfaces
+    with one."""
     from .spatial import closest
 
+    ref = reference or _solid(v0, f0)
     if not len(f1) or bool(repeated_index(f1).any()):
         return None
-    if not _half_edges_closed(f1, len(v1)):
+    if not edges_closed(edge_topology(f1, len(v1))):
         return None
-    if closed_clean(f0, len(v0)) and not closed_clean(f1, len(v1)):
+    if ref.clean and not closed_clean(f1, len(v1)):
         return None
-    k0, lab0 = connected_components(f0, len(v0))
     k1, lab1 = connected_components(f1, len(v1))
-    if k0 != k1 or _euler(f0) != _euler(f1):
+    if k1 != ref.parts or _euler(f1) != ref.euler:
         return None
     # the same solid: each component's volume within what moving the surface by the
     # tolerance can change, and the same winding number just off every face of both
     if not _same_winding_near(v0, f0, v1, f1):
         return None
-    a0 = surface_area(v0, f0)
-    vol0 = np.sort(signed_volumes(v0, f0, lab0, k0))
     vol1 = np.sort(signed_volumes(v1, f1, lab1, k1))
-    if not np.all(np.abs(vol1 - vol0) <= tolerance * a0 + 1e-9 * np.abs(vol0)):
+    if not np.all(np.abs(vol1 - ref.volumes) <= tolerance * ref.area + 1e-9 * np.abs(ref.volumes)):
         return None
     deviation = 0.0
     for va, fa, vb in ((v0, f0, v1), (v1, f1, v0)):  # each surface's vertices on the other
@@ -142,6 +161,7 @@ def _merge_part(v0: np.ndarray, f0: np.ndarray) -> tuple[np.ndarray, np.ndarray,
     scale = float(np.linalg.norm(hi - lo))
     if not scale > 0:
         return None
+    reference = _solid(v0, f0)
     # at unit diagonal, so that "zero error" means the same at every scene scale
     pts = np.ascontiguousarray((v0 - centre) / scale, np.float64)
     tris = np.array(f0, np.int64, order="C")
@@ -151,15 +171,13 @@ def _merge_part(v0: np.ndarray, f0: np.ndarray) -> tuple[np.ndarray, np.ndarray,
         f1 = np.asarray(out_f, np.int64).reshape(-1, 3)
         if len(f1) >= len(tris):
             break
-        used = np.zeros(len(out_p), bool)
-        used[f1.reshape(-1)] = True
-        pts = np.ascontiguousarray(np.asarray(out_p, np.float64)[used])
-        tris = np.ascontiguousarray((np.cumsum(used) - 1)[f1])
+        pts, tris = drop_unused(np.asarray(out_p, np.float64), f1)
+        pts, tris = np.ascontiguousarray(pts), np.ascontiguousarray(tris)
         v1 = pts * scale + centre
-        deviation = surface_deviation(v0, f0, v1, tris, TOLERANCE * scale)
+        deviation = surface_deviation(v0, f0, v1, tris, TOLERANCE * scale, reference)
         if deviation is None:
             break
-        best = (v1, tris.copy(), deviation)
+        best = (v1, tris, deviation)
     return best
 
 
@@ -176,17 +194,13 @@ def merge_coplanar(mesh: Mesh) -> tuple[Mesh, float] | None:
     v0 = np.asarray(mesh.vertices, np.float64)
     if len(f0) < MIN_FACES or mesh.attributes or not np.all(np.isfinite(v0)):
         return None  # (per-vertex attributes would need merging too)
-    if not _half_edges_closed(f0, len(v0)):
+    if not edges_closed(edge_topology(f0, len(v0))):
         return None  # an open outline (strict, unproven): leave it as it is
     k, labels = connected_components(f0, len(v0))
     verts, faces = [], []
     deviation, base = 0.0, 0
     for c in range(k):
-        fc = f0[labels == c]
-        used = np.unique(fc)
-        remap = np.zeros(len(v0), np.int64)
-        remap[used] = np.arange(len(used))
-        vc, fc = v0[used], remap[fc]
+        vc, fc = drop_unused(v0, f0[labels == c])
         merged = _merge_part(vc, fc) if len(fc) >= MIN_FACES else None
         if merged is not None:
             vc, fc, t = merged

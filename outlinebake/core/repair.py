@@ -75,6 +75,7 @@ from .mesh import (
     Mesh,
     bbox_diagonal,
     connected_components,
+    drop_unused,
     edge_topology,
     face_normals,
     remove_duplicate_faces,
@@ -436,12 +437,8 @@ class _Repair:
         a closed class is an oriented 2-manifold. Its own output is not used: its
         cleanup collapses edges it deems unnecessary, which can move the surface and
         pinch it (seen on Crytek Sponza pieces)."""
-        n = self.n
-        used = np.zeros(n, bool)
-        used[self.f_kept.reshape(-1)] = True
-        remap = np.cumsum(used) - 1
-        self.v_out, self.f_out = self.v[used], remap[self.f_kept]
-        self.counts["unreferenced_vertices_removed"] = int(n - used.sum())
+        self.v_out, self.f_out = drop_unused(self.v, self.f_kept)
+        self.counts["unreferenced_vertices_removed"] = int(self.n - len(self.v_out))
         self.is_fill = np.arange(len(self.f_out)) >= self.faces_before_fill
         if self.closed_class:
             _manifold_guarantee(self.name, self.v_out, self.f_out, room=(self.cls == "room"))
