@@ -20,43 +20,32 @@ comparison to trust: both sets see the same load.
 from __future__ import annotations
 
 import argparse
-import dataclasses
 from pathlib import Path
 
 import numpy as np
+from _ab import alternate, example_scenes, ratio, work
 
+from outlinebake.bench import parse_sweep, sweepable
 from outlinebake.core.outline import OutlineOptions
+from outlinebake.errors import InputError
 from outlinebake.io import read_scene
 from outlinebake.outlines import bake_outlines
 from outlinebake.render import Renderer, RenderOptions, auto_views
 from outlinebake.render.context import create_context
 from outlinebake.render.verify import ao_radius
 
-ROOT = Path(__file__).resolve().parents[1]
-MASKED = ("count", "classify", "masked_ao", "blur_masked")
-OUTPUTS = ("masked_ao", "full_ao")
-
 
 def parse_setting(text: str) -> tuple[str, object]:
-    """``key=value`` as an :class:`OutlineOptions` field and a value of its type."""
-    key, _, raw = text.partition("=")
-    key = key.strip().replace("-", "_")
-    fields = {f.name: f for f in dataclasses.fields(OutlineOptions)}
-    if key not in fields or not raw:
-        raise SystemExit(f"not an [outline] option setting: {text!r}")
-    default = getattr(OutlineOptions(), key)
-    if isinstance(default, bool):
-        return key, raw.strip().lower() in ("1", "true", "yes", "on")
-    if isinstance(default, int):
-        return key, int(raw)
-    if isinstance(default, float) or default is None:
-        return key, float(raw)
-    return key, raw
-
-
-def ratio(frame) -> float:
-    s = frame.pass_seconds
-    return sum(s(p) for p in MASKED) / (s("full_ao") + s("blur_full"))
+    """``key=value`` (as ``bench --sweep`` reads it, one value) as an
+    :class:`OutlineOptions` field and its value."""
+    try:
+        key, values = parse_sweep(text)
+    except InputError as exc:
+        raise SystemExit(str(exc)) from None
+    section, info = sweepable()[key]
+    if section != "outline" or len(values) != 1:
+        raise SystemExit(f"not one [outline] option setting: {text!r}")
+    return info.name, values[0]
 
 
 def main(argv=None) -> int:
@@ -67,7 +56,7 @@ def main(argv=None) -> int:
     ap.add_argument("--repeat", type=int, default=9)
     args = ap.parse_args(argv)
     changed = dict(parse_setting(s) for s in args.settings)
-    paths = args.scenes or [str(p) for p in sorted((ROOT / "examples" / "scenes").glob("*.glb"))]
+    paths = args.scenes or example_scenes()
     ctx = create_context()
     options = RenderOptions()
     print(f"GL_RENDERER: {ctx.info['GL_RENDERER']}; default outlines against {changed}")
@@ -88,13 +77,7 @@ def main(argv=None) -> int:
             for cam in cams:
                 masks = [r.render(cam, outputs=("mask",)).images["mask"] for r in both.values()]
                 differ = int(np.count_nonzero(masks[0] != masks[1]))
-                for r in both.values():
-                    for _ in range(2):
-                        r.render(cam, outputs=OUTPUTS, read=False)
-                frames: dict[str, list] = {k: [] for k in both}
-                for k in range(args.repeat):
-                    for name in list(both) if k % 2 == 0 else list(both)[::-1]:
-                        frames[name].append(both[name].render(cam, outputs=OUTPUTS, read=False))
+                frames = alternate(both, cam, args.repeat)
                 print(f"  {cam.name}: mask pixels that differ {differ}")
                 for name, fs in frames.items():
                     tris = sum(
@@ -103,10 +86,10 @@ def main(argv=None) -> int:
                         if n.mesh is not None
                     )
                     count = np.median([f.pass_seconds("count") for f in fs]) * 1e3
-                    work = np.median([sum(f.pass_seconds(q) for q in MASKED) for f in fs]) * 1e3
+                    masked = np.median([work(f) for f in fs]) * 1e3
                     print(
                         f"    {name:<7} outline triangles {tris:>7,} | count {count:6.2f} ms"
-                        f" | masked path {work:6.1f} ms"
+                        f" | masked path {masked:6.1f} ms"
                         f" | with blur {np.median([ratio(f) for f in fs]):.3f}",
                         flush=True,
                     )

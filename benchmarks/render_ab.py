@@ -28,6 +28,7 @@ import tempfile
 from pathlib import Path
 
 import numpy as np
+from _ab import ROOT, alternate, example_scenes, ratio, work
 
 from outlinebake.io import read_scene
 from outlinebake.outlines import bake_outlines
@@ -35,9 +36,7 @@ from outlinebake.render import Renderer, RenderOptions, auto_views
 from outlinebake.render.context import create_context
 from outlinebake.render.verify import ao_radius
 
-ROOT = Path(__file__).resolve().parents[1]
 PASSES = ("count", "classify", "masked_ao", "full_ao", "blur_masked", "blur_full")
-OUTPUTS = ("masked_ao", "full_ao")
 
 
 def load_other(rev: str, into: Path):
@@ -50,17 +49,6 @@ def load_other(rev: str, into: Path):
     (into / "outlinebake").rename(into / "outlinebake_ab")
     sys.path.insert(0, str(into))
     return importlib.import_module("outlinebake_ab.render")
-
-
-def work(frame) -> float:
-    """Seconds of the masked path: count + classify + masked AO + masked blur."""
-    s = frame.pass_seconds
-    return s("count") + s("classify") + s("masked_ao") + s("blur_masked")
-
-
-def ratio(frame) -> float:
-    s = frame.pass_seconds
-    return work(frame) / (s("full_ao") + s("blur_full"))
 
 
 def compare(scene, outlines, other, ctx, views: int, repeat: int) -> None:
@@ -77,13 +65,7 @@ def compare(scene, outlines, other, ctx, views: int, repeat: int) -> None:
                 r.render(cam, outputs=("masked_ao",)).images["masked_ao"] for r in both.values()
             )
             same = np.array_equal(a.view(np.uint32), b.view(np.uint32))
-            for r in both.values():
-                for _ in range(2):
-                    r.render(cam, outputs=OUTPUTS, read=False)
-            frames: dict[str, list] = {k: [] for k in both}
-            for k in range(repeat):
-                for name in list(both) if k % 2 == 0 else list(both)[::-1]:
-                    frames[name].append(both[name].render(cam, outputs=OUTPUTS, read=False))
+            frames = alternate(both, cam, repeat)
             print(f"  {cam.name}: tiles {tiles:.3f} (of the image), same bits {same}")
             for name, fs in frames.items():
                 med = {p: float(np.median([f.pass_seconds(p) for f in fs])) * 1e3 for p in PASSES}
@@ -112,7 +94,7 @@ def main(argv=None) -> int:
     ap.add_argument("--views", type=int, default=3)
     ap.add_argument("--repeat", type=int, default=9)
     args = ap.parse_args(argv)
-    paths = args.scenes or [str(p) for p in sorted((ROOT / "examples" / "scenes").glob("*.glb"))]
+    paths = args.scenes or example_scenes()
     ctx = create_context()
     print(f"GL_RENDERER: {ctx.info['GL_RENDERER']}; this checkout against {args.rev}")
     with tempfile.TemporaryDirectory() as tmp:
