@@ -280,6 +280,29 @@ def test_corner_of_three_walls(embree):
     assert near_far[1] == 1.0
 
 
+def test_rays_bounded_near_the_radius_count_what_unbounded_rays_count(embree, monkeypatch):
+    # Embree stops each ray a little past the radius; the float64 test of the hit's
+    # distance decides as before. A bumpy sheet far larger than the radius, with a
+    # ceiling at about the radius (hits just inside and just outside it): the same
+    # values, bit for bit, as rays that run on to their first hit however far.
+    rng = np.random.default_rng(3)
+    n = 40
+    x, y = np.meshgrid(np.linspace(0, 100, n), np.linspace(0, 100, n))
+    z = np.sin(x / 5) * np.cos(y / 7) + rng.normal(0, 0.05, x.shape)
+    v = np.c_[x.ravel(), y.ravel(), z.ravel()]
+    i = np.arange(n * n).reshape(n, n)
+    a, b, c, d = i[:-1, :-1].ravel(), i[:-1, 1:].ravel(), i[1:, :-1].ravel(), i[1:, 1:].ravel()
+    f = np.r_[np.c_[a, b, d], np.c_[a, d, c]]
+    v, f = _merge((v, f), _floor(z=2.5))
+    pts = v[: n * n : 7]
+    nrm = np.repeat(UP, len(pts), axis=0)
+    bounded = raytraced_ao(v, f, pts, nrm, radius=2.0, samples=32)
+    monkeypatch.setattr(reference, "_TFAR_SLACK", 1e30)  # rays as long as they go
+    unbounded = raytraced_ao(v, f, pts, nrm, radius=2.0, samples=32)
+    np.testing.assert_array_equal(bounded, unbounded)
+    assert 0.0 < bounded.min() < 1.0 and bounded.max() == 1.0
+
+
 def test_low_ceiling_is_nearly_black(embree):
     v, f = _merge(_floor(), _quad([-5, -5, 0.01], [10, 0, 0], [0, 10, 0]))
     ao = raytraced_ao(v, f, np.zeros((1, 3)), UP, radius=1.0, samples=128)

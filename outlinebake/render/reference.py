@@ -2,8 +2,11 @@
 
 :func:`raytraced_ao` casts cosine-weighted hemisphere rays from surface points
 and counts how many hit the mesh within a radius. Rays go through Embree
-(``embreex``, the optional extra ``outlinebake[raytrace]``) via trimesh's
-:class:`trimesh.ray.ray_pyembree.RayMeshIntersector`.
+(``embreex``, the optional extra ``outlinebake[raytrace]``), each bounded: Embree
+stops a ray a little past the radius (its ``tfar``) instead of finding its first
+hit however far away, which is most of the work on a mesh much larger than the
+radius (an open terrain, a level). Without Embree, ``allow_slow`` takes
+trimesh's pure-Python :class:`trimesh.ray.ray_triangle.RayMeshIntersector`.
 
 Sampling
 --------
@@ -22,7 +25,10 @@ Embree works in float32 and trimesh hands it the ray origins as float32, so
 everything (mesh and points) is first centred on the mesh's bounding-box
 centre in float64: a scene 1e5 units from the origin gives the same answer as
 the same scene at the origin. Hit distances are recomputed in float64 from
-the hit triangle's plane.
+the hit triangle's plane. The bound Embree is given is the radius plus a margin
+far above float32's error there (``_TFAR_SLACK``), so every ray whose first hit
+is within the radius in float64 is still found, and the result is the one
+unbounded rays give.
 """
 
 from __future__ import annotations
@@ -36,6 +42,9 @@ from ..errors import InputError, MissingDependencyError
 __all__ = ["has_embree", "raytraced_ao"]
 
 _GOLDEN = (np.sqrt(5.0) - 1.0) / 2.0  # frac(phi): the Fibonacci lattice generator
+#: Embree's ray bound: radius x (1 + this) + this x the mesh's diagonal (float32's
+#: relative error is about 6e-8: the margin keeps every hit within the radius)
+_TFAR_SLACK = 1e-4
 
 
 def has_embree() -> bool:
@@ -53,15 +62,56 @@ def has_embree() -> bool:
     return True
 
 
+class _EmbreeFirstHit:
+    """The first triangle each ray hits within a bound (Embree's ``tfar``), or -1, in
+    float32: the mesh moved to its lowest corner and scaled to a diagonal of 100, as
+    trimesh's Embree intersector does (so that no scale strays near float32's limits,
+    and a ray hits what it hit through trimesh)."""
+
+    def __init__(self, vertices: np.ndarray, faces: np.ndarray, diagonal: float) -> None:
+        from embreex import rtcore_scene
+        from embreex.mesh_construction import TriangleMesh
+
+        self.origin = vertices.min(axis=0)
+        self.scale = 100.0 / diagonal
+        self.scene = rtcore_scene.EmbreeScene()
+        TriangleMesh(
+            scene=self.scene,
+            vertices=np.ascontiguousarray((vertices - self.origin) * self.scale, np.float32),
+            indices=np.ascontiguousarray(faces, np.int32),
+        )
+
+    def __call__(self, origins: np.ndarray, directions: np.ndarray, bound: float) -> np.ndarray:
+        from trimesh.util import unitize
+
+        # the rays rounded as trimesh rounds them: origins to float32, then moved and
+        # scaled; directions to float32, then made unit again
+        o32 = np.asarray(origins, np.float32).astype(np.float64)
+        o = np.ascontiguousarray((o32 - self.origin) * self.scale, np.float32)
+        d = np.ascontiguousarray(unitize(np.asarray(directions, np.float32)), np.float32)
+        tfar = np.full(len(o), bound * self.scale, np.float32)
+        return np.asarray(self.scene.run(o, d, dists=tfar), np.int64)
+
+
+class _TrimeshFirstHit:
+    """The same through trimesh's pure-Python intersector (unbounded rays: the
+    caller's float64 distance test applies the bound)."""
+
+    def __init__(self, vertices: np.ndarray, faces: np.ndarray, diagonal: float) -> None:
+        import trimesh
+        from trimesh.ray.ray_triangle import RayMeshIntersector
+
+        mesh = trimesh.Trimesh(vertices=vertices, faces=faces, process=False, validate=False)
+        self.intersector = RayMeshIntersector(mesh)
+
+    def __call__(self, origins: np.ndarray, directions: np.ndarray, bound: float) -> np.ndarray:
+        return np.asarray(self.intersector.intersects_first(origins, directions), np.int64)
+
+
 def _intersector_class(allow_slow: bool) -> Any:
-    """The trimesh intersector to use: Embree, or the pure-Python one if allowed."""
+    """The first-hit tracer to use: Embree, or trimesh's pure-Python one if allowed."""
     if has_embree():
-        try:
-            from trimesh.ray.ray_pyembree import RayMeshIntersector
-        except (ImportError, OSError):
-            pass
-        else:
-            return RayMeshIntersector
+        return _EmbreeFirstHit
     if not allow_slow:
         raise MissingDependencyError(
             "ray-traced AO needs Embree: pip install 'outlinebake[raytrace]' "
@@ -74,9 +124,7 @@ def _intersector_class(allow_slow: bool) -> Any:
             "ray-traced AO needs Embree: pip install 'outlinebake[raytrace]'; the slow "
             f"fallback (allow_slow=True) needs rtree instead (pip install rtree): {exc}"
         ) from exc
-    from trimesh.ray.ray_triangle import RayMeshIntersector
-
-    return RayMeshIntersector
+    return _TrimeshFirstHit
 
 
 def _array(x: object, name: str, cols: int, *, integer: bool = False) -> np.ndarray:
@@ -208,10 +256,8 @@ def raytraced_ao(
     if idx.size == 0:
         return out.astype(np.float32)
 
-    import trimesh
-
-    mesh = trimesh.Trimesh(vertices=vc, faces=f, process=False, validate=False)
-    intersector = intersector_cls(mesh)
+    first_hit = intersector_cls(vc, f, diagonal)
+    bound = radius * (1.0 + _TFAR_SLACK) + _TFAR_SLACK * diagonal
     planes = _Planes(vc[f])
 
     k = np.arange(samples, dtype=np.float64)
@@ -226,7 +272,7 @@ def raytraced_ao(
         origins = np.repeat(pc[sel] + bias * nrm, samples, axis=0)
 
         with np.errstate(all="ignore"):  # third-party internals; our own math is guarded
-            hit_tri = np.asarray(intersector.intersects_first(origins, dirs), dtype=np.int64)
+            hit_tri = first_hit(origins, dirs, bound)
         hit = hit_tri >= 0
         occluded = np.zeros(m * samples, dtype=bool)
         if hit.any():
