@@ -602,6 +602,39 @@ def test_certified_clearance_is_a_lower_bound_of_every_pair():
                 assert low == pytest.approx(true_min, abs=1e-12)
 
 
+def test_the_pair_grid_finds_every_pair_within_reach():
+    """The certification's pairs are found through grids of the shell's centroids,
+    grouped by radius (core/wrap.py: pair_grid). Against every pair, brute force, on
+    soups whose triangles range from specks to one spanning the whole shell (the
+    case a single grid sized by the largest triangle would serve slowly, and one
+    sized by the smallest would miss): whatever comes within ``need`` is found,
+    exactly; nothing nearer than the result is left out."""
+    from outlinebake.core.kernels import pairs as wk
+    from outlinebake.core.wrap import _triangle_distances, pair_grid
+
+    rng = np.random.default_rng(23)
+    for trial in range(10):
+        n1, n2 = 60, 300
+        c1 = rng.uniform(-10, 10, (n1, 1, 3))
+        t1 = c1 + rng.normal(0, 0.5, (n1, 3, 3)) * rng.uniform(0.01, 1, (n1, 1, 1))
+        c2 = rng.uniform(-10, 10, (n2, 1, 3))
+        scale = 10.0 ** rng.uniform(-3, 0.5, (n2, 1, 1))
+        t2 = c2 + rng.normal(0, 1.0, (n2, 3, 3)) * scale
+        t2[0] = [[-12, -12, -12], [12, -12, 12], [0, 12, 0]]  # one across everything
+        a = np.repeat(t1, n2, axis=0)
+        b = np.tile(t2, (n1, 1, 1))
+        true_min = float(_triangle_distances(a, b).min())
+        cen1, cen2 = t1.mean(axis=1), t2.mean(axis=1)
+        r1 = np.linalg.norm(t1 - cen1[:, None], axis=2).max(axis=1)
+        r2 = np.linalg.norm(t2 - cen2[:, None], axis=2).max(axis=1)
+        for need in (0.5 * true_min, true_min, 2 * true_min + 0.1, 3.0):
+            low = wk.near_min_grid(t1, t2, cen1, r1, cen2, r2, need, *pair_grid(cen2, r2, need))
+            if true_min <= need:
+                assert low == true_min, (trial, need)
+            else:
+                assert low > need and low >= true_min, (trial, need)
+
+
 def test_triangle_distances_match_dense_sampling():
     """The exact triangle-triangle distance of the certification against dense
     point sampling (which can only be larger) on random pairs, crossing ones too."""

@@ -483,25 +483,21 @@ def certify_clearance(
     c_sh = shell.mean(axis=1)
     r_sh = np.linalg.norm(shell - c_sh[:, None], axis=2).max(axis=1)
     # every shell triangle within need of a source triangle has its centroid within
-    # r_src + r_sh + need of the source triangle's centroid (the pairs are found along
-    # the shell's longest axis; compiled: the ball test, a plane test each way, then
-    # the exact distance)
+    # r_src + r_sh + need of the source triangle's centroid (the pairs are found through
+    # grids of the shell's centroids, :func:`pair_grid`; compiled: the ball test, a
+    # plane test each way, then the exact distance)
     from .kernels import pairs as wk
 
-    axis = int(np.argmax(c_sh.max(axis=0) - c_sh.min(axis=0)))
-    order = np.argsort(c_sh[:, axis], kind="stable")
     low = float(
-        wk.near_min(
+        wk.near_min_grid(
             np.ascontiguousarray(tri),
             np.ascontiguousarray(shell),
             np.ascontiguousarray(c_src),
             r_src,
             np.ascontiguousarray(c_sh),
             r_sh,
-            order,
-            np.ascontiguousarray(c_sh[order, axis]),
-            axis,
             float(need),
+            *pair_grid(c_sh, r_sh, float(need)),
         )
     )
     # the pairs examined are those that could come within need: below need, their
@@ -510,6 +506,58 @@ def certify_clearance(
     if not np.isfinite(low) or low > need:
         low = float(need)
     return low >= need, low
+
+
+#: cubes per axis of a :func:`pair_grid` at most (its keys stay far inside int64)
+_GRID_CELLS = 1 << 20
+
+
+def pair_grid(centroids: np.ndarray, radii: np.ndarray, need: float) -> tuple[np.ndarray, ...]:
+    """The grids :func:`~outlinebake.core.kernels.pairs.near_min_grid` finds a shell's
+    triangles near a source triangle by: the triangles grouped by radius (up to
+    ``need``, then each doubling: one large triangle does not widen every search),
+    each group's centroids in cubes of side twice its largest radius plus ``need``
+    (at most :data:`_GRID_CELLS` per axis). Returns ``(lo, radius, cell, dims,
+    cls_start, keys, starts, members)`` as that kernel documents."""
+    c = np.asarray(centroids, np.float64)
+    r = np.asarray(radii, np.float64)
+    base = max(float(need), float(r.max()) * 1e-12 if len(r) else 0.0, 1e-300)
+    with np.errstate(divide="ignore"):
+        group = np.where(r > base, np.ceil(np.log2(np.maximum(r, base) / base)), 0.0)
+    group = group.astype(np.int64)
+    los, radius, cells, dims, cls_start = [], [], [], [], [0]
+    keys, counts, members = [], [], []
+    for g in np.unique(group):
+        idx = np.flatnonzero(group == g)
+        cg = c[idx]
+        lo, hi = cg.min(axis=0), cg.max(axis=0)
+        rg = float(r[idx].max())
+        cell = max(2.0 * (rg + need), float((hi - lo).max()) / (_GRID_CELLS - 2), 1e-300)
+        ijk = np.floor((cg - lo) / cell).astype(np.int64)
+        # floor((hi - lo) / cell) + 1 cubes hold every centroid, one more spares a clip
+        dim = np.floor((hi - lo) / cell).astype(np.int64) + 2
+        key = (ijk[:, 0] * dim[1] + ijk[:, 1]) * dim[2] + ijk[:, 2]
+        order = np.argsort(key, kind="stable")
+        ukey, count = np.unique(key[order], return_counts=True)
+        los.append(lo)
+        radius.append(rg)
+        cells.append(cell)
+        dims.append(dim)
+        keys.append(ukey)
+        counts.append(count)
+        members.append(idx[order])
+        cls_start.append(cls_start[-1] + len(ukey))
+    count = np.concatenate(counts) if counts else np.zeros(0, np.int64)
+    return (
+        np.array(los, np.float64).reshape(-1, 3),
+        np.array(radius, np.float64),
+        np.array(cells, np.float64),
+        np.array(dims, np.int64).reshape(-1, 3),
+        np.array(cls_start, np.int64),
+        np.concatenate(keys) if keys else np.zeros(0, np.int64),
+        np.concatenate([[0], np.cumsum(count)]).astype(np.int64),
+        np.concatenate(members) if members else np.zeros(0, np.int64),
+    )
 
 
 def _triangle_distances(t1: np.ndarray, t2: np.ndarray) -> np.ndarray:

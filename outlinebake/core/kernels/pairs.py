@@ -116,7 +116,8 @@ def triangle_distance(t1, t2, q):
 @njit
 def _plane_far(t, other, need):
     """Whether ``other`` lies wholly on one side of the plane of ``t``, farther than
-    ``need`` (False where ``t`` has no area)."""
+    ``need`` with the ball test's slack (relative 1e-9: a pair exactly ``need`` apart
+    is not dropped by rounding; False where ``t`` has no area)."""
     e0, e1, e2 = t[1, 0] - t[0, 0], t[1, 1] - t[0, 1], t[1, 2] - t[0, 2]
     g0, g1, g2 = t[2, 0] - t[0, 0], t[2, 1] - t[0, 1], t[2, 2] - t[0, 2]
     n0, n1, n2 = e1 * g2 - e2 * g1, e2 * g0 - e0 * g2, e0 * g1 - e1 * g0
@@ -133,7 +134,8 @@ def _plane_far(t, other, need):
         ) / ln
         lo = min(lo, h)
         hi = max(hi, h)
-    return lo > need or hi < -need
+    far = need * (1 + 1e-9) + 1e-12
+    return lo > far or hi < -far
 
 
 @inputs("t1", "t2")
@@ -146,35 +148,126 @@ def triangle_distances(t1, t2, out):
         out[k] = triangle_distance(t1[k], t2[k], q)
 
 
-@inputs("t1", "t2", "c1", "r1", "c2", "r2", "order", "xs")
+@inputs(
+    "t1",
+    "t2",
+    "c1",
+    "r1",
+    "c2",
+    "r2",
+    "lo",
+    "radius",
+    "cell",
+    "dims",
+    "cls_start",
+    "keys",
+    "starts",
+    "members",
+)
 @njit
-def near_min(t1, t2, c1, r1, c2, r2, order, xs, axis, need):
+def near_min_grid(
+    t1, t2, c1, r1, c2, r2, need, lo, radius, cell, dims, cls_start, keys, starts, members
+):
     """The least exact distance between a triangle of ``t1`` and one of ``t2`` over the
     pairs that may come within ``need``: a pair whose centroids ``c`` lie farther apart
     than their radii ``r`` and ``need`` (relative slack 1e-9), or one triangle wholly
     on one side of the other's plane farther than ``need``, cannot, and is skipped
     (``inf`` where every pair is).
-    ``order`` sorts ``t2`` by its centroids' coordinate ``axis`` (``xs``, ascending), so
-    each triangle of ``t1`` tests only those whose centroid lies within its radius,
-    the largest of ``r2`` and ``need`` of its own centroid along that axis (every
-    pair the ball test keeps)."""
+
+    The pairs are found through grids (a sweep along one axis, as this was first
+    done, holds in its window every triangle of a band across the shell: quadratic
+    on a large closed surface, 170 s for a 311k-face scan). ``t2``'s triangles are
+    grouped by radius
+    (:func:`outlinebake.core.wrap.pair_grid`); group ``g`` has the largest radius
+    ``radius[g]`` and a grid of cubes of side ``cell[g]`` from corner ``lo[g]``
+    (``dims[g]`` cubes per axis) whose occupied cubes are ``keys[cls_start[g]:
+    cls_start[g + 1]]`` (ascending; key ``(i * ny + j) * nz + k``), the cube ``u``
+    holding ``members[starts[u]:starts[u + 1]]``. A triangle of ``t1`` visits, per group,
+    the cubes that meet the box of half-side its radius + ``radius[g]`` + ``need``
+    around its centroid (every pair the ball test keeps: floor is monotone), or,
+    where those outnumber the group's occupied cubes, each occupied cube in it."""
     q = np.empty(3)
     best = np.inf
-    top = 0.0
-    for b in range(r2.shape[0]):
-        top = max(top, r2[b])
+    lo_i = np.empty(3, np.int64)
+    hi_i = np.empty(3, np.int64)
     for a in range(t1.shape[0]):
-        x = c1[a, axis]
-        span = (r1[a] + top + need) * (1 + 1e-9) + 1e-12
-        lo = np.searchsorted(xs, x - span)
-        hi = np.searchsorted(xs, x + span, side="right")
-        for k in range(lo, hi):
-            b = order[k]
-            x0, x1, x2 = c1[a, 0] - c2[b, 0], c1[a, 1] - c2[b, 1], c1[a, 2] - c2[b, 2]
-            reach = (r1[a] + r2[b] + need) * (1 + 1e-9) + 1e-12
-            if math.sqrt(x0 * x0 + x1 * x1 + x2 * x2) > reach:
+        for g in range(radius.shape[0]):
+            span = (r1[a] + radius[g] + need) * (1 + 1e-9) + 1e-12
+            empty = False
+            count = 1
+            for ax in range(3):
+                i0 = math.floor((c1[a, ax] - span - lo[g, ax]) / cell[g])
+                i1 = math.floor((c1[a, ax] + span - lo[g, ax]) / cell[g])
+                i0 = max(i0, 0)
+                i1 = min(i1, dims[g, ax] - 1)
+                if i0 > i1:
+                    empty = True
+                    break
+                lo_i[ax] = i0
+                hi_i[ax] = i1
+                count *= i1 - i0 + 1
+            if empty:
                 continue
-            if _plane_far(t1[a], t2[b], need) or _plane_far(t2[b], t1[a], need):
+            k0, k1 = cls_start[g], cls_start[g + 1]
+            ny, nz = dims[g, 1], dims[g, 2]
+            if count > k1 - k0:
+                for u in range(k0, k1):
+                    key = keys[u]
+                    i, rest = key // (ny * nz), key % (ny * nz)
+                    j, k = rest // nz, rest % nz
+                    if lo_i[0] <= i <= hi_i[0] and lo_i[1] <= j <= hi_i[1]:
+                        if lo_i[2] <= k <= hi_i[2]:
+                            best = _cube_min(
+                                t1,
+                                t2,
+                                c1,
+                                r1,
+                                c2,
+                                r2,
+                                need,
+                                a,
+                                members,
+                                starts[u],
+                                starts[u + 1],
+                                best,
+                                q,
+                            )
                 continue
-            best = min(best, triangle_distance(t1[a], t2[b], q))
+            for i in range(lo_i[0], hi_i[0] + 1):
+                for j in range(lo_i[1], hi_i[1] + 1):
+                    base = (i * ny + j) * nz
+                    u = np.searchsorted(keys[k0:k1], base + lo_i[2]) + k0
+                    while u < k1 and keys[u] <= base + hi_i[2]:
+                        best = _cube_min(
+                            t1,
+                            t2,
+                            c1,
+                            r1,
+                            c2,
+                            r2,
+                            need,
+                            a,
+                            members,
+                            starts[u],
+                            starts[u + 1],
+                            best,
+                            q,
+                        )
+                        u += 1
+    return best
+
+
+@njit
+def _cube_min(t1, t2, c1, r1, c2, r2, need, a, members, s0, s1, best, q):
+    """``best`` lowered by the pairs of triangle ``a`` with ``members[s0:s1]`` that pass
+    :func:`near_min_grid`'s ball and plane tests."""
+    for m in range(s0, s1):
+        b = members[m]
+        x0, x1, x2 = c1[a, 0] - c2[b, 0], c1[a, 1] - c2[b, 1], c1[a, 2] - c2[b, 2]
+        reach = (r1[a] + r2[b] + need) * (1 + 1e-9) + 1e-12
+        if math.sqrt(x0 * x0 + x1 * x1 + x2 * x2) > reach:
+            continue
+        if _plane_far(t1[a], t2[b], need) or _plane_far(t2[b], t1[a], need):
+            continue
+        best = min(best, triangle_distance(t1[a], t2[b], q))
     return best
