@@ -303,6 +303,23 @@ def test_rays_bounded_near_the_radius_count_what_unbounded_rays_count(embree, mo
     assert 0.0 < bounded.min() < 1.0 and bounded.max() == 1.0
 
 
+def test_rays_traced_on_several_threads_give_the_same_values(embree, monkeypatch):
+    # chunks of rays go to a thread pool where the parallel kernels may run; each chunk
+    # writes its own points, so the thread count never changes a value
+    v, f = _corner()
+    rng = np.random.default_rng(4)
+    pts = rng.uniform(0.1, 20, (500, 3)) * [1, 1, 0]
+    nrm = np.repeat(UP, len(pts), axis=0)
+    monkeypatch.setattr(reference, "_ray_threads", lambda chunks: 1)
+    one = raytraced_ao(v, f, pts, nrm, radius=15.0, samples=16, chunk=160)
+    used = []
+    monkeypatch.setattr(reference, "_ray_threads", lambda chunks: used.append(chunks) or 3)
+    three = raytraced_ao(v, f, pts, nrm, radius=15.0, samples=16, chunk=160)
+    assert used == [50]
+    np.testing.assert_array_equal(one, three)
+    assert 0.0 < one.min() < one.max() <= 1.0
+
+
 def test_low_ceiling_is_nearly_black(embree):
     v, f = _merge(_floor(), _quad([-5, -5, 0.01], [10, 0, 0], [0, 10, 0]))
     ao = raytraced_ao(v, f, np.zeros((1, 3)), UP, radius=1.0, samples=128)

@@ -33,6 +33,7 @@ unbounded rays give.
 
 from __future__ import annotations
 
+import os
 from typing import Any
 
 import numpy as np
@@ -66,7 +67,10 @@ class _EmbreeFirstHit:
     """The first triangle each ray hits within a bound (Embree's ``tfar``), or -1, in
     float32: the mesh moved to its lowest corner and scaled to a diagonal of 100, as
     trimesh's Embree intersector does (so that no scale strays near float32's limits,
-    and a ray hits what it hit through trimesh)."""
+    and a ray hits what it hit through trimesh). A committed Embree scene answers
+    queries from several threads at once."""
+
+    threadsafe = True
 
     def __init__(self, vertices: np.ndarray, faces: np.ndarray, diagonal: float) -> None:
         from embreex import rtcore_scene
@@ -95,7 +99,9 @@ class _EmbreeFirstHit:
 
 class _TrimeshFirstHit:
     """The same through trimesh's pure-Python intersector (unbounded rays: the
-    caller's float64 distance test applies the bound)."""
+    caller's float64 distance test applies the bound); one thread at a time."""
+
+    threadsafe = False
 
     def __init__(self, vertices: np.ndarray, faces: np.ndarray, diagonal: float) -> None:
         import trimesh
@@ -106,6 +112,24 @@ class _TrimeshFirstHit:
 
     def __call__(self, origins: np.ndarray, directions: np.ndarray, bound: float) -> np.ndarray:
         return np.asarray(self.intersector.intersects_first(origins, directions), np.int64)
+
+
+def _ray_threads(chunks: int) -> int:
+    """Threads for ``chunks`` chunks of rays: Embree and NumPy's array work let go of
+    the GIL, so the cores trace in parallel; one where the project's parallel kernels
+    may not run (bake's pool workers already use the cores,
+    :func:`outlinebake.core.kernels.parallel.parallel_ok`)."""
+    import numba
+
+    from ..core.kernels.parallel import parallel_ok
+
+    if chunks < 2 or not parallel_ok():
+        return 1
+    try:
+        cpus = len(os.sched_getaffinity(0))
+    except AttributeError:  # pragma: no cover - not on Linux
+        cpus = os.cpu_count() or 1
+    return max(1, min(chunks, cpus, numba.config.NUMBA_NUM_THREADS))
 
 
 def _intersector_class(allow_slow: bool) -> Any:
@@ -264,7 +288,8 @@ def raytraced_ao(
     base = np.stack([(k + 0.5) / samples, np.mod(k * _GOLDEN, 1.0)], axis=1)  # (S, 2)
 
     per_chunk = max(1, chunk // samples)
-    for start in range(0, idx.size, per_chunk):
+
+    def trace(start: int) -> None:
         sel = idx[start : start + per_chunk]
         nrm = unit[start : start + per_chunk]  # (M, 3)
         m = len(sel)
@@ -279,6 +304,19 @@ def raytraced_ao(
             occluded[hit] = planes.distance(hit_tri[hit], origins[hit], dirs[hit]) <= radius
         blocked = occluded.reshape(m, samples).sum(axis=1)
         out[sel] = 1.0 - blocked / samples
+
+    # each chunk writes its own points: the same values in any order, on any thread
+    starts = range(0, idx.size, per_chunk)
+    threads = _ray_threads(len(starts)) if first_hit.threadsafe else 1
+    if threads > 1:
+        from concurrent.futures import ThreadPoolExecutor
+
+        with ThreadPoolExecutor(threads, thread_name_prefix="outlinebake-rays") as pool:
+            for _ in pool.map(trace, starts):
+                pass
+    else:
+        for start in starts:
+            trace(start)
 
     return out.astype(np.float32)
 
