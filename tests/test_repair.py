@@ -638,3 +638,33 @@ def test_repaired_soup_keeps_volume_under_any_placement(degrees, offset, scale):
     assert report.parts_reoriented == 1 and report.genus == 0
     assert report.volume == pytest.approx(6.0 * scale**3, rel=1e-6)
     assert_closed(out, report)
+
+
+@settings(max_examples=60, deadline=None)
+@given(
+    n=st.integers(1, 60),
+    edges=st.lists(st.tuples(*[st.integers(0, 59)] * 3), max_size=80),
+)
+def test_small_meshes_components_agree_with_scipy(n, edges):
+    """Below _SMALL_GRAPH_FACES faces the components are found by hooking roots with
+    NumPy instead of scipy's graph search: the same count and the same labels (numbered
+    in order of first face) on any faces, repeated, degenerate or scattered."""
+    import scipy.sparse as sp
+    from scipy.sparse.csgraph import connected_components as cc
+
+    from outlinebake.core import mesh as core_mesh
+
+    f = np.array([(a % n, b % n, c % n) for a, b, c in edges], np.int64).reshape(-1, 3)
+    assert len(f) < core_mesh._SMALL_GRAPH_FACES
+    count, labels = connected_components(f, n)
+    if not len(f):
+        assert count == 0 and len(labels) == 0
+        return
+    rows, cols = np.r_[f[:, 0], f[:, 1]], np.r_[f[:, 1], f[:, 2]]
+    g = sp.coo_matrix((np.ones(len(rows)), (rows, cols)), shape=(n, n)).tocsr()
+    ref = cc(g, directed=False)[1][f[:, 0]]
+    # the same partition of the faces, numbered by first appearance
+    _, first, inv = np.unique(ref, return_index=True, return_inverse=True)
+    rank = np.argsort(np.argsort(first, kind="stable"), kind="stable")
+    assert count == len(first)
+    np.testing.assert_array_equal(labels, rank[inv.reshape(-1)])

@@ -646,6 +646,33 @@ def unique_rows(rows: np.ndarray, n: int) -> tuple[np.ndarray, np.ndarray, np.nd
     return first, inverse.reshape(-1), counts
 
 
+#: below this many faces :func:`connected_components` hooks roots with NumPy (about
+#: 0.03 ms for a box against scipy's 0.17 ms of sparse-matrix set-up, which a level of
+#: a thousand props pays several times per mesh); from it, scipy's graph search
+_SMALL_GRAPH_FACES = 4096
+
+
+def _vertex_roots(a: np.ndarray, b: np.ndarray, n: int) -> np.ndarray:
+    """A label per vertex of ``0..n-1``, the same for two vertices exactly when edges
+    ``a[k] - b[k]`` connect them: each vertex's root, the smallest vertex of its
+    component. Rounds of hooking the larger root of every edge whose ends have
+    different roots onto the smaller, each followed by pointer jumping until every
+    vertex points at a root (a root's parent only ever decreases: no cycle)."""
+    parent = np.arange(n)
+    while True:
+        ra, rb = parent[a], parent[b]
+        apart = ra != rb
+        if not apart.any():
+            return parent
+        ra, rb = ra[apart], rb[apart]
+        np.minimum.at(parent, np.maximum(ra, rb), np.minimum(ra, rb))
+        while True:
+            up = parent[parent]
+            if np.array_equal(up, parent):
+                break
+            parent = up
+
+
 def connected_components(faces: np.ndarray, n_vertices: int) -> tuple[int, np.ndarray]:
     """Components of faces connected through shared vertices.
 
@@ -656,18 +683,21 @@ def connected_components(faces: np.ndarray, n_vertices: int) -> tuple[int, np.nd
     face_labels : (m,) int64
         Component of each face, numbered ``0..count-1`` in order of first face.
     """
-    import scipy.sparse as sp
-    from scipy.sparse.csgraph import connected_components as cc
-
     f = np.asarray(faces, dtype=np.int64)
     if len(f) == 0:
         return 0, np.zeros(0, np.int64)
     rows = np.concatenate([f[:, 0], f[:, 1]])
     cols = np.concatenate([f[:, 1], f[:, 2]])
-    graph = sp.coo_matrix(
-        (np.ones(len(rows), np.int8), (rows, cols)), shape=(n_vertices, n_vertices)
-    ).tocsr()
-    _, vlabels = cc(graph, directed=False)
+    if len(f) < _SMALL_GRAPH_FACES:
+        vlabels = _vertex_roots(rows, cols, n_vertices)
+    else:
+        import scipy.sparse as sp
+        from scipy.sparse.csgraph import connected_components as cc
+
+        graph = sp.coo_matrix(
+            (np.ones(len(rows), np.int8), (rows, cols)), shape=(n_vertices, n_vertices)
+        ).tocsr()
+        vlabels = cc(graph, directed=False)[1]
     flabels = vlabels[f[:, 0]]
     uniq, first, inv = np.unique(flabels, return_index=True, return_inverse=True)
     order = np.argsort(first, kind="stable")
