@@ -188,6 +188,7 @@ def near_min_grid(
     where those outnumber the group's occupied cubes, each occupied cube in it."""
     q = np.empty(3)
     best = np.inf
+    pair = (t1, t2, c1, r1, c2, r2, need)
     lo_i = np.empty(3, np.int64)
     hi_i = np.empty(3, np.int64)
     for a in range(t1.shape[0]):
@@ -217,52 +218,25 @@ def near_min_grid(
                     j, k = rest // nz, rest % nz
                     if lo_i[0] <= i <= hi_i[0] and lo_i[1] <= j <= hi_i[1]:
                         if lo_i[2] <= k <= hi_i[2]:
-                            best = _cube_min(
-                                t1,
-                                t2,
-                                c1,
-                                r1,
-                                c2,
-                                r2,
-                                need,
-                                a,
-                                members,
-                                starts[u],
-                                starts[u + 1],
-                                best,
-                                q,
-                            )
+                            best = _cube_min(pair, a, members[starts[u] : starts[u + 1]], best, q)
                 continue
             for i in range(lo_i[0], hi_i[0] + 1):
                 for j in range(lo_i[1], hi_i[1] + 1):
                     base = (i * ny + j) * nz
                     u = np.searchsorted(keys[k0:k1], base + lo_i[2]) + k0
                     while u < k1 and keys[u] <= base + hi_i[2]:
-                        best = _cube_min(
-                            t1,
-                            t2,
-                            c1,
-                            r1,
-                            c2,
-                            r2,
-                            need,
-                            a,
-                            members,
-                            starts[u],
-                            starts[u + 1],
-                            best,
-                            q,
-                        )
+                        best = _cube_min(pair, a, members[starts[u] : starts[u + 1]], best, q)
                         u += 1
     return best
 
 
 @njit
-def _cube_min(t1, t2, c1, r1, c2, r2, need, a, members, s0, s1, best, q):
-    """``best`` lowered by the pairs of triangle ``a`` with ``members[s0:s1]`` that pass
-    :func:`near_min_grid`'s ball and plane tests."""
-    for m in range(s0, s1):
-        b = members[m]
+def _cube_min(pair, a, cube, best, q):
+    """``best`` lowered by the pairs of triangle ``a`` of ``t1`` with the triangles
+    ``cube`` of ``t2`` that pass :func:`near_min_grid`'s ball and plane tests (``pair``:
+    that kernel's ``(t1, t2, c1, r1, c2, r2, need)``)."""
+    t1, t2, c1, r1, c2, r2, need = pair
+    for b in cube:
         x0, x1, x2 = c1[a, 0] - c2[b, 0], c1[a, 1] - c2[b, 1], c1[a, 2] - c2[b, 2]
         reach = (r1[a] + r2[b] + need) * (1 + 1e-9) + 1e-12
         if math.sqrt(x0 * x0 + x1 * x1 + x2 * x2) > reach:
