@@ -516,9 +516,9 @@ def pair_grid(centroids: np.ndarray, radii: np.ndarray, need: float) -> tuple[np
     """The grids :func:`~outlinebake.core.kernels.pairs.near_min_grid` finds a shell's
     triangles near a source triangle by: the triangles grouped by radius (up to
     ``need``, then each doubling: one large triangle does not widen every search),
-    each group's centroids in cubes of side twice its largest radius plus ``need``
-    (at most :data:`_GRID_CELLS` per axis). Returns ``(lo, radius, cell, dims,
-    cls_start, keys, starts, members)`` as that kernel documents."""
+    each group's centroids in cubes of side twice the sum of its largest radius and
+    ``need`` (at most :data:`_GRID_CELLS` per axis). Returns ``(lo, radius, cell,
+    dims, cls_start, keys, starts, members)`` as that kernel documents."""
     c = np.asarray(centroids, np.float64)
     r = np.asarray(radii, np.float64)
     base = max(float(need), float(r.max()) * 1e-12 if len(r) else 0.0, 1e-300)

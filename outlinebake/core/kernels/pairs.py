@@ -176,7 +176,8 @@ def near_min_grid(
 
     The pairs are found through grids (a sweep along one axis, as this was first
     done, holds in its window every triangle of a band across the shell: quadratic
-    on a large closed surface, 170 s for a 311k-face scan). ``t2``'s triangles are
+    on a large closed surface: 203 s of a 243 s bake of a 311k-face scan with a hole,
+    benchmarks/large_open.py). ``t2``'s triangles are
     grouped by radius
     (:func:`outlinebake.core.wrap.pair_grid`); group ``g`` has the largest radius
     ``radius[g]`` and a grid of cubes of side ``cell[g]`` from corner ``lo[g]``
