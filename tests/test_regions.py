@@ -13,7 +13,7 @@ from conftest import asset, cube_mesh
 
 from outlinebake.core.check import check_mesh
 from outlinebake.core.coverage import coverage
-from outlinebake.core.mesh import Mesh, Scene, edge_topology, face_normals, signed_volumes
+from outlinebake.core.mesh import Mesh, Node, Scene, edge_topology, face_normals, signed_volumes
 from outlinebake.core.outline import OutlineOptions
 from outlinebake.core.regions import (
     ConcaveOptions,
@@ -128,6 +128,28 @@ def test_l_block_crease_counts_two_and_convex_edges_once():
     # no surface point lies on an outline face (no coplanar faces, no z-fighting)
     src = np.vstack([L.vertices, L.vertices[L.faces].mean(axis=1)])
     assert min_face_distance(out.vertices, out.faces, src) > 1e-3 * R
+
+
+def test_a_mirrored_node_counts_as_its_mesh_does():
+    """The renderer draws a mirrored node with its front faces turned (glTF's rule), so
+    an outward outline stays outward and a room's inward shell inward: the oracle counts
+    a mirrored point as the mesh counts it in its own space (it once negated the winding
+    and counted every outward part as inverted: the virtual city's 26 mirrored nodes
+    added 26 to every pixel's count, and verify's count agreement read 0 %)."""
+    mirror = np.diag([-1.0, 1.0, 1.0, 1.0])
+    mirror[0, 3] = 7.0
+    L = l_block()
+    shell, _ = mesh_outline(L, OutlineOptions(extent=R), ConcaveOptions(mode="ignore"))
+    room = box_room((6.0, 3.0, 4.0)).meshes[0]
+    walls, _ = mesh_outline(room, OutlineOptions(extent=R), ConcaveOptions(mode="ignore"))
+    rng = np.random.default_rng(5)
+    for outline, lo, hi in ((shell, -0.5, 2.5), (walls, -3.5, 3.5)):
+        pts = rng.uniform(lo, hi, (400, 3))
+        plain = coverage(Scene.single(outline), Scene.single(outline), pts)
+        placed = Scene((outline,), (Node("/m", mirror, 0),))
+        seen = coverage(placed, placed, pts @ mirror[:3, :3].T + mirror[:3, 3])
+        np.testing.assert_array_equal(seen, plain)
+        assert set(np.unique(plain)) >= {0, 1}
 
 
 def test_ignore_keeps_the_papers_single_outline():

@@ -35,7 +35,9 @@ def coverage(scene: Scene, outlines: Scene, points: np.ndarray) -> np.ndarray:
     ``outlines`` places outline meshes with its nodes (a side-car, or
     :func:`~outlinebake.outlines.bake_outlines`). A closed inward
     component (a room's single shell) bounds the unbounded solid outside it,
-    so it adds its winding number plus one. ``scene`` is accepted for symmetry
+    so it adds its winding number plus one. A node that mirrors its mesh counts
+    as the mesh does in its own space, as the renderer draws it (front faces
+    turned with the handedness). ``scene`` is accepted for symmetry
     with the renderer and to check that the two belong together.
     """
     p = np.asarray(points, np.float64).reshape(-1, 3)
@@ -43,21 +45,17 @@ def coverage(scene: Scene, outlines: Scene, points: np.ndarray) -> np.ndarray:
         raise InputError("points must be finite")
     del scene
     total = np.zeros(len(p), np.int64)
-    cache: dict[int, tuple[int, np.ndarray]] = {}
+    inward: dict[int, int] = {}  # closed inward parts of each mesh
     for node in outlines.nodes:
         if node.mesh is None or not outlines.meshes[node.mesh].n_faces:
             continue
         m = outlines.meshes[node.mesh]
-        if node.mesh not in cache:
+        if node.mesh not in inward:
             n, labels = connected_components(m.faces, m.n_vertices)
-            vols = signed_volumes(m.vertices, m.faces, labels, n)
-            cache[node.mesh] = (int((vols < 0).sum()), vols)
-        inverted, _ = cache[node.mesh]
-        inv = np.linalg.inv(node.transform)
-        local = transform_points(p, inv)
-        w = winding_numbers(m.vertices, m.faces, local)
-        if np.linalg.det(node.transform[:3, :3]) < 0:
-            w = -w
-            inverted = int((cache[node.mesh][1] > 0).sum())
-        total += w + inverted
+            inward[node.mesh] = int((signed_volumes(m.vertices, m.faces, labels, n) < 0).sum())
+        # in the mesh's own space: a mirrored node is drawn with its front faces turned
+        # (glTF's rule, and the renderer's), so its outward parts stay outward and the
+        # count there is the one of the mesh as authored
+        local = transform_points(p, np.linalg.inv(node.transform))
+        total += winding_numbers(m.vertices, m.faces, local) + inward[node.mesh]
     return total
