@@ -639,7 +639,7 @@ def _record(
         "class": orep.mesh_class if cls in (None, "auto") else cls,
         "kind": orep.kind,
         "concave": job.concave.mode,
-        "extent": orep.extent,
+        "extent": m.extent,
         "clearance": orep.min_clearance,
         "faces_in": mesh.n_faces,
         "faces_out": shell.n_faces,
@@ -648,6 +648,9 @@ def _record(
         "merge_deviation": orep.merge_deviation,
         "self_intersections": orep.self_intersections,
     }
+    if m.scale != 1.0:
+        # the outline is in the mesh's own units: "extent" (scene units) over this
+        meta["node_scale"] = m.scale
     if ladder:
         meta.update(rung=str(m.rung), reason=m.reason)
     if orep.slabs is not None:

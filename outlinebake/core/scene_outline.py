@@ -17,15 +17,18 @@ Everything here is data: no printing, no files.
 from __future__ import annotations
 
 import dataclasses
+import math
 import time
 from collections import Counter
 from collections.abc import Callable, Iterator, Sequence
 from dataclasses import dataclass, field
 from typing import Any
 
+import numpy as np
+
 from .check import CheckOptions, MeshReport, check_mesh
 from .ladder import Rung, outline_ladder
-from .mesh import Mesh, Scene
+from .mesh import Mesh, Node, Scene
 from .outline import OutlineOptions
 from .outline_result import OutlineResult
 from .planar import merge_coplanar
@@ -40,6 +43,11 @@ OUTLINE_SUFFIX = "_outline"
 #: the reason of a mesh that ``strict`` does not outline
 NOT_CLOSED = "not closed"
 
+#: a node whose least scale is under this times its largest flattens the mesh
+_FLAT = 1e-9
+#: node scales this near 1 are 1 (float noise of a rotation matrix)
+_UNIT = 1e-9
+
 
 @dataclass(frozen=True)
 class SceneOutlineOptions:
@@ -47,7 +55,10 @@ class SceneOutlineOptions:
 
     ``extent`` (scene units) overrides ``outline.extent`` for every mesh: a scene
     (a level of many files) needs one AO radius, and so one extent; without
-    either, each mesh gets ``extent_rel`` of its own diagonal. ``check`` decides
+    either, each mesh gets ``extent_rel`` of its own diagonal. An extent in scene
+    units is taken into each mesh's own units through the nodes that draw it
+    (:func:`node_scale`), so that a mesh under a scaled node (a glTF in
+    centimetres under a 0.01 node, a quantized mesh) clears it in the world. ``check`` decides
     which meshes are closed (its ``mesh_class`` is the ladder's class: ``open``
     allows slabs without repair; ``auto`` takes closed inward parts as rooms).
     ``max_fill_area``: as ``bake --max-fill-area``. ``strict``: closed meshes only,
@@ -95,6 +106,14 @@ class MeshOutline:
     warnings: list[str] = field(default_factory=list)
     nodes: int = 0
     seconds: float = 0.0
+    scale: float = 1.0
+
+    @property
+    def extent(self) -> float | None:
+        """The extent the outline clears its mesh by, as a multiple of
+        ``report.min_clearance``, in scene units (the report's own is in the mesh's
+        units); ``None`` where there is no outline."""
+        return None if self.report is None else self.report.extent * self.scale
 
     @property
     def proven(self) -> bool:
@@ -110,7 +129,7 @@ class MeshOutline:
             "rung": None if self.rung is None else str(self.rung),
             "reason": self.reason,
             "kind": None if r is None else r.kind,
-            "extent": None if r is None else r.extent,
+            "extent": self.extent,
             "clearance": None if r is None else r.min_clearance,
             "faces_in": None if self.check is None else self.check.n_faces,
             "faces_out": 0 if self.outline is None else self.outline.n_faces,
@@ -144,13 +163,41 @@ class SceneOutline:
         }
 
 
+def node_scale(nodes: Sequence[Node]) -> float:
+    """The least factor by which the transforms of ``nodes`` stretch a distance: the
+    smallest singular value of their linear parts (1 for none, and for pure rotations
+    and translations), so that a distance ``d`` in the mesh's own units is at least
+    ``node_scale * d`` in the world wherever the mesh is drawn. Nodes that flatten the
+    mesh (a zero or non-finite scale: nothing of it is seen there) are left out."""
+    least = math.inf
+    for node in nodes:
+        linear = np.asarray(node.transform, np.float64)[:3, :3]
+        if not np.all(np.isfinite(linear)):
+            continue
+        sv = np.linalg.svd(linear, compute_uv=False)
+        if sv[-1] > _FLAT * sv[0]:
+            least = min(least, float(sv[-1]))
+    if not math.isfinite(least) or abs(least - 1.0) <= _UNIT:
+        return 1.0
+    return least
+
+
 def outline_mesh(
-    mesh: Mesh, check: MeshReport, options: SceneOutlineOptions, *, index: int = 0, nodes: int = 0
+    mesh: Mesh,
+    check: MeshReport,
+    options: SceneOutlineOptions,
+    *,
+    index: int = 0,
+    nodes: int = 0,
+    scale: float = 1.0,
 ) -> MeshOutline:
     """The outline of one mesh (its check report ``check``) as ``options`` ask:
     the ladder's first proven rung, or with ``strict`` its shell or slabs (proven
-    or not) when it is closed. Never raises for a bad mesh."""
+    or not) when it is closed. ``scale``: :func:`node_scale` of the nodes that draw
+    it; an extent in scene units is divided by it. Never raises for a bad mesh."""
     outline = options.outline_options()
+    if outline.extent is not None and scale != 1.0:
+        outline = dataclasses.replace(outline, extent=outline.extent / scale)
     concave = options.concave
     t0 = time.perf_counter()
     if options.strict:
@@ -167,12 +214,22 @@ def outline_mesh(
                 check,
                 nodes=nodes,
                 seconds=_since(t0),
+                scale=scale,
             )
         shell, rep = mesh_outline(mesh, outline, concave)
         shell, rep = _merged(shell, rep, outline)
         rung = Rung.SLABS if rep.kind == "slabs" else Rung.SHELL
         return MeshOutline(
-            index, mesh.name, rung, "closed", shell, rep, check, nodes=nodes, seconds=_since(t0)
+            index,
+            mesh.name,
+            rung,
+            "closed",
+            shell,
+            rep,
+            check,
+            nodes=nodes,
+            seconds=_since(t0),
+            scale=scale,
         )
     out = outline_ladder(
         mesh,
@@ -199,6 +256,7 @@ def outline_mesh(
         warnings,
         nodes=nodes,
         seconds=_since(t0),
+        scale=scale,
     )
 
 
@@ -248,7 +306,7 @@ def iter_outlines(
                 node=nodes[0].path if nodes else "",
                 nodes=tuple(nd.path for nd in nodes),
             )
-        yield outline_mesh(mesh, rep, options, index=i, nodes=len(nodes))
+        yield outline_mesh(mesh, rep, options, index=i, nodes=len(nodes), scale=node_scale(nodes))
 
 
 def outline_scene(
