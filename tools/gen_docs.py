@@ -131,6 +131,14 @@ def formats_page() -> str:
   Topology checks weld coincident positions themselves.
 - A `.gltf` may only reference buffers and images in its own folder (or data
   URIs); `..`, absolute paths and `http(s)://` are refused.
+- glTF as pipelines write it: sparse accessors are made dense; integer positions
+  (`KHR_mesh_quantization`) are read as integers or, where `normalized`, as the
+  integer over its type's largest value; Draco-compressed meshes
+  (`KHR_draco_mesh_compression`) are decoded with DracoPy; each instance of
+  `EXT_mesh_gpu_instancing` becomes a child node `<node>_instance<k>` of its node
+  (the side-car has the same nodes, so each instance gets its outline). A file
+  whose buffers are meshopt-compressed (`EXT_meshopt_compression` required) is
+  refused with that reason, not read as zeros.
 - USD: every `UsdGeom.Mesh` of the composed stage, polygons (also concave
   ones) triangulated by ear clipping, `orientation = "leftHanded"` honoured,
   world transforms composed, instanceable prims and point instancers read

@@ -7,12 +7,18 @@ every declared count, offset, length and index is checked against the bytes
 the file really holds *before* anything is allocated, and each fault becomes
 one :class:`~outlinebake.errors.ReadError` of the shape
 ``PATH: what is wrong (where)``, ``where`` naming the glTF field
-(``accessors[3].count``). Sparse accessors, which trimesh ignores, are made
-dense here, so that the geometry read is the geometry the file describes.
+(``accessors[3].count``). What trimesh ignores or misreads is rewritten here,
+so that the geometry read is the geometry the file describes: sparse accessors
+are made dense, integer positions marked ``normalized`` (``KHR_mesh_quantization``)
+are divided out to floats as the specification says, and the instances of
+``EXT_mesh_gpu_instancing`` become one child node each. Draco-compressed meshes
+(``KHR_draco_mesh_compression``) are decoded by trimesh with DracoPy, and a file
+whose buffers are meshopt-compressed is refused with a plain message instead of
+being read as zeros.
 
 :func:`prepare_gltf` returns the bytes to hand to trimesh: the file itself,
-or, when a sparse accessor was made dense, the same document with the dense
-data in one more buffer.
+or, when something was rewritten, the same document with the new data in one
+more buffer.
 """
 
 from __future__ import annotations
@@ -389,30 +395,37 @@ def _check_nodes(doc: dict) -> None:
             stack.append(c)
 
 
-def _dense(doc: dict, a: dict, views: list, blobs: list[bytes]) -> bytes:
+def _strided(
+    acc: dict, n: int, dt: np.dtype, per: int, views: list, blobs: list[bytes]
+) -> np.ndarray:
+    """``n`` elements of ``per`` components of type ``dt`` from the bufferView and
+    byteOffset of ``acc`` (an accessor, or a sparse accessor's indices or values)."""
+    if not n:
+        return np.zeros((0, per), dt)
+    b, off, _, stride = views[int(acc["bufferView"])]
+    start = off + int(acc.get("byteOffset", 0))
+    item = dt.itemsize * per
+    stride = stride or item
+    raw = np.frombuffer(blobs[b], np.uint8, count=(n - 1) * stride + item, offset=start)
+    rows = np.lib.stride_tricks.as_strided(raw, (n, item), (stride, 1))
+    return np.ascontiguousarray(rows).view(dt).reshape(n, per)
+
+
+def _dense(a: dict, views: list, blobs: list[bytes]) -> bytes:
     """The bytes of accessor ``a`` with its sparse substitutions applied."""
     ct, elem_n = a["componentType"], _TYPE[a["type"]]
     dtype = np.dtype(_COMPONENT_DTYPE[ct])
     count = int(a["count"])
-
-    def read(acc: dict, n: int, dt: np.dtype, per: int) -> np.ndarray:
-        b, off, length, stride = views[int(acc["bufferView"])]
-        start = off + int(acc.get("byteOffset", 0))
-        item = dt.itemsize * per
-        stride = stride or item
-        raw = np.frombuffer(blobs[b], np.uint8, count=(n - 1) * stride + item, offset=start)
-        rows = np.lib.stride_tricks.as_strided(raw, (n, item), (stride, 1))
-        return np.ascontiguousarray(rows).view(dt).reshape(n, per)
-
     base = (
-        read(a, count, dtype, elem_n).copy()
+        _strided(a, count, dtype, elem_n, views, blobs).copy()
         if "bufferView" in a
         else np.zeros((count, elem_n), dtype)
     )
     s = a["sparse"]
     n = int(s["count"])
+    ix = s["indices"]
     idx = (
-        read(s["indices"], n, np.dtype(_COMPONENT_DTYPE[s["indices"]["componentType"]]), 1)
+        _strided(ix, n, np.dtype(_COMPONENT_DTYPE[ix["componentType"]]), 1, views, blobs)
         .reshape(-1)
         .astype(np.int64)
     )
@@ -421,7 +434,7 @@ def _dense(doc: dict, a: dict, views: list, blobs: list[bytes]) -> bytes:
             f"a sparse index is {int(idx.max())} but the accessor has {count} elements",
             "sparse.indices",
         )
-    base[idx] = read(s["values"], n, dtype, elem_n)
+    base[idx] = _strided(s["values"], n, dtype, elem_n, views, blobs)
     return base.tobytes()
 
 
@@ -440,17 +453,165 @@ def _buffer_bytes(path: Path, doc: dict, binary: bytes | None) -> list[bytes]:
     return out
 
 
-def _make_dense(path: Path, doc: dict, binary: bytes | None, views: list) -> bool:
-    """Replace every sparse accessor by a dense one in a new data: buffer; True if any."""
-    sparse = [i for i, a in enumerate(doc.get("accessors", [])) if "sparse" in a]
-    if not sparse:
+#: buffer compressions trimesh cannot decode (their fallback buffers hold no data)
+_MESHOPT = ("EXT_meshopt_compression", "KHR_meshopt_compression")
+#: the largest value of each integer component type, for ``normalized`` accessors
+_NORM = {5120: 127.0, 5121: 255.0, 5122: 32767.0, 5123: 65535.0}
+
+
+def _check_extensions(doc: dict) -> None:
+    """Refuse what would be read as zeros: meshopt-compressed buffers, and Draco
+    without DracoPy (trimesh decodes Draco with it)."""
+    required = doc.get("extensionsRequired", [])
+    required = required if isinstance(required, list) else []
+    for ext in _MESHOPT:
+        if ext in required:
+            raise _Fault(
+                f"its buffers are compressed with {ext}, which outlinebake cannot "
+                "decode; export or convert it without that compression (gltfpack and "
+                "gltf-transform both can)",
+                "extensionsRequired",
+            )
+    draco = "KHR_draco_mesh_compression" in required or any(
+        isinstance(p, dict) and "KHR_draco_mesh_compression" in (p.get("extensions") or {})
+        for m in _list(doc, "meshes")
+        if isinstance(m, dict)
+        for p in (m.get("primitives") or [])
+    )
+    if draco:
+        try:
+            import DracoPy  # noqa: F401
+        except ImportError:
+            raise _Fault(
+                "its meshes are Draco-compressed (KHR_draco_mesh_compression) and "
+                "DracoPy, which decodes them, is not installed: pip install DracoPy",
+                "extensionsRequired",
+            ) from None
+
+
+def _read(a: dict, views: list, blobs: list[bytes]) -> np.ndarray:
+    """Accessor ``a`` as an ``(count, components)`` array of its component type
+    (sparse substitutions applied, zeros without a bufferView)."""
+    dtype = np.dtype(_COMPONENT_DTYPE[a["componentType"]])
+    per = _TYPE[a["type"]]
+    if "sparse" in a:
+        return np.frombuffer(_dense(a, views, blobs), dtype).reshape(-1, per)
+    if "bufferView" not in a:
+        return np.zeros((int(a["count"]), per), dtype)
+    return _strided(a, int(a["count"]), dtype, per, views, blobs)
+
+
+def _as_float(a: dict, views: list, blobs: list[bytes]) -> np.ndarray:
+    """Accessor ``a``'s values as float64, ``normalized`` integers divided out (signed
+    ones clamped at -1, as glTF says)."""
+    x = _read(a, views, blobs).astype(np.float64)
+    if a.get("normalized") and a["componentType"] in _NORM:
+        x = x / _NORM[a["componentType"]]
+        if a["componentType"] in (5120, 5122):
+            x = np.maximum(x, -1.0)
+    return x
+
+
+def _positions(doc: dict) -> set[int]:
+    """The accessors that hold some primitive's POSITION (or a morph target's)."""
+    out = set()
+    for m in _list(doc, "meshes"):
+        for p in m.get("primitives") or []:
+            attrs = [p.get("attributes") or {}] + list(p.get("targets") or [])
+            out |= {t["POSITION"] for t in attrs if isinstance(t, dict) and "POSITION" in t}
+    return out
+
+
+def _instances(doc: dict, views: list, blobs: list[bytes]) -> bool:
+    """Expand ``EXT_mesh_gpu_instancing``: a node drawing its mesh once per instance
+    (TRANSLATION, ROTATION, SCALE attributes) gets one child node per instance with
+    that mesh and transform, and draws nothing itself; True if any node had it."""
+    nodes = doc.get("nodes") or []
+    accessors = doc.get("accessors") or []
+    changed = False
+    for i, n in enumerate(list(nodes)):
+        ext = (n.get("extensions") or {}).get("EXT_mesh_gpu_instancing")
+        if not isinstance(ext, dict) or "mesh" not in n:
+            continue
+        where = f"nodes[{i}].extensions.EXT_mesh_gpu_instancing.attributes"
+        attrs = _obj(ext.get("attributes", {}), where)
+        cols: dict[str, np.ndarray] = {}
+        for key, width in (("TRANSLATION", 3), ("ROTATION", 4), ("SCALE", 3)):
+            if key in attrs:
+                a = accessors[_index(attrs[key], len(accessors), f"{where}.{key}", "accessor")]
+                x = _as_float(a, views, blobs)
+                if x.shape[1] != width or not np.all(np.isfinite(x)):
+                    raise _Fault(f"expected finite {width}-vectors", f"{where}.{key}")
+                cols[key] = x
+        if not cols:
+            continue
+        counts = {len(x) for x in cols.values()}
+        if len(counts) != 1:
+            raise _Fault("the instance attributes differ in count", where)
+        count = counts.pop()
+        if len(nodes) + count > ZERO_ACCESSOR_BUDGET:
+            raise _Fault(f"{count} instances; refused", where)
+        kids = list(n.get("children", []))
+        name = n.get("name") or f"node{i}"
+        for k in range(count):
+            child: dict[str, Any] = {"name": f"{name}_instance{k}", "mesh": n["mesh"]}
+            for key, field in (
+                ("TRANSLATION", "translation"),
+                ("ROTATION", "rotation"),
+                ("SCALE", "scale"),
+            ):
+                if key in cols:
+                    child[field] = [float(c) for c in cols[key][k]]
+            kids.append(len(nodes))
+            nodes.append(child)
+        node = {k: v for k, v in n.items() if k != "mesh"}
+        node["children"] = kids
+        rest = {k: v for k, v in (n.get("extensions") or {}).items()}
+        rest.pop("EXT_mesh_gpu_instancing")
+        if rest:
+            node["extensions"] = rest
+        else:
+            node.pop("extensions", None)
+        nodes[i] = node
+        changed = True
+    if changed:
+        doc["nodes"] = nodes
+    return changed
+
+
+def _rewrite(path: Path, doc: dict, binary: bytes | None, views: list) -> bool:
+    """Make every sparse accessor dense and every ``normalized`` integer POSITION a
+    float one, in a new data: buffer, and expand GPU instances into nodes; True if
+    anything changed."""
+    accessors = doc.get("accessors", [])
+    sparse = [i for i, a in enumerate(accessors) if "sparse" in a]
+    normalized = sorted(
+        i
+        for i in _positions(doc)
+        if accessors[i].get("normalized") and accessors[i]["componentType"] in _NORM
+    )
+    instanced = any(
+        "EXT_mesh_gpu_instancing" in ((n.get("extensions") or {}) if isinstance(n, dict) else {})
+        for n in _list(doc, "nodes")
+    )
+    if not (sparse or normalized or instanced):
         return False
     blobs = _buffer_bytes(path, doc, binary)
+    changed = _instances(doc, views, blobs) if instanced else False
     new = bytearray()
-    for i in sparse:
+    for i in dict.fromkeys(normalized + sparse):
         a = doc["accessors"][i]
         try:
-            data = _dense(doc, a, views, blobs)
+            if i in normalized:
+                x = _as_float(a, views, blobs).astype(np.float32)
+                data = x.tobytes()
+                extra = {
+                    "componentType": 5126,
+                    "min": [float(c) for c in x.min(axis=0)] if len(x) else a.get("min"),
+                    "max": [float(c) for c in x.max(axis=0)] if len(x) else a.get("max"),
+                }
+            else:
+                data, extra = _dense(a, views, blobs), {}
         except _Fault as f:
             raise _Fault(f.what, f"accessors[{i}].{f.where}") from None
         while len(new) % 4:
@@ -458,16 +619,22 @@ def _make_dense(path: Path, doc: dict, binary: bytes | None, views: list) -> boo
         view = {"buffer": len(doc["buffers"]), "byteOffset": len(new), "byteLength": len(data)}
         new += data
         doc["bufferViews"] = list(doc.get("bufferViews", [])) + [view]
-        a = {k: v for k, v in a.items() if k not in ("sparse", "byteOffset")}
+        drop = (
+            ("sparse", "byteOffset", "normalized") if i in normalized else ("sparse", "byteOffset")
+        )
+        a = {k: v for k, v in a.items() if k not in drop and v is not None}
+        a.update({k: v for k, v in extra.items() if v is not None})
         a["bufferView"] = len(doc["bufferViews"]) - 1
         doc["accessors"][i] = a
-    doc["buffers"] = list(doc["buffers"]) + [
-        {
-            "byteLength": len(new),
-            "uri": "data:application/octet-stream;base64," + base64.b64encode(bytes(new)).decode(),
-        }
-    ]
-    return True
+    if new:
+        doc["buffers"] = list(doc["buffers"]) + [
+            {
+                "byteLength": len(new),
+                "uri": "data:application/octet-stream;base64,"
+                + base64.b64encode(bytes(new)).decode(),
+            }
+        ]
+    return changed or bool(new)
 
 
 def _glb(doc: dict, binary: bytes | None) -> bytes:
@@ -498,10 +665,7 @@ def prepare_gltf(path: Path, data: bytes) -> bytes:
                 f"glTF version {_show(doc['asset'].get('version'))} is not supported, only 2.0",
                 "asset.version",
             )
-        for key in ("extensionsRequired",):
-            req = doc.get(key, [])
-            if isinstance(req, list) and "KHR_draco_mesh_compression" in req:
-                pass  # trimesh decodes Draco when DracoPy is installed, else says so
+        _check_extensions(doc)
         buffers = _buffers(path, doc, binary)
         views = _views(doc, buffers)
         accessors = _check_accessors(doc, views, len(data))
@@ -511,7 +675,7 @@ def prepare_gltf(path: Path, data: bytes) -> bytes:
             uri = im.get("uri") if isinstance(im, dict) else None
             if isinstance(uri, str) and uri and not uri.startswith("data:"):
                 _external(path, uri, f"images[{i}].uri")
-        changed = _make_dense(path, doc, binary, views)
+        changed = _rewrite(path, doc, binary, views)
     except _Fault as f:
         raise ReadError(path, f"{f.what} ({f.where})") from None
     if not changed:
