@@ -679,7 +679,7 @@ def _record(
         if tracer is not None
         else (None, False)
     )
-    # self-ao auto: a wrap that darkens no vertex below self-ao-below ships no AO
+    # self-ao all / auto: a mesh that darkens no vertex below self-ao-below ships no AO
     baked.append(ao.mesh(f"{mesh.name}{AO_SUFFIX}") if keep and ao is not None else None)
     if ao is not None:
         entry["baked_ao"] = {**ao.stats(), "kept": keep}
@@ -801,7 +801,7 @@ def _needs_closed(mesh: str, mode: str) -> str:
 
 
 def _self_ao_tracer(job: AssetJob, result: AssetResult) -> Callable[..., Any] | None:
-    """The ray tracer of ``self-ao = auto`` (Embree), or None when it is off or Embree is
+    """The ray tracer of ``self-ao`` (Embree), or None when it is off or Embree is
     missing (then a warning says so: the side-car has no self-occlusion)."""
     if job.bakeao.self_ao == "off":
         return None
@@ -809,7 +809,7 @@ def _self_ao_tracer(job: AssetJob, result: AssetResult) -> Callable[..., Any] | 
 
     if not has_embree():
         result.warnings.append(
-            "self-ao auto: no baked self-occlusion without Embree "
+            f"self-ao {job.bakeao.self_ao}: no baked self-occlusion without Embree "
             '(pip install "outlinebake[raytrace]")'
         )
         return None
@@ -1088,7 +1088,8 @@ def bake(
     """Bake every asset under ``inputs``; the library call behind ``outlinebake bake``.
 
     ``bakeao_options`` (rays per vertex, seed, ``self-ao``) apply with ``--concave bake``
-    and to the wraps ``self-ao = auto`` traces.
+    and to the meshes ``self-ao`` traces (the wraps with ``auto``, the default; every
+    kind with ``all``).
     The process's allocator is tuned to reuse freed memory (:func:`keep_freed_memory`).
     """
     config = config or Config()

@@ -228,3 +228,45 @@ def test_renderer_without_baked_ao_adds_nothing():
         img = r.render(parse_camera("4,3,4:1,0.5,1:45", "Y"), outputs=("self_count", "count"))
     assert not img.images["self_count"].any()
     assert json.dumps(RenderOptions().self_ao)
+
+
+def test_self_ao_all_masks_the_smooth_folds_of_a_closed_mesh(tmp_path):
+    """The Duck is closed and smooth: its slabs count no fold (no crease), so with
+    ``auto`` (wraps only) its own occlusion is missed; ``all`` bakes it into the side-car
+    and the mask finds it (recall against ray-traced AO 0.21 -> 0.95 at 1080x720, two
+    views; here at 200x136)."""
+    _trace()
+    from conftest import asset
+
+    from outlinebake.core.outline import OutlineOptions
+    from outlinebake.io import read_scene
+    from outlinebake.io.sidecars import load_outlines
+    from outlinebake.render import RenderOptions
+    from outlinebake.render.verify import VerifyOptions, verify
+
+    src = asset("c_khronos_duck/Duck.gltf")
+    scene = read_scene(src)
+    recall = {}
+    for mode in ("auto", "all"):
+        out = tmp_path / mode
+        run = bake(
+            [src],
+            outline_options=OutlineOptions(extent=0.1),
+            bakeao_options=BakeAOOptions(self_ao=mode),
+            out_dir=out,
+            force=True,
+        )
+        entry = run.results[0].meshes[0]
+        assert entry["rung"] == "slabs"
+        assert entry.get("baked_ao", {}).get("kept", False) is (mode == "all")
+        outlines = load_outlines(out / "Duck.outline.glb", src)
+        rep = verify(
+            scene,
+            outlines,
+            render=RenderOptions(width=200, height=136, radius=0.1),
+            options=VerifyOptions(
+                views=2, reference=True, repeat=1, reference_samples=32, min_recall=0.0
+            ),
+        )
+        recall[mode] = rep.overall["reference"]["mask"]["recall"]
+    assert recall["auto"] < 0.5 and recall["all"] >= 0.85, recall

@@ -60,7 +60,8 @@ __all__ = [
 AO_SUFFIX = "_ao"  #: appended to the source mesh's name to name the AO mesh
 AO_ATTRIBUTE = "COLOR_0"  #: the AO mesh's attribute holding the grey AO (RGB)
 #: outline kinds whose single volume cannot show the mesh's own folds: ``self-ao = auto``
-#: traces these (slabs show the creases, a closed shell is a clean solid)
+#: traces only these (slabs show the creases; ``all`` traces every kind, for the smooth
+#: folds of dense models that no crease marks)
 SELF_AO_KINDS = ("wrap",)
 
 
@@ -77,13 +78,15 @@ class BakeAOOptions:
         "Which meshes get their own AO baked into the side-car (the <mesh>_ao mesh) "
         "without --concave bake: auto those whose outline is a wrap (one volume around all "
         "their folds, which the count cannot see) and that darken at least one vertex below "
-        "self-ao-below; off none. --concave bake bakes every mesh.",
-        choices=("auto", "off"),
+        "self-ao-below; all every mesh that does (a dense organic model: its shell or slabs "
+        "count no smooth fold without a crease; not for rooms or coarse meshes, whose "
+        "corner values spread over whole faces); off none. --concave bake bakes every mesh.",
+        choices=("auto", "all", "off"),
     )
     self_ao_below: float = option(
         0.9,
         "Accessibility below which a vertex is self-occluded (the renderer's "
-        "self-ao-below, verify's dark-threshold): auto keeps a mesh's bake only when a "
+        "self-ao-below, verify's dark-threshold): a mesh's bake is kept only when a "
         "vertex is below it.",
         "AO",
     )
@@ -93,8 +96,8 @@ class BakeAOOptions:
             raise ConfigError(f"samples must be a positive integer; got {self.samples!r}")
         if isinstance(self.seed, bool) or not isinstance(self.seed, int) or self.seed < 0:
             raise ConfigError(f"seed must be a non-negative integer; got {self.seed!r}")
-        if self.self_ao not in ("auto", "off"):
-            raise ConfigError(f"self-ao must be auto or off; got {self.self_ao!r}")
+        if self.self_ao not in ("auto", "all", "off"):
+            raise ConfigError(f"self-ao must be auto, all or off; got {self.self_ao!r}")
         if not (
             isinstance(self.self_ao_below, (int, float))
             and math.isfinite(self.self_ao_below)
@@ -311,14 +314,14 @@ def bake_mesh_ao(
 
 
 def wants_self_ao(kind: str, options: BakeAOOptions | None = None) -> bool:
-    """Whether ``self-ao = auto`` traces a mesh whose outline is of ``kind``."""
+    """Whether ``self-ao`` traces a mesh whose outline is of ``kind`` (``all``: any)."""
     options = options or BakeAOOptions()
-    return options.self_ao == "auto" and kind in SELF_AO_KINDS
+    return options.self_ao == "all" or (options.self_ao == "auto" and kind in SELF_AO_KINDS)
 
 
 def self_occluded(ao: BakedAO, options: BakeAOOptions | None = None) -> bool:
     """Whether the bake darkens a vertex below ``self-ao-below`` (else there is nothing
-    for the renderer to mask, and ``auto`` ships no AO mesh)."""
+    for the renderer to mask, and the side-car ships no AO mesh)."""
     options = options or BakeAOOptions()
     values = ao.values
     return bool(len(values) and float(values.min()) < options.self_ao_below)
@@ -375,7 +378,7 @@ def scene_self_ao(
     *,
     weld_tolerance: float = 1e-6,
 ) -> dict[int, BakedAO]:
-    """``self-ao = auto`` over a scene outlined in memory: the bake of every mesh whose
+    """``self-ao`` over a scene outlined in memory: the bake of every mesh whose
     outline kind wants it and that is self-occluded. ``meshes`` are the
     :class:`~outlinebake.core.scene_outline.MeshOutline` records (index, report)."""
     out: dict[int, BakedAO] = {}
