@@ -1088,8 +1088,8 @@ def bake(
     """Bake every asset under ``inputs``; the library call behind ``outlinebake bake``.
 
     ``bakeao_options`` (rays per vertex, seed, ``self-ao``) apply with ``--concave bake``
-    and to the meshes ``self-ao`` traces (the wraps with ``auto``, the default; every
-    kind with ``all``).
+    and to the meshes ``self-ao`` traces (every kind with ``all``, the default; the
+    wraps with ``auto``).
     The process's allocator is tuned to reuse freed memory (:func:`keep_freed_memory`).
     """
     config = config or Config()

@@ -123,6 +123,8 @@ def test_real_assets_bake_and_load_back(tmp_path, rel):
     # same node names and world transforms as the source, in trimesh too
     src_world = _world(src_scene)
     for name, t in _world(back).items():
+        if name.endswith("_ao") and name not in src_world:
+            continue  # a baked self-occlusion, drawn by a child node (self-ao)
         np.testing.assert_allclose(t, src_world[name], atol=1e-6)
     loaded = trimesh.load_scene(glb)
     assert set(src_world) <= set(loaded.graph.nodes)

@@ -107,7 +107,7 @@ def test_cache_key_has_the_ao_options_where_they_bake_anything():
     check = job.check
     assert "bakeao" not in bake_mod._options_dict(job, check)
     auto = bake_mod.AssetJob("x.glb", (), job.bake, job.outline)
-    assert bake_mod._options_dict(auto, check)["bakeao"]["self_ao"] == "auto"
+    assert bake_mod._options_dict(auto, check)["bakeao"]["self_ao"] == "all"
     baked = bake_mod.AssetJob(
         "x.glb",
         (),

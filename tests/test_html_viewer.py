@@ -145,3 +145,31 @@ def test_preview_html_refuses_a_png_name(tmp_path, capsys):
     )
     assert rc == 2
     assert "*.html" in capsys.readouterr().err
+
+
+def test_browser_draws_baked_self_occlusion_and_mirrored_outlines(tmp_path, browser):  # noqa: F811
+    """A wrapped curtain carries its baked self-occlusion (``<mesh>_ao``), which the page
+    draws as the renderer does (a decal adding 2 where it is below self-ao-below), not
+    as one more outline volume; a mirrored box's outward outline stays outward (the page
+    once counted it as an inward part: +1 everywhere)."""
+    pytest.importorskip("embreex")
+    from test_self_ao import curtain
+
+    from outlinebake.core.bakeao import is_baked_ao
+    from outlinebake.core.mesh import Node, Scene
+    from outlinebake.io import write_scene
+    from outlinebake.outlines import bake_outlines
+    from outlinebake.render.scenes import box_mesh
+
+    mirror = np.diag([-1.0, 1.0, 1.0, 1.0])
+    mirror[:3, 3] = (-1.5, 0.5, 1.0)
+    scene = Scene(
+        (curtain(), box_mesh("box", (0.0, 0.0, 0.0), (1.0, 1.0, 1.0))),
+        (Node("/curtain", np.eye(4), 0), Node("/box", mirror, 1)),
+    )
+    path = tmp_path / "curtain.glb"
+    write_scene(path, scene)
+    assert any(is_baked_ao(m) for m in bake_outlines(scene, 0.5).meshes)
+    ref, web = _masks(path, tmp_path, browser, radius=0.5)
+    assert ref.any() and not ref.all()
+    assert float((ref == web).mean()) >= 0.99

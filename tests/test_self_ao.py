@@ -156,7 +156,7 @@ def test_bake_writes_the_self_ao_into_the_gltf_side_car(baked_curtain):
     assert entry["rung"] == "wrap" and entry["baked_ao"]["kept"] is True
     doc, _ = parse_glb((root / "out0" / "curtain.outline.glb").read_bytes())
     assert {m["name"] for m in doc["meshes"]} == {"curtain_outline", "curtain_ao"}
-    assert doc["asset"]["extras"]["outlinebake"]["options"]["bakeao"]["self_ao"] == "auto"
+    assert doc["asset"]["extras"]["outlinebake"]["options"]["bakeao"]["self_ao"] == "all"
     # the loader reads the float accessibility exactly, and it is what memory bakes
     loaded = load_inputs_outlines(root / "out0", [str(src)], None)
     ao_meshes = [m for m in loaded.meshes if is_baked_ao(m)]
@@ -270,3 +270,58 @@ def test_self_ao_all_masks_the_smooth_folds_of_a_closed_mesh(tmp_path):
         )
         recall[mode] = rep.overall["reference"]["mask"]["recall"]
     assert recall["auto"] < 0.5 and recall["all"] >= 0.85, recall
+
+
+def test_self_ao_all_keeps_only_faces_the_extent_can_resolve():
+    """A per-vertex value is interpolated across its faces: on a face much longer than
+    the AO radius it would mask the face whole or not at all (a six-face room's corners
+    are all self-occluded). ``all`` keeps a non-wrap mesh's bake on the faces whose
+    longest edge is at most FINE_FACE x the extent, and traces nothing for a mesh that
+    has none; a wrap keeps every face, as ``auto`` always did."""
+    from outlinebake.core.bakeao import FINE_FACE, _longest_edges, mesh_self_ao
+    from outlinebake.render.scenes import box_room
+
+    def never(*args, **kwargs):
+        raise AssertionError("a coarse mesh is not traced")
+
+    room = box_room((6.0, 3.0, 4.0)).meshes[0]
+    assert mesh_self_ao(room, "slabs", 0.1, never) == (None, False)
+    # a fine fold (the curtain, 0.5 apart) beside one long panel
+    sheet = curtain()
+    panel = np.array([[0.0, -1.0, 0.0], [6.0, -1.0, 0.0], [6.0, -1.0, 3.0]])
+    v = np.vstack([sheet.vertices, panel])
+    f = np.vstack([sheet.faces, [[len(sheet.vertices) + k for k in range(3)]]])
+    mixed = Mesh("mixed", v, f)
+    extent = 0.5
+    ao, keep = mesh_self_ao(mixed, "shell", extent, _trace(), BakeAOOptions(self_ao="all"))
+    assert keep and ao is not None
+    assert np.all(_longest_edges(ao.vertices, ao.faces) <= FINE_FACE * extent)
+    assert len(ao.faces) == len(sheet.faces) - 1  # the panel and the long fin left out
+    wrap, _ = mesh_self_ao(mixed, "wrap", extent, _trace(), BakeAOOptions(self_ao="all"))
+    assert wrap is not None and len(wrap.faces) == len(f)
+
+
+def test_a_mesh_with_invalid_rows_is_baked_on_the_rest(tmp_path):
+    """A face through a non-finite vertex, or past the last one, is left out of the bake
+    (as the ladder leaves it out of the outline) instead of failing the file: a sheet
+    with one NaN vertex once built its wrap and then lost the file to the AO bake."""
+    sheet = curtain()
+    n = len(sheet.vertices)
+    v = np.vstack([sheet.vertices, [[np.nan, 0.0, 0.0]]])
+    f = np.vstack([sheet.faces, [[0, 1, n], [0, 1, n + 5]]])
+    bad = Mesh("bad", v, f)
+    ao, keep = mesh_self_ao_of(bad)
+    assert keep and ao is not None and len(ao.faces) == len(sheet.faces)
+    src = tmp_path / "bad.obj"
+    rows = [f"v {x} {y} {z}" for x, y, z in v] + [
+        f"f {a + 1} {b + 1} {c + 1}" for a, b, c in f[:-1]
+    ]
+    src.write_text("\n".join(rows) + "\n")
+    run = bake([src], out_dir=tmp_path / "out", force=True)
+    assert run.results[0].status == "built", run.results[0].error
+
+
+def mesh_self_ao_of(mesh: Mesh):
+    from outlinebake.core.bakeao import mesh_self_ao
+
+    return mesh_self_ao(mesh, "wrap", RADIUS, _trace())

@@ -9,7 +9,10 @@ as the baseline, the bilateral blur and the shading. This module only packs
 the geometry and the options: every mesh placed by its nodes, in world space
 relative to the scene's centre (float32), mirrored placements rewound so
 that front faces stay counter-clockwise; closed meshes are drawn with back
-faces culled, open ones two-sided, as the renderer does.
+faces culled, open ones two-sided, as the renderer does. The baked
+self-occlusion a side-car carries (``<mesh>_ao``) is not an outline: it is
+drawn as the renderer draws it, a decal on the surface that adds 2 to the count
+where its accessibility is below ``self-ao-below``.
 """
 
 from __future__ import annotations
@@ -17,6 +20,7 @@ from __future__ import annotations
 import numpy as np
 
 from .._version import __version__
+from ..core.bakeao import AO_ATTRIBUTE, split_baked_ao
 from ..core.mesh import (
     Scene,
     connected_components,
@@ -85,10 +89,18 @@ def _pack(parts):
 
 
 def _inward(mesh, mirrored: bool) -> int:
-    """Closed parts that face inwards once placed: each holds infinity (zfail counting)."""
+    """Closed parts that face inwards once placed: each holds infinity (zfail counting).
+    A mirrored placement is rewound (:func:`_placed`), so its parts face as authored."""
+    del mirrored
     k, labels = connected_components(mesh.faces, mesh.n_vertices)
     vols = signed_volumes(np.asarray(mesh.vertices, np.float64), mesh.faces, labels, k)
-    return int((vols > 0).sum() if mirrored else (vols < 0).sum())
+    return int((vols < 0).sum())
+
+
+def _accessibility(mesh, mirrored: bool) -> np.ndarray:
+    """A baked AO mesh's per-vertex accessibility (its grey ``COLOR_0``)."""
+    del mirrored
+    return np.asarray(mesh.attributes[AO_ATTRIBUTE], np.float32)[:, 0]
 
 
 def viewer_html(
@@ -102,6 +114,7 @@ def viewer_html(
 ) -> str:
     """The whole viewer page as one string."""
     o = render or RenderOptions()
+    outlines, baked = split_baked_ao(outlines)
     lo, hi = scene_bounds(scene)
     radius = (
         float(o.radius) if o.radius is not None else o.radius_rel * float(np.linalg.norm(hi - lo))
@@ -116,6 +129,13 @@ def viewer_html(
     outline_parts = _placed(outlines, origin, _inward)
     shell = _pack(outline_parts)
     inverted = sum(p[2] for p in outline_parts)
+    ao_parts = _placed(baked, origin, _accessibility) if baked is not None and o.self_ao else []
+    ao = _pack(ao_parts)
+    ao_values = (
+        np.concatenate([p[2] for p in ao_parts]).astype(np.float32)
+        if ao_parts
+        else np.zeros(0, np.float32)
+    )
 
     def cam(c: Camera) -> dict:
         return {
@@ -147,6 +167,7 @@ def viewer_html(
             "blur_radius": o.blur_radius,
             "standalone_strength": o.standalone_strength,
             "threshold": MASK_THRESHOLD,
+            "self_ao_below": float(o.self_ao_below),
             "counting": o.counting,
         },
         "inverted": int(inverted),
@@ -161,6 +182,9 @@ def viewer_html(
             "open_triangles": b64(open_[1], np.uint32),
             "outline_positions": b64(shell[0], np.float32),
             "outline_triangles": b64(shell[1], np.uint32),
+            "ao_positions": b64(ao[0], np.float32),
+            "ao_values": b64(ao_values, np.float32),
+            "ao_triangles": b64(ao[1], np.uint32),
         },
     }
     return page(

@@ -28,6 +28,7 @@ normals used as ``NORMAL``; the glTF and USD side-car writers store it as is
 
 from __future__ import annotations
 
+import dataclasses
 import math
 from collections.abc import Callable
 from dataclasses import dataclass
@@ -36,7 +37,16 @@ from typing import Any, Protocol
 import numpy as np
 
 from ..errors import ConfigError, InputError
-from .mesh import Mesh, Node, Scene, edge_topology, face_cross, require_valid, weld
+from .mesh import (
+    Mesh,
+    Node,
+    Scene,
+    edge_topology,
+    face_cross,
+    invalid_data,
+    require_valid,
+    weld,
+)
 from .options import option
 from .topology import edges_closed
 
@@ -60,9 +70,13 @@ __all__ = [
 AO_SUFFIX = "_ao"  #: appended to the source mesh's name to name the AO mesh
 AO_ATTRIBUTE = "COLOR_0"  #: the AO mesh's attribute holding the grey AO (RGB)
 #: outline kinds whose single volume cannot show the mesh's own folds: ``self-ao = auto``
-#: traces only these (slabs show the creases; ``all`` traces every kind, for the smooth
-#: folds of dense models that no crease marks)
+#: traces only these; ``all`` (the default) also the other kinds, for the smooth folds no
+#: crease marks, on their fine faces (:data:`FINE_FACE`)
 SELF_AO_KINDS = ("wrap",)
+#: ``self-ao = all`` keeps the bake of a mesh of another kind on its faces whose longest
+#: edge is at most this x the extent: a per-vertex value spreads across its faces, so a
+#: six-face room's corners (all self-occluded) would mask its walls whole
+FINE_FACE = 2.0
 
 
 @dataclass(frozen=True)
@@ -74,13 +88,13 @@ class BakeAOOptions:
         0, "Seed of the per-vertex rotation of the ray pattern (same seed, same bytes)."
     )
     self_ao: str = option(
-        "auto",
+        "all",
         "Which meshes get their own AO baked into the side-car (the <mesh>_ao mesh) "
-        "without --concave bake: auto those whose outline is a wrap (one volume around all "
-        "their folds, which the count cannot see) and that darken at least one vertex below "
-        "self-ao-below; all every mesh that does (a dense organic model: its shell or slabs "
-        "count no smooth fold without a crease; not for rooms or coarse meshes, whose "
-        "corner values spread over whole faces); off none. --concave bake bakes every mesh.",
+        "without --concave bake: all every mesh that darkens at least one vertex below "
+        "self-ao-below (a shell or its slabs count no smooth fold without a crease: the "
+        "duck's neck, the cow's legs), a wrap on every face, another mesh on its faces no "
+        "longer than twice the extent (a value at a corner spreads across its faces); auto "
+        "only the wraps; off none. --concave bake bakes every mesh.",
         choices=("auto", "all", "off"),
     )
     self_ao_below: float = option(
@@ -181,6 +195,24 @@ class BakedAO:
             "mean": round(float(values.astype(np.float64).mean()), 6),
             "vertices": int(len(values)),
         }
+
+    def fine_faces(self, limit: float) -> BakedAO:
+        """The bake on the faces whose longest edge is at most ``limit`` (and the vertices
+        they use): where a face is longer than the AO radius, the values at its corners,
+        interpolated across it, would mask or leave it whole."""
+        keep = _longest_edges(self.vertices, self.faces) <= limit
+        faces = self.faces[keep]
+        used = np.zeros(len(self.vertices), bool)
+        used[faces.reshape(-1)] = True
+        remap = np.cumsum(used) - 1
+        return dataclasses.replace(
+            self,
+            vertices=self.vertices[used],
+            faces=remap[faces].astype(np.int64).reshape(-1, 3),
+            normals=self.normals[used],
+            ao=self.ao[used],
+            back=None if self.back is None else self.back[used],
+        )
 
     def mesh(self, name: str | None = None) -> Mesh:
         """The AO as a mesh: ``COLOR_0`` grey RGB and ``NORMAL`` on the welded geometry.
@@ -415,5 +447,37 @@ def mesh_self_ao(
     options = options or BakeAOOptions()
     if not (every or wants_self_ao(kind, options)):
         return None, False
+    mesh = _valid_part(mesh)
+    if not mesh.n_faces:
+        return None, False
+    whole = every or kind in SELF_AO_KINDS
+    limit = FINE_FACE * float(extent)
+    if not whole and not np.any(_longest_edges(mesh.vertices, mesh.faces) <= limit):
+        return None, False  # nothing fine enough to carry a value: no rays
     ao = bake_mesh_ao(mesh, extent, trace, options, weld_tolerance=weld_tolerance)
+    if not whole:
+        ao = ao.fine_faces(limit)
     return ao, every or self_occluded(ao, options)
+
+
+def _valid_part(mesh: Mesh) -> Mesh:
+    """``mesh`` without the faces that index past its vertices or touch a non-finite one
+    (the ladder outlined the rest; its AO is baked on the same rest, not refused)."""
+    bad_v, bad_f = invalid_data(mesh)
+    if not (bad_v.size or bad_f.size):
+        return mesh
+    f = np.asarray(mesh.faces, np.int64)
+    ok = np.ones(len(f), bool)
+    ok[bad_f] = False
+    finite = np.ones(mesh.n_vertices, bool)
+    finite[bad_v] = False
+    ok[ok] = np.all(finite[f[ok]], axis=1)
+    v = np.where(finite[:, None], np.asarray(mesh.vertices, np.float64), 0.0)
+    return Mesh(mesh.name, v, f[ok])
+
+
+def _longest_edges(vertices: np.ndarray, faces: np.ndarray) -> np.ndarray:
+    """The longest edge of each face (float64)."""
+    v = np.asarray(vertices, np.float64)
+    t = v[np.asarray(faces, np.int64).reshape(-1, 3)]
+    return np.max(np.linalg.norm(t - np.roll(t, 1, axis=1), axis=2), axis=1)

@@ -36,11 +36,29 @@ from typing import Any
 
 import numpy as np
 
+from ..core.bakeao import AO_ATTRIBUTE
 from ..core.mesh import Mesh, Node, Scene
 from ..errors import ReadError, WriteError
 from .format import Format
 
 log = logging.getLogger(__name__)
+
+#: the primvar that holds a side-car's baked AO, per vertex (``primvars:ambientOcclusion``)
+AO_PRIMVAR = "ambientOcclusion"
+
+
+def _baked_ao(prim: Any, n_points: int) -> dict[str, np.ndarray] | None:
+    """The baked accessibility a side-car's ``<mesh>_ao`` prim carries, as the grey
+    ``COLOR_0`` the glTF side-car has (so both read back alike); None without one."""
+    attr = prim.GetAttribute("primvars:" + AO_PRIMVAR)
+    raw = _get(attr) if attr and attr.IsValid() else None
+    if raw is None:
+        return None
+    values = np.asarray(raw, np.float32).reshape(-1)
+    if len(values) != n_points or not np.all(np.isfinite(values)):
+        return None
+    return {AO_ATTRIBUTE: np.repeat(values[:, None], 3, axis=1)}
+
 
 __all__ = ["read_usd", "write_usd", "triangulate", "ear_clip", "usd_safe_path", "node_prim_paths"]
 
@@ -445,6 +463,7 @@ class _Reader:
             points,
             faces,
             metadata={"prim_path": where, "orientation": orientation, "skipped_polygons": skipped},
+            attributes=_baked_ao(prim, len(points)) or {},
         )
         self.mesh_index[key] = len(self.meshes)
         self.meshes.append(mesh)

@@ -25,6 +25,7 @@ from ..core.bakeao import AO_ATTRIBUTE
 from ..core.bakeao import AO_SUFFIX as _AO_SUFFIX
 from ..core.mesh import Mesh, Node, Scene, require_valid
 from ..errors import WriteError
+from .usd import AO_PRIMVAR as _AO_PRIMVAR
 from .usd import (
     _col,
     _diagnostics,
@@ -50,7 +51,7 @@ __all__ = [
 PROTOTYPE_ROOT = "_outline_prototypes"  #: root ``class`` prim holding shared outline geometry
 OUTLINE_SUFFIX = "_outline"  #: appended to the mesh name to name its outline prim
 AO_SUFFIX = _AO_SUFFIX  #: appended to the mesh name to name its baked-AO prim
-AO_PRIMVAR = "ambientOcclusion"  #: the baked AO's primvar (``primvars:ambientOcclusion``)
+AO_PRIMVAR = _AO_PRIMVAR  #: the baked AO's primvar (``primvars:ambientOcclusion``)
 CUSTOM_KEY = "outlinebake"  #: key in customLayerData / customData
 
 # properties whose opinions inside a variant make the variant part of a mesh's geometry

@@ -58,6 +58,25 @@
   const COUNT_FS = HEAD + `
     out vec4 o_count;
     void main() { o_count = vec4(1.0); }  // the blend equation gives the sign`;
+  // baked self-occlusion (a side-car's <mesh>_ao): a decal on the surface that adds 2
+  // to the count where the interpolated accessibility is below self-ao-below
+  const SELFAO_VS = HEAD + `
+    layout(location = 0) in vec3 a_position;
+    layout(location = 2) in float a_access;
+    uniform mat4 u_mv, u_proj;
+    out float v_access;
+    void main() {
+      v_access = a_access;
+      gl_Position = u_proj * (u_mv * vec4(a_position, 1.0));
+    }`;
+  const SELFAO_FS = HEAD + `
+    in float v_access;
+    uniform float u_below;
+    out vec4 o_count;
+    void main() {
+      if (v_access >= u_below) discard;
+      o_count = vec4(2.0);
+    }`;
   const ALCHEMY = `
     uniform sampler2D u_position, u_normal, u_count;
     uniform float u_radius, u_proj_scale, u_intensity, u_beta, u_k, u_turns, u_threshold;
@@ -192,6 +211,7 @@
   const P = {
     gbuffer: OB.program(gl, GEOM_VS, GBUFFER_FS, "gbuffer"),
     count: OB.program(gl, GEOM_VS, COUNT_FS, "count"),
+    selfao: OB.program(gl, SELFAO_VS, SELFAO_FS, "selfao"),
     ao: OB.program(gl, FULLSCREEN, AO_FS, "ao"),
     maskdepth: OB.program(gl, FULLSCREEN, MASKDEPTH_FS, "maskdepth"),
     standalone: OB.program(gl, FULLSCREEN, STANDALONE_FS, "standalone"),
@@ -207,7 +227,17 @@
     closed: mesh("closed_positions", "closed_triangles"),
     open: mesh("open_positions", "open_triangles"),
     outline: mesh("outline_positions", "outline_triangles"),
+    selfao: mesh("ao_positions", "ao_triangles"),
   };
+  {  // the baked accessibility, one float per AO vertex, at attribute 2
+    const values = OB.decode(B.ao_values, Float32Array);
+    gl.bindVertexArray(G.selfao.vao);
+    gl.bindBuffer(gl.ARRAY_BUFFER, gl.createBuffer());
+    gl.bufferData(gl.ARRAY_BUFFER, values, gl.STATIC_DRAW);
+    gl.enableVertexAttribArray(2);
+    gl.vertexAttribPointer(2, 1, gl.FLOAT, false, 0, 0);
+    gl.bindVertexArray(null);
+  }
   const empty = gl.createVertexArray();
 
   // ------------------------------------------------------------------ targets
@@ -343,6 +373,20 @@
       gl.enable(gl.BLEND);
       gl.blendFunc(gl.ONE, gl.ONE);
       gl.enable(gl.CULL_FACE);
+      if (G.selfao.n) {  // the baked self-occlusion first: front faces on the surface
+        gl.depthFunc(gl.LEQUAL);
+        gl.cullFace(gl.BACK);
+        gl.enable(gl.POLYGON_OFFSET_FILL);
+        gl.polygonOffset(-1, -4);
+        gl.useProgram(P.selfao.program);
+        gl.uniformMatrix4fv(P.selfao.u.u_mv, false, mv);
+        gl.uniformMatrix4fv(P.selfao.u.u_proj, false, pj);
+        gl.uniform1f(P.selfao.u.u_below, O.self_ao_below);
+        gl.bindVertexArray(G.selfao.vao);
+        gl.drawElements(gl.TRIANGLES, G.selfao.n, gl.UNSIGNED_INT, 0);
+        gl.disable(gl.POLYGON_OFFSET_FILL);
+        gl.depthFunc(zfail ? gl.GREATER : gl.LESS);
+      }
       if (depthClamp && zfail) gl.enable(depthClamp.DEPTH_CLAMP_EXT);
       gl.useProgram(P.count.program);
       gl.uniformMatrix4fv(P.count.u.u_mv, false, mv);
