@@ -47,7 +47,7 @@ class VerifyOptions:
     repeat: int = option(3, "Frames timed per view; each pass reports its median.", "frames")
     reference: bool = option(
         False,
-        "Also ray-trace AO from the G-buffer (needs outlinebake[raytrace], embreex) and "
+        "Also ray-trace AO from the G-buffer (embreex) and "
         "compare every AO image and the mask with it.",
     )
     reference_samples: int = option(64, "Rays per pixel of the ray-traced reference.", "rays")
