@@ -253,6 +253,8 @@ class BakeRun:
     results: list[AssetResult]
     seconds: float
     jobs: int
+    #: files of another 3D format (FBX, Collada, ...) the inputs' folders hold, not baked
+    other_3d: list[str] = field(default_factory=list)
 
     @property
     def failed(self) -> list[AssetResult]:
@@ -277,6 +279,7 @@ class BakeRun:
             "tool": {"name": "outlinebake", "version": __version__},
             "summary": self.summary(),
             "assets": [r.to_dict() for r in self.results],
+            **({"not_read": list(self.other_3d)} if self.other_3d else {}),
         }
 
 
@@ -284,11 +287,11 @@ class BakeRun:
 
 
 def discover_sources(
-    inputs: Iterable[str | os.PathLike],
+    inputs: Iterable[str | os.PathLike], *, other_3d: list[str] | None = None
 ) -> tuple[list[tuple[Path, Path]], list[AssetResult]]:
     """Sources to bake as ``(file, base)`` pairs (see
-    :func:`~outlinebake.batch.discover_inputs`)."""
-    pairs, problems = discover_inputs(inputs, sidecars_ok=False)
+    :func:`~outlinebake.batch.discover_inputs`, which also fills ``other_3d``)."""
+    pairs, problems = discover_inputs(inputs, sidecars_ok=False, other_3d=other_3d)
     return pairs, [AssetResult(s, AssetStatus.FAILED, error=reason) for s, reason in problems]
 
 
@@ -1096,7 +1099,8 @@ def bake(
     bake_options = bake_options or config.options("bake")
     outline_options = outline_options or config.options("outline")
     keep_freed_memory()
-    pairs, problems = discover_sources(inputs)
+    other_3d: list[str] = []
+    pairs, problems = discover_sources(inputs, other_3d=other_3d)
     pairs = shard(pairs, shard_spec)
     jobs = plan_jobs(
         pairs,
@@ -1118,7 +1122,9 @@ def bake(
             problems + [AssetResult(j.source, AssetStatus.PLANNED, list(j.outputs)) for j in jobs],
             0.0,
             workers,
+            other_3d,
         )
     run = run_jobs(jobs, workers=workers, scheduler=scheduler, on_done=on_done)
     run.results = problems + run.results
+    run.other_3d = other_3d
     return run

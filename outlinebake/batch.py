@@ -28,8 +28,18 @@ def _is_source(path: Path) -> bool:
     return is_mesh_file(path) and SIDECAR_MARK not in path.name
 
 
+#: 3D formats outlinebake does not read: a folder's files of these are named, not baked
+OTHER_3D_SUFFIXES = (
+    ".fbx", ".dae", ".blend", ".3ds", ".max", ".ma", ".mb", ".c4d", ".lwo", ".abc",
+    ".x3d", ".wrl", ".3mf", ".ifc", ".dxf",
+)  # fmt: skip
+
+
 def discover_inputs(
-    inputs: Iterable[str | os.PathLike], *, sidecars_ok: bool = True
+    inputs: Iterable[str | os.PathLike],
+    *,
+    sidecars_ok: bool = True,
+    other_3d: list[str] | None = None,
 ) -> tuple[list[tuple[Path, Path]], list[tuple[str, str]]]:
     """Expand files, folders (recursive) and globs into mesh files.
 
@@ -39,7 +49,10 @@ def discover_inputs(
     inputs that do not exist, match nothing or have an unknown format, so a
     run can report them and go on with everything else. Side-cars
     (``*.outline.*``) are never picked up from folders or globs; named
-    explicitly they are refused unless ``sidecars_ok``.
+    explicitly they are refused unless ``sidecars_ok``. Files of another 3D format
+    (:data:`OTHER_3D_SUFFIXES`: FBX, Collada, Blender, ...) that a folder or glob holds
+    are appended to ``other_3d`` when it is given (a folder of FBX files bakes
+    nothing; the caller can say why).
     """
     found: dict[str, tuple[Path, Path]] = {}
     problems: list[tuple[str, str]] = []
@@ -58,8 +71,12 @@ def discover_inputs(
                 dirs[:] = sorted(d for d in dirs if not d.startswith("."))
                 for name in sorted(files):
                     f = Path(root) / name
-                    if not name.startswith(".") and _is_source(f):
+                    if name.startswith("."):
+                        continue
+                    if _is_source(f):
                         found.setdefault(str(f), (f, p))
+                    elif other_3d is not None and f.suffix.lower() in OTHER_3D_SUFFIXES:
+                        other_3d.append(str(f))
         elif p.exists():
             try:
                 format_for(p)
@@ -75,6 +92,10 @@ def discover_inputs(
             base = base if base.is_dir() else base.parent
             matches = [Path(m) for m in sorted(glob.glob(s, recursive=True))]
             files = [m for m in matches if m.is_file() and _is_source(m)]
+            if other_3d is not None:
+                other_3d += [
+                    str(m) for m in matches if m.is_file() and m.suffix.lower() in OTHER_3D_SUFFIXES
+                ]
             if not files:
                 problems.append((s, "the pattern matches no mesh files"))
             for f in files:

@@ -8,6 +8,7 @@ import shutil
 import subprocess
 import sys
 import xml.etree.ElementTree as ET
+from pathlib import Path
 
 import numpy as np
 import pytest
@@ -331,3 +332,24 @@ def test_bake_wrap_method_flag_reaches_the_wrap(work, flag, method):
     assert code == 0
     (mesh,) = json.loads((work / "r.json").read_text())["assets"][0]["meshes"]
     assert mesh["rung"] == "wrap" and mesh["method"] == method
+
+
+def test_bake_names_the_files_of_other_3d_formats_it_leaves_out(tmp_path, capsys):
+    """A folder of FBX exports bakes nothing: the summary says why, and the report
+    lists them (textures and buffers beside the meshes are not mentioned)."""
+    from outlinebake.io import write_scene
+
+    src = tmp_path / "art"
+    (src / "props").mkdir(parents=True)
+    write_scene(src / "cube.glb", Scene.single(cube_mesh("cube")))
+    for name in ("props/crate.fbx", "props/barrel.FBX", "rig.blend"):
+        (src / name).write_bytes(b"not read")
+    (src / "props" / "crate.png").write_bytes(b"a texture")
+    report = tmp_path / "report.json"
+    args = ["bake", str(src), "-o", str(tmp_path / "out"), "--report", str(report)]
+    assert main([*args, "--no-config"]) == 0
+    out = capsys.readouterr().out
+    assert "note: 3 file(s) in 3D formats outlinebake does not read were not baked" in out
+    assert "(1 .blend, 2 .fbx)" in out and "png" not in out
+    listed = json.loads(report.read_text())["not_read"]
+    assert sorted(Path(p).name for p in listed) == ["barrel.FBX", "crate.fbx", "rig.blend"]

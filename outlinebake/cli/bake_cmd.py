@@ -252,6 +252,8 @@ def _print_summary(run: BakeRun, verbose: bool) -> None:
         for r in run.results:
             for w in r.warnings:
                 out.write(f"{r.source}: warning: {w}\n")
+    if run.other_3d:
+        out.write(other_3d_note(run.other_3d) + "\n")
     rows = [
         (
             "assets",
@@ -272,3 +274,15 @@ def _print_summary(run: BakeRun, verbose: bool) -> None:
         Console(file=out).print(table)
     else:
         out.write("; ".join(f"{k}: {v}" for k, v in rows) + "\n")
+
+
+def other_3d_note(paths: list[str]) -> str:
+    """One line naming the files of other 3D formats a bake left out, by suffix."""
+    from collections import Counter
+
+    by = Counter(Path(p).suffix.lower() for p in paths)
+    kinds = ", ".join(f"{n} {suffix}" for suffix, n in sorted(by.items()))
+    return (
+        f"note: {len(paths)} file(s) in 3D formats outlinebake does not read were not baked "
+        f"({kinds}); export them as glTF (.glb) or USD to bake them"
+    )
