@@ -256,3 +256,27 @@ def test_usd_sidecar_of_a_usd_source_is_composed_over_it(tmp_path, capsys):
         )
         masks.append(json.loads(capsys.readouterr().out)["overall"]["mask"])
     assert masks[0] == masks[1] and masks[0]["outside_outlines"] == 0.0
+
+
+def test_verify_with_side_cars_takes_the_radius_they_were_baked_for(tmp_path, capsys):
+    """Without --radius, verify of given side-cars uses the one extent they record (a
+    default bake's 1 % of the diagonal), not its own 2 % default; a given radius wins,
+    and side-cars that record several extents leave the default alone."""
+    from outlinebake.io.level import one_extent, sidecar_extents
+
+    rel = "e_usdwg_chess_knight_usdc/Knight_geom.usd"
+    src = tmp_path / "Knight_geom.usd"
+    shutil.copy(asset(rel), src)
+    glb = _bake(src, tmp_path)
+    usda = glb.with_name(glb.name.replace(".glb", ".usda"))
+    baked = one_extent([sidecar_extents(glb)])
+    assert baked is not None and one_extent([sidecar_extents(usda)]) == pytest.approx(baked)
+    base = ["verify", str(src), "--views", "1", "--repeat", "1", "--min-recall", "0"]
+    for side, extra, want in ((glb, [], baked), (usda, [], baked), (glb, ["--radius", "0.5"], 0.5)):
+        args = [*base, "--outlines", str(side), "--json", "--no-config", *SMALL, *extra]
+        assert main(args) == 0
+        assert json.loads(capsys.readouterr().out)["radius"] == pytest.approx(want)
+    from outlinebake.io.level import SidecarExtent
+
+    mixed = [SidecarExtent("a", None, 0.01, (1.0, 2.0))]
+    assert one_extent(mixed) is None

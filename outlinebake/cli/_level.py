@@ -90,23 +90,32 @@ def sidecar_for(source: Path, bases: Sequence[Path], out_dir: Path) -> Path | No
 
 
 def load_inputs_outlines(
-    outlines: Path, inputs: Sequence[str | Path], pairs: list[tuple[Path, Path]] | None
+    outlines: Path,
+    inputs: Sequence[str | Path],
+    pairs: list[tuple[Path, Path]] | None,
+    records: list | None = None,
 ) -> Scene:
     """The outlines of the inputs' scene: one side-car as before, or a bake output
     folder (one side-car per source, node paths prefixed as the level's). Warns
-    (once) when the side-cars of a level record mixed per-file extents."""
+    (once) when the side-cars of a level record mixed per-file extents. ``records``,
+    when given, receives the extents each side-car read records."""
     from ..io.level import combine_scenes, level_prefix, sidecar_extents, warn_mixed_extents
     from ..io.sidecars import load_outlines
 
+    records = [] if records is None else records
     if not outlines.is_dir():
-        return load_outlines(outlines, inputs[0] if pairs is None else None)
+        scene = load_outlines(outlines, inputs[0] if pairs is None else None)
+        rec = sidecar_extents(outlines)
+        if rec is not None:
+            records.append(rec)
+        return scene
     if pairs is None:
         src = Path(inputs[0])
         pairs, prefixed = [(src, src.parent)], False
     else:
         prefixed = True
     root = level_root(pairs)
-    parts, records, missing = [], [], []
+    parts, missing = [], []
     for src, base in pairs:
         # mirrored as bake mirrors these inputs, or as a bake of the level's folder
         car = sidecar_for(src, (base, root), outlines)

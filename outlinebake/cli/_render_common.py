@@ -3,10 +3,15 @@
 from __future__ import annotations
 
 import argparse
+import dataclasses
+import logging
 from pathlib import Path
 
+from ..io.level import one_extent
 from ..render.renderer import RenderOptions
 from ._common import add_option_flags, apply_flags
+
+log = logging.getLogger(__name__)
 
 
 def add_render_arguments(p: argparse.ArgumentParser) -> list[str]:
@@ -64,7 +69,16 @@ def load_inputs(args: argparse.Namespace, config, render_names: list[str], views
     render = apply_flags(config.options("render"), args, render_names)
     scene, level = read_inputs(args.scenes)  # level: its (file, base) pairs, else None
     args.scene = display_path(args.scenes)
-    outlines = load_inputs_outlines(args.outlines, args.scenes, level) if args.outlines else None
+    records: list = []
+    outlines = (
+        load_inputs_outlines(args.outlines, args.scenes, level, records) if args.outlines else None
+    )
+    if outlines is not None and render.radius is None:
+        # no radius asked for: the one the side-cars were baked for, when they record one
+        baked = one_extent(records)
+        if baked is not None:
+            render = dataclasses.replace(render, radius=baked)
+            log.info("AO radius %.4g: the extent the side-cars were baked with", baked)
     if args.camera:
         cameras = [parse_camera(c, scene.up_axis) for c in args.camera]
     else:

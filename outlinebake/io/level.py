@@ -15,6 +15,7 @@ from __future__ import annotations
 
 import json
 import logging
+import math
 import os
 import struct
 from collections.abc import Iterable, Sequence
@@ -158,6 +159,8 @@ def sidecar_extents(path: str | os.PathLike) -> SidecarExtent | None:
     """The extents a glTF side-car (``.outline.glb`` / ``.gltf``) records; ``None`` for
     another format or a file without outlinebake's extras."""
     p = Path(path)
+    if p.suffix.lower() in (".usd", ".usda", ".usdc"):
+        return _usd_sidecar_extents(p)
     if p.suffix.lower() not in (".glb", ".gltf"):
         return None
     try:
@@ -199,6 +202,44 @@ def mixed_extents(records: Sequence[SidecarExtent], *, rel_tol: float = 1e-6) ->
         "extent-rel): a level needs one extent for all its files; bake it with "
         "--extent R (the AO radius in scene units) and verify with --radius R"
     )
+
+
+def _usd_sidecar_extents(p: Path) -> SidecarExtent | None:
+    """:func:`sidecar_extents` of a USD side-car: the layer's
+    ``customLayerData["outlinebake"]`` and each outline prim's ``customData``."""
+    from pxr import Sdf
+
+    layer = Sdf.Layer.FindOrOpen(str(p))
+    if layer is None:
+        raise ReadError(p, "cannot open it as a USD layer")
+    prov = dict(layer.customLayerData.get("outlinebake") or {})
+    opts = dict((prov.get("options") or {}).get("outline") or {})
+    ext: list[float] = []
+
+    def visit(path) -> None:
+        spec = layer.GetPrimAtPath(path) if path.IsPrimPath() else None
+        if spec is None or not spec.name.endswith("_outline"):
+            return
+        e = dict(spec.customData.get("outlinebake") or {}).get("extent")
+        if isinstance(e, (int, float)):
+            ext.append(float(e))
+
+    layer.Traverse(Sdf.Path.absoluteRootPath, visit)
+    if not prov and not ext:
+        return None
+    num = lambda v: float(v) if isinstance(v, (int, float)) else None  # noqa: E731
+    return SidecarExtent(str(p), num(opts.get("extent")), num(opts.get("extent_rel")), tuple(ext))
+
+
+def one_extent(records: Sequence[SidecarExtent], *, rel_tol: float = 1e-6) -> float | None:
+    """The one extent (scene units) every mesh of these side-cars records, or None when
+    they record none or several (a per-mesh ``extent-rel`` bake): the AO radius the
+    outlines were baked for."""
+    values = [e for r in records for e in r.mesh_extents if math.isfinite(e) and e > 0]
+    if not values:
+        return None
+    lo, hi = min(values), max(values)
+    return hi if hi - lo <= rel_tol * hi else None
 
 
 def warn_mixed_extents(records: Sequence[SidecarExtent]) -> str | None:
