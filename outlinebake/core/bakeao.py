@@ -43,8 +43,8 @@ from .mesh import (
     Scene,
     edge_topology,
     face_cross,
-    invalid_data,
     require_valid,
+    valid_part,
     weld,
 )
 from .options import option
@@ -447,7 +447,9 @@ def mesh_self_ao(
     options = options or BakeAOOptions()
     if not (every or wants_self_ao(kind, options)):
         return None, False
-    mesh = _valid_part(mesh)
+    # the faces the ladder outlined: those past the vertices or through a non-finite
+    # one are left out of the bake too, not refused
+    mesh = valid_part(mesh)[0]
     if not mesh.n_faces:
         return None, False
     whole = every or kind in SELF_AO_KINDS
@@ -458,22 +460,6 @@ def mesh_self_ao(
     if not whole:
         ao = ao.fine_faces(limit)
     return ao, every or self_occluded(ao, options)
-
-
-def _valid_part(mesh: Mesh) -> Mesh:
-    """``mesh`` without the faces that index past its vertices or touch a non-finite one
-    (the ladder outlined the rest; its AO is baked on the same rest, not refused)."""
-    bad_v, bad_f = invalid_data(mesh)
-    if not (bad_v.size or bad_f.size):
-        return mesh
-    f = np.asarray(mesh.faces, np.int64)
-    ok = np.ones(len(f), bool)
-    ok[bad_f] = False
-    finite = np.ones(mesh.n_vertices, bool)
-    finite[bad_v] = False
-    ok[ok] = np.all(finite[f[ok]], axis=1)
-    v = np.where(finite[:, None], np.asarray(mesh.vertices, np.float64), 0.0)
-    return Mesh(mesh.name, v, f[ok])
 
 
 def _longest_edges(vertices: np.ndarray, faces: np.ndarray) -> np.ndarray:

@@ -32,7 +32,7 @@ import numpy as np
 
 from ..errors import OutlinebakeError
 from .check import MeshReport, Severity
-from .mesh import Mesh, drop_unused, invalid_data, surface_area
+from .mesh import Mesh, surface_area, valid_part
 from .normals import resolve_extent
 from .outline_result import OutlineResult
 from .wrap import WrapOptions, wrap_outline
@@ -118,23 +118,6 @@ def _source_clearance(outline: Mesh, source: Mesh, extent: float, need: float) -
     return low / extent if ok else float("-inf")
 
 
-def _valid_part(mesh: Mesh) -> tuple[Mesh, int]:
-    """The mesh without the faces that index past its vertices or use a non-finite
-    one (:func:`~outlinebake.core.mesh.invalid_data`; the check reports them as OB009
-    and OB008), and how many were dropped."""
-    bad_v, bad_f = invalid_data(mesh)
-    if not len(bad_v) and not len(bad_f):
-        return mesh, 0
-    f = np.asarray(mesh.faces, np.int64)
-    ok = np.ones(len(f), bool)
-    ok[bad_f] = False
-    finite = np.ones(mesh.n_vertices, bool)
-    finite[bad_v] = False
-    ok[ok] = finite[f[ok]].all(axis=1)
-    v, f = drop_unused(np.asarray(mesh.vertices, np.float64), f[ok])
-    return Mesh(mesh.name, v, f), int((~ok).sum())
-
-
 def why_not_proven(orep: OutlineResult) -> str:
     """Why an outline result is not a proof of enclosure, in a few words."""
     if not orep.closed:
@@ -170,7 +153,7 @@ def outline_ladder(
     wrap_options = wrap_options or WrapOptions()
     tried: list[str] = []
     warnings: list[str] = []
-    mesh, dropped = _valid_part(mesh)
+    mesh, dropped = valid_part(mesh)
     if dropped:
         warnings.append(
             f"mesh '{mesh.name}': {dropped:,} {'face' if dropped == 1 else 'faces'} "

@@ -136,6 +136,23 @@ def invalid_data(mesh: Mesh) -> tuple[np.ndarray, np.ndarray]:
     return bad_v, bad_f
 
 
+def valid_part(mesh: Mesh) -> tuple[Mesh, int]:
+    """The mesh without the faces that index past its vertices or use a non-finite
+    one (:func:`invalid_data`; the check reports them as OB009 and OB008), and how
+    many were dropped: ``mesh`` itself when there are none."""
+    bad_v, bad_f = invalid_data(mesh)
+    if not len(bad_v) and not len(bad_f):
+        return mesh, 0
+    f = np.asarray(mesh.faces, np.int64)
+    ok = np.ones(len(f), bool)
+    ok[bad_f] = False
+    finite = np.ones(mesh.n_vertices, bool)
+    finite[bad_v] = False
+    ok[ok] = finite[f[ok]].all(axis=1)
+    v, f = drop_unused(np.asarray(mesh.vertices, np.float64), f[ok])
+    return Mesh(mesh.name, v, f), int((~ok).sum())
+
+
 def require_valid(mesh: Mesh, *, what: str = "mesh") -> None:
     """Raise :class:`InputError` unless every coordinate is finite and every index in range."""
     bad_v, bad_f = invalid_data(mesh)
