@@ -411,16 +411,19 @@ def _strided(
     return np.ascontiguousarray(rows).view(dt).reshape(n, per)
 
 
-def _dense(a: dict, views: list, blobs: list[bytes]) -> bytes:
-    """The bytes of accessor ``a`` with its sparse substitutions applied."""
+def _read(a: dict, views: list, blobs: list[bytes]) -> np.ndarray:
+    """Accessor ``a`` as an ``(count, components)`` array of its component type: its
+    bufferView's data (zeros without one) with its sparse substitutions applied."""
     ct, elem_n = a["componentType"], _TYPE[a["type"]]
     dtype = np.dtype(_COMPONENT_DTYPE[ct])
     count = int(a["count"])
-    base = (
-        _strided(a, count, dtype, elem_n, views, blobs).copy()
-        if "bufferView" in a
-        else np.zeros((count, elem_n), dtype)
-    )
+    if "bufferView" in a:
+        base = _strided(a, count, dtype, elem_n, views, blobs)
+    else:
+        base = np.zeros((count, elem_n), dtype)
+    if "sparse" not in a:
+        return base
+    base = base.copy()
     s = a["sparse"]
     n = int(s["count"])
     ix = s["indices"]
@@ -435,7 +438,7 @@ def _dense(a: dict, views: list, blobs: list[bytes]) -> bytes:
             "sparse.indices",
         )
     base[idx] = _strided(s["values"], n, dtype, elem_n, views, blobs)
-    return base.tobytes()
+    return base
 
 
 def _buffer_bytes(path: Path, doc: dict, binary: bytes | None) -> list[bytes]:
@@ -487,18 +490,6 @@ def _check_extensions(doc: dict) -> None:
                 "DracoPy, which decodes them, is not installed: pip install DracoPy",
                 "extensionsRequired",
             ) from None
-
-
-def _read(a: dict, views: list, blobs: list[bytes]) -> np.ndarray:
-    """Accessor ``a`` as an ``(count, components)`` array of its component type
-    (sparse substitutions applied, zeros without a bufferView)."""
-    dtype = np.dtype(_COMPONENT_DTYPE[a["componentType"]])
-    per = _TYPE[a["type"]]
-    if "sparse" in a:
-        return np.frombuffer(_dense(a, views, blobs), dtype).reshape(-1, per)
-    if "bufferView" not in a:
-        return np.zeros((int(a["count"]), per), dtype)
-    return _strided(a, int(a["count"]), dtype, per, views, blobs)
 
 
 def _as_float(a: dict, views: list, blobs: list[bytes]) -> np.ndarray:
@@ -566,7 +557,7 @@ def _instances(doc: dict, views: list, blobs: list[bytes]) -> bool:
             nodes.append(child)
         node = {k: v for k, v in n.items() if k != "mesh"}
         node["children"] = kids
-        rest = {k: v for k, v in (n.get("extensions") or {}).items()}
+        rest = dict(n.get("extensions") or {})
         rest.pop("EXT_mesh_gpu_instancing")
         if rest:
             node["extensions"] = rest
@@ -611,7 +602,7 @@ def _rewrite(path: Path, doc: dict, binary: bytes | None, views: list) -> bool:
                     "max": [float(c) for c in x.max(axis=0)] if len(x) else a.get("max"),
                 }
             else:
-                data, extra = _dense(a, views, blobs), {}
+                data, extra = _read(a, views, blobs).tobytes(), {}
         except _Fault as f:
             raise _Fault(f.what, f"accessors[{i}].{f.where}") from None
         while len(new) % 4:
@@ -619,10 +610,8 @@ def _rewrite(path: Path, doc: dict, binary: bytes | None, views: list) -> bool:
         view = {"buffer": len(doc["buffers"]), "byteOffset": len(new), "byteLength": len(data)}
         new += data
         doc["bufferViews"] = list(doc.get("bufferViews", [])) + [view]
-        drop = (
-            ("sparse", "byteOffset", "normalized") if i in normalized else ("sparse", "byteOffset")
-        )
-        a = {k: v for k, v in a.items() if k not in drop and v is not None}
+        drop = {"sparse", "byteOffset"} | ({"normalized"} if i in normalized else set())
+        a = {k: v for k, v in a.items() if k not in drop}
         a.update({k: v for k, v in extra.items() if v is not None})
         a["bufferView"] = len(doc["bufferViews"]) - 1
         doc["accessors"][i] = a
