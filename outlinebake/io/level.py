@@ -156,28 +156,53 @@ def _gltf_json(path: Path) -> dict:
 
 
 def sidecar_extents(path: str | os.PathLike) -> SidecarExtent | None:
-    """The extents a glTF side-car (``.outline.glb`` / ``.gltf``) records; ``None`` for
-    another format or a file without outlinebake's extras."""
+    """The extents a side-car (``.outline.glb`` / ``.gltf``, or a USD layer) records;
+    ``None`` for another format or a file without outlinebake's facts."""
     p = Path(path)
-    if p.suffix.lower() in (".usd", ".usda", ".usdc"):
-        return _usd_sidecar_extents(p)
-    if p.suffix.lower() not in (".glb", ".gltf"):
+    suffix = p.suffix.lower()
+    if suffix in (".usd", ".usda", ".usdc"):
+        prov, metas = _usd_facts(p)
+    elif suffix in (".glb", ".gltf"):
+        prov, metas = _gltf_facts(p)
+    else:
         return None
+    opts = (prov.get("options") or {}).get("outline") or {}
+    ext = [float(e) for e in (m.get("extent") for m in metas) if isinstance(e, (int, float))]
+    if not prov and not ext:
+        return None
+    num = lambda v: float(v) if isinstance(v, (int, float)) else None  # noqa: E731
+    return SidecarExtent(str(p), num(opts.get("extent")), num(opts.get("extent_rel")), tuple(ext))
+
+
+def _gltf_facts(p: Path) -> tuple[dict, list[dict]]:
+    """A glTF side-car's ``asset.extras.outlinebake`` and each mesh's
+    ``extras.outlinebake``."""
     try:
         doc = _gltf_json(p)
     except (OSError, ValueError, struct.error) as exc:
         raise ReadError(p, f"cannot read its glTF header: {exc}") from None
     prov = ((doc.get("asset") or {}).get("extras") or {}).get("outlinebake") or {}
-    opts = (prov.get("options") or {}).get("outline") or {}
-    ext = []
-    for m in doc.get("meshes") or []:
-        e = ((m.get("extras") or {}).get("outlinebake") or {}).get("extent")
-        if isinstance(e, (int, float)):
-            ext.append(float(e))
-    if not prov and not ext:
-        return None
-    num = lambda v: float(v) if isinstance(v, (int, float)) else None  # noqa: E731
-    return SidecarExtent(str(p), num(opts.get("extent")), num(opts.get("extent_rel")), tuple(ext))
+    metas = [((m.get("extras") or {}).get("outlinebake") or {}) for m in doc.get("meshes") or []]
+    return prov, metas
+
+
+def _usd_facts(p: Path) -> tuple[dict, list[dict]]:
+    """A USD side-car's ``customLayerData["outlinebake"]`` and each outline prim's
+    ``customData["outlinebake"]``."""
+    from pxr import Sdf
+
+    layer = Sdf.Layer.FindOrOpen(str(p))
+    if layer is None:
+        raise ReadError(p, "cannot open it as a USD layer")
+    metas: list[dict] = []
+
+    def visit(path) -> None:
+        spec = layer.GetPrimAtPath(path) if path.IsPrimPath() else None
+        if spec is not None and spec.name.endswith("_outline"):
+            metas.append(dict(spec.customData.get("outlinebake") or {}))
+
+    layer.Traverse(Sdf.Path.absoluteRootPath, visit)
+    return dict(layer.customLayerData.get("outlinebake") or {}), metas
 
 
 def mixed_extents(records: Sequence[SidecarExtent], *, rel_tol: float = 1e-6) -> str | None:
@@ -202,33 +227,6 @@ def mixed_extents(records: Sequence[SidecarExtent], *, rel_tol: float = 1e-6) ->
         "extent-rel): a level needs one extent for all its files; bake it with "
         "--extent R (the AO radius in scene units) and verify with --radius R"
     )
-
-
-def _usd_sidecar_extents(p: Path) -> SidecarExtent | None:
-    """:func:`sidecar_extents` of a USD side-car: the layer's
-    ``customLayerData["outlinebake"]`` and each outline prim's ``customData``."""
-    from pxr import Sdf
-
-    layer = Sdf.Layer.FindOrOpen(str(p))
-    if layer is None:
-        raise ReadError(p, "cannot open it as a USD layer")
-    prov = dict(layer.customLayerData.get("outlinebake") or {})
-    opts = dict((prov.get("options") or {}).get("outline") or {})
-    ext: list[float] = []
-
-    def visit(path) -> None:
-        spec = layer.GetPrimAtPath(path) if path.IsPrimPath() else None
-        if spec is None or not spec.name.endswith("_outline"):
-            return
-        e = dict(spec.customData.get("outlinebake") or {}).get("extent")
-        if isinstance(e, (int, float)):
-            ext.append(float(e))
-
-    layer.Traverse(Sdf.Path.absoluteRootPath, visit)
-    if not prov and not ext:
-        return None
-    num = lambda v: float(v) if isinstance(v, (int, float)) else None  # noqa: E731
-    return SidecarExtent(str(p), num(opts.get("extent")), num(opts.get("extent_rel")), tuple(ext))
 
 
 def one_extent(records: Sequence[SidecarExtent], *, rel_tol: float = 1e-6) -> float | None:
