@@ -58,22 +58,21 @@ def _closed(mesh) -> bool:
 
 def _placed(scene: Scene, origin: np.ndarray, facts=None):
     """Per placement: world positions - origin, faces wound counter-clockwise in world
-    space, and ``facts(mesh, mirrored)``."""
+    space (a mirrored placement rewound, so its parts face as authored), and
+    ``facts(mesh)``, once per mesh."""
     out = []
     cache: dict[int, object] = {}
     for node in scene.nodes:
         if node.mesh is None or not scene.meshes[node.mesh].n_faces:
             continue
         m = scene.meshes[node.mesh]
-        mirrored = bool(np.linalg.det(node.transform[:3, :3]) < 0)
         pos = transform_points(np.asarray(m.vertices, np.float64), node.transform) - origin
         faces = np.asarray(m.faces, np.int64)
-        if mirrored:
+        if np.linalg.det(node.transform[:3, :3]) < 0:
             faces = faces[:, ::-1]
-        key = (node.mesh, mirrored)
-        if facts is not None and key not in cache:
-            cache[key] = facts(m, mirrored)
-        out.append((pos, faces, cache.get(key)))
+        if facts is not None and node.mesh not in cache:
+            cache[node.mesh] = facts(m)
+        out.append((pos, faces, cache.get(node.mesh)))
     return out
 
 
@@ -88,18 +87,16 @@ def _pack(parts):
     return np.concatenate(pos).astype(np.float32), np.concatenate(tri).astype(np.uint32)
 
 
-def _inward(mesh, mirrored: bool) -> int:
-    """Closed parts that face inwards once placed: each holds infinity (zfail counting).
-    A mirrored placement is rewound (:func:`_placed`), so its parts face as authored."""
-    del mirrored
+def _inward(mesh) -> int:
+    """Closed parts that face inwards (as authored, and so once placed: :func:`_placed`):
+    each holds infinity (zfail counting)."""
     k, labels = connected_components(mesh.faces, mesh.n_vertices)
     vols = signed_volumes(np.asarray(mesh.vertices, np.float64), mesh.faces, labels, k)
     return int((vols < 0).sum())
 
 
-def _accessibility(mesh, mirrored: bool) -> np.ndarray:
+def _accessibility(mesh) -> np.ndarray:
     """A baked AO mesh's per-vertex accessibility (its grey ``COLOR_0``)."""
-    del mirrored
     return np.asarray(mesh.attributes[AO_ATTRIBUTE], np.float32)[:, 0]
 
 
@@ -123,7 +120,7 @@ def viewer_html(
     blo, bhi = np.minimum(lo, olo), np.maximum(hi, ohi)
     origin = (lo + hi) / 2
 
-    scene_parts = _placed(scene, origin, lambda m, mirrored: _closed(m))
+    scene_parts = _placed(scene, origin, _closed)
     closed = _pack([p for p in scene_parts if p[2]])
     open_ = _pack([p for p in scene_parts if not p[2]])
     outline_parts = _placed(outlines, origin, _inward)
