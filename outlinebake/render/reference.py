@@ -2,7 +2,8 @@
 
 :func:`raytraced_ao` casts cosine-weighted hemisphere rays from surface points
 and counts how many hit the mesh within a radius. Rays go through Embree
-(``embreex``, the optional extra ``outlinebake[raytrace]``), each bounded: Embree
+(``embreex``, a dependency since the baked self-occlusion of every bake needs
+it; ``outlinebake[raytrace]`` still names it), each bounded: Embree
 stops a ray a little past the radius (its ``tfar``) instead of finding its first
 hit however far away, which is most of the work on a mesh much larger than the
 radius (an open terrain, a level). Without Embree, ``allow_slow`` takes
